@@ -1,0 +1,33 @@
+# Two commands on a fresh machine: `make demo` and `make test`. Both create .venv/ on first use.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+GPC    := $(VENV)/bin/gpc
+STAMP  := $(VENV)/.installed
+OUT    ?= results
+
+.PHONY: demo test bench venv clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	# torch first and exactly: the CPU wheel on disk; anything looser downloads a CUDA build.
+	$(PY) -m pip install --quiet torch==2.13.0
+	$(PY) -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+demo: $(STAMP)
+	$(GPC) sim --robot iiwa7 --seconds 5 --model-error 0.2 --seed 0 --out $(OUT)/demo
+
+test: $(STAMP)
+	$(PY) -m pytest -q -n 2
+
+bench: $(STAMP)
+	$(GPC) bench gp --out $(OUT)/bench/gp
+	$(GPC) run estimator --out $(OUT)/bench/estimator
+	$(GPC) run controllers --out $(OUT)/bench/controllers
+
+clean:
+	rm -rf $(VENV) $(OUT) .pytest_cache

@@ -1,0 +1,89 @@
+"""Argument checks shared by every public entry point.
+
+Each check names the offending value and what was expected. They are meant for constructors and public
+entry points; step paths call them on their inputs too (they are cheap: no allocation for the common case).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["as_vector", "as_matrix", "check_finite", "check_vector", "check_positive", "check_gain"]
+
+
+def _describe(x) -> str:
+    a = np.asarray(x)
+    if a.size <= 8:
+        return np.array2string(a, precision=4)
+    return f"array of shape {a.shape}"
+
+
+def check_finite(name: str, x) -> None:
+    """Raise ``ValueError`` if ``x`` holds NaN or Inf (names the entries)."""
+    a = np.asarray(x)
+    if a.dtype.kind in "fc":
+        ok = np.isfinite(a)
+        if not ok.all():
+            bad = np.flatnonzero(~ok.ravel())[:5].tolist()
+            raise ValueError(f"{name} must be finite; got non-finite entries at flat index {bad}: {_describe(a)}")
+
+
+def check_vector(name: str, x, n: int) -> None:
+    """Fast check for the step path: ``x`` is a finite float array of shape ``(n,)``.
+
+    Raises ``ValueError`` (wrong shape or non-finite) or ``TypeError`` (not an array).
+    """
+    if not isinstance(x, np.ndarray):
+        raise TypeError(f"{name} must be a numpy array of shape ({n},); got {type(x).__name__}")
+    if x.shape != (n,):
+        raise ValueError(f"{name} must have shape ({n},); got shape {x.shape}")
+    # math.isfinite on the sum is allocation-free and catches NaN and ±Inf (Inf - Inf = NaN too).
+    s = float(np.add.reduce(x))
+    if not math.isfinite(s):
+        check_finite(name, x)
+        raise ValueError(f"{name} must be finite; sum overflowed: {_describe(x)}")
+
+
+def as_vector(name: str, x, n: int | None = None, *, finite: bool = True) -> np.ndarray:
+    """Convert to a new 1-D float64 array, checking length ``n`` and finiteness."""
+    try:
+        a = np.array(x, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name} must be a sequence of numbers; got {x!r}") from exc
+    if a.ndim == 0 and n is not None:
+        a = np.full(n, float(a))
+    if a.ndim != 1:
+        raise ValueError(f"{name} must be 1-D; got shape {a.shape}")
+    if n is not None and a.shape[0] != n:
+        raise ValueError(f"{name} must have length {n}; got length {a.shape[0]}: {_describe(a)}")
+    if finite:
+        check_finite(name, a)
+    return a
+
+
+def as_matrix(name: str, x, shape: tuple[int, int] | None = None, *, finite: bool = True) -> np.ndarray:
+    """Convert to a new 2-D float64 array, checking shape and finiteness."""
+    a = np.array(x, dtype=float)
+    if a.ndim != 2 or (shape is not None and a.shape != tuple(shape)):
+        raise ValueError(f"{name} must have shape {shape if shape else '(rows, cols)'}; got shape {a.shape}")
+    if finite:
+        check_finite(name, a)
+    return a
+
+
+def check_positive(name: str, x, *, strict: bool = True) -> None:
+    """Raise ``ValueError`` unless every entry is > 0 (or >= 0 with ``strict=False``)."""
+    a = np.asarray(x, dtype=float)
+    check_finite(name, a)
+    bad = a <= 0 if strict else a < 0
+    if np.any(bad):
+        rel = "> 0" if strict else ">= 0"
+        raise ValueError(f"{name} must be {rel} elementwise; got {_describe(a)}")
+
+
+def check_gain(name: str, x, n: int, *, strict: bool = True) -> np.ndarray:
+    """A per-joint gain: scalar or length-n vector of positive numbers -> float64 vector (n,)."""
+    a = as_vector(name, x, n)
+    check_positive(name, a, strict=strict)
+    return a
