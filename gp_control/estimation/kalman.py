@@ -1,0 +1,414 @@
+r"""Encoder-only joint state estimation: per-joint kinematic Kalman filter, vectorized over joints.
+
+Model (one joint; all joints share ``dt`` and the model order, each has its own noise levels)
+------------------------------------------------------------------------------------------
+The state of joint ``j`` is the vector of its first ``m`` time derivatives,
+``x = [q, q̇, q̈]`` (``order=3``, *Wiener-process acceleration*: the jerk is continuous white noise) or
+``x = [q, q̇, q̈, q⃛]`` (``order=4``, *Wiener-process jerk*: the snap is white noise). In continuous time
+``ẋ = A x + e_m w`` with ``A`` the shift matrix and ``E[w(t) w(s)] = q_c δ(t − s)``, where ``q_c`` is the
+*spectral density* of the highest derivative's white noise (jerk density [rad²/s⁵] for ``order=3``,
+snap density [rad²/s⁷] for ``order=4``). Exact discretization with step ``dt`` (Bar-Shalom et al. 2001,
+§6.2.3 and §6.3.3; filterpy's ``Q_continuous_white_noise``):
+
+.. math::
+
+    x_{k+1} = F x_k + w_k,\quad F = e^{A\,dt} = \begin{bmatrix}1 & dt & dt^2/2\\ 0 & 1 & dt\\ 0 & 0 & 1
+    \end{bmatrix},\quad
+    Q = q_c \begin{bmatrix} dt^5/20 & dt^4/8 & dt^3/6\\ dt^4/8 & dt^3/3 & dt^2/2\\ dt^3/6 & dt^2/2 & dt
+    \end{bmatrix}
+
+The encoder gives ``z_k = H x_k + v_k`` with ``H = [1, 0, …, 0]``; the measurement variance is the uniform
+quantization variance plus configured (Gaussian) encoder noise (Widrow & Kollár 2008, ch. 4):
+
+.. math::  R = \Delta^2 / 12 + \sigma^2, \qquad \Delta = 2\pi / \text{counts\_per\_rev}
+
+The quantization error is treated as white and independent of the state, which holds when the joint moves
+at least a few counts per sample (the usual operating regime of a tracking manipulator); at standstill it
+is a bias of at most Δ/2 that the filter cannot remove.
+
+Filter (Kalman 1960; Simon 2006, ch. 5)
+---------------------------------------
+
+.. math::
+
+    x^-_k = F x_{k-1} + B u_{k-1},\qquad P^-_k = F P_{k-1} F^\top + Q\\
+    \nu_k = z_k - H x^-_k,\qquad S_k = H P^-_k H^\top + R,\qquad K_k = P^-_k H^\top S_k^{-1}\\
+    x_k = x^-_k + K_k \nu_k,\qquad P_k = P^-_k - K_k S_k K_k^\top
+
+``gain="steady"`` (default, the control-step path) uses the stationary gain ``K = P H' S^{-1}`` with ``P``
+the prior covariance solving the discrete algebraic Riccati equation (DARE)
+``P = F P F' − F P H' (H P H' + R)^{-1} H P F' + Q`` (scipy ``solve_discrete_are``, solved in a scaled
+coordinate system for conditioning; checked in the tests against filterpy's ``KalmanFilter`` run to
+convergence). Because ``H`` selects one coordinate, the update of all ``n`` joints is four numpy ufunc calls
+on preallocated ``(m, n)`` arrays. ``gain="riccati"`` runs the time-varying covariance recursion, still
+vectorized over joints (``P`` of shape ``(n, m, m)``) and allocation-free; it is exact after a dropout or
+from an uncertain start.
+
+Model-based prediction (known input)
+------------------------------------
+With a nominal model :math:`\hat M, \hat n`, the acceleration predicted from the applied torque is
+:math:`u = \hat M(\hat q)^{-1}(\tau - \hat n(\hat q, \hat{\dot q}))`. The third state then becomes the *model
+error* ``d = q̈ − u`` (friction, payload and parameter error; a disturbance observer), which is modelled as
+the same Wiener process, usually with a much smaller spectral density than the jerk of the motion:
+
+.. math::  x^-_k = F x_{k-1} + B u_{k-1},\quad B = [dt^2/2,\ dt,\ 0(,\ 0)]^\top,\qquad \hat{\ddot q}_k = u_{k-1} + d_k
+
+where ``u_{k-1}`` is evaluated at the previous estimate with the torque applied over the last interval.
+
+References
+----------
+* R. E. Kalman, "A new approach to linear filtering and prediction problems", J. Basic Eng. 82, 1960.
+* Y. Bar-Shalom, X. R. Li, T. Kirubarajan, *Estimation with Applications to Tracking and Navigation*,
+  Wiley 2001 (kinematic models, §6; NEES consistency test, §5.4).
+* D. Simon, *Optimal State Estimation*, Wiley 2006 (steady-state filter, ch. 7.3; smoothing, ch. 9).
+* B. Widrow, I. Kollár, *Quantization Noise*, Cambridge 2008 (Δ²/12).
+* P. R. Belanger, "Estimation of angular velocity and acceleration from shaft encoder measurements",
+  ICRA 1992 (Kalman filtering of encoder data for velocity and acceleration).
+* R. Labbe, filterpy (``KalmanFilter``, ``Q_continuous_white_noise``), the reference implementation used in
+  the tests.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from gp_control._validate import as_vector, check_positive, check_vector
+from gp_control.types import JointState
+
+__all__ = [
+    "KinematicDesign",
+    "design_kinematic",
+    "quantization_variance",
+    "kinematic_transition",
+    "white_noise_covariance",
+    "steady_state_covariance",
+    "EncoderKalmanFilter",
+]
+
+
+def quantization_variance(counts_per_rev) -> np.ndarray:
+    r"""Variance of uniform quantization, :math:`\Delta^2/12` with :math:`\Delta = 2\pi/\text{counts}` [rad²]."""
+    c = np.asarray(counts_per_rev, dtype=float)
+    check_positive("counts_per_rev", c)
+    delta = 2.0 * math.pi / c  # Δ = 2π / counts
+    return delta * delta / 12.0  # Δ² / 12
+
+
+def kinematic_transition(order: int, dt: float) -> np.ndarray:
+    r"""Transition :math:`F = e^{A dt}` of an ``order``-state chain of integrators, :math:`F_{ij} = dt^{j-i}/(j-i)!`."""
+    F = np.zeros((order, order))
+    for i in range(order):
+        for j in range(i, order):
+            F[i, j] = dt ** (j - i) / math.factorial(j - i)
+    return F
+
+
+def white_noise_covariance(order: int, dt: float, spectral_density: float) -> np.ndarray:
+    r"""Exact discrete covariance of white noise of density ``q_c`` on the last of ``order`` integrators.
+
+    :math:`Q_{ij} = q_c\, dt^{p_i+p_j+1} / ((p_i+p_j+1)\, p_i!\, p_j!)` with :math:`p_i = m-1-i`
+    (identical to filterpy's ``Q_continuous_white_noise(order, dt, q_c)``, which the tests check).
+    """
+    Q = np.empty((order, order))
+    for i in range(order):
+        for j in range(order):
+            pi, pj = order - 1 - i, order - 1 - j
+            e = pi + pj + 1
+            Q[i, j] = spectral_density * dt**e / (e * math.factorial(pi) * math.factorial(pj))
+    return Q
+
+
+def steady_state_covariance(F: np.ndarray, Q: np.ndarray, R: float, dt: float) -> np.ndarray:
+    """Prior covariance solving the filter DARE for scalar measurement ``H = e_0``.
+
+    Solved in scaled coordinates ``x̃ = D x / sqrt(R)`` with ``D = diag(dt^i)`` so that every entry of the
+    scaled problem is O(1) (at dt = 1 ms the raw ``Q`` spans ~15 decades).
+    """
+    m = F.shape[0]
+    d = dt ** np.arange(m)  # D = diag(1, dt, dt², ...)
+    Fs = F * d[:, None] / d[None, :]  # F̃ = D F D⁻¹
+    Qs = Q * d[:, None] * d[None, :] / R  # Q̃ = D Q D / R
+    H = np.zeros((1, m))
+    H[0, 0] = 1.0
+    # DARE (filter form): P = F P F' − F P H'(H P H' + R)⁻¹ H P F' + Q  (scipy solves it for a = F', b = H')
+    Ps = scipy.linalg.solve_discrete_are(Fs.T, H.T, Qs, np.array([[1.0]]))
+    P = Ps / d[:, None] / d[None, :] * R  # P = D⁻¹ P̃ D⁻¹ R
+    return 0.5 * (P + P.T)
+
+
+@dataclass(frozen=True, eq=False)
+class KinematicDesign:
+    """Frozen per-joint kinematic filter design (structure; the filter holds the working memory).
+
+    Attributes
+    ----------
+    n, order, dt
+        Joints, states per joint (3: [q, q̇, q̈]; 4: [q, q̇, q̈, q⃛]), sample period [s].
+    F : (m, m)
+        Shared transition matrix.
+    B : (m,)
+        Input column for a known acceleration ``u`` (model-based prediction).
+    Q : (n, m, m)
+        Process noise covariance per joint.
+    R : (n,)
+        Measurement variance per joint [rad²], ``Δ²/12 + σ²``.
+    P_prior, P_post : (n, m, m)
+        Steady-state prior and posterior covariances.
+    K : (m, n)
+        Steady-state gain, one column per joint (the layout of the state array).
+    S : (n,)
+        Steady-state innovation variance ``H P⁻ H' + R``.
+    spectral_density, counts_per_rev, noise_std : (n,)
+        The parameters the design was built from.
+    """
+
+    n: int
+    order: int
+    dt: float
+    F: np.ndarray
+    B: np.ndarray
+    Q: np.ndarray
+    R: np.ndarray
+    P_prior: np.ndarray
+    P_post: np.ndarray
+    K: np.ndarray
+    S: np.ndarray
+    spectral_density: np.ndarray
+    counts_per_rev: np.ndarray
+    noise_std: np.ndarray
+
+    @property
+    def m(self) -> int:
+        return self.order
+
+
+def design_kinematic(n: int, dt: float, spectral_density, counts_per_rev=None, noise_std=0.0,
+                     order: int = 3) -> KinematicDesign:
+    r"""Design the steady-state kinematic Kalman filter for ``n`` joints.
+
+    Parameters
+    ----------
+    n : int
+        Number of joints.
+    dt : float
+        Sample period [s].
+    spectral_density : float or (n,)
+        Density ``q_c`` of the white noise driving the highest state: jerk density [rad²/s⁵] for
+        ``order=3``, snap density [rad²/s⁷] for ``order=4``. A rule of thumb: ``q_c ≈ σ_j² τ_j`` for a jerk of
+        RMS ``σ_j`` with correlation time ``τ_j``; the benchmark tunes it per signal on a log grid.
+    counts_per_rev : float or (n,), optional
+        Encoder resolution; ``None`` means no quantization (then ``noise_std`` must be > 0).
+    noise_std : float or (n,)
+        Additional white encoder noise [rad].
+    order : {3, 4}
+        States per joint.
+
+    Returns
+    -------
+    KinematicDesign
+    """
+    if not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"n must be a positive int; got {n!r}")
+    if order not in (3, 4):
+        raise ValueError(f"order must be 3 (Wiener acceleration) or 4 (Wiener jerk); got {order!r}")
+    check_positive("dt", dt)
+    dt = float(dt)
+    qc = as_vector("spectral_density", spectral_density, n)
+    check_positive("spectral_density", qc)
+    sigma = as_vector("noise_std", noise_std, n)
+    check_positive("noise_std", sigma, strict=False)
+    if counts_per_rev is None:
+        cpr = np.full(n, np.inf)
+        R = sigma**2  # R = σ²
+    else:
+        cpr = as_vector("counts_per_rev", counts_per_rev, n)
+        R = quantization_variance(cpr) + sigma**2  # R = Δ²/12 + σ²
+    if np.any(R <= 0):
+        raise ValueError("measurement variance is zero: give counts_per_rev or noise_std > 0")
+    m = order
+    F = kinematic_transition(m, dt)
+    B = np.zeros(m)
+    B[0], B[1] = 0.5 * dt * dt, dt  # B = [dt²/2, dt, 0, ...]
+    Q = np.stack([white_noise_covariance(m, dt, qc[j]) for j in range(n)])
+    P_prior = np.stack([steady_state_covariance(F, Q[j], R[j], dt) for j in range(n)])
+    S = P_prior[:, 0, 0] + R  # S = H P⁻ H' + R
+    Kjm = P_prior[:, :, 0] / S[:, None]  # K = P⁻ H' / S
+    P_post = P_prior - Kjm[:, :, None] * Kjm[:, None, :] * S[:, None, None]  # P = P⁻ − K S K'
+    P_post = 0.5 * (P_post + np.transpose(P_post, (0, 2, 1)))
+    for arr in (F, B, Q, R, P_prior, P_post, S, qc, cpr, sigma):
+        arr.setflags(write=False)
+    K = np.ascontiguousarray(Kjm.T)
+    K.setflags(write=False)
+    return KinematicDesign(n=int(n), order=m, dt=dt, F=F, B=B, Q=Q, R=R, P_prior=P_prior, P_post=P_post,
+                           K=K, S=S, spectral_density=qc, counts_per_rev=cpr, noise_std=sigma)
+
+
+class EncoderKalmanFilter:
+    r"""Causal joint state estimator from encoder positions (implements :class:`gp_control.types.Estimator`).
+
+    Parameters
+    ----------
+    design : KinematicDesign
+        From :func:`design_kinematic`.
+    model : NominalModel, optional
+        If given, the torque passed to :meth:`update` predicts the acceleration through
+        ``model.forward_dynamics(q, v, tau, out)`` and the third state is the model error ``d`` (see the
+        module docstring). ``tau`` is then required at every update.
+    gain : {"steady", "riccati"}
+        Stationary gain (fast path) or time-varying covariance recursion.
+    P0 : (n, m, m) or (m, m), optional
+        Initial posterior covariance for ``gain="riccati"`` (default: the steady-state posterior, so both
+        modes coincide until a dropout).
+
+    Notes
+    -----
+    State layout: ``x`` has shape ``(m, n)``, row ``i`` is the ``i``-th derivative of all joints. The
+    returned :class:`JointState` (``state``) holds *read-only views* of the rows (for the model-based variant,
+    ``a`` is its own array holding ``u + d``); it is overwritten by each update. Copy it to keep it.
+
+    ``update(q_meas_k, tau_{k-1})`` takes the encoder reading of step ``k`` and the torque applied over the
+    interval ``[k-1, k]`` (the previous command). Steady step, all joints at once:
+
+    .. math:: x^- = F x + B u,\quad \nu = z - x^-_0,\quad x = x^- + K \nu
+    """
+
+    def __init__(self, design: KinematicDesign, model=None, gain: str = "steady", P0=None):
+        if not isinstance(design, KinematicDesign):
+            raise TypeError(f"design must be a KinematicDesign (see design_kinematic); got {type(design).__name__}")
+        if gain not in ("steady", "riccati"):
+            raise ValueError(f"gain must be 'steady' or 'riccati'; got {gain!r}")
+        if model is not None and not hasattr(model, "forward_dynamics"):
+            raise TypeError("model must provide forward_dynamics(q, v, tau, out)")
+        self.design = design
+        self.model = model
+        self.gain = gain
+        self.n = n = design.n
+        m = design.m
+        self._F = design.F
+        self._FT = np.ascontiguousarray(design.F.T)
+        self._K = design.K
+        self._Bcol = np.ascontiguousarray(design.B[:, None])
+        # working memory
+        self.x = np.zeros((m, n))  # posterior x_k
+        self.x_prior = np.zeros((m, n))  # prior x⁻_k
+        self.innovation = np.zeros(n)  # ν_k (0 after a dropout)
+        self.measured = False  # whether the last update had a measurement
+        self._tmp = np.zeros((m, n))
+        self._xp0 = self.x_prior[0]
+        self._x0, self._x1, self._x2 = self.x[0], self.x[1], self.x[2]
+        # model-based input
+        self.u = np.zeros(n)  # acceleration input u_{k-1} used in the last prediction
+        if model is not None:
+            self._u_next = np.zeros(n)
+        # returned state: read-only views of x (model-based: a = u + d in its own array)
+        self.state = JointState(n)
+        self.state.q = self.x[0].view()
+        self.state.v = self.x[1].view()
+        self._a = self.x[2] if model is None else np.zeros(n)  # writable q̈ (model-based: u + d)
+        self.state.a = self._a.view()
+        self.state.q.setflags(write=False)
+        self.state.v.setflags(write=False)
+        self.state.a.setflags(write=False)
+        # Riccati recursion memory
+        if P0 is None:
+            P0 = design.P_post
+        P0 = np.array(P0, dtype=float)
+        if P0.shape == (m, m):
+            P0 = np.broadcast_to(P0, (n, m, m)).copy()
+        if P0.shape != (n, m, m):
+            raise ValueError(f"P0 must have shape ({m}, {m}) or ({n}, {m}, {m}); got {P0.shape}")
+        if not np.all(np.isfinite(P0)):
+            raise ValueError("P0 must be finite")
+        self._P0 = P0
+        self.P = P0.copy()
+        self._T1 = np.zeros((n, m, m))
+        self._Kt = np.zeros((n, m))  # time-varying gain, joint-major
+        self._KtT = self._Kt.T  # (m, n) view
+        self._S = np.zeros(n)
+        self._P00 = self.P[:, 0, 0]
+        self._Pcol0 = self.P[:, :, 0]
+        self._Prow0b = self.P[:, None, 0, :]
+        self._Ktb = self._Kt[:, :, None]
+        self._Sb = self._S[:, None]
+        self._R = design.R
+        self._Q = design.Q
+        self.reset(np.zeros(n))
+
+    # ------------------------------------------------------------------ public API
+    def reset(self, q0, v0=None, a0=None) -> None:
+        """Start at rest (or at ``v0``, ``a0``) at ``q0``; the covariance returns to ``P0``."""
+        q0 = as_vector("q0", q0, self.n)
+        v0 = np.zeros(self.n) if v0 is None else as_vector("v0", v0, self.n)
+        a0 = np.zeros(self.n) if a0 is None else as_vector("a0", a0, self.n)
+        self.x.fill(0.0)
+        self.x[0] = q0
+        self.x[1] = v0
+        if self.model is None:
+            self.x[2] = a0
+        else:
+            self.x[2] = 0.0  # model error d
+            self.u[:] = a0
+            self._a[:] = a0
+        np.copyto(self.x_prior, self.x)
+        self.innovation.fill(0.0)
+        np.copyto(self.P, self._P0)
+
+    @property
+    def covariance(self) -> np.ndarray:
+        """Posterior covariance per joint, ``(n, m, m)`` (the steady one for ``gain="steady"``)."""
+        return self.P if self.gain == "riccati" else self.design.P_post
+
+    def update(self, q_meas, tau=None) -> JointState:
+        """One filter step from the encoder reading ``q_meas`` (``None``: dropout, prediction only).
+
+        Raises ``ValueError``/``TypeError`` naming the bad input before any state is touched.
+        """
+        if q_meas is not None:
+            check_vector("q_meas", q_meas, self.n)
+        if self.model is not None:
+            if tau is None:
+                raise ValueError("tau is required by the model-based filter (the torque applied since the "
+                                 "last update)")
+            check_vector("tau", tau, self.n)
+            # u = M̂(q̂)⁻¹ (τ − n̂(q̂, q̂̇)) at the previous estimate
+            self.model.forward_dynamics(self._x0, self._x1, tau, self._u_next)
+            if not math.isfinite(float(np.add.reduce(self._u_next))):
+                raise FloatingPointError("nominal forward dynamics returned a non-finite acceleration")
+            np.copyto(self.u, self._u_next)
+        # ---- predict
+        np.matmul(self._F, self.x, out=self.x_prior)  # x⁻ = F x
+        if self.model is not None:
+            np.multiply(self._Bcol, self.u, out=self._tmp)  # B u
+            np.add(self.x_prior, self._tmp, out=self.x_prior)  # x⁻ = F x + B u
+        if self.gain == "riccati":
+            np.matmul(self._F, self.P, out=self._T1)  # F P
+            np.matmul(self._T1, self._FT, out=self.P)  # F P F'
+            np.add(self.P, self._Q, out=self.P)  # P⁻ = F P F' + Q
+        # ---- update
+        if q_meas is None:
+            self.measured = False
+            self.innovation.fill(0.0)
+            np.copyto(self.x, self.x_prior)  # x = x⁻
+        else:
+            self.measured = True
+            np.subtract(q_meas, self._xp0, out=self.innovation)  # ν = z − H x⁻
+            if self.gain == "steady":
+                np.multiply(self._K, self.innovation, out=self._tmp)  # K ν
+            else:
+                np.add(self._P00, self._R, out=self._S)  # S = H P⁻ H' + R
+                np.divide(self._Pcol0, self._Sb, out=self._Kt)  # K = P⁻ H' / S
+                np.multiply(self._Ktb, self._Prow0b, out=self._T1)  # K S K' = K (H P⁻)
+                np.subtract(self.P, self._T1, out=self.P)  # P = P⁻ − K S K'
+                np.multiply(self._KtT, self.innovation, out=self._tmp)  # K ν
+            np.add(self.x_prior, self._tmp, out=self.x)  # x = x⁻ + K ν
+        if self.model is not None:
+            np.add(self.u, self._x2, out=self._a)  # q̈ = u + d
+        return self.state
+
+    def __repr__(self) -> str:
+        d = self.design
+        return (f"EncoderKalmanFilter(n={d.n}, order={d.order}, dt={d.dt}, gain={self.gain!r}, "
+                f"model_based={self.model is not None})")

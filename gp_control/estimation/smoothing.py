@@ -1,0 +1,249 @@
+r"""Smoothers for learning targets: steady-state fixed-lag smoother (online) and RTS smoother (whole trials).
+
+Fixed-lag smoother (Anderson & Moore 1979, §7.3; Simon 2006, §9.3)
+------------------------------------------------------------------
+With the stationary prior covariance ``P`` (DARE), innovation variance ``s`` and gain ``K`` of the filter,
+the prediction error evolves as :math:`e^-_{k+1} = \Phi e^-_k + \dots` with :math:`\Phi = F (I - K H)`, so
+:math:`E[x_k \nu_{k+i}] = P (\Phi^\top)^i H^\top`. Each new innovation therefore refines every pending
+estimate of the last ``L`` steps:
+
+.. math::
+
+    \hat x_{k|k+L} = \hat x^-_k + \sum_{i=0}^{L} G_i\, \nu_{k+i},\qquad G_i = P (\Phi^\top)^i H^\top s^{-1}
+    \quad (G_0 = K)
+
+The online form keeps ``L + 1`` pending estimates in a ring buffer: at step ``k`` the new prior enters
+with age 0, every pending estimate of age ``i`` gets ``G_i ν_k`` (one vectorized multiply-add over
+``(L+1, m, n)``), and the estimate of age ``L`` — the data point of step ``k − L`` — is emitted. It is the
+exact minimum-variance smoother for the stationary filter; a dropout contributes ``ν = 0`` (approximation:
+the optimal gains would change for the next ``L`` steps).
+
+RTS smoother (Rauch, Tung & Striebel 1965)
+------------------------------------------
+Forward time-varying filter, then backward, all joints at once:
+
+.. math::
+
+    C_k = P_k F^\top (P^-_{k+1})^{-1},\quad
+    \hat x_{k|N} = \hat x_k + C_k (\hat x_{k+1|N} - \hat x^-_{k+1}),\quad
+    P_{k|N} = P_k + C_k (P_{k+1|N} - P^-_{k+1}) C_k^\top
+
+References
+----------
+* B. D. O. Anderson, J. B. Moore, *Optimal Filtering*, Prentice-Hall 1979, ch. 7 (fixed-lag smoothing).
+* H. E. Rauch, F. Tung, C. T. Striebel, "Maximum likelihood estimates of linear dynamic systems",
+  AIAA J. 3(8), 1965.
+* D. Simon, *Optimal State Estimation*, Wiley 2006, ch. 9.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from gp_control._validate import as_matrix
+from gp_control.estimation.kalman import EncoderKalmanFilter, KinematicDesign
+from gp_control.types import JointState
+
+__all__ = ["fixed_lag_gains", "FixedLagSmoother", "SmoothedTrial", "rts_smooth"]
+
+
+def fixed_lag_gains(design: KinematicDesign, lag: int) -> np.ndarray:
+    r"""Smoothing gains :math:`G_i = P (\Phi^\top)^i H^\top / s`, :math:`i = 0..L`, shape ``(L+1, m, n)``."""
+    if not isinstance(lag, (int, np.integer)) or lag < 0:
+        raise ValueError(f"lag must be an int >= 0 (steps); got {lag!r}")
+    n, m = design.n, design.m
+    G = np.empty((lag + 1, m, n))
+    H = np.zeros(m)
+    H[0] = 1.0
+    for j in range(n):
+        P = design.P_prior[j]
+        k = design.K[:, j]
+        Phi = design.F @ (np.eye(m) - np.outer(k, H))  # Φ = F (I − K H)
+        r = H.copy()  # (Φ')^i H'
+        for i in range(lag + 1):
+            G[i, :, j] = P @ r / design.S[j]  # G_i = P (Φ')^i H' / s
+            r = Phi.T @ r
+    return G
+
+
+class FixedLagSmoother:
+    """Online steady-state fixed-lag smoother wrapping an :class:`EncoderKalmanFilter` (``gain="steady"``).
+
+    Parameters
+    ----------
+    filter : EncoderKalmanFilter
+        The causal filter (owned by the smoother from now on: call the smoother's ``update`` only).
+    lag : int
+        Lag ``L`` in steps (e.g. 5–20 at 1 kHz).
+
+    Notes
+    -----
+    ``update(q_meas, tau)`` runs the filter step ``k`` and returns the smoothed :class:`JointState` of step
+    ``k − L`` (``None`` during the first ``L`` steps after ``reset``). The causal estimate of step ``k`` is
+    ``self.filtered``. Returned states are overwritten by the next update.
+    """
+
+    def __init__(self, filter: EncoderKalmanFilter, lag: int):
+        if not isinstance(filter, EncoderKalmanFilter):
+            raise TypeError(f"filter must be an EncoderKalmanFilter; got {type(filter).__name__}")
+        if filter.gain != "steady":
+            raise ValueError("the fixed-lag smoother uses the stationary gains: build the filter with gain='steady'")
+        self.filter = filter
+        self.lag = int(lag)
+        self.n = n = filter.n
+        d = filter.design
+        m = d.m
+        L1 = self.lag + 1
+        G = fixed_lag_gains(d, self.lag)
+        # Rotated gains: at ring position p, slot s holds the estimate of age i = (p − s) mod (L+1).
+        self._Grot = np.empty((L1, L1, m, n))
+        for p in range(L1):
+            for s in range(L1):
+                self._Grot[p, s] = G[(p - s) % L1]
+        self._Gviews = [self._Grot[p] for p in range(L1)]
+        self._ring = np.zeros((L1, m, n))  # pending estimates x̂_{k−i|k}
+        self._slots = [self._ring[s] for s in range(L1)]
+        self._model = filter.model is not None
+        self._uring = np.zeros((L1, n))  # acceleration input attached to each pending estimate
+        self._uslots = [self._uring[s] for s in range(L1)]
+        self._tmp = np.zeros((L1, m, n))
+        self.state = JointState(n)
+        self.gains = G
+        self.reset(np.zeros(n))
+
+    @property
+    def filtered(self) -> JointState:
+        """Causal estimate of the current step."""
+        return self.filter.state
+
+    def reset(self, q0, v0=None, a0=None) -> None:
+        self.filter.reset(q0, v0, a0)
+        self._ring.fill(0.0)
+        self._uring.fill(0.0)
+        self._p = -1
+        self._count = 0
+
+    def update(self, q_meas, tau=None) -> JointState | None:
+        """Filter step ``k``; returns the smoothed state of step ``k − L`` or ``None`` while filling."""
+        f = self.filter
+        f.update(q_meas, tau)  # validates before touching anything
+        L1 = self.lag + 1
+        p = self._p + 1
+        if p == L1:
+            p = 0
+        self._p = p
+        np.copyto(self._slots[p], f.x_prior)  # new pending estimate x̂⁻_k (age 0)
+        if self._model:
+            np.copyto(self._uslots[p], f.u)
+        np.multiply(self._Gviews[p], f.innovation, out=self._tmp)  # G_i ν_k for every age i
+        np.add(self._ring, self._tmp, out=self._ring)  # x̂_{k−i|k} = x̂_{k−i|k−1} + G_i ν_k
+        self._count += 1
+        if self._count <= self.lag:
+            return None
+        s = p + 1
+        if s == L1:
+            s = 0
+        x = self._slots[s]  # age L: x̂_{k−L|k}
+        st = self.state
+        np.copyto(st.q, x[0])
+        np.copyto(st.v, x[1])
+        if self._model:
+            np.add(self._uslots[s], x[2], out=st.a)  # q̈ = u + d
+        else:
+            np.copyto(st.a, x[2])
+        return st
+
+
+class SmoothedTrial(NamedTuple):
+    """Result of :func:`rts_smooth` (``N`` samples, ``n`` joints, ``m`` states per joint)."""
+
+    q: np.ndarray  # (N, n) smoothed positions
+    v: np.ndarray  # (N, n) smoothed velocities
+    a: np.ndarray  # (N, n) smoothed accelerations (u + d for a known input)
+    x: np.ndarray  # (N, m, n) smoothed states
+    P: np.ndarray  # (N, n, m, m) smoothed covariances
+    x_filtered: np.ndarray  # (N, m, n) causal (filtered) states
+    P_filtered: np.ndarray  # (N, n, m, m)
+
+
+def rts_smooth(design: KinematicDesign, q_meas, u=None, x0=None, P0=None) -> SmoothedTrial:
+    """Rauch–Tung–Striebel smoother over a recorded trial, vectorized over joints.
+
+    Parameters
+    ----------
+    design : KinematicDesign
+    q_meas : (N, n)
+        Encoder readings; a row of NaN marks a dropout (prediction only).
+    u : (N, n), optional
+        Known acceleration input; ``u[k]`` drives the prediction from ``k`` to ``k+1`` and the reported
+        acceleration is ``u[k-1] + d_k`` (model-based variant; ``u[-1]`` unused for prediction).
+    x0 : (m, n), optional
+        Initial posterior state (default: at rest at ``q_meas[0]``).
+    P0 : (n, m, m) or (m, m), optional
+        Initial posterior covariance (default: the steady-state posterior).
+
+    Returns
+    -------
+    SmoothedTrial
+    """
+    n, m = design.n, design.m
+    Z = np.array(q_meas, dtype=float)
+    if Z.ndim != 2 or Z.shape[1] != n:
+        raise ValueError(f"q_meas must have shape (N, {n}); got {Z.shape}")
+    if np.isinf(Z).any():
+        raise ValueError("q_meas must not contain Inf (NaN rows mark dropouts)")
+    partial = np.isnan(Z).any(axis=1) & ~np.isnan(Z).all(axis=1)
+    if partial.any():
+        raise ValueError(f"q_meas rows must be all-NaN (dropout) or finite; partial NaN at rows "
+                         f"{np.flatnonzero(partial)[:5].tolist()}")
+    N = Z.shape[0]
+    if u is not None:
+        U = as_matrix("u", u, (N, n))
+    if x0 is None:
+        if np.isnan(Z[0]).any():
+            raise ValueError("q_meas[0] is a dropout: give x0")
+        x0 = np.zeros((m, n))
+        x0[0] = Z[0]
+    x0 = as_matrix("x0", x0, (m, n))
+    P0 = design.P_post if P0 is None else np.asarray(P0, dtype=float)
+    if P0.shape == (m, m):
+        P0 = np.broadcast_to(P0, (n, m, m))
+    if P0.shape != (n, m, m) or not np.isfinite(P0).all():
+        raise ValueError(f"P0 must be finite with shape ({m}, {m}) or ({n}, {m}, {m}); got {P0.shape}")
+    F, Q, R = design.F, design.Q, design.R
+    Xf = np.empty((N, m, n))
+    Pf = np.empty((N, n, m, m))
+    Xp = np.empty((N, m, n))
+    Pp = np.empty((N, n, m, m))
+    Xf[0], Pf[0] = x0, P0
+    Xp[0], Pp[0] = x0, P0
+    for k in range(1, N):
+        xp = F @ Xf[k - 1]  # x⁻ = F x
+        if u is not None:
+            xp += design.B[:, None] * U[k - 1]  # + B u
+        P = F @ Pf[k - 1] @ F.T + Q  # P⁻ = F P F' + Q
+        Xp[k], Pp[k] = xp, P
+        if np.isnan(Z[k, 0]):
+            Xf[k], Pf[k] = xp, P
+            continue
+        S = P[:, 0, 0] + R  # S = H P⁻ H' + R
+        K = P[:, :, 0] / S[:, None]  # K = P⁻ H' / S  (n, m)
+        nu = Z[k] - xp[0]  # ν = z − H x⁻
+        Xf[k] = xp + K.T * nu  # x = x⁻ + K ν
+        Pf[k] = P - K[:, :, None] * K[:, None, :] * S[:, None, None]  # P = P⁻ − K S K'
+    Xs = np.empty_like(Xf)
+    Ps = np.empty_like(Pf)
+    Xs[-1], Ps[-1] = Xf[-1], Pf[-1]
+    for k in range(N - 2, -1, -1):
+        # C = P F' (P⁻_{k+1})⁻¹  (solve with the symmetric P⁻: C' = P⁻⁻¹ F P)
+        C = np.transpose(np.linalg.solve(Pp[k + 1], F @ Pf[k]), (0, 2, 1))
+        dx = Xs[k + 1] - Xp[k + 1]  # (m, n)
+        Xs[k] = Xf[k] + np.einsum("jab,bj->aj", C, dx)  # x̂_{k|N} = x̂_k + C (x̂_{k+1|N} − x̂⁻_{k+1})
+        Ps[k] = Pf[k] + C @ (Ps[k + 1] - Pp[k + 1]) @ np.transpose(C, (0, 2, 1))  # P_{k|N}
+    a = Xs[:, 2, :].copy()
+    if u is not None:
+        a[1:] += U[:-1]  # q̈ = u_{k−1} + d_k
+        a[0] += U[0]
+    return SmoothedTrial(q=Xs[:, 0, :].copy(), v=Xs[:, 1, :].copy(), a=a, x=Xs, P=Ps, x_filtered=Xf,
+                         P_filtered=Pf)
