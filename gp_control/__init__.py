@@ -1,1 +1,3 @@
-"""placeholder"""
+"""gp-control: probabilistic learning control of robot manipulators."""
+
+__version__ = "0.1.0"

@@ -1,1 +1,18 @@
-"""placeholder"""
+"""Robot descriptions, the MuJoCo plant (truth) and the Pinocchio nominal model (the controller's belief).
+
+>>> import robots
+>>> robot = robots.load("iiwa7")
+>>> plant = robots.Plant(robot)                                # MuJoCo, friction, encoders
+>>> model = robots.NominalModel(robot).perturbed(0.2, seed=0)  # Pinocchio, ±20 %, no friction
+"""
+from robots.friction import FrictionKernel, friction_torque
+from robots.inertia import consistency_violations, is_physically_consistent
+from robots.nominal import NominalModel
+from robots.plant import Plant
+from robots.robot import DESCRIPTIONS, SHIPPED, FrictionParams, Robot, from_description, load
+
+__all__ = [
+    "Robot", "FrictionParams", "load", "from_description", "SHIPPED", "DESCRIPTIONS",
+    "NominalModel", "Plant", "FrictionKernel", "friction_torque",
+    "consistency_violations", "is_physically_consistent",
+]

@@ -1,0 +1,65 @@
+r"""Computed torque (approximate feedback linearization + PD) on a nominal model.
+
+.. math::
+    u = \ddot q_d + K_P e + K_D \dot e, \qquad \tau = \hat M(q)\,(u + \varepsilon) + \hat n(q, \dot q)
+
+With the exact model the closed loop is the decoupled linear system ë + K_D ė + K_P e = 0; with a wrong model
+q̈ = u + ε + δ(q, q̇, u), and δ is what the learning controllers estimate (ε is an optional learned correction
+written by a wrapper into :attr:`ComputedTorque.correction`). Source: the trajectory-tracking lecture
+(De Luca, Robotics 2, "Trajectory control"); Spong, Hutchinson, Vidyasagar, "Robot Modeling and Control", §8.3.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from gp_control._validate import check_gain, check_vector
+from gp_control.types import JointState, Reference
+
+__all__ = ["ComputedTorque", "critically_damped_gains"]
+
+
+def critically_damped_gains(omega, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """K_P = ω², K_D = 2ω per joint (double pole at −ω)."""
+    w = check_gain("omega", omega, n)
+    return w * w, 2.0 * w
+
+
+class ComputedTorque:
+    """τ = M̂(q)(q̈_d + K_P e + K_D ė + ε) + n̂(q, q̇). ``model`` is a :class:`robots.NominalModel`."""
+
+    def __init__(self, model, kp, kd):
+        self.model = model
+        self.n = n = model.n
+        self.kp = check_gain("kp", kp, n)
+        self.kd = check_gain("kd", kd, n)
+        self.u = np.zeros(n)            # outer-loop acceleration of the last compute (learning input)
+        self.correction = np.zeros(n)   # ε, written by a learned-correction wrapper (zero by default)
+        self._e = np.zeros(n)
+        self._M = np.zeros((n, n))
+        self._h = np.zeros(n)
+        self._w = np.zeros(n)
+
+    def reset(self) -> None:
+        self.u[:] = 0.0
+        self.correction[:] = 0.0
+
+    def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
+        n = self.n
+        check_vector("state.q", state.q, n)
+        check_vector("state.v", state.v, n)
+        check_vector("ref.q", ref.q, n)
+        check_vector("ref.v", ref.v, n)
+        check_vector("ref.a", ref.a, n)
+        e, u, w = self._e, self.u, self._w
+        np.subtract(ref.q, state.q, out=e)
+        np.multiply(self.kp, e, out=u)          # u = K_P e
+        np.subtract(ref.v, state.v, out=e)
+        np.multiply(self.kd, e, out=w)
+        u += w                                  #   + K_D ė
+        u += ref.a                              #   + q̈_d
+        np.add(u, self.correction, out=w)       # a = u + ε
+        self.model.mass_matrix(state.q, self._M)
+        self.model.bias(state.q, state.v, self._h)
+        np.dot(self._M, w, out=out)             # τ = M̂(q) a
+        out += self._h                          #   + n̂(q, q̇)
+        return out

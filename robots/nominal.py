@@ -1,0 +1,234 @@
+r"""The controller's nominal model: rigid-body dynamics with Pinocchio.
+
+.. math:: M(q)\ddot q + C(q,\dot q)\dot q + g(q) = \tau, \qquad n(q,\dot q) = C(q,\dot q)\dot q + g(q)
+
+with the reflected rotor inertia (armature) on the diagonal of M. ``C`` is Pinocchio's Coriolis matrix
+(``computeCoriolisMatrix``), for which Ṁ − 2C is skew-symmetric. The joint-torque regressor is linear in the
+parameters: τ = Y(q, q̇, q̈) θ with θ = [π_1 … π_n, armature] (10 inertial parameters per body, see
+:mod:`robots.inertia`, then one armature per joint).
+
+Structure vs. working memory: a ``NominalModel`` holds one ``pin.Model`` (frozen parameters) and one
+``pin.Data`` plus numpy work buffers. The ``out=`` methods are the allocation-free control-step path; every
+public method validates its inputs (shape, finiteness) and raises ``ValueError`` naming the argument.
+Not thread-safe (one ``pin.Data``): give each thread its own model via :meth:`copy`.
+
+References: Carpentier et al., "The Pinocchio C++ library", SII 2019; Featherstone, "Rigid Body Dynamics
+Algorithms", 2008 (RNEA, CRBA); Atkeson, An, Hollerbach, "Estimation of inertial parameters of manipulator
+loads and links", IJRR 1986 (the regressor).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from gp_control._validate import check_vector
+from robots.inertia import consistency_violations
+from robots.robot import Robot
+
+__all__ = ["NominalModel"]
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class NominalModel:
+    """Pinocchio rigid-body model of a :class:`~robots.Robot` (no friction: that lives in the plant only)."""
+
+    def __init__(self, robot: Robot, *, armature=None, _pin_model: pin.Model | None = None, perturbation=None):
+        if not isinstance(robot, Robot):
+            raise TypeError(f"robot must be a robots.Robot; got {type(robot).__name__}")
+        self.robot = robot
+        if _pin_model is None:
+            path = str(robot.description_path)
+            model = pin.buildModelFromUrdf(path) if path.endswith(".urdf") else pin.buildModelFromMJCF(path)
+            model.armature[:] = robot.armature if armature is None else np.asarray(armature, dtype=float)
+        else:
+            model = _pin_model
+        if model.nq != robot.n or model.nv != robot.n:
+            raise ValueError(f"{robot.name}: Pinocchio model has nq={model.nq}, nv={model.nv}; expected {robot.n} "
+                             "(only 1-DoF revolute/prismatic joints are supported)")
+        self.model = model
+        self.data = model.createData()
+        self.n = robot.n
+        self.perturbation = perturbation  # dict of relative factors, or None for the unperturbed model
+        if not model.existFrame(robot.ee_frame):
+            raise ValueError(f"{robot.name}: end-effector frame {robot.ee_frame!r} not in the model")
+        self.ee_frame_id = model.getFrameId(robot.ee_frame)
+        n = self.n
+        self._M = np.zeros((n, n))
+        self._zero = np.zeros(n)
+        self._J6 = np.zeros((6, n))
+
+    # ----------------------------------------------------------------------------------------- dynamics
+    def mass_matrix(self, q: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """M(q) (symmetric, armature included)."""
+        check_vector("q", q, self.n)
+        M = pin.crba(self.model, self.data, q)
+        if out is None:
+            return np.array(M)
+        np.copyto(out, M)
+        return out
+
+    def bias(self, q: np.ndarray, v: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """n(q, q̇) = C(q, q̇) q̇ + g(q)."""
+        check_vector("q", q, self.n)
+        check_vector("v", v, self.n)
+        r = pin.nonLinearEffects(self.model, self.data, q, v)
+        return np.array(r) if out is None else _copy(out, r)
+
+    def gravity(self, q: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """g(q)."""
+        check_vector("q", q, self.n)
+        r = pin.computeGeneralizedGravity(self.model, self.data, q)
+        return np.array(r) if out is None else _copy(out, r)
+
+    def coriolis(self, q: np.ndarray, v: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """C(q, q̇) with Ṁ − 2C skew-symmetric."""
+        check_vector("q", q, self.n)
+        check_vector("v", v, self.n)
+        r = pin.computeCoriolisMatrix(self.model, self.data, q, v)
+        return np.array(r) if out is None else _copy(out, r)
+
+    def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray,
+                         out: np.ndarray | None = None) -> np.ndarray:
+        """τ = M(q) q̈ + C(q, q̇) q̇ + g(q) by RNEA."""
+        check_vector("q", q, self.n)
+        check_vector("v", v, self.n)
+        check_vector("a", a, self.n)
+        r = pin.rnea(self.model, self.data, q, v, a)
+        return np.array(r) if out is None else _copy(out, r)
+
+    def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+                         out: np.ndarray | None = None) -> np.ndarray:
+        """q̈ = M(q)⁻¹ (τ − n(q, q̇)) by ABA."""
+        check_vector("q", q, self.n)
+        check_vector("v", v, self.n)
+        check_vector("tau", tau, self.n)
+        r = pin.aba(self.model, self.data, q, v, tau)
+        return np.array(r) if out is None else _copy(out, r)
+
+    def kinetic_energy(self, q, v) -> float:
+        check_vector("q", q, self.n)
+        check_vector("v", v, self.n)
+        M = pin.crba(self.model, self.data, q)
+        return 0.5 * float(v @ M @ v)
+
+    def potential_energy(self, q) -> float:
+        check_vector("q", q, self.n)
+        return float(pin.computePotentialEnergy(self.model, self.data, q))
+
+    # ----------------------------------------------------------------------------------------- kinematics
+    def ee_position(self, q: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """End-effector frame origin in the world frame [m]."""
+        check_vector("q", q, self.n)
+        pin.framesForwardKinematics(self.model, self.data, q)
+        p = self.data.oMf[self.ee_frame_id].translation
+        return np.array(p) if out is None else _copy(out, p)
+
+    def ee_jacobian(self, q: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """Translational Jacobian (3, n) of the end-effector origin, world-aligned axes."""
+        check_vector("q", q, self.n)
+        J = pin.computeFrameJacobian(self.model, self.data, q, self.ee_frame_id, _LWA)
+        return np.array(J[:3]) if out is None else _copy(out, J[:3])
+
+    def ee_jacobian_dot_v(self, q: np.ndarray, v: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """J̇(q, q̇) q̇ of the end-effector origin (classical acceleration at q̈ = 0), world-aligned."""
+        check_vector("q", q, self.n)
+        check_vector("v", v, self.n)
+        pin.forwardKinematics(self.model, self.data, q, v, self._zero)
+        acc = pin.getFrameClassicalAcceleration(self.model, self.data, self.ee_frame_id, _LWA).linear
+        return np.array(acc) if out is None else _copy(out, acc)
+
+    # ----------------------------------------------------------------------------------------- parameters
+    def regressor(self, q, v, a) -> np.ndarray:
+        """Y(q, q̇, q̈) of shape (n, 11 n) with τ = Y θ (see :meth:`parameters`)."""
+        check_vector("q", q, self.n)
+        check_vector("v", v, self.n)
+        check_vector("a", a, self.n)
+        Y = pin.computeJointTorqueRegressor(self.model, self.data, q, v, a)
+        return np.hstack([Y, np.diag(a)])
+
+    def parameters(self) -> np.ndarray:
+        """θ = [π_1 … π_n, armature_1 … armature_n] matching :meth:`regressor`."""
+        pis = [self.model.inertias[j].toDynamicParameters() for j in range(1, self.model.njoints)]
+        return np.concatenate(pis + [np.array(self.model.armature)])
+
+    def link_inertials(self) -> list[tuple[float, np.ndarray, np.ndarray]]:
+        """Per moving body: (mass, COM in joint frame, rotational inertia about the COM)."""
+        out = []
+        for j in range(1, self.model.njoints):
+            I = self.model.inertias[j]
+            out.append((float(I.mass), np.array(I.lever), np.array(I.inertia)))
+        return out
+
+    def with_parameters(self, theta) -> "NominalModel":
+        """A new model with parameter vector θ (layout of :meth:`parameters`); must be physically consistent."""
+        theta = np.asarray(theta, dtype=float)
+        n = self.n
+        if theta.shape != (11 * n,):
+            raise ValueError(f"theta must have shape ({11 * n},); got {theta.shape}")
+        model = self.model.copy()
+        for j in range(1, model.njoints):
+            pi = theta[10 * (j - 1): 10 * j]
+            inertia = pin.Inertia.FromDynamicParameters(pi)
+            why = consistency_violations(inertia.mass, np.array(inertia.inertia))
+            if why:
+                raise ValueError(f"theta for body {j} ({self.robot.joint_names[j - 1]}) is not physically "
+                                 f"consistent: {'; '.join(why)}")
+            model.inertias[j] = inertia
+        arm = theta[10 * n:]
+        if np.any(arm < 0):
+            raise ValueError(f"armature must be >= 0; got {arm}")
+        model.armature[:] = arm
+        return NominalModel(self.robot, _pin_model=model, perturbation=self.perturbation)
+
+    def perturbed(self, scale: float = 0.2, seed: int = 0) -> "NominalModel":
+        r"""A reproducible, physically consistent perturbation of every body by up to ±``scale``.
+
+        Per body, with independent draws u ~ U(−scale, scale):
+        mass m' = m (1 + u_m); COM c'_k = c_k (1 + u_{c,k}) in the joint frame; principal moments of the
+        rotational inertia about the COM λ'_k = λ_k (1 + u_{λ,k}) on the unchanged principal axes, redrawn until
+        the triangle inequalities hold; armature a' = a (1 + u_a). The factors are kept in ``.perturbation``.
+        """
+        scale = float(scale)
+        if not (0.0 <= scale < 1.0) or not np.isfinite(scale):
+            raise ValueError(f"scale must be in [0, 1); got {scale}")
+        if not isinstance(seed, (int, np.integer)):
+            raise TypeError(f"seed must be an integer; got {seed!r}")
+        rng = np.random.default_rng(int(seed))
+        model = self.model.copy()
+        factors = {"mass": [], "com": [], "principal": [], "armature": None}
+        for j in range(1, model.njoints):
+            I = model.inertias[j]
+            m, c, Ic = float(I.mass), np.array(I.lever), np.array(I.inertia)
+            fm = 1.0 + rng.uniform(-scale, scale)
+            fc = 1.0 + rng.uniform(-scale, scale, 3)
+            lam, R = np.linalg.eigh(Ic)
+            for _ in range(1000):
+                fl = 1.0 + rng.uniform(-scale, scale, 3)
+                Ic_new = (R * (lam * fl)) @ R.T
+                Ic_new = 0.5 * (Ic_new + Ic_new.T)
+                if not consistency_violations(m * fm, Ic_new):
+                    break
+            else:  # pragma: no cover - needs an inertia on the triangle boundary and scale ~ 1
+                raise RuntimeError(f"could not draw a consistent inertia for body {j}")
+            model.inertias[j] = pin.Inertia(m * fm, c * fc, Ic_new)
+            factors["mass"].append(fm)
+            factors["com"].append(fc)
+            factors["principal"].append(fl)
+        fa = 1.0 + rng.uniform(-scale, scale, self.n)
+        model.armature[:] = np.array(model.armature) * fa
+        factors = {"mass": np.array(factors["mass"]), "com": np.array(factors["com"]),
+                   "principal": np.array(factors["principal"]), "armature": fa, "scale": scale, "seed": int(seed)}
+        return NominalModel(self.robot, _pin_model=model, perturbation=factors)
+
+    def copy(self) -> "NominalModel":
+        return NominalModel(self.robot, _pin_model=self.model.copy(), perturbation=self.perturbation)
+
+    def __repr__(self) -> str:
+        p = "exact" if self.perturbation is None else f"perturbed ±{self.perturbation['scale']:.0%} seed {self.perturbation['seed']}"
+        return f"NominalModel({self.robot.name}, {p})"
+
+
+def _copy(out: np.ndarray, src) -> np.ndarray:
+    np.copyto(out, src)
+    return out

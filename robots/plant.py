@@ -1,0 +1,273 @@
+r"""The true plant: a MuJoCo simulation of a :class:`~robots.Robot` that the controller can only read through
+quantized encoders.
+
+One control period ``dt`` (default 1 ms) is integrated in ``substeps`` MuJoCo steps (default 4, RK4). The
+torque command is zero-order held over the period and saturated at the robot's limits (passive joints get 0).
+Friction (:mod:`robots.friction`) is written as a generalized force with known parameters, re-evaluated at every
+substep from the current velocity — MuJoCo's ``frictionloss`` constraint is not used: its implicit, solver-made
+forces interact badly with exact friction compensation in closed loop and keep the truth hidden from tests.
+Reflected rotor inertia enters as MuJoCo ``armature`` (added to the diagonal of M).
+
+Encoder model (what :meth:`Plant.read` returns, the only thing the controller side sees):
+
+.. math:: q_{meas} = \Delta\,\mathrm{round}(q / \Delta) + \nu,\qquad \Delta = 2\pi / N_{counts},\quad
+          \nu \sim \mathcal N(0, \sigma^2)
+
+Truth accessors (``q_true``, ``v_true``, ``a_true``, ``tau_applied``, ``tau_friction``, :meth:`energy`) exist for
+tests and metrics only. ``a_true`` is q̈ at the start of the period under the held torque: the acceleration the
+learning targets refer to.
+
+A payload (point mass with a small sphere inertia) can be attached to the end-effector body at any time with
+:meth:`set_payload`; the experiment runner calls it at the scheduled time (components never read a clock).
+"""
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from gp_control._validate import as_vector, check_vector
+from robots.friction import FrictionKernel
+from robots.robot import FrictionParams, Robot
+
+__all__ = ["Plant"]
+
+_INTEGRATORS = {"RK4": mujoco.mjtIntegrator.mjINT_RK4, "Euler": mujoco.mjtIntegrator.mjINT_EULER,
+                "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
+
+
+class Plant:
+    """MuJoCo plant with friction, armature, torque saturation, quantized encoders and a payload.
+
+    Parameters
+    ----------
+    robot : the robot description.
+    dt : control period [s]; ``substeps`` MuJoCo steps of ``dt / substeps`` each.
+    friction : ``"default"`` (the robot's documented values), ``None`` (frictionless) or a
+        :class:`~robots.FrictionParams`.
+    armature : ``"default"`` (the robot's), or a per-joint vector [kg·m²].
+    counts_per_rev : encoder resolution (default: the robot's); ``None``/``0`` with ``quantize=False`` reads exact.
+    encoder_noise : standard deviation of additive Gaussian encoder noise [rad].
+    integrator : ``"RK4"`` (default), ``"Euler"`` (semi-implicit) or ``"implicitfast"``.
+    seed : seed of the encoder-noise generator; :meth:`reset` restores it, so runs are reproducible.
+    """
+
+    def __init__(self, robot: Robot, dt: float = 1e-3, substeps: int = 4, *, friction="default",
+                 armature="default", counts_per_rev: int | None = None, encoder_noise: float = 0.0,
+                 quantize: bool = True, integrator: str = "RK4", joint_limits: bool = True, seed: int = 0):
+        if not isinstance(robot, Robot):
+            raise TypeError(f"robot must be a robots.Robot; got {type(robot).__name__}")
+        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and 0 < dt <= 0.1):
+            raise ValueError(f"dt must be a control period in (0, 0.1] s; got {dt!r}")
+        if not (isinstance(substeps, (int, np.integer)) and substeps >= 1):
+            raise ValueError(f"substeps must be an integer >= 1; got {substeps!r}")
+        if integrator not in _INTEGRATORS:
+            raise ValueError(f"integrator must be one of {sorted(_INTEGRATORS)}; got {integrator!r}")
+        if not (math.isfinite(encoder_noise) and encoder_noise >= 0):
+            raise ValueError(f"encoder_noise must be a standard deviation >= 0 [rad]; got {encoder_noise!r}")
+        self.robot = robot
+        self.n = n = robot.n
+        self.dt = float(dt)
+        self.substeps = int(substeps)
+        if friction == "default":
+            friction = robot.friction
+        elif friction is None:
+            friction = FrictionParams.zero(n)
+        elif not isinstance(friction, FrictionParams):
+            raise TypeError(f"friction must be 'default', None or a FrictionParams; got {friction!r}")
+        if friction.n != n:
+            raise ValueError(f"friction has {friction.n} joints; robot {robot.name} has {n}")
+        self.friction = friction
+        self.armature = np.array(robot.armature if isinstance(armature, str) and armature == "default"
+                                 else as_vector("armature", armature, n))
+        if np.any(self.armature < 0):
+            raise ValueError(f"armature must be >= 0; got {self.armature}")
+        cpr = robot.counts_per_rev if counts_per_rev is None else counts_per_rev
+        if quantize and (not isinstance(cpr, (int, np.integer)) or cpr < 2):
+            raise ValueError(f"counts_per_rev must be an integer >= 2; got {cpr!r}")
+        self.counts_per_rev = int(cpr) if quantize else None
+        self.resolution = 2 * math.pi / cpr if quantize else 0.0   # Δ [rad]
+        self.encoder_noise = float(encoder_noise)
+        self.seed = int(seed)
+
+        self.model, self._payload_body = self._build(robot, self.armature, self.dt / self.substeps,
+                                                     _INTEGRATORS[integrator], joint_limits)
+        self.data = mujoco.MjData(self.model)
+        self._friction = FrictionKernel(friction)
+        self._has_friction = not friction.is_zero
+        self._tau_cmd = np.zeros(n)        # last valid command (saturated)
+        self._tau_f = np.zeros(n)          # friction at the last substep
+        self._a = np.zeros(n)              # q̈ at the start of the last period
+        self._noise = np.zeros(n)
+        self._tau_lo = -np.array(robot.tau_max)
+        self._tau_hi = np.array(robot.tau_max)
+        self._payload_mass = 0.0
+        self._rng = np.random.default_rng(self.seed)
+        self.reset()
+
+    @staticmethod
+    def _build(robot, armature, timestep, integrator, joint_limits):
+        path = str(robot.description_path)
+        spec = mujoco.MjSpec.from_file(path)
+        spec.compiler.fusestatic = False
+        spec.compiler.discardvisual = True
+        spec.option.timestep = timestep
+        spec.option.integrator = integrator
+        spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+        spec.option.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
+        joints = [spec.joint(name) for name in robot.joint_names]
+        for jnt, arm in zip(joints, armature):
+            if jnt is None:
+                raise ValueError(f"{path}: MuJoCo did not create all joints {robot.joint_names}")
+            jnt.armature = float(arm)
+            if not joint_limits:
+                jnt.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+        ee = spec.body(robot.ee_frame)
+        if ee is None:  # the end-effector frame is a site or was fused: attach to the last moving body
+            ee = spec.body(spec.bodies[-1].name)
+        payload = ee.add_body(name="__payload__", pos=[0, 0, 0])
+        payload.mass = 0.0
+        payload.inertia = [0.0, 0.0, 0.0]
+        payload.explicitinertial = True
+        model = spec.compile()
+        # friction and damping are ours (known generalized forces), never MuJoCo's passive/constraint terms
+        if np.any(model.dof_damping) or np.any(model.dof_frictionloss):
+            raise ValueError(f"{path}: the description sets joint damping/friction; the plant's friction law is "
+                             "configured through FrictionParams instead (remove <dynamics> from the URDF)")
+        if model.nq != robot.n or model.nv != robot.n:
+            raise ValueError(f"{path}: MuJoCo model has nq={model.nq}, nv={model.nv}; expected {robot.n}")
+        return model, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "__payload__")
+
+    # ------------------------------------------------------------------------------------------ lifecycle
+    def reset(self, q0=None, v0=None) -> None:
+        """Set the state (default: home posture at rest), zero the command, detach the payload, reseed noise."""
+        q0 = np.array(self.robot.q_home) if q0 is None else as_vector("q0", q0, self.n)
+        v0 = np.zeros(self.n) if v0 is None else as_vector("v0", v0, self.n)
+        lo, hi = self.robot.q_min, self.robot.q_max
+        if np.any(q0 < lo) or np.any(q0 > hi):
+            j = int(np.flatnonzero((q0 < lo) | (q0 > hi))[0])
+            raise ValueError(f"q0[{j}] = {q0[j]:.4g} rad is outside joint {self.robot.joint_names[j]!r}'s limits "
+                             f"[{lo[j]:.4g}, {hi[j]:.4g}]")
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[:] = q0
+        self.data.qvel[:] = v0
+        self._tau_cmd[:] = 0.0
+        self.set_payload(0.0)
+        self._rng = np.random.default_rng(self.seed)
+        mujoco.mj_forward(self.model, self.data)
+        self._a[:] = self.data.qacc
+
+    # ------------------------------------------------------------------------------------------ controller side
+    def read(self, out: np.ndarray | None = None) -> np.ndarray:
+        """Encoder positions: quantized truth plus configured noise. The only measurement the controller gets."""
+        if out is None:
+            out = np.empty(self.n)
+        q = self.data.qpos
+        if self.resolution > 0:
+            np.divide(q, self.resolution, out=out)
+            np.rint(out, out=out)
+            np.multiply(out, self.resolution, out=out)       # Δ round(q / Δ)
+        else:
+            np.copyto(out, q)
+        if self.encoder_noise > 0:
+            self._rng.standard_normal(out=self._noise)
+            self._noise *= self.encoder_noise
+            out += self._noise                               # + ν
+        return out
+
+    def write(self, tau: np.ndarray) -> None:
+        """Hold ``tau`` for the next period, saturated at ±tau_max. NaN/Inf or a wrong shape raise ``ValueError``
+        and the previous command stays in place (it never reaches the simulator)."""
+        check_vector("tau", tau, self.n)
+        np.clip(tau, self._tau_lo, self._tau_hi, out=self._tau_cmd)
+
+    def advance(self) -> None:
+        """Integrate one control period."""
+        m, d = self.model, self.data
+        applied = d.qfrc_applied
+        if self._has_friction:
+            self._friction(d.qvel, self._tau_f)
+            np.add(self._tau_cmd, self._tau_f, out=applied)
+        else:
+            np.copyto(applied, self._tau_cmd)
+        mujoco.mj_forward(m, d)
+        np.copyto(self._a, d.qacc)
+        for i in range(self.substeps):
+            if i and self._has_friction:
+                self._friction(d.qvel, self._tau_f)
+                np.add(self._tau_cmd, self._tau_f, out=applied)
+            mujoco.mj_step(m, d)
+        if not (math.isfinite(d.qpos.sum()) and math.isfinite(d.qvel.sum())):
+            raise FloatingPointError(f"simulation diverged (q={d.qpos}, v={d.qvel}); reduce dt or the gains")
+
+    # ------------------------------------------------------------------------------------------ payload
+    def set_payload(self, mass: float, offset=(0.0, 0.0, 0.0), radius: float = 0.03) -> None:
+        """Attach a point-like payload (solid sphere of ``radius``) at ``offset`` from the end effector; 0 detaches."""
+        if not (math.isfinite(mass) and mass >= 0):
+            raise ValueError(f"payload mass must be >= 0 kg; got {mass!r}")
+        off = as_vector("payload offset", offset, 3)
+        b = self._payload_body
+        self.model.body_mass[b] = mass
+        self.model.body_ipos[b] = off
+        self.model.body_inertia[b] = 0.4 * mass * radius * radius
+        self._payload_mass = float(mass)
+
+    @property
+    def payload_mass(self) -> float:
+        return self._payload_mass
+
+    # ------------------------------------------------------------------------------------------ truth (tests, metrics)
+    @property
+    def q_true(self) -> np.ndarray:
+        return self.data.qpos.copy()
+
+    @property
+    def v_true(self) -> np.ndarray:
+        return self.data.qvel.copy()
+
+    @property
+    def a_true(self) -> np.ndarray:
+        """q̈ at the start of the last integrated period (after :meth:`reset`: at rest under zero torque)."""
+        return self._a.copy()
+
+    @property
+    def tau_applied(self) -> np.ndarray:
+        """The saturated torque command held over the current period."""
+        return self._tau_cmd.copy()
+
+    @property
+    def tau_friction(self) -> np.ndarray:
+        return self._tau_f.copy()
+
+    def truth_into(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Copy the true state into caller buffers (the recorder's allocation-free path)."""
+        np.copyto(q, self.data.qpos)
+        np.copyto(v, self.data.qvel)
+
+    def energy(self) -> tuple[float, float]:
+        """(kinetic, potential) energy of the plant [J], armature included in the kinetic part."""
+        mujoco.mj_forward(self.model, self.data)
+        return float(self.data.energy[1]), float(self.data.energy[0])
+
+    def mass_matrix_true(self) -> np.ndarray:
+        M = np.zeros((self.n, self.n))
+        mujoco.mj_forward(self.model, self.data)
+        mujoco.mj_fullM(self.model, M, self.data.qM)
+        return M
+
+    def inverse_dynamics_true(self, q, v, a) -> np.ndarray:
+        """MuJoCo's inverse dynamics at (q, q̇, q̈) without friction (for cross-engine tests); state is restored."""
+        q = as_vector("q", q, self.n)
+        v = as_vector("v", v, self.n)
+        a = as_vector("a", a, self.n)
+        d = mujoco.MjData(self.model)
+        d.qpos[:] = q
+        d.qvel[:] = v
+        d.qacc[:] = a
+        mujoco.mj_inverse(self.model, d)
+        return d.qfrc_inverse.copy()
+
+    def __repr__(self) -> str:
+        return (f"Plant({self.robot.name}, dt={self.dt}, substeps={self.substeps}, "
+                f"counts_per_rev={self.counts_per_rev}, friction={'off' if self.friction.is_zero else 'on'})")

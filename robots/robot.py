@@ -1,0 +1,279 @@
+"""Robot descriptions: one URDF per robot that both engines load, plus an actuator-level sidecar.
+
+A :class:`Robot` is a frozen, validated description (Pinocchio's ``Model`` / MuJoCo's ``MjModel`` idea): names,
+limits, actuated mask, end-effector frame, the plant's default friction, armature and encoder resolution. It owns
+nothing mutable; the nominal model (:mod:`robots.nominal`) and the plant (:mod:`robots.plant`) are built from it.
+
+Shipped robots (``robots.load(name)``): ``iiwa7`` (KUKA LBR iiwa 7 R800), ``pendubot`` (2-DoF, joint 2 passive),
+``wam4`` (Barrett WAM 4-DoF). Any fixed-base serial URDF or MJCF with inertials: :func:`from_description`.
+"""
+from __future__ import annotations
+
+import json
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from gp_control._validate import as_vector, check_positive
+
+DESCRIPTIONS = Path(__file__).resolve().parent / "descriptions"
+SHIPPED = ("iiwa7", "pendubot", "wam4")
+
+__all__ = ["Robot", "FrictionParams", "load", "from_description", "SHIPPED", "DESCRIPTIONS"]
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True)
+class FrictionParams:
+    r"""Per-joint friction of the plant (never known to the nominal model).
+
+    .. math::
+        \tau_{f,i}(\dot q_i) = -\Big[b_i \dot q_i + \big(f_{c,i} + (f_{s,i} - f_{c,i})
+        e^{-(\dot q_i / v_{s,i})^2}\big)\tanh(\dot q_i / v_{\epsilon,i})\Big]
+
+    viscous ``b`` [N·m·s/rad], Coulomb ``f_c`` and static (breakaway) ``f_s >= f_c`` [N·m], Stribeck velocity
+    ``v_s`` [rad/s], and the smoothing velocity ``v_eps`` [rad/s] of the tanh that replaces sign(q̇) so the law is
+    smooth enough to integrate explicitly (its stiffness is f_s / v_eps).
+    """
+
+    viscous: np.ndarray
+    coulomb: np.ndarray
+    static: np.ndarray
+    v_stribeck: np.ndarray
+    v_smooth: np.ndarray
+
+    @staticmethod
+    def create(n: int, viscous=0.0, coulomb=0.0, static=None, v_stribeck=0.05, v_smooth=0.01) -> "FrictionParams":
+        b = as_vector("friction.viscous", viscous, n)
+        fc = as_vector("friction.coulomb", coulomb, n)
+        fs = fc.copy() if static is None else as_vector("friction.static", static, n)
+        vs = as_vector("friction.v_stribeck", v_stribeck, n)
+        ve = as_vector("friction.v_smooth", v_smooth, n)
+        check_positive("friction.viscous", b, strict=False)
+        check_positive("friction.coulomb", fc, strict=False)
+        check_positive("friction.v_stribeck", vs)
+        check_positive("friction.v_smooth", ve)
+        if np.any(fs < fc):
+            raise ValueError(f"friction.static must be >= friction.coulomb per joint; got static={fs}, coulomb={fc}")
+        return FrictionParams(_frozen(b), _frozen(fc), _frozen(fs), _frozen(vs), _frozen(ve))
+
+    @staticmethod
+    def zero(n: int) -> "FrictionParams":
+        return FrictionParams.create(n)
+
+    @property
+    def n(self) -> int:
+        return self.viscous.shape[0]
+
+    @property
+    def is_zero(self) -> bool:
+        return not (np.any(self.viscous) or np.any(self.coulomb) or np.any(self.static))
+
+    def scaled(self, factor: float) -> "FrictionParams":
+        return FrictionParams.create(self.n, self.viscous * factor, self.coulomb * factor, self.static * factor,
+                                     self.v_stribeck, self.v_smooth)
+
+    def torque(self, v: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """Friction generalized force at velocity ``v`` (opposes motion). See :func:`robots.friction.friction_torque`."""
+        from robots.friction import friction_torque
+
+        return friction_torque(self, v, out)
+
+
+@dataclass(frozen=True)
+class Robot:
+    """Frozen description of a fixed-base serial robot."""
+
+    name: str
+    description_path: Path
+    joint_names: tuple[str, ...]
+    q_min: np.ndarray
+    q_max: np.ndarray
+    v_max: np.ndarray
+    tau_max: np.ndarray
+    actuated: np.ndarray
+    ee_frame: str
+    q_home: np.ndarray
+    armature: np.ndarray
+    friction: FrictionParams
+    counts_per_rev: int
+    extras: dict = field(default_factory=dict, compare=False)
+
+    @property
+    def n(self) -> int:
+        return len(self.joint_names)
+
+    @property
+    def q_range(self) -> np.ndarray:
+        return self.q_max - self.q_min
+
+    @property
+    def q_center(self) -> np.ndarray:
+        c = self.extras.get("q_center")
+        return _frozen(c) if c is not None else _frozen(0.5 * (self.q_min + self.q_max))
+
+    def __repr__(self) -> str:
+        return f"Robot({self.name!r}, n={self.n}, description={self.description_path.name})"
+
+
+# ----------------------------------------------------------------------------------------------- URDF parsing
+def _parse_urdf(path: Path):
+    """Read the serial chain of a URDF: moving joints in order, their limits, and inertial presence per link."""
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise ValueError(f"{path}: not a valid URDF/XML file ({exc})") from exc
+    if root.tag != "robot":
+        raise ValueError(f"{path}: expected a <robot> root element, got <{root.tag}>")
+    links = {}
+    for link in root.findall("link"):
+        inertial = link.find("inertial")
+        mass = None
+        if inertial is not None and inertial.find("mass") is not None:
+            mass = float(inertial.find("mass").get("value", "0"))
+        links[link.get("name")] = {"mass": mass, "has_inertia": inertial is not None and inertial.find("inertia") is not None}
+    joints = []
+    children_of: dict[str, list] = {}
+    for j in root.findall("joint"):
+        jtype = j.get("type")
+        parent, child = j.find("parent").get("link"), j.find("child").get("link")
+        children_of.setdefault(parent, []).append((j, jtype, child))
+        if jtype in ("floating", "planar"):
+            raise ValueError(f"{path}: joint {j.get('name')!r} is {jtype}; only fixed-base serial robots are supported")
+        if jtype in ("revolute", "prismatic", "continuous"):
+            joints.append(j)
+    for parent, kids in children_of.items():
+        moving = [k for k in kids if k[1] != "fixed"]
+        if len(moving) > 1:
+            raise ValueError(f"{path}: link {parent!r} has {len(moving)} moving child joints; only serial chains are supported")
+    # every link carried by a moving joint (directly or through fixed joints) needs an inertial with mass > 0
+    for j in joints:
+        child = j.find("child").get("link")
+        info = links.get(child, {})
+        if not info.get("has_inertia") or not info.get("mass"):
+            raise ValueError(
+                f"{path}: link {child!r} (moved by joint {j.get('name')!r}) has no <inertial> with mass > 0 and an "
+                "<inertia> tensor; dynamics need inertials on every moving link")
+    return root, joints
+
+
+def _limits_from_urdf(path: Path, joints) -> dict[str, np.ndarray]:
+    n = len(joints)
+    q_min, q_max = np.full(n, -np.inf), np.full(n, np.inf)
+    v_max, tau_max = np.full(n, np.inf), np.full(n, np.inf)
+    for i, j in enumerate(joints):
+        lim = j.find("limit")
+        if lim is not None:
+            if j.get("type") != "continuous":
+                q_min[i] = float(lim.get("lower", "-inf"))
+                q_max[i] = float(lim.get("upper", "inf"))
+            if lim.get("velocity") is not None:
+                v_max[i] = float(lim.get("velocity"))
+            if lim.get("effort") is not None:
+                tau_max[i] = float(lim.get("effort"))
+        if not q_min[i] < q_max[i]:
+            raise ValueError(f"{path}: joint {j.get('name')!r} has lower limit {q_min[i]} >= upper {q_max[i]}")
+    return {"q_min": q_min, "q_max": q_max, "v_max": v_max, "tau_max": tau_max}
+
+
+def _last_link(root) -> str:
+    parents = {j.find("parent").get("link") for j in root.findall("joint")}
+    children = [j.find("child").get("link") for j in root.findall("joint")]
+    leaves = [c for c in children if c not in parents]
+    if not leaves:
+        raise ValueError("URDF has no joints")
+    return leaves[-1]
+
+
+def from_description(path, *, name: str | None = None, ee_frame: str | None = None, armature=0.0,
+                     friction: FrictionParams | dict | None = None, counts_per_rev: int = 2 ** 18,
+                     q_home=None, extras: dict | None = None) -> Robot:
+    """Build a :class:`Robot` from any fixed-base serial URDF with inertials (a user's own robot).
+
+    Parameters
+    ----------
+    path : URDF file (``.urdf``). MJCF (``.xml``) is accepted when it has a single serial chain of hinge joints;
+        Pinocchio reads it with ``buildModelFromMJCF``.
+    ee_frame : end-effector frame name (default: the last link of the chain).
+    armature, friction, counts_per_rev, q_home : plant-side defaults (the URDF cannot carry them).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"robot description {str(path)!r} does not exist")
+    if path.suffix.lower() == ".urdf":
+        root, joints = _parse_urdf(path)
+        joint_names = tuple(j.get("name") for j in joints)
+        lim = _limits_from_urdf(path, joints)
+        ee = ee_frame or _last_link(root)
+        actuated = lim["tau_max"] > 0
+    elif path.suffix.lower() == ".xml":
+        joint_names, lim, ee, actuated = _from_mjcf(path, ee_frame)
+    else:
+        raise ValueError(f"robot description {str(path)!r}: expected a .urdf or MJCF .xml file")
+    n = len(joint_names)
+    if n == 0:
+        raise ValueError(f"{path}: no moving joints")
+    if friction is None:
+        fr = FrictionParams.zero(n)
+    elif isinstance(friction, FrictionParams):
+        fr = friction
+    else:
+        fr = FrictionParams.create(n, **friction)
+    arm = as_vector("armature", armature, n)
+    check_positive("armature", arm, strict=False)
+    if int(counts_per_rev) < 2:
+        raise ValueError(f"counts_per_rev must be an integer >= 2; got {counts_per_rev!r}")
+    qh = np.clip(np.zeros(n), lim["q_min"], lim["q_max"]) if q_home is None else as_vector("q_home", q_home, n)
+    robot = Robot(
+        name=name or path.stem, description_path=path, joint_names=joint_names,
+        q_min=_frozen(lim["q_min"]), q_max=_frozen(lim["q_max"]), v_max=_frozen(lim["v_max"]),
+        tau_max=_frozen(lim["tau_max"]), actuated=_frozen(actuated).astype(bool), ee_frame=ee,
+        q_home=_frozen(qh), armature=_frozen(arm), friction=fr, counts_per_rev=int(counts_per_rev),
+        extras=dict(extras or {}),
+    )
+    robot.actuated.setflags(write=False)
+    if np.any(robot.q_home < robot.q_min) or np.any(robot.q_home > robot.q_max):
+        raise ValueError(f"{robot.name}: q_home {robot.q_home} lies outside the joint limits")
+    return robot
+
+
+def _from_mjcf(path: Path, ee_frame):
+    import mujoco
+
+    m = mujoco.MjModel.from_xml_path(str(path))
+    if m.nq != m.nv or np.any(m.jnt_type != mujoco.mjtJoint.mjJNT_HINGE):
+        raise ValueError(f"{path}: only hinge joints on a fixed base are supported")
+    names = tuple(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, i) for i in range(m.njnt))
+    lo = np.where(m.jnt_limited, m.jnt_range[:, 0], -np.inf)
+    hi = np.where(m.jnt_limited, m.jnt_range[:, 1], np.inf)
+    tau = np.full(m.njnt, np.inf)
+    for a in range(m.nu):
+        j = m.actuator_trnid[a, 0]
+        if m.actuator_forcelimited[a]:
+            tau[j] = m.actuator_forcerange[a, 1]
+    for b in range(1, m.nbody):
+        if m.body_dofnum[b] > 0 and m.body_mass[b] <= 0:
+            raise ValueError(f"{path}: body {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b)!r} has no mass")
+    ee = ee_frame or mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, m.nbody - 1)
+    return names, {"q_min": lo, "q_max": hi, "v_max": np.full(m.njnt, np.inf), "tau_max": tau}, ee, tau > 0
+
+
+def load(name: str) -> Robot:
+    """Load a shipped robot: ``"iiwa7"``, ``"pendubot"`` or ``"wam4"``."""
+    if not isinstance(name, str) or name not in SHIPPED:
+        raise ValueError(f"unknown robot {name!r}; shipped robots are {', '.join(SHIPPED)} "
+                         "(use robots.from_description(path) for your own URDF)")
+    side = json.loads((DESCRIPTIONS / f"{name}.json").read_text())
+    extras = {k: side[k] for k in ("q_center",) if k in side}
+    extras["notes"] = side.get("notes", {})
+    return from_description(
+        DESCRIPTIONS / side["urdf"], name=name, ee_frame=side["ee_frame"], armature=side["armature"],
+        friction=side["friction"], counts_per_rev=side["counts_per_rev"], q_home=side["q_home"], extras=extras)
