@@ -101,13 +101,17 @@ class FixedLagSmoother:
         for p in range(L1):
             for s in range(L1):
                 self._Grot[p, s] = G[(p - s) % L1]
-        self._Gviews = [self._Grot[p] for p in range(L1)]
+        self._Gviews = [self._Grot[p].reshape(L1 * m, n) for p in range(L1)]
+        # diag(ν): G ⊙ ν as G @ diag(ν) avoids the iterator buffer numpy allocates for a broadcast multiply
+        self._D = np.zeros((n, n))
+        self._Ddiag = self._D.reshape(-1)[:: n + 1]
         self._ring = np.zeros((L1, m, n))  # pending estimates x̂_{k−i|k}
         self._slots = [self._ring[s] for s in range(L1)]
         self._model = filter.model is not None
         self._uring = np.zeros((L1, n))  # acceleration input attached to each pending estimate
         self._uslots = [self._uring[s] for s in range(L1)]
-        self._tmp = np.zeros((L1, m, n))
+        self._tmp = np.zeros((L1 * m, n))
+        self._ring2 = self._ring.reshape(L1 * m, n)
         self.state = JointState(n)
         self.gains = G
         self.reset(np.zeros(n))
@@ -136,8 +140,9 @@ class FixedLagSmoother:
         np.copyto(self._slots[p], f.x_prior)  # new pending estimate x̂⁻_k (age 0)
         if self._model:
             np.copyto(self._uslots[p], f.u)
-        np.multiply(self._Gviews[p], f.innovation, out=self._tmp)  # G_i ν_k for every age i
-        np.add(self._ring, self._tmp, out=self._ring)  # x̂_{k−i|k} = x̂_{k−i|k−1} + G_i ν_k
+        np.copyto(self._Ddiag, f.innovation)
+        np.matmul(self._Gviews[p], self._D, out=self._tmp)  # G_i ν_k for every age i (exact: zeros off-diagonal)
+        np.add(self._ring2, self._tmp, out=self._ring2)  # x̂_{k−i|k} = x̂_{k−i|k−1} + G_i ν_k
         self._count += 1
         if self._count <= self.lag:
             return None
