@@ -1,0 +1,16 @@
+"""Sparse online Gaussian processes for learning the model error of a manipulator, one GP per joint.
+
+* :class:`GPHyperparameters` – frozen SE-ARD kernel, noise and normalization (the structure).
+* :func:`fit_hyperparameters` – type-II maximum likelihood with GPyTorch on a batch (outside the control step).
+* :class:`SparseOnlineGP` – the working memory and the O(M²) numpy step path: ``predict(x, mean_out, var_out)``,
+  ``update(x, y)``, ``reset()``, ``refactorize()``, ``save``/``load``.
+
+Sources: Csató & Opper, "Sparse on-line Gaussian processes", Neural Computation 14(3), 2002; Nguyen-Tuong & Peters,
+"Incremental Sparsification for Real-time Online Model Learning", AISTATS 2010; Van Vaerenbergh, Lázaro-Gredilla &
+Santamaría, "Kernel recursive least-squares tracker for time-varying regression", IEEE TNNLS 23(8), 2012;
+Quiñonero-Candela & Rasmussen, "A unifying view of sparse approximate Gaussian process regression", JMLR 2005.
+"""
+from gp_control.gp.hyperparameters import GPHyperparameters, fit_hyperparameters, normalization_from_data
+from gp_control.gp.online import SparseOnlineGP
+
+__all__ = ["GPHyperparameters", "fit_hyperparameters", "normalization_from_data", "SparseOnlineGP"]
