@@ -196,6 +196,11 @@ class NominalModel:
             raise TypeError(f"seed must be an integer; got {seed!r}")
         rng = np.random.default_rng(int(seed))
         model = self.model.copy()
+        if scale == 0.0:  # exactly the same parameters (no eigen-decomposition round-off)
+            ones = np.ones(self.n)
+            return NominalModel(self.robot, _pin_model=model, perturbation={
+                "mass": ones, "com": np.ones((self.n, 3)), "principal": np.ones((self.n, 3)), "armature": ones,
+                "scale": 0.0, "seed": int(seed)})
         factors = {"mass": [], "com": [], "principal": [], "armature": None}
         for j in range(1, model.njoints):
             I = model.inertias[j]

@@ -131,13 +131,17 @@ class Plant:
         payload.inertia = [0.0, 0.0, 0.0]
         payload.explicitinertial = True
         model = spec.compile()
+        b = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "__payload__")
+        # the compiler marks a body whose inertial frame is its own as "same frame" and kinematics then ignores
+        # body_ipos; the payload's offset is changed at run time, so the flag must be off.
+        model.body_sameframe[b] = 0
         # friction and damping are ours (known generalized forces), never MuJoCo's passive/constraint terms
         if np.any(model.dof_damping) or np.any(model.dof_frictionloss):
             raise ValueError(f"{path}: the description sets joint damping/friction; the plant's friction law is "
                              "configured through FrictionParams instead (remove <dynamics> from the URDF)")
         if model.nq != robot.n or model.nv != robot.n:
             raise ValueError(f"{path}: MuJoCo model has nq={model.nq}, nv={model.nv}; expected {robot.n}")
-        return model, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "__payload__")
+        return model, b
 
     # ------------------------------------------------------------------------------------------ lifecycle
     def reset(self, q0=None, v0=None) -> None:
@@ -253,7 +257,7 @@ class Plant:
     def mass_matrix_true(self) -> np.ndarray:
         M = np.zeros((self.n, self.n))
         mujoco.mj_forward(self.model, self.data)
-        mujoco.mj_fullM(self.model, M, self.data.qM)
+        mujoco.mj_fullM(self.model, self.data, M)
         return M
 
     def inverse_dynamics_true(self, q, v, a) -> np.ndarray:

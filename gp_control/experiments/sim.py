@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-HELP = "computed torque on a joint sinusoid for a shipped robot (nominal model with ±X % error vs MuJoCo plant)"
+HELP = "computed torque on a joint sinusoid for a shipped robot: perturbed Pinocchio model vs MuJoCo plant"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -20,7 +20,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot", default="iiwa7", choices=robots.SHIPPED, help="shipped robot")
     p.add_argument("--seconds", type=float, default=5.0, help="simulated time [s]")
     p.add_argument("--model-error", type=float, default=0.2,
-                   help="relative perturbation of every inertial parameter of the nominal model (0 = exact)")
+                   help="relative perturbation of every inertial parameter of the nominal model, e.g. 0.2 for ±20 %% (0 = exact)")
     p.add_argument("--seed", type=int, default=0, help="seed of the model perturbation and the encoder noise")
     p.add_argument("--omega", type=float, default=10.0, help="closed-loop bandwidth: K_P = ω², K_D = 2ω [rad/s]")
     p.add_argument("--state", choices=("encoder", "truth"), default="encoder",

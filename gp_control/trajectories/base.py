@@ -61,4 +61,4 @@ def validate_trajectory(traj, limits, dt: float = 1e-3, a_max=None) -> None:
     if first is not None:
         k, j, what, x, bound = first
         raise ValueError(f"trajectory violates the {what} limit of {lim.names[j]} (index {j}) at t = {t[k]:.3f} s: "
-                         f"{x:.4g} outside {bound}")
+                         f"{x:.6g} outside {bound}")

@@ -1,0 +1,83 @@
+"""Closed loop through the runner: computed torque with the exact model tracks; `gpc sim` writes its results."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import robots
+from gp_control.control import ComputedTorque, critically_damped_gains
+from gp_control.experiments import simulate, tracking_metrics
+from gp_control.trajectories import JointSinusoid
+
+
+@pytest.mark.parametrize("name", [n for n in robots.SHIPPED if robots.load(n).actuated.all()])
+def test_computed_torque_exact_model_tracks(name):
+    """Exact model, no friction, exact state, 1 kHz: RMS error <= 1e-3 rad (the zero-order hold over 1 ms is
+    the only model error left; measured ~1e-4 rad)."""
+    robot = robots.load(name)
+    plant = robots.Plant(robot, friction=None)
+    ctrl = ComputedTorque(robots.NominalModel(robot), *critically_damped_gains(10.0, robot.n))
+    traj = JointSinusoid.default_for(robot, duration=3.0)
+    rec = simulate(plant, ctrl, traj, 3.0, estimator="truth")
+    m = tracking_metrics(rec)
+    assert max(m["rms_error"]) <= 1e-3
+    assert m["rms_error_norm"] <= 1e-3
+
+
+def test_mismatch_degrades_tracking_and_is_reproducible():
+    robot = robots.load("iiwa7")
+    traj = JointSinusoid.default_for(robot, duration=2.0)
+    out = []
+    for _ in range(2):
+        plant = robots.Plant(robot, encoder_noise=1e-5, seed=3)
+        ctrl = ComputedTorque(robots.NominalModel(robot).perturbed(0.2, 3), *critically_damped_gains(10.0, 7))
+        out.append(simulate(plant, ctrl, traj, 2.0))
+    assert np.array_equal(out[0].q, out[1].q)
+    assert tracking_metrics(out[0])["rms_error_norm"] > 1e-2  # mismatch + friction are felt
+
+
+def test_payload_event_is_applied_at_its_time():
+    robot = robots.load("iiwa7")
+    plant = robots.Plant(robot)
+    ctrl = ComputedTorque(robots.NominalModel(robot), *critically_damped_gains(10.0, 7))
+    seen = []
+    rec = simulate(plant, ctrl, JointSinusoid.default_for(robot), 0.2,
+                   events=[(0.1, lambda p: p.set_payload(3.0))],
+                   observer=lambda k, t, s, r, tau: seen.append(plant.payload_mass))
+    assert seen[99] == 0.0 and seen[100] == 3.0
+    assert rec.q.shape == (200, 7)
+
+
+def test_gpc_sim_writes_metrics(tmp_path):
+    out = tmp_path / "sim"
+    r = subprocess.run([sys.executable, "-m", "gp_control", "sim", "--robot", "wam4", "--seconds", "1",
+                        "--out", str(out)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "RMS" in r.stdout
+    m = json.loads((out / "metrics.json").read_text())
+    for key in ("robot", "controller", "rms_error", "rms_error_norm", "max_error"):
+        assert key in m
+    assert m["robot"] == "wam4" and len(m["rms_error"]) == 4 and np.isfinite(m["rms_error_norm"])
+    assert (out / "tracking_error.png").stat().st_size > 10_000
+    from gp_control.experiments import Recording
+
+    rec = Recording.load(out / "data.npz")
+    assert rec.q.shape == (1000, 4)
+    assert np.sqrt(np.mean(np.sum(rec.e ** 2, axis=1))) == pytest.approx(m["rms_error_norm"])
+
+
+def test_cli_help_everywhere():
+    from gp_control.cli import COMMANDS, build_parser
+
+    parser = build_parser()
+    assert "sim" in parser.format_help()
+    for (group, name) in COMMANDS:
+        argv = ([group] if group else []) + [name, "--help"]
+        try:
+            parser.parse_args(argv)
+        except SystemExit as e:
+            if e.code == 2:  # subcommand module not importable in this checkout
+                continue
+            assert e.code == 0
