@@ -1,4 +1,38 @@
-"""Controllers: torque from time, estimated state and reference (see :class:`gp_control.types.Controller`)."""
-from gp_control.control.computed_torque import ComputedTorque, critically_damped_gains
+"""Controllers: torque from time, estimated state and reference (see :class:`gp_control.types.Controller`).
 
-__all__ = ["ComputedTorque", "critically_damped_gains"]
+Tracking laws (each module cites its source): inverse-dynamics feedforward + PD and + variable PD
+(:mod:`.feedforward`), computed torque (:mod:`.computed_torque`), feedback linearization + PID (:mod:`.fl_pid`),
+the passivity-based global controller (:mod:`.passivity`), PD + gravity compensation (:mod:`.regulation`) and
+sliding mode with a boundary layer (:mod:`.sliding_mode`). Safety layers wrap any of them (:mod:`.safety`).
+"""
+from gp_control.control.computed_torque import ComputedTorque, critically_damped_gains
+from gp_control.control.feedforward import (
+    FeedforwardPD,
+    FeedforwardTable,
+    FeedforwardVariablePD,
+    precompute_feedforward,
+)
+from gp_control.control.fl_pid import ComputedTorquePID, routh_pid_margin
+from gp_control.control.passivity import PassivityBased, lyapunov_passivity
+from gp_control.control.regulation import PDGravity
+from gp_control.control.safety import WAM_JOINT_LIMIT_PRESET, JointLimitAvoidance, TorqueSaturation
+from gp_control.control.sliding_mode import WAM_SMC_GAIN, SlidingMode
+
+__all__ = [
+    "ComputedTorque",
+    "ComputedTorquePID",
+    "FeedforwardPD",
+    "FeedforwardTable",
+    "FeedforwardVariablePD",
+    "JointLimitAvoidance",
+    "PDGravity",
+    "PassivityBased",
+    "SlidingMode",
+    "TorqueSaturation",
+    "WAM_JOINT_LIMIT_PRESET",
+    "WAM_SMC_GAIN",
+    "critically_damped_gains",
+    "lyapunov_passivity",
+    "precompute_feedforward",
+    "routh_pid_margin",
+]

@@ -1,0 +1,174 @@
+r"""Inverse-dynamics feedforward with joint PD feedback (fixed or configuration-scaled gains).
+
+Feedforward + PD (the model is only evaluated along the reference):
+
+.. math::
+    \hat u_d(t) = \hat M(q_d)\,\ddot q_d + \hat n(q_d, \dot q_d), \qquad
+    \tau = \hat u_d + K_P e + K_D \dot e
+
+Feedforward + variable PD (the PD acts through the nominal inertia at the desired configuration, so the
+local error dynamics are ë + K_D ė + K_P e ≈ 0 with K_P, K_D in 1/s², 1/s):
+
+.. math::
+    \tau = \hat u_d + \hat M(q_d)\,(K_P e + K_D \dot e)
+         = \mathrm{ID}\big(q_d,\ \dot q_d,\ \ddot q_d + K_P e + K_D \dot e\big)
+
+(the second form is one RNEA call: ID is linear in the acceleration, so
+M̂(q_d)(q̈_d + w) + n̂(q_d, q̇_d) = û_d + M̂(q_d) w).
+
+Because û_d depends only on the reference, it can be computed once along the trajectory
+(:func:`precompute_feedforward`) and read from a table in the loop — the classical way to take the dynamic
+model out of the real-time path. Both laws are locally (not globally) stabilizing; with an exact model and
+exact state the closed loop is exponentially stable near the reference for large enough gains.
+
+Source: A. De Luca, Robotics 2 lecture "Trajectory control" (feedforward + PD, feedforward + variable PD);
+Siciliano, Sciavicco, Villani, Oriolo, *Robotics: Modelling, Planning and Control*, §8.5 (2009).
+e = q_d − q, ė = q̇_d − q̇ throughout (see :mod:`gp_control.types`).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from gp_control._validate import as_matrix
+from gp_control.control._common import check_model, check_state_ref, joint_gain
+from gp_control.types import JointState, Reference
+
+__all__ = ["FeedforwardTable", "precompute_feedforward", "FeedforwardPD", "FeedforwardVariablePD"]
+
+
+class FeedforwardTable:
+    """û_d sampled on a uniform grid t_k = t0 + k·dt, linearly interpolated, clamped at both ends.
+
+    Parameters
+    ----------
+    t0, dt : grid start and spacing [s].
+    U : (K, n) torques [N·m] at the grid points.
+    """
+
+    def __init__(self, t0: float, dt: float, U):
+        if not (math.isfinite(t0)):
+            raise ValueError(f"t0 must be finite; got {t0!r}")
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a grid spacing > 0 s; got {dt!r}")
+        U = as_matrix("U", U)
+        if U.shape[0] < 1:
+            raise ValueError("U must hold at least one row")
+        self.t0, self.dt = float(t0), float(dt)
+        self.U = U
+        self.U.setflags(write=False)
+        self.n = U.shape[1]
+        self._last = U.shape[0] - 1
+        self._tmp = np.zeros(self.n)
+
+    def __call__(self, t: float, out: np.ndarray) -> np.ndarray:
+        """û_d(t) into ``out`` (allocation-free)."""
+        x = (t - self.t0) / self.dt
+        if not math.isfinite(x):
+            raise ValueError(f"t must be finite; got {t!r}")
+        if x <= 0.0:
+            np.copyto(out, self.U[0])
+            return out
+        k = int(x)
+        if k >= self._last:
+            np.copyto(out, self.U[self._last])
+            return out
+        w = x - k
+        np.multiply(self.U[k], 1.0 - w, out=out)      # û = (1 − w) U_k
+        np.multiply(self.U[k + 1], w, out=self._tmp)
+        out += self._tmp                              #   + w U_{k+1}
+        return out
+
+
+def precompute_feedforward(model, trajectory, dt: float, duration: float | None = None,
+                           t0: float = 0.0) -> FeedforwardTable:
+    """Sample û_d = ID(q_d, q̇_d, q̈_d) of ``trajectory`` on a grid (offline; allocates)."""
+    n = check_model(model)
+    if trajectory.n != n:
+        raise ValueError(f"trajectory is for {trajectory.n} joints; the model has {n}")
+    T = trajectory.duration if duration is None else float(duration)
+    if not (math.isfinite(T) and T > 0):
+        raise ValueError(f"duration must be finite and > 0 s (give it for an endless trajectory); got {T!r}")
+    if not (math.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be > 0 s; got {dt!r}")
+    K = int(math.ceil(T / dt)) + 1
+    ref = Reference(n)
+    U = np.zeros((K, n))
+    for k in range(K):
+        trajectory.sample(t0 + k * dt, ref)
+        model.inverse_dynamics(ref.q, ref.v, ref.a, U[k])   # û_d = M̂(q_d) q̈_d + n̂(q_d, q̇_d)
+    return FeedforwardTable(t0, dt, U)
+
+
+class FeedforwardPD:
+    r"""τ = û_d + K_P e + K_D ė (gains in N·m/rad, N·m·s/rad).
+
+    Parameters
+    ----------
+    model : :class:`robots.NominalModel` (used on line unless ``feedforward`` is given).
+    kp, kd : per-joint gains (> 0).
+    feedforward : optional :class:`FeedforwardTable` (from :func:`precompute_feedforward`); then the loop
+        never evaluates the model and ``compute`` reads û_d(t) from the table.
+    """
+
+    def __init__(self, model, kp, kd, feedforward: FeedforwardTable | None = None):
+        self.n = n = check_model(model)
+        self.model = model
+        self.kp = joint_gain("kp", kp, n)
+        self.kd = joint_gain("kd", kd, n)
+        if feedforward is not None and (not isinstance(feedforward, FeedforwardTable) or feedforward.n != n):
+            raise ValueError(f"feedforward must be a FeedforwardTable for {n} joints; got {feedforward!r}")
+        self.feedforward = feedforward
+        self.u_ff = np.zeros(n)          # û_d of the last compute
+        self._e = np.zeros(n)
+        self._w = np.zeros(n)
+
+    def reset(self) -> None:
+        self.u_ff[:] = 0.0
+
+    def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
+        check_state_ref(self.n, state, ref)
+        if self.feedforward is None:
+            self.model.inverse_dynamics(ref.q, ref.v, ref.a, self.u_ff)   # û_d = ID(q_d, q̇_d, q̈_d)
+        else:
+            self.feedforward(t, self.u_ff)
+        e, w = self._e, self._w
+        np.subtract(ref.q, state.q, out=e)
+        np.multiply(self.kp, e, out=out)        # τ = K_P e
+        np.subtract(ref.v, state.v, out=e)
+        np.multiply(self.kd, e, out=w)
+        out += w                                #   + K_D ė
+        out += self.u_ff                        #   + û_d
+        return out
+
+
+class FeedforwardVariablePD:
+    r"""τ = û_d + M̂(q_d)(K_P e + K_D ė) = ID(q_d, q̇_d, q̈_d + K_P e + K_D ė) (gains in 1/s², 1/s).
+
+    Attribute ``u`` holds the commanded acceleration q̈_d + K_P e + K_D ė of the last compute.
+    """
+
+    def __init__(self, model, kp, kd):
+        self.n = n = check_model(model)
+        self.model = model
+        self.kp = joint_gain("kp", kp, n)
+        self.kd = joint_gain("kd", kd, n)
+        self.u = np.zeros(n)
+        self._e = np.zeros(n)
+        self._w = np.zeros(n)
+
+    def reset(self) -> None:
+        self.u[:] = 0.0
+
+    def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
+        check_state_ref(self.n, state, ref)
+        e, w, u = self._e, self._w, self.u
+        np.subtract(ref.q, state.q, out=e)
+        np.multiply(self.kp, e, out=u)          # u = K_P e
+        np.subtract(ref.v, state.v, out=e)
+        np.multiply(self.kd, e, out=w)
+        u += w                                  #   + K_D ė
+        u += ref.a                              #   + q̈_d
+        self.model.inverse_dynamics(ref.q, ref.v, u, out)   # τ = M̂(q_d) u + n̂(q_d, q̇_d)
+        return out

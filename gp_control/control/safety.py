@@ -1,0 +1,173 @@
+r"""Safety layers that wrap any controller: joint-limit avoidance and torque saturation.
+
+Joint-limit avoidance (the WAM thesis §3.4): near each limit a virtual spring-damper pushes the joint back.
+Thresholds sit a fraction ``band`` (5 %) of the joint range inside the hard limits,
+q_t,lo = q_min + band (q_max − q_min), q_t,hi = q_max − band (q_max − q_min), and per joint
+
+.. math::
+    \tau_i = \tau_{c,i} + \begin{cases}
+      -k_{p,i}\,(q_i - q_{t,i}) - k_{d,i}\,\dot q_i & q_i \text{ beyond } q_{t,i} \text{ (lower or upper)}\\
+      0 & \text{otherwise}\end{cases}
+
+where τ_c is the wrapped controller's torque. A constant push P toward the limit is stopped after a
+penetration of about P / k_p (plus the dynamic overshoot the damper limits), which must stay inside the band.
+The thesis' WAM values (thresholds (−2.34, −1.8, −2.52, −0.69) / (2.34, 1.8, 2.52, 3.0), k_p (400, 600, 200,
+200) N·m/rad, k_d (3.5, 7.5, 2.5, 1.25) N·m·s/rad) are the preset :meth:`JointLimitAvoidance.for_robot` uses
+on ``wam4``; for other robots it chooses k_p = 4 τ_max / band width (the spring alone can exceed the torque
+limit fourfold at the hard limit, as on the WAM) and k_d for a damping ratio of 0.3 on the nominal inertia
+diagonal at the centre posture.
+
+Torque saturation: τ = clip(τ_c, −τ_max, τ_max) componentwise; a non-finite command raises
+``FloatingPointError`` instead of reaching the motors.
+
+Source: the WAM robust-exploration thesis §3.4 (spring-damper joint-limit avoidance) and §4.1 (its test).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from gp_control._validate import as_vector, check_vector
+from gp_control.control._common import joint_gain
+from gp_control.types import JointState, Reference
+
+__all__ = ["JointLimitAvoidance", "TorqueSaturation", "WAM_JOINT_LIMIT_PRESET"]
+
+#: The thesis' joint-limit layer on the Barrett WAM 4-DoF (§3.4).
+WAM_JOINT_LIMIT_PRESET = {
+    "lower": (-2.34, -1.8, -2.52, -0.69),
+    "upper": (2.34, 1.8, 2.52, 3.0),
+    "kp": (400.0, 600.0, 200.0, 200.0),
+    "kd": (3.5, 7.5, 2.5, 1.25),
+}
+
+
+class _Wrapper:
+    """Delegates unknown attributes (``u``, ``correction``, ``model`` …) to the wrapped controller."""
+
+    def __init__(self, controller):
+        n = getattr(controller, "n", None)
+        if not callable(getattr(controller, "compute", None)) or not callable(getattr(controller, "reset", None)):
+            raise TypeError(f"controller must implement reset() and compute(); got {type(controller).__name__}")
+        if not isinstance(n, (int, np.integer)) or n < 1:
+            raise TypeError(f"controller.n must be a positive int; got {n!r}")
+        self.inner = controller
+        self.n = int(n)
+
+    def __getattr__(self, name):
+        if name == "inner":  # not yet set (during unpickling / construction)
+            raise AttributeError(name)
+        return getattr(self.inner, name)
+
+    def reset(self) -> None:
+        self.inner.reset()
+
+
+class JointLimitAvoidance(_Wrapper):
+    """τ = τ_c + spring-damper beyond the thresholds (see module docstring).
+
+    Parameters
+    ----------
+    controller : any :class:`gp_control.types.Controller`.
+    lower, upper : thresholds q_t per joint [rad] (lower < upper); ±inf disables a side.
+    kp, kd : spring [N·m/rad] (> 0) and damper [N·m·s/rad] (>= 0) per joint.
+
+    Attribute ``active`` (bool per joint) tells which joints the layer acted on in the last compute and
+    ``tau_avoid`` the torque it added.
+    """
+
+    def __init__(self, controller, lower, upper, kp, kd):
+        super().__init__(controller)
+        n = self.n
+        self.lower = as_vector("lower", lower, n, finite=False)
+        self.upper = as_vector("upper", upper, n, finite=False)
+        if np.any(np.isnan(self.lower)) or np.any(np.isnan(self.upper)) or np.any(~(self.lower < self.upper)):
+            raise ValueError(f"thresholds must satisfy lower < upper per joint; got lower={self.lower}, "
+                             f"upper={self.upper}")
+        self.kp = joint_gain("kp", kp, n)
+        self.kd = joint_gain("kd", kd, n, strict=False)
+        self.active = np.zeros(n, dtype=bool)
+        self.tau_avoid = np.zeros(n)
+        self._lo = np.zeros(n)
+        self._hi = np.zeros(n)
+
+    @staticmethod
+    def thresholds(q_min, q_max, band: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
+        """q_t = limits moved inward by ``band`` × range (infinite limits stay infinite)."""
+        if not (math.isfinite(band) and 0.0 < band < 0.5):
+            raise ValueError(f"band must be a fraction of the joint range in (0, 0.5); got {band!r}")
+        lo, hi = np.asarray(q_min, float), np.asarray(q_max, float)
+        width = np.where(np.isfinite(hi - lo), band * (hi - lo), 0.0)
+        return lo + width, hi - width
+
+    @classmethod
+    def for_robot(cls, controller, robot, model=None, band: float = 0.05, kp=None, kd=None):
+        """The layer for a shipped robot: the thesis preset on ``wam4``, the documented rule otherwise."""
+        if robot.name == "wam4" and band == 0.05 and kp is None and kd is None:
+            p = WAM_JOINT_LIMIT_PRESET
+            return cls(controller, p["lower"], p["upper"], p["kp"], p["kd"])
+        lower, upper = cls.thresholds(robot.q_min, robot.q_max, band)
+        width = np.where(np.isfinite(robot.q_range), band * robot.q_range, 1.0)
+        tau_max = np.where(np.isfinite(robot.tau_max) & (robot.tau_max > 0), robot.tau_max, 1.0)
+        if kp is None:
+            kp = 4.0 * tau_max / width                    # k_p = 4 τ_max / band width
+        kp = joint_gain("kp", kp, robot.n)
+        if kd is None:
+            if model is None:
+                import robots
+
+                model = robots.NominalModel(robot)
+            m_ii = np.diag(model.mass_matrix(np.array(robot.q_center, dtype=float)))
+            kd = 2.0 * 0.3 * np.sqrt(kp * m_ii)           # k_d = 2 ζ √(k_p m_ii), ζ = 0.3
+        return cls(controller, lower, upper, kp, kd)
+
+    def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
+        self.inner.compute(t, state, ref, out)
+        check_vector("state.q", state.q, self.n)
+        check_vector("state.v", state.v, self.n)
+        lo, hi, ta = self._lo, self._hi, self.tau_avoid
+        np.subtract(state.q, self.lower, out=lo)
+        np.minimum(lo, 0.0, out=lo)                  # q − q_t,lo where below the lower threshold, else 0
+        np.subtract(state.q, self.upper, out=hi)
+        np.maximum(hi, 0.0, out=hi)                  # q − q_t,hi where above the upper threshold, else 0
+        lo += hi
+        np.not_equal(lo, 0.0, out=self.active)
+        np.multiply(self.kp, lo, out=ta)
+        np.negative(ta, out=ta)                      # −k_p (q − q_t)
+        np.multiply(self.kd, state.v, out=hi)
+        hi *= self.active
+        ta -= hi                                     #   − k_d q̇ (inside the band only)
+        out += ta                                    # τ = τ_c + τ_avoid
+        return out
+
+
+class TorqueSaturation(_Wrapper):
+    """τ = clip(τ_c, −τ_max, τ_max); raises ``FloatingPointError`` on a non-finite command.
+
+    ``tau_max`` per joint (>= 0; 0 for a passive joint, inf for unlimited). ``saturated`` (bool per joint)
+    tells which entries were clipped in the last compute.
+    """
+
+    def __init__(self, controller, tau_max):
+        super().__init__(controller)
+        tm = as_vector("tau_max", tau_max, self.n, finite=False)
+        if np.any(np.isnan(tm)) or np.any(tm < 0):
+            raise ValueError(f"tau_max must be >= 0 per joint (inf allowed); got {tm}")
+        self.tau_max = tm
+        self._lo = -tm
+        self.saturated = np.zeros(self.n, dtype=bool)
+        self._raw = np.zeros(self.n)
+
+    @classmethod
+    def for_robot(cls, controller, robot):
+        return cls(controller, np.where(robot.actuated, robot.tau_max, 0.0))
+
+    def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
+        self.inner.compute(t, state, ref, self._raw)
+        if not math.isfinite(float(np.add.reduce(self._raw))):
+            raise FloatingPointError(f"controller {type(self.inner).__name__} produced a non-finite torque "
+                                     f"{self._raw}; refusing to send it")
+        np.clip(self._raw, self._lo, self.tau_max, out=out)   # τ = sat(τ_c)
+        np.not_equal(out, self._raw, out=self.saturated)
+        return out
