@@ -45,7 +45,7 @@ from gp_control._validate import as_matrix
 from gp_control.estimation.kalman import EncoderKalmanFilter, KinematicDesign
 from gp_control.types import JointState
 
-__all__ = ["fixed_lag_gains", "FixedLagSmoother", "SmoothedTrial", "rts_smooth"]
+__all__ = ["fixed_lag_gains", "FixedLagSmoother", "SmoothedTrial", "rts_smooth", "fixed_lag_batch", "steady_rts"]
 
 
 def fixed_lag_gains(design: KinematicDesign, lag: int) -> np.ndarray:
@@ -252,3 +252,34 @@ def rts_smooth(design: KinematicDesign, q_meas, u=None, x0=None, P0=None) -> Smo
         a[0] += U[0]
     return SmoothedTrial(q=Xs[:, 0, :].copy(), v=Xs[:, 1, :].copy(), a=a, x=Xs, P=Ps, x_filtered=Xf,
                          P_filtered=Pf)
+
+
+def fixed_lag_batch(design: KinematicDesign, x_prior: np.ndarray, innovation: np.ndarray, lag: int) -> np.ndarray:
+    r"""Offline form of :class:`FixedLagSmoother` from a recorded steady-filter run.
+
+    :math:`\hat x_{k|k+L} = \hat x^-_k + \sum_{i=0}^{L} G_i \nu_{k+i}` for every ``k`` at once; ``x_prior``
+    ``(N, m, n)`` and ``innovation`` ``(N, n)`` are the filter's ``x_prior`` and ``innovation`` after each
+    update. The last ``L`` samples use the innovations that exist (the smoother would emit them later).
+    """
+    G = fixed_lag_gains(design, lag)
+    xs = np.array(x_prior, dtype=float, copy=True)
+    nu = np.asarray(innovation, dtype=float)
+    N = xs.shape[0]
+    for i in range(min(lag, N - 1) + 1):
+        xs[: N - i] += G[i][None, :, :] * nu[i:, None, :]  # + G_i ν_{k+i}
+    return xs
+
+
+def steady_rts(design: KinematicDesign, x_post: np.ndarray, x_prior: np.ndarray) -> np.ndarray:
+    r"""RTS backward pass with the stationary gain :math:`C = P F^\top (P^-)^{-1}` (filter run in steady state).
+
+    Equals :func:`rts_smooth` when the forward filter started from the steady posterior covariance (then
+    every ``P_k``, ``P^-_k`` is the Riccati fixed point); ``x_post``, ``x_prior`` are ``(N, m, n)``.
+    """
+    P, Pp, F = design.P_post, design.P_prior, design.F
+    C = np.transpose(np.linalg.solve(Pp, F @ P), (0, 2, 1))  # C = P F' (P⁻)⁻¹, (n, m, m)
+    xs = np.array(x_post, dtype=float, copy=True)
+    for k in range(xs.shape[0] - 2, -1, -1):
+        d = xs[k + 1] - x_prior[k + 1]
+        xs[k] += np.einsum("jab,bj->aj", C, d)  # x̂_{k|N} = x̂_k + C (x̂_{k+1|N} − x̂⁻_{k+1})
+    return xs

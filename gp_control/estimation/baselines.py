@@ -1,0 +1,231 @@
+r"""Baseline differentiators for encoder positions, and the metrics the estimator benchmark reports.
+
+Causal baselines (online, one step per sample, allocation-free on preallocated arrays):
+
+* backward finite differences: :math:`\dot q_k = (q_k - q_{k-1})/dt`, :math:`\ddot q_k = (\dot q_k -
+  \dot q_{k-1})/dt`;
+* finite differences + 2nd-order Butterworth low-pass (bilinear transform, ``scipy.signal.butter``), applied
+  to each difference (``cascade=False``: :math:`\ddot q = \mathrm{LP}_a(\Delta^2 q / dt^2)`) or in series
+  (``cascade=True``: :math:`\ddot q = \mathrm{LP}_a(\Delta\, \mathrm{LP}_v(\Delta q/dt) / dt)`, the usual
+  practice of differentiating the filtered velocity). Each biquad runs in transposed direct form II
+  (Oppenheim & Schafer, *Discrete-Time Signal Processing*, 3rd ed., §6.5), as ``scipy.signal.lfilter`` does.
+
+Offline baseline: Savitzky–Golay derivative filters (Savitzky & Golay, Anal. Chem. 36, 1964;
+``scipy.signal.savgol_filter``), centred windows, zero lag, needs the whole record.
+
+Metrics: RMSE against truth and the delay at the peak of the cross-correlation between estimate and truth
+(mean-removed, summed over joints, parabolic interpolation around the peak sample).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from gp_control._validate import check_positive, check_vector
+from gp_control.types import JointState
+
+__all__ = [
+    "finite_difference",
+    "butterworth",
+    "fd_butterworth",
+    "savitzky_golay",
+    "FiniteDifference",
+    "ButterworthDifferentiator",
+    "rmse",
+    "xcorr_delay",
+]
+
+
+def finite_difference(q: np.ndarray, dt: float, v0=None) -> tuple[np.ndarray, np.ndarray]:
+    """Offline backward differences of ``q`` (N, n): returns q̇, q̈ (N, n); the first sample uses ``v0`` (default 0)."""
+    q = np.asarray(q, dtype=float)
+    v = np.zeros_like(q)
+    v[1:] = np.diff(q, axis=0) / dt  # q̇_k = (q_k − q_{k−1}) / dt
+    if v0 is not None:
+        v[0] = v0
+    a = np.zeros_like(q)
+    a[1:] = np.diff(v, axis=0) / dt  # q̈_k = (q̇_k − q̇_{k−1}) / dt
+    return v, a
+
+
+def butterworth(cutoff_hz: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """2nd-order Butterworth low-pass ``(b, a)`` at ``cutoff_hz`` for sample period ``dt``."""
+    from scipy.signal import butter
+
+    check_positive("cutoff_hz", cutoff_hz)
+    nyq = 0.5 / dt
+    if not cutoff_hz < nyq:
+        raise ValueError(f"cutoff_hz must be below the Nyquist frequency {nyq:g} Hz; got {cutoff_hz!r}")
+    b, a = butter(2, cutoff_hz, btype="low", fs=1.0 / dt)
+    return np.asarray(b, float), np.asarray(a, float)
+
+
+def fd_butterworth(q: np.ndarray, dt: float, fc_v: float, fc_a: float, cascade: bool = False,
+                   v0=None) -> tuple[np.ndarray, np.ndarray]:
+    """Offline reference of :class:`ButterworthDifferentiator` (``scipy.signal.lfilter``, zero initial state)."""
+    from scipy.signal import lfilter
+
+    v_fd, a_fd = finite_difference(q, dt, v0)
+    bv, av = butterworth(fc_v, dt)
+    ba, aa = butterworth(fc_a, dt)
+    v = lfilter(bv, av, v_fd, axis=0)
+    if cascade:
+        a_in = np.zeros_like(v)
+        a_in[1:] = np.diff(v, axis=0) / dt  # Δ LP_v(q̇) / dt
+    else:
+        a_in = a_fd
+    a = lfilter(ba, aa, a_in, axis=0)
+    return v, a
+
+
+def savitzky_golay(q: np.ndarray, dt: float, window_v: int, window_a: int, polyorder: int = 3):
+    """Offline Savitzky–Golay q̇, q̈ (centred windows of odd length ``window_*`` samples)."""
+    from scipy.signal import savgol_filter
+
+    v = savgol_filter(q, window_v, polyorder, deriv=1, delta=dt, axis=0, mode="interp")
+    a = savgol_filter(q, window_a, polyorder, deriv=2, delta=dt, axis=0, mode="interp")
+    return v, a
+
+
+class FiniteDifference:
+    """Online backward differences (estimator protocol); a dropout holds q̇, q̈ and extrapolates q."""
+
+    def __init__(self, n: int, dt: float):
+        check_positive("dt", dt)
+        self.n, self.dt = int(n), float(dt)
+        self.state = JointState(self.n)
+        self._prev = np.zeros(self.n)
+        self._vprev = np.zeros(self.n)
+        self._inv_dt = 1.0 / self.dt
+
+    def reset(self, q0, v0=None) -> None:
+        np.copyto(self.state.q, q0)
+        np.copyto(self._prev, q0)
+        self.state.v[:] = 0.0 if v0 is None else v0
+        self._vprev[:] = self.state.v
+        self.state.a[:] = 0.0
+
+    def update(self, q_meas, tau=None) -> JointState:
+        s = self.state
+        if q_meas is None:
+            s.q += self.dt * s.v
+            return s
+        check_vector("q_meas", q_meas, self.n)
+        np.subtract(q_meas, self._prev, out=s.v)
+        s.v *= self._inv_dt  # q̇ = (q_k − q_{k−1}) / dt
+        np.subtract(s.v, self._vprev, out=s.a)
+        s.a *= self._inv_dt  # q̈ = (q̇_k − q̇_{k−1}) / dt
+        np.copyto(s.q, q_meas)
+        np.copyto(self._prev, q_meas)
+        np.copyto(self._vprev, s.v)
+        return s
+
+
+class _Biquad:
+    """Vectorized 2nd-order IIR section, transposed direct form II (state z1, z2 per channel)."""
+
+    def __init__(self, b, a, n):
+        a0 = a[0]
+        self.b0, self.b1, self.b2 = (float(x / a0) for x in b)
+        self.a1, self.a2 = float(a[1] / a0), float(a[2] / a0)
+        self.z1 = np.zeros(n)
+        self.z2 = np.zeros(n)
+        self._t = np.zeros(n)
+
+    def reset(self):
+        self.z1.fill(0.0)
+        self.z2.fill(0.0)
+
+    def __call__(self, x, y):
+        t = self._t
+        np.multiply(x, self.b0, out=y)
+        y += self.z1  # y = b0 x + z1
+        np.multiply(x, self.b1, out=self.z1)
+        self.z1 += self.z2
+        np.multiply(y, self.a1, out=t)
+        self.z1 -= t  # z1 = b1 x − a1 y + z2
+        np.multiply(x, self.b2, out=self.z2)
+        np.multiply(y, self.a2, out=t)
+        self.z2 -= t  # z2 = b2 x − a2 y
+        return y
+
+
+class ButterworthDifferentiator:
+    """Online finite differences + 2nd-order Butterworth on q̇ and q̈ (see module docstring)."""
+
+    def __init__(self, n: int, dt: float, fc_v: float, fc_a: float, cascade: bool = False):
+        self.fd = FiniteDifference(n, dt)
+        self.n, self.dt, self.cascade = int(n), float(dt), bool(cascade)
+        self.fc_v, self.fc_a = float(fc_v), float(fc_a)
+        self._lv = _Biquad(*butterworth(fc_v, dt), n)
+        self._la = _Biquad(*butterworth(fc_a, dt), n)
+        self.state = JointState(self.n)
+        self._vprev = np.zeros(self.n)
+        self._x = np.zeros(self.n)
+
+    def reset(self, q0, v0=None) -> None:
+        self.fd.reset(q0, v0)
+        self._lv.reset()
+        self._la.reset()
+        np.copyto(self.state.q, q0)
+        self.state.v[:] = 0.0
+        self.state.a[:] = 0.0
+        self._vprev[:] = 0.0
+
+    def update(self, q_meas, tau=None) -> JointState:
+        if q_meas is None:
+            s = self.state
+            s.q += self.dt * s.v
+            return s
+        fd = self.fd.update(q_meas)
+        s = self.state
+        np.copyto(s.q, q_meas)
+        self._lv(fd.v, s.v)  # q̇ = LP_v(Δq / dt)
+        if self.cascade:
+            np.subtract(s.v, self._vprev, out=self._x)
+            self._x *= self.fd._inv_dt  # Δ q̇ / dt
+            np.copyto(self._vprev, s.v)
+            self._la(self._x, s.a)  # q̈ = LP_a(Δ LP_v(q̇) / dt)
+        else:
+            self._la(fd.a, s.a)  # q̈ = LP_a(Δ² q / dt²)
+        return s
+
+
+def rmse(est: np.ndarray, truth: np.ndarray, skip: int = 0) -> float:
+    """Root mean square error over samples ``skip:`` and all joints."""
+    e = np.asarray(est)[skip:] - np.asarray(truth)[skip:]
+    return float(np.sqrt(np.mean(e * e)))
+
+
+def xcorr_delay(est: np.ndarray, truth: np.ndarray, dt: float, max_delay: float = 0.1, skip: int = 0) -> float:
+    """Delay [s] of ``est`` behind ``truth`` at the peak of their cross-correlation (> 0: the estimate lags).
+
+    Signals ``(N,)`` or ``(N, n)``; each joint is mean-removed and normalized, the correlations are summed over
+    joints, and the peak within ±``max_delay`` is refined by a parabola through its neighbours.
+    """
+    from scipy.signal import correlate
+
+    x = np.asarray(est, dtype=float)[skip:]
+    y = np.asarray(truth, dtype=float)[skip:]
+    if x.ndim == 1:
+        x, y = x[:, None], y[:, None]
+    if x.shape != y.shape:
+        raise ValueError(f"est and truth must have the same shape; got {x.shape} and {y.shape}")
+    N = x.shape[0]
+    K = int(min(round(max_delay / dt), N - 2))
+    c = np.zeros(2 * K + 1)
+    for j in range(x.shape[1]):
+        xs, ys = x[:, j] - x[:, j].mean(), y[:, j] - y[:, j].mean()
+        nx, ny = np.linalg.norm(xs), np.linalg.norm(ys)
+        if nx == 0 or ny == 0:
+            continue
+        full = correlate(xs, ys, mode="full", method="fft") / (nx * ny)  # index N−1 is delay 0
+        c += full[N - 1 - K:N + K]
+    i = int(np.argmax(c))
+    shift = 0.0
+    if 0 < i < 2 * K:
+        den = c[i - 1] - 2 * c[i] + c[i + 1]
+        if den < 0:
+            shift = 0.5 * (c[i - 1] - c[i + 1]) / den
+    return (i - K + shift) * dt
