@@ -38,11 +38,12 @@ def check_vector(name: str, x, n: int) -> None:
         raise TypeError(f"{name} must be a numpy array of shape ({n},); got {type(x).__name__}")
     if x.shape != (n,):
         raise ValueError(f"{name} must have shape ({n},); got shape {x.shape}")
-    # math.isfinite on the sum is allocation-free and catches NaN and ±Inf (Inf - Inf = NaN too).
+    # The sum is allocation-free and non-finite whenever an entry is NaN or ±Inf (Inf − Inf = NaN too);
+    # a non-finite sum of finite entries (overflow, with numpy's RuntimeWarning) goes to the exact entrywise
+    # check, which lets it pass. No np.errstate here: it would triple the cost of the step-path check.
     s = float(np.add.reduce(x))
     if not math.isfinite(s):
         check_finite(name, x)
-        raise ValueError(f"{name} must be finite; sum overflowed: {_describe(x)}")
 
 
 def as_vector(name: str, x, n: int | None = None, *, finite: bool = True) -> np.ndarray:

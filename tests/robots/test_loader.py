@@ -124,3 +124,35 @@ def test_descriptions_are_generated_from_the_script(tmp_path, monkeypatch):
     gen.iiwa7(), gen.pendubot(), gen.wam4()
     for f in tmp_path.iterdir():
         assert f.read_text() == (robots.DESCRIPTIONS / f.name).read_text(), f.name
+
+
+MJCF = """<mujoco model="two_mjcf">
+  <compiler angle="radian"/>
+  <worldbody>
+    <body name="l1">
+      <joint name="j1" type="hinge" axis="0 0 1" range="-3 3"/>
+      <inertial pos="0.2 0 0" mass="1.2" diaginertia="0.001 0.02 0.02"/>
+      <body name="l2" pos="0.4 0 0">
+        <joint name="j2" type="hinge" axis="0 1 0" range="-2 2"/>
+        <inertial pos="0.2 0 0" mass="0.8" diaginertia="0.001 0.01 0.01"/>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    <motor joint="j1" forcerange="-20 20" forcelimited="true"/>
+    <motor joint="j2" forcerange="-10 10" forcelimited="true"/>
+  </actuator>
+</mujoco>
+"""
+
+
+def test_user_mjcf_loads_in_both_engines(tmp_path):
+    path = tmp_path / "two.xml"
+    path.write_text(MJCF)
+    robot = robots.from_description(path)
+    assert robot.joint_names == ("j1", "j2")
+    assert robot.tau_max.tolist() == [20.0, 10.0] and robot.q_max.tolist() == [3.0, 2.0]
+    q, v, a = random_state(robot, np.random.default_rng(1))
+    t_pin = robots.NominalModel(robot).inverse_dynamics(q, v, a)
+    t_mj = robots.Plant(robot, friction=None).inverse_dynamics_true(q, v, a)
+    assert np.allclose(t_pin, t_mj, rtol=1e-10, atol=1e-12)
