@@ -1,6 +1,22 @@
 """Reference trajectories with analytic derivatives and limit validation."""
 from gp_control.trajectories.base import Limits, sample_grid, validate_trajectory
+from gp_control.trajectories.cosine import COSINE_CLASSES, CosineExcitation
+from gp_control.trajectories.fourier import SWEVERS_WAM, FourierSeries
 from gp_control.trajectories.quintic import Quintic
 from gp_control.trajectories.sinusoid import JointSinusoid
+from gp_control.trajectories.task_space import CartesianCircle, CartesianFigureEight, TaskSpaceTrajectory
 
-__all__ = ["Limits", "JointSinusoid", "Quintic", "sample_grid", "validate_trajectory"]
+__all__ = [
+    "COSINE_CLASSES",
+    "CartesianCircle",
+    "CartesianFigureEight",
+    "CosineExcitation",
+    "FourierSeries",
+    "JointSinusoid",
+    "Limits",
+    "Quintic",
+    "SWEVERS_WAM",
+    "TaskSpaceTrajectory",
+    "sample_grid",
+    "validate_trajectory",
+]

@@ -1,0 +1,92 @@
+r"""Finite Fourier series excitation trajectories (Swevers et al.; the WAM thesis, eq. 2.1).
+
+.. math::
+    q_i(t) = q_{0,i} + \sum_{l=1}^{N} \frac{a_{l,i}}{\omega_f l}\sin(\omega_f l t)
+                                    - \frac{b_{l,i}}{\omega_f l}\cos(\omega_f l t)
+
+.. math::
+    \dot q_i = \sum_l a_{l,i}\cos(\omega_f l t) + b_{l,i}\sin(\omega_f l t),\qquad
+    \ddot q_i = \sum_l \omega_f l\,\big(b_{l,i}\cos(\omega_f l t) - a_{l,i}\sin(\omega_f l t)\big)
+
+Periodic with period 2π/ω_f, so data can be averaged over periods and the trajectory starts and ends in the
+same state. :meth:`FourierSeries.swevers_wam` gives the published WAM coefficients (N = 3, ω_f = 2 rad/s).
+
+Source: J. Swevers, C. Ganseman, D. B. Tükel, J. de Schutter, H. Van Brussel, "Optimal robot excitation and
+identification", IEEE Trans. Robot. Autom. 13(5), 1997; the WAM robust-exploration thesis, eq. 2.1.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from gp_control._validate import as_matrix, as_vector
+from gp_control.trajectories.base import validate_trajectory
+from gp_control.types import Reference
+
+__all__ = ["FourierSeries", "SWEVERS_WAM"]
+
+#: The thesis' optimized coefficients for the WAM 4-DoF (rows l = 1..3, columns joints 1..4).
+SWEVERS_WAM = {
+    "omega_f": 2.0,
+    "a": ((0.163, -0.087, 0.597, -0.244),
+          (0.608, 0.120, -0.257, -0.583),
+          (-0.004, -0.330, 0.299, 0.014)),
+    "b": ((-0.510, -0.112, -0.371, -0.215),
+          (0.006, -0.247, -0.531, -0.415),
+          (-0.193, 0.181, 0.241, -0.036)),
+    "q0": (-0.362, -0.196, -0.663, 0.319),
+}
+
+
+class FourierSeries:
+    """q = q0 + Σ_l a_l/(ω_f l) sin(ω_f l t) − b_l/(ω_f l) cos(ω_f l t); ``a``, ``b`` of shape (N, n)."""
+
+    def __init__(self, q0, a, b, omega_f: float, duration: float = math.inf):
+        self.q0 = as_vector("q0", q0)
+        n = self.n = self.q0.shape[0]
+        self.a = as_matrix("a", np.atleast_2d(a))
+        N = self.a.shape[0]
+        self.b = as_matrix("b", np.atleast_2d(b), (N, n))
+        if self.a.shape != (N, n):
+            raise ValueError(f"a must have shape (N, {n}); got {self.a.shape}")
+        if not (math.isfinite(omega_f) and omega_f > 0):
+            raise ValueError(f"omega_f must be > 0 rad/s; got {omega_f!r}")
+        if not duration > 0:
+            raise ValueError(f"duration must be > 0 s; got {duration!r}")
+        self.omega_f, self.duration, self.N = float(omega_f), float(duration), N
+        self.period = 2.0 * math.pi / self.omega_f
+        self._wl = self.omega_f * np.arange(1, N + 1)       # ω_f l
+        self._arg = np.zeros(N)
+        self._s = np.zeros(N)
+        self._c = np.zeros(N)
+        self._aw = self.a / self._wl[:, None]               # a_l / (ω_f l)
+        self._bw = self.b / self._wl[:, None]
+        self._awl = self.a * self._wl[:, None]              # a_l ω_f l
+        self._bwl = self.b * self._wl[:, None]
+        self._tmp = np.zeros(n)
+
+    def sample(self, t: float, out: Reference) -> Reference:
+        np.multiply(self._wl, t, out=self._arg)
+        np.sin(self._arg, out=self._s)
+        np.cos(self._arg, out=self._c)
+        s, c, tmp = self._s, self._c, self._tmp
+        np.dot(s, self._aw, out=out.q)
+        np.dot(c, self._bw, out=tmp)
+        out.q -= tmp
+        out.q += self.q0                     # q = q0 + Σ a/(ωl) sin − b/(ωl) cos
+        np.dot(c, self.a, out=out.v)
+        np.dot(s, self.b, out=tmp)
+        out.v += tmp                         # q̇ = Σ a cos + b sin
+        np.dot(c, self._bwl, out=out.a)
+        np.dot(s, self._awl, out=tmp)
+        out.a -= tmp                         # q̈ = Σ ωl (b cos − a sin)
+        return out
+
+    def validate(self, limits, dt: float = 1e-3, a_max=None) -> None:
+        validate_trajectory(self, limits, dt, a_max)
+
+    @classmethod
+    def swevers_wam(cls, duration: float = math.inf) -> "FourierSeries":
+        p = SWEVERS_WAM
+        return cls(p["q0"], p["a"], p["b"], p["omega_f"], duration)
