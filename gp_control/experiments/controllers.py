@@ -1,0 +1,298 @@
+"""``gpc run controllers``: every tracking controller on the iiwa and the WAM, exact model vs default mismatch.
+
+Grid: robot ∈ {iiwa7, wam4} × trajectory ∈ {joint_sinusoid, task_circle} × condition ∈ {exact, mismatch} ×
+controller (feedforward + PD, feedforward + variable PD, computed torque, FL + PID, passivity-based, PD + gravity,
+sliding mode), each wrapped in the safety stack (joint-limit avoidance, then torque saturation), plus a
+sampling-time sweep of computed torque (Tc ∈ {0.5, 1, 2, 5, 10} ms, joint sinusoid, both conditions).
+
+Conditions
+----------
+exact : nominal model = the plant's parameters, frictionless plant, controller reads the plant's true state.
+mismatch : nominal model perturbed ±20 % (``NominalModel.perturbed(0.2, seed)``), plant friction on, quantized
+    encoders; state from :class:`gp_control.estimation.EncoderKalmanFilter` (steady-state kinematic filter,
+    jerk density ``KALMAN_JERK_DENSITY``) on the encoder positions.
+
+Gains (one bandwidth ω = 10 rad/s for all, so the laws are comparable): acceleration-level laws (computed
+torque, FL + PID, variable PD) K_P = ω², K_D = 2ω, K_I = ω³/4 (Routh margin K_P K_D / K_I = 8); torque-level laws
+(feedforward + PD, passivity-based, PD + gravity) the same scaled by the nominal inertia diagonal at the start
+posture; sliding mode Λ = ω, K = thesis' diag(15, 40, 8, 15) on the WAM and 0.2 τ_max on the iiwa, boundary
+layer φ = K / (20 ω m̂_ii) (switching slope K/φ = 20 ω m̂_ii, i.e. a 200 rad/s velocity loop).
+
+Metrics (after ``SKIP`` s of start-up, in which the estimator converges): rms_error_norm = RMS over time of
+‖q_d − q‖ [rad], max_error = max over time and joints of |q_d − q| [rad], rms_cartesian_error = RMS of
+‖x_d − FK(q)‖ [m] (x_d = FK(q_d) for joint trajectories), peak_torque = max |τ_applied| [N·m], chattering = mean
+over joints of mean |τ_k − τ_{k−1}| [N·m per step], us_per_step = median wall time of the controller stack's
+``compute`` [µs] measured inside the loop.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import numpy as np
+
+HELP = "every tracking controller on the iiwa and the WAM (exact model vs ±20 % mismatch) + sampling-time sweep"
+
+ROBOTS = ("iiwa7", "wam4")
+TRAJECTORIES = ("joint_sinusoid", "task_circle")
+CONDITIONS = ("exact", "mismatch")
+CONTROLLERS = ("feedforward_pd", "feedforward_variable_pd", "computed_torque", "fl_pid", "passivity",
+               "pd_gravity", "sliding_mode")
+SWEEP_TC = (0.5e-3, 1e-3, 2e-3, 5e-3, 10e-3)
+OMEGA = 10.0
+KALMAN_JERK_DENSITY = 100.0   # rad²/s⁵: jerk RMS ~ 20 rad/s³ with ~0.25 s correlation time (q_c ≈ σ_j² τ_j)
+MODEL_ERROR = 0.2
+SKIP = 0.5
+MAX_SUBSTEP = 0.25e-3
+#: start postures: the WAM's home posture sits inside the thesis' joint-limit band, so its references are centred
+#: at the exploration centre (0, 0, 0, 1.15) (sinusoid) and at a bent posture (task circle)
+START = {"iiwa7": {"joint_sinusoid": None, "task_circle": None},
+         "wam4": {"joint_sinusoid": (0.0, 0.0, 0.0, 1.15), "task_circle": (0.0, 0.6, 0.0, 1.6)}}
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--quick", action="store_true", help="short runs (2 s each; < 90 s in total)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the model perturbation and the encoder noise")
+    p.add_argument("--seconds", type=float, default=None, help="simulated time per run [s] (default 10, quick 2)")
+    p.add_argument("--out", default="results/controllers", help="results folder")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+class _Timed:
+    """Times ``compute`` of the wrapped stack into a preallocated array (perf_counter_ns, ~0.1 µs overhead)."""
+
+    def __init__(self, inner, steps: int):
+        self.inner, self.n = inner, inner.n
+        self.ns = np.zeros(steps, dtype=np.int64)
+        self.k = 0
+
+    def __getattr__(self, name):
+        if name == "inner":
+            raise AttributeError(name)
+        return getattr(self.inner, name)
+
+    def reset(self):
+        self.k = 0
+        self.inner.reset()
+
+    def compute(self, t, state, ref, out):
+        t0 = time.perf_counter_ns()
+        self.inner.compute(t, state, ref, out)
+        if self.k < self.ns.shape[0]:
+            self.ns[self.k] = time.perf_counter_ns() - t0
+            self.k += 1
+        return out
+
+
+def make_controller(name: str, model, robot, q_ref0, omega: float = OMEGA):
+    """One law of the comparison with the documented gains, wrapped in the safety stack."""
+    from gp_control import control as C
+
+    n = robot.n
+    kp, kd = C.critically_damped_gains(omega, n)
+    m_ii = np.diag(model.mass_matrix(np.asarray(q_ref0, dtype=float)))
+    if name == "feedforward_pd":
+        law = C.FeedforwardPD(model, kp * m_ii, kd * m_ii)
+    elif name == "feedforward_variable_pd":
+        law = C.FeedforwardVariablePD(model, kp, kd)
+    elif name == "computed_torque":
+        law = C.ComputedTorque(model, kp, kd)
+    elif name == "fl_pid":
+        law = C.ComputedTorquePID(model, kp, kd, np.full(n, omega ** 3 / 4.0))
+    elif name == "passivity":
+        law = C.PassivityBased(model, kp * m_ii, kd * m_ii)
+    elif name == "pd_gravity":
+        law = C.PDGravity(model, kp * m_ii, kd * m_ii)
+    elif name == "sliding_mode":
+        K = np.array(C.WAM_SMC_GAIN) if robot.name == "wam4" else 0.2 * np.asarray(robot.tau_max)
+        law = C.SlidingMode(model, omega, K, K / (20.0 * omega * m_ii))
+    else:
+        raise ValueError(f"unknown controller {name!r}; expected one of {CONTROLLERS}")
+    law = C.JointLimitAvoidance.for_robot(law, robot, model)
+    return C.TorqueSaturation.for_robot(law, robot)
+
+
+def _estimator(robot, dt):
+    from gp_control.estimation import EncoderKalmanFilter, design_kinematic
+
+    design = design_kinematic(robot.n, dt, KALMAN_JERK_DENSITY, counts_per_rev=robot.counts_per_rev)
+    return EncoderKalmanFilter(design)
+
+
+def _trajectory(robot, name, seconds, model_exact):
+    from gp_control.trajectories import JointSinusoid, TaskSpaceTrajectory
+
+    start = START[robot.name][name]
+    if name == "joint_sinusoid":
+        tr = JointSinusoid.default_for(robot, duration=seconds, center=start)
+    elif name == "task_circle":
+        tr = TaskSpaceTrajectory.figure(model_exact, "circle", q_start=start, radius=0.1, omega=2.0,
+                                        duration=seconds + 0.01)
+    else:
+        raise ValueError(f"unknown trajectory {name!r}")
+    tr.validate(robot)
+    return tr
+
+
+def _cartesian_error(rec, traj, model_exact, stride: int, k0: int) -> float:
+    p, pd, v, a = np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)
+    err = []
+    for k in range(k0, rec.q.shape[0], stride):
+        model_exact.ee_position(rec.q[k], p)
+        if hasattr(traj, "cartesian"):
+            traj.cartesian(float(rec.t[k]), pd, v, a)
+        else:
+            model_exact.ee_position(rec.q_d[k], pd)
+        err.append(float(np.sum((pd - p) ** 2)))
+    return math.sqrt(float(np.mean(err)))
+
+
+def run_one(robot, traj_name, traj, condition, ctrl_name, seconds, seed, model_exact, model_pert, dt=1e-3,
+            label=None):
+    """One closed-loop run -> (metrics row, decimated series for the plots)."""
+    import robots
+    from gp_control.experiments.runner import simulate, tracking_metrics
+
+    substeps = max(1, int(math.ceil(dt / MAX_SUBSTEP - 1e-9)))
+    exact = condition == "exact"
+    plant = robots.Plant(robot, dt=dt, substeps=substeps, friction=None if exact else "default", seed=seed)
+    model = model_exact if exact else model_pert
+    from gp_control.types import Reference
+
+    ref0 = Reference(robot.n)
+    traj.sample(0.0, ref0)
+    steps = int(round(seconds / dt))
+    ctrl = _Timed(make_controller(ctrl_name, model, robot, ref0.q), steps)
+    est = "truth" if exact else _estimator(robot, dt)
+    try:
+        rec = simulate(plant, ctrl, traj, seconds, estimator=est)
+        diverged = None
+    except FloatingPointError as exc:  # an unstable law under a long sampling time: report, don't hide
+        return ({"robot": robot.name, "controller": label or ctrl_name, "trajectory": traj_name,
+                 "condition": condition, "diverged": str(exc)[:120]}, None)
+    k0 = min(int(round(SKIP / dt)), steps - 2)
+    m = tracking_metrics(rec, skip=k0 * dt)
+    e = rec.e[k0:]
+    row = {
+        "robot": robot.name, "controller": label or ctrl_name, "trajectory": traj_name, "condition": condition,
+        "rms_error_norm": m["rms_error_norm"],
+        "max_error": float(np.max(np.abs(e))),
+        "rms_cartesian_error": _cartesian_error(rec, traj, model_exact, max(1, int(round(5e-3 / dt))), k0),
+        "peak_torque": float(np.max(m["peak_torque"])),
+        "chattering": float(np.mean(m["chattering"])),
+        "us_per_step": float(np.median(ctrl.ns[: ctrl.k])) / 1e3,
+        "rms_error": m["rms_error"], "peak_torque_per_joint": m["peak_torque"],
+        "saturated_fraction": float(np.mean(np.abs(rec.tau - rec.tau_applied) > 1e-9)),
+        "dt": dt, "substeps": substeps, "seconds": seconds, "estimator": rec.meta["estimator"],
+        "diverged": diverged,
+    }
+    stride = max(1, int(round(10e-3 / dt)))
+    series = {"t": rec.t[::stride], "e_norm": np.linalg.norm(rec.e, axis=1)[::stride],
+              "tau_norm": np.linalg.norm(rec.tau_applied, axis=1)[::stride]}
+    return row, series
+
+
+def run(quick=False, seed=0, seconds=None, out="results/controllers", progress=True, quiet=False,
+        robots_=ROBOTS, controllers=CONTROLLERS) -> dict:
+    import robots
+    from tqdm import tqdm
+
+    from gp_control.experiments.io import format_table, results_dir, write_metrics
+
+    seconds = float(seconds if seconds is not None else (2.0 if quick else 10.0))
+    if not (math.isfinite(seconds) and seconds > SKIP + 0.1):
+        raise ValueError(f"seconds must exceed the {SKIP} s start-up; got {seconds!r}")
+    wall0 = time.perf_counter()
+    setups = {}
+    for rn in robots_:
+        robot = robots.load(rn)
+        mx = robots.NominalModel(robot)
+        mp = mx.perturbed(MODEL_ERROR, seed)
+        setups[rn] = (robot, mx, mp, {tn: _trajectory(robot, tn, seconds, mx) for tn in TRAJECTORIES})
+    specs = [(rn, tn, cond, cn, 1e-3, None) for rn in robots_ for tn in TRAJECTORIES for cond in CONDITIONS
+             for cn in controllers]
+    if "computed_torque" in controllers:
+        specs += [(rn, "joint_sinusoid", cond, "computed_torque", tc, f"computed_torque@Tc={tc * 1e3:g}ms")
+                  for rn in robots_ for cond in CONDITIONS for tc in SWEEP_TC]
+    rows, series = [], {}
+    for rn, tn, cond, cn, dt, label in tqdm(specs, desc="controllers", unit="run", disable=not progress,
+                                            mininterval=0.5):
+        robot, mx, mp, trajs = setups[rn]
+        row, s = run_one(robot, tn, trajs[tn], cond, cn, seconds, seed, mx, mp, dt, label)
+        rows.append(row)
+        if s is not None and label is None:
+            series[(rn, tn, cond, cn)] = s
+    outdir = results_dir(out)
+    est_name = next((r["estimator"] for r in rows if r.get("condition") == "mismatch" and "estimator" in r), None)
+    metrics = {
+        "experiment": "controllers", "quick": quick, "seed": seed, "seconds": seconds, "skip_s": SKIP,
+        "omega": OMEGA, "model_error": MODEL_ERROR, "estimator": {"exact": "truth", "mismatch": est_name,
+                                                                  "kalman_jerk_density": KALMAN_JERK_DENSITY},
+        "sweep_tc_s": list(SWEEP_TC), "wall_time_s": time.perf_counter() - wall0, "results": rows,
+    }
+    write_metrics(outdir, metrics)
+    _plots(series, robots_, controllers, outdir)
+    _plot_sweep(rows, robots_, outdir)
+    metrics["wall_time_s"] = time.perf_counter() - wall0
+    write_metrics(outdir, metrics)
+    if not quiet:
+        cols = ["robot", "trajectory", "condition", "controller", "rms_error_norm", "max_error",
+                "rms_cartesian_error", "peak_torque", "chattering", "us_per_step"]
+        print(format_table(rows, cols, {"rms_error_norm": "{:.3e}", "max_error": "{:.3e}",
+                                        "rms_cartesian_error": "{:.3e}", "peak_torque": "{:.1f}",
+                                        "chattering": "{:.3f}", "us_per_step": "{:.1f}"}))
+        print(f"{len(rows)} runs of {seconds:g} s in {metrics['wall_time_s']:.1f} s; wrote {outdir}/metrics.json, "
+              "error_norms.png, torques.png, sampling_sweep.png")
+    return metrics
+
+
+def _plots(series, robots_, controllers, outdir):
+    from gp_control.experiments.io import figure
+
+    panels = [(rn, tn, cond) for rn in robots_ for tn in TRAJECTORIES for cond in CONDITIONS]
+    for key, ylabel, fname, log in (("e_norm", "||q_d - q|| [rad]", "error_norms.png", True),
+                                    ("tau_norm", "||tau|| [N m]", "torques.png", False)):
+        fig, axes = figure(len(panels) // 2, 2, figsize=(12, 2.6 * len(panels) // 2), squeeze=False)
+        for ax, (rn, tn, cond) in zip(axes.ravel(), panels):
+            for cn in controllers:
+                s = series.get((rn, tn, cond, cn))
+                if s is not None:
+                    y = np.maximum(s[key], 1e-9) if log else s[key]
+                    ax.plot(s["t"], y, lw=0.8, label=cn)
+            if log:
+                ax.set_yscale("log")
+            ax.set_title(f"{rn} / {tn} / {cond}", fontsize=9)
+            ax.set_ylabel(ylabel, fontsize=8)
+            ax.grid(alpha=0.3)
+        axes.ravel()[0].legend(fontsize=6, ncol=2)
+        for ax in axes[-1]:
+            ax.set_xlabel("t [s]")
+        fig.tight_layout()
+        fig.savefig(outdir / fname, dpi=100)
+
+
+def _plot_sweep(rows, robots_, outdir):
+    from gp_control.experiments.io import figure
+
+    fig, ax = figure(1, 1, figsize=(6, 4))
+    for rn in robots_:
+        for cond in CONDITIONS:
+            pts = [(r["dt"] * 1e3, r["rms_error_norm"]) for r in rows
+                   if r["robot"] == rn and r["condition"] == cond and r["controller"].startswith("computed_torque@")
+                   and r.get("rms_error_norm") is not None]
+            if pts:
+                x, y = zip(*sorted(pts))
+                ax.loglog(x, y, "o-", label=f"{rn} {cond}")
+    ax.set_xlabel("Tc [ms]")
+    ax.set_ylabel("RMS ||q_d - q|| [rad]")
+    ax.set_title("computed torque: sampling-time sweep")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(outdir / "sampling_sweep.png", dpi=100)
+
+
+def main(args) -> int:
+    run(args.quick, args.seed, args.seconds, args.out, progress=not args.no_progress)
+    return 0
