@@ -102,16 +102,22 @@ class SparseOnlineGP:
     jitter : float
         ε added to the Gram diagonal (unit-signal units).
     min_novelty : float
-        Hard floor on γ for insertion (keeps cond(K_ZZ + εI) bounded; duplicates are absorbed).
+        Hard floor on γ for insertion (default 1e-4; keeps ‖Q‖ = ‖(K_ZZ + εI)⁻¹‖ ≲ M/γ_min so that the rounding
+        error of kᵀ(C+Q)k, about 1e-16·M·‖Q‖, stays far below the noise floor; duplicates are absorbed).
     refactor_every : int
         Recompute Q and repair C every this many updates (0: never automatically).
+    min_noise_ratio : float
+        Floor on the noise ratio ρ = σ_n²/σ_f² used by the step path (default 1e-6). Below it the rank-one
+        updates would subtract numbers that agree to more digits than float64 holds (the DTC denominator
+        σ_n² + kᵀ(C+Q)k is then dominated by rounding); noise_var smaller than this is treated as this floor.
     basis : array (m, d), optional
         A fixed basis (inducing inputs): no insertion or deletion; every sample is absorbed (DTC).
     """
 
     def __init__(self, hyper: GPHyperparameters, budget: int = 300, *, novelty_threshold: float = 0.05,
                  forgetting: float = 1.0, share_dictionary: bool | None = None, jitter: float = 1e-10,
-                 min_novelty: float = 1e-7, refactor_every: int = 100_000, basis=None):
+                 min_novelty: float = 1e-4, refactor_every: int = 100_000, min_noise_ratio: float = 1e-6,
+                 basis=None):
         if not isinstance(hyper, GPHyperparameters):
             raise TypeError(f"hyper must be a GPHyperparameters; got {type(hyper).__name__}")
         if int(budget) != budget or budget < 1:
@@ -126,6 +132,8 @@ class SparseOnlineGP:
             raise ValueError(f"min_novelty must be in [0, 1); got {min_novelty!r}")
         if int(refactor_every) != refactor_every or refactor_every < 0:
             raise ValueError(f"refactor_every must be a non-negative integer; got {refactor_every!r}")
+        if not (0.0 <= min_noise_ratio < 1.0):
+            raise ValueError(f"min_noise_ratio must be in [0, 1); got {min_noise_ratio!r}")
         if share_dictionary is None:
             share_dictionary = hyper.shareable and hyper.n_outputs > 1
         if share_dictionary and not hyper.shareable:
@@ -148,7 +156,8 @@ class SparseOnlineGP:
         # frozen per-group constants
         self._x_offset = np.array(hyper.x_offset)
         self._inv_ell = 1.0 / (hyper.x_scale[None, :] * hyper.lengthscale[rows])  # x̃/ℓ = (x - x_o)/(x_s ℓ)
-        self._rho = (hyper.noise_var / hyper.signal_var)[rows].tolist()  # ρ = σ_n²/σ_f²
+        self.min_noise_ratio = float(min_noise_ratio)
+        self._rho = np.maximum(hyper.noise_var / hyper.signal_var, min_noise_ratio)[rows].tolist()  # ρ = σ_n²/σ_f²
         self._y_offset = np.array(hyper.y_offset)
         self._y_gain = hyper.y_scale * np.sqrt(hyper.signal_var)  # y = y_o + y_s σ_f ỹ
         self._y_gain_inv = 1.0 / self._y_gain
@@ -160,7 +169,9 @@ class SparseOnlineGP:
         # working memory (allocated once; reset() zeroes it)
         Mc = self.budget + 1
         self._Mc = Mc
-        self._Z = np.zeros((G, Mc, d))  # scaled basis z/ℓ
+        # augmented scaled basis [z/ℓ, -1, -½‖z/ℓ‖²]: one matmul with [x̃/ℓ, ½‖x̃/ℓ‖², 1] gives -½‖x - z‖²/ℓ²
+        self._Zaug = np.zeros((G, Mc, d + 2))
+        self._Z = self._Zaug[:, :, :d]  # scaled basis z/ℓ (view)
         self._Xd = np.zeros((G, Mc, d))  # raw basis inputs
         self._hzn = np.zeros((G, Mc))  # ½‖z/ℓ‖²
         self._Q = np.zeros((G, Mc, Mc))  # (K_ZZ + εI)⁻¹, lower triangle valid
@@ -176,10 +187,12 @@ class SparseOnlineGP:
         self._Cdiag = [np.diagonal(self._C[g]) for g in range(G)]
         # step buffers
         self._dx = np.zeros(d)
-        self._xs = np.zeros((G, d))
+        self._xs_aug = np.zeros((G, d + 2))
+        self._xs_aug[:, d + 1] = 1.0
+        self._xs = self._xs_aug[:, :d]  # x̃/ℓ (view)
+        self._hxsn = self._xs_aug[:, d]  # ½‖x̃/ℓ‖² (view)
         self._xs2 = np.zeros((G, d))
-        self._xs_col = self._xs.reshape(G, d, 1)
-        self._hxsn = np.zeros((G, 1))
+        self._xs_col = self._xs_aug.reshape(G, d + 2, 1)
         self._k = np.zeros((G, Mc))
         self._k_col = self._k.reshape(G, Mc, 1)
         self._k_row = self._k.reshape(G, 1, Mc)
@@ -226,7 +239,7 @@ class SparseOnlineGP:
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
         """Forget all data: empty dictionary (or the fixed basis with the prior posterior)."""
-        for a in (self._Z, self._Xd, self._hzn, self._Q, self._C, self._alpha):
+        for a in (self._Zaug, self._Xd, self._hzn, self._Q, self._C, self._alpha):
             a.fill(0.0)
         self._kappa[:] = [1.0] * self.n_groups
         self._m[:] = [0] * self.n_groups
@@ -246,7 +259,16 @@ class SparseOnlineGP:
             self._Xd[g, :m] = B
             self._hzn[g, :m] = 0.5 * np.sum(zs * zs, 1)  # ½‖z/ℓ‖²
             self._m[g] = m
+        self._sync_aug()
         self.refactorize(repair_c=False)
+
+    def _sync_aug(self) -> None:
+        d = self.n_inputs
+        for g in range(self.n_groups):
+            m = self._m[g]
+            self._Zaug[g, :, d:] = 0.0
+            self._Zaug[g, :m, d] = -1.0
+            self._Zaug[g, :m, d + 1] = -self._hzn[g, :m]
 
     @property
     def size(self) -> list[int]:
@@ -266,11 +288,9 @@ class SparseOnlineGP:
         np.subtract(x, self._x_offset, out=self._dx)  # x - x_o
         np.multiply(self._dx, self._inv_ell, out=self._xs)  # x̃/ℓ
         np.multiply(self._xs, self._xs, out=self._xs2)
-        np.add.reduce(self._xs2, axis=1, out=self._hxsn[:, 0])
+        np.add.reduce(self._xs2, axis=1, out=self._hxsn)
         self._hxsn *= 0.5  # ½‖x̃/ℓ‖²
-        np.matmul(self._Z, self._xs_col, out=self._k_col)  # zᵀx (scaled)
-        self._k -= self._hzn  # zᵀx - ½‖z‖²
-        self._k -= self._hxsn  # -½‖x - z‖²
+        np.matmul(self._Zaug, self._xs_col, out=self._k_col)  # zᵀx - ½‖x‖² - ½‖z‖² = -½‖x - z‖² (scaled)
         np.minimum(self._k, 0.0, out=self._k)  # r² ≥ 0 (rounding)
         np.exp(self._k, out=self._k)  # k = exp(-½ r²)
 
@@ -362,7 +382,9 @@ class SparseOnlineGP:
                 qg[m] = -1.0  # [ê; -1]
                 _dsyr(1.0 / gamma, qg, a=self._QT[g], overwrite_a=1)  # Q += [ê;-1][ê;-1]ᵀ/γ
                 self._Z[g, m] = self._xs[g]
-                self._hzn[g, m] = self._hxsn[g, 0]
+                self._hzn[g, m] = self._hxsn[g]
+                self._Zaug[g, m, self.n_inputs] = -1.0
+                self._Zaug[g, m, self.n_inputs + 1] = -self._hxsn[g]
                 self._Xd[g, m] = x
                 self._m[g] = m + 1
                 self.n_inserted += 1
@@ -433,10 +455,10 @@ class SparseOnlineGP:
                 A[:, last] = 0.0
             al[j] = al[last]
             al[last] = 0.0
-            self._Z[g, j] = self._Z[g, last]
+            self._Zaug[g, j] = self._Zaug[g, last]
             self._Xd[g, j] = self._Xd[g, last]
             self._hzn[g, j] = self._hzn[g, last]
-        self._Z[g, last] = 0.0
+        self._Zaug[g, last] = 0.0
         self._Xd[g, last] = 0.0
         self._hzn[g, last] = 0.0
         self._m[g] = last
@@ -575,7 +597,7 @@ class SparseOnlineGP:
         hyper = fit_hyperparameters(X, Y, shared=self.share_dictionary, **(fit_kwargs or {}))
         opts = dict(budget=self.budget, novelty_threshold=self.novelty_threshold, forgetting=self.forgetting,
                     share_dictionary=self.share_dictionary, jitter=self.jitter, min_novelty=self.min_novelty,
-                    refactor_every=self.refactor_every, basis=self._basis)
+                    refactor_every=self.refactor_every, min_noise_ratio=self.min_noise_ratio, basis=self._basis)
         opts.update(kwargs)
         new = SparseOnlineGP(hyper, **opts)
         for i in range(X.shape[0]):
@@ -590,7 +612,8 @@ class SparseOnlineGP:
             path, format_version=_FORMAT_VERSION,
             **{f"hyper_{k}": v for k, v in h.items()},
             options=np.array([self.budget, self.novelty_threshold, self.forgetting, float(self.share_dictionary),
-                              self.jitter, self.min_novelty, self.refactor_every], dtype=float),
+                              self.jitter, self.min_novelty, self.refactor_every, self.min_noise_ratio],
+                             dtype=float),
             basis=np.zeros((0, self.n_inputs)) if self._basis is None else self._basis,
             has_basis=self._basis is not None, fixed_basis=self.fixed_basis,
             Z=self._Z, Xd=self._Xd, hzn=self._hzn, Q=self._Q, C=self._C, alpha=self._alpha,
@@ -608,7 +631,7 @@ class SparseOnlineGP:
             o = f["options"]
             gp = cls(hyper, int(o[0]), novelty_threshold=float(o[1]), forgetting=float(o[2]),
                      share_dictionary=bool(o[3]), jitter=float(o[4]), min_novelty=float(o[5]),
-                     refactor_every=int(o[6]), basis=f["basis"] if bool(f["has_basis"]) else None)
+                     refactor_every=int(o[6]), min_noise_ratio=float(o[7]), basis=f["basis"] if bool(f["has_basis"]) else None)
             for name in ("Z", "Xd", "hzn", "Q", "C", "alpha"):
                 src = f[name]
                 dst = getattr(gp, "_" + name)
@@ -617,6 +640,7 @@ class SparseOnlineGP:
                 np.copyto(dst, src)
             gp._kappa[:] = f["kappa"].tolist()
             gp._m[:] = [int(v) for v in f["m"]]
+            gp._sync_aug()
             gp.fixed_basis = bool(f["fixed_basis"])
             c = f["counters"]
             gp.n_updates, gp.n_inserted, gp.n_deleted, gp._since_refactor = (int(v) for v in c)
