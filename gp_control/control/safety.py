@@ -17,6 +17,26 @@ on ``wam4``; for other robots it chooses k_p = 4 τ_max / band width (the spring
 limit fourfold at the hard limit, as on the WAM) and k_d for a damping ratio of 0.3 on the nominal inertia
 diagonal at the centre posture.
 
+Approach-speed barrier (our addition). The band alone cannot stop a joint that arrives fast: its spring stores
+at most ½ k_p b² and, once the torque saturates, it brakes with at most τ_max − P over the band width b. In the
+thesis' §4.1 test on our frictionless plant a 10 N·m push accelerates WAM joint 1 over 2.3 rad to ~10 rad/s
+(kinetic energy ≈ 23 J against ≈ 4 J of saturated braking over the band): it crosses the hard limit (the
+thesis robot had friction, velocity limits in the vendor's joint controllers and a real operator). So, as in
+the velocity bounds derived from position limits of Flacco, De Luca & Khatib (IEEE T-RO 31(3), 2015), the
+layer also bounds the speed toward each limit by the speed from which a deceleration a_b still stops the joint
+before the limit:
+
+.. math::
+    v_{allow,i} = \sqrt{2\,a_{b,i}\,\max(0,\ d_i)},\qquad
+    \tau_{b,i} = -k_{b,i}\,\big(\dot q_i - v_{allow,i}\big)\ \text{if } \dot q_i > v_{allow,i}
+    \text{ toward the upper limit (mirror for the lower)}
+
+with d_i the distance to the hard limit less half the band (the joint is meant to stop inside the band).
+Defaults of :meth:`for_robot`: a_b = ¼ τ_max / m̂_ii (a quarter of the torque budget, so pushes up to about
+¾ τ_max and a factor-of-two inertia error still leave braking authority), k_b = 50 m̂_ii (a 50 rad/s velocity
+loop, stable for sampling periods up to 40 ms). At the centre of the WAM's range v_allow ≈ 9 rad/s ≫ v_max, so
+the barrier never acts on motions that respect the robot's limits far from the hard stops.
+
 Torque saturation: τ = clip(τ_c, −τ_max, τ_max) componentwise; a non-finite command raises
 ``FloatingPointError`` instead of reaching the motors.
 
@@ -72,12 +92,16 @@ class JointLimitAvoidance(_Wrapper):
     controller : any :class:`gp_control.types.Controller`.
     lower, upper : thresholds q_t per joint [rad] (lower < upper); ±inf disables a side.
     kp, kd : spring [N·m/rad] (> 0) and damper [N·m·s/rad] (>= 0) per joint.
+    q_min, q_max, a_brake, k_brake : hard limits [rad], braking deceleration [rad/s²] (> 0) and velocity-loop
+        gain [N·m·s/rad] (> 0) of the approach-speed barrier; all four or none (None: thesis band only).
+    stop_margin : distance before the hard limit at which the barrier aims to stop [rad] (default 0).
 
     Attribute ``active`` (bool per joint) tells which joints the layer acted on in the last compute and
     ``tau_avoid`` the torque it added.
     """
 
-    def __init__(self, controller, lower, upper, kp, kd):
+    def __init__(self, controller, lower, upper, kp, kd, q_min=None, q_max=None, a_brake=None, k_brake=None,
+                 stop_margin=0.0):
         super().__init__(controller)
         n = self.n
         self.lower = as_vector("lower", lower, n, finite=False)
@@ -87,10 +111,27 @@ class JointLimitAvoidance(_Wrapper):
                              f"upper={self.upper}")
         self.kp = joint_gain("kp", kp, n)
         self.kd = joint_gain("kd", kd, n, strict=False)
+        given = [x is not None for x in (q_min, q_max, a_brake, k_brake)]
+        if any(given) and not all(given):
+            raise ValueError("the approach-speed barrier needs all of q_min, q_max, a_brake, k_brake (or none)")
+        self.brake = all(given)
+        if self.brake:
+            margin = as_vector("stop_margin", stop_margin, n)
+            if np.any(margin < 0):
+                raise ValueError(f"stop_margin must be >= 0 rad; got {margin}")
+            self.q_min = as_vector("q_min", q_min, n, finite=False) + margin
+            self.q_max = as_vector("q_max", q_max, n, finite=False) - margin
+            if np.any(np.isnan(self.q_min)) or np.any(~(self.q_min < self.q_max)):
+                raise ValueError(f"need q_min + stop_margin < q_max - stop_margin; got {self.q_min}, {self.q_max}")
+            self.a_brake = joint_gain("a_brake", a_brake, n)
+            self.k_brake = joint_gain("k_brake", k_brake, n)
+            self._2a = 2.0 * self.a_brake
         self.active = np.zeros(n, dtype=bool)
+        self.braking = np.zeros(n, dtype=bool)
         self.tau_avoid = np.zeros(n)
         self._lo = np.zeros(n)
         self._hi = np.zeros(n)
+        self._va = np.zeros(n)
 
     @staticmethod
     def thresholds(q_min, q_max, band: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
@@ -102,25 +143,33 @@ class JointLimitAvoidance(_Wrapper):
         return lo + width, hi - width
 
     @classmethod
-    def for_robot(cls, controller, robot, model=None, band: float = 0.05, kp=None, kd=None):
-        """The layer for a shipped robot: the thesis preset on ``wam4``, the documented rule otherwise."""
-        if robot.name == "wam4" and band == 0.05 and kp is None and kd is None:
-            p = WAM_JOINT_LIMIT_PRESET
-            return cls(controller, p["lower"], p["upper"], p["kp"], p["kd"])
-        lower, upper = cls.thresholds(robot.q_min, robot.q_max, band)
+    def for_robot(cls, controller, robot, model=None, band: float = 0.05, kp=None, kd=None,
+                  brake: bool = True):
+        """The layer for a shipped robot: the thesis band preset on ``wam4``, the documented rule otherwise,
+        plus the approach-speed barrier unless ``brake=False`` (the thesis law alone)."""
+        if model is None:
+            import robots
+
+            model = robots.NominalModel(robot)
+        m_ii = np.diag(model.mass_matrix(np.array(robot.q_center, dtype=float)))
         width = np.where(np.isfinite(robot.q_range), band * robot.q_range, 1.0)
         tau_max = np.where(np.isfinite(robot.tau_max) & (robot.tau_max > 0), robot.tau_max, 1.0)
-        if kp is None:
-            kp = 4.0 * tau_max / width                    # k_p = 4 τ_max / band width
-        kp = joint_gain("kp", kp, robot.n)
-        if kd is None:
-            if model is None:
-                import robots
-
-                model = robots.NominalModel(robot)
-            m_ii = np.diag(model.mass_matrix(np.array(robot.q_center, dtype=float)))
-            kd = 2.0 * 0.3 * np.sqrt(kp * m_ii)           # k_d = 2 ζ √(k_p m_ii), ζ = 0.3
-        return cls(controller, lower, upper, kp, kd)
+        if robot.name == "wam4" and band == 0.05 and kp is None and kd is None:
+            p = WAM_JOINT_LIMIT_PRESET
+            lower, upper, kp, kd = p["lower"], p["upper"], p["kp"], p["kd"]
+        else:
+            lower, upper = cls.thresholds(robot.q_min, robot.q_max, band)
+            if kp is None:
+                kp = 4.0 * tau_max / width                # k_p = 4 τ_max / band width
+            kp = joint_gain("kp", kp, robot.n)
+            if kd is None:
+                kd = 2.0 * 0.3 * np.sqrt(kp * m_ii)       # k_d = 2 ζ √(k_p m_ii), ζ = 0.3
+        if not brake:
+            return cls(controller, lower, upper, kp, kd)
+        return cls(controller, lower, upper, kp, kd, q_min=robot.q_min, q_max=robot.q_max,
+                   a_brake=0.25 * tau_max / m_ii,         # a_b = ¼ τ_max / m̂_ii
+                   k_brake=50.0 * m_ii,                   # k_b = 50 m̂_ii
+                   stop_margin=0.5 * width)
 
     def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
         self.inner.compute(t, state, ref, out)
@@ -138,6 +187,26 @@ class JointLimitAvoidance(_Wrapper):
         np.multiply(self.kd, state.v, out=hi)
         hi *= self.active
         ta -= hi                                     #   − k_d q̇ (inside the band only)
+        if self.brake:
+            va, v = self._va, state.v
+            # toward the upper limit: d = q_max − q, excess = q̇ − √(2 a_b max(d, 0)) where > 0
+            np.subtract(self.q_max, state.q, out=lo)
+            np.maximum(lo, 0.0, out=lo)
+            lo *= self._2a
+            np.sqrt(lo, out=va)
+            np.subtract(v, va, out=lo)
+            np.maximum(lo, 0.0, out=lo)
+            # toward the lower limit: d = q − q_min, excess = q̇ + √(2 a_b max(d, 0)) where < 0
+            np.subtract(state.q, self.q_min, out=hi)
+            np.maximum(hi, 0.0, out=hi)
+            hi *= self._2a
+            np.sqrt(hi, out=va)
+            np.add(v, va, out=hi)
+            np.minimum(hi, 0.0, out=hi)
+            lo += hi
+            np.not_equal(lo, 0.0, out=self.braking)
+            lo *= self.k_brake
+            ta -= lo                                 #   − k_b (q̇ ∓ v_allow) beyond the allowed speed
         out += ta                                    # τ = τ_c + τ_avoid
         return out
 
