@@ -61,30 +61,53 @@ def butterworth(cutoff_hz: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(b, float), np.asarray(a, float)
 
 
-def fd_butterworth(q: np.ndarray, dt: float, fc_v: float, fc_a: float, cascade: bool = False,
+def fd_butterworth(q: np.ndarray, dt: float, fc_v, fc_a, cascade: bool = False,
                    v0=None) -> tuple[np.ndarray, np.ndarray]:
-    """Offline reference of :class:`ButterworthDifferentiator` (``scipy.signal.lfilter``, zero initial state)."""
+    """Offline reference of :class:`ButterworthDifferentiator` (``scipy.signal.lfilter``, zero initial state).
+
+    ``fc_v``, ``fc_a``: cutoffs [Hz], scalars or one per joint.
+    """
     from scipy.signal import lfilter
 
+    q = np.asarray(q, dtype=float)
+    n = q.shape[1]
+    fv = np.broadcast_to(np.asarray(fc_v, dtype=float), (n,))
+    fa = np.broadcast_to(np.asarray(fc_a, dtype=float), (n,))
+
+    def lp(x, fc):
+        y = np.empty_like(x)
+        for f in np.unique(fc):
+            cols = fc == f
+            b, a = butterworth(float(f), dt)
+            y[:, cols] = lfilter(b, a, x[:, cols], axis=0)
+        return y
+
     v_fd, a_fd = finite_difference(q, dt, v0)
-    bv, av = butterworth(fc_v, dt)
-    ba, aa = butterworth(fc_a, dt)
-    v = lfilter(bv, av, v_fd, axis=0)
+    v = lp(v_fd, fv)
     if cascade:
         a_in = np.zeros_like(v)
         a_in[1:] = np.diff(v, axis=0) / dt  # Δ LP_v(q̇) / dt
     else:
         a_in = a_fd
-    a = lfilter(ba, aa, a_in, axis=0)
+    a = lp(a_in, fa)
     return v, a
 
 
-def savitzky_golay(q: np.ndarray, dt: float, window_v: int, window_a: int, polyorder: int = 3):
-    """Offline Savitzky–Golay q̇, q̈ (centred windows of odd length ``window_*`` samples)."""
+def savitzky_golay(q: np.ndarray, dt: float, window_v, window_a, polyorder: int = 3):
+    """Offline Savitzky–Golay q̇, q̈ (centred windows of odd length, scalars or one per joint, in samples)."""
     from scipy.signal import savgol_filter
 
-    v = savgol_filter(q, window_v, polyorder, deriv=1, delta=dt, axis=0, mode="interp")
-    a = savgol_filter(q, window_a, polyorder, deriv=2, delta=dt, axis=0, mode="interp")
+    q = np.asarray(q, dtype=float)
+    n = q.shape[1]
+    wv = np.broadcast_to(np.asarray(window_v, dtype=int), (n,))
+    wa = np.broadcast_to(np.asarray(window_a, dtype=int), (n,))
+    v, a = np.empty_like(q), np.empty_like(q)
+    for w in np.unique(wv):
+        c = wv == w
+        v[:, c] = savgol_filter(q[:, c], int(w), polyorder, deriv=1, delta=dt, axis=0, mode="interp")
+    for w in np.unique(wa):
+        c = wa == w
+        a[:, c] = savgol_filter(q[:, c], int(w), polyorder, deriv=2, delta=dt, axis=0, mode="interp")
     return v, a
 
 
@@ -126,9 +149,12 @@ class _Biquad:
     """Vectorized 2nd-order IIR section, transposed direct form II (state z1, z2 per channel)."""
 
     def __init__(self, b, a, n):
-        a0 = a[0]
-        self.b0, self.b1, self.b2 = (float(x / a0) for x in b)
-        self.a1, self.a2 = float(a[1] / a0), float(a[2] / a0)
+        # b, a: (3,) shared or (3, n) per channel; normalized so that a0 = 1
+        b = np.broadcast_to(np.asarray(b, float).reshape(3, -1), (3, n))
+        a = np.broadcast_to(np.asarray(a, float).reshape(3, -1), (3, n))
+        b, a = b / a[0], a / a[0]
+        self.b0, self.b1, self.b2 = (np.ascontiguousarray(x) for x in b)
+        self.a1, self.a2 = np.ascontiguousarray(a[1]), np.ascontiguousarray(a[2])
         self.z1 = np.zeros(n)
         self.z2 = np.zeros(n)
         self._t = np.zeros(n)
@@ -152,14 +178,23 @@ class _Biquad:
 
 
 class ButterworthDifferentiator:
-    """Online finite differences + 2nd-order Butterworth on q̇ and q̈ (see module docstring)."""
+    """Online finite differences + 2nd-order Butterworth on q̇ and q̈ (see module docstring).
 
-    def __init__(self, n: int, dt: float, fc_v: float, fc_a: float, cascade: bool = False):
+    ``fc_v``, ``fc_a``: cutoffs [Hz], scalars or one per joint.
+    """
+
+    def __init__(self, n: int, dt: float, fc_v, fc_a, cascade: bool = False):
         self.fd = FiniteDifference(n, dt)
         self.n, self.dt, self.cascade = int(n), float(dt), bool(cascade)
-        self.fc_v, self.fc_a = float(fc_v), float(fc_a)
-        self._lv = _Biquad(*butterworth(fc_v, dt), n)
-        self._la = _Biquad(*butterworth(fc_a, dt), n)
+        self.fc_v = np.broadcast_to(np.asarray(fc_v, dtype=float), (self.n,)).copy()
+        self.fc_a = np.broadcast_to(np.asarray(fc_a, dtype=float), (self.n,)).copy()
+
+        def coeffs(fc):
+            ba = [butterworth(float(f), dt) for f in fc]
+            return np.stack([x[0] for x in ba], 1), np.stack([x[1] for x in ba], 1)  # (3, n) each
+
+        self._lv = _Biquad(*coeffs(self.fc_v), n)
+        self._la = _Biquad(*coeffs(self.fc_a), n)
         self.state = JointState(self.n)
         self._vprev = np.zeros(self.n)
         self._x = np.zeros(self.n)

@@ -262,6 +262,10 @@ class EncoderKalmanFilter:
     P0 : (n, m, m) or (m, m), optional
         Initial posterior covariance for ``gain="riccati"`` (default: the steady-state posterior, so both
         modes coincide until a dropout).
+    friction : callable, optional
+        Nominal joint friction ``friction(v, out) -> τ_f`` (e.g. ``robots.FrictionKernel`` of data-sheet
+        parameters), added to the applied torque in the model-based prediction:
+        :math:`u = \hat M^{-1}(\tau + \hat\tau_f(\hat{\dot q}) - \hat n)`. Only with ``model``.
 
     Notes
     -----
@@ -275,13 +279,16 @@ class EncoderKalmanFilter:
     .. math:: x^- = F x + B u,\quad \nu = z - x^-_0,\quad x = x^- + K \nu
     """
 
-    def __init__(self, design: KinematicDesign, model=None, gain: str = "steady", P0=None):
+    def __init__(self, design: KinematicDesign, model=None, gain: str = "steady", P0=None, friction=None):
         if not isinstance(design, KinematicDesign):
             raise TypeError(f"design must be a KinematicDesign (see design_kinematic); got {type(design).__name__}")
         if gain not in ("steady", "riccati"):
             raise ValueError(f"gain must be 'steady' or 'riccati'; got {gain!r}")
         if model is not None and not hasattr(model, "forward_dynamics"):
             raise TypeError("model must provide forward_dynamics(q, v, tau, out)")
+        if friction is not None and (model is None or not callable(friction)):
+            raise ValueError("friction must be a callable friction(v, out) and needs a model")
+        self.friction = friction
         self.design = design
         self.model = model
         self.gain = gain
@@ -303,6 +310,8 @@ class EncoderKalmanFilter:
         self.u = np.zeros(n)  # acceleration input u_{k-1} used in the last prediction
         if model is not None:
             self._u_next = np.zeros(n)
+            self._tau_f = np.zeros(n)
+            self._tau_eff = np.zeros(n)
         # returned state: read-only views of x (model-based: a = u + d in its own array)
         self.state = JointState(n)
         self.state.q = self.x[0].view()
@@ -373,6 +382,10 @@ class EncoderKalmanFilter:
                 raise ValueError("tau is required by the model-based filter (the torque applied since the "
                                  "last update)")
             check_vector("tau", tau, self.n)
+            if self.friction is not None:
+                self.friction(self._x1, self._tau_f)
+                np.add(tau, self._tau_f, out=self._tau_eff)  # τ + τ̂_f(q̂̇)
+                tau = self._tau_eff
             # u = M̂(q̂)⁻¹ (τ − n̂(q̂, q̂̇)) at the previous estimate
             self.model.forward_dynamics(self._x0, self._x1, tau, self._u_next)
             if not math.isfinite(float(np.add.reduce(self._u_next))):

@@ -22,14 +22,16 @@ filterpy_kf         yes     filterpy ``KalmanFilter`` (block-diagonal 3n state),
 kf_ca               yes     ours, Wiener-acceleration model, steady gain (the control-step path)
 kf_cj               yes     ours, Wiener-jerk model (4 states per joint)
 kf_model            yes     ours, model-based prediction through the (±10 %) nominal model and τ
+kf_model_friction   yes     kf_model plus a wrong-by-design nominal friction (0.8x, no Stribeck)
 fls_5/10/20ms       no      steady-state fixed-lag smoother, estimate of step k emitted at k + L
+fls_model_5/10/20ms no      the same smoother around kf_model_friction
 savgol              no      Savitzky–Golay (offline, centred), windows tuned for q̇ and q̈
 rts                 no      RTS smoother over the whole trial
 ==================  ======  =====================================================================
 
-Every tunable parameter (cutoffs, windows, spectral densities) is chosen on a log grid by the q̈ RMSE
-against the plant's truth on the evaluated signal itself (q̇ cutoff / window by the q̇ RMSE): "best tuned",
-oracle-style, for baselines and Kalman filters alike. Metrics skip the first 0.5 s (start-up transients)
+Every tunable parameter (cutoffs, windows, spectral densities) is chosen per joint on a log grid by that
+joint's q̈ RMSE against the plant's truth on the evaluated signal itself (q̇ cutoff / window by the q̇ RMSE):
+"best tuned", oracle-style, for baselines and Kalman filters alike. Metrics skip the first 0.5 s (start-up transients)
 and the last 25 samples (which a 20 ms fixed-lag smoother has not emitted yet):
 
 * ``rmse_qd``, ``rmse_qdd``: over all joints and samples [rad/s, rad/s²];
@@ -124,7 +126,8 @@ def record_signal(robot_name: str, counts: int, noise: float, seconds: float, se
 
 # ------------------------------------------------------------------------------------------------ helpers
 def _timed_loop(est, rows, tau_rows=None, repeats: int = 3, max_steps: int = 4000) -> float:
-    """Median µs per ``est.update`` over ``repeats`` passes of up to ``max_steps`` samples."""
+    """Median µs per ``est.update`` over ``repeats`` passes of up to ``max_steps`` samples (the loop's own
+    overhead, ~0.05 µs, included). The cores are shared, so the median of a few passes is what is reported."""
     n_steps = min(len(rows) - 1, max_steps)
     times = []
     for _ in range(repeats):
@@ -224,8 +227,22 @@ class _FilterpyBlock:
 
 
 # ------------------------------------------------------------------------------------------------ evaluation
+def nominal_friction(robot, factor: float = 0.8, v_smooth: float = 0.02):
+    """A deliberately wrong 'data-sheet' friction model: viscous + Coulomb at ``factor`` of the plant's, no
+    Stribeck peak, a wider tanh (the plant: static = 1.3 x Coulomb, v_eps = 0.01 rad/s)."""
+    import robots
+
+    f = robot.friction
+    params = robots.FrictionParams.create(robot.n, f.viscous * factor, f.coulomb * factor, None,
+                                          v_smooth=v_smooth)
+    return robots.FrictionKernel(params)
+
+
 def evaluate_signal(rec, robot, model, counts, noise, quick: bool, keep_traces: bool = False):
-    """All methods on one recorded signal; returns (rows, traces for plotting or None)."""
+    """All methods on one recorded signal; returns (rows, traces for plotting or None).
+
+    Tunable parameters are chosen per joint (argmin of that joint's RMSE on the grid) for every method.
+    """
     from gp_control.estimation import (
         ButterworthDifferentiator,
         EncoderKalmanFilter,
@@ -234,12 +251,12 @@ def evaluate_signal(rec, robot, model, counts, noise, quick: bool, keep_traces: 
         design_kinematic,
         fd_butterworth,
         fixed_lag_batch,
-        rmse,
         rts_smooth,
         savitzky_golay,
         steady_rts,
         xcorr_delay,
     )
+    from gp_control.estimation import rmse as rmse_all
 
     Z = np.array(rec.q_meas)
     V, A = rec.v, rec.a
@@ -247,81 +264,85 @@ def evaluate_signal(rec, robot, model, counts, noise, quick: bool, keep_traces: 
     N, n = Z.shape
     k0, k1 = int(round(SKIP_S / DT)), N - TAIL
     ev = slice(k0, k1)
+    rows_z, rows_tau = list(Z), list(TAU)
 
-    def score(v, a):
-        return (rmse(v[ev], V[ev]), rmse(a[ev], A[ev]),
-                1e3 * xcorr_delay(a[ev], A[ev], DT), 1e3 * xcorr_delay(v[ev], V[ev], DT))
+    def err_j(x, y):  # per-joint RMSE on the scored range, (n,)
+        e = x[ev] - y[ev]
+        return np.sqrt(np.mean(e * e, axis=0))
+
+    def pick(grid, errs):  # errs (G, n) -> per-joint best grid value (n,)
+        return np.asarray(grid, dtype=float)[np.argmin(np.asarray(errs), axis=0)]
 
     rows, traces = [], {}
 
     def add(method, causal, v, a, us, latency, **params):
-        r_v, r_a, lag_a, lag_v = score(v, a)
-        rows.append(dict(robot=robot.name, method=method, causal=causal, counts_per_rev=int(counts),
-                         noise=float(noise), rmse_qd=r_v, rmse_qdd=r_a, lag_ms=lag_a, lag_qd_ms=lag_v,
-                         latency_ms=latency, us_per_step=us, params=params))
+        rows.append(dict(robot=robot.name, n_joints=n, method=method, causal=causal, counts_per_rev=int(counts),
+                         noise=float(noise), rmse_qd=rmse_all(v[ev], V[ev]), rmse_qdd=rmse_all(a[ev], A[ev]),
+                         lag_ms=1e3 * xcorr_delay(a[ev], A[ev], DT), lag_qd_ms=1e3 * xcorr_delay(v[ev], V[ev], DT),
+                         latency_ms=latency, us_per_step=us, rmse_qdd_per_joint=err_j(a, A).tolist(),
+                         params={k: (np.asarray(x).tolist() if isinstance(x, np.ndarray) else x)
+                                 for k, x in params.items()}))
         if keep_traces:
             traces[method] = (v, a)
 
     # --- finite differences
     fd = FiniteDifference(n, DT)
     v, a = _run_online(fd, Z)
-    add("fd", True, v, a, _timed_loop(fd, list(Z)), 0.0)
+    add("fd", True, v, a, _timed_loop(fd, rows_z), 0.0)
 
-    # --- FD + Butterworth: cutoffs tuned on a log grid (q̇ by q̇ RMSE, q̈ by q̈ RMSE)
+    # --- FD + Butterworth: cutoffs per joint on a log grid (q̇ by q̇ RMSE, q̈ by q̈ RMSE)
     fcs = np.geomspace(2.0, 200.0, 12 if quick else 25)
-    ev_v = [rmse(fd_butterworth(Z, DT, fc, fc)[0][ev], V[ev]) for fc in fcs]
-    ev_a = [rmse(fd_butterworth(Z, DT, fc, fc)[1][ev], A[ev]) for fc in fcs]
-    fc_v, fc_a = float(fcs[int(np.argmin(ev_v))]), float(fcs[int(np.argmin(ev_a))])
+    runs = [fd_butterworth(Z, DT, fc, fc) for fc in fcs]
+    fc_v = pick(fcs, [err_j(r[0], V) for r in runs])
+    fc_a = pick(fcs, [err_j(r[1], A) for r in runs])
     bw = ButterworthDifferentiator(n, DT, fc_v, fc_a)
     v, a = _run_online(bw, Z)
-    add("fd_butter", True, v, a, _timed_loop(bw, list(Z)), 0.0, fc_v_hz=fc_v, fc_a_hz=fc_a)
+    add("fd_butter", True, v, a, _timed_loop(bw, rows_z), 0.0, fc_v_hz=fc_v, fc_a_hz=fc_a)
 
     fcs2 = np.geomspace(2.0, 200.0, 8 if quick else 14)
-    best = (np.inf, None)
+    best_e, best_v, best_a = np.full(n, np.inf), np.zeros(n), np.zeros(n)
     for fv in fcs2:
         for fa in fcs2:
-            e = rmse(fd_butterworth(Z, DT, fv, fa, cascade=True)[1][ev], A[ev])
-            if e < best[0]:
-                best = (e, (float(fv), float(fa)))
-    fv, fa = best[1]
-    bwc = ButterworthDifferentiator(n, DT, fv, fa, cascade=True)
+            e = err_j(fd_butterworth(Z, DT, fv, fa, cascade=True)[1], A)
+            better = e < best_e
+            best_e[better], best_v[better], best_a[better] = e[better], fv, fa
+    bwc = ButterworthDifferentiator(n, DT, best_v, best_a, cascade=True)
     v, a = _run_online(bwc, Z)
-    add("fd_butter_cascade", True, v, a, _timed_loop(bwc, list(Z)), 0.0, fc_v_hz=fv, fc_a_hz=fa)
+    add("fd_butter_cascade", True, v, a, _timed_loop(bwc, rows_z), 0.0, fc_v_hz=best_v, fc_a_hz=best_a)
 
-    # --- Savitzky–Golay (offline): windows tuned on odd lengths
+    # --- Savitzky–Golay (offline): odd windows per joint
     wins = np.unique((np.geomspace(7, 401, 10 if quick else 20) // 2 * 2 + 1).astype(int))
-    e_v = [rmse(savitzky_golay(Z, DT, w, 5)[0][ev], V[ev]) for w in wins]
-    e_a = [rmse(savitzky_golay(Z, DT, 5, w)[1][ev], A[ev]) for w in wins]
-    w_v, w_a = int(wins[int(np.argmin(e_v))]), int(wins[int(np.argmin(e_a))])
+    sg = [savitzky_golay(Z, DT, w, w) for w in wins]
+    w_v = pick(wins, [err_j(r[0], V) for r in sg]).astype(int)
+    w_a = pick(wins, [err_j(r[1], A) for r in sg]).astype(int)
     t0 = time.perf_counter()
     v, a = savitzky_golay(Z, DT, w_v, w_a)
     us = (time.perf_counter() - t0) / N * 1e6
     add("savgol", False, v, a, us, None, window_v=w_v, window_a=w_a, polyorder=3)
+    del sg, runs
 
     # --- Kalman, Wiener-acceleration model: one vectorized run over the spectral-density grid
     grid3 = 10.0 ** np.arange(0.0, 9.01, 1.0 if quick else 0.5)
     G = len(grid3)
     d3, xpost, xprior, nu = _kf_grid(Z, grid3, counts, noise, 3, keep_all=True)
-    Va, Aa = _split(xpost[:, 1], G, n), _split(xpost[:, 2], G, n)
-    e_ca = [rmse(Aa[g][ev], A[ev]) for g in range(G)]
-    q_ca = float(grid3[int(np.argmin(e_ca))])
+    Aa = _split(xpost[:, 2], G, n)
+    q_ca = pick(grid3, [err_j(Aa[g], A) for g in range(G)])
     design = design_kinematic(n, DT, q_ca, counts, noise)
     kf = EncoderKalmanFilter(design)
     v, a = _run_online(kf, Z)
-    add("kf_ca", True, v, a, _timed_loop(kf, list(Z)), 0.0, jerk_density=q_ca)
+    add("kf_ca", True, v, a, _timed_loop(kf, rows_z), 0.0, jerk_density=q_ca)
 
     fp = _FilterpyBlock(design)
     v, a = _run_online(fp, Z)
-    add("filterpy_kf", True, v, a, _timed_loop(fp, list(Z), repeats=1, max_steps=1000), 0.0, jerk_density=q_ca)
+    add("filterpy_kf", True, v, a, _timed_loop(fp, rows_z, repeats=1, max_steps=1000), 0.0, jerk_density=q_ca)
 
-    # fixed-lag smoothers: tune the density per lag on the batch form, then run the online smoother
+    # fixed-lag smoothers: density per lag and joint on the batch form, then the online smoother is run
     for L in LAGS_MS:
         lag = int(round(L * 1e-3 / DT))
         xs = fixed_lag_batch(d3, xprior, nu, lag)
-        e_l = [rmse(_split(xs[:, 2], G, n)[g][ev], A[ev]) for g in range(G)]
-        q_l = float(grid3[int(np.argmin(e_l))])
+        As = _split(xs[:, 2], G, n)
+        q_l = pick(grid3, [err_j(As[g], A) for g in range(G)])
         fls = FixedLagSmoother(EncoderKalmanFilter(design_kinematic(n, DT, q_l, counts, noise)), lag)
-        rows_z = list(Z)
         v, a = np.zeros((N, n)), np.zeros((N, n))
         fls.reset(rows_z[0])
         for k in range(1, N):
@@ -329,42 +350,76 @@ def evaluate_signal(rec, robot, model, counts, noise, quick: bool, keep_traces: 
             if s is not None:
                 v[k - lag], a[k - lag] = s.v, s.a
         add(f"fls_{L}ms", False, v, a, _timed_loop(fls, rows_z), float(L), jerk_density=q_l, lag_steps=lag)
+        del xs, As
 
     # RTS: tune on the steady backward pass (exact for a filter started at the steady covariance), then run
-    # the time-varying rts_smooth with the chosen density
+    # the time-varying rts_smooth with the chosen densities
     xs = steady_rts(d3, xpost, xprior)
-    e_r = [rmse(_split(xs[:, 2], G, n)[g][ev], A[ev]) for g in range(G)]
-    q_r = float(grid3[int(np.argmin(e_r))])
+    As = _split(xs[:, 2], G, n)
+    q_r = pick(grid3, [err_j(As[g], A) for g in range(G)])
     d_r = design_kinematic(n, DT, q_r, counts, noise)
     t0 = time.perf_counter()
     tr = rts_smooth(d_r, Z)
     us = (time.perf_counter() - t0) / N * 1e6
     add("rts", False, tr.v, tr.a, us, None, jerk_density=q_r)
-    del xpost, xprior, nu, xs
+    del xpost, xprior, nu, xs, As
 
     # --- Wiener-jerk model (4 states)
     grid4 = 10.0 ** np.arange(3.0, 13.01, 1.0 if quick else 0.5)
-    d4, xpost4, _, _ = _kf_grid(Z, grid4, counts, noise, 4, keep_all=False)
+    _, xpost4, _, _ = _kf_grid(Z, grid4, counts, noise, 4, keep_all=False)
     A4 = _split(xpost4[:, 1], len(grid4), n)
-    q_cj = float(grid4[int(np.argmin([rmse(A4[g][ev], A[ev]) for g in range(len(grid4))]))])
+    q_cj = pick(grid4, [err_j(A4[g], A) for g in range(len(grid4))])
+    del xpost4, A4
     kf4 = EncoderKalmanFilter(design_kinematic(n, DT, q_cj, counts, noise, order=4))
     v, a = _run_online(kf4, Z)
-    add("kf_cj", True, v, a, _timed_loop(kf4, list(Z)), 0.0, snap_density=q_cj)
-    del xpost4
+    add("kf_cj", True, v, a, _timed_loop(kf4, rows_z), 0.0, snap_density=q_cj)
 
-    # --- model-based prediction (nominal model ±10 %, torque applied over the last period)
+    # --- model-based prediction: nominal rigid-body model (±10 %) and the torque applied over the last period;
+    # kf_model_friction adds a wrong-by-design nominal friction model (nominal_friction). Each grid run records
+    # priors, innovations and inputs, so the fixed-lag smoothers of the friction variant are tuned from the
+    # batch form (a = u_{k-1} + d_{k|k+L}) and then run online.
     gridm = 10.0 ** np.arange(0.0, 8.01, 2.0 if quick else 1.0)
-    best = (np.inf, None, None)
-    for qm in gridm:
-        kfm = EncoderKalmanFilter(design_kinematic(n, DT, qm, counts, noise), model=model)
+    for name, fric in (("kf_model", None), ("kf_model_friction", nominal_friction(robot))):
+        smooth = fric is not None
+        errs, errs_l = [], {L: [] for L in LAGS_MS}
+        for qm in gridm:
+            dm = design_kinematic(n, DT, qm, counts, noise)
+            kfm = EncoderKalmanFilter(dm, model=model, friction=fric)
+            kfm.reset(rows_z[0])
+            am = np.zeros((N, n))
+            xp, nu_m, um = np.zeros((N, 3, n)), np.zeros((N, n)), np.zeros((N, n))
+            xp[0] = kfm.x
+            for k in range(1, N):
+                st = kfm.update(rows_z[k], rows_tau[k - 1])
+                am[k] = st.a
+                if smooth:
+                    xp[k], nu_m[k], um[k] = kfm.x_prior, kfm.innovation, kfm.u
+            errs.append(err_j(am, A))
+            if smooth:
+                for L in LAGS_MS:
+                    xs = fixed_lag_batch(dm, xp, nu_m, int(round(L * 1e-3 / DT)))
+                    errs_l[L].append(err_j(xs[:, 2] + um, A))  # q̈ = u_{k-1} + d_{k|k+L}
+        q_m = pick(gridm, errs)
+        kfm = EncoderKalmanFilter(design_kinematic(n, DT, q_m, counts, noise), model=model, friction=fric)
         v, a = _run_online(kfm, Z, TAU)
-        e = rmse(a[ev], A[ev])
-        if e < best[0]:
-            best = (e, float(qm), (v, a))
-    kfm = EncoderKalmanFilter(design_kinematic(n, DT, best[1], counts, noise), model=model)
-    v, a = best[2]
-    add("kf_model", True, v, a, _timed_loop(kfm, list(Z), list(TAU)), 0.0, model_error_density=best[1],
-        nominal_model="perturbed 10%")
+        desc = "rigid body perturbed 10%" + (", friction 0.8x Coulomb+viscous" if fric else "")
+        add(name, True, v, a, _timed_loop(kfm, rows_z, rows_tau), 0.0, model_error_density=q_m,
+            nominal_model=desc)
+        if not smooth:
+            continue
+        for L in LAGS_MS:
+            lag = int(round(L * 1e-3 / DT))
+            q_l = pick(gridm, errs_l[L])
+            fls = FixedLagSmoother(EncoderKalmanFilter(design_kinematic(n, DT, q_l, counts, noise), model=model,
+                                                       friction=fric), lag)
+            v, a = np.zeros((N, n)), np.zeros((N, n))
+            fls.reset(rows_z[0])
+            for k in range(1, N):
+                st = fls.update(rows_z[k], rows_tau[k - 1])
+                if st is not None:
+                    v[k - lag], a[k - lag] = st.v, st.a
+            add(f"fls_model_{L}ms", False, v, a, _timed_loop(fls, rows_z, rows_tau), float(L),
+                model_error_density=q_l, lag_steps=lag, nominal_model=desc)
     return rows, (traces if keep_traces else None)
 
 
@@ -376,8 +431,11 @@ def goals(rows) -> list[dict]:
         rs = {r["method"]: r for r in rows if r["robot"] == robot and r["noise"] == noise
               and r["counts_per_rev"] == 2**18}
         base = min((rs[m] for m in ("fd", "fd_butter", "fd_butter_cascade")), key=lambda r: r["rmse_qdd"])
-        causal = min((rs[m] for m in ("kf_ca", "kf_cj", "kf_model")), key=lambda r: r["rmse_qdd"])
-        smooth = min((rs[f"fls_{L}ms"] for L in LAGS_MS), key=lambda r: r["rmse_qdd"])
+        causal = min((rs[m] for m in ("kf_ca", "kf_cj", "kf_model", "kf_model_friction")),
+                     key=lambda r: r["rmse_qdd"])
+        kin = min((rs[m] for m in ("kf_ca", "kf_cj")), key=lambda r: r["rmse_qdd"])
+        smooth = min((rs[f"fls{v}_{L}ms"] for L in LAGS_MS for v in ("", "_model")), key=lambda r: r["rmse_qdd"])
+        smooth_kin = min((rs[f"fls_{L}ms"] for L in LAGS_MS), key=lambda r: r["rmse_qdd"])
         out.append(dict(
             robot=robot, noise=noise, counts_per_rev=2**18,
             baseline=base["method"], baseline_rmse_qdd=base["rmse_qdd"], baseline_lag_ms=base["lag_ms"],
@@ -385,11 +443,15 @@ def goals(rows) -> list[dict]:
             causal_ratio=causal["rmse_qdd"] / base["rmse_qdd"],
             causal_goal_met=bool(causal["rmse_qdd"] <= 0.5 * base["rmse_qdd"]
                                  and causal["lag_ms"] <= base["lag_ms"]),
-            kf_ca_ratio=rs["kf_ca"]["rmse_qdd"] / base["rmse_qdd"], kf_ca_lag_ms=rs["kf_ca"]["lag_ms"],
+            kinematic=kin["method"], kinematic_ratio=kin["rmse_qdd"] / base["rmse_qdd"],
+            kinematic_lag_ms=kin["lag_ms"],
+            kinematic_goal_met=bool(kin["rmse_qdd"] <= 0.5 * base["rmse_qdd"] and kin["lag_ms"] <= base["lag_ms"]),
             smoothed=smooth["method"], smoothed_rmse_qdd=smooth["rmse_qdd"],
             smoothed_ratio=smooth["rmse_qdd"] / base["rmse_qdd"],
             smoothed_goal_met=bool(smooth["rmse_qdd"] <= 0.25 * base["rmse_qdd"]),
-            kf_ca_us_per_step=rs["kf_ca"]["us_per_step"], n_joints=None,
+            smoothed_kinematic=smooth_kin["method"], smoothed_kinematic_ratio=smooth_kin["rmse_qdd"] / base["rmse_qdd"],
+            smoothed_kinematic_goal_met=bool(smooth_kin["rmse_qdd"] <= 0.25 * base["rmse_qdd"]),
+            kf_ca_us_per_step=rs["kf_ca"]["us_per_step"], n_joints=rs["kf_ca"]["n_joints"],
         ))
     return out
 
@@ -468,15 +530,15 @@ def run(quick=False, seed=0, out="results/estimator", seconds=None, noise=1e-5, 
     _plot_tradeoff(rows, outdir / "rmse_vs_lag.png")
     plots.append("rmse_vs_lag.png")
     g = goals(rows)
-    for x in g:
-        x["n_joints"] = 7 if x["robot"] == "iiwa7" else 2
     metrics = dict(
         experiment="estimator", quick=bool(quick), seed=seed, dt=DT, seconds=seconds, noise_levels=[0.0, noise],
         scored_from_s=SKIP_S, scored_tail_samples=TAIL, results=rows, goals=g, plots=plots,
         goal_definitions={
-            "causal": "best of kf_ca/kf_cj/kf_model q̈ RMSE <= 0.5 x best tuned causal baseline "
+            "causal": "best of kf_ca/kf_cj/kf_model/kf_model_friction q̈ RMSE <= 0.5 x best tuned causal baseline "
                       "(fd, fd_butter, fd_butter_cascade) with lag_ms <= the baseline's, at 2^18 counts/rev",
-            "smoothed": "best fixed-lag smoother (L <= 20 ms) q̈ RMSE <= 0.25 x that baseline",
+            "kinematic": "the same with the encoder-only filters kf_ca/kf_cj (no model, no torque)",
+            "smoothed": "best fixed-lag smoother (L <= 20 ms; fls_* encoder-only, fls_model_* with the friction-aware "
+                        "nominal model) q̈ RMSE <= 0.25 x that baseline",
             "step": "kf_ca us_per_step <= 10 for 7 joints (iiwa7)",
         },
         wall_time_s=time.perf_counter() - t_start,
@@ -489,10 +551,12 @@ def run(quick=False, seed=0, out="results/estimator", seconds=None, noise=1e-5, 
                                         "us_per_step": "{:.2f}", "noise": "{:g}"}))
         print()
         gcols = ["robot", "noise", "baseline", "baseline_rmse_qdd", "baseline_lag_ms", "causal", "causal_rmse_qdd",
-                 "causal_lag_ms", "causal_ratio", "causal_goal_met", "smoothed", "smoothed_ratio",
-                 "smoothed_goal_met", "kf_ca_us_per_step"]
+                 "causal_lag_ms", "causal_ratio", "causal_goal_met", "kinematic", "kinematic_ratio",
+                 "kinematic_goal_met", "smoothed", "smoothed_ratio", "smoothed_goal_met", "smoothed_kinematic",
+                 "smoothed_kinematic_ratio", "smoothed_kinematic_goal_met", "kf_ca_us_per_step"]
         print(format_table(g, gcols, {"baseline_rmse_qdd": "{:.3e}", "causal_rmse_qdd": "{:.3e}",
                                       "causal_ratio": "{:.3f}", "smoothed_ratio": "{:.3f}",
+                                      "kinematic_ratio": "{:.3f}", "smoothed_kinematic_ratio": "{:.3f}",
                                       "baseline_lag_ms": "{:.2f}", "causal_lag_ms": "{:.2f}",
                                       "kf_ca_us_per_step": "{:.2f}", "noise": "{:g}"}))
         print(f"wrote {outdir}/metrics.json and {', '.join(plots)} ({metrics['wall_time_s']:.0f} s)")

@@ -38,10 +38,11 @@ def sines(N, n=3, seed=0):
 
 
 @pytest.mark.parametrize("cascade", [False, True])
-def test_online_butterworth_equals_lfilter(cascade):
+@pytest.mark.parametrize("fc_v, fc_a", [(30.0, 12.0), ([30.0, 5.0, 80.0], [12.0, 40.0, 12.0])])
+def test_online_butterworth_equals_lfilter(cascade, fc_v, fc_a):
     _, q, _, _ = sines(2000)
-    off_v, off_a = fd_butterworth(q, DT, 30.0, 12.0, cascade=cascade)
-    est = ButterworthDifferentiator(3, DT, 30.0, 12.0, cascade=cascade)
+    off_v, off_a = fd_butterworth(q, DT, fc_v, fc_a, cascade=cascade)
+    est = ButterworthDifferentiator(3, DT, fc_v, fc_a, cascade=cascade)
     est.reset(q[0])
     v, a = np.zeros_like(q), np.zeros_like(q)
     for k in range(1, len(q)):
@@ -62,6 +63,17 @@ def test_finite_difference_online_equals_offline_and_is_exact_on_a_quadratic():
         s = fd.update(q[k])
         np.testing.assert_allclose(s.v, v[k], rtol=1e-12)
         np.testing.assert_allclose(s.a, a[k], rtol=1e-9, atol=1e-9)
+
+
+def test_per_joint_savitzky_golay_equals_scipy_per_column():
+    from scipy.signal import savgol_filter
+
+    # (edge fits go through a least-squares solve whose rounding depends on how many columns share it)
+    _, q, _, _ = sines(800)
+    v, a = savitzky_golay(q, DT, [11, 31, 11], [41, 21, 61])
+    for j, (wv, wa) in enumerate(zip([11, 31, 11], [41, 21, 61])):
+        np.testing.assert_allclose(v[:, j], savgol_filter(q[:, j], wv, 3, deriv=1, delta=DT, mode="interp"), rtol=1e-12)
+        np.testing.assert_allclose(a[:, j], savgol_filter(q[:, j], wa, 3, deriv=2, delta=DT, mode="interp"), rtol=1e-12)
 
 
 def test_savitzky_golay_is_exact_on_a_cubic():

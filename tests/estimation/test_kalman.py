@@ -188,6 +188,28 @@ def test_model_based_step_equals_filterpy_with_input():
     assert scaled_err(ours, theirs) <= STEP_TOL
 
 
+def test_model_based_with_friction_adds_the_friction_torque_to_the_input():
+    # u = M̂⁻¹(τ + τ̂_f(q̂̇) − n̂): with the linear model that is (τ + τ_f − c q − b q̇) / m
+    n = 2
+    d = design_kinematic(n, DT, [1e2, 1e3], 2**18)
+    model = LinearModel(n)
+
+    def friction(v, out):
+        np.multiply(-0.7, np.tanh(v / 0.01), out=out)  # Coulomb-like
+        return out
+
+    f = EncoderKalmanFilter(d, model=model, friction=friction)
+    f.reset(np.array([0.1, 0.2]), v0=np.array([0.5, -0.3]))
+    tau = np.array([1.0, 2.0])
+    x = f.x.copy()
+    f.update(None, tau)
+    u = (tau - 0.7 * np.tanh(x[1] / 0.01) - model.c * x[0] - model.b * x[1]) / model.mass
+    np.testing.assert_allclose(f.u, u, rtol=1e-13)
+    np.testing.assert_allclose(f.x, d.F @ x + np.outer(d.B, u), rtol=1e-13, atol=1e-300)
+    with pytest.raises(ValueError, match="friction"):
+        EncoderKalmanFilter(d, friction=friction)
+
+
 @settings(max_examples=15, deadline=None)
 @given(order=st.sampled_from([3, 4]), log_qc=st.floats(0.0, 9.0), bits=st.sampled_from([12, 14, 18, 20]),
        noise=st.sampled_from([0.0, 1e-6, 1e-4]))
