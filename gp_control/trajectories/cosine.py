@@ -24,7 +24,7 @@ import math
 import numpy as np
 
 from gp_control._validate import as_vector
-from gp_control.trajectories.base import validate_trajectory
+from gp_control.trajectories.base import Limits, validate_trajectory
 from gp_control.types import Reference
 
 __all__ = ["CosineExcitation", "COSINE_CLASSES", "WAM_COSINE_AMPLITUDE", "WAM_COSINE_CENTER"]
@@ -96,7 +96,20 @@ class CosineExcitation:
         return out
 
     def validate(self, limits, dt: float = 1e-3, a_max=None) -> None:
-        validate_trajectory(self, limits, dt, a_max)
+        """Sampled check over the duration; for an endless trajectory, the analytic envelope instead
+        (|q − q0| ≤ A, |q̇| ≤ A(2π f0 c + |ψ|Ω): sufficient, and tight for the positions)."""
+        if math.isfinite(self.duration):
+            validate_trajectory(self, limits, dt, a_max)
+            return
+        lim = Limits.of(limits, a_max)
+        for j in range(self.n):
+            lo, hi = self.q0[j] - self.amplitude[j], self.q0[j] + self.amplitude[j]
+            if lo < lim.q_min[j] or hi > lim.q_max[j]:
+                raise ValueError(f"trajectory violates the position limit of {lim.names[j]} (index {j}): "
+                                 f"q0 ± A = [{lo:.4g}, {hi:.4g}] outside [{lim.q_min[j]:.4g}, {lim.q_max[j]:.4g}] rad")
+            if self.peak_speed[j] > lim.v_max[j]:
+                raise ValueError(f"trajectory may violate the velocity limit of {lim.names[j]} (index {j}): "
+                                 f"peak {self.peak_speed[j]:.4g} > {lim.v_max[j]:.4g} rad/s")
 
     @classmethod
     def thesis_class(cls, k: int, robot=None, psi: float = 1.0, duration: float = math.inf,

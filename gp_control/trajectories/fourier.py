@@ -84,9 +84,20 @@ class FourierSeries:
         return out
 
     def validate(self, limits, dt: float = 1e-3, a_max=None) -> None:
-        validate_trajectory(self, limits, dt, a_max)
+        """Sampled check over the duration, or over one period (exact: the series is periodic)."""
+        validate_trajectory(_Horizon(self, min(self.duration, self.period)), limits, dt, a_max)
 
     @classmethod
     def swevers_wam(cls, duration: float = math.inf) -> "FourierSeries":
         p = SWEVERS_WAM
         return cls(p["q0"], p["a"], p["b"], p["omega_f"], duration)
+
+
+class _Horizon:
+    """The same trajectory seen over a finite horizon (for validation of periodic/endless references)."""
+
+    def __init__(self, traj, duration):
+        self.traj, self.n, self.duration = traj, traj.n, float(duration)
+
+    def sample(self, t, out):
+        return self.traj.sample(t, out)

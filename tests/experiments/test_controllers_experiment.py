@@ -1,0 +1,68 @@
+"""``gpc run controllers`` end to end on a reduced grid (one robot, two laws, short runs)."""
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+import pytest
+
+from gp_control.experiments import controllers as X
+
+REQUIRED = {"robot", "controller", "trajectory", "condition", "rms_error_norm", "max_error",
+            "rms_cartesian_error", "peak_torque", "chattering", "us_per_step"}
+
+
+@pytest.fixture(scope="module")
+def result(tmp_path_factory):
+    out = tmp_path_factory.mktemp("controllers")
+    m = X.run(seconds=1.0, out=out, progress=False, quiet=True, robots_=("wam4",),
+              controllers=("computed_torque", "sliding_mode"))
+    return out, m
+
+
+def test_rows_files_and_fields(result):
+    out, m = result
+    on_disk = json.loads((out / "metrics.json").read_text())
+    rows = on_disk["results"]
+    # 2 trajectories × 2 conditions × 2 laws + 5 sampling times × 2 conditions
+    assert len(rows) == 8 + 10
+    for r in rows:
+        assert REQUIRED <= set(r), set(REQUIRED) - set(r)
+        assert r["condition"] in ("exact", "mismatch")
+        assert all(np.isfinite(r[k]) for k in REQUIRED - {"robot", "controller", "trajectory", "condition"})
+    tcs = sorted(r["controller"] for r in rows if r["controller"].startswith("computed_torque@Tc="))
+    assert len(tcs) == 10 and "computed_torque@Tc=0.5ms" in tcs and "computed_torque@Tc=10ms" in tcs
+    assert on_disk["estimator"]["mismatch"] == "EncoderKalmanFilter"
+    for f in ("error_norms.png", "torques.png", "sampling_sweep.png"):
+        assert (out / f).stat().st_size > 1000
+
+
+def test_exact_model_beats_the_mismatch_and_sampling_time_costs_accuracy(result):
+    _, m = result
+    rows = {(r["controller"], r["trajectory"], r["condition"]): r for r in m["results"]}
+    for traj in X.TRAJECTORIES:
+        ex = rows[("computed_torque", traj, "exact")]
+        mm = rows[("computed_torque", traj, "mismatch")]
+        assert ex["rms_error_norm"] < 1e-3 < mm["rms_error_norm"]
+    # the ZOH error of computed torque grows with Tc (first order: about linearly)
+    e = [rows[(f"computed_torque@Tc={tc * 1e3:g}ms", "joint_sinusoid", "exact")]["rms_error_norm"]
+         for tc in X.SWEEP_TC]
+    assert all(a < b for a, b in zip(e, e[1:]))
+    assert 5.0 < e[-1] / e[1] < 20.0       # 10 ms vs 1 ms
+
+
+def test_cli_arguments_parse():
+    p = argparse.ArgumentParser()
+    X.add_arguments(p)
+    a = p.parse_args(["--quick", "--seed", "3", "--out", "x"])
+    assert a.quick and a.seed == 3 and a.out == "x"
+    assert isinstance(X.HELP, str) and X.HELP
+
+
+def test_unknown_controller_is_rejected():
+    import robots
+
+    r = robots.load("wam4")
+    with pytest.raises(ValueError, match="unknown controller"):
+        X.make_controller("pid_magic", robots.NominalModel(r), r, r.q_center)
