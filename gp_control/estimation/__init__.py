@@ -1,4 +1,18 @@
-"""Encoder-only state estimation: kinematic Kalman filter, fixed-lag and RTS smoothers, baselines."""
+"""Encoder-only state estimation: kinematic Kalman filter, fixed-lag and RTS smoothers, baselines.
+
+Usage::
+
+    from gp_control.estimation import design_kinematic, EncoderKalmanFilter, FixedLagSmoother
+    design = design_kinematic(n=7, dt=1e-3, spectral_density=1e4, counts_per_rev=2**18)   # jerk density
+    kf = EncoderKalmanFilter(design)                  # causal, steady gain: the control-step estimator
+    kf.reset(q0); state = kf.update(q_meas)           # state.q, state.v, state.a (read-only views)
+    fls = FixedLagSmoother(EncoderKalmanFilter(design), lag=20)   # learning targets, 20 steps late
+    trial = rts_smooth(design, q_meas_record)         # whole recorded trial (ILC, identification)
+
+Modules: :mod:`~gp_control.estimation.kalman` (models, design, filter), :mod:`~gp_control.estimation.smoothing`
+(fixed-lag, RTS), :mod:`~gp_control.estimation.baselines` (finite differences, Butterworth, Savitzky–Golay,
+metrics). ``gpc run estimator`` benchmarks them all.
+"""
 from gp_control.estimation.kalman import (
     EncoderKalmanFilter,
     KinematicDesign,

@@ -53,7 +53,10 @@ the same Wiener process, usually with a much smaller spectral density than the j
 
 .. math::  x^-_k = F x_{k-1} + B u_{k-1},\quad B = [dt^2/2,\ dt,\ 0(,\ 0)]^\top,\qquad \hat{\ddot q}_k = u_{k-1} + d_k
 
-where ``u_{k-1}`` is evaluated at the previous estimate with the torque applied over the last interval.
+where ``u_{k-1}`` is evaluated at the previous estimate with the torque applied over the last interval. An
+optional nominal friction model ``τ̂_f(q̂̇)`` (data-sheet values; the nominal rigid-body model has none) is added
+to the torque: :math:`u = \hat M^{-1}(\tau + \hat\tau_f - \hat n)`. The model-based step calls the nominal
+model's forward dynamics (Pinocchio ABA), which allocates its result; the kinematic step does not allocate.
 
 References
 ----------
@@ -186,7 +189,7 @@ class KinematicDesign:
 
 
 def design_kinematic(n: int, dt: float, spectral_density, counts_per_rev=None, noise_std=0.0,
-                     order: int = 3) -> KinematicDesign:
+                     order: int = 3, process_noise: str = "continuous") -> KinematicDesign:
     r"""Design the steady-state kinematic Kalman filter for ``n`` joints.
 
     Parameters
@@ -205,6 +208,11 @@ def design_kinematic(n: int, dt: float, spectral_density, counts_per_rev=None, n
         Additional white encoder noise [rad].
     order : {3, 4}
         States per joint.
+    process_noise : {"continuous", "discrete"}
+        ``"continuous"`` (default): exact discretization of continuous white noise of density ``q_c``
+        (:func:`white_noise_covariance`, equal to filterpy's ``Q_continuous_white_noise``). ``"discrete"``:
+        piecewise-constant white noise held over each step (filterpy's ``Q_discrete_white_noise``, Bar-Shalom
+        §6.3.3) with per-step variance ``q_c / dt``, which has the same low-frequency power.
 
     Returns
     -------
@@ -232,7 +240,14 @@ def design_kinematic(n: int, dt: float, spectral_density, counts_per_rev=None, n
     F = kinematic_transition(m, dt)
     B = np.zeros(m)
     B[0], B[1] = 0.5 * dt * dt, dt  # B = [dt²/2, dt, 0, ...]
-    Q = np.stack([white_noise_covariance(m, dt, qc[j]) for j in range(n)])
+    if process_noise == "continuous":
+        Q = np.stack([white_noise_covariance(m, dt, qc[j]) for j in range(n)])
+    elif process_noise == "discrete":
+        from filterpy.common import Q_discrete_white_noise
+
+        Q = np.stack([Q_discrete_white_noise(m, dt, qc[j] / dt) for j in range(n)])  # Q = Γ Γ' q_c/dt
+    else:
+        raise ValueError(f"process_noise must be 'continuous' or 'discrete'; got {process_noise!r}")
     P_prior = np.stack([steady_state_covariance(F, Q[j], R[j], dt) for j in range(n)])
     S = P_prior[:, 0, 0] + R  # S = H P⁻ H' + R
     Kjm = P_prior[:, :, 0] / S[:, None]  # K = P⁻ H' / S

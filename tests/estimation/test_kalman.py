@@ -6,8 +6,8 @@ Tolerances
   scaled by that derivative's magnitude over the run (``|Δx_i| <= 1e-10 · max(1, max|x_i|)``): q̈ estimates
   are O(10²–10⁴) rad/s² and are formed from gains of O(10⁵) times innovations, so an absolute 1e-10 on them
   would demand more than double precision carries; on q and q̇ the bound is effectively absolute.
-* ``GAIN_RTOL = 1e-9``: the DARE solution vs filterpy's filter iterated 20 000 steps (converges
-  geometrically to machine precision; observed ~1e-15).
+* ``GAIN_RTOL = 1e-9``: the DARE solution vs filterpy's filter iterated until its gain is stationary
+  (the Riccati recursion converges geometrically to machine precision; observed ~1e-15).
 """
 from __future__ import annotations
 
@@ -212,13 +212,27 @@ def test_model_based_with_friction_adds_the_friction_torque_to_the_input():
 
 @settings(max_examples=15, deadline=None)
 @given(order=st.sampled_from([3, 4]), log_qc=st.floats(0.0, 9.0), bits=st.sampled_from([12, 14, 18, 20]),
-       noise=st.sampled_from([0.0, 1e-6, 1e-4]))
-def test_steady_gain_equals_filterpy_converged_gain(order, log_qc, bits, noise):
-    d = design_kinematic(1, DT, 10.0**log_qc, 2**bits, noise, order=order)
+       noise=st.sampled_from([0.0, 1e-6, 1e-4]), process_noise=st.sampled_from(["continuous", "discrete"]))
+def test_steady_gain_equals_filterpy_converged_gain(order, log_qc, bits, noise, process_noise):
+    d = design_kinematic(1, DT, 10.0**log_qc, 2**bits, noise, order=order, process_noise=process_noise)
     kf = filterpy_kf(d, 0, np.diag([1e-2, 1.0, 1e2, 1e4][:order]))
+    kf.Q = d.Q[0].copy()
+    if process_noise == "discrete":
+        from filterpy.common import Q_discrete_white_noise
+
+        np.testing.assert_allclose(kf.Q, Q_discrete_white_noise(order, DT, 10.0**log_qc / DT), rtol=1e-14)
+    # iterate the reference until its own gain stops changing (relative step < 1e-15 for 50 steps; cap 20 000)
+    K_prev, still = None, 0
     for _ in range(20000):
         kf.predict()
         kf.update(0.0)
+        if K_prev is not None and np.all(np.abs(kf.K[:, 0] - K_prev) <= 1e-15 * np.abs(K_prev)):
+            still += 1
+            if still == 50:
+                break
+        else:
+            still = 0
+        K_prev = kf.K[:, 0].copy()
     np.testing.assert_allclose(d.K[:, 0], kf.K[:, 0], rtol=GAIN_RTOL)
     np.testing.assert_allclose(d.P_prior[0], kf.P_prior, rtol=GAIN_RTOL, atol=1e-12 * np.abs(kf.P_prior).max())
     # covariances are PSD and the closed loop is stable
