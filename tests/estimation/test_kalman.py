@@ -290,26 +290,33 @@ def test_cubic_with_constant_acceleration_model_has_the_analytic_lag_bias():
     assert abs(err[2]) > 1e-3  # the bias is real (the test would be vacuous otherwise)
 
 
-@pytest.mark.parametrize("gain", ["steady", "riccati"])
-def test_nees_within_chi_square_band(gain):
+@pytest.mark.parametrize("gain, quantized", [("steady", False), ("riccati", False), ("steady", True)])
+def test_nees_within_chi_square_band(gain, quantized):
     # Monte Carlo NEES (Bar-Shalom et al. 2001, §5.4): truth simulated from the filter's own model; at each
     # step M·mean(NEES) ~ χ²(M·m). Expect ~95 % of steps inside the two-sided 95 % band.
+    # quantized: Gaussian noise plus a real 2^14 encoder, R = Δ²/12 + σ². The joint moves ~5e-3 rad (13 counts)
+    # per step, where the rounding error is close to uniform and white — the regime the design assumes.
     M, N, m = 60, 300, 3
     qc, sigma = 1e4, 2e-5
-    d = design_kinematic(1, DT, qc, counts_per_rev=None, noise_std=sigma)
+    cpr = 2**14 if quantized else None
+    d = design_kinematic(1, DT, qc, counts_per_rev=cpr, noise_std=sigma)
+    delta = 2 * math.pi / 2**14
     rng = np.random.default_rng(7)
     P0 = d.P_post[0] if gain == "steady" else np.diag([1e-8, 1e-3, 1.0])
+    v0 = 5.0 if quantized else 0.0
     LQ = np.linalg.cholesky(d.Q[0])
     L0 = np.linalg.cholesky(P0)
     f = EncoderKalmanFilter(d, gain=gain, P0=None if gain == "steady" else P0)
     nees = np.empty((M, N))
     for r in range(M):
-        x = L0 @ rng.standard_normal(m)  # truth ~ N(x̂0 = 0, P0)
-        f.reset(np.zeros(1))
+        x = np.array([0.0, v0, 0.0]) + L0 @ rng.standard_normal(m)  # truth ~ N(x̂0, P0)
+        f.reset(np.zeros(1), v0=np.array([v0]))
         for k in range(N):
             x = d.F @ x + LQ @ rng.standard_normal(m)
-            z = np.array([x[0] + sigma * rng.standard_normal()])
-            f.update(None if k % 50 == 49 and gain == "riccati" else z)
+            zk = x[0] + sigma * rng.standard_normal()
+            if quantized:
+                zk = delta * np.round(zk / delta)
+            f.update(None if k % 50 == 49 and gain == "riccati" else np.array([zk]))
             e = x - f.x[:, 0]
             nees[r, k] = e @ np.linalg.solve(f.covariance[0], e)
     lo, hi = stats.chi2.ppf([0.025, 0.975], M * m) / M
