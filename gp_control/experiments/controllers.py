@@ -22,7 +22,8 @@ Metrics (after ``SKIP`` s of start-up, in which the estimator converges): rms_er
 ‖q_d − q‖ [rad], max_error = max over time and joints of |q_d − q| [rad], rms_cartesian_error = RMS of
 ‖x_d − FK(q)‖ [m] (x_d = FK(q_d) for joint trajectories), peak_torque = max |τ_applied| [N·m], chattering = mean
 over joints of mean |τ_k − τ_{k−1}| [N·m per step], us_per_step = median wall time of the controller stack's
-``compute`` [µs] measured inside the loop.
+``compute`` [µs] measured inside the loop; saturated_fraction and limit_layer_active_fraction tell how often the
+safety stack changed the law's command (ideally never on these in-limit references).
 """
 from __future__ import annotations
 
@@ -62,10 +63,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 class _Timed:
     """Times ``compute`` of the wrapped stack into a preallocated array (perf_counter_ns, ~0.1 µs overhead)."""
 
-    def __init__(self, inner, steps: int):
+    def __init__(self, inner, steps: int, layer=None):
         self.inner, self.n = inner, inner.n
         self.ns = np.zeros(steps, dtype=np.int64)
         self.k = 0
+        self.layer = layer          # the JointLimitAvoidance inside the stack (counts the steps it acts)
+        self.layer_steps = 0
 
     def __getattr__(self, name):
         if name == "inner":
@@ -74,6 +77,7 @@ class _Timed:
 
     def reset(self):
         self.k = 0
+        self.layer_steps = 0
         self.inner.reset()
 
     def compute(self, t, state, ref, out):
@@ -82,6 +86,8 @@ class _Timed:
         if self.k < self.ns.shape[0]:
             self.ns[self.k] = time.perf_counter_ns() - t0
             self.k += 1
+        if self.layer is not None and (self.layer.active.any() or self.layer.braking.any()):
+            self.layer_steps += 1
         return out
 
 
@@ -163,7 +169,8 @@ def run_one(robot, traj_name, traj, condition, ctrl_name, seconds, seed, model_e
     ref0 = Reference(robot.n)
     traj.sample(0.0, ref0)
     steps = int(round(seconds / dt))
-    ctrl = _Timed(make_controller(ctrl_name, model, robot, ref0.q), steps)
+    stack = make_controller(ctrl_name, model, robot, ref0.q)
+    ctrl = _Timed(stack, steps, layer=stack.inner)
     est = "truth" if exact else _estimator(robot, dt)
     try:
         rec = simulate(plant, ctrl, traj, seconds, estimator=est)
@@ -184,6 +191,7 @@ def run_one(robot, traj_name, traj, condition, ctrl_name, seconds, seed, model_e
         "us_per_step": float(np.median(ctrl.ns[: ctrl.k])) / 1e3,
         "rms_error": m["rms_error"], "peak_torque_per_joint": m["peak_torque"],
         "saturated_fraction": float(np.mean(np.abs(rec.tau - rec.tau_applied) > 1e-9)),
+        "limit_layer_active_fraction": ctrl.layer_steps / max(ctrl.k, 1),
         "dt": dt, "substeps": substeps, "seconds": seconds, "estimator": rec.meta["estimator"],
         "diverged": diverged,
     }
