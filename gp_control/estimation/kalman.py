@@ -248,7 +248,14 @@ def design_kinematic(n: int, dt: float, spectral_density, counts_per_rev=None, n
         Q = np.stack([Q_discrete_white_noise(m, dt, qc[j] / dt) for j in range(n)])  # Q = Γ Γ' q_c/dt
     else:
         raise ValueError(f"process_noise must be 'continuous' or 'discrete'; got {process_noise!r}")
-    P_prior = np.stack([steady_state_covariance(F, Q[j], R[j], dt) for j in range(n)])
+    # one DARE per distinct (q_c, R): joints (or grid columns) with equal parameters share the solution
+    P_prior = np.empty((n, m, m))
+    solved: dict[tuple[float, float], np.ndarray] = {}
+    for j in range(n):
+        key = (float(qc[j]), float(R[j]))
+        if key not in solved:
+            solved[key] = steady_state_covariance(F, Q[j], R[j], dt)
+        P_prior[j] = solved[key]
     S = P_prior[:, 0, 0] + R  # S = H P⁻ H' + R
     Kjm = P_prior[:, :, 0] / S[:, None]  # K = P⁻ H' / S
     P_post = P_prior - Kjm[:, :, None] * Kjm[:, None, :] * S[:, None, None]  # P = P⁻ − K S K'
