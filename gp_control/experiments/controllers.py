@@ -201,6 +201,37 @@ def run_one(robot, traj_name, traj, condition, ctrl_name, seconds, seed, model_e
     return row, series
 
 
+def smc_cost(robot, model, repeats: int = 2000) -> dict:
+    """Median µs of one :class:`SlidingMode` compute (CRBA + Coriolis matrix + gravity) against its peer in the
+    same process, six sequential inverse-dynamics (RNEA) calls — the thesis' implementation, limited to 150 Hz."""
+    from gp_control import control as C
+    from gp_control.types import JointState, Reference
+
+    n = robot.n
+    smc = C.SlidingMode(model, OMEGA, 1.0, 0.1)
+    state, ref, out = JointState(n), Reference(n), np.zeros(n)
+    state.set(np.asarray(robot.q_center, float) + 0.1, np.full(n, 0.2))
+    ref.set(np.asarray(robot.q_center, float), np.zeros(n), np.ones(n))
+    q, v, a = state.q, state.v, ref.a
+
+    def six_rnea():
+        for _ in range(6):
+            model.inverse_dynamics(q, v, a, out)
+
+    res = {}
+    for name, fn in (("sliding_mode_us", lambda: smc.compute(0.0, state, ref, out)), ("six_rnea_us", six_rnea)):
+        for _ in range(100):
+            fn()
+        ts = np.empty(repeats)
+        for i in range(repeats):
+            t0 = time.perf_counter_ns()
+            fn()
+            ts[i] = time.perf_counter_ns() - t0
+        res[name] = float(np.median(ts)) / 1e3
+    res["ratio_six_rnea_over_smc"] = res["six_rnea_us"] / res["sliding_mode_us"]
+    return res
+
+
 def run(quick=False, seed=0, seconds=None, out="results/controllers", progress=True, quiet=False,
         robots_=ROBOTS, controllers=CONTROLLERS) -> dict:
     import robots
@@ -238,6 +269,7 @@ def run(quick=False, seed=0, seconds=None, out="results/controllers", progress=T
         "omega": OMEGA, "model_error": MODEL_ERROR, "estimator": {"exact": "truth", "mismatch": est_name,
                                                                   "kalman_jerk_density": KALMAN_JERK_DENSITY},
         "sweep_tc_s": list(SWEEP_TC), "wall_time_s": time.perf_counter() - wall0, "results": rows,
+        "smc_cost": {rn: smc_cost(setups[rn][0], setups[rn][1]) for rn in robots_},
     }
     write_metrics(outdir, metrics)
     _plots(series, robots_, controllers, outdir)
@@ -250,6 +282,9 @@ def run(quick=False, seed=0, seconds=None, out="results/controllers", progress=T
         print(format_table(rows, cols, {"rms_error_norm": "{:.3e}", "max_error": "{:.3e}",
                                         "rms_cartesian_error": "{:.3e}", "peak_torque": "{:.1f}",
                                         "chattering": "{:.3f}", "us_per_step": "{:.1f}"}))
+        for rn, c in metrics["smc_cost"].items():
+            print(f"{rn}: sliding mode {c['sliding_mode_us']:.1f} us/step vs six sequential RNEA calls "
+                  f"{c['six_rnea_us']:.1f} us ({c['ratio_six_rnea_over_smc']:.2f}x)")
         print(f"{len(rows)} runs of {seconds:g} s in {metrics['wall_time_s']:.1f} s; wrote {outdir}/metrics.json, "
               "error_norms.png, torques.png, sampling_sweep.png")
     return metrics

@@ -161,3 +161,59 @@ def test_safety_constructors_reject_bad_parameters():
         TorqueSaturation(object(), np.ones(4))
     with pytest.raises(ValueError, match="band"):
         JointLimitAvoidance.thresholds(robot.q_min, robot.q_max, 0.7)
+
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+_WAM = robots.load("wam4")
+_WAM_MODEL = robots.NominalModel(_WAM)
+
+
+class _Zero:
+    n = 4
+
+    def reset(self):
+        pass
+
+    def compute(self, t, state, ref, out):
+        out[:] = 0.0
+        return out
+
+
+_floats = st.floats(-1.0, 1.0, allow_nan=False)
+
+
+@settings(max_examples=200, deadline=None)
+@given(u=st.lists(_floats, min_size=4, max_size=4), w=st.lists(_floats, min_size=4, max_size=4))
+def test_joint_limit_layer_never_pushes_toward_a_limit(u, w):
+    # Property: the added torque never points toward the nearer hard limit when the joint is at rest or moving
+    # toward it (spring, damper and barrier all oppose the approach), and is zero inside the thresholds at rest.
+    layer = JointLimitAvoidance.for_robot(_Zero(), _WAM, _WAM_MODEL)
+    u, w = np.array(u), np.array(w)
+    q = 0.5 * (_WAM.q_min + _WAM.q_max) + 0.5 * u * _WAM.q_range          # anywhere in the range
+    upper_half = q > 0.5 * (_WAM.q_min + _WAM.q_max)
+    toward = np.where(upper_half, 1.0, -1.0)                                 # direction of the nearer limit
+    v = toward * np.abs(w) * 10.0                                            # moving toward it (or at rest)
+    state, ref = JointState(4), Reference(4)
+    state.set(q, v)
+    tau = layer.compute(0.0, state, ref, np.zeros(4))
+    assert np.all(tau * toward <= 1e-12)
+    inside = (q > layer.lower) & (q < layer.upper)
+    state.set(q, np.zeros(4))
+    tau0 = layer.compute(0.0, state, ref, np.zeros(4))
+    np.testing.assert_array_equal(tau0[inside], 0.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(tau=st.lists(st.floats(-1e12, 1e12, allow_nan=False), min_size=4, max_size=4))
+def test_saturation_output_is_always_within_limits(tau):
+    class Fixed(_Zero):
+        def compute(self, t, state, ref, out):
+            out[:] = tau
+            return out
+
+    sat = TorqueSaturation.for_robot(Fixed(), _WAM)
+    out = sat.compute(0.0, JointState(4), Reference(4), np.zeros(4))
+    assert np.all(np.abs(out) <= _WAM.tau_max)
+    keep = np.abs(np.array(tau)) <= _WAM.tau_max
+    np.testing.assert_array_equal(out[keep], np.array(tau)[keep])
