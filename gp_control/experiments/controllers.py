@@ -23,7 +23,9 @@ Metrics (after ``SKIP`` s of start-up, in which the estimator converges): rms_er
 ‖x_d − FK(q)‖ [m] (x_d = FK(q_d) for joint trajectories), peak_torque = max |τ_applied| [N·m], chattering = mean
 over joints of mean |τ_k − τ_{k−1}| [N·m per step], us_per_step = median wall time of the controller stack's
 ``compute`` [µs] measured inside the loop; saturated_fraction and limit_layer_active_fraction tell how often the
-safety stack changed the law's command (ideally never on these in-limit references).
+safety stack changed the law's command (ideally never on these in-limit references). ``mismatch_breakdown``
+repeats computed torque on the sinusoid with one ingredient of the mismatch at a time (model only, friction
+only, encoder + Kalman estimation only) to show which one dominates.
 """
 from __future__ import annotations
 
@@ -46,6 +48,10 @@ KALMAN_JERK_DENSITY = 100.0   # rad²/s⁵: jerk RMS ~ 20 rad/s³ with ~0.25 s c
 MODEL_ERROR = 0.2
 SKIP = 0.5
 MAX_SUBSTEP = 0.25e-3
+#: condition -> (perturbed model, plant friction, Kalman state from encoders); the last three isolate one
+#: ingredient of the mismatch each (``mismatch_breakdown`` in metrics.json, computed torque on the sinusoid)
+PARTS = {"exact": (False, False, False), "mismatch": (True, True, True), "model_only": (True, False, False),
+         "friction_only": (False, True, False), "estimation_only": (False, False, True)}
 #: start postures: the WAM's home posture sits inside the thesis' joint-limit band, so its references are centred
 #: at the exploration centre (0, 0, 0, 1.15) (sinusoid) and at a bent posture (task circle)
 START = {"iiwa7": {"joint_sinusoid": None, "task_circle": None},
@@ -160,18 +166,21 @@ def run_one(robot, traj_name, traj, condition, ctrl_name, seconds, seed, model_e
     import robots
     from gp_control.experiments.runner import simulate, tracking_metrics
 
-    substeps = max(1, int(math.ceil(dt / MAX_SUBSTEP - 1e-9)))
-    exact = condition == "exact"
-    plant = robots.Plant(robot, dt=dt, substeps=substeps, friction=None if exact else "default", seed=seed)
-    model = model_exact if exact else model_pert
     from gp_control.types import Reference
+
+    substeps = max(1, int(math.ceil(dt / MAX_SUBSTEP - 1e-9)))
+    if condition not in PARTS:
+        raise ValueError(f"unknown condition {condition!r}; expected one of {sorted(PARTS)}")
+    perturbed, friction, kalman = PARTS[condition]
+    plant = robots.Plant(robot, dt=dt, substeps=substeps, friction="default" if friction else None, seed=seed)
+    model = model_pert if perturbed else model_exact
 
     ref0 = Reference(robot.n)
     traj.sample(0.0, ref0)
     steps = int(round(seconds / dt))
     stack = make_controller(ctrl_name, model, robot, ref0.q)
     ctrl = _Timed(stack, steps, layer=stack.inner)
-    est = "truth" if exact else _estimator(robot, dt)
+    est = _estimator(robot, dt) if kalman else "truth"
     try:
         rec = simulate(plant, ctrl, traj, seconds, estimator=est)
         diverged = None
@@ -254,6 +263,10 @@ def run(quick=False, seed=0, seconds=None, out="results/controllers", progress=T
     if "computed_torque" in controllers:
         specs += [(rn, "joint_sinusoid", cond, "computed_torque", tc, f"computed_torque@Tc={tc * 1e3:g}ms")
                   for rn in robots_ for cond in CONDITIONS for tc in SWEEP_TC]
+    n_main = len(specs)
+    if "computed_torque" in controllers:
+        specs += [(rn, "joint_sinusoid", part, "computed_torque", 1e-3, None) for rn in robots_
+                  for part in ("model_only", "friction_only", "estimation_only")]
     rows, series = [], {}
     for rn, tn, cond, cn, dt, label in tqdm(specs, desc="controllers", unit="run", disable=not progress,
                                             mininterval=0.5):
@@ -262,6 +275,7 @@ def run(quick=False, seed=0, seconds=None, out="results/controllers", progress=T
         rows.append(row)
         if s is not None and label is None:
             series[(rn, tn, cond, cn)] = s
+    rows, breakdown = rows[:n_main], rows[n_main:]
     outdir = results_dir(out)
     est_name = next((r["estimator"] for r in rows if r.get("condition") == "mismatch" and "estimator" in r), None)
     metrics = {
@@ -269,6 +283,7 @@ def run(quick=False, seed=0, seconds=None, out="results/controllers", progress=T
         "omega": OMEGA, "model_error": MODEL_ERROR, "estimator": {"exact": "truth", "mismatch": est_name,
                                                                   "kalman_jerk_density": KALMAN_JERK_DENSITY},
         "sweep_tc_s": list(SWEEP_TC), "wall_time_s": time.perf_counter() - wall0, "results": rows,
+        "mismatch_breakdown": breakdown,
         "smc_cost": {rn: smc_cost(setups[rn][0], setups[rn][1]) for rn in robots_},
     }
     write_metrics(outdir, metrics)
@@ -282,6 +297,9 @@ def run(quick=False, seed=0, seconds=None, out="results/controllers", progress=T
         print(format_table(rows, cols, {"rms_error_norm": "{:.3e}", "max_error": "{:.3e}",
                                         "rms_cartesian_error": "{:.3e}", "peak_torque": "{:.1f}",
                                         "chattering": "{:.3f}", "us_per_step": "{:.1f}"}))
+        print("\nmismatch ingredients one at a time (computed torque, joint sinusoid):")
+        print(format_table(breakdown, ["robot", "condition", "rms_error_norm", "max_error", "chattering"],
+                           {"rms_error_norm": "{:.3e}", "max_error": "{:.3e}", "chattering": "{:.3f}"}))
         for rn, c in metrics["smc_cost"].items():
             print(f"{rn}: sliding mode {c['sliding_mode_us']:.1f} us/step vs six sequential RNEA calls "
                   f"{c['six_rnea_us']:.1f} us ({c['ratio_six_rnea_over_smc']:.2f}x)")

@@ -34,6 +34,8 @@ def test_rows_files_and_fields(result):
     tcs = sorted(r["controller"] for r in rows if r["controller"].startswith("computed_torque@Tc="))
     assert len(tcs) == 10 and "computed_torque@Tc=0.5ms" in tcs and "computed_torque@Tc=10ms" in tcs
     assert on_disk["estimator"]["mismatch"] == "EncoderKalmanFilter"
+    parts = {r["condition"] for r in on_disk["mismatch_breakdown"]}
+    assert parts == {"model_only", "friction_only", "estimation_only"}
     for f in ("error_norms.png", "torques.png", "sampling_sweep.png"):
         assert (out / f).stat().st_size > 1000
 
