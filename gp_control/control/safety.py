@@ -21,7 +21,7 @@ Approach-speed barrier (our addition). The band alone cannot stop a joint that a
 at most ½ k_p b² and, once the torque saturates, it brakes with at most τ_max − P over the band width b. In the
 thesis' §4.1 test on our frictionless plant a 10 N·m push accelerates WAM joint 1 over 2.3 rad to ~10 rad/s
 (kinetic energy ≈ 23 J against ≈ 4 J of saturated braking over the band): it crosses the hard limit (the
-thesis robot had friction, velocity limits in the vendor's joint controllers and a real operator). So, as in
+real robot's friction and drive limits, which slow such a joint, are absent here). So, as in
 the velocity bounds derived from position limits of Flacco, De Luca & Khatib (IEEE T-RO 31(3), 2015), the
 layer also bounds the speed toward each limit by the speed from which a deceleration a_b still stops the joint
 before the limit:
@@ -32,9 +32,10 @@ before the limit:
     \text{ toward the upper limit (mirror for the lower)}
 
 with d_i the distance to the hard limit less half the band (the joint is meant to stop inside the band).
-Defaults of :meth:`for_robot`: a_b = ¼ τ_max / m̂_ii (a quarter of the torque budget, so pushes up to about
-¾ τ_max and a factor-of-two inertia error still leave braking authority), k_b = 50 m̂_ii (a 50 rad/s velocity
-loop, stable for sampling periods up to 40 ms). At the centre of the WAM's range v_allow ≈ 9 rad/s ≫ v_max, so
+Defaults of :meth:`for_robot`: a_b = ¼ τ_max / m̂_ii (a quarter of the torque budget: the brake is feasible,
+a_b ≤ (τ_max − P)/m_ii, for pushes P up to ¾ τ_max at the nominal inertia, or up to ½ τ_max if the true
+inertia is twice m̂_ii), k_b = 50 m̂_ii (a 50 rad/s velocity loop, discrete-stable for sampling periods up to
+40 ms). At the centre of the WAM's range v_allow ≈ 9 rad/s ≫ v_max, so
 the barrier never acts on motions that respect the robot's limits far from the hard stops.
 
 Torque saturation: τ = clip(τ_c, −τ_max, τ_max) componentwise; a non-finite command raises
@@ -96,8 +97,8 @@ class JointLimitAvoidance(_Wrapper):
         gain [N·m·s/rad] (> 0) of the approach-speed barrier; all four or none (None: thesis band only).
     stop_margin : distance before the hard limit at which the barrier aims to stop [rad] (default 0).
 
-    Attribute ``active`` (bool per joint) tells which joints the layer acted on in the last compute and
-    ``tau_avoid`` the torque it added.
+    Attributes ``active`` / ``braking`` (bool per joint) tell where the band spring-damper / the barrier acted
+    in the last compute and ``tau_avoid`` the torque the layer added.
     """
 
     def __init__(self, controller, lower, upper, kp, kd, q_min=None, q_max=None, a_brake=None, k_brake=None,
