@@ -5,6 +5,8 @@ records the same motion, and only :meth:`robots.Plant.read` — quantization ``�
 noise — differs):
 
 * **iiwa7** tracking a three-tone multi-sine per joint with computed torque on a ±10 % nominal model;
+* **iiwa7-frictionless** (full run only, 2^18): the same motion without plant friction, a diagnostic that
+  separates the estimators' noise/lag trade-off from the friction transients at velocity reversals;
 * **pendubot** swung up by energy pumping on the shoulder (:class:`EnergyPumping`, |τ₁| ≤ 6 N·m): both
   links reach several rad/s and the elbow tumbles — a benchmark signal, not a swing-up controller.
 
@@ -95,7 +97,7 @@ class EnergyPumping:
         return out
 
 
-def record_signal(robot_name: str, counts: int, noise: float, seconds: float, seed: int):
+def record_signal(robot_name: str, counts: int, noise: float, seconds: float, seed: int, friction: bool = True):
     """Simulate the benchmark motion; returns the runner's Recording (q_meas from the plant's encoders)."""
     import robots
     from gp_control.control import ComputedTorque, critically_damped_gains
@@ -112,7 +114,8 @@ def record_signal(robot_name: str, counts: int, noise: float, seconds: float, se
         rec = simulate(plant, ctrl, traj, seconds, estimator="truth", q0=np.array([0.05, 0.0]),
                        v0=np.array([1.0, 0.0]))
     else:
-        plant = robots.Plant(robot, dt=DT, counts_per_rev=counts, encoder_noise=noise, seed=seed)
+        plant = robots.Plant(robot, dt=DT, counts_per_rev=counts, encoder_noise=noise, seed=seed,
+                             friction="default" if friction else None)
         j = np.arange(robot.n)
         A = np.stack([0.30 - 0.02 * j, 0.08 - 0.004 * j, 0.015 + 0.0 * j])
         f = np.stack([0.20 + 0.03 * j, 0.90 + 0.11 * j, 2.50 + 0.25 * j])
@@ -238,7 +241,7 @@ def nominal_friction(robot, factor: float = 0.8, v_smooth: float = 0.02):
     return robots.FrictionKernel(params)
 
 
-def evaluate_signal(rec, robot, model, counts, noise, quick: bool, keep_traces: bool = False):
+def evaluate_signal(rec, robot, model, counts, noise, quick: bool, keep_traces: bool = False, label=None):
     """All methods on one recorded signal; returns (rows, traces for plotting or None).
 
     Tunable parameters are chosen per joint (argmin of that joint's RMSE on the grid) for every method.
@@ -276,7 +279,7 @@ def evaluate_signal(rec, robot, model, counts, noise, quick: bool, keep_traces: 
     rows, traces = [], {}
 
     def add(method, causal, v, a, us, latency, **params):
-        rows.append(dict(robot=robot.name, n_joints=n, method=method, causal=causal, counts_per_rev=int(counts),
+        rows.append(dict(robot=label or robot.name, n_joints=n, method=method, causal=causal, counts_per_rev=int(counts),
                          noise=float(noise), rmse_qd=rmse_all(v[ev], V[ev]), rmse_qdd=rmse_all(a[ev], A[ev]),
                          lag_ms=1e3 * xcorr_delay(a[ev], A[ev], DT), lag_qd_ms=1e3 * xcorr_delay(v[ev], V[ev], DT),
                          latency_ms=latency, us_per_step=us, rmse_qdd_per_joint=err_j(a, A).tolist(),
@@ -456,7 +459,7 @@ def goals(rows) -> list[dict]:
     return out
 
 
-def _plot(traces, rec, robot, counts, noise, path):
+def _plot(traces, rec, robot, counts, noise, path, label):
     from gp_control.experiments.io import figure
 
     A = rec.a
@@ -475,7 +478,7 @@ def _plot(traces, rec, robot, counts, noise, path):
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     axes[0].legend(ncol=6, fontsize=8)
-    axes[0].set_title(f"{robot.name} joint {robot.joint_names[j]}: {counts} counts/rev, noise {noise:g} rad")
+    axes[0].set_title(f"{label} joint {robot.joint_names[j]}: {counts} counts/rev, noise {noise:g} rad")
     axes[1].set_xlabel("t [s]")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -513,20 +516,32 @@ def run(quick=False, seed=0, out="results/estimator", seconds=None, noise=1e-5, 
     if seconds < SKIP_S + 1.0:
         raise ValueError(f"seconds must be >= {SKIP_S + 1.0} (0.5 s start-up is not scored); got {seconds}")
     outdir = results_dir(out)
-    configs = [(r, c, s) for r in robot_names for c in cfg["counts"] for s in (0.0, noise)]
+    try:  # small-matrix LAPACK calls (the DARE) spin BLAS threads on the shared cores; one thread is faster
+        from threadpoolctl import threadpool_limits
+
+        limiter = threadpool_limits(1)
+    except ImportError:  # pragma: no cover - optional
+        limiter = None
+    configs = [(r, c, s, True) for r in robot_names for c in cfg["counts"] for s in (0.0, noise)]
+    if not quick and "iiwa7" in robot_names:
+        # diagnostic: the same motion without plant friction (no acceleration transients at velocity reversals)
+        configs += [("iiwa7", 2**18, s, False) for s in (0.0, noise)]
     rows, plots = [], []
     t_start = time.perf_counter()
     bar = tqdm(configs, desc="estimator benchmark", unit="signal", disable=quiet)
-    for robot_name, counts, sigma in bar:
-        bar.set_postfix_str(f"{robot_name} 2^{int(round(math.log2(counts)))} noise {sigma:g}")
-        rec, robot, model = record_signal(robot_name, counts, sigma, seconds, seed)
+    for robot_name, counts, sigma, friction in bar:
+        label = robot_name if friction else f"{robot_name}-frictionless"
+        bar.set_postfix_str(f"{label} 2^{int(round(math.log2(counts)))} noise {sigma:g}")
+        rec, robot, model = record_signal(robot_name, counts, sigma, seconds, seed, friction)
         keep = counts == 2**18 and sigma > 0
-        r, traces = evaluate_signal(rec, robot, model, counts, sigma, quick, keep_traces=keep)
+        r, traces = evaluate_signal(rec, robot, model, counts, sigma, quick, keep_traces=keep, label=label)
         rows += r
         if keep:
-            p = outdir / f"{robot_name}_estimates.png"
-            _plot(traces, rec, robot, counts, sigma, p)
+            p = outdir / f"{label}_estimates.png"
+            _plot(traces, rec, robot, counts, sigma, p, label)
             plots.append(p.name)
+    if limiter is not None:
+        limiter.restore_original_limits()
     _plot_tradeoff(rows, outdir / "rmse_vs_lag.png")
     plots.append("rmse_vs_lag.png")
     g = goals(rows)
