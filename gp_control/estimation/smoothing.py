@@ -82,6 +82,13 @@ class FixedLagSmoother:
     ``update(q_meas, tau)`` runs the filter step ``k`` and returns the smoothed :class:`JointState` of step
     ``k − L`` (``None`` during the first ``L`` steps after ``reset``). The causal estimate of step ``k`` is
     ``self.filtered``. Returned states are overwritten by the next update.
+
+    Around a model-based filter the smoothed acceleration is ``u_{k−1} + d_{k|k+L}``: the input
+    ``u = M̂⁻¹(τ − n̂)`` is treated as exogenous, although it was evaluated at the *filtered* state and so
+    carries that estimate's error (correlated with the innovations). The smoother is then exact for the
+    linear model with that input sequence (tested against RTS) but not optimal for the robot; in
+    ``gpc run estimator`` it improves the iiwa (friction-aware model) and is worse than the encoder-only
+    smoother on the fast pendubot, whose Coriolis terms make ``u`` sensitive to velocity errors.
     """
 
     def __init__(self, filter: EncoderKalmanFilter, lag: int):
