@@ -18,7 +18,6 @@ Metrics: RMSE against truth and the delay at the peak of the cross-correlation b
 """
 from __future__ import annotations
 
-import math
 
 import numpy as np
 

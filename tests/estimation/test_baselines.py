@@ -10,15 +10,14 @@ from gp_control.estimation import (
     ButterworthDifferentiator,
     EncoderKalmanFilter,
     FiniteDifference,
+    FixedLagSmoother,
     design_kinematic,
     fd_butterworth,
     finite_difference,
     fixed_lag_batch,
-    rmse,
     rts_smooth,
     savitzky_golay,
     steady_rts,
-    FixedLagSmoother,
     xcorr_delay,
 )
 
