@@ -39,12 +39,22 @@ def sample_grid(traj, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return Q, V, A
 
 
-def validate_trajectory(traj, limits, dt: float = 1e-3, a_max=None) -> None:
-    """Raise ``ValueError`` naming the joint, the time and the value of the first limit violation."""
+def validate_trajectory(traj, limits, dt: float = 1e-3, a_max=None, horizon: float | None = None) -> None:
+    """Raise ``ValueError`` naming the joint, the time and the value of the first limit violation.
+
+    The trajectory is sampled every ``dt`` over [0, ``horizon``] (default: its duration). An endless trajectory
+    (``duration = inf``) needs an explicit finite ``horizon``.
+    """
     lim = Limits.of(limits, a_max)
     if lim.q_min.shape[0] != traj.n:
         raise ValueError(f"limits are for {lim.q_min.shape[0]} joints; trajectory has {traj.n}")
-    t = np.arange(0.0, traj.duration + 0.5 * dt, dt)
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be a sampling period > 0 s; got {dt!r}")
+    T = traj.duration if horizon is None else float(horizon)
+    if not (np.isfinite(T) and T >= 0):
+        raise ValueError(f"cannot validate over an unbounded horizon (duration = {traj.duration}); "
+                         f"pass horizon=<seconds> or give the trajectory a finite duration")
+    t = np.arange(0.0, T + 0.5 * dt, dt)
     Q, V, A = sample_grid(traj, t)
     checks = [
         ("position", Q < lim.q_min, Q, lambda j: f"[{lim.q_min[j]:.4g}, {lim.q_max[j]:.4g}] rad"),

@@ -41,5 +41,5 @@ class Quintic:
         np.multiply(self._dq, dds, out=out.a)
         return out
 
-    def validate(self, limits, dt: float = 1e-3, a_max=None) -> None:
-        validate_trajectory(self, limits, dt, a_max)
+    def validate(self, limits, dt: float = 1e-3, a_max=None, horizon: float | None = None) -> None:
+        validate_trajectory(self, limits, dt, a_max, horizon)

@@ -58,8 +58,8 @@ class JointSinusoid:
         np.negative(out.a, out=out.a)                     # q̈ = −Σ A ω² sin θ
         return out
 
-    def validate(self, limits, dt: float = 1e-3, a_max=None) -> None:
-        validate_trajectory(self, limits, dt, a_max)
+    def validate(self, limits, dt: float = 1e-3, a_max=None, horizon: float | None = None) -> None:
+        validate_trajectory(self, limits, dt, a_max, horizon)
 
     @staticmethod
     def default_for(robot, amplitude_fraction: float = 0.15, base_frequency: float = 0.25,

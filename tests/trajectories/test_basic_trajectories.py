@@ -64,3 +64,11 @@ def test_trajectory_bad_arguments():
         JointSinusoid([0.0], [np.nan], [1.0])
     with pytest.raises(ValueError, match="frequency must be >= 0"):
         JointSinusoid([0.0], [1.0], [-1.0])
+
+
+def test_endless_trajectory_needs_a_horizon():
+    robot = robots.load("iiwa7")
+    traj = JointSinusoid.default_for(robot)  # duration = inf
+    with pytest.raises(ValueError, match="unbounded horizon"):
+        traj.validate(robot)
+    traj.validate(robot, horizon=8.0)
