@@ -212,7 +212,7 @@ def fit_hyperparameters(X, Y, *, shared: bool = False, iterations: int = 150, lr
     lik.train()
     opt = torch.optim.Adam(model.parameters(), lr=lr)
     mll = gpytorch.mlls.ExactMarginalLogLikelihood(lik, model)
-    with gpytorch.settings.max_cholesky_size(10**6), gpytorch.settings.cholesky_jitter(double=1e-10):
+    with gpytorch.settings.max_cholesky_size(10**6), gpytorch.settings.cholesky_jitter(double_value=1e-10):
         for it in range(iterations):
             opt.zero_grad()
             loss = -mll(model(tx), ty).sum()  # -Σ_j log p(ỹ_j | X̃) / N

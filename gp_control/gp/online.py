@@ -174,17 +174,20 @@ class SparseOnlineGP:
         self._Z = self._Zaug[:, :, :d]  # scaled basis z/ℓ (view)
         self._Xd = np.zeros((G, Mc, d))  # raw basis inputs
         self._hzn = np.zeros((G, Mc))  # ½‖z/ℓ‖²
-        self._Q = np.zeros((G, Mc, Mc))  # (K_ZZ + εI)⁻¹, lower triangle valid
-        self._C = np.zeros((G, Mc, Mc))  # C̃, C = κ C̃, lower triangle valid
+        # Q = (K_ZZ + εI)⁻¹ and C̃ (C = κ C̃) per group, lower triangle valid, stored *contiguously* as m×m in the
+        # first m² entries of a flat buffer, so that BLAS works on the m points held, not on the capacity
+        self._Qbuf = np.zeros((G, Mc * Mc))
+        self._Cbuf = np.zeros((G, Mc * Mc))
+        self._scratch = np.zeros(Mc * Mc)
         self._alpha = np.zeros((G, Mc, R))
         self._kappa = [1.0] * G
-        self._m = [0] * G
+        self._m = [0] * G  # basis points held per group
+        self._lay = [0] * G  # layout size L >= m of the stored Q, C̃ (L = M + 1 once the budget is full)
         # views handed to BLAS (Fortran-ordered transposes of C-ordered blocks: lower C-triangle = upper F-triangle)
-        self._QT = [self._Q[g].T for g in range(G)]
-        self._CT = [self._C[g].T for g in range(G)]
         self._alphaT = [self._alpha[g].T for g in range(G)]
-        self._Qdiag = [np.diagonal(self._Q[g]) for g in range(G)]
-        self._Cdiag = [np.diagonal(self._C[g]) for g in range(G)]
+        self._Q, self._C, self._QT, self._CT = [None] * G, [None] * G, [None] * G, [None] * G
+        self._Qdiag, self._Cdiag = [None] * G, [None] * G
+        self._kv, self._Ckv, self._Qkv, self._sv = [None] * G, [None] * G, [None] * G, [None] * G
         # step buffers
         self._dx = np.zeros(d)
         self._xs_aug = np.zeros((G, d + 2))
@@ -239,10 +242,13 @@ class SparseOnlineGP:
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
         """Forget all data: empty dictionary (or the fixed basis with the prior posterior)."""
-        for a in (self._Zaug, self._Xd, self._hzn, self._Q, self._C, self._alpha):
+        for a in (self._Zaug, self._Xd, self._hzn, self._Qbuf, self._Cbuf, self._alpha):
             a.fill(0.0)
         self._kappa[:] = [1.0] * self.n_groups
         self._m[:] = [0] * self.n_groups
+        self._lay[:] = [0] * self.n_groups
+        for g in range(self.n_groups):
+            self._views(g)
         self._cache_version = -1
         self._version += 1
         self.n_updates = self.n_inserted = self.n_deleted = self._since_refactor = 0
@@ -259,8 +265,44 @@ class SparseOnlineGP:
             self._Xd[g, :m] = B
             self._hzn[g, :m] = 0.5 * np.sum(zs * zs, 1)  # ½‖z/ℓ‖²
             self._m[g] = m
+            self._resize(g, m, keep=False)
         self._sync_aug()
         self.refactorize(repair_c=False)
+
+    def _views(self, g: int) -> None:
+        """(Re)build the L×L views of group g's Q, C̃ and the length-L views of its step vectors."""
+        m = self._lay[g]
+        for name, buf in (("Q", self._Qbuf), ("C", self._Cbuf)):
+            A = buf[g, :m * m].reshape(m, m)
+            getattr(self, "_" + name)[g] = A
+            getattr(self, "_" + name + "T")[g] = A.T  # Fortran-ordered view for BLAS
+            getattr(self, "_" + name + "diag")[g] = np.diagonal(A)
+        for v in (self._Ck, self._Qk, self._s):
+            v[g, m:] = 0.0
+        self._kv[g] = self._k[g, :m]
+        self._Ckv[g] = self._Ck[g, :m]
+        self._Qkv[g] = self._Qk[g, :m]
+        self._sv[g] = self._s[g, :m]
+
+    def _resize(self, g: int, m_new: int, keep: bool = True) -> None:
+        """Change the layout size L of group g to m_new, keeping the leading block of Q and C̃ (new rows zero).
+
+        O(L²), only while the dictionary fills up: once full, the layout stays at M + 1 (the spare row takes the
+        incoming point before a deletion)."""
+        m = self._lay[g]
+        n2 = m_new * m_new
+        for buf in (self._Qbuf[g], self._Cbuf[g]):
+            if keep and m > 0:
+                mm = min(m, m_new)
+                tmp = self._scratch[:n2].reshape(m_new, m_new)
+                tmp[:mm, :mm] = buf[:m * m].reshape(m, m)[:mm, :mm]
+                tmp[mm:, :] = 0.0
+                tmp[:, mm:] = 0.0
+                buf[:n2] = self._scratch[:n2]
+            else:
+                buf[:n2] = 0.0
+        self._lay[g] = m_new
+        self._views(g)
 
     def _sync_aug(self) -> None:
         d = self.n_inputs
@@ -319,9 +361,10 @@ class SparseOnlineGP:
         np.multiply(self._mu_flat, self._y_gain, out=mean_out)
         mean_out += self._y_offset  # μ = y_o + y_s σ_f kᵀα
         if var_out is not None:
-            k, Ck, CT, kap = self._k, self._Ck, self._CT, self._kappa
+            CT, kap, kv, Ckv, msz = self._CT, self._kappa, self._kv, self._Ckv, self._lay
             for g in range(self.n_groups):
-                _dsymv(kap[g], CT[g], k[g], beta=0.0, y=Ck[g], overwrite_y=1)  # Ck = κ C̃ k
+                if msz[g]:
+                    _dsymv(kap[g], CT[g], kv[g], beta=0.0, y=Ckv[g], overwrite_y=1)  # Ck = κ C̃ k
             np.matmul(self._k_row, self._Ck_col, out=self._kck)  # kᵀCk
             np.add(self._kck_flat, 1.0, out=self._var)  # ṽ = k(x,x) + kᵀCk
             np.maximum(self._var, 0.0, out=self._var)
@@ -343,8 +386,8 @@ class SparseOnlineGP:
         check_vector("x", x, self.n_inputs)
         check_vector("y", y, self.n_outputs)
         G = self.n_groups
-        k, Ck, Qk, s = self._k, self._Ck, self._Qk, self._s
-        kap = self._kappa
+        Ck, Qk, s = self._Ck, self._Qk, self._s
+        kap, msz, kv = self._kappa, self._lay, self._kv
         cached = self._cache_version == self._version
         if cached:
             np.subtract(x, self._last_x, out=self._xdiff)
@@ -352,7 +395,8 @@ class SparseOnlineGP:
         if not cached:
             self._kernel(x)
             for g in range(G):
-                _dsymv(kap[g], self._CT[g], k[g], beta=0.0, y=Ck[g], overwrite_y=1)  # Ck = κ C̃ k
+                if msz[g]:
+                    _dsymv(kap[g], self._CT[g], kv[g], beta=0.0, y=self._Ckv[g], overwrite_y=1)  # Ck = κ C̃ k
         if self.forgetting < 1.0:
             lam = self.forgetting
             for g in range(G):
@@ -360,7 +404,8 @@ class SparseOnlineGP:
             Ck *= lam
             self._alpha *= self._sqrt_lam  # α ← √λ α
         for g in range(G):
-            _dsymv(1.0, self._QT[g], k[g], beta=0.0, y=Qk[g], overwrite_y=1)  # ê = Q k
+            if msz[g]:
+                _dsymv(1.0, self._QT[g], kv[g], beta=0.0, y=self._Qkv[g], overwrite_y=1)  # ê = Q k
         np.matmul(self._k_row, self._Qk_col, out=self._kqk)  # kᵀQk
         np.matmul(self._k_row, self._Ck_col, out=self._kck)  # kᵀCk
         np.subtract(y, self._y_offset, out=self._yt)
@@ -376,11 +421,13 @@ class SparseOnlineGP:
                 den = self._rho[g] + max(1.0 + kck[g], 0.0)  # σ_n² + k(x,x) + kᵀCk
                 sg = Ck[g]
                 sg[m] = 1.0  # s = [Ck; 1]
-                _dger(1.0 / den, self._e_rows[g], sg, a=self._alphaT[g], overwrite_a=1)  # α += e s/den
-                _dsyr(-1.0 / (den * kap[g]), sg, a=self._CT[g], overwrite_a=1)  # C -= s sᵀ/den
                 qg = Qk[g]
                 qg[m] = -1.0  # [ê; -1]
-                _dsyr(1.0 / gamma, qg, a=self._QT[g], overwrite_a=1)  # Q += [ê;-1][ê;-1]ᵀ/γ
+                if m + 1 > self._lay[g]:
+                    self._resize(g, m + 1)  # new zero row/column m in Q and C̃
+                _dger(1.0 / den, self._e_rows[g], sg, a=self._alphaT[g], overwrite_a=1)  # α += e s/den
+                _dsyr(-1.0 / (den * kap[g]), self._Ckv[g], a=self._CT[g], overwrite_a=1)  # C -= s sᵀ/den
+                _dsyr(1.0 / gamma, self._Qkv[g], a=self._QT[g], overwrite_a=1)  # Q += [ê;-1][ê;-1]ᵀ/γ
                 self._Z[g, m] = self._xs[g]
                 self._hzn[g, m] = self._hxsn[g]
                 self._Zaug[g, m, self.n_inputs] = -1.0
@@ -391,11 +438,13 @@ class SparseOnlineGP:
                 if m + 1 > self.budget:
                     self._delete(g, self._select(g))
             else:
+                if not m:
+                    continue
                 sg = s[g]
                 np.add(Ck[g], Qk[g], out=sg)  # s = (C + Q) k
                 den = self._rho[g] + max(kck[g] + kqk[g], 0.0)  # σ_n² + kᵀ(C + Q)k
                 _dger(1.0 / den, self._e_rows[g], sg, a=self._alphaT[g], overwrite_a=1)  # α += e s/den
-                _dsyr(-1.0 / (den * kap[g]), sg, a=self._CT[g], overwrite_a=1)  # C -= s sᵀ/den
+                _dsyr(-1.0 / (den * kap[g]), self._sv[g], a=self._CT[g], overwrite_a=1)  # C -= s sᵀ/den
             if kap[g] < 1e-150:  # renormalize the lazy forgetting factor
                 self._C[g] *= kap[g]
                 kap[g] = 1.0
@@ -407,21 +456,25 @@ class SparseOnlineGP:
 
     # ------------------------------------------------------------------ dictionary maintenance
     def _full_col(self, A: np.ndarray, j: int, out: np.ndarray) -> np.ndarray:
-        """Column j of the symmetric matrix whose lower triangle is stored in A."""
+        """Column j of the symmetric m×m matrix whose lower triangle is stored in A (zero-padded to len(out))."""
+        m = A.shape[0]
         out[:j] = A[j, :j]
-        out[j:] = A[j:, j]
+        out[j:m] = A[j:, j]
+        out[m:] = 0.0
         return out
 
     def _select(self, g: int) -> int:
         """Index of the basis point with the smallest score ε_i = Σ_r α_ir² / (Q_ii + C_ii)."""
         m = self._m[g]
-        np.multiply(self._Cdiag[g], self._kappa[g], out=self._den)
-        self._den += self._Qdiag[g]  # Q_ii + C_ii
-        np.maximum(self._den, 1e-300, out=self._den)
+        den = self._den[:m]
+        score = self._score[:m]
+        np.multiply(self._Cdiag[g][:m], self._kappa[g], out=den)
+        den += self._Qdiag[g][:m]  # Q_ii + C_ii
+        np.maximum(den, 1e-300, out=den)
         np.multiply(self._alpha[g], self._alpha[g], out=self._a2)
-        np.add.reduce(self._a2, axis=1, out=self._score)  # Σ_r α_ir²
-        self._score /= self._den
-        return int(np.argmin(self._score[:m]))
+        np.add.reduce(self._a2[:m], axis=1, out=score)  # Σ_r α_ir²
+        score /= den
+        return int(np.argmin(score))
 
     def _delete(self, g: int, j: int) -> None:
         """Remove basis point j of group g (Csató & Opper deletion equations), then move the last point into j."""
@@ -434,19 +487,22 @@ class SparseOnlineGP:
         qc[j] = 0.0
         cc[j] = 0.0
         np.copyto(self._a_row, al[j])
+        m = self._m[g]
+        L = self._lay[g]
+        qm, cm = qc[:L], cc[:L]
         _dger(-1.0 / qs, self._a_row, qc, a=self._alphaT[g], overwrite_a=1)  # α -= α_j Q*/q*
-        _dsyr(cs / (qs * qs), qc, a=self._CT[g], overwrite_a=1)  # C += c* Q*Q*ᵀ/q*²
-        _dsyr2(-1.0 / qs, qc, cc, a=self._CT[g], overwrite_a=1)  # C -= (Q*C*ᵀ + C*Q*ᵀ)/q*
-        _dsyr(-1.0 / qs, qc, a=self._QT[g], overwrite_a=1)  # Q -= Q*Q*ᵀ/q*
+        _dsyr(cs / (qs * qs), qm, a=self._CT[g], overwrite_a=1)  # C += c* Q*Q*ᵀ/q*²
+        _dsyr2(-1.0 / qs, qm, cm, a=self._CT[g], overwrite_a=1)  # C -= (Q*C*ᵀ + C*Q*ᵀ)/q*
+        _dsyr(-1.0 / qs, qm, a=self._QT[g], overwrite_a=1)  # Q -= Q*Q*ᵀ/q*
         del kap
-        last = self._m[g] - 1
+        last = m - 1
         for A in (Q, C):
             A[j, :] = 0.0
             A[:, j] = 0.0
         al[j] = 0.0
         if j != last:
             for A in (Q, C):
-                col = self._full_col(A, last, self._colt)
+                col = self._full_col(A, last, self._colt)[:L]
                 col[j] = col[last]
                 col[last] = 0.0
                 A[j, :] = col
@@ -474,7 +530,7 @@ class SparseOnlineGP:
             m = self._m[g]
             Csym = None
             if m > 0 and repair_c:
-                Cl = np.tril(self._C[g, :m, :m])
+                Cl = np.tril(self._C[g][:m, :m])
                 Csym = self._kappa[g] * (Cl + np.tril(Cl, -1).T)  # C = κ C̃, symmetric
             self._Q[g].fill(0.0)
             self._C[g].fill(0.0)
@@ -487,7 +543,7 @@ class SparseOnlineGP:
             K[np.diag_indices(m)] += self.jitter  # K_ZZ + εI
             L = np.linalg.cholesky(K)
             Linv = scipy.linalg.solve_triangular(L, np.eye(m), lower=True)
-            self._Q[g, :m, :m] = Linv.T @ Linv  # Q = L⁻ᵀL⁻¹
+            self._Q[g][:m, :m] = Linv.T @ Linv  # Q = L⁻ᵀL⁻¹
             if Csym is not None:
                 W = L.T @ Csym @ L + np.eye(m)  # W = L⁻¹ Σ_u L⁻ᵀ = I + Lᵀ C L ∈ [0, I]
                 W = 0.5 * (W + W.T)
@@ -496,7 +552,7 @@ class SparseOnlineGP:
                 if w.min() < -tol or w.max() > 1.0 + tol:
                     w = np.clip(w, 0.0, 1.0)
                     Csym = Linv.T @ ((V * (w - 1.0)) @ V.T) @ Linv  # C = L⁻ᵀ (W - I) L⁻¹
-                self._C[g, :m, :m] = 0.5 * (Csym + Csym.T)
+                self._C[g][:m, :m] = 0.5 * (Csym + Csym.T)
         self._since_refactor = 0
         self._cache_version = -1
         self._version += 1
@@ -578,7 +634,7 @@ class SparseOnlineGP:
             Cg = Linv.T @ (Binv - np.eye(m)) @ Linv  # C = L⁻ᵀ(B⁻¹ - I)L⁻¹
             yg = Yt[:, g * R:(g + 1) * R]
             self._alpha[g, :m] = Linv.T @ (Binv @ (V @ yg)) / rho  # α = L⁻ᵀB⁻¹Vỹ/ρ
-            self._C[g, :m, :m] = 0.5 * (Cg + Cg.T)
+            self._C[g][:m, :m] = 0.5 * (Cg + Cg.T)
             self._kappa[g] = 1.0
         self.n_updates = X.shape[0]
         self._version += 1
@@ -616,8 +672,8 @@ class SparseOnlineGP:
                              dtype=float),
             basis=np.zeros((0, self.n_inputs)) if self._basis is None else self._basis,
             has_basis=self._basis is not None, fixed_basis=self.fixed_basis,
-            Z=self._Z, Xd=self._Xd, hzn=self._hzn, Q=self._Q, C=self._C, alpha=self._alpha,
-            kappa=np.array(self._kappa), m=np.array(self._m),
+            Z=self._Z, Xd=self._Xd, hzn=self._hzn, Q=self._Qbuf, C=self._Cbuf, alpha=self._alpha,
+            kappa=np.array(self._kappa), m=np.array(self._m), lay=np.array(self._lay),
             counters=np.array([self.n_updates, self.n_inserted, self.n_deleted, self._since_refactor]),
         )
 
@@ -632,14 +688,18 @@ class SparseOnlineGP:
             gp = cls(hyper, int(o[0]), novelty_threshold=float(o[1]), forgetting=float(o[2]),
                      share_dictionary=bool(o[3]), jitter=float(o[4]), min_novelty=float(o[5]),
                      refactor_every=int(o[6]), min_noise_ratio=float(o[7]), basis=f["basis"] if bool(f["has_basis"]) else None)
-            for name in ("Z", "Xd", "hzn", "Q", "C", "alpha"):
+            for name, attr in (("Z", "_Z"), ("Xd", "_Xd"), ("hzn", "_hzn"), ("Q", "_Qbuf"), ("C", "_Cbuf"),
+                               ("alpha", "_alpha")):
                 src = f[name]
-                dst = getattr(gp, "_" + name)
+                dst = getattr(gp, attr)
                 if src.shape != dst.shape:
                     raise ValueError(f"{path}: array {name} has shape {src.shape}, expected {dst.shape}")
                 np.copyto(dst, src)
             gp._kappa[:] = f["kappa"].tolist()
             gp._m[:] = [int(v) for v in f["m"]]
+            gp._lay[:] = [int(v) for v in f["lay"]]
+            for g in range(gp.n_groups):
+                gp._views(g)
             gp._sync_aug()
             gp.fixed_basis = bool(f["fixed_basis"])
             c = f["counters"]
