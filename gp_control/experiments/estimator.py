@@ -294,7 +294,7 @@ def evaluate_signal(rec, robot, model, counts, noise, quick: bool, keep_traces: 
     add("fd", True, v, a, _timed_loop(fd, rows_z), 0.0)
 
     # --- FD + Butterworth: cutoffs per joint on a log grid (q̇ by q̇ RMSE, q̈ by q̈ RMSE)
-    fcs = np.geomspace(2.0, 200.0, 12 if quick else 25)
+    fcs = np.geomspace(2.0, 450.0, 12 if quick else 28)
     runs = [fd_butterworth(Z, DT, fc, fc) for fc in fcs]
     fc_v = pick(fcs, [err_j(r[0], V) for r in runs])
     fc_a = pick(fcs, [err_j(r[1], A) for r in runs])
@@ -302,7 +302,7 @@ def evaluate_signal(rec, robot, model, counts, noise, quick: bool, keep_traces: 
     v, a = _run_online(bw, Z)
     add("fd_butter", True, v, a, _timed_loop(bw, rows_z), 0.0, fc_v_hz=fc_v, fc_a_hz=fc_a)
 
-    fcs2 = np.geomspace(2.0, 200.0, 8 if quick else 14)
+    fcs2 = np.geomspace(2.0, 450.0, 8 if quick else 16)
     best_e, best_v, best_a = np.full(n, np.inf), np.zeros(n), np.zeros(n)
     for fv in fcs2:
         for fa in fcs2:
@@ -381,7 +381,7 @@ def evaluate_signal(rec, robot, model, counts, noise, quick: bool, keep_traces: 
     # kf_model_friction adds a wrong-by-design nominal friction model (nominal_friction). Each grid run records
     # priors, innovations and inputs, so the fixed-lag smoothers of the friction variant are tuned from the
     # batch form (a = u_{k-1} + d_{k|k+L}) and then run online.
-    gridm = 10.0 ** np.arange(0.0, 8.01, 2.0 if quick else 1.0)
+    gridm = 10.0 ** np.arange(-2.0, 8.01, 2.0 if quick else 1.0)
     for name, fric in (("kf_model", None), ("kf_model_friction", nominal_friction(robot))):
         smooth = fric is not None
         errs, errs_l = [], {L: [] for L in LAGS_MS}
