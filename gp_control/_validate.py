@@ -38,10 +38,10 @@ def check_vector(name: str, x, n: int) -> None:
         raise TypeError(f"{name} must be a numpy array of shape ({n},); got {type(x).__name__}")
     if x.shape != (n,):
         raise ValueError(f"{name} must have shape ({n},); got shape {x.shape}")
-    # The sum is allocation-free and non-finite whenever an entry is NaN or ±Inf (Inf − Inf = NaN too);
-    # a non-finite sum of finite entries (overflow, with numpy's RuntimeWarning) goes to the exact entrywise
-    # check, which lets it pass. No np.errstate here: it would triple the cost of the step-path check.
-    s = float(np.add.reduce(x))
+    # xᵀx (BLAS ddot: allocation-free, raises no floating-point warnings) is non-finite whenever an entry is
+    # NaN or ±Inf; a non-finite value from finite entries (overflow past 1e154) goes to the exact entrywise
+    # check, which lets it pass.
+    s = float(x.dot(x))
     if not math.isfinite(s):
         check_finite(name, x)
 

@@ -5,6 +5,7 @@ import pytest
 from gp_control._validate import as_vector, check_gain, check_vector
 
 
+@pytest.mark.filterwarnings("error")
 def test_check_vector_messages():
     check_vector("x", np.zeros(3), 3)
     with pytest.raises(ValueError, match=r"x must have shape \(3,\); got shape \(2,\)"):
@@ -13,8 +14,8 @@ def test_check_vector_messages():
         check_vector("x", np.array([0.0, np.nan, 1.0]), 3)
     with pytest.raises(ValueError, match="x must be finite"):
         check_vector("x", np.array([np.inf, -np.inf, 1.0]), 3)
-    with np.errstate(over="ignore"):
-        check_vector("x", np.array([1e308, 1e308, 1.0]), 3)  # the sum overflows but every entry is finite
+    with np.errstate(over="ignore"):  # numpy reports the overflow of xᵀx; the entries are finite and pass
+        check_vector("x", np.array([1e308, 1e308, 1.0]), 3)
     with pytest.raises(TypeError, match="numpy array"):
         check_vector("x", [0.0, 0.0, 0.0], 3)
 
