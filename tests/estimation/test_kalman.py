@@ -366,7 +366,6 @@ def _snapshot(f):
     (np.zeros((3, 1)), ValueError),
     ([0.0, 0.0, 0.0], TypeError),
 ])
-# ±Inf sums to NaN inside the shared check_vector, which then reports it; numpy's warning is expected there.
 def test_bad_measurement_raises_and_leaves_state_unchanged(bad, err):
     d = design_kinematic(3, DT, 1e4, 2**18)
     for model in (None, LinearModel(3)):
