@@ -33,8 +33,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--n-test", type=int, default=None, help="test points (default 3000, quick 500)")
     p.add_argument("--novelty", type=float, default=0.05, help="novelty threshold ν of the online GP")
     p.add_argument("--fit-points", type=int, default=None,
-                   help="random training subset for the GPyTorch hyperparameter fit (default 500, quick 200)")
+                   help="random training subset for the GPyTorch hyperparameter fit (default 400, quick 200)")
     p.add_argument("--threads", type=int, default=1, help="BLAS threads for the timed online loop")
+    p.add_argument("--exact-gpytorch-points", type=int, default=2000,
+                   help="training subset on which GPyTorch ExactGP itself runs (cross-check of the exact GP)")
 
 
 def make_data(n_train: int, n_test: int, seed: int = 0, stride: int = 2, progress: bool = True):
@@ -116,6 +118,44 @@ def gpytorch_exact(hyper, X, Y, Xt):
         with torch.no_grad(), gpytorch.settings.max_cholesky_size(10**6), gpytorch.settings.fast_pred_var(False):
             out[:, j] = model(torch.as_tensor(Xtn)).mean.numpy()
         del model, lik
+    return out * hyper.y_scale + hyper.y_offset
+
+
+def exact_cholesky(hyper, X, Y, Xt, progress=True):
+    """Exact GP posterior mean on all training points by a dense float64 Cholesky (scipy), one joint at a time.
+
+    ``μ_* = y_o + y_s K_*X (K_XX + σ_n² I)⁻¹ ỹ``: the same posterior as GPyTorch's ExactGP with these
+    hyperparameters (tests/gp checks the equality at rtol 1e-6; the bench re-checks it on a subset), computed this
+    way because GPyTorch needs minutes per joint at N = 12,000 on this machine.
+    """
+    import scipy.linalg
+    from tqdm import tqdm
+
+    out = np.empty((len(Xt), Y.shape[1]))
+    Yn = (Y - hyper.y_offset) / hyper.y_scale
+    joints = range(Y.shape[1])
+    if progress:
+        joints = tqdm(joints, desc=f"exact GP N={len(X)}", unit="joint", leave=False)
+    for j in joints:
+        A = (X - hyper.x_offset) / hyper.x_scale / hyper.lengthscale[j]  # x̃/ℓ
+        B = (Xt - hyper.x_offset) / hyper.x_scale / hyper.lengthscale[j]
+        an = 0.5 * np.sum(A * A, 1)
+        K = A @ A.T  # aᵀb
+        K -= an[:, None]
+        K -= an[None, :]  # -½‖a - b‖²
+        np.minimum(K, 0.0, out=K)
+        np.exp(K, out=K)
+        K *= hyper.signal_var[j]  # K = σ_f² exp(-½ r²)
+        K[np.diag_indices(len(X))] += hyper.noise_var[j]  # K + σ_n² I
+        c = scipy.linalg.cho_factor(K, lower=True, overwrite_a=True, check_finite=False)
+        alpha = scipy.linalg.cho_solve(c, Yn[:, j], check_finite=False)  # (K + σ_n² I)⁻¹ ỹ
+        del K, c
+        Ks = B @ A.T
+        Ks -= 0.5 * np.sum(B * B, 1)[:, None]
+        Ks -= an[None, :]
+        np.minimum(Ks, 0.0, out=Ks)
+        np.exp(Ks, out=Ks)
+        out[:, j] = hyper.signal_var[j] * (Ks @ alpha)  # K_*X α
     return out * hyper.y_scale + hyper.y_offset
 
 
@@ -220,8 +260,18 @@ def gpytorch_latency(hyper, X, Y, n_points=500, reps=15):
     lik.noise = torch.as_tensor(np.array(hyper.noise_var)).unsqueeze(-1)
     model.eval()
     lik.eval()
-    tp, tf = [], []
+    tp, tf, tl = [], [], []
     with torch.no_grad():
+        with gpytorch.settings.fast_pred_var():  # LOVE variances (faster than the default exact variances)
+            for i in range(reps + 2):
+                x = torch.as_tensor((X[n_points + i] - hyper.x_offset) / hyper.x_scale).reshape(1, 1, d).expand(p, 1, d)
+                t0 = time.perf_counter()
+                post = model(x)
+                post.mean.numpy()
+                post.variance.numpy()
+                if i >= 2:
+                    tl.append(time.perf_counter() - t0)
+        model.prediction_strategy = None  # back to the default (exact) predictive variances
         for i in range(reps + 2):
             x = torch.as_tensor((X[n_points + i] - hyper.x_offset) / hyper.x_scale).reshape(1, 1, d).expand(p, 1, d)
             y = torch.as_tensor((Y[n_points + i] - hyper.y_offset) / hyper.y_scale).reshape(p, 1)
@@ -236,7 +286,7 @@ def gpytorch_latency(hyper, X, Y, n_points=500, reps=15):
             if i >= 2:  # the first calls build caches
                 tp.append(t1 - t0)
                 tf.append(t2 - t1)
-    return 1e6 * float(np.median(tp)), 1e6 * float(np.median(tf))
+    return 1e6 * float(np.median(tp)), 1e6 * float(np.median(tf)), 1e6 * float(np.median(tl))
 
 
 def main(args) -> int:
@@ -259,8 +309,8 @@ def main(args) -> int:
     print(f"data: {len(X)} train + {len(Xt)} test samples, 21 inputs, 7 outputs ({wall['data_s']:.1f} s)")
 
     t0 = time.perf_counter()
-    n_fit = args.fit_points or (200 if quick else 500)
-    iters = 20 if quick else 60
+    n_fit = args.fit_points or (200 if quick else 400)
+    iters = 20 if quick else 50
     hyper = fit_hyperparameters(X, Y, iterations=iters, lr=0.1, max_points=n_fit, seed=args.seed)
     hyper_shared = fit_hyperparameters(X, Y, shared=True, iterations=iters, lr=0.1, max_points=n_fit, seed=args.seed)
     wall["hyperparameter_fit_s"] = time.perf_counter() - t0
@@ -288,16 +338,28 @@ def main(args) -> int:
         lat[f"{labels[Ms]}_predict_2threads"], lat[f"{labels[Ms]}_update_2threads"] = tpm2, tum2
 
     t0 = time.perf_counter()
-    print("GPyTorch ExactGP on all training points ...")
-    results["exact"] = nmse(gpytorch_exact(hyper, X, Y, Xt), Yt)
+    n_sub = min(len(X), args.exact_gpytorch_points)
+    sub = np.sort(np.random.default_rng(args.seed).choice(len(X), n_sub, replace=False))
+    pred_gpt = gpytorch_exact(hyper, X[sub], Y[sub], Xt)
+    pred_chol_sub = exact_cholesky(hyper, X[sub], Y[sub], Xt, progress=False)
+    exact_check = float(np.max(np.abs(pred_gpt - pred_chol_sub)) / np.max(np.abs(pred_chol_sub - hyper.y_offset)))
+    results[f"exact_gpytorch_N{n_sub}"] = nmse(pred_gpt, Yt)
+    wall["exact_gpytorch_subset_s"] = time.perf_counter() - t0
+    print(f"GPyTorch ExactGP on {n_sub} points == dense Cholesky on the same points: max rel. diff {exact_check:.1e}")
+    t0 = time.perf_counter()
+    results["exact"] = nmse(exact_cholesky(hyper, X, Y, Xt), Yt)
     wall["exact_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    results["sgpr_M300"] = nmse(gpytorch_sgpr(hyper, X, Y, Xt, m_sgpr, 15 if quick else 40, args.seed), Yt)
+    results["sgpr_M300"] = nmse(gpytorch_sgpr(hyper, X, Y, Xt, m_sgpr, 15 if quick else 20, args.seed), Yt)
     wall["sgpr_s"] = time.perf_counter() - t0
     results["zero"] = nmse(np.zeros_like(Yt), Yt)
 
-    gp_pred, gp_fant = gpytorch_latency(hyper, X, Y, n_points=min(500, len(X) - 20), reps=5 if quick else 15)
+    gp_pred_exact, gp_fant, gp_pred_love = gpytorch_latency(hyper, X, Y, n_points=min(500, len(X) - 20),
+                                                            reps=5 if quick else 15)
+    # the peer's faster predict (LOVE or exact variances) counts: the speedup is not inflated by a slow setting
+    gp_pred = min(gp_pred_exact, gp_pred_love)
     lat["gpytorch_exact_predict"], lat["gpytorch_fantasy_update"] = gp_pred, gp_fant
+    lat["gpytorch_exact_predict_exact_variance"], lat["gpytorch_exact_predict_love"] = gp_pred_exact, gp_pred_love
     m300 = labels[Ms]
     speedup = (gp_pred + gp_fant) / (lat[f"{m300}_predict"] + lat[f"{m300}_update"])
     speedup_shared = (gp_pred + gp_fant) / (lat[f"{key}_predict"] + lat[f"{key}_update"])
@@ -312,6 +374,9 @@ def main(args) -> int:
         "latency_us": lat,
         "speedup_vs_gpytorch": speedup,
         "speedup_vs_gpytorch_shared_dictionary": speedup_shared,
+        "exact_method": (f"dense float64 Cholesky on all {len(X)} points with the GPyTorch-fitted hyperparameters; "
+                         f"GPyTorch ExactGP itself on a {n_sub}-point subset agrees to {exact_check:.1e} (max rel.)"),
+        "exact_gpytorch_vs_cholesky_max_rel_diff": exact_check,
         "dictionary": sizes,
         "wall_s": wall,
         "goals": {
