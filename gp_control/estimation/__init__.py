@@ -14,7 +14,9 @@ Modules: :mod:`~gp_control.estimation.kalman` (models, design, filter), :mod:`~g
 metrics). ``gpc run estimator`` benchmarks them all.
 """
 from gp_control.estimation.kalman import (
+    DEFAULT_JERK_DENSITY,
     EncoderKalmanFilter,
+    kalman_for_plant,
     KinematicDesign,
     design_kinematic,
     kinematic_transition,
@@ -52,7 +54,9 @@ __all__ = [
     "xcorr_delay",
     "fixed_lag_batch",
     "steady_rts",
+    "DEFAULT_JERK_DENSITY",
     "EncoderKalmanFilter",
+    "kalman_for_plant",
     "FixedLagSmoother",
     "KinematicDesign",
     "SmoothedTrial",

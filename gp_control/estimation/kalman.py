@@ -447,3 +447,18 @@ class EncoderKalmanFilter:
         d = self.design
         return (f"EncoderKalmanFilter(n={d.n}, order={d.order}, dt={d.dt}, gain={self.gain!r}, "
                 f"model_based={self.model is not None})")
+
+
+DEFAULT_JERK_DENSITY = 100.0
+"""Default jerk density q_c [rad²/s⁵] of the control-loop filter: jerk RMS ~20 rad/s³ with ~0.25 s correlation
+time (q_c ≈ σ_j² τ_j), a smooth-tracking prior; ``gpc run estimator`` tunes it per signal instead."""
+
+
+def kalman_for_plant(plant, spectral_density=DEFAULT_JERK_DENSITY, order: int = 3) -> "EncoderKalmanFilter":
+    """The steady-state encoder-only filter matched to a plant's encoder (period, resolution, noise).
+
+    Only data-sheet facts of the sensor are used (counts per revolution, noise level); nothing of the dynamics.
+    """
+    design = design_kinematic(plant.n, plant.dt, spectral_density, counts_per_rev=plant.counts_per_rev,
+                              noise_std=plant.encoder_noise, order=order)
+    return EncoderKalmanFilter(design)

@@ -35,6 +35,8 @@ import time
 
 import numpy as np
 
+from gp_control.estimation.kalman import DEFAULT_JERK_DENSITY as KALMAN_JERK_DENSITY
+
 HELP = "every tracking controller on the iiwa and the WAM (exact model vs ±20 % mismatch) + sampling-time sweep"
 
 ROBOTS = ("iiwa7", "wam4")
@@ -44,7 +46,6 @@ CONTROLLERS = ("feedforward_pd", "feedforward_variable_pd", "computed_torque", "
                "pd_gravity", "sliding_mode")
 SWEEP_TC = (0.5e-3, 1e-3, 2e-3, 5e-3, 10e-3)
 OMEGA = 10.0
-KALMAN_JERK_DENSITY = 100.0   # rad²/s⁵: jerk RMS ~ 20 rad/s³ with ~0.25 s correlation time (q_c ≈ σ_j² τ_j)
 MODEL_ERROR = 0.2
 SKIP = 0.5
 MAX_SUBSTEP = 0.25e-3
@@ -125,13 +126,6 @@ def make_controller(name: str, model, robot, q_ref0, omega: float = OMEGA):
     return C.TorqueSaturation.for_robot(law, robot)
 
 
-def _estimator(robot, dt):
-    from gp_control.estimation import EncoderKalmanFilter, design_kinematic
-
-    design = design_kinematic(robot.n, dt, KALMAN_JERK_DENSITY, counts_per_rev=robot.counts_per_rev)
-    return EncoderKalmanFilter(design)
-
-
 def _trajectory(robot, name, seconds, model_exact):
     from gp_control.trajectories import JointSinusoid, TaskSpaceTrajectory
 
@@ -180,7 +174,7 @@ def run_one(robot, traj_name, traj, condition, ctrl_name, seconds, seed, model_e
     steps = int(round(seconds / dt))
     stack = make_controller(ctrl_name, model, robot, ref0.q)
     ctrl = _Timed(stack, steps, layer=stack.inner)
-    est = _estimator(robot, dt) if kalman else "truth"
+    est = "kalman" if kalman else "truth"
     try:
         rec = simulate(plant, ctrl, traj, seconds, estimator=est)
         diverged = None

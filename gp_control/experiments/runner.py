@@ -24,7 +24,7 @@ import numpy as np
 from gp_control._validate import check_vector
 from gp_control.types import JointState, Reference
 
-__all__ = ["simulate", "Recording", "tracking_metrics", "TruthState", "EncoderDifference"]
+__all__ = ["simulate", "Recording", "tracking_metrics", "TruthState"]
 
 
 class TruthState:
@@ -35,49 +35,12 @@ class TruthState:
         self.n = plant.n
         self.state = JointState(plant.n)
 
-    def reset(self, q0=None) -> None:
+    def reset(self, q0=None, v0=None) -> None:
         self.plant.truth_into(self.state.q, self.state.v)
 
     def update(self, q_meas, tau=None) -> JointState:
         self.plant.truth_into(self.state.q, self.state.v)
         return self.state
-
-
-class EncoderDifference:
-    """Backward finite difference of encoder positions: q̂ = q_meas, q̂̇ = (q_k − q_{k−1}) / dt.
-
-    The simplest causal estimator; the Kalman estimators of :mod:`gp_control.estimation` do better.
-    A dropout (``q_meas is None``) extrapolates with constant velocity.
-    """
-
-    def __init__(self, n: int, dt: float):
-        self.n, self.dt = n, float(dt)
-        self.state = JointState(n)
-        self._prev = np.zeros(n)
-        self._started = False
-
-    def reset(self, q0=None) -> None:
-        self.state.q[:] = 0.0 if q0 is None else q0
-        self.state.v[:] = 0.0
-        self.state.a[:] = 0.0
-        self._started = q0 is not None
-        if q0 is not None:
-            self._prev[:] = q0
-
-    def update(self, q_meas, tau=None) -> JointState:
-        s = self.state
-        if q_meas is None:
-            s.q += self.dt * s.v
-            return s
-        check_vector("q_meas", q_meas, self.n)
-        if not self._started:
-            self._prev[:] = q_meas
-            self._started = True
-        np.subtract(q_meas, self._prev, out=s.v)
-        s.v /= self.dt                      # q̇ ≈ (q_k − q_{k−1}) / dt
-        np.copyto(s.q, q_meas)
-        np.copyto(self._prev, q_meas)
-        return s
 
 
 @dataclass
@@ -128,8 +91,11 @@ def simulate(plant, controller, trajectory, seconds: float, *, estimator=None, q
 
     Parameters
     ----------
-    estimator : state source: ``None``/``"encoder"`` = backward differences of the encoder, ``"truth"`` = the
-        plant's exact state, or any :class:`gp_control.types.Estimator` (``update(q_meas, tau_prev)``).
+    estimator : state source: ``None``/``"encoder"`` = backward differences of the encoder
+        (:class:`~gp_control.estimation.FiniteDifference`), ``"kalman"`` = the steady-state encoder-only Kalman
+        filter matched to the plant's encoder (:func:`~gp_control.estimation.kalman_for_plant`), ``"truth"`` = the
+        plant's exact state, or any :class:`gp_control.types.Estimator` (``update(q_meas, tau_prev)``). It is
+        reset at the first encoder reading with velocity q̇_d(0) (the reference is known to the controller).
     q0, v0 : initial plant state (default: on the reference, q_d(0), q̇_d(0)).
     events : ``(time, fn)`` pairs; ``fn(plant)`` runs once at the first step with t >= time (e.g. a payload).
     observer : ``fn(k, t, state, ref, tau)`` called every step after the controller (learners hook in here).
@@ -146,19 +112,26 @@ def simulate(plant, controller, trajectory, seconds: float, *, estimator=None, q
     trajectory.sample(0.0, ref)
     plant.reset(ref.q.copy() if q0 is None else q0, ref.v.copy() if v0 is None and q0 is None else v0)
     if estimator is None or estimator == "encoder":
-        est = EncoderDifference(n, dt)
-        est_name = "encoder_difference"
+        from gp_control.estimation import FiniteDifference
+
+        est = FiniteDifference(n, dt)
+    elif estimator == "kalman":
+        from gp_control.estimation import kalman_for_plant
+
+        est = kalman_for_plant(plant)
     elif estimator == "truth":
         est = TruthState(plant)
-        est_name = "truth"
     elif isinstance(estimator, str):
-        raise ValueError(f"estimator must be None, 'encoder', 'truth' or an Estimator; got {estimator!r}")
+        raise ValueError(f"estimator must be None, 'encoder', 'kalman', 'truth' or an Estimator; got {estimator!r}")
     else:
         est = estimator
-        est_name = type(estimator).__name__
+    est_name = "truth" if isinstance(est, TruthState) else type(est).__name__
     qm = np.zeros(n)
     plant.read(qm)
-    est.reset(qm.copy())
+    try:
+        est.reset(qm.copy(), v0=ref.v.copy())
+    except TypeError:  # an estimator whose reset takes q0 only
+        est.reset(qm.copy())
     controller.reset()
 
     rec = Recording(t=np.arange(steps) * dt, **{k: np.zeros((steps, n)) for k in Recording.ARRAYS if k != "t"},

@@ -23,14 +23,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="relative perturbation of every inertial parameter of the nominal model, e.g. 0.2 for ±20 %% (0 = exact)")
     p.add_argument("--seed", type=int, default=0, help="seed of the model perturbation and the encoder noise")
     p.add_argument("--omega", type=float, default=10.0, help="closed-loop bandwidth: K_P = ω², K_D = 2ω [rad/s]")
-    p.add_argument("--state", choices=("encoder", "truth"), default="encoder",
-                   help="what the controller sees: encoder positions + finite differences, or the exact state")
+    p.add_argument("--state", choices=("kalman", "encoder", "truth"), default="kalman",
+                   help="what the controller sees: encoder positions through the Kalman filter, encoder positions "
+                        "+ backward differences, or the exact state")
     p.add_argument("--no-friction", action="store_true", help="frictionless plant")
     p.add_argument("--dt", type=float, default=1e-3, help="control period [s]")
     p.add_argument("--out", default="results/sim", help="results folder")
 
 
-def run(robot_name="iiwa7", seconds=5.0, model_error=0.2, seed=0, omega=10.0, state="encoder",
+def run(robot_name="iiwa7", seconds=5.0, model_error=0.2, seed=0, omega=10.0, state="kalman",
         friction=True, dt=1e-3, out="results/sim", quiet=False) -> dict:
     import robots
     from gp_control.control import ComputedTorque, critically_damped_gains
@@ -46,7 +47,7 @@ def run(robot_name="iiwa7", seconds=5.0, model_error=0.2, seed=0, omega=10.0, st
     kp, kd = critically_damped_gains(omega, robot.n)
     ctrl = ComputedTorque(model, kp, kd)
     traj = JointSinusoid.default_for(robot, duration=seconds)
-    traj.validate(robot)
+    traj.validate(robot, horizon=seconds)
     t0 = time.perf_counter()
     rec = simulate(plant, ctrl, traj, seconds, estimator=state, progress=None if quiet else f"{robot_name} sim")
     wall = time.perf_counter() - t0

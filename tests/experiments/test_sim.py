@@ -81,3 +81,20 @@ def test_cli_help_everywhere():
             if e.code == 2:  # subcommand module not importable in this checkout
                 continue
             assert e.code == 0
+
+
+def test_runner_state_sources_kalman_beats_backward_differences():
+    """With a coarse 2^14 encoder, the Kalman filter's q̇ (what the controller sees) is closer to the plant's truth
+    than backward differences (quantization step / dt = 0.38 rad/s of noise), in the same closed loop."""
+    robot = robots.load("wam4")
+    traj = JointSinusoid.default_for(robot)
+    err = {}
+    for src in ("encoder", "kalman"):
+        plant = robots.Plant(robot, counts_per_rev=2 ** 14)
+        ctrl = ComputedTorque(robots.NominalModel(robot), *critically_damped_gains(5.0, robot.n))
+        rec = simulate(plant, ctrl, traj, 2.0, estimator=src)
+        err[src] = np.sqrt(np.mean((rec.v_hat[200:] - rec.v[200:]) ** 2))
+        assert rec.meta["estimator"] == {"encoder": "FiniteDifference", "kalman": "EncoderKalmanFilter"}[src]
+    assert err["kalman"] < 0.5 * err["encoder"], err
+    with pytest.raises(ValueError, match="estimator must be"):
+        simulate(robots.Plant(robot), ctrl, traj, 0.1, estimator="magic")
