@@ -379,6 +379,7 @@ def main(args) -> int:
         "exact_gpytorch_vs_cholesky_max_rel_diff": exact_check,
         "dictionary": sizes,
         "wall_s": wall,
+        "load_average_at_end": list(__import__("os").getloadavg()),
         "goals": {
             "nmse_M300_within_1.5x_exact": float(np.mean(results[m300])) <= 1.5 * float(np.mean(results["exact"])),
             "step_M300_le_250us": lat[f"{m300}_predict"] + lat[f"{m300}_update"] <= 250.0,

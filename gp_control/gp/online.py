@@ -30,8 +30,8 @@ matrix Q. All three are updated in O(m²) per sample by rank-one corrections. Wi
   Quiñonero-Candela & Rasmussen 2005); with every sample admitted (budget >= N) it is the exact GP.
 
 * **budget full**: after an insertion the basis point with the smallest score
-  :math:`\varepsilon_i = \sum_r \alpha_{ir}^2 / (Q_{ii} + C_{ii})` is deleted (Csató & Opper 2002, eq. 3.x:
-  the mean-based KL score) with their deletion equations, with :math:`q^* = Q_{ii}`, :math:`c^* = C_{ii}` and the
+  :math:`\varepsilon_i = \sum_r \alpha_{ir}^2 / (Q_{ii} + C_{ii})` is deleted (the mean-based score of
+  Csató & Opper 2002) with their deletion equations, with :math:`q^* = Q_{ii}`, :math:`c^* = C_{ii}` and the
   i-th columns :math:`Q^*, C^*` (i-th entry removed):
 
   .. math:: \hat\alpha = \alpha - \alpha_i Q^*/q^*,\quad
@@ -55,8 +55,15 @@ Implementation notes
   :attr:`~gp_control.gp.GPHyperparameters.shareable` (exactly equivalent, 1/p of the cost).
 * Each group works in unit-signal coordinates, ỹ/σ_f, kernel k/σ_f², noise ratio ρ = σ_n²/σ_f².
 * The step path (:meth:`SparseOnlineGP.predict`, :meth:`SparseOnlineGP.update`) is numpy + BLAS level-2
-  (``dsymv``, ``dsyr``, ``dsyr2``, ``dger`` on one triangle of preallocated (M+1)×(M+1) arrays); it allocates no
-  arrays. A predict followed by an update at the same input reuses k and Ck.
+  (``dsymv``, ``dsyr``, ``dsyr2``, ``dger`` on the lower triangle). Q and C̃ of each group live contiguously as
+  L×L matrices (L = number of basis points while the dictionary fills, M + 1 once it is full, the spare row
+  taking the incoming point before a deletion) in preallocated (M+1)² buffers, so the O(m²) work is on the m
+  points actually held; the relayout on growth costs O(m²) and happens at most M times. No arrays are
+  allocated per step. A predict followed by an update at the same input reuses k and Ck.
+* Run the control loop with one BLAS thread (``threadpoolctl.threadpool_limits(1)``): these level-2 calls on
+  ~300×300 matrices gain little from OpenBLAS threads and suffer badly when the cores are shared.
+* Cost per sample, per group: predict one ``dsymv`` (C k); update one more ``dsymv`` (Q k; plus C k unless
+  cached) and one ``dsyr``; an insertion adds one ``dsyr`` (Q); a deletion one ``dsyr2`` and two ``dsyr``.
 * Numerical safeguards: jitter ε on the Gram diagonal; points with γ ≤ max(ν, ``min_novelty``) are never inserted
   (duplicates are absorbed), variances are clipped at 0, and :meth:`SparseOnlineGP.refactorize` (automatic every
   ``refactor_every`` updates, or called between trials) recomputes Q from the dictionary by Cholesky and projects

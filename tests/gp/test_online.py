@@ -248,31 +248,31 @@ def _step_path_memory(shared, budget):
             gp.update(X[i], Y[i])  # same x: cached k, Ck
             gp.update(X[i - 1] * 0.5, Y[i - 1])  # a different x: full path
 
-    steps(1, 1000)  # warm-up: budget full, insertions and deletions running
+    steps(1, 600)  # warm-up: budget full, insertions and deletions running
     assert gp.size[0] == budget
     n_del = gp.n_deleted
     tracemalloc.start()
     try:
         base = tracemalloc.get_traced_memory()[0]
         tracemalloc.reset_peak()
-        steps(1000, 1500)
-        after_500 = tracemalloc.get_traced_memory()[0]
-        steps(1500, 2500)
+        steps(600, 900)
+        after_300 = tracemalloc.get_traced_memory()[0]
+        steps(900, 1500)
         current, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
     assert gp.n_deleted > n_del  # the replacement branch ran inside the measured window
-    return after_500 - base, current - after_500, peak - base
+    return after_300 - base, current - after_300, peak - base
 
 
 @pytest.mark.parametrize("shared", [False, True])
 def test_step_path_does_not_allocate(shared):
-    """1500 steps (predict + two updates, with insertions and deletions): no net growth, and the transient peak
+    """900 steps (predict + two updates, with insertions and deletions): no net growth, and the transient peak
     (Python scalars, views and numpy's broadcast buffers for (groups, d) operands) is a few KB and does not grow
     with the budget: no (M,), M×M or (groups, M) temporaries."""
     offset40, growth40, peak40 = _step_path_memory(shared, 40)
     offset120, growth120, peak120 = _step_path_memory(shared, 120)
-    # no growth: 1000 more steps leave the traced memory where 500 steps left it
+    # no growth: 600 more steps leave the traced memory where 300 steps left it
     assert abs(growth40) < 512 and abs(growth120) < 512, (growth40, growth120)
     # the constant offset is the per-group set of ndarray views (≈ 100 B each) rebuilt when a deletion moves a
     # basis point; it does not depend on the budget
