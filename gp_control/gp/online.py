@@ -379,7 +379,9 @@ class SparseOnlineGP:
             if include_noise:
                 var_out += self._noise_gain
             np.copyto(self._last_x, x)
-            self._cache_version = self._version
+            self._cache_version = self._version  # k and Ck of this x may serve the next update
+        else:
+            self._cache_version = -1  # k was overwritten, Ck was not computed
         return mean_out
 
     def update(self, x: np.ndarray, y: np.ndarray) -> None:

@@ -97,6 +97,26 @@ def test_extreme_inputs_give_finite_prior_outputs():
         assert np.all(np.isfinite(gp.predict(X[0], mean, var))) and np.all(np.isfinite(var))
 
 
+def test_cached_predict_update_equals_plain_update_and_noise_option():
+    """update() reuses k, Ck from a predict() at the same x; any other call in between must not leak into it."""
+    h = _hyper()
+    X, Y = _data(120, 4, 3)
+    a = SparseOnlineGP(h, budget=30, novelty_threshold=0.05, forgetting=0.99)
+    b = SparseOnlineGP(h, budget=30, novelty_threshold=0.05, forgetting=0.99)
+    mean, var, var_n = np.empty(3), np.empty(3), np.empty(3)
+    for i in range(120):
+        a.predict(X[i], mean, var)
+        if i % 2:
+            a.predict(X[(i + 7) % 120], mean)  # a mean-only predict elsewhere must invalidate the cache
+        a.update(X[i], Y[i])  # cached path on even i
+        b.update(X[i], Y[i])  # plain path
+    for u, v in zip(a.predict_batch(X), b.predict_batch(X)):
+        np.testing.assert_allclose(u, v, rtol=1e-12, atol=1e-14)
+    a.predict(X[0], mean, var)
+    a.predict(X[0], mean, var_n, include_noise=True)
+    np.testing.assert_allclose(var_n - var, h.y_scale ** 2 * h.noise_var, rtol=1e-12)
+
+
 def test_reset_reproducibility_and_save_load(tmp_path):
     gp = SparseOnlineGP(_hyper(), budget=15, novelty_threshold=0.05, forgetting=0.995)
     X, Y = _data(200, 4, 3)
