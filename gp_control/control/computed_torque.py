@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from gp_control._validate import check_gain, check_vector
+from gp_control.control._common import feedback_linearize, pd_feedback
 from gp_control.types import JointState, Reference
 
 __all__ = ["ComputedTorque", "critically_damped_gains"]
@@ -50,16 +51,8 @@ class ComputedTorque:
         check_vector("ref.q", ref.q, n)
         check_vector("ref.v", ref.v, n)
         check_vector("ref.a", ref.a, n)
-        e, u, w = self._e, self.u, self._w
-        np.subtract(ref.q, state.q, out=e)
-        np.multiply(self.kp, e, out=u)          # u = K_P e
-        np.subtract(ref.v, state.v, out=e)
-        np.multiply(self.kd, e, out=w)
-        u += w                                  #   + K_D ė
-        u += ref.a                              #   + q̈_d
-        np.add(u, self.correction, out=w)       # a = u + ε
-        self.model.mass_matrix(state.q, self._M)
-        self.model.bias(state.q, state.v, self._h)
-        np.dot(self._M, w, out=out)             # τ = M̂(q) a
-        out += self._h                          #   + n̂(q, q̇)
-        return out
+        u, w = self.u, self._w
+        pd_feedback(self.kp, self.kd, state, ref, u, self._e, w)   # u = K_P e + K_D ė
+        u += ref.a                                                 #   + q̈_d
+        np.add(u, self.correction, out=w)                          # a = u + ε
+        return feedback_linearize(self.model, state.q, state.v, w, out, self._M, self._h)  # τ = M̂ a + n̂

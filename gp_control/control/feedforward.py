@@ -32,7 +32,7 @@ import math
 import numpy as np
 
 from gp_control._validate import as_matrix
-from gp_control.control._common import check_model, check_state_ref, joint_gain
+from gp_control.control._common import check_model, check_state_ref, joint_gain, pd_feedback
 from gp_control.types import JointState, Reference
 
 __all__ = ["FeedforwardTable", "precompute_feedforward", "FeedforwardPD", "FeedforwardVariablePD"]
@@ -133,13 +133,8 @@ class FeedforwardPD:
             self.model.inverse_dynamics(ref.q, ref.v, ref.a, self.u_ff)   # û_d = ID(q_d, q̇_d, q̈_d)
         else:
             self.feedforward(t, self.u_ff)
-        e, w = self._e, self._w
-        np.subtract(ref.q, state.q, out=e)
-        np.multiply(self.kp, e, out=out)        # τ = K_P e
-        np.subtract(ref.v, state.v, out=e)
-        np.multiply(self.kd, e, out=w)
-        out += w                                #   + K_D ė
-        out += self.u_ff                        #   + û_d
+        pd_feedback(self.kp, self.kd, state, ref, out, self._e, self._w)   # τ = K_P e + K_D ė
+        out += self.u_ff                                                  #   + û_d
         return out
 
 
@@ -163,12 +158,8 @@ class FeedforwardVariablePD:
 
     def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
         check_state_ref(self.n, state, ref)
-        e, w, u = self._e, self._w, self.u
-        np.subtract(ref.q, state.q, out=e)
-        np.multiply(self.kp, e, out=u)          # u = K_P e
-        np.subtract(ref.v, state.v, out=e)
-        np.multiply(self.kd, e, out=w)
-        u += w                                  #   + K_D ė
-        u += ref.a                              #   + q̈_d
+        u = self.u
+        pd_feedback(self.kp, self.kd, state, ref, u, self._e, self._w)     # u = K_P e + K_D ė
+        u += ref.a                                                        #   + q̈_d
         self.model.inverse_dynamics(ref.q, ref.v, u, out)   # τ = M̂(q_d) u + n̂(q_d, q̇_d)
         return out

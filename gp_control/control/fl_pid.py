@@ -20,7 +20,7 @@ import math
 import numpy as np
 
 from gp_control._validate import as_vector
-from gp_control.control._common import check_model, check_state_ref, joint_gain
+from gp_control.control._common import check_model, check_state_ref, feedback_linearize, joint_gain, pd_feedback
 from gp_control.types import JointState, Reference
 
 __all__ = ["ComputedTorquePID", "routh_pid_margin"]
@@ -86,16 +86,9 @@ class ComputedTorquePID:
         self.integral += w
         np.clip(self.integral, -self.integral_limit, self.integral_limit, out=self.integral)
         self._t_prev = t
-        np.multiply(self.kp, e, out=u)          # u = K_P e
+        pd_feedback(self.kp, self.kd, state, ref, u, e, w)          # u = K_P e + K_D ė
         np.multiply(self.ki, self.integral, out=w)
-        u += w                                  #   + K_I ∫e
-        np.subtract(ref.v, state.v, out=e)
-        np.multiply(self.kd, e, out=w)
-        u += w                                  #   + K_D ė
-        u += ref.a                              #   + q̈_d
-        np.add(u, self.correction, out=w)       # a = u + ε
-        self.model.mass_matrix(state.q, self._M)
-        self.model.bias(state.q, state.v, self._h)
-        np.dot(self._M, w, out=out)             # τ = M̂(q) a
-        out += self._h                          #   + n̂(q, q̇)
-        return out
+        u += w                                                     #   + K_I ∫e
+        u += ref.a                                                 #   + q̈_d
+        np.add(u, self.correction, out=w)                          # a = u + ε
+        return feedback_linearize(self.model, state.q, state.v, w, out, self._M, self._h)  # τ = M̂ a + n̂

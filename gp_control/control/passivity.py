@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gp_control.control._common import check_model, check_state_ref, joint_gain
+from gp_control.control._common import check_model, check_state_ref, joint_gain, pd_feedback
 from gp_control.types import JointState, Reference
 
 __all__ = ["PassivityBased", "lyapunov_passivity"]
@@ -70,10 +70,4 @@ class PassivityBased:
         out += g                                #   + ĝ(q)
         np.multiply(self.fv, ref.v, out=w)
         out += w                                #   + F̂_V q̇_d
-        np.subtract(ref.q, state.q, out=e)
-        np.multiply(self.kp, e, out=w)
-        out += w                                #   + K_P e
-        np.subtract(ref.v, state.v, out=e)
-        np.multiply(self.kd, e, out=w)
-        out += w                                #   + K_D ė
-        return out
+        return pd_feedback(self.kp, self.kd, state, ref, out, e, w, accumulate=True)  # + K_P e + K_D ė

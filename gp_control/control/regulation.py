@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gp_control.control._common import check_model, check_state_ref, joint_gain
+from gp_control.control._common import check_model, check_state_ref, joint_gain, pd_feedback
 from gp_control.types import JointState, Reference
 
 __all__ = ["PDGravity"]
@@ -38,12 +38,5 @@ class PDGravity:
 
     def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
         check_state_ref(self.n, state, ref)
-        e, w = self._e, self._w
         self.model.gravity(state.q, out)        # τ = ĝ(q)
-        np.subtract(ref.q, state.q, out=e)
-        np.multiply(self.kp, e, out=w)
-        out += w                                #   + K_P e
-        np.subtract(ref.v, state.v, out=e)
-        np.multiply(self.kd, e, out=w)
-        out += w                                #   + K_D ė
-        return out
+        return pd_feedback(self.kp, self.kd, state, ref, out, self._e, self._w, accumulate=True)  # + K_P e + K_D ė
