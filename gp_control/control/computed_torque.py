@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from gp_control._validate import check_gain, check_vector
-from gp_control.control._common import feedback_linearize, pd_feedback
+from gp_control._validate import check_gain
+from gp_control.control._common import check_state_ref, feedback_linearize, pd_feedback
 from gp_control.types import JointState, Reference
 
 __all__ = ["ComputedTorque", "critically_damped_gains"]
@@ -45,12 +45,7 @@ class ComputedTorque:
         self.correction[:] = 0.0
 
     def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
-        n = self.n
-        check_vector("state.q", state.q, n)
-        check_vector("state.v", state.v, n)
-        check_vector("ref.q", ref.q, n)
-        check_vector("ref.v", ref.v, n)
-        check_vector("ref.a", ref.a, n)
+        check_state_ref(self.n, state, ref)
         u, w = self.u, self._w
         pd_feedback(self.kp, self.kd, state, ref, u, self._e, w)   # u = K_P e + K_D ė
         u += ref.a                                                 #   + q̈_d
