@@ -7,13 +7,19 @@ acceleration perturbation the GP must learn). Samples at 500 Hz; the first N_tra
 following N_test (later in time, not interleaved) the test set. Metric nMSE = MSE / Var(y_test) per joint.
 
 Methods: online sparse GP fed sample by sample (predict, then update, as in a control loop) at M = 100, 300,
-1000 with ARD per joint (``online_M*``) and with one shared dictionary (``online_shared_M300``); GPyTorch ExactGP
-on all training points; GPyTorch SGPR with 300 inducing points; the zero correction. Hyperparameters for the
-online GPs and the exact GP: type-II ML with GPyTorch on a subset of the training stream.
+1000 with ARD per joint (``online_M*``; ν = ``--novelty``, and ``--novelty-large`` for M = 1000 so that the
+larger budget is actually used) and with one shared dictionary and shared hyperparameters
+(``online_shared_M300``); the exact GP on all training points (``exact``: dense float64 Cholesky with the same
+hyperparameters, because GPyTorch's ExactGP needs several minutes per joint at N = 12,000 on this machine;
+GPyTorch's ExactGP itself runs on a 2,000-point subset, ``exact_gpytorch_N2000``, and the two implementations
+are compared on that subset, ``exact_gpytorch_vs_cholesky_max_rel_diff``); GPyTorch SGPR with 300 inducing
+points (inducing inputs and hyperparameters trained by Adam); the zero correction. Hyperparameters of the online
+GPs and the exact GP: type-II ML with GPyTorch on a random 400-point subset of the training stream.
 
-Latency (median µs per sample, all 7 joints, on one BLAS thread): online predict (mean + variance) and update,
-measured during the stream; GPyTorch ExactGP (N = 500, batch of 7) single-point predict and
-``get_fantasy_model`` update, in the same process.
+Latency (median µs per sample, all 7 joints, on one BLAS thread, over the second half of the stream): online
+predict (mean + variance) and update; GPyTorch ExactGP (N = 500, batch of 7 joints) single-point predict (the
+faster of LOVE and exact variances) and one ``get_fantasy_model`` update, in the same process.
+``speedup_vs_gpytorch`` = (GPyTorch predict + fantasy update) / (online M = 300 predict + update).
 """
 from __future__ import annotations
 
@@ -32,6 +38,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--n-train", type=int, default=None, help="training points (default 12000, quick 1500)")
     p.add_argument("--n-test", type=int, default=None, help="test points (default 3000, quick 500)")
     p.add_argument("--novelty", type=float, default=0.05, help="novelty threshold ν of the online GP")
+    p.add_argument("--novelty-large", type=float, default=0.01,
+                   help="ν for the largest budget (M = 1000): with the default ν the dictionary stays below 300 "
+                        "points on this data, so M = 1000 would repeat M = 300")
     p.add_argument("--fit-points", type=int, default=None,
                    help="random training subset for the GPyTorch hyperparameter fit (default 400, quick 200)")
     p.add_argument("--threads", type=int, default=1, help="BLAS threads for the timed online loop")
@@ -319,9 +328,10 @@ def main(args) -> int:
     results = {}
     lat = {}
     sizes = {}
+    novelty = {M: (args.novelty_large if M == budgets[-1] else args.novelty) for M in budgets}
     for M in budgets:
         t0 = time.perf_counter()
-        gp, pred, tpm, tum, t90 = run_online(hyper, X, Y, Xt, M, args.novelty, args.threads)
+        gp, pred, tpm, tum, t90 = run_online(hyper, X, Y, Xt, M, novelty[M], args.threads)
         results[labels[M]] = nmse(pred, Yt)
         lat[f"{labels[M]}_predict"], lat[f"{labels[M]}_update"] = tpm, tum
         lat[f"{labels[M]}_step_p90"] = t90
@@ -366,7 +376,8 @@ def main(args) -> int:
 
     metrics = {
         "quick": quick, "seed": args.seed, "n_train": len(X), "n_test": len(Xt), "n_inputs": X.shape[1],
-        "novelty_threshold": args.novelty, "blas_threads": args.threads, "budgets": list(budgets),
+        "novelty_threshold": {labels[M]: novelty[M] for M in budgets}, "blas_threads": args.threads,
+        "budgets": list(budgets),
         "note": ("quick run: budgets 50/100/200 are stored under the M100/M300/M1000 names and SGPR uses 100 "
                  "inducing points" if quick else "full protocol"),
         "nmse": {k: list(map(float, v)) for k, v in results.items()},
