@@ -37,14 +37,18 @@ from gp_control.types import Reference
 __all__ = ["CartesianCircle", "CartesianFigureEight", "TaskSpaceTrajectory"]
 
 
-class CartesianCircle:
-    """x_d = p0 + r (0, sin ωt, cos ωt − 1) (world Y–Z plane, through p0 at t = 0)."""
+class _PlanarPath:
+    """A closed Cartesian path in the world Y–Z plane through ``p0`` at t = 0: size ``radius`` [m], rate ``omega``."""
 
     def __init__(self, p0, radius: float = 0.1, omega: float = 2.0):
         self.p0 = as_vector("p0", p0, 3)
         if not (math.isfinite(radius) and radius > 0 and math.isfinite(omega) and omega > 0):
             raise ValueError(f"radius and omega must be > 0; got {radius!r}, {omega!r}")
         self.radius, self.omega = float(radius), float(omega)
+
+
+class CartesianCircle(_PlanarPath):
+    """x_d = p0 + r (0, sin ωt, cos ωt − 1) (world Y–Z plane, through p0 at t = 0)."""
 
     def __call__(self, t: float, p: np.ndarray, v: np.ndarray, a: np.ndarray) -> None:
         r, w = self.radius, self.omega
@@ -56,14 +60,8 @@ class CartesianCircle:
         a[0], a[1], a[2] = 0.0, -r * w * w * s, -r * w * w * c
 
 
-class CartesianFigureEight:
+class CartesianFigureEight(_PlanarPath):
     """x_d = p0 + r (0, sin ωt, ½ sin 2ωt) (a lemniscate of Gerono in the world Y–Z plane)."""
-
-    def __init__(self, p0, radius: float = 0.1, omega: float = 2.0):
-        self.p0 = as_vector("p0", p0, 3)
-        if not (math.isfinite(radius) and radius > 0 and math.isfinite(omega) and omega > 0):
-            raise ValueError(f"radius and omega must be > 0; got {radius!r}, {omega!r}")
-        self.radius, self.omega = float(radius), float(omega)
 
     def __call__(self, t: float, p: np.ndarray, v: np.ndarray, a: np.ndarray) -> None:
         r, w = self.radius, self.omega

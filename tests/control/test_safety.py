@@ -16,6 +16,17 @@ from gp_control.types import JointState, Reference
 
 from .helpers import Constant
 
+
+class _Zero:
+    n = 4
+
+    def reset(self):
+        pass
+
+    def compute(self, t, state, ref, out):
+        out[:] = 0.0
+        return out
+
 START = np.array([0.0, 0.0, 0.0, 1.15])
 PUSHED = (0, 2)   # joints 1 and 3: 10 N·m toward the upper limit; joints 2 and 4: gravity only
 
@@ -91,18 +102,8 @@ def test_joint_limit_spring_damper_matches_the_thesis_law():
     robot = robots.load("wam4")
     model = robots.NominalModel(robot)
 
-    class Zero:
-        n = 4
-
-        def reset(self):
-            pass
-
-        def compute(self, t, state, ref, out):
-            out[:] = 0.0
-            return out
-
     p = WAM_JOINT_LIMIT_PRESET
-    layer = JointLimitAvoidance(Zero(), p["lower"], p["upper"], p["kp"], p["kd"])
+    layer = JointLimitAvoidance(_Zero(), p["lower"], p["upper"], p["kp"], p["kd"])
     state, ref = JointState(4), Reference(4)
     q = np.array([2.40, -1.85, 0.0, 3.05])      # joints 1, 4 above upper; joint 2 below lower; joint 3 free
     v = np.array([0.3, -0.2, 0.5, 0.1])
@@ -168,16 +169,6 @@ from hypothesis import given, settings, strategies as st  # noqa: E402
 _WAM = robots.load("wam4")
 _WAM_MODEL = robots.NominalModel(_WAM)
 
-
-class _Zero:
-    n = 4
-
-    def reset(self):
-        pass
-
-    def compute(self, t, state, ref, out):
-        out[:] = 0.0
-        return out
 
 
 _floats = st.floats(-1.0, 1.0, allow_nan=False)
