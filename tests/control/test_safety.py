@@ -27,6 +27,7 @@ class _Zero:
         out[:] = 0.0
         return out
 
+
 START = np.array([0.0, 0.0, 0.0, 1.15])
 PUSHED = (0, 2)   # joints 1 and 3: 10 N·m toward the upper limit; joints 2 and 4: gravity only
 
