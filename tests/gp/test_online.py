@@ -3,6 +3,8 @@ import tracemalloc
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from gp_control.gp import GPHyperparameters, SparseOnlineGP
 from gp_control.types import Regressor
@@ -298,3 +300,27 @@ def test_step_path_does_not_allocate(shared):
     # basis point; it does not depend on the budget
     assert offset40 < 12 * 1024 and abs(offset120 - offset40) < 1024, (offset40, offset120)
     assert peak40 < 16 * 1024 and abs(peak120 - peak40) < 1024, (peak40, peak120)  # a (7, 80) array is 4.5 KB
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), budget=st.integers(2, 25), forgetting=st.sampled_from([1.0, 0.99, 0.9]),
+       novelty=st.sampled_from([0.0, 0.01, 0.2]))
+def test_posterior_covariance_is_psd_and_below_the_prior(seed, budget, forgetting, novelty):
+    """Property: for any stream, the posterior covariance on a set of points, Σ = K** + K*Z C KZ*, satisfies
+    0 ⪯ Σ ⪯ K** (unit-signal units, tolerance 1e-9 for rounding)."""
+    rng = np.random.default_rng(seed)
+    h = GPHyperparameters(rng.uniform(0.5, 2.0, (1, 2)), [1.0], [rng.uniform(1e-4, 0.5)])
+    gp = SparseOnlineGP(h, budget=budget, novelty_threshold=novelty, forgetting=forgetting)
+    X = rng.uniform(-2, 2, (60, 2))
+    for i in range(60):
+        gp.update(X[i], np.array([np.sin(X[i, 0]) + 0.1 * rng.normal()]))
+    m = gp.size[0]
+    Z = gp.dictionary(0)
+    Xt = rng.uniform(-2.5, 2.5, (15, 2))
+    Kss = h.kernel(0, Xt, Xt)
+    Ksz = h.kernel(0, Xt, Z)
+    Sigma = Kss + Ksz @ (gp._kappa[0] * gp._sym(gp._C[0], m)) @ Ksz.T
+    w = np.linalg.eigvalsh(0.5 * (Sigma + Sigma.T))
+    assert w.min() > -1e-9
+    w_gap = np.linalg.eigvalsh(Kss - 0.5 * (Sigma + Sigma.T))
+    assert w_gap.min() > -1e-9
