@@ -324,3 +324,18 @@ def test_posterior_covariance_is_psd_and_below_the_prior(seed, budget, forgettin
     assert w.min() > -1e-9
     w_gap = np.linalg.eigvalsh(Kss - 0.5 * (Sigma + Sigma.T))
     assert w_gap.min() > -1e-9
+
+
+def test_automatic_refactorization_leaves_the_posterior_unchanged():
+    """refactor_every = 50 (Q recomputed by Cholesky, C checked/projected, κ folded in) gives the same predictions
+    as never refactorizing, up to rounding, with insertions, deletions and forgetting in the stream."""
+    h = _hyper()
+    X, Y = _data(400, 4, 3)
+    a = SparseOnlineGP(h, budget=20, novelty_threshold=0.05, forgetting=0.995, refactor_every=50)
+    b = SparseOnlineGP(h, budget=20, novelty_threshold=0.05, forgetting=0.995, refactor_every=0)
+    for i in range(400):
+        a.update(X[i], Y[i])
+        b.update(X[i], Y[i])
+    assert a.n_deleted > 0 and a._since_refactor < 50
+    for u, v in zip(a.predict_batch(X[:50]), b.predict_batch(X[:50])):
+        np.testing.assert_allclose(u, v, rtol=1e-8, atol=1e-10)
