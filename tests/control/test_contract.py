@@ -8,8 +8,6 @@ construction, and no allocation in the step path.
 """
 from __future__ import annotations
 
-import tracemalloc
-
 import numpy as np
 import pytest
 
@@ -17,6 +15,7 @@ import robots
 from gp_control import control as C
 from gp_control.trajectories import JointSinusoid
 from gp_control.types import JointState, Reference
+from tests.alloc import step_memory
 
 OMEGA = 10.0
 
@@ -195,19 +194,6 @@ def test_sliding_mode_and_pid_parameters_are_validated():
         C.PDGravity(object(), 1.0, 1.0)
 
 
-def _traced(fn, steps):
-    tracemalloc.start()
-    try:
-        base, _ = tracemalloc.get_traced_memory()
-        tracemalloc.reset_peak()
-        for k in range(steps):
-            fn(k)
-        cur, peak = tracemalloc.get_traced_memory()
-    finally:
-        tracemalloc.stop()
-    return cur - base, peak - base
-
-
 @pytest.mark.parametrize("name,rn", CASES, ids=IDS)
 def test_step_path_does_not_allocate(name, rn):
     # After warm-up, 1000 computes leave ~0 net traced memory (< 1 KB) and a transient peak of a few KB:
@@ -223,6 +209,6 @@ def test_step_path_does_not_allocate(name, rn):
     for k in range(50):
         step(k)
     ctrl.reset()
-    net, peak = _traced(step, 1000)
+    net, peak = step_memory(step, 1000, warmup=0)
     assert net < 1024, net
     assert peak < 4096, peak

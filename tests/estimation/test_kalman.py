@@ -12,8 +12,6 @@ Tolerances
 from __future__ import annotations
 
 import math
-import tracemalloc
-
 import numpy as np
 import pytest
 from filterpy.common import Q_continuous_white_noise, kinematic_state_transition
@@ -27,6 +25,7 @@ from gp_control.estimation import (
     quantization_variance,
     white_noise_covariance,
 )
+from tests.alloc import step_memory
 
 STEP_TOL = 1e-10
 GAIN_RTOL = 1e-9
@@ -210,6 +209,29 @@ def test_model_based_with_friction_adds_the_friction_torque_to_the_input():
         EncoderKalmanFilter(d, friction=friction)
 
 
+def _stationary_gain_extended(d, max_steps=200_000):
+    """Kalman gain of the Joseph-form Riccati recursion iterated to stationarity in np.longdouble."""
+    F = np.array(d.F, dtype=np.longdouble)
+    F = F[0] if F.ndim == 3 else F
+    Q = np.array(d.Q[0], dtype=np.longdouble)
+    R = np.longdouble(np.ravel(d.R)[0])
+    m = F.shape[0]
+    H = np.zeros((1, m), dtype=np.longdouble)
+    H[0, 0] = 1
+    eye = np.eye(m, dtype=np.longdouble)
+    P = np.diag(np.array([1e-2, 1.0, 1e2, 1e4][:m], dtype=np.longdouble))
+    K_prev = None
+    for _ in range(max_steps):
+        P = F @ P @ F.T + Q                       # P⁻ = F P Fᵀ + Q
+        K = P @ H.T / ((H @ P @ H.T)[0, 0] + R)   # K = P⁻Hᵀ (H P⁻ Hᵀ + R)⁻¹
+        IKH = eye - K @ H
+        P = IKH @ P @ IKH.T + R * (K @ K.T)       # Joseph form: (I − KH) P⁻ (I − KH)ᵀ + K R Kᵀ
+        if K_prev is not None and np.all(np.abs(K - K_prev) <= 1e-18 * np.abs(K_prev)):
+            return K[:, 0].astype(float)
+        K_prev = K
+    raise AssertionError("extended-precision Riccati recursion did not reach stationarity")
+
+
 @settings(max_examples=15, deadline=None)
 @given(order=st.sampled_from([3, 4]), log_qc=st.floats(0.0, 9.0), bits=st.sampled_from([12, 14, 18, 20]),
        noise=st.sampled_from([0.0, 1e-6, 1e-4]), process_noise=st.sampled_from(["continuous", "discrete"]))
@@ -233,8 +255,14 @@ def test_steady_gain_equals_filterpy_converged_gain(order, log_qc, bits, noise, 
         else:
             still = 0
         K_prev = kf.K[:, 0].copy()
-    np.testing.assert_allclose(d.K[:, 0], kf.K[:, 0], rtol=GAIN_RTOL)
-    np.testing.assert_allclose(d.P_prior[0], kf.P_prior, rtol=GAIN_RTOL, atol=1e-12 * np.abs(kf.P_prior).max())
+    # An independent reference that always reaches stationarity: the Joseph-form Riccati recursion in 80-bit
+    # extended precision. Some corners (e.g. q_c = 1e7, 20-bit encoder, discrete Q) need ~45 000 steps, beyond
+    # the filterpy loop's cap; there filterpy's gain is still moving and only the extended reference applies.
+    K_ext = _stationary_gain_extended(d)
+    np.testing.assert_allclose(d.K[:, 0], K_ext, rtol=GAIN_RTOL)
+    if still == 50:
+        np.testing.assert_allclose(d.K[:, 0], kf.K[:, 0], rtol=GAIN_RTOL)
+        np.testing.assert_allclose(d.P_prior[0], kf.P_prior, rtol=GAIN_RTOL, atol=1e-12 * np.abs(kf.P_prior).max())
     # covariances are PSD and the closed loop is stable
     for P in (d.P_prior[0], d.P_post[0]):
         assert np.linalg.eigvalsh(P).min() >= -1e-12 * np.abs(P).max()
@@ -423,18 +451,7 @@ def test_design_rejects_bad_parameters(kwargs, match):
 
 
 def _traced_growth(fn, steps):
-    for _ in range(200):  # warm-up (lazy numpy internals, caches)
-        fn()
-    tracemalloc.start()
-    try:
-        base, _ = tracemalloc.get_traced_memory()
-        tracemalloc.reset_peak()
-        for _ in range(steps):
-            fn()
-        cur, peak = tracemalloc.get_traced_memory()
-    finally:
-        tracemalloc.stop()
-    return cur - base, peak - base
+    return step_memory(lambda k: fn(), steps, warmup=200)  # warm-up: lazy numpy internals, caches
 
 
 @pytest.mark.parametrize("gain", ["steady", "riccati"])

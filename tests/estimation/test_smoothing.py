@@ -11,14 +11,13 @@ test_kalman.py); observed agreement is ~1e-13.
 from __future__ import annotations
 
 import math
-import tracemalloc
-
 import numpy as np
 import pytest
 from filterpy.common import Q_continuous_white_noise, kinematic_state_transition
 from filterpy.kalman import KalmanFilter
 
 from gp_control.estimation import EncoderKalmanFilter, FixedLagSmoother, design_kinematic, fixed_lag_gains, rts_smooth
+from tests.alloc import step_memory
 
 DT = 1e-3
 SMOOTH_TOL = 1e-10
@@ -156,15 +155,5 @@ def test_fixed_lag_step_does_not_allocate():
     s = FixedLagSmoother(EncoderKalmanFilter(d), 20)
     s.reset(np.zeros(7))
     z = np.linspace(0, 1e-3, 7)
-    for _ in range(200):
-        s.update(z)
-    tracemalloc.start()
-    try:
-        base, _ = tracemalloc.get_traced_memory()
-        tracemalloc.reset_peak()
-        for _ in range(1000):
-            s.update(z)
-        cur, peak = tracemalloc.get_traced_memory()
-    finally:
-        tracemalloc.stop()
-    assert cur - base <= 256 and peak - base <= 4096, (cur - base, peak - base)
+    growth, peak = step_memory(lambda k: s.update(z), 1000, warmup=200)
+    assert growth <= 256 and peak <= 4096, (growth, peak)

@@ -5,6 +5,7 @@ from hypothesis import given, settings, strategies as st
 
 import robots
 from tests.conftest import random_state
+from tests.alloc import step_memory
 
 
 @settings(max_examples=30, deadline=None)
@@ -76,8 +77,6 @@ def test_perturbation_argument_checks():
 
 
 def test_out_variants_write_in_place_without_allocating():
-    import tracemalloc
-
     robot = robots.load("iiwa7")
     model = robots.NominalModel(robot)
     q, v, a = random_state(robot, np.random.default_rng(0))
@@ -94,12 +93,7 @@ def test_out_variants_write_in_place_without_allocating():
     for _ in range(10):
         step()
     assert np.allclose(M, model.mass_matrix(q)) and np.allclose(tau, model.inverse_dynamics(q, v, a))
-    tracemalloc.start()
-    base = tracemalloc.get_traced_memory()[0]
-    for _ in range(1000):
-        step()
-    cur, peak = tracemalloc.get_traced_memory()
-    tracemalloc.stop()
+    growth, peak = step_memory(lambda k: step(), 1000, warmup=0)
     # Pinocchio's bindings hand back one small transient array per call (a 7x7 is ~500 B); nothing accumulates.
-    assert cur - base < 1024
-    assert peak - base < 4096
+    assert growth < 1024
+    assert peak < 4096

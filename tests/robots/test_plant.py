@@ -7,6 +7,7 @@ import pytest
 
 import robots
 from tests.conftest import random_state
+from tests.alloc import step_memory
 
 
 def _free_run(plant, steps):
@@ -158,8 +159,6 @@ def test_plant_bad_arguments():
 
 
 def test_plant_step_path_does_not_allocate():
-    import tracemalloc
-
     robot = robots.load("iiwa7")
     plant = robots.Plant(robot, encoder_noise=1e-5)
     q, tau = np.zeros(7), np.zeros(7)
@@ -169,13 +168,6 @@ def test_plant_step_path_does_not_allocate():
         plant.write(tau)
         plant.advance()
 
-    for _ in range(10):
-        step()
-    tracemalloc.start()
-    base = tracemalloc.get_traced_memory()[0]
-    for _ in range(500):
-        step()
-    cur, peak = tracemalloc.get_traced_memory()
-    tracemalloc.stop()
-    assert cur - base < 1024
-    assert peak - base < 4096
+    growth, peak = step_memory(lambda k: step(), 500, warmup=10)
+    assert growth < 1024
+    assert peak < 4096

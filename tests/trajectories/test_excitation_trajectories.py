@@ -3,8 +3,6 @@ consistency of the IK references with the Cartesian path (forward kinematics and
 from __future__ import annotations
 
 import math
-import tracemalloc
-
 import numpy as np
 import pytest
 
@@ -17,6 +15,7 @@ from gp_control.trajectories import (
     TaskSpaceTrajectory,
 )
 from gp_control.types import Reference
+from tests.alloc import step_memory
 
 H = 1e-5   # central-difference step: truncation O(H²)·|q⁽³⁾| ~ 1e-9, round-off ~ 1e-16/H ~ 1e-11
 
@@ -162,15 +161,5 @@ def test_task_space_rejects_bad_use():
 def test_sample_does_not_allocate(make):
     traj = make()
     r = Reference(traj.n)
-    for k in range(20):
-        traj.sample(1e-3 * k, r)
-    tracemalloc.start()
-    try:
-        base, _ = tracemalloc.get_traced_memory()
-        tracemalloc.reset_peak()
-        for k in range(1000):
-            traj.sample(2e-3 * k, r)
-        cur, peak = tracemalloc.get_traced_memory()
-    finally:
-        tracemalloc.stop()
-    assert cur - base < 1024 and peak - base < 4096, (cur - base, peak - base)
+    growth, peak = step_memory(lambda k: traj.sample(2e-3 * k, r), 1000, warmup=20)
+    assert growth < 1024 and peak < 4096, (growth, peak)
