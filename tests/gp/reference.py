@@ -39,7 +39,7 @@ def gpytorch_posterior(h, X, Y, Xt, inducing=None):
                 super().__init__(tx, ty, lik)
                 self.mean_module = gpytorch.means.ZeroMean()
                 base = gpytorch.kernels.ScaleKernel(gpytorch.kernels.RBFKernel(ard_num_dims=Xn.shape[1]))
-                base.base_kernel.lengthscale = torch.as_tensor(h.lengthscale[j], dtype=torch.float64)
+                base.base_kernel.lengthscale = torch.tensor(np.array(h.lengthscale[j]), dtype=torch.float64)  # copy: frozen
                 base.outputscale = torch.tensor(float(h.signal_var[j]), dtype=torch.float64)
                 if Zn is None:
                     self.covar_module = base
