@@ -82,7 +82,12 @@ def nmse(pred, Y):
     return np.mean((pred - Y) ** 2, 0) / np.var(Y, 0)  # MSE / Var(y) per joint
 
 
-def run_online(hyper, X, Y, Xt, budget, novelty, threads, share=False, progress=True):
+def run_online(hyper, X, Y, Xt, budget, novelty, threads, share=False, progress=True, delay: int = 0):
+    """Stream the training set through the online GP: predict at x_i, then update.
+
+    ``delay = 0`` updates at the point just predicted (its kernel vector and C k are reused); ``delay = L``
+    updates with sample i − L instead, as a learning loop fed by a fixed-lag smoother does (no reuse).
+    """
     from threadpoolctl import threadpool_limits
     from tqdm import tqdm
 
@@ -104,7 +109,9 @@ def run_online(hyper, X, Y, Xt, budget, novelty, threads, share=False, progress=
             t0 = clock()
             gp.predict(x, mean, var)
             t1 = clock()
-            gp.update(x, Y[i])
+            j = i - delay
+            if j >= 0:
+                gp.update(X[j], Y[j])
             t2 = clock()
             tp[i] = t1 - t0
             tu[i] = t2 - t1
@@ -338,6 +345,10 @@ def main(args) -> int:
         sizes[labels[M]] = {"size": gp.size, "inserted": gp.n_inserted, "deleted": gp.n_deleted}
         wall[labels[M] + "_s"] = time.perf_counter() - t0
     Ms = budgets[1]
+    # the same stream with targets 20 samples late (a 20 ms fixed-lag smoother at 1 kHz, 40 ms at the data's
+    # 500 Hz): the update cannot reuse the predict's kernel vector
+    _, _, tpd, tud, t90d = run_online(hyper, X, Y, Xt, Ms, novelty[Ms], args.threads, delay=20)
+    lat[f"{labels[Ms]}_update_delayed"], lat[f"{labels[Ms]}_step_p90_delayed"] = tud, t90d
     gp, pred, tpm, tum, t90 = run_online(hyper_shared, X, Y, Xt, Ms, args.novelty, args.threads, share=True)
     key = "online_shared_M300" if not quick else f"online_shared_M{Ms}"
     results[key] = nmse(pred, Yt)
