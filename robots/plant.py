@@ -244,10 +244,21 @@ class Plant:
     def tau_friction(self) -> np.ndarray:
         return self._tau_f.copy()
 
-    def truth_into(self, q: np.ndarray, v: np.ndarray) -> None:
-        """Copy the true state into caller buffers (the recorder's allocation-free path)."""
-        np.copyto(q, self.data.qpos)
-        np.copyto(v, self.data.qvel)
+    def truth_into(self, q: np.ndarray | None = None, v: np.ndarray | None = None, a: np.ndarray | None = None,
+                   tau: np.ndarray | None = None) -> None:
+        """Copy truth into caller buffers (the recorder's allocation-free path); ``None`` skips a part.
+
+        q, v: current state; a: q̈ at the start of the last period (as :attr:`a_true`); tau: the saturated
+        command held over the current period (as :attr:`tau_applied`).
+        """
+        if q is not None:
+            np.copyto(q, self.data.qpos)
+        if v is not None:
+            np.copyto(v, self.data.qvel)
+        if a is not None:
+            np.copyto(a, self._a)
+        if tau is not None:
+            np.copyto(tau, self._tau_cmd)
 
     def energy(self) -> tuple[float, float]:
         """(kinetic, potential) energy of the plant [J], armature included in the kinetic part."""

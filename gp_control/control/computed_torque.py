@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from gp_control._validate import check_gain
-from gp_control.control._common import check_state_ref, feedback_linearize, pd_feedback
+from gp_control.control._common import check_model, check_state_ref, feedback_linearize, joint_gain, pd_feedback
 from gp_control.types import JointState, Reference
 
 __all__ = ["ComputedTorque", "critically_damped_gains"]
@@ -29,10 +29,10 @@ class ComputedTorque:
     """τ = M̂(q)(q̈_d + K_P e + K_D ė + ε) + n̂(q, q̇). ``model`` is a :class:`robots.NominalModel`."""
 
     def __init__(self, model, kp, kd):
+        self.n = n = check_model(model)
         self.model = model
-        self.n = n = model.n
-        self.kp = check_gain("kp", kp, n)
-        self.kd = check_gain("kd", kd, n)
+        self.kp = joint_gain("kp", kp, n)
+        self.kd = joint_gain("kd", kd, n)
         self.u = np.zeros(n)            # outer-loop acceleration of the last compute (learning input)
         self.correction = np.zeros(n)   # ε, written by a learned-correction wrapper (zero by default)
         self._e = np.zeros(n)

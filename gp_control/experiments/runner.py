@@ -21,7 +21,6 @@ from typing import Callable, Iterable
 
 import numpy as np
 
-from gp_control._validate import check_vector
 from gp_control.types import JointState, Reference
 
 __all__ = ["simulate", "Recording", "tracking_metrics", "TruthState"]
@@ -158,17 +157,16 @@ def simulate(plant, controller, trajectory, seconds: float, *, estimator=None, q
         if observer is not None:
             observer(k, t, state, ref, tau)
         plant.write(tau)
-        plant.truth_into(rec.q[k], rec.v[k])
+        plant.truth_into(q=rec.q[k], v=rec.v[k], tau=rec.tau_applied[k])
         rec.q_meas[k] = qm
         rec.q_hat[k], rec.v_hat[k], rec.a_hat[k] = state.q, state.v, state.a
         rec.q_d[k], rec.v_d[k], rec.a_d[k] = ref.q, ref.v, ref.a
         rec.tau[k] = tau
-        rec.tau_applied[k] = plant._tau_cmd
         if has_u:
             rec.u[k] = controller.u
         plant.advance()
-        rec.a[k] = plant._a
-        np.copyto(tau_prev, plant._tau_cmd)
+        plant.truth_into(a=rec.a[k])
+        np.copyto(tau_prev, rec.tau_applied[k])
     return rec
 
 

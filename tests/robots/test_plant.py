@@ -171,3 +171,15 @@ def test_plant_step_path_does_not_allocate():
     growth, peak = step_memory(lambda k: step(), 500, warmup=10)
     assert growth < 1024
     assert peak < 4096
+
+
+def test_truth_into_matches_the_truth_properties():
+    robot = robots.load("wam4")
+    plant = robots.Plant(robot)
+    plant.write(np.array([30.0, 1.0, -2.0, 0.5]))  # joint 1 beyond its 25 N·m limit: saturated
+    plant.advance()
+    q, v, a, tau = (np.zeros(4) for _ in range(4))
+    plant.truth_into(q=q, v=v, a=a, tau=tau)
+    assert np.array_equal(q, plant.q_true) and np.array_equal(v, plant.v_true)
+    assert np.array_equal(a, plant.a_true) and np.array_equal(tau, plant.tau_applied)
+    assert tau[0] == 25.0
