@@ -209,27 +209,33 @@ def test_model_based_with_friction_adds_the_friction_torque_to_the_input():
         EncoderKalmanFilter(d, friction=friction)
 
 
-def _stationary_gain_extended(d, max_steps=200_000):
-    """Kalman gain of the Joseph-form Riccati recursion iterated to stationarity in np.longdouble."""
+def _newton_refined_gain(d):
+    """Gain of the stabilizing DARE solution by one Newton (Hewer) step from the filter's P, in np.longdouble.
+
+    The Riccati map f(P) = F (P − P Hᵀ (H P Hᵀ + R)⁻¹ H P) Fᵀ + Q linearizes at P to δ ↦ Φ δ Φᵀ with
+    Φ = F (I − K H); the correction solves δ = Φ δ Φᵀ + (f(P) − P) (a discrete Lyapunov equation, solved after
+    the diagonal scaling D = √diag P, since P spans many orders of magnitude). This is independent of scipy's
+    Schur-based DARE and, unlike iterating f, needs no convergence: in corners such as q_c = 1e9 with a 20-bit
+    encoder the iteration approaches its fixed point only like 1/k².
+    """
+    from scipy.linalg import solve_discrete_lyapunov
+
     F = np.array(d.F, dtype=np.longdouble)
     F = F[0] if F.ndim == 3 else F
     Q = np.array(d.Q[0], dtype=np.longdouble)
     R = np.longdouble(np.ravel(d.R)[0])
+    P = np.array(d.P_prior[0], dtype=np.longdouble)
     m = F.shape[0]
     H = np.zeros((1, m), dtype=np.longdouble)
     H[0, 0] = 1
-    eye = np.eye(m, dtype=np.longdouble)
-    P = np.diag(np.array([1e-2, 1.0, 1e2, 1e4][:m], dtype=np.longdouble))
-    K_prev = None
-    for _ in range(max_steps):
-        P = F @ P @ F.T + Q                       # P⁻ = F P Fᵀ + Q
-        K = P @ H.T / ((H @ P @ H.T)[0, 0] + R)   # K = P⁻Hᵀ (H P⁻ Hᵀ + R)⁻¹
-        IKH = eye - K @ H
-        P = IKH @ P @ IKH.T + R * (K @ K.T)       # Joseph form: (I − KH) P⁻ (I − KH)ᵀ + K R Kᵀ
-        if K_prev is not None and np.all(np.abs(K - K_prev) <= 1e-18 * np.abs(K_prev)):
-            return K[:, 0].astype(float)
-        K_prev = K
-    raise AssertionError("extended-precision Riccati recursion did not reach stationarity")
+    K = P @ H.T / ((H @ P @ H.T)[0, 0] + R)                 # K = P Hᵀ (H P Hᵀ + R)⁻¹
+    Phi = F @ (np.eye(m, dtype=np.longdouble) - K @ H)      # Φ = F (I − K H)
+    r = Phi @ P @ F.T + Q - P                               # r = f(P) − P
+    s = np.sqrt(np.diag(np.array(P, float)))
+    delta = solve_discrete_lyapunov(np.array(Phi, float) / s[:, None] * s[None, :],
+                                    np.array(r, float) / np.outer(s, s)) * np.outer(s, s)
+    Pn = P + np.array(delta, dtype=np.longdouble)           # Newton step: δ = Φ δ Φᵀ + r
+    return (Pn @ H.T / ((H @ Pn @ H.T)[0, 0] + R))[:, 0].astype(float)
 
 
 @settings(max_examples=15, deadline=None)
@@ -255,11 +261,10 @@ def test_steady_gain_equals_filterpy_converged_gain(order, log_qc, bits, noise, 
         else:
             still = 0
         K_prev = kf.K[:, 0].copy()
-    # An independent reference that always reaches stationarity: the Joseph-form Riccati recursion in 80-bit
-    # extended precision. Some corners (e.g. q_c = 1e7, 20-bit encoder, discrete Q) need ~45 000 steps, beyond
-    # the filterpy loop's cap; there filterpy's gain is still moving and only the extended reference applies.
-    K_ext = _stationary_gain_extended(d)
-    np.testing.assert_allclose(d.K[:, 0], K_ext, rtol=GAIN_RTOL)
+    # A reference that needs no convergence: the Newton-refined stabilizing DARE solution. In some corners
+    # (e.g. q_c = 1e7, 20-bit encoder, discrete Q) filterpy's recursion is still moving at the loop's cap;
+    # there only this reference applies.
+    np.testing.assert_allclose(d.K[:, 0], _newton_refined_gain(d), rtol=GAIN_RTOL)
     if still == 50:
         np.testing.assert_allclose(d.K[:, 0], kf.K[:, 0], rtol=GAIN_RTOL)
         np.testing.assert_allclose(d.P_prior[0], kf.P_prior, rtol=GAIN_RTOL, atol=1e-12 * np.abs(kf.P_prior).max())
