@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from gp_control._validate import check_vector
+from gp_control.validation import check_vector
 from robots.inertia import consistency_violations
 from robots.robot import Robot
 

@@ -27,7 +27,7 @@ import math
 import mujoco
 import numpy as np
 
-from gp_control._validate import as_vector, check_vector
+from gp_control.validation import as_vector, check_vector
 from robots.friction import FrictionKernel
 from robots.robot import FrictionParams, Robot
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gp_control._validate import as_vector, check_positive
+from gp_control.validation import as_vector, check_positive
 
 DESCRIPTIONS = Path(__file__).resolve().parent / "descriptions"
 SHIPPED = ("iiwa7", "pendubot", "wam4")

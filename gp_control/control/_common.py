@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gp_control._validate import check_gain, check_vector
+from gp_control.validation import check_gain, check_vector
 
 __all__ = ["check_state_ref", "check_model", "joint_gain", "pd_feedback", "feedback_linearize"]
 

@@ -49,7 +49,7 @@ import math
 
 import numpy as np
 
-from gp_control._validate import as_vector, check_vector
+from gp_control.validation import as_vector, check_vector
 from gp_control.control._common import joint_gain
 from gp_control.types import JointState, Reference
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gp_control._validate import check_positive, check_vector
+from gp_control.validation import check_positive, check_vector
 from gp_control.types import JointState
 
 __all__ = [

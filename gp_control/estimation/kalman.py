@@ -78,7 +78,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from gp_control._validate import as_vector, check_positive, check_vector
+from gp_control.validation import as_vector, check_positive, check_vector
 from gp_control.types import JointState
 
 __all__ = [

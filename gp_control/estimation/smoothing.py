@@ -41,7 +41,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from gp_control._validate import as_matrix
+from gp_control.validation import as_matrix
 from gp_control.estimation.kalman import EncoderKalmanFilter, KinematicDesign
 from gp_control.types import JointState
 

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gp_control._validate import as_matrix, as_vector, check_positive
+from gp_control.validation import as_matrix, as_vector, check_positive
 
 __all__ = ["GPHyperparameters", "fit_hyperparameters", "normalization_from_data"]
 

@@ -77,7 +77,7 @@ import numpy as np
 import scipy.linalg
 from scipy.linalg import blas as _blas
 
-from gp_control._validate import as_matrix, check_vector
+from gp_control.validation import as_matrix, check_vector
 from gp_control.gp.hyperparameters import GPHyperparameters
 
 __all__ = ["SparseOnlineGP"]

@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from gp_control._validate import as_vector
+from gp_control.validation import as_vector
 from gp_control.trajectories.base import Limits, validate_trajectory
 from gp_control.types import Reference
 

@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from gp_control._validate import as_matrix, as_vector
+from gp_control.validation import as_matrix, as_vector
 from gp_control.trajectories.base import validate_trajectory
 from gp_control.types import Reference
 

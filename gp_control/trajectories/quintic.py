@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gp_control._validate import as_vector
+from gp_control.validation import as_vector
 from gp_control.trajectories.base import validate_trajectory
 from gp_control.types import Reference
 

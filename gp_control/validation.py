@@ -1,7 +1,11 @@
-"""Argument checks shared by every public entry point.
+"""Argument checks shared by every public entry point (public module, the bottom layer of the distribution).
 
 Each check names the offending value and what was expected. They are meant for constructors and public
 entry points; step paths call them on their inputs too (they are cheap: no allocation for the common case).
+
+Layering: this module imports nothing but numpy, so ``robots`` (descriptions, plant, nominal model) may use it
+without depending on the rest of ``gp_control``; ``gp_control.control`` and everything above import ``robots``,
+never the other way round (``tests/test_layering.py`` checks it).
 """
 from __future__ import annotations
 

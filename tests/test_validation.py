@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from gp_control._validate import as_vector, check_gain, check_vector
+from gp_control.validation import as_vector, check_gain, check_vector
 
 
 @pytest.mark.filterwarnings("error")
