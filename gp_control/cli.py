@@ -1,19 +1,28 @@
-"""The ``gpc`` command: every experiment and benchmark behind one CLI.
+"""The ``gpc`` command: every experiment and benchmark behind one CLI, through one thin adapter.
 
-Each subcommand lives in its own module under :mod:`gp_control.experiments`, which defines
+An experiment module (``gp_control/experiments/<name>.py``, see :class:`gp_control.types.Experiment`) defines
 
-* ``HELP`` – one line for the command list,
-* ``add_arguments(parser)`` – its options (keep heavy imports such as torch out of module level),
-* ``main(args) -> int`` – runs it and returns an exit code.
+* ``NAME``, ``HELP`` – its name and the one line of the command list,
+* ``Config`` – a frozen :class:`~gp_control.experiments.config.ExperimentConfig` dataclass (its fields become the
+  command-line options, range-checked),
+* ``run(config, progress=False) -> Results`` – pure: no printing, no argparse, no files,
+* ``report(results) -> str`` – the text printed on the terminal.
 
-The table below maps command words to modules; a module that is not importable yet shows up as unavailable
-instead of breaking the whole CLI.
+Adding an experiment is one line in :data:`COMMANDS`. The adapter (:func:`run_experiment`) checks ``--out``
+before any work, runs, writes ``metrics.json``, figures and data atomically, and prints the report.
+
+Errors: a bad option value ends with one line naming the flag and the accepted range, exit status 2; any other
+error with one line, exit status 1; Ctrl-C with one line, exit status 130. ``--debug`` (or ``GPC_DEBUG=1``)
+shows the traceback instead.
 """
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
+import time
+import traceback
 
 # (group, name) -> module. group None = top-level command.
 COMMANDS: dict[tuple[str | None, str], str] = {
@@ -28,18 +37,36 @@ GROUP_HELP = {
     "bench": "run a benchmark (medians and ratios against a peer measured in the same process)",
 }
 
+EXIT_USAGE, EXIT_ERROR, EXIT_INTERRUPTED = 2, 1, 130
+
+
+class UsageError(Exception):
+    """A user error on the command line (bad option value, unusable --out): exit status 2."""
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                   help="show the full traceback on errors (also: environment variable GPC_DEBUG=1)")
+
 
 def _add_module_command(subparsers, name: str, module_name: str):
-    try:
-        module = importlib.import_module(module_name)
-    except ModuleNotFoundError as exc:
-        if exc.name and module_name.startswith(exc.name):
-            return  # not implemented yet: leave it out of the command list
-        raise
-    p = subparsers.add_parser(name, help=module.HELP, description=module.HELP,
-                              formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    module.add_arguments(p)
-    p.set_defaults(_main=module.main)
+    module = importlib.import_module(module_name)
+    doc = (module.__doc__ or module.HELP).strip()
+    p = subparsers.add_parser(name, help=module.HELP.replace("%", "%%"), description=doc,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    _common(p)
+    if hasattr(module, "Config"):
+        from gp_control.experiments.config import add_arguments
+
+        add_arguments(p, module.Config)
+        p.add_argument("--out", default=f"results/{getattr(module, 'NAME', name)}",
+                       help="results folder (written atomically; default %(default)s)")
+        p.add_argument("--no-progress", action="store_true", help="no progress bars")
+        p.set_defaults(_module=module)
+    else:  # a command with its own adapter (add_arguments/main)
+        module.add_arguments(p)
+        p.set_defaults(_main=module.main)
+    return p
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -48,6 +75,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="gp-control: learning control experiments on simulated manipulators "
                     "(MuJoCo plant, Pinocchio nominal model).",
     )
+    _common(parser)
     sub = parser.add_subparsers(title="commands", metavar="COMMAND")
     groups: dict[str, argparse._SubParsersAction] = {}
     for (group, name), module_name in COMMANDS.items():
@@ -56,20 +84,72 @@ def build_parser() -> argparse.ArgumentParser:
             continue
         if group not in groups:
             gp = sub.add_parser(group, help=GROUP_HELP[group], description=GROUP_HELP[group])
+            _common(gp)
             groups[group] = gp.add_subparsers(title=f"{group} commands", metavar="NAME")
-            gp.set_defaults(_main=None, _group_parser=gp)
+            gp.set_defaults(_group_parser=gp)
         _add_module_command(groups[group], name, module_name)
     return parser
 
 
+def run_experiment(module, args, command: list[str] | None = None) -> int:
+    """Config from the options -> check --out -> run -> write atomically -> print the report."""
+    from gp_control.experiments.config import ConfigError, flag_name, from_args
+    from gp_control.experiments.results import OutputError, prepare_output, write_results
+
+    try:
+        config = from_args(module.Config, args)
+    except ConfigError as exc:
+        raise UsageError(f"{flag_name(exc.field)} {exc.message}") from exc
+    try:
+        out = prepare_output(args.out)
+    except OutputError as exc:
+        raise UsageError(str(exc)) from exc
+    started = time.time()
+    t0 = time.perf_counter()
+    results = module.run(config, progress=not args.no_progress)
+    wall = time.perf_counter() - t0
+    out = write_results(out, results, experiment=getattr(module, "NAME", module.__name__), config=config,
+                        command=command, wall_time_s=wall, started=started)
+    text = module.report(results)
+    if text:
+        print(text)
+    quick = " (quick run: smoke-test sizes, not the goal numbers)" if getattr(config, "quick", False) else ""
+    print(f"wrote {out}/ ({', '.join(sorted(p.name for p in out.iterdir()))}) in {wall:.1f} s{quick}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    fn = getattr(args, "_main", None)
-    if fn is None:
-        (getattr(args, "_group_parser", None) or parser).print_help()
-        return 2
-    return int(fn(args) or 0)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv or os.environ.get("GPC_DEBUG", "") not in ("", "0")
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        module = getattr(args, "_module", None)
+        if module is not None:
+            return run_experiment(module, args, ["gpc", *argv])
+        fn = getattr(args, "_main", None)
+        if fn is None:
+            (getattr(args, "_group_parser", None) or parser).print_help()
+            return EXIT_USAGE
+        return int(fn(args) or 0)
+    except KeyboardInterrupt:
+        if debug:
+            traceback.print_exc()
+        print("gpc: interrupted (no results were written over a previous complete folder)", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except UsageError as exc:
+        if debug:
+            traceback.print_exc()
+        print(f"gpc: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except SystemExit:
+        raise
+    except Exception as exc:  # noqa: BLE001 - the CLI boundary: one line, the traceback on request
+        if debug:
+            traceback.print_exc()
+        else:
+            print(f"gpc: error: {type(exc).__name__}: {exc}  (--debug shows the traceback)", file=sys.stderr)
+        return EXIT_ERROR
 
 
 if __name__ == "__main__":  # pragma: no cover

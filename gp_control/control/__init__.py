@@ -3,7 +3,8 @@
 Tracking laws (each module cites its source): inverse-dynamics feedforward + PD and + variable PD
 (:mod:`.feedforward`), computed torque (:mod:`.computed_torque`), feedback linearization + PID (:mod:`.fl_pid`),
 the passivity-based global controller (:mod:`.passivity`), PD + gravity compensation (:mod:`.regulation`) and
-sliding mode with a boundary layer (:mod:`.sliding_mode`). Safety layers wrap any of them (:mod:`.safety`).
+sliding mode with a boundary layer (:mod:`.sliding_mode`), and computed torque with a learned correction
+evaluated at this step's (q̂, q̂̇, u) (:mod:`.learned`). Safety layers wrap any of them (:mod:`.safety`).
 """
 from gp_control.control.computed_torque import ComputedTorque, critically_damped_gains
 from gp_control.control.feedforward import (
@@ -12,6 +13,7 @@ from gp_control.control.feedforward import (
     FeedforwardVariablePD,
     precompute_feedforward,
 )
+from gp_control.control.learned import LearnedComputedTorque, MeanOnly, VarianceGate, VarianceShrink
 from gp_control.control.fl_pid import ComputedTorquePID, routh_pid_margin
 from gp_control.control.passivity import PassivityBased, lyapunov_passivity
 from gp_control.control.regulation import PDGravity
@@ -25,10 +27,14 @@ __all__ = [
     "FeedforwardTable",
     "FeedforwardVariablePD",
     "JointLimitAvoidance",
+    "LearnedComputedTorque",
+    "MeanOnly",
     "PDGravity",
     "PassivityBased",
     "SlidingMode",
     "TorqueSaturation",
+    "VarianceGate",
+    "VarianceShrink",
     "WAM_JOINT_LIMIT_PRESET",
     "WAM_SMC_GAIN",
     "critically_damped_gains",

@@ -4,8 +4,9 @@ r"""Computed torque (approximate feedback linearization + PD) on a nominal model
     u = \ddot q_d + K_P e + K_D \dot e, \qquad \tau = \hat M(q)\,(u + \varepsilon) + \hat n(q, \dot q)
 
 With the exact model the closed loop is the decoupled linear system ë + K_D ė + K_P e = 0; with a wrong model
-q̈ = u + ε + δ(q, q̇, u), and δ is what the learning controllers estimate (ε is an optional learned correction
-written by a wrapper into :attr:`ComputedTorque.correction`). Source: the trajectory-tracking lecture
+q̈ = u + δ(q, q̇, u), and δ is what the learning controllers estimate. This law has ε = 0; the learned-correction
+law :class:`~gp_control.control.LearnedComputedTorque` evaluates ε(q̂, q̂̇, u) from a regressor at every step.
+Source: the trajectory-tracking lecture
 (De Luca, Robotics 2, "Trajectory control"); Spong, Hutchinson, Vidyasagar, "Robot Modeling and Control", §8.3.
 """
 from __future__ import annotations
@@ -26,7 +27,9 @@ def critically_damped_gains(omega, n: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 class ComputedTorque:
-    """τ = M̂(q)(q̈_d + K_P e + K_D ė + ε) + n̂(q, q̇). ``model`` is a :class:`robots.NominalModel`."""
+    """τ = M̂(q)(q̈_d + K_P e + K_D ė) + n̂(q, q̇). ``model`` is a :class:`robots.NominalModel`.
+
+    ``outputs["u"]`` is the outer-loop acceleration u of the last compute (a learning input)."""
 
     def __init__(self, model, kp, kd):
         self.n = n = check_model(model)
@@ -34,7 +37,7 @@ class ComputedTorque:
         self.kp = joint_gain("kp", kp, n)
         self.kd = joint_gain("kd", kd, n)
         self.u = np.zeros(n)            # outer-loop acceleration of the last compute (learning input)
-        self.correction = np.zeros(n)   # ε, written by a learned-correction wrapper (zero by default)
+        self.outputs = {"u": self.u}
         self._e = np.zeros(n)
         self._M = np.zeros((n, n))
         self._h = np.zeros(n)
@@ -42,12 +45,10 @@ class ComputedTorque:
 
     def reset(self) -> None:
         self.u[:] = 0.0
-        self.correction[:] = 0.0
 
     def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
         check_state_ref(self.n, state, ref)
-        u, w = self.u, self._w
-        pd_feedback(self.kp, self.kd, state, ref, u, self._e, w)   # u = K_P e + K_D ė
-        u += ref.a                                                 #   + q̈_d
-        np.add(u, self.correction, out=w)                          # a = u + ε
-        return feedback_linearize(self.model, state.q, state.v, w, out, self._M, self._h)  # τ = M̂ a + n̂
+        u = self.u
+        pd_feedback(self.kp, self.kd, state, ref, u, self._e, self._w)   # u = K_P e + K_D ė
+        u += ref.a                                                       #   + q̈_d
+        return feedback_linearize(self.model, state.q, state.v, u, out, self._M, self._h)  # τ = M̂ u + n̂

@@ -121,6 +121,7 @@ class FeedforwardPD:
             raise ValueError(f"feedforward must be a FeedforwardTable for {n} joints; got {feedforward!r}")
         self.feedforward = feedforward
         self.u_ff = np.zeros(n)          # û_d of the last compute
+        self.outputs = {"u_ff": self.u_ff}
         self._e = np.zeros(n)
         self._w = np.zeros(n)
 
@@ -141,7 +142,7 @@ class FeedforwardPD:
 class FeedforwardVariablePD:
     r"""τ = û_d + M̂(q_d)(K_P e + K_D ė) = ID(q_d, q̇_d, q̈_d + K_P e + K_D ė) (gains in 1/s², 1/s).
 
-    Attribute ``u`` holds the commanded acceleration q̈_d + K_P e + K_D ė of the last compute.
+    ``outputs["u"]`` holds the commanded acceleration q̈_d + K_P e + K_D ė of the last compute.
     """
 
     def __init__(self, model, kp, kd):
@@ -150,6 +151,7 @@ class FeedforwardVariablePD:
         self.kp = joint_gain("kp", kp, n)
         self.kd = joint_gain("kd", kd, n)
         self.u = np.zeros(n)
+        self.outputs = {"u": self.u}
         self._e = np.zeros(n)
         self._w = np.zeros(n)
 

@@ -32,10 +32,10 @@ def routh_pid_margin(kp, kd, ki) -> np.ndarray:
 
 
 class ComputedTorquePID:
-    """τ = M̂(q)(q̈_d + K_P e + K_D ė + K_I ∫e + ε) + n̂(q, q̇); gains in 1/s², 1/s, 1/s³.
+    """τ = M̂(q)(q̈_d + K_P e + K_D ė + K_I ∫e) + n̂(q, q̇); gains in 1/s², 1/s, 1/s³.
 
-    Attributes ``u`` (outer-loop acceleration without ε) and ``correction`` (ε) as in
-    :class:`~gp_control.control.ComputedTorque`; ``integral`` holds ∫e [rad·s].
+    ``outputs["u"]`` is the outer-loop acceleration as in :class:`~gp_control.control.ComputedTorque`;
+    ``integral`` holds ∫e [rad·s].
     """
 
     def __init__(self, model, kp, kd, ki, integral_limit=None):
@@ -57,7 +57,7 @@ class ComputedTorquePID:
             if np.any(~(self.integral_limit > 0)):
                 raise ValueError(f"integral_limit must be > 0 rad·s per joint; got {self.integral_limit}")
         self.u = np.zeros(n)
-        self.correction = np.zeros(n)
+        self.outputs = {"u": self.u}
         self.integral = np.zeros(n)
         self._t_prev = math.nan
         self._e = np.zeros(n)
@@ -67,7 +67,6 @@ class ComputedTorquePID:
 
     def reset(self) -> None:
         self.u[:] = 0.0
-        self.correction[:] = 0.0
         self.integral[:] = 0.0
         self._t_prev = math.nan
 
@@ -90,5 +89,4 @@ class ComputedTorquePID:
         np.multiply(self.ki, self.integral, out=w)
         u += w                                                     #   + K_I ∫e
         u += ref.a                                                 #   + q̈_d
-        np.add(u, self.correction, out=w)                          # a = u + ε
-        return feedback_linearize(self.model, state.q, state.v, w, out, self._M, self._h)  # τ = M̂ a + n̂
+        return feedback_linearize(self.model, state.q, state.v, u, out, self._M, self._h)  # τ = M̂ u + n̂

@@ -54,6 +54,7 @@ class PassivityBased:
         self._M = np.zeros((n, n))
         self._S = np.zeros((n, n))
         self._g = np.zeros(n)
+        self.outputs = {}
 
     def reset(self) -> None:
         pass  # stateless

@@ -32,6 +32,7 @@ class PDGravity:
         self.kd = joint_gain("kd", kd, n)
         self._e = np.zeros(n)
         self._w = np.zeros(n)
+        self.outputs = {}
 
     def reset(self) -> None:
         pass  # stateless

@@ -65,7 +65,8 @@ WAM_JOINT_LIMIT_PRESET = {
 
 
 class _Wrapper:
-    """Delegates unknown attributes (``u``, ``correction``, ``model`` …) to the wrapped controller."""
+    """A layer around any controller (composition): ``inner`` is the wrapped law; ``outputs`` are the inner law's
+    named outputs plus the layer's own (explicit, no attribute delegation)."""
 
     def __init__(self, controller):
         n = getattr(controller, "n", None)
@@ -75,11 +76,17 @@ class _Wrapper:
             raise TypeError(f"controller.n must be a positive int; got {n!r}")
         self.inner = controller
         self.n = int(n)
+        inner_outputs = getattr(controller, "outputs", None)
+        if inner_outputs is None:
+            raise TypeError(f"controller {type(controller).__name__} has no 'outputs' mapping (see "
+                            "gp_control.types.Controller)")
+        self.outputs = dict(inner_outputs)
 
-    def __getattr__(self, name):
-        if name == "inner":  # not yet set (during unpickling / construction)
-            raise AttributeError(name)
-        return getattr(self.inner, name)
+    def _add_output(self, name: str, array: np.ndarray) -> np.ndarray:
+        if name in self.outputs:
+            raise ValueError(f"output {name!r} of {type(self).__name__} clashes with the inner controller's")
+        self.outputs[name] = array
+        return array
 
     def reset(self) -> None:
         self.inner.reset()
@@ -105,6 +112,7 @@ class JointLimitAvoidance(_Wrapper):
                  stop_margin=0.0):
         super().__init__(controller)
         n = self.n
+        self.tau_avoid = self._add_output("tau_avoid", np.zeros(n))
         self.lower = as_vector("lower", lower, n, finite=False)
         self.upper = as_vector("upper", upper, n, finite=False)
         if np.any(np.isnan(self.lower)) or np.any(np.isnan(self.upper)) or np.any(~(self.lower < self.upper)):
@@ -129,7 +137,6 @@ class JointLimitAvoidance(_Wrapper):
             self._2a = 2.0 * self.a_brake
         self.active = np.zeros(n, dtype=bool)
         self.braking = np.zeros(n, dtype=bool)
-        self.tau_avoid = np.zeros(n)
         self._lo = np.zeros(n)
         self._hi = np.zeros(n)
         self._va = np.zeros(n)

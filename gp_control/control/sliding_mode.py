@@ -46,7 +46,7 @@ class SlidingMode:
     k : switching gain K per joint (> 0) [N·m].
     phi : boundary-layer half-width φ per joint (> 0) [rad/s].
 
-    Attribute ``s`` holds the sliding variable of the last compute.
+    ``outputs["s"]`` (also attribute ``s``) holds the sliding variable of the last compute [rad/s].
     """
 
     def __init__(self, model, lam, k, phi):
@@ -56,6 +56,7 @@ class SlidingMode:
         self.k = joint_gain("k", k, n)
         self.phi = joint_gain("phi", phi, n)
         self.s = np.zeros(n)
+        self.outputs = {"s": self.s}
         self._vr = np.zeros(n)
         self._ar = np.zeros(n)
         self._w = np.zeros(n)

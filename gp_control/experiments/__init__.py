@@ -1,4 +1,13 @@
-"""Experiments: the closed-loop runner, recordings, metrics, and the ``gpc`` subcommand modules."""
-from gp_control.experiments.runner import Recording, TruthState, simulate, tracking_metrics
+"""Experiments: the closed-loop runner, recordings, metrics, results folders, and the experiment modules.
 
-__all__ = ["simulate", "Recording", "tracking_metrics", "TruthState"]
+Layout: :mod:`.runner` (``simulate``, the one place that owns time; ``Recording``), :mod:`.metrics` (shared
+metrics and their units), :mod:`.results` (``Results``, atomic results folders), :mod:`.config` (validated
+experiment configs that become CLI options), :mod:`.plotting` (shared figure helpers), :mod:`.report`
+(terminal tables); one module per experiment (``sim``, ``controllers``, ``estimator``, ``gp_bench``, …), each
+``run(config) -> Results`` plus ``report(results)`` (see :class:`gp_control.types.Experiment`).
+"""
+from gp_control.experiments.metrics import tracking_metrics
+from gp_control.experiments.results import Results, read_metrics
+from gp_control.experiments.runner import Recording, TruthState, simulate
+
+__all__ = ["simulate", "Recording", "tracking_metrics", "TruthState", "Results", "read_metrics"]

@@ -18,25 +18,28 @@ torque, FL + PID, variable PD) K_P = ω², K_D = 2ω, K_I = ω³/4 (Routh margin
 posture; sliding mode Λ = ω, K = thesis' diag(15, 40, 8, 15) on the WAM and 0.2 τ_max on the iiwa, boundary
 layer φ = K / (20 ω m̂_ii) (switching slope K/φ = 20 ω m̂_ii, i.e. a 200 rad/s velocity loop).
 
-Metrics (after ``SKIP`` s of start-up, in which the estimator converges): rms_error_norm = RMS over time of
-‖q_d − q‖ [rad], max_error = max over time and joints of |q_d − q| [rad], rms_cartesian_error = RMS of
-‖x_d − FK(q)‖ [m] (x_d = FK(q_d) for joint trajectories), peak_torque = max |τ_applied| [N·m], chattering = mean
-over joints of mean |τ_k − τ_{k−1}| [N·m per step], us_per_step = median wall time of the controller stack's
-``compute`` [µs] measured inside the loop; saturated_fraction and limit_layer_active_fraction tell how often the
+Metrics (after ``SKIP`` s of start-up, in which the estimator converges), per row: rms_error_norm = RMS over
+time of ‖q_d − q‖ [rad]; per joint (lists, as in ``gpc sim``) rms_error, max_error [rad], peak_torque [N·m],
+chattering [N·m per step]; their scalar summaries max_error_overall (max over joints), peak_torque_overall,
+chattering_mean (mean over joints); rms_cartesian_error = RMS of ‖x_d − FK(q)‖ [m] (x_d = FK(q_d) for joint
+trajectories); us_per_step = median wall time of the controller stack's ``compute`` [µs] measured inside the
+loop; diverged (bool, with diverged_reason); saturated_fraction and limit_layer_active_fraction tell how often the
 safety stack changed the law's command (ideally never on these in-limit references). ``mismatch_breakdown``
 repeats computed torque on the sinusoid with one ingredient of the mismatch at a time (model only, friction
 only, encoder + Kalman estimation only) to show which one dominates.
 """
 from __future__ import annotations
 
-import argparse
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
 from gp_control.estimation.kalman import DEFAULT_JERK_DENSITY as KALMAN_JERK_DENSITY
+from gp_control.experiments.config import ExperimentConfig, param
 
+NAME = "controllers"
 HELP = "every tracking controller on the iiwa and the WAM (exact model vs ±20 % mismatch) + sampling-time sweep"
 
 ROBOTS = ("iiwa7", "wam4")
@@ -59,12 +62,12 @@ START = {"iiwa7": {"joint_sinusoid": None, "task_circle": None},
          "wam4": {"joint_sinusoid": (0.0, 0.0, 0.0, 1.15), "task_circle": (0.0, 0.6, 0.0, 1.6)}}
 
 
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--quick", action="store_true", help="short runs (2 s each; < 90 s in total)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the model perturbation and the encoder noise")
-    p.add_argument("--seconds", type=float, default=None, help="simulated time per run [s] (default 10, quick 2)")
-    p.add_argument("--out", default="results/controllers", help="results folder")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+@dataclass(frozen=True)
+class Config(ExperimentConfig):
+    seconds: float = param(10.0, "simulated time per run", unit="s", lo=SKIP + 0.1, lo_open=True, hi=600.0,
+                           quick=2.0)
+    robots: tuple[str, ...] = param(ROBOTS, "robots", choices=ROBOTS)
+    controllers: tuple[str, ...] = param(CONTROLLERS, "controllers", choices=CONTROLLERS)
 
 
 class _Timed:
@@ -72,15 +75,11 @@ class _Timed:
 
     def __init__(self, inner, steps: int, layer=None):
         self.inner, self.n = inner, inner.n
+        self.outputs = inner.outputs
         self.ns = np.zeros(steps, dtype=np.int64)
         self.k = 0
         self.layer = layer          # the JointLimitAvoidance inside the stack (counts the steps it acts)
         self.layer_steps = 0
-
-    def __getattr__(self, name):
-        if name == "inner":
-            raise AttributeError(name)
-        return getattr(self.inner, name)
 
     def reset(self):
         self.k = 0
@@ -141,25 +140,12 @@ def _trajectory(robot, name, seconds, model_exact):
     return tr
 
 
-def _cartesian_error(rec, traj, model_exact, stride: int, k0: int) -> float:
-    p, pd, v, a = np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)
-    err = []
-    for k in range(k0, rec.q.shape[0], stride):
-        model_exact.ee_position(rec.q[k], p)
-        if hasattr(traj, "cartesian"):
-            traj.cartesian(float(rec.t[k]), pd, v, a)
-        else:
-            model_exact.ee_position(rec.q_d[k], pd)
-        err.append(float(np.sum((pd - p) ** 2)))
-    return math.sqrt(float(np.mean(err)))
-
-
 def run_one(robot, traj_name, traj, condition, ctrl_name, seconds, seed, model_exact, model_pert, dt=1e-3,
             label=None):
     """One closed-loop run -> (metrics row, decimated series for the plots)."""
     import robots
-    from gp_control.experiments.runner import simulate, tracking_metrics
-
+    from gp_control.experiments.metrics import cartesian_rms_error, tracking_metrics
+    from gp_control.experiments.runner import simulate
     from gp_control.types import Reference
 
     substeps = max(1, int(math.ceil(dt / MAX_SUBSTEP - 1e-9)))
@@ -177,30 +163,35 @@ def run_one(robot, traj_name, traj, condition, ctrl_name, seconds, seed, model_e
     est = "kalman" if kalman else "truth"
     try:
         rec = simulate(plant, ctrl, traj, seconds, estimator=est)
-        diverged = None
     except FloatingPointError as exc:  # an unstable law under a long sampling time: report, don't hide
         return ({"robot": robot.name, "controller": label or ctrl_name, "trajectory": traj_name,
-                 "condition": condition, "diverged": str(exc)[:120]}, None)
+                 "condition": condition, "dt": dt, "diverged": True, "diverged_reason": str(exc)[:160]}, None)
     k0 = min(int(round(SKIP / dt)), steps - 2)
     m = tracking_metrics(rec, skip=k0 * dt)
     e = rec.e[k0:]
     row = {
         "robot": robot.name, "controller": label or ctrl_name, "trajectory": traj_name, "condition": condition,
         "rms_error_norm": m["rms_error_norm"],
-        "max_error": float(np.max(np.abs(e))),
-        "rms_cartesian_error": _cartesian_error(rec, traj, model_exact, max(1, int(round(5e-3 / dt))), k0),
-        "peak_torque": float(np.max(m["peak_torque"])),
-        "chattering": float(np.mean(m["chattering"])),
+        "max_error_overall": float(np.max(np.abs(e))),
+        "rms_cartesian_error": cartesian_rms_error(rec, model_exact, getattr(traj, "cartesian", None),
+                                                   max(1, int(round(5e-3 / dt))), k0),
+        "peak_torque_overall": float(np.max(m["peak_torque"])),
+        "chattering_mean": float(np.mean(m["chattering"])),
         "us_per_step": float(np.median(ctrl.ns[: ctrl.k])) / 1e3,
-        "rms_error": m["rms_error"], "peak_torque_per_joint": m["peak_torque"],
+        "rms_error": m["rms_error"], "max_error": m["max_error"], "peak_torque": m["peak_torque"],
+        "chattering": m["chattering"],
         "saturated_fraction": float(np.mean(np.abs(rec.tau - rec.tau_applied) > 1e-9)),
         "limit_layer_active_fraction": ctrl.layer_steps / max(ctrl.k, 1),
         "dt": dt, "substeps": substeps, "seconds": seconds, "estimator": rec.meta["estimator"],
-        "diverged": diverged,
+        "diverged": False,
     }
-    stride = max(1, int(round(10e-3 / dt)))
-    series = {"t": rec.t[::stride], "e_norm": np.linalg.norm(rec.e, axis=1)[::stride],
-              "tau_norm": np.linalg.norm(rec.tau_applied, axis=1)[::stride]}
+    # decimated to 10 ms windows for the figures: the error norm is smooth (sampled); the torque norm of a
+    # chattering law is not, so its window mean and min/max envelope are kept (no aliasing into a sawtooth)
+    w = max(1, int(round(10e-3 / dt)))
+    kk = (rec.t.shape[0] // w) * w
+    tau_n = np.linalg.norm(rec.tau_applied, axis=1)[:kk].reshape(-1, w)
+    series = {"t": rec.t[:kk:w], "e_norm": np.linalg.norm(rec.e, axis=1)[:kk:w], "tau_mean": tau_n.mean(1),
+              "tau_min": tau_n.min(1), "tau_max": tau_n.max(1)}
     return row, series
 
 
@@ -235,22 +226,19 @@ def smc_cost(robot, model, repeats: int = 2000) -> dict:
     return res
 
 
-def run(quick=False, seed=0, seconds=None, out="results/controllers", progress=True, quiet=False,
-        robots_=ROBOTS, controllers=CONTROLLERS) -> dict:
+def run(config: Config, progress: bool = False):
     import robots
     from tqdm import tqdm
 
-    from gp_control.experiments.io import format_table, results_dir, write_metrics
+    from gp_control.experiments.results import Results
 
-    seconds = float(seconds if seconds is not None else (2.0 if quick else 10.0))
-    if not (math.isfinite(seconds) and seconds > SKIP + 0.1):
-        raise ValueError(f"seconds must exceed the {SKIP} s start-up; got {seconds!r}")
-    wall0 = time.perf_counter()
+    c = config
+    seconds, robots_, controllers = c.seconds, c.robots, c.controllers
     setups = {}
     for rn in robots_:
         robot = robots.load(rn)
         mx = robots.NominalModel(robot)
-        mp = mx.perturbed(MODEL_ERROR, seed)
+        mp = mx.perturbed(MODEL_ERROR, c.seed)
         setups[rn] = (robot, mx, mp, {tn: _trajectory(robot, tn, seconds, mx) for tn in TRAJECTORIES})
     specs = [(rn, tn, cond, cn, 1e-3, None) for rn in robots_ for tn in TRAJECTORIES for cond in CONDITIONS
              for cn in controllers]
@@ -265,89 +253,115 @@ def run(quick=False, seed=0, seconds=None, out="results/controllers", progress=T
     for rn, tn, cond, cn, dt, label in tqdm(specs, desc="controllers", unit="run", disable=not progress,
                                             mininterval=0.5):
         robot, mx, mp, trajs = setups[rn]
-        row, s = run_one(robot, tn, trajs[tn], cond, cn, seconds, seed, mx, mp, dt, label)
+        row, s = run_one(robot, tn, trajs[tn], cond, cn, seconds, c.seed, mx, mp, dt, label)
         rows.append(row)
         if s is not None and label is None:
             series[(rn, tn, cond, cn)] = s
     rows, breakdown = rows[:n_main], rows[n_main:]
-    outdir = results_dir(out)
     est_name = next((r["estimator"] for r in rows if r.get("condition") == "mismatch" and "estimator" in r), None)
     metrics = {
-        "experiment": "controllers", "quick": quick, "seed": seed, "seconds": seconds, "skip_s": SKIP,
-        "omega": OMEGA, "model_error": MODEL_ERROR, "estimator": {"exact": "truth", "mismatch": est_name,
-                                                                  "kalman_jerk_density": KALMAN_JERK_DENSITY},
-        "sweep_tc_s": list(SWEEP_TC), "wall_time_s": time.perf_counter() - wall0, "results": rows,
-        "mismatch_breakdown": breakdown,
+        "seconds_per_run": seconds, "skip_s": SKIP, "omega": OMEGA, "model_error": MODEL_ERROR,
+        "estimator": {"exact": "truth", "mismatch": est_name, "kalman_jerk_density": KALMAN_JERK_DENSITY},
+        "sweep_tc_s": list(SWEEP_TC), "results": rows, "mismatch_breakdown": breakdown,
         "smc_cost": {rn: smc_cost(setups[rn][0], setups[rn][1]) for rn in robots_},
     }
-    write_metrics(outdir, metrics)
-    _plots(series, robots_, controllers, outdir)
-    _plot_sweep(rows, robots_, outdir)
-    metrics["wall_time_s"] = time.perf_counter() - wall0
-    write_metrics(outdir, metrics)
-    if not quiet:
-        cols = ["robot", "trajectory", "condition", "controller", "rms_error_norm", "max_error",
-                "rms_cartesian_error", "peak_torque", "chattering", "us_per_step"]
-        print(format_table(rows, cols, {"rms_error_norm": "{:.3e}", "max_error": "{:.3e}",
-                                        "rms_cartesian_error": "{:.3e}", "peak_torque": "{:.1f}",
-                                        "chattering": "{:.3f}", "us_per_step": "{:.1f}"}))
-        print("\nmismatch ingredients one at a time (computed torque, joint sinusoid):")
-        print(format_table(breakdown, ["robot", "condition", "rms_error_norm", "max_error", "chattering"],
-                           {"rms_error_norm": "{:.3e}", "max_error": "{:.3e}", "chattering": "{:.3f}"}))
-        for rn, c in metrics["smc_cost"].items():
-            print(f"{rn}: sliding mode {c['sliding_mode_us']:.1f} us/step vs six sequential RNEA calls "
-                  f"{c['six_rnea_us']:.1f} us ({c['ratio_six_rnea_over_smc']:.2f}x)")
-        print(f"{len(rows)} runs of {seconds:g} s in {metrics['wall_time_s']:.1f} s; wrote {outdir}/metrics.json, "
-              "error_norms.png, torques.png, sampling_sweep.png")
-    return metrics
+    return Results(
+        metrics=metrics,
+        units={"skip_s": "s", "omega": "rad/s", "model_error": "1", "sweep_tc_s": "s", "us_per_step": "µs",
+               "seconds_per_run": "s", "dt": "s", "max_error_overall": "rad", "peak_torque_overall": "N·m",
+               "chattering_mean": "N·m per step (mean over joints)", "kalman_jerk_density": "rad²/s⁵",
+               "saturated_fraction": "1", "limit_layer_active_fraction": "1",
+               "sliding_mode_us": "µs", "six_rnea_us": "µs"},
+        keys={"results": "one row per (robot, trajectory, condition, controller) run and per sampling time "
+                         "of computed torque (controller 'computed_torque@Tc=…'); metrics after skip_s",
+              "mismatch_breakdown": "computed torque on the sinusoid with one ingredient of the mismatch at a time",
+              "smc_cost": "median µs of one sliding-mode compute vs six sequential RNEA calls (same process)",
+              "diverged": "true when the run stopped because the simulation diverged (diverged_reason says why)"},
+        figures={"error_norms.png": lambda: _plot_series(series, robots_, controllers, "e_norm"),
+                 "torques.png": lambda: _plot_series(series, robots_, controllers, "tau"),
+                 "sampling_sweep.png": lambda: _plot_sweep(rows, robots_)},
+        data={f"{rn}/{tn}/{cond}/{cn}/{k}": v for (rn, tn, cond, cn), s in series.items() for k, v in s.items()},
+    )
 
 
-def _plots(series, robots_, controllers, outdir):
-    from gp_control.experiments.io import figure
+def report(results) -> str:
+    from gp_control.experiments.report import format_table
+
+    m = results.metrics
+    cols = ["robot", "trajectory", "condition", "controller", "rms_error_norm", "max_error_overall",
+            "rms_cartesian_error", "peak_torque_overall", "chattering_mean", "us_per_step"]
+    f = {"rms_error_norm": "{:.3e}", "max_error_overall": "{:.3e}", "rms_cartesian_error": "{:.3e}",
+         "peak_torque_overall": "{:.1f}", "chattering_mean": "{:.3f}", "us_per_step": "{:.1f}"}
+    lines = [format_table(m["results"], cols, f), "",
+             "mismatch ingredients one at a time (computed torque, joint sinusoid):",
+             format_table(m["mismatch_breakdown"], ["robot", "condition", "rms_error_norm", "max_error_overall",
+                                                    "chattering_mean"], f)]
+    for rn, c in m["smc_cost"].items():
+        lines.append(f"{rn}: sliding mode {c['sliding_mode_us']:.1f} us/step vs six sequential RNEA calls "
+                     f"{c['six_rnea_us']:.1f} us ({c['ratio_six_rnea_over_smc']:.2f}x)")
+    lines.append(f"{len(m['results'])} runs of {m['seconds_per_run']:g} s")
+    return "\n".join(lines)
+
+
+def _plot_series(series, robots_, controllers, key):
+    """One panel per (robot, trajectory, condition); one shared legend. ``key`` "e_norm" (log scale) or "tau"
+    (10 ms window mean with its min–max envelope)."""
+    from gp_control.experiments.plotting import figure
 
     panels = [(rn, tn, cond) for rn in robots_ for tn in TRAJECTORIES for cond in CONDITIONS]
-    for key, ylabel, fname, log in (("e_norm", "||q_d - q|| [rad]", "error_norms.png", True),
-                                    ("tau_norm", "||tau|| [N m]", "torques.png", False)):
-        fig, axes = figure(len(panels) // 2, 2, figsize=(12, 2.6 * len(panels) // 2), squeeze=False)
-        for ax, (rn, tn, cond) in zip(axes.ravel(), panels):
-            for cn in controllers:
-                s = series.get((rn, tn, cond, cn))
-                if s is not None:
-                    y = np.maximum(s[key], 1e-9) if log else s[key]
-                    ax.plot(s["t"], y, lw=0.8, label=cn)
-            if log:
-                ax.set_yscale("log")
-            ax.set_title(f"{rn} / {tn} / {cond}", fontsize=9)
-            ax.set_ylabel(ylabel, fontsize=8)
-            ax.grid(alpha=0.3)
-        axes.ravel()[0].legend(fontsize=6, ncol=2)
-        for ax in axes[-1]:
-            ax.set_xlabel("t [s]")
-        fig.tight_layout()
-        fig.savefig(outdir / fname, dpi=100)
+    rows = (len(panels) + 1) // 2
+    fig, axes = figure(rows, 2, figsize=(13, 2.7 * rows), squeeze=False, sharex=True)
+    styles = ["-", "--", "-.", ":"]
+    handles = {}
+    for ax, (rn, tn, cond) in zip(axes.ravel(), panels):
+        for i, cn in enumerate(controllers):
+            s = series.get((rn, tn, cond, cn))
+            if s is None:
+                continue
+            ls = styles[i % len(styles)]
+            if key == "e_norm":
+                (h,) = ax.plot(s["t"], np.maximum(s["e_norm"], 1e-9), ls, color=f"C{i}", lw=1.0, label=cn)
+            else:
+                (h,) = ax.plot(s["t"], s["tau_mean"], ls, color=f"C{i}", lw=1.0, label=cn)
+                ax.fill_between(s["t"], s["tau_min"], s["tau_max"], color=f"C{i}", alpha=0.15, lw=0)
+            handles[cn] = h
+        if key == "e_norm":
+            ax.set_yscale("log")
+            ax.set_ylabel("||q_d - q|| [rad]", fontsize=8)
+        else:
+            ax.set_ylabel("||tau|| [N m]", fontsize=8)
+        ax.set_title(f"{rn} / {tn} / {cond}", fontsize=9)
+        ax.set_xlabel("t [s]", fontsize=8)
+        ax.grid(alpha=0.3, which="both")
+    for ax in axes.ravel()[len(panels):]:
+        ax.set_visible(False)
+    title = ("tracking error norm" if key == "e_norm"
+             else "torque norm: 10 ms window mean, shaded min–max within the window")
+    fig.suptitle(title, fontsize=10)
+    fig.legend(list(handles.values()), list(handles), loc="outside lower center", ncol=min(len(handles), 7),
+               fontsize=8)
+    return fig
 
 
-def _plot_sweep(rows, robots_, outdir):
-    from gp_control.experiments.io import figure
+def _plot_sweep(rows, robots_):
+    from gp_control.experiments.plotting import figure
 
-    fig, ax = figure(1, 1, figsize=(6, 4))
+    fig, ax = figure(1, 1, figsize=(6.5, 4.5))
     for rn in robots_:
         for cond in CONDITIONS:
             pts = [(r["dt"] * 1e3, r["rms_error_norm"]) for r in rows
                    if r["robot"] == rn and r["condition"] == cond and r["controller"].startswith("computed_torque@")
-                   and r.get("rms_error_norm") is not None]
+                   and not r.get("diverged")]
             if pts:
                 x, y = zip(*sorted(pts))
                 ax.loglog(x, y, "o-", label=f"{rn} {cond}")
-    ax.set_xlabel("Tc [ms]")
+    ticks = [tc * 1e3 for tc in SWEEP_TC]
+    ax.set_xticks(ticks)
+    ax.set_xticklabels([f"{t:g}" for t in ticks])
+    ax.minorticks_off()
+    ax.set_xlabel("sampling time Tc [ms]")
     ax.set_ylabel("RMS ||q_d - q|| [rad]")
     ax.set_title("computed torque: sampling-time sweep")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(outdir / "sampling_sweep.png", dpi=100)
-
-
-def main(args) -> int:
-    run(args.quick, args.seed, args.seconds, args.out, progress=not args.no_progress)
-    return 0
+    return fig

@@ -82,6 +82,7 @@ class EnergyPumping:
     def __init__(self, model, k_e: float = 0.5, tau_max: float = 6.0):
         self.model = model
         self.n = model.n
+        self.outputs = {}
         self.k_e, self.tau_max = float(k_e), float(tau_max)
         up = np.zeros(self.n)
         up[0] = math.pi

@@ -2,12 +2,19 @@
 
 One control step (period ``plant.dt``)::
 
-    q_meas = plant.read()                   # encoder positions only
+    events due at t_k                        # e.g. a payload attached (fn(plant))
+    q_meas = plant.read()                    # encoder positions only
     state  = estimator.update(q_meas, τ_{k-1})
     ref    = trajectory.sample(t_k)
     τ_k    = controller.compute(t_k, state, ref)
-    plant.write(τ_k); plant.advance()
-    recorder row k  (preallocated arrays)
+    plant.write(τ_k)
+    learner.observe(k, state, ref, u_k, τ_k) # u_k = controller.outputs["u"] (None if the law has none)
+    recorder row k                           # preallocated arrays, the controller's named outputs included
+    plant.advance()
+
+Around it: ``learner.begin_trial(trial)`` before the first step and ``learner.end_trial(recording)`` after the
+last. A trial-to-trial experiment (ILC, learning across runs) calls :func:`simulate` once per trial with the
+same learner; the controller is ``reset()`` at the start of every run, the learner's memory is not.
 
 The recording stores the plant's truth (for metrics only) beside what the controller saw.
 """
@@ -23,7 +30,7 @@ import numpy as np
 
 from gp_control.types import JointState, Reference
 
-__all__ = ["simulate", "Recording", "tracking_metrics", "TruthState"]
+__all__ = ["simulate", "Recording", "TruthState"]
 
 
 class TruthState:
@@ -34,7 +41,7 @@ class TruthState:
         self.n = plant.n
         self.state = JointState(plant.n)
 
-    def reset(self, q0=None, v0=None) -> None:
+    def reset(self, q0, v0=None) -> None:
         self.plant.truth_into(self.state.q, self.state.v)
 
     def update(self, q_meas, tau=None) -> JointState:
@@ -59,34 +66,89 @@ class Recording:
     a_d: np.ndarray
     tau: np.ndarray          # commanded
     tau_applied: np.ndarray  # after saturation
-    u: np.ndarray            # outer-loop acceleration (zeros if the controller has none)
+    outputs: dict = field(default_factory=dict)  # the controller's named outputs, name -> (steps, n)
     meta: dict = field(default_factory=dict)
 
     ARRAYS = ("t", "q", "v", "a", "q_meas", "q_hat", "v_hat", "a_hat", "q_d", "v_d", "a_d", "tau",
-              "tau_applied", "u")
+              "tau_applied")
 
     @property
     def e(self) -> np.ndarray:
         """Tracking error e = q_d − q (true)."""
         return self.q_d - self.q
 
+    @property
+    def u(self) -> np.ndarray:
+        """Outer-loop acceleration ``outputs["u"]`` (zeros if the controller had none)."""
+        u = self.outputs.get("u")
+        return np.zeros_like(self.q) if u is None else u
+
+    @property
+    def steps(self) -> int:
+        return self.t.shape[0]
+
     def save(self, path) -> Path:
+        """Write to ``path`` (``.npz``, compressed); :meth:`load` restores it exactly."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         np.savez_compressed(path, meta=json.dumps(self.meta, default=_jsonable),
-                            **{k: getattr(self, k) for k in self.ARRAYS})
+                            **{k: getattr(self, k) for k in self.ARRAYS},
+                            **{f"{_OUT}{k}": v for k, v in self.outputs.items()})
         return path
 
     @staticmethod
     def load(path) -> "Recording":
         with np.load(path, allow_pickle=False) as z:
-            return Recording(**{k: z[k] for k in Recording.ARRAYS}, meta=json.loads(str(z["meta"])))
+            outputs = {k[len(_OUT):]: z[k] for k in z.files if k.startswith(_OUT)}
+            if "u" in z.files and "u" not in outputs:  # files written before named outputs existed
+                outputs["u"] = z["u"]
+            return Recording(**{k: z[k] for k in Recording.ARRAYS}, outputs=outputs,
+                             meta=json.loads(str(z["meta"])))
+
+    def slice(self, start: int = 0, stop: int | None = None) -> "Recording":
+        """Rows ``start:stop`` (views, no copy) with the same meta."""
+        sl = slice(start, stop)
+        return Recording(**{k: getattr(self, k)[sl] for k in self.ARRAYS},
+                         outputs={k: v[sl] for k, v in self.outputs.items()}, meta=dict(self.meta))
 
 
-def simulate(plant, controller, trajectory, seconds: float, *, estimator=None, q0=None, v0=None,
-             events: Iterable[tuple[float, Callable]] = (), observer: Callable | None = None,
+_OUT = "out__"
+
+
+def _make_estimator(estimator, plant):
+    if estimator is None or estimator == "encoder":
+        from gp_control.estimation import FiniteDifference
+
+        return FiniteDifference(plant.n, plant.dt)
+    if estimator == "kalman":
+        from gp_control.estimation import kalman_for_plant
+
+        return kalman_for_plant(plant)
+    if estimator == "truth":
+        return TruthState(plant)
+    if isinstance(estimator, str):
+        raise ValueError(f"estimator must be None, 'encoder', 'kalman', 'truth' or an Estimator; got {estimator!r}")
+    for name in ("reset", "update"):
+        if not callable(getattr(estimator, name, None)):
+            raise TypeError(f"estimator must implement reset(q0, v0=None) and update(q_meas, tau) "
+                            f"(gp_control.types.Estimator); {type(estimator).__name__} has no {name}()")
+    if getattr(estimator, "n", plant.n) != plant.n:
+        raise ValueError(f"estimator is for {estimator.n} joints; the plant has {plant.n}")
+    return estimator
+
+
+def _check_learner(learner) -> None:
+    for name in ("begin_trial", "observe", "end_trial"):
+        if not callable(getattr(learner, name, None)):
+            raise TypeError(f"learner must implement begin_trial(trial), observe(k, state, ref, u, tau) and "
+                            f"end_trial(recording) (gp_control.types.Learner); {type(learner).__name__} has no "
+                            f"{name}()")
+
+
+def simulate(plant, controller, trajectory, seconds: float, *, estimator=None, learner=None, trial: int = 0,
+             q0=None, v0=None, events: Iterable[tuple[float, Callable]] = (),
              progress: bool | str = False) -> Recording:
-    """Run ``controller`` on ``plant`` tracking ``trajectory`` for ``seconds``.
+    """Run ``controller`` on ``plant`` tracking ``trajectory`` for ``seconds`` (one trial).
 
     Parameters
     ----------
@@ -95,10 +157,19 @@ def simulate(plant, controller, trajectory, seconds: float, *, estimator=None, q
         filter matched to the plant's encoder (:func:`~gp_control.estimation.kalman_for_plant`), ``"truth"`` = the
         plant's exact state, or any :class:`gp_control.types.Estimator` (``update(q_meas, tau_prev)``). It is
         reset at the first encoder reading with velocity q̇_d(0) (the reference is known to the controller).
+    learner : a :class:`gp_control.types.Learner`: ``begin_trial(trial)`` before the first step,
+        ``observe(k, state, ref, u, tau)`` every step after the torque is computed, ``end_trial(recording)``
+        after the last step. Its memory survives ``controller.reset()`` (called at the start of every run).
+    trial : index passed to ``learner.begin_trial`` and stored in ``meta["trial"]``.
     q0, v0 : initial plant state (default: on the reference, q_d(0), q̇_d(0)).
     events : ``(time, fn)`` pairs; ``fn(plant)`` runs once at the first step with t >= time (e.g. a payload).
-    observer : ``fn(k, t, state, ref, tau)`` called every step after the controller (learners hook in here).
     progress : show a tqdm bar (``True`` or a description string).
+
+    Returns
+    -------
+    Recording
+        Truth, what the controller saw, the reference, torques and every named output of the controller
+        (``controller.outputs``, recorded each step after ``compute``).
     """
     if not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and seconds > 0):
         raise ValueError(f"seconds must be a duration > 0; got {seconds!r}")
@@ -106,40 +177,35 @@ def simulate(plant, controller, trajectory, seconds: float, *, estimator=None, q
     for obj, what in ((controller, "controller"), (trajectory, "trajectory")):
         if obj.n != n:
             raise ValueError(f"{what} is for {obj.n} joints; the plant has {n}")
+    outputs = getattr(controller, "outputs", None)
+    if outputs is None:
+        raise TypeError(f"controller {type(controller).__name__} has no 'outputs' mapping "
+                        "(gp_control.types.Controller); use {} for a law without named outputs")
+    if learner is not None:
+        _check_learner(learner)
+    est = _make_estimator(estimator, plant)
     steps = int(round(seconds / dt))
     ref = Reference(n)
     trajectory.sample(0.0, ref)
     plant.reset(ref.q.copy() if q0 is None else q0, ref.v.copy() if v0 is None and q0 is None else v0)
-    if estimator is None or estimator == "encoder":
-        from gp_control.estimation import FiniteDifference
-
-        est = FiniteDifference(n, dt)
-    elif estimator == "kalman":
-        from gp_control.estimation import kalman_for_plant
-
-        est = kalman_for_plant(plant)
-    elif estimator == "truth":
-        est = TruthState(plant)
-    elif isinstance(estimator, str):
-        raise ValueError(f"estimator must be None, 'encoder', 'kalman', 'truth' or an Estimator; got {estimator!r}")
-    else:
-        est = estimator
     est_name = "truth" if isinstance(est, TruthState) else type(est).__name__
     qm = np.zeros(n)
     plant.read(qm)
-    try:
-        est.reset(qm.copy(), v0=ref.v.copy())
-    except TypeError:  # an estimator whose reset takes q0 only
-        est.reset(qm.copy())
+    est.reset(qm.copy(), v0=ref.v.copy())
     controller.reset()
 
     rec = Recording(t=np.arange(steps) * dt, **{k: np.zeros((steps, n)) for k in Recording.ARRAYS if k != "t"},
+                    outputs={name: np.zeros((steps,) + np.shape(arr)) for name, arr in outputs.items()},
                     meta={"robot": plant.robot.name, "dt": dt, "seconds": steps * dt, "estimator": est_name,
-                          "controller": type(controller).__name__})
+                          "controller": type(controller).__name__, "trial": int(trial),
+                          "outputs": sorted(outputs)})
+    out_pairs = [(arr, rec.outputs[name]) for name, arr in outputs.items()]
+    u_out = outputs.get("u")
     pending = sorted(events, key=lambda e: e[0])
     tau = np.zeros(n)
     tau_prev = np.zeros(n)
-    has_u = isinstance(getattr(controller, "u", None), np.ndarray)
+    if learner is not None:
+        learner.begin_trial(int(trial))
     it = range(steps)
     if progress:
         from tqdm import tqdm
@@ -154,37 +220,22 @@ def simulate(plant, controller, trajectory, seconds: float, *, estimator=None, q
         state = est.update(qm, tau_prev)
         trajectory.sample(t, ref)
         controller.compute(t, state, ref, tau)
-        if observer is not None:
-            observer(k, t, state, ref, tau)
         plant.write(tau)
+        if learner is not None:
+            learner.observe(k, state, ref, u_out, tau)
         plant.truth_into(q=rec.q[k], v=rec.v[k], tau=rec.tau_applied[k])
         rec.q_meas[k] = qm
         rec.q_hat[k], rec.v_hat[k], rec.a_hat[k] = state.q, state.v, state.a
         rec.q_d[k], rec.v_d[k], rec.a_d[k] = ref.q, ref.v, ref.a
         rec.tau[k] = tau
-        if has_u:
-            rec.u[k] = controller.u
+        for src, dst in out_pairs:
+            dst[k] = src
         plant.advance()
         plant.truth_into(a=rec.a[k])
         np.copyto(tau_prev, rec.tau_applied[k])
+    if learner is not None:
+        learner.end_trial(rec)
     return rec
-
-
-def tracking_metrics(rec: Recording, skip: float = 0.0) -> dict:
-    """Per-joint RMS and peak tracking error [rad], RMS over time of ‖q_d − q‖, peak torque, chattering.
-
-    ``skip`` seconds at the start are excluded (transients); chattering = mean |τ_k − τ_{k−1}| per joint.
-    """
-    k0 = int(round(skip / rec.meta.get("dt", rec.t[1] - rec.t[0] if len(rec.t) > 1 else 1.0)))
-    e = rec.e[k0:]
-    tau = rec.tau_applied[k0:]
-    return {
-        "rms_error": np.sqrt(np.mean(e ** 2, axis=0)).tolist(),
-        "rms_error_norm": float(np.sqrt(np.mean(np.sum(e ** 2, axis=1)))),
-        "max_error": np.max(np.abs(e), axis=0).tolist(),
-        "peak_torque": np.max(np.abs(tau), axis=0).tolist(),
-        "chattering": np.mean(np.abs(np.diff(tau, axis=0)), axis=0).tolist() if len(tau) > 1 else [0.0] * e.shape[1],
-    }
 
 
 def _jsonable(x):

@@ -95,11 +95,12 @@ class CosineExcitation:
         np.negative(out.a, out=out.a)               # q̈ = −A (cos θ θ̇² + sin θ θ̈)
         return out
 
-    def validate(self, limits, dt: float = 1e-3, a_max=None) -> None:
-        """Sampled check over the duration; for an endless trajectory, the analytic envelope instead
-        (|q − q0| ≤ A, |q̇| ≤ A(2π f0 c + |ψ|Ω): sufficient, and tight for the positions)."""
-        if math.isfinite(self.duration):
-            validate_trajectory(self, limits, dt, a_max)
+    def validate(self, limits, dt: float = 1e-3, a_max=None, horizon: float | None = None) -> None:
+        """Sampled check over [0, ``horizon``] (default: the duration); for an endless trajectory without a
+        horizon, the analytic envelope instead (|q − q0| ≤ A, |q̇| ≤ A(2π f0 c + |ψ|Ω): sufficient, and tight
+        for the positions)."""
+        if horizon is not None or math.isfinite(self.duration):
+            validate_trajectory(self, limits, dt, a_max, horizon)
             return
         lim = Limits.of(limits, a_max)
         for j in range(self.n):

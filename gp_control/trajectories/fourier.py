@@ -83,9 +83,11 @@ class FourierSeries:
         out.a -= tmp                         # q̈ = Σ ωl (b cos − a sin)
         return out
 
-    def validate(self, limits, dt: float = 1e-3, a_max=None) -> None:
-        """Sampled check over the duration, or over one period (exact: the series is periodic)."""
-        validate_trajectory(_Horizon(self, min(self.duration, self.period)), limits, dt, a_max)
+    def validate(self, limits, dt: float = 1e-3, a_max=None, horizon: float | None = None) -> None:
+        """Sampled check over [0, ``horizon``] (default: the duration), at most one period (exact: the series
+        is periodic)."""
+        T = self.duration if horizon is None else float(horizon)
+        validate_trajectory(_Horizon(self, min(T, self.period)), limits, dt, a_max)
 
     @classmethod
     def swevers_wam(cls, duration: float = math.inf) -> "FourierSeries":

@@ -200,8 +200,12 @@ class TaskSpaceTrajectory:
         """The Cartesian reference x_d, ẋ_d, ẍ_d at t."""
         self.path(t, p, v, a)
 
-    def validate(self, limits, dt: float = 1e-3, a_max=None) -> None:
-        validate_trajectory(self, limits, dt, a_max)
+    def validate(self, limits, dt: float = 1e-3, a_max=None, horizon: float | None = None) -> None:
+        """Sampled check over [0, ``horizon``] (default: the precomputed duration, which bounds the horizon)."""
+        if horizon is not None and float(horizon) > self.duration + 1e-9:
+            raise ValueError(f"horizon {horizon!r} s exceeds the precomputed task-space reference "
+                             f"({self.duration} s); build it with duration >= the horizon")
+        validate_trajectory(self, limits, dt, a_max, horizon)
 
     # --------------------------------------------------------------------------------------------- presets
     @classmethod

@@ -19,6 +19,7 @@ from .helpers import Constant
 
 class _Zero:
     n = 4
+    outputs = {}
 
     def reset(self):
         pass
@@ -37,6 +38,7 @@ class HoldOthers:
 
     def __init__(self, model, loose, push):
         self.model, self.n, self.loose, self.push = model, model.n, loose, push
+        self.outputs = {}
 
     def reset(self):
         pass
@@ -123,6 +125,7 @@ def test_torque_saturation_clips_and_refuses_non_finite_commands():
 
     class Fixed:
         n = 4
+        outputs = {}
 
         def __init__(self):
             self.tau = np.array([100.0, -100.0, 1.0, np.nan])

@@ -1,48 +1,54 @@
 """``gpc run controllers`` end to end on a reduced grid (one robot, two laws, short runs)."""
 from __future__ import annotations
 
-import argparse
-import json
-
 import numpy as np
 import pytest
 
 from gp_control.experiments import controllers as X
+from gp_control.experiments.config import ConfigError
+from gp_control.experiments.results import read_metrics, write_results
 
-REQUIRED = {"robot", "controller", "trajectory", "condition", "rms_error_norm", "max_error",
-            "rms_cartesian_error", "peak_torque", "chattering", "us_per_step"}
+REQUIRED = {"robot", "controller", "trajectory", "condition", "rms_error_norm", "max_error", "max_error_overall",
+            "rms_cartesian_error", "peak_torque", "chattering", "us_per_step", "diverged"}
+PER_JOINT = {"rms_error", "max_error", "peak_torque", "chattering"}
 
 
 @pytest.fixture(scope="module")
 def result(tmp_path_factory):
-    out = tmp_path_factory.mktemp("controllers")
-    m = X.run(seconds=1.0, out=out, progress=False, quiet=True, robots_=("wam4",),
-              controllers=("computed_torque", "sliding_mode"))
-    return out, m
+    out = tmp_path_factory.mktemp("controllers") / "run"
+    cfg = X.Config(seconds=1.0, robots=("wam4",), controllers=("computed_torque", "sliding_mode"))
+    res = X.run(cfg)
+    write_results(out, res, experiment=X.NAME, config=cfg)
+    return out, res
 
 
 def test_rows_files_and_fields(result):
-    out, m = result
-    on_disk = json.loads((out / "metrics.json").read_text())
+    out, res = result
+    on_disk = read_metrics(out)
     rows = on_disk["results"]
     # 2 trajectories × 2 conditions × 2 laws + 5 sampling times × 2 conditions
     assert len(rows) == 8 + 10
     for r in rows:
         assert REQUIRED <= set(r), set(REQUIRED) - set(r)
         assert r["condition"] in ("exact", "mismatch")
-        assert all(np.isfinite(r[k]) for k in REQUIRED - {"robot", "controller", "trajectory", "condition"})
+        assert r["diverged"] is False
+        for k in PER_JOINT:
+            assert len(r[k]) == 4 and all(np.isfinite(r[k]))
+        assert all(np.isfinite(r[k]) for k in REQUIRED - PER_JOINT - {"robot", "controller", "trajectory",
+                                                                      "condition", "diverged"})
     tcs = sorted(r["controller"] for r in rows if r["controller"].startswith("computed_torque@Tc="))
     assert len(tcs) == 10 and "computed_torque@Tc=0.5ms" in tcs and "computed_torque@Tc=10ms" in tcs
     assert on_disk["estimator"]["mismatch"] == "EncoderKalmanFilter"
     parts = {r["condition"] for r in on_disk["mismatch_breakdown"]}
     assert parts == {"model_only", "friction_only", "estimation_only"}
-    for f in ("error_norms.png", "torques.png", "sampling_sweep.png"):
+    for f in ("error_norms.png", "torques.png", "sampling_sweep.png", "data.npz"):
         assert (out / f).stat().st_size > 1000
+    assert on_disk["complete"] is True and on_disk["units"]["rms_error_norm"] == "rad"
 
 
 def test_exact_model_beats_the_mismatch_and_sampling_time_costs_accuracy(result):
-    _, m = result
-    rows = {(r["controller"], r["trajectory"], r["condition"]): r for r in m["results"]}
+    _, res = result
+    rows = {(r["controller"], r["trajectory"], r["condition"]): r for r in res.metrics["results"]}
     for traj in X.TRAJECTORIES:
         ex = rows[("computed_torque", traj, "exact")]
         mm = rows[("computed_torque", traj, "mismatch")]
@@ -54,12 +60,14 @@ def test_exact_model_beats_the_mismatch_and_sampling_time_costs_accuracy(result)
     assert 5.0 < e[-1] / e[1] < 20.0       # 10 ms vs 1 ms
 
 
-def test_cli_arguments_parse():
-    p = argparse.ArgumentParser()
-    X.add_arguments(p)
-    a = p.parse_args(["--quick", "--seed", "3", "--out", "x"])
-    assert a.quick and a.seed == 3 and a.out == "x"
-    assert isinstance(X.HELP, str) and X.HELP
+def test_config_quick_defaults_and_validation():
+    assert X.Config(quick=True).seconds == 2.0 and X.Config().seconds == 10.0
+    assert X.Config(quick=True, seconds=3.0).seconds == 3.0
+    with pytest.raises(ConfigError, match="seconds must be"):
+        X.Config(seconds=0.2)
+    with pytest.raises(ConfigError, match="controllers must be one of"):
+        X.Config(controllers=("pid_magic",))
+    assert X.Config(controllers="computed_torque,sliding_mode").controllers == ("computed_torque", "sliding_mode")
 
 
 def test_unknown_controller_is_rejected():

@@ -43,9 +43,19 @@ def test_payload_event_is_applied_at_its_time():
     plant = robots.Plant(robot)
     ctrl = ComputedTorque(robots.NominalModel(robot), *critically_damped_gains(10.0, 7))
     seen = []
+
+    class Watch:  # a learner that only looks (the per-step hook of the runner)
+        def begin_trial(self, trial):
+            pass
+
+        def observe(self, k, state, ref, u, tau):
+            seen.append(plant.payload_mass)
+
+        def end_trial(self, recording):
+            pass
+
     rec = simulate(plant, ctrl, JointSinusoid.default_for(robot), 0.2,
-                   events=[(0.1, lambda p: p.set_payload(3.0))],
-                   observer=lambda k, t, s, r, tau: seen.append(plant.payload_mass))
+                   events=[(0.1, lambda p: p.set_payload(3.0))], learner=Watch())
     assert seen[99] == 0.0 and seen[100] == 3.0
     assert rec.q.shape == (200, 7)
 

@@ -1,0 +1,128 @@
+"""Metrics shared by every experiment, with their units (one place; experiments import from here).
+
+Conventions: errors are ``e = q_d − q`` on the plant's *true* state (what the robot did, not what the controller
+believed); an RMS "norm" is ``sqrt(mean_t ‖e(t)‖²)`` over time of the Euclidean norm over joints; per-joint
+quantities are lists of length ``n`` in joint order. :data:`UNITS` documents the unit of every key the shared
+functions produce; experiments add their own keys to the ``units`` map of their results.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["UNITS", "tracking_metrics", "rms", "rms_norm", "nmse", "cartesian_rms_error", "recovery_time",
+           "period_slice"]
+
+#: Units of the keys produced by :func:`tracking_metrics` and the other shared functions.
+UNITS = {
+    "rms_error": "rad (per joint)",
+    "rms_error_norm": "rad",
+    "max_error": "rad (per joint)",
+    "max_error_overall": "rad",
+    "peak_torque": "N·m (per joint)",
+    "chattering": "N·m per step (per joint; mean |τ_k − τ_{k−1}|)",
+    "rms_cartesian_error": "m",
+    "nmse": "1 (MSE / variance of the target)",
+    "recovery_s": "s",
+    "wall_time_s": "s",
+    "realtime_factor": "1 (simulated s / wall s)",
+}
+
+
+def rms(x, axis=None) -> np.ndarray | float:
+    """Root mean square along ``axis``."""
+    x = np.asarray(x, dtype=float)
+    return np.sqrt(np.mean(x * x, axis=axis))
+
+
+def rms_norm(e) -> float:
+    """sqrt(mean_t ‖e_t‖²) of an array (steps, n)."""
+    e = np.asarray(e, dtype=float)
+    return float(np.sqrt(np.mean(np.sum(e * e, axis=1)))) if e.size else math.nan
+
+
+def tracking_metrics(rec, skip: float = 0.0, stop: float | None = None) -> dict:
+    """Per-joint RMS and peak tracking error [rad], RMS over time of ‖q_d − q‖, peak torque, chattering.
+
+    Steps with ``skip <= t < stop`` are scored (``stop=None``: to the end). Chattering = mean |τ_k − τ_{k−1}| per
+    joint of the applied torque.
+    """
+    dt = rec.meta.get("dt", rec.t[1] - rec.t[0] if len(rec.t) > 1 else 1.0)
+    k0 = int(round(skip / dt))
+    k1 = None if stop is None else int(round(stop / dt))
+    e = rec.e[k0:k1]
+    tau = rec.tau_applied[k0:k1]
+    if e.shape[0] == 0:
+        raise ValueError(f"no samples to score between {skip} s and {stop} s (recording of {len(rec.t) * dt} s)")
+    return {
+        "rms_error": rms(e, axis=0).tolist(),
+        "rms_error_norm": rms_norm(e),
+        "max_error": np.max(np.abs(e), axis=0).tolist(),
+        "peak_torque": np.max(np.abs(tau), axis=0).tolist(),
+        "chattering": np.mean(np.abs(np.diff(tau, axis=0)), axis=0).tolist() if len(tau) > 1 else [0.0] * e.shape[1],
+    }
+
+
+def nmse(pred, target) -> np.ndarray:
+    """Normalized MSE per output: mean((pred − y)²) / Var(y) (columns)."""
+    pred, target = np.asarray(pred, float), np.asarray(target, float)
+    return np.mean((pred - target) ** 2, 0) / np.var(target, 0)
+
+
+def cartesian_rms_error(rec, model, desired=None, stride: int = 1, skip_steps: int = 0) -> float:
+    """RMS over time of ‖x_d − FK(q)‖ [m] of the end effector; ``desired(t, p, v, a)`` gives x_d (default
+    FK(q_d))."""
+    p, pd, v, a = np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)
+    err = []
+    for k in range(skip_steps, rec.q.shape[0], max(1, int(stride))):
+        model.ee_position(rec.q[k], p)
+        if desired is not None:
+            desired(float(rec.t[k]), pd, v, a)
+        else:
+            model.ee_position(rec.q_d[k], pd)
+        err.append(float(np.sum((pd - p) ** 2)))
+    return math.sqrt(float(np.mean(err))) if err else math.nan
+
+
+def recovery_time(t, signal, t_event: float, threshold: float, hold: float = 0.0) -> float | None:
+    """Time after ``t_event`` until ``signal`` falls below ``threshold`` and stays there (for ``hold`` s, or to the
+    end when ``hold = 0``); ``None`` if it never does. 0 if it never left."""
+    t = np.asarray(t, float)
+    s = np.asarray(signal, float)
+    after = t >= t_event
+    ta, sa = t[after], s[after]
+    if ta.size == 0:
+        return None
+    above = np.flatnonzero(sa > threshold)
+    if above.size == 0:
+        return 0.0
+    if hold <= 0.0:
+        last = above[-1]
+        if last == sa.size - 1:
+            return None
+        return float(ta[last + 1] - t_event)
+    # the first instant from which the signal stays below for `hold` seconds
+    below = sa <= threshold
+    start = None
+    for i in range(sa.size):
+        if below[i]:
+            if start is None:
+                start = i
+            if ta[i] - ta[start] >= hold:
+                return float(ta[start] - t_event)
+        else:
+            start = None
+    return None
+
+
+def period_slice(t, period: float, count: int = 1) -> slice:
+    """Index slice of the last ``count`` periods of a uniformly sampled time vector."""
+    t = np.asarray(t, float)
+    if not (math.isfinite(period) and period > 0):
+        raise ValueError(f"period must be > 0 s; got {period!r}")
+    dt = t[1] - t[0] if t.size > 1 else 1.0
+    k = int(round(count * period / dt))
+    if k > t.size:
+        raise ValueError(f"the recording ({t.size * dt:.3g} s) is shorter than {count} period(s) of {period} s")
+    return slice(t.size - k, t.size)
