@@ -37,11 +37,25 @@ def _ffpd_table(robot, model):
     return C.FeedforwardPD(model, kp * m, kd * m, C.precompute_feedforward(model, traj, 1e-3))
 
 
+class _ZeroMeanRegressor:
+    """A regressor with μ = 0 and a state-dependent variance (exercises the variance rule; allocation-free)."""
+
+    def __init__(self, n):
+        self.n_inputs, self.n_outputs = 3 * n, n
+
+    def predict(self, x, mean_out, var_out=None):
+        mean_out.fill(0.0)
+        if var_out is not None:
+            np.multiply(x[: self.n_outputs], x[: self.n_outputs], out=var_out)
+
+
 FACTORIES = {
     "feedforward_pd": lambda r, md: C.FeedforwardPD(md, *(g * _gains(r, md)[2] for g in _gains(r, md)[:2])),
     "feedforward_pd_table": _ffpd_table,
     "feedforward_variable_pd": lambda r, md: C.FeedforwardVariablePD(md, *_gains(r, md)[:2]),
     "computed_torque": lambda r, md: C.ComputedTorque(md, *_gains(r, md)[:2]),
+    "learned_computed_torque": lambda r, md: C.LearnedComputedTorque(
+        md, *_gains(r, md)[:2], _ZeroMeanRegressor(r.n), C.VarianceShrink(np.ones(r.n))),
     "fl_pid": lambda r, md: C.ComputedTorquePID(md, *_gains(r, md)[:2], OMEGA ** 3 / 4),
     "passivity": lambda r, md: C.PassivityBased(md, *(g * _gains(r, md)[2] for g in _gains(r, md)[:2])),
     "pd_gravity": lambda r, md: C.PDGravity(md, *(g * _gains(r, md)[2] for g in _gains(r, md)[:2])),

@@ -76,3 +76,12 @@ def test_unknown_controller_is_rejected():
     r = robots.load("wam4")
     with pytest.raises(ValueError, match="unknown controller"):
         X.make_controller("pid_magic", robots.NominalModel(r), r, r.q_center)
+
+
+def test_figures_name_their_axes_with_units(result):
+    from gp_control.experiments.plotting import unlabeled_axes
+
+    _, res = result
+    for name, make in res.figures.items():
+        fig = make()
+        assert not unlabeled_axes(fig), (name, unlabeled_axes(fig))

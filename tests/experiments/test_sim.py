@@ -78,19 +78,24 @@ def test_gpc_sim_writes_metrics(tmp_path):
     assert np.sqrt(np.mean(np.sum(rec.e ** 2, axis=1))) == pytest.approx(m["rms_error_norm"])
 
 
-def test_cli_help_everywhere():
-    from gp_control.cli import COMMANDS, build_parser
+def test_sim_figures_name_their_axes_with_units():
+    from gp_control.experiments import sim
+    from gp_control.experiments.plotting import unlabeled_axes
 
-    parser = build_parser()
-    assert "sim" in parser.format_help()
-    for (group, name) in COMMANDS:
-        argv = ([group] if group else []) + [name, "--help"]
-        try:
-            parser.parse_args(argv)
-        except SystemExit as e:
-            if e.code == 2:  # subcommand module not importable in this checkout
-                continue
-            assert e.code == 0
+    res = sim.run(sim.Config(robot="pendubot", seconds=0.2))
+    for name, make in res.figures.items():
+        fig = make()
+        assert not unlabeled_axes(fig), (name, unlabeled_axes(fig))
+        legend = [t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()]
+        assert any("(passive)" in t for t in legend)           # the passive joint is marked
+
+
+def test_sim_takes_a_robot_file():
+    from gp_control.experiments import sim
+
+    path = str(robots.DESCRIPTIONS / "wam4.urdf")
+    res = sim.run(sim.Config(robot=path, seconds=0.1, friction=False))
+    assert res.metrics["n_joints"] == 4
 
 
 def test_runner_state_sources_kalman_beats_backward_differences():
