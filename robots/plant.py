@@ -184,7 +184,8 @@ class Plant:
         """Hold ``tau`` for the next period, saturated at ±tau_max. NaN/Inf or a wrong shape raise ``ValueError``
         and the previous command stays in place (it never reaches the simulator)."""
         check_vector("tau", tau, self.n)
-        np.clip(tau, self._tau_lo, self._tau_hi, out=self._tau_cmd)
+        np.minimum(tau, self._tau_hi, out=self._tau_cmd)            # ufuncs, not np.clip's Python wrapper
+        np.maximum(self._tau_cmd, self._tau_lo, out=self._tau_cmd)
 
     def advance(self) -> None:
         """Integrate one control period."""
