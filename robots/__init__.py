@@ -10,9 +10,10 @@ from robots.inertia import consistency_violations, is_physically_consistent
 from robots.nominal import NominalModel
 from robots.plant import Plant
 from robots.robot import DESCRIPTIONS, SHIPPED, FrictionParams, Robot, from_description, load
+from robots.urdf import DescriptionNotice
 
 __all__ = [
-    "Robot", "FrictionParams", "load", "from_description", "SHIPPED", "DESCRIPTIONS",
+    "Robot", "FrictionParams", "load", "from_description", "SHIPPED", "DESCRIPTIONS", "DescriptionNotice",
     "NominalModel", "Plant", "FrictionKernel", "friction_torque",
     "consistency_violations", "is_physically_consistent",
 ]

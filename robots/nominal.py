@@ -39,7 +39,7 @@ class NominalModel:
         self.robot = robot
         if _pin_model is None:
             path = str(robot.description_path)
-            model = pin.buildModelFromUrdf(path) if path.endswith(".urdf") else pin.buildModelFromMJCF(path)
+            model = pin.buildModelFromXML(robot.urdf) if robot.urdf is not None else pin.buildModelFromMJCF(path)
             model.armature[:] = robot.armature if armature is None else np.asarray(armature, dtype=float)
         else:
             model = _pin_model

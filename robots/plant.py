@@ -6,7 +6,8 @@ torque command is zero-order held over the period and saturated at the robot's l
 Friction (:mod:`robots.friction`) is written as a generalized force with known parameters, re-evaluated at every
 substep from the current velocity — MuJoCo's ``frictionloss`` constraint is not used: its implicit, solver-made
 forces interact badly with exact friction compensation in closed loop and keep the truth hidden from tests.
-Reflected rotor inertia enters as MuJoCo ``armature`` (added to the diagonal of M).
+Reflected rotor inertia enters as MuJoCo ``armature`` (added to the diagonal of M). MuJoCo loads the robot's
+cleaned URDF text (``Robot.urdf``, the one the nominal model loads too; see :mod:`robots.urdf`), or an MJCF file.
 
 Encoder model (what :meth:`Plant.read` returns, the only thing the controller side sees):
 
@@ -109,7 +110,7 @@ class Plant:
     @staticmethod
     def _build(robot, armature, timestep, integrator, joint_limits):
         path = str(robot.description_path)
-        spec = mujoco.MjSpec.from_file(path)
+        spec = mujoco.MjSpec.from_string(robot.urdf) if robot.urdf is not None else mujoco.MjSpec.from_file(path)
         spec.compiler.fusestatic = False
         spec.compiler.discardvisual = True
         spec.option.timestep = timestep
@@ -137,8 +138,9 @@ class Plant:
         model.body_sameframe[b] = 0
         # friction and damping are ours (known generalized forces), never MuJoCo's passive/constraint terms
         if np.any(model.dof_damping) or np.any(model.dof_frictionloss):
-            raise ValueError(f"{path}: the description sets joint damping/friction; the plant's friction law is "
-                             "configured through FrictionParams instead (remove <dynamics> from the URDF)")
+            raise ValueError(f"{path}: the MJCF sets joint damping/frictionloss; the plant's friction law is "
+                             "configured through FrictionParams instead (remove them from the MJCF; a URDF's "
+                             "<dynamics> tags are read into Robot.friction)")
         if model.nq != robot.n or model.nv != robot.n:
             raise ValueError(f"{path}: MuJoCo model has nq={model.nq}, nv={model.nv}; expected {robot.n}")
         return model, b

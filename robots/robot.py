@@ -5,19 +5,21 @@ limits, actuated mask, end-effector frame, the plant's default friction, armatur
 nothing mutable; the nominal model (:mod:`robots.nominal`) and the plant (:mod:`robots.plant`) are built from it.
 
 Shipped robots (``robots.load(name)``): ``iiwa7`` (KUKA LBR iiwa 7 R800), ``pendubot`` (2-DoF, joint 2 passive),
-``wam4`` (Barrett WAM 4-DoF). Any fixed-base serial URDF or MJCF with inertials: :func:`from_description`.
+``wam4`` (Barrett WAM 4-DoF). Any fixed-base URDF with inertials, as vendors publish it (meshes, gripper
+branches, ``<dynamics>``, transmissions: cleaned by :mod:`robots.urdf`), or a serial MJCF:
+:func:`from_description`.
 """
 from __future__ import annotations
 
 import json
-import math
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
 from gp_control.validation import as_vector, check_positive
+from robots.urdf import clean_urdf
 
 DESCRIPTIONS = Path(__file__).resolve().parent / "descriptions"
 SHIPPED = ("iiwa7", "pendubot", "wam4")
@@ -90,7 +92,11 @@ class FrictionParams:
 
 @dataclass(frozen=True)
 class Robot:
-    """Frozen description of a fixed-base serial robot."""
+    """Frozen description of a fixed-base serial robot.
+
+    ``description_path`` is the user's file; ``urdf`` the cleaned URDF text both engines load (``None`` for MJCF,
+    which they load from the file); ``locked`` the joints locked off the main chain and their values.
+    """
 
     name: str
     description_path: Path
@@ -106,6 +112,8 @@ class Robot:
     friction: FrictionParams
     counts_per_rev: int
     extras: dict = field(default_factory=dict, compare=False)
+    urdf: str | None = field(default=None, repr=False, compare=False)   # cleaned URDF both engines load
+    locked: MappingProxyType = field(default_factory=lambda: MappingProxyType({}))  # joint -> locked value
 
     @property
     def n(self) -> int:
@@ -124,109 +132,57 @@ class Robot:
         return f"Robot({self.name!r}, n={self.n}, description={self.description_path.name})"
 
 
-# ----------------------------------------------------------------------------------------------- URDF parsing
-def _parse_urdf(path: Path):
-    """Read the serial chain of a URDF: moving joints in order, their limits, and inertial presence per link."""
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as exc:
-        raise ValueError(f"{path}: not a valid URDF/XML file ({exc})") from exc
-    if root.tag != "robot":
-        raise ValueError(f"{path}: expected a <robot> root element, got <{root.tag}>")
-    links = {}
-    for link in root.findall("link"):
-        inertial = link.find("inertial")
-        mass = None
-        if inertial is not None and inertial.find("mass") is not None:
-            mass = float(inertial.find("mass").get("value", "0"))
-        links[link.get("name")] = {"mass": mass, "has_inertia": inertial is not None and inertial.find("inertia") is not None}
-    joints = []
-    children_of: dict[str, list] = {}
-    for j in root.findall("joint"):
-        jtype = j.get("type")
-        parent, child = j.find("parent").get("link"), j.find("child").get("link")
-        children_of.setdefault(parent, []).append((j, jtype, child))
-        if jtype in ("floating", "planar"):
-            raise ValueError(f"{path}: joint {j.get('name')!r} is {jtype}; only fixed-base serial robots are supported")
-        if jtype in ("revolute", "prismatic", "continuous"):
-            joints.append(j)
-    for parent, kids in children_of.items():
-        moving = [k for k in kids if k[1] != "fixed"]
-        if len(moving) > 1:
-            raise ValueError(f"{path}: link {parent!r} has {len(moving)} moving child joints; only serial chains are supported")
-    # every link carried by a moving joint (directly or through fixed joints) needs an inertial with mass > 0
-    for j in joints:
-        child = j.find("child").get("link")
-        info = links.get(child, {})
-        if not info.get("has_inertia") or not info.get("mass"):
-            raise ValueError(
-                f"{path}: link {child!r} (moved by joint {j.get('name')!r}) has no <inertial> with mass > 0 and an "
-                "<inertia> tensor; dynamics need inertials on every moving link")
-    return root, joints
-
-
-def _limits_from_urdf(path: Path, joints) -> dict[str, np.ndarray]:
-    n = len(joints)
-    q_min, q_max = np.full(n, -np.inf), np.full(n, np.inf)
-    v_max, tau_max = np.full(n, np.inf), np.full(n, np.inf)
-    for i, j in enumerate(joints):
-        lim = j.find("limit")
-        if lim is not None:
-            if j.get("type") != "continuous":
-                q_min[i] = float(lim.get("lower", "-inf"))
-                q_max[i] = float(lim.get("upper", "inf"))
-            if lim.get("velocity") is not None:
-                v_max[i] = float(lim.get("velocity"))
-            if lim.get("effort") is not None:
-                tau_max[i] = float(lim.get("effort"))
-        if not q_min[i] < q_max[i]:
-            raise ValueError(f"{path}: joint {j.get('name')!r} has lower limit {q_min[i]} >= upper {q_max[i]}")
-    return {"q_min": q_min, "q_max": q_max, "v_max": v_max, "tau_max": tau_max}
-
-
-def _last_link(root) -> str:
-    parents = {j.find("parent").get("link") for j in root.findall("joint")}
-    children = [j.find("child").get("link") for j in root.findall("joint")]
-    leaves = [c for c in children if c not in parents]
-    if not leaves:
-        raise ValueError("URDF has no joints")
-    return leaves[-1]
-
-
-def from_description(path, *, name: str | None = None, ee_frame: str | None = None, armature=0.0,
-                     friction: FrictionParams | dict | None = None, counts_per_rev: int = 2 ** 18,
+def from_description(path, *, name: str | None = None, ee_frame: str | None = None, lock: dict | None = None,
+                     armature=0.0, friction: FrictionParams | dict | None = None, counts_per_rev: int = 2 ** 18,
                      q_home=None, extras: dict | None = None) -> Robot:
-    """Build a :class:`Robot` from any fixed-base serial URDF with inertials (a user's own robot).
+    """Build a :class:`Robot` from a fixed-base URDF with inertials (a user's own robot, a vendor's URDF).
+
+    A URDF is cleaned first (:mod:`robots.urdf`): geometry and non-dynamics blocks dropped, moving joints off the
+    main chain locked, ``<dynamics>`` read, every moved link checked for physical consistency (``ValueError``
+    naming the link otherwise). What was dropped or locked is said in one :class:`~robots.DescriptionNotice`
+    each. Both engines load the cleaned text (``Robot.urdf``, in memory only).
 
     Parameters
     ----------
     path : URDF file (``.urdf``). MJCF (``.xml``) is accepted when it has a single serial chain of hinge joints;
-        Pinocchio reads it with ``buildModelFromMJCF``.
-    ee_frame : end-effector frame name (default: the last link of the chain).
-    armature, friction, counts_per_rev, q_home : plant-side defaults (the URDF cannot carry them).
+        Pinocchio reads it with ``buildModelFromMJCF`` (no cleaning, no locking).
+    ee_frame : end-effector link; the main chain runs from the root to it (default: the end of the longest chain
+        of moving joints; when ends tie, as two fingers do, their deepest common link).
+    lock : ``{joint: value}`` [rad or m] for locked joints (default: 0 clipped into the joint's limits, or what
+        a ``<mimic>`` implies); a joint named here is locked even on the main chain.
+    friction : the plant's friction. Default: viscous = ``<dynamics damping>``, Coulomb = static =
+        ``<dynamics friction>`` (0 where absent). A dict overrides those entries (the others keep the URDF's
+        values); a :class:`FrictionParams` replaces them all.
+    armature, counts_per_rev, q_home : plant-side defaults (the URDF cannot carry them).
     """
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"robot description {str(path)!r} does not exist")
+    urdf, locked = None, {}
     if path.suffix.lower() == ".urdf":
-        root, joints = _parse_urdf(path)
-        joint_names = tuple(j.get("name") for j in joints)
-        lim = _limits_from_urdf(path, joints)
-        ee = ee_frame or _last_link(root)
+        clean = clean_urdf(path, ee_frame=ee_frame, lock=lock, name=name)
+        urdf, locked, lim, ee = clean.xml, clean.locked, clean.limits, clean.ee_frame
+        joint_names = tuple(j.get("name") for j in clean.joints)
         actuated = lim["tau_max"] > 0
+        from_file = {"viscous": clean.damping, "coulomb": clean.friction}
     elif path.suffix.lower() == ".xml":
+        if lock:
+            raise ValueError(f"lock= is supported for URDF descriptions only; {path} is MJCF")
         joint_names, lim, ee, actuated = _from_mjcf(path, ee_frame)
+        from_file = {}
     else:
         raise ValueError(f"robot description {str(path)!r}: expected a .urdf or MJCF .xml file")
     n = len(joint_names)
     if n == 0:
-        raise ValueError(f"{path}: no moving joints")
-    if friction is None:
-        fr = FrictionParams.zero(n)
-    elif isinstance(friction, FrictionParams):
+        raise ValueError(f"{path}: no moving joints" + (f" left after locking {', '.join(locked)}" if locked else ""))
+    if isinstance(friction, FrictionParams):
         fr = friction
+    elif friction is None or isinstance(friction, dict):
+        fr = FrictionParams.create(n, **{**from_file, **(friction or {})})
     else:
-        fr = FrictionParams.create(n, **friction)
+        raise TypeError(f"friction must be None, a dict or a FrictionParams; got {type(friction).__name__}")
+    if fr.n != n:
+        raise ValueError(f"friction has {fr.n} joints; {path} has {n} moving joints on the main chain")
     arm = as_vector("armature", armature, n)
     check_positive("armature", arm, strict=False)
     if int(counts_per_rev) < 2:
@@ -237,7 +193,7 @@ def from_description(path, *, name: str | None = None, ee_frame: str | None = No
         q_min=_frozen(lim["q_min"]), q_max=_frozen(lim["q_max"]), v_max=_frozen(lim["v_max"]),
         tau_max=_frozen(lim["tau_max"]), actuated=_frozen(actuated).astype(bool), ee_frame=ee,
         q_home=_frozen(qh), armature=_frozen(arm), friction=fr, counts_per_rev=int(counts_per_rev),
-        extras=dict(extras or {}),
+        extras=dict(extras or {}), urdf=urdf, locked=MappingProxyType(dict(locked)),
     )
     robot.actuated.setflags(write=False)
     if np.any(robot.q_home < robot.q_min) or np.any(robot.q_home > robot.q_max):
