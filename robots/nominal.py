@@ -38,14 +38,19 @@ class NominalModel:
             raise TypeError(f"robot must be a robots.Robot; got {type(robot).__name__}")
         self.robot = robot
         if _pin_model is None:
-            path = str(robot.description_path)
-            model = pin.buildModelFromXML(robot.urdf) if robot.urdf is not None else pin.buildModelFromMJCF(path)
+            model = (pin.buildModelFromXML(robot.urdf) if robot.urdf is not None
+                     else pin.buildModelFromMJCF(str(robot.description_path)))
             model.armature[:] = robot.armature if armature is None else np.asarray(armature, dtype=float)
         else:
             model = _pin_model
         if model.nq != robot.n or model.nv != robot.n:
             raise ValueError(f"{robot.name}: Pinocchio model has nq={model.nq}, nv={model.nv}; expected {robot.n} "
                              "(only 1-DoF revolute/prismatic joints are supported)")
+        for j in range(1, model.njoints):  # never a model with a negative mass or an impossible inertia
+            why = consistency_violations(model.inertias[j].mass, np.array(model.inertias[j].inertia))
+            if why:
+                raise ValueError(f"{robot.name}: the body moved by joint {model.names[j]!r} is not physically "
+                                 f"consistent: {'; '.join(why)}")
         self.model = model
         self.data = model.createData()
         self.n = robot.n

@@ -1,5 +1,6 @@
 """URDFs as vendors publish them (tests/robots/data/*.urdf, all local files): meshes, gripper branches,
 <dynamics>, transmissions and inconsistent inertials; references are Pinocchio's own reduced model and MuJoCo."""
+import dataclasses
 import warnings
 from pathlib import Path
 
@@ -187,6 +188,15 @@ def test_friction_argument_overrides_the_tags():
 def test_inconsistent_inertials_are_refused_at_load(name, message):
     with pytest.raises(ValueError, match=message):
         robots.from_description(DATA / name)
+
+
+def test_nominal_model_refuses_an_inconsistent_pinocchio_model():
+    """Pinocchio itself loads a negative mass (M(q) is then indefinite); NominalModel must not."""
+    bad = (DATA / "bad_negative_mass.urdf").read_text()
+    assert pin.buildModelFromXML(bad).inertias[1].mass == pytest.approx(-1.2)
+    good, _ = _load("transmission.urdf")
+    with pytest.raises(ValueError, match="body moved by joint 'j1' is not physically consistent: mass -1.2"):
+        robots.NominalModel(dataclasses.replace(good, urdf=bad))
 
 
 def test_massless_frames_on_moving_links_are_allowed():
