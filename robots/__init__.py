@@ -4,6 +4,7 @@
 >>> robot = robots.load("iiwa7")
 >>> plant = robots.Plant(robot)                                # MuJoCo, friction, encoders
 >>> model = robots.NominalModel(robot).perturbed(0.2, seed=0)  # Pinocchio, ±20 %, no friction
+>>> arm = robots.load("path/to/vendor_arm.urdf", ee_frame="tcp", lock={"finger_joint1": 0.02})
 """
 from robots.friction import FrictionKernel, friction_torque
 from robots.inertia import consistency_violations, is_physically_consistent

@@ -7,7 +7,7 @@ nothing mutable; the nominal model (:mod:`robots.nominal`) and the plant (:mod:`
 Shipped robots (``robots.load(name)``): ``iiwa7`` (KUKA LBR iiwa 7 R800), ``pendubot`` (2-DoF, joint 2 passive),
 ``wam4`` (Barrett WAM 4-DoF). Any fixed-base URDF with inertials, as vendors publish it (meshes, gripper
 branches, ``<dynamics>``, transmissions: cleaned by :mod:`robots.urdf`), or a serial MJCF:
-:func:`from_description`.
+:func:`from_description`, or ``robots.load(path)``.
 """
 from __future__ import annotations
 
@@ -222,14 +222,19 @@ def _from_mjcf(path: Path, ee_frame):
     return names, {"q_min": lo, "q_max": hi, "v_max": np.full(m.njnt, np.inf), "tau_max": tau}, ee, tau > 0
 
 
-def load(name: str) -> Robot:
-    """Load a shipped robot: ``"iiwa7"``, ``"pendubot"`` or ``"wam4"``."""
-    if not isinstance(name, str) or name not in SHIPPED:
-        raise ValueError(f"unknown robot {name!r}; shipped robots are {', '.join(SHIPPED)} "
-                         "(use robots.from_description(path) for your own URDF)")
-    side = json.loads((DESCRIPTIONS / f"{name}.json").read_text())
-    extras = {k: side[k] for k in ("q_center",) if k in side}
-    extras["notes"] = side.get("notes", {})
-    return from_description(
-        DESCRIPTIONS / side["urdf"], name=name, ee_frame=side["ee_frame"], armature=side["armature"],
-        friction=side["friction"], counts_per_rev=side["counts_per_rev"], q_home=side["q_home"], extras=extras)
+def load(spec: str | Path, **kwargs) -> Robot:
+    """A shipped robot by name (``"iiwa7"``, ``"pendubot"``, ``"wam4"``) or a ``.urdf``/``.xml`` file by path.
+
+    Keyword arguments go to :func:`from_description`; for a shipped robot they override its sidecar's values.
+    """
+    if isinstance(spec, str) and spec in SHIPPED:
+        side = json.loads((DESCRIPTIONS / f"{spec}.json").read_text())
+        extras = {k: side[k] for k in ("q_center",) if k in side}
+        extras["notes"] = side.get("notes", {})
+        return from_description(DESCRIPTIONS / side["urdf"], **{
+            "name": spec, "ee_frame": side["ee_frame"], "armature": side["armature"], "friction": side["friction"],
+            "counts_per_rev": side["counts_per_rev"], "q_home": side["q_home"], "extras": extras, **kwargs})
+    if isinstance(spec, (str, Path)) and Path(spec).is_file():
+        return from_description(spec, **kwargs)
+    raise ValueError(f"unknown robot {str(spec) if isinstance(spec, Path) else spec!r}: neither a shipped robot "
+                     f"({', '.join(SHIPPED)}) nor an existing .urdf/.xml file")

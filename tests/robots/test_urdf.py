@@ -209,6 +209,19 @@ def test_massless_frames_on_moving_links_are_allowed():
     assert np.allclose(model.ee_position(q), hand.act(np.array([0.0, 0.0, 0.105])), atol=1e-15)
 
 
+# ------------------------------------------------------------------------------------------------ robots.load
+def test_load_takes_a_shipped_name_or_a_path():
+    by_path = robots.load(DATA / "dynamics.urdf")
+    assert robots.load(str(DATA / "dynamics.urdf")).joint_names == by_path.joint_names == ("j1", "j2")
+    assert robots.load(DATA / "dynamics.urdf", armature=0.1).armature.tolist() == [0.1, 0.1]
+    assert robots.load("pendubot", counts_per_rev=1024).counts_per_rev == 1024  # overrides the sidecar
+    with pytest.raises(ValueError, match="unknown robot 'no_such_arm.urdf': neither a shipped robot "
+                                         r"\(iiwa7, pendubot, wam4\) nor an existing"):
+        robots.load("no_such_arm.urdf")
+    with pytest.raises(ValueError, match="unknown robot 7"):
+        robots.load(7)
+
+
 # ------------------------------------------------------------------------------------------------ vendor arm
 def test_vendor_arm_runs_one_second_of_closed_loop_control():
     """PD + gravity compensation from the nominal model on the plant, reading encoders only, for 1 s.
