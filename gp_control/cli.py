@@ -23,6 +23,7 @@ import os
 import sys
 import time
 import traceback
+import warnings
 
 # (group, name) -> module. group None = top-level command.
 COMMANDS: dict[tuple[str | None, str], str] = {
@@ -118,9 +119,17 @@ def run_experiment(module, args, command: list[str] | None = None) -> int:
     return 0
 
 
+def _one_line_warnings(message, category, filename, lineno, file=None, line=None):
+    """Warnings on the terminal as one line each (``gpc: notice: …``), without the source line."""
+    label = "notice" if issubclass(category, UserWarning) else category.__name__
+    print(f"gpc: {label}: {message}", file=sys.stderr if file is None else file)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv or os.environ.get("GPC_DEBUG", "") not in ("", "0")
+    if not debug:
+        warnings.showwarning = _one_line_warnings
     try:
         parser = build_parser()
         args = parser.parse_args(argv)

@@ -53,12 +53,6 @@ class Config(ExperimentConfig):
             raise ConfigError("seconds", f"must be at least one control period ({self.dt:g} s); got {self.seconds!r}")
 
 
-def load_robot(spec: str):
-    import robots
-
-    return robots.load(spec) if spec in robots.SHIPPED else robots.from_description(spec)
-
-
 def run(config: Config, progress: bool = False):
     import robots
     from gp_control.control import ComputedTorque, critically_damped_gains
@@ -68,7 +62,7 @@ def run(config: Config, progress: bool = False):
     from gp_control.trajectories import JointSinusoid
 
     c = config
-    robot = load_robot(c.robot)
+    robot = robots.load(c.robot)
     plant = robots.Plant(robot, dt=c.dt, friction="default" if c.friction else None, seed=c.seed)
     model = robots.NominalModel(robot)
     if c.model_error > 0:
