@@ -1,4 +1,4 @@
-"""Encoder-only state estimation: kinematic Kalman filter, fixed-lag and RTS smoothers, baselines.
+"""Encoder-only state estimation: kinematic and model-based Kalman filters, fixed-lag and RTS smoothers, baselines.
 
 Usage::
 
@@ -6,16 +6,18 @@ Usage::
     design = design_kinematic(n=7, dt=1e-3, spectral_density=1e4, counts_per_rev=2**18)   # jerk density
     kf = EncoderKalmanFilter(design)                  # causal, steady gain: the control-step estimator
     kf.reset(q0); state = kf.update(q_meas)           # state.q, state.v, state.a (read-only views)
+    kfm = ModelBasedKalmanFilter(design_m, model)     # known input u = M̂⁻¹(τ − n̂): kfm.update(q_meas, tau)
     fls = FixedLagSmoother(EncoderKalmanFilter(design), lag=20)   # learning targets, 20 steps late
     trial = rts_smooth(design, q_meas_record)         # whole recorded trial (ILC, identification)
 
-Modules: :mod:`~gp_control.estimation.kalman` (models, design, filter), :mod:`~gp_control.estimation.smoothing`
+Modules: :mod:`~gp_control.estimation.kalman` (models, design, filters), :mod:`~gp_control.estimation.smoothing`
 (fixed-lag, RTS), :mod:`~gp_control.estimation.baselines` (finite differences, Butterworth, Savitzky–Golay,
 metrics). ``gpc run estimator`` benchmarks them all.
 """
 from gp_control.estimation.kalman import (
     DEFAULT_JERK_DENSITY,
     EncoderKalmanFilter,
+    ModelBasedKalmanFilter,
     kalman_for_plant,
     KinematicDesign,
     design_kinematic,
@@ -56,6 +58,7 @@ __all__ = [
     "steady_rts",
     "DEFAULT_JERK_DENSITY",
     "EncoderKalmanFilter",
+    "ModelBasedKalmanFilter",
     "kalman_for_plant",
     "FixedLagSmoother",
     "KinematicDesign",

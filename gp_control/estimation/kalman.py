@@ -55,8 +55,12 @@ the same Wiener process, usually with a much smaller spectral density than the j
 
 where ``u_{k-1}`` is evaluated at the previous estimate with the torque applied over the last interval. An
 optional nominal friction model ``τ̂_f(q̂̇)`` (data-sheet values; the nominal rigid-body model has none) is added
-to the torque: :math:`u = \hat M^{-1}(\tau + \hat\tau_f - \hat n)`. The model-based step calls the nominal
-model's forward dynamics (Pinocchio ABA), which allocates its result; the kinematic step does not allocate.
+to the torque: :math:`u = \hat M^{-1}(\tau + \hat\tau_f - \hat n)`.
+
+Classes: :class:`EncoderKalmanFilter` is the kinematic filter (``u ≡ 0``); :class:`ModelBasedKalmanFilter`
+subclasses it and adds only the known-input prediction and ``q̈ = u + d``. Both bind the measurement update of
+their gain mode at construction. Neither step allocates in our code; the model-based one calls the nominal
+model's forward dynamics (Pinocchio ABA), whose bindings make short-lived temporaries.
 
 References
 ----------
@@ -89,6 +93,8 @@ __all__ = [
     "white_noise_covariance",
     "steady_state_covariance",
     "EncoderKalmanFilter",
+    "ModelBasedKalmanFilter",
+    "kalman_for_plant",
 ]
 
 
@@ -269,81 +275,51 @@ def design_kinematic(n: int, dt: float, spectral_density, counts_per_rev=None, n
 
 
 class EncoderKalmanFilter:
-    r"""Causal joint state estimator from encoder positions (implements :class:`gp_control.types.Estimator`).
+    r"""Kinematic (encoder-only) Kalman filter, causal; implements :class:`gp_control.types.Estimator`.
 
     Parameters
     ----------
     design : KinematicDesign
         From :func:`design_kinematic`.
-    model : NominalModel, optional
-        If given, the torque passed to :meth:`update` predicts the acceleration through
-        ``model.forward_dynamics(q, v, tau, out)`` and the third state is the model error ``d`` (see the
-        module docstring). ``tau`` is then required at every update.
     gain : {"steady", "riccati"}
-        Stationary gain (fast path) or time-varying covariance recursion.
+        Stationary gain (fast path) or time-varying covariance recursion. Resolved here, once: the matching
+        measurement-update kernel is bound at construction, so the step compares no strings.
     P0 : (n, m, m) or (m, m), optional
         Initial posterior covariance for ``gain="riccati"`` (default: the steady-state posterior, so both
         modes coincide until a dropout).
-    friction : callable, optional
-        Nominal joint friction ``friction(v, out) -> τ_f`` (e.g. ``robots.FrictionKernel`` of data-sheet
-        parameters), added to the applied torque in the model-based prediction:
-        :math:`u = \hat M^{-1}(\tau + \hat\tau_f(\hat{\dot q}) - \hat n)`. Only with ``model``.
 
     Notes
     -----
     State layout: ``x`` has shape ``(m, n)``, row ``i`` is the ``i``-th derivative of all joints. The
-    returned :class:`JointState` (``state``) holds *read-only views* of the rows (for the model-based variant,
-    ``a`` is its own array holding ``u + d``); it is overwritten by each update. Copy it to keep it.
+    returned :class:`JointState` (``state``) holds *read-only views* of the rows; it is overwritten by each
+    update. Copy it to keep it. ``u`` is the known acceleration input of the last prediction, identically 0
+    here (:class:`ModelBasedKalmanFilter` sets it), so every filter of this family predicts
+    ``x⁻ = F x + B u`` and a smoother can treat them alike.
 
-    ``update(q_meas_k, tau_{k-1})`` takes the encoder reading of step ``k`` and the torque applied over the
-    interval ``[k-1, k]`` (the previous command). Steady step, all joints at once:
+    ``update(q_meas_k, tau_{k-1})`` takes the encoder reading of step ``k``; ``tau`` is accepted for the
+    protocol and ignored (no model). Steady step, all joints at once:
 
-    .. math:: x^- = F x + B u,\quad \nu = z - x^-_0,\quad x = x^- + K \nu
+    .. math:: x^- = F x,\quad \nu = z - x^-_0,\quad x = x^- + K \nu
     """
 
-    def __init__(self, design: KinematicDesign, model=None, gain: str = "steady", P0=None, friction=None):
+    def __init__(self, design: KinematicDesign, gain: str = "steady", P0=None, *, model=None, friction=None):
+        if model is not None or friction is not None:
+            raise TypeError("EncoderKalmanFilter is the kinematic filter and takes no model or friction; the "
+                            "known-input prediction is ModelBasedKalmanFilter(design, model, friction=...)")
         if not isinstance(design, KinematicDesign):
             raise TypeError(f"design must be a KinematicDesign (see design_kinematic); got {type(design).__name__}")
-        if gain not in ("steady", "riccati"):
+        kernels = {"steady": self._update_steady, "riccati": self._update_riccati}
+        if gain not in kernels:
             raise ValueError(f"gain must be 'steady' or 'riccati'; got {gain!r}")
-        if model is not None and not hasattr(model, "forward_dynamics"):
-            raise TypeError("model must provide forward_dynamics(q, v, tau, out)")
-        if friction is not None and (model is None or not callable(friction)):
-            raise ValueError("friction must be a callable friction(v, out) and needs a model")
-        self.friction = friction
+        self._measurement_update = kernels[gain]
         self.design = design
-        self.model = model
         self.gain = gain
         self.n = n = design.n
         m = design.m
         self._F = design.F
         self._FT = np.ascontiguousarray(design.F.T)
         self._K = design.K
-        self._Bcol = np.ascontiguousarray(design.B[:, None])
-        # working memory
-        self.x = np.zeros((m, n))  # posterior x_k
-        self.x_prior = np.zeros((m, n))  # prior x⁻_k
-        self.innovation = np.zeros(n)  # ν_k (0 after a dropout)
-        self.measured = False  # whether the last update had a measurement
-        self._tmp = np.zeros((m, n))
-        self._xp0 = self.x_prior[0]
-        self._x0, self._x1, self._x2 = self.x[0], self.x[1], self.x[2]
-        # model-based input
-        self.u = np.zeros(n)  # acceleration input u_{k-1} used in the last prediction
-        if model is not None:
-            self._u_next = np.zeros(n)
-            self._tau_f = np.zeros(n)
-            self._tau_eff = np.zeros(n)
-        # returned state: read-only views of x (model-based: a = u + d in its own array)
-        self.state = JointState(n)
-        self.state.q = self.x[0].view()
-        self.state.v = self.x[1].view()
-        self._a = self.x[2] if model is None else np.zeros(n)  # writable q̈ (model-based: u + d)
-        self.state.a = self._a.view()
-        self.state.q.setflags(write=False)
-        self.state.v.setflags(write=False)
-        self.state.a.setflags(write=False)
-        # Riccati recursion memory
+        # Riccati recursion memory (P is validated before anything else is allocated)
         if P0 is None:
             P0 = design.P_post
         P0 = np.array(P0, dtype=float)
@@ -366,26 +342,35 @@ class EncoderKalmanFilter:
         self._Sb = self._S[:, None]
         self._R = design.R
         self._Q = design.Q
-        self.reset(np.zeros(n))
+        # working memory; zeros are the state reset(0) leaves, so construction needs no reset call
+        self.x = np.zeros((m, n))  # posterior x_k
+        self.x_prior = np.zeros((m, n))  # prior x⁻_k
+        self.innovation = np.zeros(n)  # ν_k (0 after a dropout)
+        self.measured = False  # whether the last update had a measurement
+        self.u = np.zeros(n)  # known acceleration input of the last prediction (read-only 0 for this filter)
+        self.u.setflags(write=False)
+        self._tmp = np.zeros((m, n))
+        self._xp0 = self.x_prior[0]
+        self._x0, self._x1, self._x2 = self.x[0], self.x[1], self.x[2]
+        # returned state: read-only views of the rows of x
+        self.state = JointState(n)
+        self.state.q = self.x[0].view()
+        self.state.v = self.x[1].view()
+        self.state.a = self.x[2].view()
+        for a in (self.state.q, self.state.v, self.state.a):
+            a.setflags(write=False)
 
     # ------------------------------------------------------------------ public API
     def reset(self, q0, v0=None, a0=None) -> None:
-        """Start at rest (or at ``v0``, ``a0``) at ``q0``; the covariance returns to ``P0``."""
-        q0 = as_vector("q0", q0, self.n)
-        v0 = np.zeros(self.n) if v0 is None else as_vector("v0", v0, self.n)
-        a0 = np.zeros(self.n) if a0 is None else as_vector("a0", a0, self.n)
-        self.x.fill(0.0)
-        self.x[0] = q0
-        self.x[1] = v0
-        if self.model is None:
-            self.x[2] = a0
-        else:
-            self.x[2] = 0.0  # model error d
-            self.u[:] = a0
-            self._a[:] = a0
-        np.copyto(self.x_prior, self.x)
-        self.innovation.fill(0.0)
-        np.copyto(self.P, self._P0)
+        """Start at rest (or at ``v0``, ``a0``) at ``q0``; the covariance returns to ``P0``.
+
+        Every argument is checked before any state is written.
+        """
+        n = self.n
+        q0 = as_vector("q0", q0, n)
+        v0 = np.zeros(n) if v0 is None else as_vector("v0", v0, n)
+        a0 = np.zeros(n) if a0 is None else as_vector("a0", a0, n)
+        self._load(q0, v0, a0)
 
     @property
     def covariance(self) -> np.ndarray:
@@ -399,54 +384,154 @@ class EncoderKalmanFilter:
         """
         if q_meas is not None:
             check_vector("q_meas", q_meas, self.n)
-        if self.model is not None:
-            if tau is None:
-                raise ValueError("tau is required by the model-based filter (the torque applied since the "
-                                 "last update)")
-            check_vector("tau", tau, self.n)
-            if self.friction is not None:
-                self.friction(self._x1, self._tau_f)
-                np.add(tau, self._tau_f, out=self._tau_eff)  # τ + τ̂_f(q̂̇)
-                tau = self._tau_eff
-            # u = M̂(q̂)⁻¹ (τ − n̂(q̂, q̂̇)) at the previous estimate
-            self.model.forward_dynamics(self._x0, self._x1, tau, self._u_next)
-            if not math.isfinite(float(np.add.reduce(self._u_next))):
-                raise FloatingPointError("nominal forward dynamics returned a non-finite acceleration")
-            np.copyto(self.u, self._u_next)
-        # ---- predict
         np.matmul(self._F, self.x, out=self.x_prior)  # x⁻ = F x
-        if self.model is not None:
-            np.multiply(self._Bcol, self.u, out=self._tmp)  # B u
-            np.add(self.x_prior, self._tmp, out=self.x_prior)  # x⁻ = F x + B u
-        if self.gain == "riccati":
-            np.matmul(self._F, self.P, out=self._T1)  # F P
-            np.matmul(self._T1, self._FT, out=self.P)  # F P F'
-            np.add(self.P, self._Q, out=self.P)  # P⁻ = F P F' + Q
-        # ---- update
-        if q_meas is None:
-            self.measured = False
-            self.innovation.fill(0.0)
-            np.copyto(self.x, self.x_prior)  # x = x⁻
-        else:
-            self.measured = True
-            np.subtract(q_meas, self._xp0, out=self.innovation)  # ν = z − H x⁻
-            if self.gain == "steady":
-                np.multiply(self._K, self.innovation, out=self._tmp)  # K ν
-            else:
-                np.add(self._P00, self._R, out=self._S)  # S = H P⁻ H' + R
-                np.divide(self._Pcol0, self._Sb, out=self._Kt)  # K = P⁻ H' / S
-                np.multiply(self._Ktb, self._Prow0b, out=self._T1)  # K S K' = K (H P⁻)
-                np.subtract(self.P, self._T1, out=self.P)  # P = P⁻ − K S K'
-                np.multiply(self._KtT, self.innovation, out=self._tmp)  # K ν
-            np.add(self.x_prior, self._tmp, out=self.x)  # x = x⁻ + K ν
-        if self.model is not None:
-            np.add(self.u, self._x2, out=self._a)  # q̈ = u + d
+        self._measurement_update(q_meas)
         return self.state
 
     def __repr__(self) -> str:
         d = self.design
-        return (f"EncoderKalmanFilter(n={d.n}, order={d.order}, dt={d.dt}, gain={self.gain!r}, "
-                f"model_based={self.model is not None})")
+        return f"EncoderKalmanFilter(n={d.n}, order={d.order}, dt={d.dt}, gain={self.gain!r})"
+
+    # ------------------------------------------------------------------ kernels (private fast path)
+    def _load(self, q0, v0, a0) -> None:
+        self.x.fill(0.0)
+        self.x[0] = q0
+        self.x[1] = v0
+        self.x[2] = a0
+        np.copyto(self.x_prior, self.x)
+        self.innovation.fill(0.0)
+        self.measured = False
+        np.copyto(self.P, self._P0)
+
+    def _no_measurement(self) -> None:
+        self.measured = False
+        self.innovation.fill(0.0)
+        np.copyto(self.x, self.x_prior)  # x = x⁻
+
+    def _update_steady(self, q_meas) -> None:
+        """Measurement update with the stationary gain (the prior ``x_prior`` is already predicted)."""
+        if q_meas is None:
+            self._no_measurement()
+            return
+        self.measured = True
+        np.subtract(q_meas, self._xp0, out=self.innovation)  # ν = z − H x⁻
+        np.multiply(self._K, self.innovation, out=self._tmp)  # K ν
+        np.add(self.x_prior, self._tmp, out=self.x)  # x = x⁻ + K ν
+
+    def _update_riccati(self, q_meas) -> None:
+        """Covariance prediction and time-varying measurement update."""
+        np.matmul(self._F, self.P, out=self._T1)  # F P
+        np.matmul(self._T1, self._FT, out=self.P)  # F P F'
+        np.add(self.P, self._Q, out=self.P)  # P⁻ = F P F' + Q
+        if q_meas is None:
+            self._no_measurement()
+            return
+        self.measured = True
+        np.subtract(q_meas, self._xp0, out=self.innovation)  # ν = z − H x⁻
+        np.add(self._P00, self._R, out=self._S)  # S = H P⁻ H' + R
+        np.divide(self._Pcol0, self._Sb, out=self._Kt)  # K = P⁻ H' / S
+        np.multiply(self._Ktb, self._Prow0b, out=self._T1)  # K S K' = K (H P⁻)
+        np.subtract(self.P, self._T1, out=self.P)  # P = P⁻ − K S K'
+        np.multiply(self._KtT, self.innovation, out=self._tmp)  # K ν
+        np.add(self.x_prior, self._tmp, out=self.x)  # x = x⁻ + K ν
+
+
+class ModelBasedKalmanFilter(EncoderKalmanFilter):
+    r"""Kalman filter with the nominal model's acceleration as known input and the model error as state.
+
+    Prediction :math:`x^- = F x + B u` with :math:`u = \hat M(\hat q)^{-1}(\tau + \hat\tau_f(\hat{\dot q}) -
+    \hat n(\hat q, \hat{\dot q}))` at the previous estimate; the third state is the model error ``d`` and the
+    reported acceleration is ``q̈ = u + d`` (module docstring).
+
+    Parameters
+    ----------
+    design : KinematicDesign
+        Its spectral density is that of the model error ``d``'s derivative (much smaller than the motion's jerk).
+    model : NominalModel
+        Provides ``forward_dynamics(q, v, tau, out)`` (e.g. :class:`robots.NominalModel`).
+    gain, P0
+        As for :class:`EncoderKalmanFilter`.
+    friction : callable, optional
+        Nominal joint friction ``friction(v, out) -> τ_f`` (e.g. ``robots.FrictionKernel`` of data-sheet
+        parameters), added to the applied torque.
+
+    Notes
+    -----
+    A subclass rather than a wrapper: the model-based filter *is* the kinematic filter with a known input —
+    same design, state layout, gains, covariance recursion and the ``x_prior``/``innovation``/``u`` that
+    :class:`~gp_control.estimation.FixedLagSmoother` reads — so it substitutes wherever the kinematic one is
+    accepted, and it changes one thing, the prediction (plus ``q̈ = u + d`` in its own array). Composition would
+    forward every one of those attributes. The friction choice, like the gain mode, is bound at construction.
+
+    ``update(q_meas, tau)`` requires ``tau``, the torque applied over the last interval ``[k-1, k]``.
+    """
+
+    def __init__(self, design: KinematicDesign, model, gain: str = "steady", P0=None, friction=None):
+        if not callable(getattr(model, "forward_dynamics", None)):
+            raise TypeError(f"model must provide forward_dynamics(q, v, tau, out); got {type(model).__name__}")
+        if friction is not None and not callable(friction):
+            raise TypeError(f"friction must be a callable friction(v, out) -> tau_f; got {type(friction).__name__}")
+        super().__init__(design, gain, P0)
+        n_model = getattr(model, "n", self.n)
+        if n_model != self.n:
+            raise ValueError(f"model has {n_model} joints; the design has {self.n}")
+        self.model = model
+        self.friction = friction
+        n = self.n
+        self.u = np.zeros(n)  # u_{k-1}, the input of the last prediction
+        self._u_next = np.zeros(n)
+        self._tau_f = np.zeros(n)
+        self._tau_eff = np.zeros(n)
+        self._Bcol = np.ascontiguousarray(design.B[:, None])
+        self._known_input = self._input_rigid if friction is None else self._input_with_friction
+        # q̈ = u + d has its own array (x[2] holds d)
+        self._a = np.zeros(n)
+        self.state.a = self._a.view()
+        self.state.a.setflags(write=False)
+
+    def update(self, q_meas, tau=None) -> JointState:
+        """One step from ``q_meas`` (``None``: dropout) and the torque ``tau`` applied since the last update.
+
+        Raises ``ValueError``/``TypeError`` naming the bad input (or ``FloatingPointError`` for a non-finite
+        model acceleration) before any state is touched.
+        """
+        if q_meas is not None:
+            check_vector("q_meas", q_meas, self.n)
+        if tau is None:
+            raise ValueError("tau is required by the model-based filter (the torque applied since the last update)")
+        check_vector("tau", tau, self.n)
+        self._known_input(tau)  # u = M̂(q̂)⁻¹ (τ + τ̂_f − n̂(q̂, q̂̇)) at the previous estimate
+        np.matmul(self._F, self.x, out=self.x_prior)  # x⁻ = F x
+        np.multiply(self._Bcol, self.u, out=self._tmp)  # B u
+        np.add(self.x_prior, self._tmp, out=self.x_prior)  # x⁻ = F x + B u
+        self._measurement_update(q_meas)
+        np.add(self.u, self._x2, out=self._a)  # q̈ = u + d
+        return self.state
+
+    def __repr__(self) -> str:
+        d = self.design
+        return (f"ModelBasedKalmanFilter(n={d.n}, order={d.order}, dt={d.dt}, gain={self.gain!r}, "
+                f"friction={self.friction is not None})")
+
+    def _load(self, q0, v0, a0) -> None:
+        super()._load(q0, v0, np.zeros(self.n))  # model error d = 0
+        self.u[:] = a0
+        self._a[:] = a0
+
+    def _input_rigid(self, tau) -> None:
+        self.model.forward_dynamics(self._x0, self._x1, tau, self._u_next)  # u = M̂⁻¹ (τ − n̂)
+        self._accept_input()
+
+    def _input_with_friction(self, tau) -> None:
+        self.friction(self._x1, self._tau_f)
+        np.add(tau, self._tau_f, out=self._tau_eff)  # τ + τ̂_f(q̂̇)
+        self.model.forward_dynamics(self._x0, self._x1, self._tau_eff, self._u_next)  # u = M̂⁻¹(τ + τ̂_f − n̂)
+        self._accept_input()
+
+    def _accept_input(self) -> None:
+        if not math.isfinite(float(np.add.reduce(self._u_next))):
+            raise FloatingPointError("nominal forward dynamics returned a non-finite acceleration")
+        np.copyto(self.u, self._u_next)
 
 
 DEFAULT_JERK_DENSITY = 100.0

@@ -72,7 +72,7 @@ class FixedLagSmoother:
 
     Parameters
     ----------
-    filter : EncoderKalmanFilter
+    filter : EncoderKalmanFilter or ModelBasedKalmanFilter
         The causal filter (owned by the smoother from now on: call the smoother's ``update`` only).
     lag : int
         Lag ``L`` in steps (e.g. 5–20 at 1 kHz).
@@ -83,7 +83,9 @@ class FixedLagSmoother:
     ``k − L`` (``None`` during the first ``L`` steps after ``reset``). The causal estimate of step ``k`` is
     ``self.filtered``. Returned states are overwritten by the next update.
 
-    Around a model-based filter the smoothed acceleration is ``u_{k−1} + d_{k|k+L}``: the input
+    Every filter of the family predicts ``x⁻ = F x + B u`` (``u ≡ 0`` for the kinematic one), so the smoothed
+    acceleration is ``u + x̂_2`` of the emitted step for both. Around a model-based filter that is
+    ``u_{k−1} + d_{k|k+L}``: the input
     ``u = M̂⁻¹(τ − n̂)`` is treated as exogenous, although it was evaluated at the *filtered* state and so
     carries that estimate's error (correlated with the innovations). The smoother is then exact for the
     linear model with that input sequence (tested against RTS) but not optimal for the robot; in
@@ -93,7 +95,8 @@ class FixedLagSmoother:
 
     def __init__(self, filter: EncoderKalmanFilter, lag: int):
         if not isinstance(filter, EncoderKalmanFilter):
-            raise TypeError(f"filter must be an EncoderKalmanFilter; got {type(filter).__name__}")
+            raise TypeError(f"filter must be an EncoderKalmanFilter or ModelBasedKalmanFilter; "
+                            f"got {type(filter).__name__}")
         if filter.gain != "steady":
             raise ValueError("the fixed-lag smoother uses the stationary gains: build the filter with gain='steady'")
         self.filter = filter
@@ -114,7 +117,6 @@ class FixedLagSmoother:
         self._Ddiag = self._D.reshape(-1)[:: n + 1]
         self._ring = np.zeros((L1, m, n))  # pending estimates x̂_{k−i|k}
         self._slots = [self._ring[s] for s in range(L1)]
-        self._model = filter.model is not None
         self._uring = np.zeros((L1, n))  # acceleration input attached to each pending estimate
         self._uslots = [self._uring[s] for s in range(L1)]
         self._tmp = np.zeros((L1 * m, n))
@@ -145,8 +147,7 @@ class FixedLagSmoother:
             p = 0
         self._p = p
         np.copyto(self._slots[p], f.x_prior)  # new pending estimate x̂⁻_k (age 0)
-        if self._model:
-            np.copyto(self._uslots[p], f.u)
+        np.copyto(self._uslots[p], f.u)
         np.copyto(self._Ddiag, f.innovation)
         np.matmul(self._Gviews[p], self._D, out=self._tmp)  # G_i ν_k for every age i (exact: zeros off-diagonal)
         np.add(self._ring2, self._tmp, out=self._ring2)  # x̂_{k−i|k} = x̂_{k−i|k−1} + G_i ν_k
@@ -160,10 +161,7 @@ class FixedLagSmoother:
         st = self.state
         np.copyto(st.q, x[0])
         np.copyto(st.v, x[1])
-        if self._model:
-            np.add(self._uslots[s], x[2], out=st.a)  # q̈ = u + d
-        else:
-            np.copyto(st.a, x[2])
+        np.add(self._uslots[s], x[2], out=st.a)  # q̈ = u + d (u ≡ 0 for the kinematic filter)
         return st
 
 

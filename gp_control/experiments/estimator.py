@@ -251,6 +251,7 @@ def evaluate_signal(rec, robot, model, counts, noise, quick: bool, keep_traces: 
         EncoderKalmanFilter,
         FiniteDifference,
         FixedLagSmoother,
+        ModelBasedKalmanFilter,
         design_kinematic,
         fd_butterworth,
         fixed_lag_batch,
@@ -387,7 +388,7 @@ def evaluate_signal(rec, robot, model, counts, noise, quick: bool, keep_traces: 
         errs, errs_l = [], {L: [] for L in LAGS_MS}
         for qm in gridm:
             dm = design_kinematic(n, DT, qm, counts, noise)
-            kfm = EncoderKalmanFilter(dm, model=model, friction=fric)
+            kfm = ModelBasedKalmanFilter(dm, model, friction=fric)
             kfm.reset(rows_z[0])
             am = np.zeros((N, n))
             xp, nu_m, um = np.zeros((N, 3, n)), np.zeros((N, n)), np.zeros((N, n))
@@ -403,7 +404,7 @@ def evaluate_signal(rec, robot, model, counts, noise, quick: bool, keep_traces: 
                     xs = fixed_lag_batch(dm, xp, nu_m, int(round(L * 1e-3 / DT)))
                     errs_l[L].append(err_j(xs[:, 2] + um, A))  # q̈ = u_{k-1} + d_{k|k+L}
         q_m = pick(gridm, errs)
-        kfm = EncoderKalmanFilter(design_kinematic(n, DT, q_m, counts, noise), model=model, friction=fric)
+        kfm = ModelBasedKalmanFilter(design_kinematic(n, DT, q_m, counts, noise), model, friction=fric)
         v, a = _run_online(kfm, Z, TAU)
         desc = "rigid body perturbed 10%" + (", friction 0.8x Coulomb+viscous" if fric else "")
         add(name, True, v, a, _timed_loop(kfm, rows_z, rows_tau), 0.0, model_error_density=q_m,
@@ -413,8 +414,8 @@ def evaluate_signal(rec, robot, model, counts, noise, quick: bool, keep_traces: 
         for L in LAGS_MS:
             lag = int(round(L * 1e-3 / DT))
             q_l = pick(gridm, errs_l[L])
-            fls = FixedLagSmoother(EncoderKalmanFilter(design_kinematic(n, DT, q_l, counts, noise), model=model,
-                                                       friction=fric), lag)
+            fls = FixedLagSmoother(ModelBasedKalmanFilter(design_kinematic(n, DT, q_l, counts, noise), model,
+                                                          friction=fric), lag)
             v, a = np.zeros((N, n)), np.zeros((N, n))
             fls.reset(rows_z[0])
             for k in range(1, N):

@@ -21,6 +21,7 @@ from scipy import stats
 
 from gp_control.estimation import (
     EncoderKalmanFilter,
+    ModelBasedKalmanFilter,
     design_kinematic,
     quantization_variance,
     white_noise_covariance,
@@ -166,7 +167,7 @@ def test_model_based_step_equals_filterpy_with_input():
     Z = measurements(n, N, seed=2, cpr=2**18)
     rng = np.random.default_rng(3)
     TAU = rng.normal(0, 2.0, (N, n))
-    f = EncoderKalmanFilter(d, model=model)
+    f = ModelBasedKalmanFilter(d, model)
     f.reset(Z[0])
     refs = [filterpy_kf(d, j, d.P_post[j], with_input=True) for j in range(n)]
     for j, kf in enumerate(refs):
@@ -197,7 +198,7 @@ def test_model_based_with_friction_adds_the_friction_torque_to_the_input():
         np.multiply(-0.7, np.tanh(v / 0.01), out=out)  # Coulomb-like
         return out
 
-    f = EncoderKalmanFilter(d, model=model, friction=friction)
+    f = ModelBasedKalmanFilter(d, model, friction=friction)
     f.reset(np.array([0.1, 0.2]), v0=np.array([0.5, -0.3]))
     tau = np.array([1.0, 2.0])
     x = f.x.copy()
@@ -205,8 +206,10 @@ def test_model_based_with_friction_adds_the_friction_torque_to_the_input():
     u = (tau - 0.7 * np.tanh(x[1] / 0.01) - model.c * x[0] - model.b * x[1]) / model.mass
     np.testing.assert_allclose(f.u, u, rtol=1e-13)
     np.testing.assert_allclose(f.x, d.F @ x + np.outer(d.B, u), rtol=1e-13, atol=1e-300)
-    with pytest.raises(ValueError, match="friction"):
-        EncoderKalmanFilter(d, friction=friction)
+    with pytest.raises(TypeError, match="ModelBasedKalmanFilter"):
+        EncoderKalmanFilter(d, friction=friction)  # the kinematic filter points to the model-based one
+    with pytest.raises(TypeError, match="friction"):
+        ModelBasedKalmanFilter(d, model, friction="coulomb")
 
 
 def _newton_refined_gain(d):
@@ -375,7 +378,7 @@ def test_dropout_is_prediction_only():
             assert np.all(np.linalg.eigvalsh(f.P)[:, -1] > np.linalg.eigvalsh(P)[:, -1])
     # model-based: x = F x + B u with u from the model at the previous estimate
     model = LinearModel(2)
-    f = EncoderKalmanFilter(d, model=model)
+    f = ModelBasedKalmanFilter(d, model)
     f.reset(np.array([0.1, -0.2]))
     tau = np.array([1.0, -2.0])
     for k in range(20):
@@ -403,7 +406,7 @@ def test_bad_measurement_raises_and_leaves_state_unchanged(bad, err):
     d = design_kinematic(3, DT, 1e4, 2**18)
     for model in (None, LinearModel(3)):
         for gain in ("steady", "riccati"):
-            f = EncoderKalmanFilter(d, model=model, gain=gain)
+            f = EncoderKalmanFilter(d, gain) if model is None else ModelBasedKalmanFilter(d, model, gain)
             f.reset(np.zeros(3))
             tau = np.ones(3)
             for k in range(5):
@@ -417,7 +420,7 @@ def test_bad_measurement_raises_and_leaves_state_unchanged(bad, err):
 
 def test_bad_torque_raises_and_leaves_state_unchanged():
     d = design_kinematic(3, DT, 1e4, 2**18)
-    f = EncoderKalmanFilter(d, model=LinearModel(3))
+    f = ModelBasedKalmanFilter(d, LinearModel(3))
     f.reset(np.zeros(3))
     f.update(np.zeros(3), np.ones(3))
     before = _snapshot(f)

@@ -16,7 +16,14 @@ import pytest
 from filterpy.common import Q_continuous_white_noise, kinematic_state_transition
 from filterpy.kalman import KalmanFilter
 
-from gp_control.estimation import EncoderKalmanFilter, FixedLagSmoother, design_kinematic, fixed_lag_gains, rts_smooth
+from gp_control.estimation import (
+    EncoderKalmanFilter,
+    FixedLagSmoother,
+    ModelBasedKalmanFilter,
+    design_kinematic,
+    fixed_lag_gains,
+    rts_smooth,
+)
 from tests.alloc import step_memory
 
 DT = 1e-3
@@ -108,7 +115,7 @@ def test_model_based_fixed_lag_equals_rts_with_the_same_input():
     d = design_kinematic(n, DT, [10.0, 100.0], 2**18)
     Z = signal(n, N, seed=2, cpr=2**18)
     TAU = np.random.default_rng(3).normal(0, 1, (N, n))
-    s = FixedLagSmoother(EncoderKalmanFilter(d, model=LinearModel(n)), lag)
+    s = FixedLagSmoother(ModelBasedKalmanFilter(d, LinearModel(n)), lag)
     s.reset(Z[0])
     U = np.zeros((N, n))  # U[k] drives the prediction k -> k+1, as rts_smooth expects
     emitted = {}
