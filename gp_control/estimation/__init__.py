@@ -7,7 +7,9 @@ Usage::
     kf = EncoderKalmanFilter(design)                  # causal, steady gain: the control-step estimator
     kf.reset(q0); state = kf.update(q_meas)           # state.q, state.v, state.a (read-only views)
     kfm = ModelBasedKalmanFilter(design_m, model)     # known input u = M̂⁻¹(τ − n̂): kfm.update(q_meas, tau)
-    fls = FixedLagSmoother(EncoderKalmanFilter(design), lag=20)   # learning targets, 20 steps late
+    fls = FixedLagSmoother(EncoderKalmanFilter(design), lag=20)   # learning targets, 20 steps (20 ms) late
+    state = fls.update(q_meas)                        # causal state of step k; once fls.ready, fls.smoothed
+                                                      # is the estimate of step fls.smoothed_step = k − 20
     trial = rts_smooth(design, q_meas_record)         # whole recorded trial (ILC, identification)
 
 Modules: :mod:`~gp_control.estimation.kalman` (models, design, filters), :mod:`~gp_control.estimation.smoothing`

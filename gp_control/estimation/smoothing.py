@@ -14,7 +14,8 @@ estimate of the last ``L`` steps:
 
 The online form keeps ``L + 1`` pending estimates in a ring buffer: at step ``k`` the new prior enters
 with age 0, every pending estimate of age ``i`` gets ``G_i ν_k`` (one vectorized multiply-add over
-``(L+1, m, n)``), and the estimate of age ``L`` — the data point of step ``k − L`` — is emitted. It is the
+``(L+1, m, n)``), and the estimate of age ``L`` — the data point of step ``k − L`` — becomes ``smoothed``
+(the step itself returns the causal filtered state). It is the
 exact minimum-variance smoother for the stationary filter; a dropout contributes ``ν = 0`` (approximation:
 the optimal gains would change for the next ``L`` steps).
 
@@ -68,25 +69,27 @@ def fixed_lag_gains(design: KinematicDesign, lag: int) -> np.ndarray:
 
 
 class FixedLagSmoother:
-    """Online steady-state fixed-lag smoother wrapping an :class:`EncoderKalmanFilter` (``gain="steady"``).
+    r"""Online steady-state fixed-lag smoother around an :class:`EncoderKalmanFilter` (``gain="steady"``).
 
     Parameters
     ----------
     filter : EncoderKalmanFilter or ModelBasedKalmanFilter
         The causal filter (owned by the smoother from now on: call the smoother's ``update`` only).
     lag : int
-        Lag ``L`` in steps (e.g. 5–20 at 1 kHz).
+        Lag ``L`` in steps, i.e. ``L · dt`` seconds (``lag_seconds``; 20 steps at 1 kHz = 20 ms).
 
     Notes
     -----
-    ``update(q_meas, tau)`` runs the filter step ``k`` and returns the smoothed :class:`JointState` of step
-    ``k − L`` (``None`` during the first ``L`` steps after ``reset``). The causal estimate of step ``k`` is
-    ``self.filtered``. Returned states are overwritten by the next update.
+    ``update(q_meas, tau)`` runs filter step ``k`` (``k`` = updates since ``reset``) and returns the *causal*
+    filtered :class:`JointState` of step ``k`` (``filtered``), so the smoother is a valid control-loop
+    estimator. The same call refines the pending estimates; the lagged estimate :math:`\hat x_{k-L|k}` is
+    ``smoothed``, and it refers to step ``smoothed_step = k − L``. During the first ``L`` updates after
+    ``reset`` there is none yet: ``ready`` is ``False`` and ``smoothed_step`` is ``None``. Both states are
+    overwritten by the next update; copy them to keep them.
 
-    Every filter of the family predicts ``x⁻ = F x + B u`` (``u ≡ 0`` for the kinematic one), so the smoothed
-    acceleration is ``u + x̂_2`` of the emitted step for both. Around a model-based filter that is
-    ``u_{k−1} + d_{k|k+L}``: the input
-    ``u = M̂⁻¹(τ − n̂)`` is treated as exogenous, although it was evaluated at the *filtered* state and so
+    Every filter of the family predicts ``x⁻ = F x + B u`` (``u ≡ 0`` for the kinematic one), and the smoothed
+    acceleration is ``u_{k−L−1} + x̂_{2, k−L|k}``. Around a model-based filter that is ``u + d_{k−L|k}``: the
+    input ``u = M̂⁻¹(τ − n̂)`` is treated as exogenous, although it was evaluated at the *filtered* state and so
     carries that estimate's error (correlated with the innovations). The smoother is then exact for the
     linear model with that input sequence (tested against RTS) but not optimal for the robot; in
     ``gpc run estimator`` it improves the iiwa (friction-aware model) and is worse than the encoder-only
@@ -99,13 +102,14 @@ class FixedLagSmoother:
                             f"got {type(filter).__name__}")
         if filter.gain != "steady":
             raise ValueError("the fixed-lag smoother uses the stationary gains: build the filter with gain='steady'")
+        d = filter.design
+        G = fixed_lag_gains(d, lag)  # validates lag
         self.filter = filter
         self.lag = int(lag)
+        self.lag_seconds = self.lag * d.dt
         self.n = n = filter.n
-        d = filter.design
         m = d.m
         L1 = self.lag + 1
-        G = fixed_lag_gains(d, self.lag)
         # Rotated gains: at ring position p, slot s holds the estimate of age i = (p − s) mod (L+1).
         self._Grot = np.empty((L1, L1, m, n))
         for p in range(L1):
@@ -121,24 +125,43 @@ class FixedLagSmoother:
         self._uslots = [self._uring[s] for s in range(L1)]
         self._tmp = np.zeros((L1 * m, n))
         self._ring2 = self._ring.reshape(L1 * m, n)
-        self.state = JointState(n)
+        self._smoothed = JointState(n)
         self.gains = G
         self.reset(np.zeros(n))
 
     @property
     def filtered(self) -> JointState:
-        """Causal estimate of the current step."""
+        """Causal estimate of the current step (what :meth:`update` returns)."""
         return self.filter.state
 
+    @property
+    def smoothed(self) -> JointState:
+        """Lagged estimate :math:`\\hat x_{k-L|k}` of step ``smoothed_step`` (meaningful once ``ready``)."""
+        return self._smoothed
+
+    @property
+    def ready(self) -> bool:
+        """Whether ``smoothed`` holds an estimate (after more than ``lag`` updates since ``reset``)."""
+        return self._count > self.lag
+
+    @property
+    def smoothed_step(self) -> int | None:
+        """Step (updates since ``reset``) that ``smoothed`` refers to, ``k − L``; ``None`` until ``ready``."""
+        return self._count - self.lag if self._count > self.lag else None
+
     def reset(self, q0, v0=None, a0=None) -> None:
+        """Reset the filter (see :meth:`EncoderKalmanFilter.reset`) and empty the pending estimates."""
         self.filter.reset(q0, v0, a0)
         self._ring.fill(0.0)
         self._uring.fill(0.0)
+        self._smoothed.q.fill(0.0)
+        self._smoothed.v.fill(0.0)
+        self._smoothed.a.fill(0.0)
         self._p = -1
         self._count = 0
 
-    def update(self, q_meas, tau=None) -> JointState | None:
-        """Filter step ``k``; returns the smoothed state of step ``k − L`` or ``None`` while filling."""
+    def update(self, q_meas, tau=None) -> JointState:
+        """Filter step ``k``; returns the causal state of step ``k`` and refreshes ``smoothed`` (step ``k − L``)."""
         f = self.filter
         f.update(q_meas, tau)  # validates before touching anything
         L1 = self.lag + 1
@@ -152,17 +175,16 @@ class FixedLagSmoother:
         np.matmul(self._Gviews[p], self._D, out=self._tmp)  # G_i ν_k for every age i (exact: zeros off-diagonal)
         np.add(self._ring2, self._tmp, out=self._ring2)  # x̂_{k−i|k} = x̂_{k−i|k−1} + G_i ν_k
         self._count += 1
-        if self._count <= self.lag:
-            return None
-        s = p + 1
-        if s == L1:
-            s = 0
-        x = self._slots[s]  # age L: x̂_{k−L|k}
-        st = self.state
-        np.copyto(st.q, x[0])
-        np.copyto(st.v, x[1])
-        np.add(self._uslots[s], x[2], out=st.a)  # q̈ = u + d (u ≡ 0 for the kinematic filter)
-        return st
+        if self._count > self.lag:
+            s = p + 1
+            if s == L1:
+                s = 0
+            x = self._slots[s]  # age L: x̂_{k−L|k}
+            st = self._smoothed
+            np.copyto(st.q, x[0])
+            np.copyto(st.v, x[1])
+            np.add(self._uslots[s], x[2], out=st.a)  # q̈ = u + d (u ≡ 0 for the kinematic filter)
+        return f.state
 
 
 class SmoothedTrial(NamedTuple):

@@ -350,9 +350,9 @@ def evaluate_signal(rec, robot, model, counts, noise, quick: bool, keep_traces: 
         v, a = np.zeros((N, n)), np.zeros((N, n))
         fls.reset(rows_z[0])
         for k in range(1, N):
-            s = fls.update(rows_z[k])
-            if s is not None:
-                v[k - lag], a[k - lag] = s.v, s.a
+            fls.update(rows_z[k])
+            if fls.ready:
+                v[fls.smoothed_step], a[fls.smoothed_step] = fls.smoothed.v, fls.smoothed.a
         add(f"fls_{L}ms", False, v, a, _timed_loop(fls, rows_z), float(L), jerk_density=q_l, lag_steps=lag)
         del xs, As
 
@@ -419,9 +419,9 @@ def evaluate_signal(rec, robot, model, counts, noise, quick: bool, keep_traces: 
             v, a = np.zeros((N, n)), np.zeros((N, n))
             fls.reset(rows_z[0])
             for k in range(1, N):
-                st = fls.update(rows_z[k], rows_tau[k - 1])
-                if st is not None:
-                    v[k - lag], a[k - lag] = st.v, st.a
+                fls.update(rows_z[k], rows_tau[k - 1])
+                if fls.ready:
+                    v[fls.smoothed_step], a[fls.smoothed_step] = fls.smoothed.v, fls.smoothed.a
             add(f"fls_model_{L}ms", False, v, a, _timed_loop(fls, rows_z, rows_tau), float(L),
                 model_error_density=q_l, lag_steps=lag, nominal_model=desc)
     return rows, (traces if keep_traces else None)

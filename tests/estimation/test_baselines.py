@@ -122,9 +122,9 @@ def test_fixed_lag_batch_and_steady_rts_equal_the_online_and_time_varying_forms(
     s = FixedLagSmoother(EncoderKalmanFilter(d), lag)
     s.reset(Z[0])
     for k in range(1, N):
-        out = s.update(Z[k])
-        if out is not None:
-            ref = xb[k - lag]
+        s.update(Z[k])
+        if s.ready:
+            out, ref = s.smoothed, xb[s.smoothed_step]
             np.testing.assert_allclose(out.a, ref[2], rtol=1e-10, atol=1e-10 * np.abs(xb[:, 2]).max())
             np.testing.assert_allclose(out.v, ref[1], rtol=1e-10, atol=1e-12)
             np.testing.assert_allclose(out.q, ref[0], rtol=1e-12, atol=1e-14)

@@ -87,11 +87,13 @@ def test_fixed_lag_equals_rts_on_data_up_to_k_plus_lag(lag):
     emitted = {}
     for k in range(1, N):
         out = s.update(Z[k])
+        assert out is s.filtered is s.filter.state  # the causal estimate of step k, every step
         if k <= lag:
-            assert out is None
+            assert not s.ready and s.smoothed_step is None
         else:
-            assert out is s.state
-            emitted[k - lag] = np.stack([out.q, out.v, out.a]).copy()
+            assert s.ready and s.smoothed_step == k - lag
+            sm = s.smoothed
+            emitted[s.smoothed_step] = np.stack([sm.q, sm.v, sm.a]).copy()
     assert min(emitted) == 1 and max(emitted) == N - 1 - lag
     for idx in list(emitted)[::15]:
         tr = rts_smooth(d, Z[: idx + lag + 1])
@@ -120,10 +122,11 @@ def test_model_based_fixed_lag_equals_rts_with_the_same_input():
     U = np.zeros((N, n))  # U[k] drives the prediction k -> k+1, as rts_smooth expects
     emitted = {}
     for k in range(1, N):
-        out = s.update(Z[k], TAU[k - 1])
+        s.update(Z[k], TAU[k - 1])
         U[k - 1] = s.filter.u
-        if out is not None:
-            emitted[k - lag] = np.stack([out.q, out.v, out.a]).copy()
+        if s.ready:
+            sm = s.smoothed
+            emitted[s.smoothed_step] = np.stack([sm.q, sm.v, sm.a]).copy()
     for idx in (1, 50, 120, N - 1 - lag):
         tr = rts_smooth(d, Z[: idx + lag + 1], u=U[: idx + lag + 1])
         ref = np.stack([tr.q[idx], tr.v[idx], tr.a[idx]])
