@@ -14,7 +14,8 @@ Usage::
 
 Modules: :mod:`~gp_control.estimation.kalman` (models, design, filters), :mod:`~gp_control.estimation.smoothing`
 (fixed-lag, RTS), :mod:`~gp_control.estimation.baselines` (finite differences, Butterworth, Savitzky–Golay,
-metrics). ``gpc run estimator`` benchmarks them all.
+metrics), :mod:`~gp_control.estimation.reference` (filterpy peer implementation, for tests and benchmarks).
+``gpc run estimator`` benchmarks them all.
 """
 from gp_control.estimation.kalman import (
     DEFAULT_JERK_DENSITY,
@@ -38,6 +39,7 @@ from gp_control.estimation.baselines import (
     savitzky_golay,
     xcorr_delay,
 )
+from gp_control.estimation.reference import FilterpyKalmanFilter
 from gp_control.estimation.smoothing import (
     FixedLagSmoother,
     SmoothedTrial,
@@ -60,6 +62,7 @@ __all__ = [
     "steady_rts",
     "DEFAULT_JERK_DENSITY",
     "EncoderKalmanFilter",
+    "FilterpyKalmanFilter",
     "ModelBasedKalmanFilter",
     "kalman_for_plant",
     "FixedLagSmoother",

@@ -192,43 +192,6 @@ def _split(X, G, n):
     return np.transpose(X.reshape(X.shape[0], G, n), (1, 0, 2))
 
 
-class _FilterpyBlock:
-    """filterpy KalmanFilter on the block-diagonal 3n-state system (the reference object, per-step API)."""
-
-    def __init__(self, design):
-        from filterpy.kalman import KalmanFilter
-        import scipy.linalg
-
-        n, m = design.n, design.m
-        self.n, self.m = n, m
-        kf = KalmanFilter(dim_x=m * n, dim_z=n)
-        kf.F = scipy.linalg.block_diag(*[design.F] * n)
-        kf.Q = scipy.linalg.block_diag(*design.Q)
-        H = np.zeros((n, m * n))
-        H[np.arange(n), np.arange(n) * m] = 1.0
-        kf.H = H
-        kf.R = np.diag(design.R)
-        self.kf = kf
-        self.P0 = scipy.linalg.block_diag(*design.P_post)
-        from gp_control.types import JointState
-
-        self.state = JointState(n)
-
-    def reset(self, q0):
-        x = np.zeros((self.m * self.n, 1))
-        x[:: self.m, 0] = q0
-        self.kf.x = x
-        self.kf.P = self.P0.copy()
-
-    def update(self, z, tau=None):
-        self.kf.predict()
-        self.kf.update(z)
-        x = self.kf.x[:, 0]
-        self.state.v[:] = x[1:: self.m]
-        self.state.a[:] = x[2:: self.m]
-        return self.state
-
-
 # ------------------------------------------------------------------------------------------------ evaluation
 def nominal_friction(robot, factor: float = 0.8, v_smooth: float = 0.02):
     """A deliberately wrong 'data-sheet' friction model: viscous + Coulomb at ``factor`` of the plant's, no
@@ -249,6 +212,7 @@ def evaluate_signal(rec, robot, model, counts, noise, quick: bool, keep_traces: 
     from gp_control.estimation import (
         ButterworthDifferentiator,
         EncoderKalmanFilter,
+        FilterpyKalmanFilter,
         FiniteDifference,
         FixedLagSmoother,
         ModelBasedKalmanFilter,
@@ -336,7 +300,7 @@ def evaluate_signal(rec, robot, model, counts, noise, quick: bool, keep_traces: 
     v, a = _run_online(kf, Z)
     add("kf_ca", True, v, a, _timed_loop(kf, rows_z), 0.0, jerk_density=q_ca)
 
-    fp = _FilterpyBlock(design)
+    fp = FilterpyKalmanFilter(design)
     v, a = _run_online(fp, Z)
     add("filterpy_kf", True, v, a, _timed_loop(fp, rows_z, repeats=1, max_steps=1000), 0.0, jerk_density=q_ca)
 

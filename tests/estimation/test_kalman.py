@@ -15,12 +15,12 @@ import math
 import numpy as np
 import pytest
 from filterpy.common import Q_continuous_white_noise, kinematic_state_transition
-from filterpy.kalman import KalmanFilter
 from hypothesis import given, settings, strategies as st
 from scipy import stats
 
 from gp_control.estimation import (
     EncoderKalmanFilter,
+    FilterpyKalmanFilter,
     ModelBasedKalmanFilter,
     design_kinematic,
     quantization_variance,
@@ -31,22 +31,6 @@ from tests.alloc import step_memory
 STEP_TOL = 1e-10
 GAIN_RTOL = 1e-9
 DT = 1e-3
-
-
-def filterpy_kf(design, j, P0, with_input=False):
-    """Independent reference: filterpy's KalmanFilter for joint j of the design."""
-    m = design.m
-    kf = KalmanFilter(dim_x=m, dim_z=1, dim_u=1 if with_input else 0)
-    kf.F = kinematic_state_transition(m - 1, design.dt)
-    kf.H = np.zeros((1, m))
-    kf.H[0, 0] = 1.0
-    kf.Q = Q_continuous_white_noise(m, design.dt, design.spectral_density[j])
-    kf.R = np.array([[design.R[j]]])
-    kf.P = np.array(P0, dtype=float).copy()
-    if with_input:
-        kf.B = np.zeros((m, 1))
-        kf.B[0, 0], kf.B[1, 0] = 0.5 * design.dt**2, design.dt
-    return kf
 
 
 def scaled_err(a, b):
@@ -93,10 +77,8 @@ def test_step_for_step_equals_filterpy(order, gain):
         P0 = np.stack([np.diag([1e-6, 1e-2, 10.0, 1e3][:order])] * n)
     f = EncoderKalmanFilter(d, gain=gain, P0=None if gain == "steady" else P0)
     f.reset(Z[0])
-    refs = [filterpy_kf(d, j, P0[j]) for j in range(n)]
-    for j, kf in enumerate(refs):
-        kf.x = np.zeros((order, 1))
-        kf.x[0, 0] = Z[0, j]
+    ref = FilterpyKalmanFilter(d, P0=P0, matrices="filterpy")  # F, Q from filterpy's own constructors
+    ref.reset(Z[0])
     ours, theirs = np.empty((N - 1, order, n)), np.empty((N - 1, order, n))
     Pours, Ptheirs = np.empty((N - 1, n, order, order)), np.empty((N - 1, n, order, order))
     for k in range(1, N):
@@ -104,12 +86,9 @@ def test_step_for_step_equals_filterpy(order, gain):
         f.update(z)
         ours[k - 1] = f.x
         Pours[k - 1] = f.covariance
-        for j, kf in enumerate(refs):
-            kf.predict()
-            if z is not None:
-                kf.update(z[j])
-            theirs[k - 1, :, j] = kf.x[:, 0]
-            Ptheirs[k - 1, j] = kf.P
+        ref.update(z)
+        theirs[k - 1] = ref.blocks()
+        Ptheirs[k - 1] = ref.covariance_blocks()
     print("max scaled step error vs filterpy:", scaled_err(ours, theirs))
     assert scaled_err(ours, theirs) <= STEP_TOL
     if gain == "riccati":
@@ -129,21 +108,15 @@ def test_steady_dropout_equals_filterpy_fixed_gain_path():
     Z = measurements(n, N, seed=4, cpr=2**16)
     f = EncoderKalmanFilter(d)
     f.reset(Z[0])
-    refs = [filterpy_kf(d, j, d.P_post[j]) for j in range(n)]
-    for j, kf in enumerate(refs):
-        kf.x = np.zeros((3, 1))
-        kf.x[0, 0] = Z[0, j]
-        kf.K = d.K[:, j:j + 1].copy()
+    ref = FilterpyKalmanFilter(d, steady=True, matrices="filterpy")
+    ref.reset(Z[0])
     ours, theirs = np.empty((N - 1, 3, n)), np.empty((N - 1, 3, n))
     for k in range(1, N):
         z = None if 100 <= k < 110 or k % 97 == 0 else Z[k]
         f.update(z)
         ours[k - 1] = f.x
-        for j, kf in enumerate(refs):
-            kf.predict_steadystate()
-            if z is not None:
-                kf.update_steadystate(z[j])
-            theirs[k - 1, :, j] = kf.x[:, 0]
+        ref.update(z)
+        theirs[k - 1] = ref.blocks()
     assert scaled_err(ours, theirs) <= STEP_TOL
 
 
@@ -169,22 +142,17 @@ def test_model_based_step_equals_filterpy_with_input():
     TAU = rng.normal(0, 2.0, (N, n))
     f = ModelBasedKalmanFilter(d, model)
     f.reset(Z[0])
-    refs = [filterpy_kf(d, j, d.P_post[j], with_input=True) for j in range(n)]
-    for j, kf in enumerate(refs):
-        kf.x = np.zeros((3, 1))
-        kf.x[0, 0] = Z[0, j]
+    ref = FilterpyKalmanFilter(d, model=model, matrices="filterpy")  # u from the model at its own estimate
+    ref.reset(Z[0])
     ours, theirs = np.empty((N - 1, 3, n)), np.empty((N - 1, 3, n))
     for k in range(1, N):
         z = Z[k]  # (no dropout: the steady gain equals filterpy's only at the fixed point)
         f.update(z, TAU[k - 1])
         ours[k - 1] = f.x
         ours[k - 1, 2] = f.state.a
-        for j, kf in enumerate(refs):
-            u = (TAU[k - 1, j] - model.c[j] * kf.x[0, 0] - model.b[j] * kf.x[1, 0]) / model.mass[j]
-            kf.predict(u=np.array([[u]]))
-            kf.update(z[j])
-            theirs[k - 1, :, j] = kf.x[:, 0]
-            theirs[k - 1, 2, j] = u + kf.x[2, 0]  # q̈ = u + d
+        ref.update(z, TAU[k - 1])
+        theirs[k - 1] = ref.blocks()
+        theirs[k - 1, 2] = ref.state.a  # q̈ = u + d
     assert scaled_err(ours, theirs) <= STEP_TOL
 
 
@@ -246,8 +214,7 @@ def _newton_refined_gain(d):
        noise=st.sampled_from([0.0, 1e-6, 1e-4]), process_noise=st.sampled_from(["continuous", "discrete"]))
 def test_steady_gain_equals_filterpy_converged_gain(order, log_qc, bits, noise, process_noise):
     d = design_kinematic(1, DT, 10.0**log_qc, 2**bits, noise, order=order, process_noise=process_noise)
-    kf = filterpy_kf(d, 0, np.diag([1e-2, 1.0, 1e2, 1e4][:order]))
-    kf.Q = d.Q[0].copy()
+    kf = FilterpyKalmanFilter(d, P0=np.diag([1e-2, 1.0, 1e2, 1e4][:order])).kf  # the design's Q (both kinds)
     if process_noise == "discrete":
         from filterpy.common import Q_discrete_white_noise
 

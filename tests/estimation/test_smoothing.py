@@ -13,11 +13,9 @@ from __future__ import annotations
 import math
 import numpy as np
 import pytest
-from filterpy.common import Q_continuous_white_noise, kinematic_state_transition
-from filterpy.kalman import KalmanFilter
-
 from gp_control.estimation import (
     EncoderKalmanFilter,
+    FilterpyKalmanFilter,
     FixedLagSmoother,
     ModelBasedKalmanFilter,
     design_kinematic,
@@ -55,24 +53,20 @@ def test_rts_equals_filterpy_rts_smoother(order):
     x0 = np.zeros((order, n))
     x0[0] = Z[0]
     tr = rts_smooth(d, Z, x0=x0, P0=P0)
+    ref = FilterpyKalmanFilter(d, P0=P0, matrices="filterpy")  # F, Q from filterpy's own constructors
+    ref.reset(Z[0])
+    kf, x0_block = ref.kf, ref.kf.x.copy()
+    # our k = 0 is the initial posterior; filterpy's batch starts with a predict, so feed z_1..z_{N-1}
+    zs = [None if np.isnan(z).all() else z[:, None] for z in Z[1:]]  # columns: batch_filter passes H
+    mu, cov, _, _ = kf.batch_filter(zs)
+    mu = np.concatenate([x0_block[None], mu])
+    cov = np.concatenate([ref.P0[None], cov])
+    xs, Ps, _, _ = kf.rts_smoother(mu, cov)
+    mu, xs, Ps = ref.blocks(mu), ref.blocks(xs), ref.covariance_blocks(Ps)
     for j in range(n):
-        kf = KalmanFilter(dim_x=order, dim_z=1)
-        kf.F = kinematic_state_transition(order - 1, DT)
-        kf.H = np.zeros((1, order))
-        kf.H[0, 0] = 1.0
-        kf.Q = Q_continuous_white_noise(order, DT, d.spectral_density[j])
-        kf.R = np.array([[d.R[j]]])
-        # our k = 0 is the initial posterior; filterpy's batch starts with a predict, so feed z_1..z_{N-1}
-        kf.x = x0[:, j:j + 1].copy()
-        kf.P = P0[j].copy()
-        zs = [None if np.isnan(z) else z for z in Z[1:, j]]
-        mu, cov, _, _ = kf.batch_filter(zs)
-        mu = np.concatenate([x0[None, :, j:j + 1], mu])
-        cov = np.concatenate([P0[None, j], cov])
-        xs, Ps, _, _ = kf.rts_smoother(mu, cov)
-        assert rel(tr.x_filtered[:, :, j], mu[:, :, 0], 0) <= SMOOTH_TOL
-        assert rel(tr.x[:, :, j], xs[:, :, 0], 0) <= SMOOTH_TOL
-        np.testing.assert_allclose(tr.P[:, j], Ps, rtol=1e-6, atol=1e-9 * np.abs(Ps).max())
+        assert rel(tr.x_filtered[:, :, j], mu[:, :, j], 0) <= SMOOTH_TOL
+        assert rel(tr.x[:, :, j], xs[:, :, j], 0) <= SMOOTH_TOL
+        np.testing.assert_allclose(tr.P[:, j], Ps[:, j], rtol=1e-6, atol=1e-9 * np.abs(Ps[:, j]).max())
     # smoothing never increases the variance
     assert np.all(np.diagonal(tr.P, axis1=2, axis2=3) <= np.diagonal(tr.P_filtered, axis1=2, axis2=3) * (1 + 1e-9))
 
