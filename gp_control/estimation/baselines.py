@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gp_control.validation import check_positive, check_vector
+from gp_control.validation import as_vector, check_positive, check_vector
 from gp_control.types import JointState
 
 __all__ = [
@@ -110,28 +110,42 @@ def savitzky_golay(q: np.ndarray, dt: float, window_v, window_a, polyorder: int 
     return v, a
 
 
+def _check_joints(n) -> int:
+    if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 1:
+        raise ValueError(f"n must be a positive int (joints); got {n!r}")
+    return int(n)
+
+
 class FiniteDifference:
-    """Online backward differences (estimator protocol); a dropout holds q̇, q̈ and extrapolates q."""
+    """Online backward differences (estimator protocol); a dropout holds q̇, q̈ and extrapolates q.
+
+    ``tau`` is accepted for the protocol and ignored.
+    """
 
     def __init__(self, n: int, dt: float):
         check_positive("dt", dt)
-        self.n, self.dt = int(n), float(dt)
+        self.n, self.dt = _check_joints(n), float(dt)
         self.state = JointState(self.n)
         self._prev = np.zeros(self.n)
         self._vprev = np.zeros(self.n)
+        self._step = np.zeros(self.n)
         self._inv_dt = 1.0 / self.dt
 
     def reset(self, q0, v0=None) -> None:
+        """Start at ``q0`` with velocity ``v0`` (default 0); both are checked before anything is written."""
+        q0 = as_vector("q0", q0, self.n)
+        v0 = np.zeros(self.n) if v0 is None else as_vector("v0", v0, self.n)
         np.copyto(self.state.q, q0)
         np.copyto(self._prev, q0)
-        self.state.v[:] = 0.0 if v0 is None else v0
+        np.copyto(self.state.v, v0)
         self._vprev[:] = self.state.v
         self.state.a[:] = 0.0
 
     def update(self, q_meas, tau=None) -> JointState:
         s = self.state
         if q_meas is None:
-            s.q += self.dt * s.v
+            np.multiply(s.v, self.dt, out=self._step)
+            s.q += self._step  # q = q + dt q̇
             return s
         check_vector("q_meas", q_meas, self.n)
         np.subtract(q_meas, self._prev, out=s.v)
@@ -179,14 +193,14 @@ class _Biquad:
 class ButterworthDifferentiator:
     """Online finite differences + 2nd-order Butterworth on q̇ and q̈ (see module docstring).
 
-    ``fc_v``, ``fc_a``: cutoffs [Hz], scalars or one per joint.
+    ``fc_v``, ``fc_a``: cutoffs [Hz], scalars or one per joint. ``tau`` is accepted for the protocol and ignored.
     """
 
     def __init__(self, n: int, dt: float, fc_v, fc_a, cascade: bool = False):
         self.fd = FiniteDifference(n, dt)
-        self.n, self.dt, self.cascade = int(n), float(dt), bool(cascade)
-        self.fc_v = np.broadcast_to(np.asarray(fc_v, dtype=float), (self.n,)).copy()
-        self.fc_a = np.broadcast_to(np.asarray(fc_a, dtype=float), (self.n,)).copy()
+        self.n, self.dt, self.cascade = self.fd.n, float(dt), bool(cascade)
+        self.fc_v = as_vector("fc_v", fc_v, self.n)
+        self.fc_a = as_vector("fc_a", fc_a, self.n)
 
         def coeffs(fc):
             ba = [butterworth(float(f), dt) for f in fc]
@@ -199,10 +213,11 @@ class ButterworthDifferentiator:
         self._x = np.zeros(self.n)
 
     def reset(self, q0, v0=None) -> None:
+        """Start at ``q0`` with empty filters (``v0`` seeds the differences only; checked before any write)."""
         self.fd.reset(q0, v0)
         self._lv.reset()
         self._la.reset()
-        np.copyto(self.state.q, q0)
+        np.copyto(self.state.q, self.fd.state.q)
         self.state.v[:] = 0.0
         self.state.a[:] = 0.0
         self._vprev[:] = 0.0
@@ -210,7 +225,8 @@ class ButterworthDifferentiator:
     def update(self, q_meas, tau=None) -> JointState:
         if q_meas is None:
             s = self.state
-            s.q += self.dt * s.v
+            np.multiply(s.v, self.dt, out=self._x)
+            s.q += self._x  # q = q + dt q̇
             return s
         fd = self.fd.update(q_meas)
         s = self.state
