@@ -4,8 +4,10 @@ Tracking laws (each module cites its source): inverse-dynamics feedforward + PD 
 (:mod:`.feedforward`), computed torque (:mod:`.computed_torque`), feedback linearization + PID (:mod:`.fl_pid`),
 the passivity-based global controller (:mod:`.passivity`), PD + gravity compensation (:mod:`.regulation`) and
 sliding mode with a boundary layer (:mod:`.sliding_mode`). Safety layers wrap any of them (:mod:`.safety`).
+Swing-up: energy pumping for the pendubot (:mod:`.energy`).
 """
 from gp_control.control.computed_torque import ComputedTorque, critically_damped_gains
+from gp_control.control.energy import EnergyPumping
 from gp_control.control.feedforward import (
     FeedforwardPD,
     FeedforwardTable,
@@ -21,6 +23,7 @@ from gp_control.control.sliding_mode import WAM_SMC_GAIN, SlidingMode
 __all__ = [
     "ComputedTorque",
     "ComputedTorquePID",
+    "EnergyPumping",
     "FeedforwardPD",
     "FeedforwardTable",
     "FeedforwardVariablePD",

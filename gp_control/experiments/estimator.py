@@ -7,8 +7,8 @@ noise — differs):
 * **iiwa7** tracking a three-tone multi-sine per joint with computed torque on a ±10 % nominal model;
 * **iiwa7-frictionless** (full run only, 2^18): the same motion without plant friction, a diagnostic that
   separates the estimators' noise/lag trade-off from the friction transients at velocity reversals;
-* **pendubot** swung up by energy pumping on the shoulder (:class:`EnergyPumping`, |τ₁| ≤ 6 N·m): both
-  links reach several rad/s and the elbow tumbles — a benchmark signal, not a swing-up controller.
+* **pendubot** swung up by energy pumping on the shoulder (:class:`gp_control.control.EnergyPumping`,
+  |τ₁| ≤ 6 N·m): both links reach several rad/s and the elbow tumbles — a benchmark signal, not a swing-up controller.
 
 Encoders 2^14, 2^18, 2^20 counts/rev, each without and with white noise (``--noise`` rad, default 1e-5).
 
@@ -71,36 +71,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 # ------------------------------------------------------------------------------------------------ signals
-class EnergyPumping:
-    r"""Swing-up energy law on the first joint: :math:`\tau_1 = \mathrm{sat}_{\tau_{max}}(k_E (E^* - E)\,\dot q_1)`.
-
-    ``E`` is the total energy from the nominal model and ``E*`` the energy at rest upright (Spong, "The
-    swing up control problem for the Acrobot", IEEE CSM 1995; Fantoni & Lozano, *Non-linear Control for
-    Underactuated Mechanical Systems*, 2002, ch. 4). Implements the Controller protocol; ``ref`` is ignored.
-    """
-
-    def __init__(self, model, k_e: float = 0.5, tau_max: float = 6.0):
-        self.model = model
-        self.n = model.n
-        self.k_e, self.tau_max = float(k_e), float(tau_max)
-        up = np.zeros(self.n)
-        up[0] = math.pi
-        self.e_target = model.potential_energy(up)
-
-    def reset(self) -> None:
-        pass
-
-    def compute(self, t, state, ref, out):
-        e = self.model.kinetic_energy(state.q, state.v) + self.model.potential_energy(state.q)
-        out[:] = 0.0
-        out[0] = min(self.tau_max, max(-self.tau_max, self.k_e * (self.e_target - e) * state.v[0]))
-        return out
-
-
 def record_signal(robot_name: str, counts: int, noise: float, seconds: float, seed: int, friction: bool = True):
     """Simulate the benchmark motion; returns the runner's Recording (q_meas from the plant's encoders)."""
     import robots
-    from gp_control.control import ComputedTorque, critically_damped_gains
+    from gp_control.control import ComputedTorque, EnergyPumping, critically_damped_gains
     from gp_control.experiments.runner import simulate
     from gp_control.trajectories import JointSinusoid
 
