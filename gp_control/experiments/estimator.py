@@ -7,8 +7,8 @@ noise — differs):
 * **iiwa7** tracking a three-tone multi-sine per joint with computed torque on a ±10 % nominal model;
 * **iiwa7-frictionless** (full run only, 2^18): the same motion without plant friction, a diagnostic that
   separates the estimators' noise/lag trade-off from the friction transients at velocity reversals;
-* **pendubot** swung up by energy pumping on the shoulder (:class:`EnergyPumping`, |τ₁| ≤ 6 N·m): both
-  links reach several rad/s and the elbow tumbles — a benchmark signal, not a swing-up controller.
+* **pendubot** swung up by energy pumping on the shoulder (:class:`gp_control.control.EnergyPumping`,
+  |τ₁| ≤ 6 N·m): both links reach several rad/s and the elbow tumbles — a benchmark signal, not a swing-up controller.
 
 Encoders 2^14, 2^18, 2^20 counts/rev, each without and with white noise (``--noise`` rad, default 1e-5).
 
@@ -71,37 +71,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 # ------------------------------------------------------------------------------------------------ signals
-class EnergyPumping:
-    r"""Swing-up energy law on the first joint: :math:`\tau_1 = \mathrm{sat}_{\tau_{max}}(k_E (E^* - E)\,\dot q_1)`.
-
-    ``E`` is the total energy from the nominal model and ``E*`` the energy at rest upright (Spong, "The
-    swing up control problem for the Acrobot", IEEE CSM 1995; Fantoni & Lozano, *Non-linear Control for
-    Underactuated Mechanical Systems*, 2002, ch. 4). Implements the Controller protocol; ``ref`` is ignored.
-    """
-
-    def __init__(self, model, k_e: float = 0.5, tau_max: float = 6.0):
-        self.model = model
-        self.n = model.n
-        self.outputs = {}
-        self.k_e, self.tau_max = float(k_e), float(tau_max)
-        up = np.zeros(self.n)
-        up[0] = math.pi
-        self.e_target = model.potential_energy(up)
-
-    def reset(self) -> None:
-        pass
-
-    def compute(self, t, state, ref, out):
-        e = self.model.kinetic_energy(state.q, state.v) + self.model.potential_energy(state.q)
-        out[:] = 0.0
-        out[0] = min(self.tau_max, max(-self.tau_max, self.k_e * (self.e_target - e) * state.v[0]))
-        return out
-
-
 def record_signal(robot_name: str, counts: int, noise: float, seconds: float, seed: int, friction: bool = True):
     """Simulate the benchmark motion; returns the runner's Recording (q_meas from the plant's encoders)."""
     import robots
-    from gp_control.control import ComputedTorque, critically_damped_gains
+    from gp_control.control import ComputedTorque, EnergyPumping, critically_damped_gains
     from gp_control.experiments.runner import simulate
     from gp_control.trajectories import JointSinusoid
 
@@ -193,43 +166,6 @@ def _split(X, G, n):
     return np.transpose(X.reshape(X.shape[0], G, n), (1, 0, 2))
 
 
-class _FilterpyBlock:
-    """filterpy KalmanFilter on the block-diagonal 3n-state system (the reference object, per-step API)."""
-
-    def __init__(self, design):
-        from filterpy.kalman import KalmanFilter
-        import scipy.linalg
-
-        n, m = design.n, design.m
-        self.n, self.m = n, m
-        kf = KalmanFilter(dim_x=m * n, dim_z=n)
-        kf.F = scipy.linalg.block_diag(*[design.F] * n)
-        kf.Q = scipy.linalg.block_diag(*design.Q)
-        H = np.zeros((n, m * n))
-        H[np.arange(n), np.arange(n) * m] = 1.0
-        kf.H = H
-        kf.R = np.diag(design.R)
-        self.kf = kf
-        self.P0 = scipy.linalg.block_diag(*design.P_post)
-        from gp_control.types import JointState
-
-        self.state = JointState(n)
-
-    def reset(self, q0):
-        x = np.zeros((self.m * self.n, 1))
-        x[:: self.m, 0] = q0
-        self.kf.x = x
-        self.kf.P = self.P0.copy()
-
-    def update(self, z, tau=None):
-        self.kf.predict()
-        self.kf.update(z)
-        x = self.kf.x[:, 0]
-        self.state.v[:] = x[1:: self.m]
-        self.state.a[:] = x[2:: self.m]
-        return self.state
-
-
 # ------------------------------------------------------------------------------------------------ evaluation
 def nominal_friction(robot, factor: float = 0.8, v_smooth: float = 0.02):
     """A deliberately wrong 'data-sheet' friction model: viscous + Coulomb at ``factor`` of the plant's, no
@@ -250,8 +186,10 @@ def evaluate_signal(rec, robot, model, counts, noise, quick: bool, keep_traces: 
     from gp_control.estimation import (
         ButterworthDifferentiator,
         EncoderKalmanFilter,
+        FilterpyKalmanFilter,
         FiniteDifference,
         FixedLagSmoother,
+        ModelBasedKalmanFilter,
         design_kinematic,
         fd_butterworth,
         fixed_lag_batch,
@@ -336,7 +274,7 @@ def evaluate_signal(rec, robot, model, counts, noise, quick: bool, keep_traces: 
     v, a = _run_online(kf, Z)
     add("kf_ca", True, v, a, _timed_loop(kf, rows_z), 0.0, jerk_density=q_ca)
 
-    fp = _FilterpyBlock(design)
+    fp = FilterpyKalmanFilter(design)
     v, a = _run_online(fp, Z)
     add("filterpy_kf", True, v, a, _timed_loop(fp, rows_z, repeats=1, max_steps=1000), 0.0, jerk_density=q_ca)
 
@@ -350,9 +288,9 @@ def evaluate_signal(rec, robot, model, counts, noise, quick: bool, keep_traces: 
         v, a = np.zeros((N, n)), np.zeros((N, n))
         fls.reset(rows_z[0])
         for k in range(1, N):
-            s = fls.update(rows_z[k])
-            if s is not None:
-                v[k - lag], a[k - lag] = s.v, s.a
+            fls.update(rows_z[k])
+            if fls.ready:
+                v[fls.smoothed_step], a[fls.smoothed_step] = fls.smoothed.v, fls.smoothed.a
         add(f"fls_{L}ms", False, v, a, _timed_loop(fls, rows_z), float(L), jerk_density=q_l, lag_steps=lag)
         del xs, As
 
@@ -388,7 +326,7 @@ def evaluate_signal(rec, robot, model, counts, noise, quick: bool, keep_traces: 
         errs, errs_l = [], {L: [] for L in LAGS_MS}
         for qm in gridm:
             dm = design_kinematic(n, DT, qm, counts, noise)
-            kfm = EncoderKalmanFilter(dm, model=model, friction=fric)
+            kfm = ModelBasedKalmanFilter(dm, model, friction=fric)
             kfm.reset(rows_z[0])
             am = np.zeros((N, n))
             xp, nu_m, um = np.zeros((N, 3, n)), np.zeros((N, n)), np.zeros((N, n))
@@ -404,7 +342,7 @@ def evaluate_signal(rec, robot, model, counts, noise, quick: bool, keep_traces: 
                     xs = fixed_lag_batch(dm, xp, nu_m, int(round(L * 1e-3 / DT)))
                     errs_l[L].append(err_j(xs[:, 2] + um, A))  # q̈ = u_{k-1} + d_{k|k+L}
         q_m = pick(gridm, errs)
-        kfm = EncoderKalmanFilter(design_kinematic(n, DT, q_m, counts, noise), model=model, friction=fric)
+        kfm = ModelBasedKalmanFilter(design_kinematic(n, DT, q_m, counts, noise), model, friction=fric)
         v, a = _run_online(kfm, Z, TAU)
         desc = "rigid body perturbed 10%" + (", friction 0.8x Coulomb+viscous" if fric else "")
         add(name, True, v, a, _timed_loop(kfm, rows_z, rows_tau), 0.0, model_error_density=q_m,
@@ -414,14 +352,14 @@ def evaluate_signal(rec, robot, model, counts, noise, quick: bool, keep_traces: 
         for L in LAGS_MS:
             lag = int(round(L * 1e-3 / DT))
             q_l = pick(gridm, errs_l[L])
-            fls = FixedLagSmoother(EncoderKalmanFilter(design_kinematic(n, DT, q_l, counts, noise), model=model,
-                                                       friction=fric), lag)
+            fls = FixedLagSmoother(ModelBasedKalmanFilter(design_kinematic(n, DT, q_l, counts, noise), model,
+                                                          friction=fric), lag)
             v, a = np.zeros((N, n)), np.zeros((N, n))
             fls.reset(rows_z[0])
             for k in range(1, N):
-                st = fls.update(rows_z[k], rows_tau[k - 1])
-                if st is not None:
-                    v[k - lag], a[k - lag] = st.v, st.a
+                fls.update(rows_z[k], rows_tau[k - 1])
+                if fls.ready:
+                    v[fls.smoothed_step], a[fls.smoothed_step] = fls.smoothed.v, fls.smoothed.a
             add(f"fls_model_{L}ms", False, v, a, _timed_loop(fls, rows_z, rows_tau), float(L),
                 model_error_density=q_l, lag_steps=lag, nominal_model=desc)
     return rows, (traces if keep_traces else None)

@@ -15,12 +15,13 @@ import math
 import numpy as np
 import pytest
 from filterpy.common import Q_continuous_white_noise, kinematic_state_transition
-from filterpy.kalman import KalmanFilter
 from hypothesis import given, settings, strategies as st
 from scipy import stats
 
 from gp_control.estimation import (
     EncoderKalmanFilter,
+    FilterpyKalmanFilter,
+    ModelBasedKalmanFilter,
     design_kinematic,
     quantization_variance,
     white_noise_covariance,
@@ -30,22 +31,6 @@ from tests.alloc import step_memory
 STEP_TOL = 1e-10
 GAIN_RTOL = 1e-9
 DT = 1e-3
-
-
-def filterpy_kf(design, j, P0, with_input=False):
-    """Independent reference: filterpy's KalmanFilter for joint j of the design."""
-    m = design.m
-    kf = KalmanFilter(dim_x=m, dim_z=1, dim_u=1 if with_input else 0)
-    kf.F = kinematic_state_transition(m - 1, design.dt)
-    kf.H = np.zeros((1, m))
-    kf.H[0, 0] = 1.0
-    kf.Q = Q_continuous_white_noise(m, design.dt, design.spectral_density[j])
-    kf.R = np.array([[design.R[j]]])
-    kf.P = np.array(P0, dtype=float).copy()
-    if with_input:
-        kf.B = np.zeros((m, 1))
-        kf.B[0, 0], kf.B[1, 0] = 0.5 * design.dt**2, design.dt
-    return kf
 
 
 def scaled_err(a, b):
@@ -92,10 +77,8 @@ def test_step_for_step_equals_filterpy(order, gain):
         P0 = np.stack([np.diag([1e-6, 1e-2, 10.0, 1e3][:order])] * n)
     f = EncoderKalmanFilter(d, gain=gain, P0=None if gain == "steady" else P0)
     f.reset(Z[0])
-    refs = [filterpy_kf(d, j, P0[j]) for j in range(n)]
-    for j, kf in enumerate(refs):
-        kf.x = np.zeros((order, 1))
-        kf.x[0, 0] = Z[0, j]
+    ref = FilterpyKalmanFilter(d, P0=P0, matrices="filterpy")  # F, Q from filterpy's own constructors
+    ref.reset(Z[0])
     ours, theirs = np.empty((N - 1, order, n)), np.empty((N - 1, order, n))
     Pours, Ptheirs = np.empty((N - 1, n, order, order)), np.empty((N - 1, n, order, order))
     for k in range(1, N):
@@ -103,12 +86,9 @@ def test_step_for_step_equals_filterpy(order, gain):
         f.update(z)
         ours[k - 1] = f.x
         Pours[k - 1] = f.covariance
-        for j, kf in enumerate(refs):
-            kf.predict()
-            if z is not None:
-                kf.update(z[j])
-            theirs[k - 1, :, j] = kf.x[:, 0]
-            Ptheirs[k - 1, j] = kf.P
+        ref.update(z)
+        theirs[k - 1] = ref.blocks()
+        Ptheirs[k - 1] = ref.covariance_blocks()
     print("max scaled step error vs filterpy:", scaled_err(ours, theirs))
     assert scaled_err(ours, theirs) <= STEP_TOL
     if gain == "riccati":
@@ -128,21 +108,15 @@ def test_steady_dropout_equals_filterpy_fixed_gain_path():
     Z = measurements(n, N, seed=4, cpr=2**16)
     f = EncoderKalmanFilter(d)
     f.reset(Z[0])
-    refs = [filterpy_kf(d, j, d.P_post[j]) for j in range(n)]
-    for j, kf in enumerate(refs):
-        kf.x = np.zeros((3, 1))
-        kf.x[0, 0] = Z[0, j]
-        kf.K = d.K[:, j:j + 1].copy()
+    ref = FilterpyKalmanFilter(d, steady=True, matrices="filterpy")
+    ref.reset(Z[0])
     ours, theirs = np.empty((N - 1, 3, n)), np.empty((N - 1, 3, n))
     for k in range(1, N):
         z = None if 100 <= k < 110 or k % 97 == 0 else Z[k]
         f.update(z)
         ours[k - 1] = f.x
-        for j, kf in enumerate(refs):
-            kf.predict_steadystate()
-            if z is not None:
-                kf.update_steadystate(z[j])
-            theirs[k - 1, :, j] = kf.x[:, 0]
+        ref.update(z)
+        theirs[k - 1] = ref.blocks()
     assert scaled_err(ours, theirs) <= STEP_TOL
 
 
@@ -166,24 +140,19 @@ def test_model_based_step_equals_filterpy_with_input():
     Z = measurements(n, N, seed=2, cpr=2**18)
     rng = np.random.default_rng(3)
     TAU = rng.normal(0, 2.0, (N, n))
-    f = EncoderKalmanFilter(d, model=model)
+    f = ModelBasedKalmanFilter(d, model)
     f.reset(Z[0])
-    refs = [filterpy_kf(d, j, d.P_post[j], with_input=True) for j in range(n)]
-    for j, kf in enumerate(refs):
-        kf.x = np.zeros((3, 1))
-        kf.x[0, 0] = Z[0, j]
+    ref = FilterpyKalmanFilter(d, model=model, matrices="filterpy")  # u from the model at its own estimate
+    ref.reset(Z[0])
     ours, theirs = np.empty((N - 1, 3, n)), np.empty((N - 1, 3, n))
     for k in range(1, N):
         z = Z[k]  # (no dropout: the steady gain equals filterpy's only at the fixed point)
         f.update(z, TAU[k - 1])
         ours[k - 1] = f.x
         ours[k - 1, 2] = f.state.a
-        for j, kf in enumerate(refs):
-            u = (TAU[k - 1, j] - model.c[j] * kf.x[0, 0] - model.b[j] * kf.x[1, 0]) / model.mass[j]
-            kf.predict(u=np.array([[u]]))
-            kf.update(z[j])
-            theirs[k - 1, :, j] = kf.x[:, 0]
-            theirs[k - 1, 2, j] = u + kf.x[2, 0]  # q̈ = u + d
+        ref.update(z, TAU[k - 1])
+        theirs[k - 1] = ref.blocks()
+        theirs[k - 1, 2] = ref.state.a  # q̈ = u + d
     assert scaled_err(ours, theirs) <= STEP_TOL
 
 
@@ -197,7 +166,7 @@ def test_model_based_with_friction_adds_the_friction_torque_to_the_input():
         np.multiply(-0.7, np.tanh(v / 0.01), out=out)  # Coulomb-like
         return out
 
-    f = EncoderKalmanFilter(d, model=model, friction=friction)
+    f = ModelBasedKalmanFilter(d, model, friction=friction)
     f.reset(np.array([0.1, 0.2]), v0=np.array([0.5, -0.3]))
     tau = np.array([1.0, 2.0])
     x = f.x.copy()
@@ -205,8 +174,10 @@ def test_model_based_with_friction_adds_the_friction_torque_to_the_input():
     u = (tau - 0.7 * np.tanh(x[1] / 0.01) - model.c * x[0] - model.b * x[1]) / model.mass
     np.testing.assert_allclose(f.u, u, rtol=1e-13)
     np.testing.assert_allclose(f.x, d.F @ x + np.outer(d.B, u), rtol=1e-13, atol=1e-300)
-    with pytest.raises(ValueError, match="friction"):
-        EncoderKalmanFilter(d, friction=friction)
+    with pytest.raises(TypeError, match="ModelBasedKalmanFilter"):
+        EncoderKalmanFilter(d, friction=friction)  # the kinematic filter points to the model-based one
+    with pytest.raises(TypeError, match="friction"):
+        ModelBasedKalmanFilter(d, model, friction="coulomb")
 
 
 def _newton_refined_gain(d):
@@ -243,8 +214,7 @@ def _newton_refined_gain(d):
        noise=st.sampled_from([0.0, 1e-6, 1e-4]), process_noise=st.sampled_from(["continuous", "discrete"]))
 def test_steady_gain_equals_filterpy_converged_gain(order, log_qc, bits, noise, process_noise):
     d = design_kinematic(1, DT, 10.0**log_qc, 2**bits, noise, order=order, process_noise=process_noise)
-    kf = filterpy_kf(d, 0, np.diag([1e-2, 1.0, 1e2, 1e4][:order]))
-    kf.Q = d.Q[0].copy()
+    kf = FilterpyKalmanFilter(d, P0=np.diag([1e-2, 1.0, 1e2, 1e4][:order])).kf  # the design's Q (both kinds)
     if process_noise == "discrete":
         from filterpy.common import Q_discrete_white_noise
 
@@ -375,7 +345,7 @@ def test_dropout_is_prediction_only():
             assert np.all(np.linalg.eigvalsh(f.P)[:, -1] > np.linalg.eigvalsh(P)[:, -1])
     # model-based: x = F x + B u with u from the model at the previous estimate
     model = LinearModel(2)
-    f = EncoderKalmanFilter(d, model=model)
+    f = ModelBasedKalmanFilter(d, model)
     f.reset(np.array([0.1, -0.2]))
     tau = np.array([1.0, -2.0])
     for k in range(20):
@@ -403,7 +373,7 @@ def test_bad_measurement_raises_and_leaves_state_unchanged(bad, err):
     d = design_kinematic(3, DT, 1e4, 2**18)
     for model in (None, LinearModel(3)):
         for gain in ("steady", "riccati"):
-            f = EncoderKalmanFilter(d, model=model, gain=gain)
+            f = EncoderKalmanFilter(d, gain) if model is None else ModelBasedKalmanFilter(d, model, gain)
             f.reset(np.zeros(3))
             tau = np.ones(3)
             for k in range(5):
@@ -417,7 +387,7 @@ def test_bad_measurement_raises_and_leaves_state_unchanged(bad, err):
 
 def test_bad_torque_raises_and_leaves_state_unchanged():
     d = design_kinematic(3, DT, 1e4, 2**18)
-    f = EncoderKalmanFilter(d, model=LinearModel(3))
+    f = ModelBasedKalmanFilter(d, LinearModel(3))
     f.reset(np.zeros(3))
     f.update(np.zeros(3), np.ones(3))
     before = _snapshot(f)
