@@ -29,6 +29,7 @@ import warnings
 COMMANDS: dict[tuple[str | None, str], str] = {
     (None, "sim"): "gp_control.experiments.sim",
     ("run", "controllers"): "gp_control.experiments.controllers",
+    ("run", "online-fbl"): "gp_control.experiments.online_fbl",
     ("run", "estimator"): "gp_control.experiments.estimator",
     ("bench", "gp"): "gp_control.experiments.gp_bench",
 }

@@ -4,7 +4,8 @@ Tracking laws (each module cites its source): inverse-dynamics feedforward + PD 
 (:mod:`.feedforward`), computed torque (:mod:`.computed_torque`), feedback linearization + PID (:mod:`.fl_pid`),
 the passivity-based global controller (:mod:`.passivity`), PD + gravity compensation (:mod:`.regulation`) and
 sliding mode with a boundary layer (:mod:`.sliding_mode`), and computed torque with a learned correction
-evaluated at this step's (q̂, q̂̇, u) (:mod:`.learned`). Safety layers wrap any of them (:mod:`.safety`).
+evaluated at this step's (q̂, q̂̇, u) (:mod:`.learned`). Safety layers wrap any of them (:mod:`.safety`), and so
+does model-based friction compensation (:mod:`.friction`).
 Swing-up: energy pumping for the pendubot (:mod:`.energy`).
 """
 from gp_control.control.computed_torque import ComputedTorque, critically_damped_gains
@@ -16,6 +17,7 @@ from gp_control.control.feedforward import (
     precompute_feedforward,
 )
 from gp_control.control.learned import LearnedComputedTorque, MeanOnly, VarianceGate, VarianceShrink
+from gp_control.control.friction import FrictionCompensation
 from gp_control.control.fl_pid import ComputedTorquePID, routh_pid_margin
 from gp_control.control.passivity import PassivityBased, lyapunov_passivity
 from gp_control.control.regulation import PDGravity
@@ -29,6 +31,7 @@ __all__ = [
     "FeedforwardPD",
     "FeedforwardTable",
     "FeedforwardVariablePD",
+    "FrictionCompensation",
     "JointLimitAvoidance",
     "LearnedComputedTorque",
     "MeanOnly",

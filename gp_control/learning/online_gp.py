@@ -29,18 +29,22 @@ Training pairs from one step k (``pairing``)
 The learner sees :math:`a_k = u_k + \varepsilon_k` (known: the law's outputs) and, L steps later, the smoothed
 :math:`\hat q_k, \hat{\dot q}_k, \hat{\ddot q}_k` of that step (fixed-lag smoother on the encoder positions).
 
-* ``"inverse"`` (default): :math:`x = (\hat q_k, \hat{\dot q}_k, \hat{\ddot q}_k)`, :math:`y = a_k - \hat{\ddot
-  q}_k`. By (1), the command that *would have produced* the acceleration :math:`\ddot q_k` is :math:`a_k`, so by
-  (2) :math:`\varepsilon^*(q_k, \dot q_k, \ddot q_k) = A^{-1}(\ddot q_k - c) - \ddot q_k = a_k - \ddot q_k`
-  exactly: every sample is a sample of the one fixed function ε*, whatever ε was applied and however wrong M̂ is.
-  The law queries it at :math:`(\hat q, \hat{\dot q}, u)`; as learning converges :math:`\ddot q \to u` and the
-  queries land on the data.
-* ``"command"`` (the lecture's :math:`X_k = (q_k, \dot q_k, u_k)`): :math:`x = (\hat q_k, \hat{\dot q}_k, u_k)`,
-  :math:`y = a_k - \hat{\ddot q}_k = -\delta_k`. A sample taken under the correction :math:`\varepsilon_j` teaches
-  :math:`\varepsilon_{j+1}(u) = -\delta(u + \varepsilon_j) = -(A - I)(u + \varepsilon_j) - c`: a fixed-point
-  iteration whose fixed point is (2) and whose contraction factor is :math:`\|A - I\| = \|M^{-1}\hat M - I\|`
-  (the relative inertia error, ≈ 0.2 at ±20 %). M̂ ≠ M enters the target here; it converges, but old samples
-  carry the target of an older ε and must be forgotten (``SparseOnlineGP(forgetting=…)``).
+* ``"command"`` (default; the lecture's :math:`X_k = (q_k, \dot q_k, u_k)`): :math:`x = (\hat q_k,
+  \hat{\dot q}_k, u_k)`, :math:`y = a_k - \hat{\ddot q}_k = -\delta_k`. A sample taken under the correction
+  :math:`\varepsilon_j` teaches :math:`\varepsilon_{j+1}(u) = -\delta(u + \varepsilon_j) = -(A - I)(u +
+  \varepsilon_j) - c`: a fixed-point iteration whose fixed point is (2) and whose contraction factor is
+  :math:`\|A - I\| = \|M^{-1}\hat M - I\|` (the relative inertia error, ≈ 0.2 at ±20 %). This is where
+  M̂ ≠ M enters the target: each sample's target depends on the ε in force when it was taken, and the iteration
+  converges because the mismatch of the inertia is a contraction; with M̂ = M a single pass is exact. The data
+  lie exactly where the law queries (the same (q, q̇, u), L steps earlier).
+* ``"inverse"``: :math:`x = (\hat q_k, \hat{\dot q}_k, \hat{\ddot q}_k)`, :math:`y = a_k - \hat{\ddot
+  q}_k`. By (1) the command that *would have produced* :math:`\ddot q_k` is :math:`a_k`, so by (2)
+  :math:`\varepsilon^*(q_k, \dot q_k, \ddot q_k) = a_k - \ddot q_k` exactly: every sample is a sample of the one
+  fixed function ε*, whatever ε was applied. But the law queries at u, the data sit at q̈, and q̈ ≠ u until
+  learning has converged: the queries leave the data manifold, the posterior returns to the prior there, the
+  correction fades, the error grows and pushes the queries further away. Measured on the iiwa (``gpc run
+  online-fbl``, even with exact accelerations as targets): the error falls in the first period, then climbs
+  back to the nominal level. Kept as an option because it is the textbook inverse-dynamics pairing.
 
 Wrong targets, kept for the tests that show they fail (``target``):
 
@@ -67,7 +71,7 @@ import numpy as np
 
 __all__ = ["OnlineGPLearner", "acceleration_targets", "PAIRINGS", "TARGETS"]
 
-PAIRINGS = ("inverse", "command")
+PAIRINGS = ("command", "inverse")
 TARGETS = ("applied", "raw", "negated")
 
 
@@ -79,14 +83,14 @@ class OnlineGPLearner:
     gp : regressor with ``update(x, y)`` (``n_inputs = 3n``, ``n_outputs = n``), e.g. :class:`SparseOnlineGP`.
     smoother : the :class:`~gp_control.estimation.FixedLagSmoother` that is also the runner's estimator.
     law : the controller whose ``outputs`` hold ``"u"`` and (if it applies a correction) ``"eps"``.
-    pairing : ``"inverse"`` (default) or ``"command"`` (see the module docstring).
+    pairing : ``"command"`` (default) or ``"inverse"`` (see the module docstring).
     target : ``"applied"`` (correct: a − q̈), ``"raw"`` or ``"negated"`` (wrong, for tests).
     every : update the GP with every ``every``-th sample (1 = the control rate).
     skip : samples of the first ``skip`` steps of a trial are not used (estimator start-up; default 50).
     enabled : ``False`` observes but never updates (the nominal baseline with the same bookkeeping).
     """
 
-    def __init__(self, gp, smoother, law, *, pairing: str = "inverse", target: str = "applied", every: int = 1,
+    def __init__(self, gp, smoother, law, *, pairing: str = "command", target: str = "applied", every: int = 1,
                  skip: int = 50, enabled: bool = True):
         if pairing not in PAIRINGS:
             raise ValueError(f"pairing must be one of {PAIRINGS}; got {pairing!r}")
@@ -172,7 +176,7 @@ class OnlineGPLearner:
                 f"every={self.every}, enabled={self.enabled})")
 
 
-def acceleration_targets(rec, smoothed, *, pairing: str = "inverse", start: int = 0, stride: int = 1):
+def acceleration_targets(rec, smoothed, *, pairing: str = "command", start: int = 0, stride: int = 1):
     """Batch training pairs (X, Y) from a recorded run and its smoothed states (e.g. ``rts_smooth``).
 
     Same pairing and target as :class:`OnlineGPLearner`: ``y = a − q̈`` with ``a = u + ε`` from the recorded

@@ -1,0 +1,42 @@
+r"""Model-based friction compensation wrapped around any controller.
+
+.. math:: \tau = \tau_c - \hat\tau_f(\hat{\dot q})
+
+``τ̂_f`` is a friction model in the plant's sign convention (the generalized force friction exerts, opposing
+motion; :class:`robots.FrictionKernel`), so subtracting it cancels the plant's friction when the model and the
+velocity are exact. With the plant's own friction parameters and the true state this is the *oracle* of the
+online-learning experiment (exact model + exact friction compensation); with data-sheet values it is the classic
+feedforward compensation (Armstrong-Hélouvry, Dupont, Canudas de Wit, Automatica 30(7), 1994, §5).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from gp_control.control.safety import _Wrapper
+from gp_control.types import JointState, Reference
+from gp_control.validation import check_vector
+
+__all__ = ["FrictionCompensation"]
+
+
+class FrictionCompensation(_Wrapper):
+    """τ = τ_c − τ̂_f(q̂̇) around ``controller``; ``friction(v, out)`` writes τ̂_f (e.g. ``robots.FrictionKernel``).
+
+    ``outputs["tau_friction"]`` is the compensation −τ̂_f of the last compute [N·m].
+    """
+
+    def __init__(self, controller, friction):
+        super().__init__(controller)
+        if not callable(friction):
+            raise TypeError(f"friction must be callable friction(v, out); got {type(friction).__name__}")
+        self.friction = friction
+        self.tau_friction = self._add_output("tau_friction", np.zeros(self.n))
+        self._f = np.zeros(self.n)
+
+    def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
+        self.inner.compute(t, state, ref, out)
+        check_vector("state.v", state.v, self.n)
+        self.friction(state.v, self._f)                 # τ̂_f(q̂̇), opposes motion
+        np.negative(self._f, out=self.tau_friction)
+        out += self.tau_friction                        # τ = τ_c − τ̂_f
+        return out

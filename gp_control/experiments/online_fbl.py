@@ -1,0 +1,675 @@
+r"""``gpc run online-fbl``: online-learning approximate feedback linearization on the iiwa, from encoders only.
+
+The headline experiment (the lecture's "On-line learning scheme"; Capotondi et al., CoRL 2019; setup in
+``../shared/reference/experiments.md`` §1): the controller knows the iiwa's dynamics only to ±``model_error``
+and nothing of its friction, sees only 2^18-count encoder positions, and learns the feedback-linearization
+error while it runs (:class:`gp_control.learning.OnlineLearningFBL`).
+
+Plant: MuJoCo iiwa7 with viscous + Coulomb + Stribeck friction and armature (plant only), encoders, 1 ms control.
+Trajectory (``variant``): ``six`` — joints 1–6 on sinusoids about the home posture, joint 7 at rest (the paper's
+task); ``all`` — every joint moving (the lecture's variant). Amplitudes (0.9, 0.7, 0.45, 0.8, 0.65, 0.8, 0.8)
+rad and frequencies (0.25, 0.25, 0.5, 0.25, 0.5, 0.5, 0.5) Hz: every joint reaches 55–84 % of its velocity
+limit, joints 1, 2, 4 swing over 30–45 % of their range, and the motion is periodic with period
+:data:`PERIOD` = 4 s ("last period" = the last 4 s of a run).
+
+Three runs on the same plant and trajectory: ``nominal`` (approximate FBL on the wrong model, no learning,
+encoder-only Kalman state), ``learned`` (the same + the online GP), ``oracle`` (exact model, exact friction
+compensation, true state: the floor). Gains K_P = ω², K_D = 2ω (ω = 10 rad/s by default).
+
+Hyperparameters (``hyper``): ``excitation`` (default) — a ``excitation_seconds`` run of the nominal law on a
+different two-tone multi-sine before learning, RTS-smoothed, type-II ML with GPyTorch on 600 of its samples
+(:func:`~gp_control.learning.fit_correction_hyperparameters`); ``defaults`` — derived from the robot's limits
+(:func:`default_hyperparameters`). The sensitivity study scales the fitted lengthscales by ½ and 2 and the
+noise by 10.
+
+Robustness (``robustness``): a +``payload_kg`` point mass at the flange attached at mid-run (recovery time to
+within 1.5× the pre-payload error, :func:`payload_recovery`); encoders 2^14 / 2^18 / 2^20 without and with
+``encoder_noise``; ``seeds`` seeds of the model error (a new excitation fit for each); the variance rule (the
+first second of learning with and without it, and a motion far from the data with the learned GP frozen); the
+learned model in the Kalman prediction (:class:`~gp_control.learning.LearnedForwardDynamics`).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from gp_control.experiments.config import ConfigError, ExperimentConfig, param
+
+NAME = "online-fbl"
+HELP = "online-learning approximate FBL on the iiwa from encoder positions (nominal vs learned vs oracle)"
+
+PERIOD = 4.0
+AMPLITUDE = (0.9, 0.7, 0.45, 0.8, 0.65, 0.8, 0.8)
+FREQUENCY = (0.25, 0.25, 0.5, 0.25, 0.5, 0.5, 0.5)
+RUNS = ("nominal", "learned", "oracle")
+ENCODERS = (2 ** 14, 2 ** 18, 2 ** 20)
+RECOVERY_WINDOW = 0.5
+
+
+@dataclass(frozen=True)
+class Config(ExperimentConfig):
+    seconds: float = param(16.0, "simulated time of each run (the trajectory period is 4 s)", unit="s", lo=4.0,
+                           hi=600.0, quick=4.0)
+    variant: str = param("six", "trajectory: 'six' = joints 1-6 move, joint 7 at rest (paper); 'all' = every "
+                                "joint moves (lecture)", choices=("six", "all"))
+    model_error: float = param(0.2, "relative perturbation of the nominal model's inertial parameters", unit="1",
+                               lo=0.0, hi=1.0, hi_open=True)
+    omega: float = param(10.0, "closed-loop bandwidth: K_P = ω², K_D = 2ω", unit="rad/s", lo=0.0, lo_open=True,
+                         hi=200.0)
+    budget: int = param(300, "GP dictionary budget M per dictionary", lo=10, hi=5000)
+    share_dictionary: bool = param(True, "one dictionary and shared lengthscales for all joints (else ARD per joint)")
+    novelty: float = param(0.05, "novelty (ALD) threshold of the GP", unit="1", lo=0.0, hi=1.0, hi_open=True)
+    forgetting: float = param(1.0, "GP forgetting factor per sample (1 = none)", unit="1", lo=0.9, hi=1.0)
+    rule: str = param("shrink", "variance rule for the correction", choices=("shrink", "gate", "mean"))
+    pairing: str = param("command", "training pairs: x = (q, q̇, u) ('command') or (q, q̇, q̈) ('inverse')",
+                         choices=("command", "inverse"))
+    every: int = param(1, "update the GP with every m-th sample", lo=1, hi=1000)
+    lag: int = param(20, "fixed-lag smoother lag of the learning targets", unit="steps", lo=1, hi=500)
+    jerk_density: float = param(100.0, "jerk spectral density of the encoder-only Kalman filter", unit="rad²/s⁵",
+                                lo=0.0, lo_open=True, hi=1e12)
+    counts_per_rev: int = param(2 ** 18, "encoder resolution of the main runs", unit="counts/rev", lo=16,
+                                hi=2 ** 30)
+    encoder_noise: float = param(1e-5, "encoder noise of the noisy robustness runs", unit="rad", lo=0.0, hi=0.1)
+    hyper: str = param("excitation", "GP hyperparameters: GPyTorch fit on an excitation run, or defaults from "
+                                     "the robot's limits", choices=("excitation", "defaults"))
+    excitation_seconds: float = param(5.0, "length of the excitation run", unit="s", lo=1.0, hi=120.0, quick=2.0)
+    fit_iterations: int = param(60, "Adam iterations of the hyperparameter fit", lo=1, hi=5000, quick=20)
+    robustness: bool = param(True, "payload, encoder, seed, hyperparameter and variance-rule studies")
+    seeds: int = param(5, "seeds of the model error in the robustness study", lo=1, hi=50, quick=2)
+    payload_kg: float = param(2.0, "payload attached at the flange at mid-run", unit="kg", lo=0.0, hi=20.0)
+
+    def validate(self) -> None:
+        if self.seconds < 2 * PERIOD and self.robustness and not self.quick:
+            raise ConfigError("seconds", f"must cover at least two trajectory periods ({2 * PERIOD:g} s) for the "
+                                         f"payload study; got {self.seconds!r}")
+
+
+# ------------------------------------------------------------------------------------------------ setup
+def trajectory(robot, variant: str, seconds: float, center=None):
+    """The periodic test motion (module docstring); validated against the robot's limits."""
+    from gp_control.trajectories import JointSinusoid
+
+    A = np.array(AMPLITUDE, dtype=float)
+    if variant == "six":
+        A[6] = 0.0
+    q0 = np.array(robot.q_home if center is None else center, dtype=float)
+    tr = JointSinusoid(q0, A, np.array(FREQUENCY), 0.0, duration=seconds)
+    tr.validate(robot, horizon=seconds)
+    return tr
+
+
+def excitation_trajectory(robot, seconds: float):
+    """A two-tone multi-sine unlike the test motion (other frequencies, phases and amplitudes)."""
+    from gp_control.trajectories import JointSinusoid
+
+    A = np.array(AMPLITUDE)
+    f = np.array(FREQUENCY)
+    tr = JointSinusoid(np.array(robot.q_home, float), np.stack([0.5 * A + 0.1, 0.1 * A + 0.03]),
+                       np.stack([0.7 * f + 0.1, 1.5 * f + 0.3]), np.stack([np.zeros(7), np.ones(7)]),
+                       duration=seconds)
+    tr.validate(robot, horizon=seconds)
+    return tr
+
+
+def default_hyperparameters(robot, model, omega: float):
+    """Hyperparameters without data, from the robot's limits: inputs normalized by half their range (q by half
+    the joint range, q̇ by the velocity limit, u by the acceleration the torque limit gives the nominal inertia
+    at home), unit lengthscales; outputs scaled by a tenth of that acceleration, unit signal variance,
+    noise variance 1e-3 (a correction of ~10 % of the capability, learned to ~3 %)."""
+    from gp_control.gp import GPHyperparameters
+
+    n = robot.n
+    m_ii = np.diag(model.mass_matrix(np.array(robot.q_home, float)))
+    a_cap = np.asarray(robot.tau_max) / m_ii
+    xo = np.concatenate([np.asarray(robot.q_center), np.zeros(2 * n)])
+    xs = np.concatenate([0.5 * np.asarray(robot.q_range), np.asarray(robot.v_max), a_cap])
+    return GPHyperparameters(np.ones((n, 3 * n)), np.ones(n), np.full(n, 1e-3), x_offset=xo, x_scale=xs,
+                             y_offset=np.zeros(n), y_scale=0.1 * a_cap)
+
+
+def scaled_hyperparameters(h, lengthscale: float = 1.0, noise: float = 1.0):
+    from gp_control.gp import GPHyperparameters
+
+    return GPHyperparameters(h.lengthscale * lengthscale, h.signal_var, h.noise_var * noise, h.x_offset,
+                             h.x_scale, h.y_offset, h.y_scale)
+
+
+def _design(c, counts, noise):
+    from gp_control.estimation import design_kinematic
+
+    return design_kinematic(7, 1e-3, c.jerk_density, counts_per_rev=counts, noise_std=noise)
+
+
+class _Setup:
+    """Robot, exact model, trajectory and (per seed) the perturbed model and its fitted hyperparameters."""
+
+    def __init__(self, c: Config):
+        import robots
+
+        self.c = c
+        self.robot = robots.load("iiwa7")
+        self.exact = robots.NominalModel(self.robot)
+        self.kp, self.kd = c.omega ** 2 * np.ones(7), 2 * c.omega * np.ones(7)
+        self._seed = {}
+        self.fit_wall = {}
+
+    def plant(self, seed, counts=None, noise=0.0, friction="default"):
+        import robots
+
+        return robots.Plant(self.robot, seed=seed, counts_per_rev=counts or self.c.counts_per_rev,
+                            encoder_noise=noise, friction=friction)
+
+    def seed(self, s: int):
+        """(perturbed model, hyperparameters) of model-error seed ``s`` (cached)."""
+        if s not in self._seed:
+            from gp_control.control import ComputedTorque
+            from gp_control.experiments.runner import simulate
+            from gp_control.learning import fit_correction_hyperparameters
+
+            c = self.c
+            model = self.exact.perturbed(c.model_error, s) if c.model_error > 0 else self.exact.copy()
+            t0 = time.perf_counter()
+            if c.hyper == "defaults":
+                hyper = default_hyperparameters(self.robot, model, c.omega)
+            else:
+                design = _design(c, c.counts_per_rev, 0.0)
+                from gp_control.estimation import EncoderKalmanFilter
+
+                ex = excitation_trajectory(self.robot, c.excitation_seconds)
+                rec = simulate(self.plant(s), ComputedTorque(model, self.kp, self.kd), ex, c.excitation_seconds,
+                               estimator=EncoderKalmanFilter(design))
+                hyper, _, _ = fit_correction_hyperparameters(rec, design, pairing=c.pairing,
+                                                             shared=c.share_dictionary,
+                                                             iterations=c.fit_iterations, seed=s)
+            self.fit_wall[s] = time.perf_counter() - t0
+            self._seed[s] = (model, hyper)
+        return self._seed[s]
+
+    def stack(self, model, hyper, design, *, enabled=True, gp=None, **kw):
+        from gp_control.learning import OnlineLearningFBL
+
+        c = self.c
+        opts = dict(lag=c.lag, budget=c.budget, share_dictionary=c.share_dictionary, novelty_threshold=c.novelty,
+                    forgetting=c.forgetting, rule=c.rule, pairing=c.pairing, every=c.every)
+        opts.update(kw)
+        return OnlineLearningFBL.build(model, self.kp, self.kd, hyper, design, enabled=enabled, gp=gp, **opts)
+
+
+def run_learning(setup: _Setup, traj, *, kind: str, seed: int, counts=None, noise=0.0, events=(), hyper=None,
+                 seconds=None, progress=False, **stack_opts):
+    """One run: ``kind`` ∈ nominal / learned / oracle. Returns (recording, stack or None, wall seconds)."""
+    from gp_control.control import ComputedTorque, FrictionCompensation
+    from gp_control.experiments.runner import simulate
+    import robots
+
+    c = setup.c
+    T = c.seconds if seconds is None else seconds
+    if kind != "oracle":
+        model, h = setup.seed(seed)                # the excitation run and fit happen before the timed run
+    plant = setup.plant(seed, counts, noise)
+    bar = f"{kind} seed {seed}" if progress else False
+    t0 = time.perf_counter()
+    if kind == "oracle":
+        law = FrictionCompensation(ComputedTorque(setup.exact, setup.kp, setup.kd),
+                                   robots.FrictionKernel(setup.robot.friction))
+        rec = simulate(plant, law, traj, T, estimator="truth", events=events, progress=bar)
+        return rec, None, time.perf_counter() - t0
+    stack = setup.stack(model, h if hyper is None else hyper, _design(c, counts or c.counts_per_rev, noise),
+                        enabled=(kind == "learned"), **stack_opts)
+    rec = simulate(plant, stack.controller, traj, T, estimator=stack.estimator, learner=stack.learner,
+                   events=events, progress=bar)
+    return rec, stack, time.perf_counter() - t0
+
+
+# ------------------------------------------------------------------------------------------------ metrics
+def run_metrics(rec) -> dict:
+    """Whole-run and last-period tracking metrics (true state)."""
+    from gp_control.experiments.metrics import period_slice, rms, rms_norm
+
+    e = rec.e
+    last = e[period_slice(rec.t, PERIOD)]
+    return {
+        "rms_error_norm": rms_norm(e),
+        "last_period_rms_error_norm": rms_norm(last),
+        "rms_error": rms(e, axis=0).tolist(),
+        "max_error": np.max(np.abs(e), axis=0).tolist(),
+        "last_period_rms_error": rms(last, axis=0).tolist(),
+        "last_period_max_error": np.max(np.abs(last), axis=0).tolist(),
+    }
+
+
+def windowed_error(rec, window: float = RECOVERY_WINDOW) -> np.ndarray:
+    """Trailing RMS of ‖e‖ over ``window`` seconds at every step [rad] (NaN before a full window)."""
+    dt = rec.meta["dt"]
+    w = max(1, int(round(window / dt)))
+    s2 = np.concatenate([[0.0], np.cumsum(np.sum(rec.e ** 2, axis=1))])
+    out = np.full(rec.t.shape[0], np.nan)
+    out[w - 1:] = np.sqrt((s2[w:] - s2[:-w]) / w)
+    return out
+
+
+def payload_recovery(rec, t_event: float, factor: float = 1.5, window: float = RECOVERY_WINDOW):
+    """Seconds after ``t_event`` until the trailing-window RMS error norm is back within ``factor`` × its maximum
+    over the trajectory period before the event, and stays there to the end; ``None`` if never."""
+    from gp_control.experiments.metrics import recovery_time
+
+    we = windowed_error(rec, window)
+    before = (rec.t >= t_event - PERIOD) & (rec.t < t_event)
+    pre = float(np.nanmax(we[before]))
+    after = rec.t >= t_event + window        # the window must contain only post-event samples
+    t = rec.t[after]
+    r = recovery_time(t, we[after], t_event + window, factor * pre)
+    return (None if r is None else r + window), pre
+
+
+# ------------------------------------------------------------------------------------------------ run
+def run(config: Config, progress: bool = False):
+    from threadpoolctl import threadpool_limits
+
+    from gp_control.experiments.results import Results
+
+    c = config
+    with threadpool_limits(1):  # ~300x300 matrices: one BLAS thread is fastest and stable on shared cores
+        out = _run(c, progress)
+    figures = {
+        "per_joint_error.png": lambda: _plot_per_joint(out),
+        "error_norm.png": lambda: _plot_error_norm(out),
+        "cartesian_path.png": lambda: _plot_cartesian(out),
+    }
+    if c.robustness:
+        figures["robustness.png"] = lambda: _plot_robustness(out)
+        figures["variance_rule.png"] = lambda: _plot_variance_rule(out)
+    m = out["metrics"]
+    units = {"improvement_last_period": "1 (nominal / learned last-period RMS)", "improvement_by_seed": "1",
+             "payload_recovery_s": "s", "realtime_factor": "1 (simulated s / wall s)", "period_s": "s",
+             "last_period_rms_error_norm": "rad", "last_period_rms_error": "rad (per joint)",
+             "last_period_max_error": "rad (per joint)", "wall_s": "s", "first_second_rms_error_norm": "rad",
+             "pre_payload_error": "rad (max of the 0.5 s trailing RMS of ‖e‖ over the period before)",
+             "rmse_qdd_causal": "rad/s²", "rmse_qdd_smoothed": "rad/s²", "eps_far_norm": "rad/s²",
+             "lag": "steps", "lag_s": "s", "hyper_fit_s": "s"}
+    keys = {
+        "nominal": "approximate FBL on the perturbed model, no learning, encoder-only Kalman state",
+        "learned": "the same + online sparse GP correction (the learning controller)",
+        "oracle": "exact model + exact friction compensation, true state (the floor)",
+        "improvement_last_period": "nominal / learned last-period RMS error norm, default seed",
+        "improvement_by_seed": "the same for each model-error seed 0..seeds-1",
+        "payload_recovery_s": "learned run: time after the payload until the 0.5 s trailing RMS error norm stays "
+                              "within 1.5x its pre-payload maximum (null: never)",
+        "variants": "the same three runs for each trajectory variant (six: joint 7 at rest; all: all joints move)",
+        "encoders": "nominal and learned last-period RMS per encoder resolution and noise",
+        "hyper_sensitivity": "learned last-period RMS with scaled hyperparameters and with the limit-based defaults",
+        "variance_rule": "first second of learning and a motion far from the data, with and without the rule",
+        "learned_prediction": "Kalman prediction through the learned model vs the kinematic (encoder-only) one",
+        "realtime_factor": "simulated seconds / wall seconds of the learned run (the whole loop: plant, "
+                           "estimator, GP, learner)",
+    }
+    data = {f"{name}/{k}": getattr(out["recs"][name], k) for name in RUNS for k in ("t", "q", "q_d", "tau_applied")}
+    data.update({"learned/eps": out["recs"]["learned"].outputs["eps"],
+                 "learned/eps_var": out["recs"]["learned"].outputs["eps_var"]})
+    return Results(metrics=m, units=units, keys=keys, figures=figures, data=data,
+                   recordings={"learned": out["recs"]["learned"]})
+
+
+def _run(c: Config, progress: bool) -> dict:
+    setup = _Setup(c)
+    robot = setup.robot
+    T = c.seconds
+    variants = (c.variant,) + tuple(v for v in ("six", "all") if v != c.variant)
+    metrics: dict = {"period_s": PERIOD, "lag": c.lag, "lag_s": c.lag * 1e-3, "robot": robot.name,
+                     "joint_names": list(robot.joint_names), "trajectory": {"amplitude": list(AMPLITUDE),
+                     "frequency": list(FREQUENCY), "center": list(robot.q_home)}}
+    recs, walls = {}, {}
+    for vi, variant in enumerate(variants if c.robustness else variants[:1]):
+        traj = trajectory(robot, variant, T)
+        vm = {}
+        for kind in RUNS:
+            rec, stack, wall = run_learning(setup, traj, kind=kind, seed=c.seed, progress=progress)
+            vm[kind] = {**run_metrics(rec), "wall_s": wall, "realtime_factor": T / wall}
+            if kind == "learned":
+                vm[kind]["dictionary_size"] = list(stack.gp.size)
+                vm[kind]["gp_updates"] = stack.learner.updates
+            if vi == 0:
+                recs[kind], walls[kind] = rec, wall
+                if kind == "learned":
+                    learned_stack = stack
+        vm["improvement_last_period"] = vm["nominal"]["last_period_rms_error_norm"] / \
+            vm["learned"]["last_period_rms_error_norm"]
+        metrics.setdefault("variants", {})[variant] = vm
+        if vi == 0:
+            for kind in RUNS:
+                metrics[kind] = vm[kind]
+            metrics["improvement_last_period"] = vm["improvement_last_period"]
+    metrics["realtime_factor"] = T / walls["learned"]
+    metrics["hyper_fit_s"] = setup.fit_wall.get(c.seed)
+    model0, hyper0 = setup.seed(c.seed)
+    metrics["hyperparameters"] = {"source": c.hyper, "lengthscale_median": np.median(hyper0.lengthscale, 1),
+                                  "noise_to_signal": hyper0.noise_var / hyper0.signal_var,
+                                  "y_scale": hyper0.y_scale}
+    out = {"metrics": metrics, "recs": recs, "setup": setup}
+    if not c.robustness:
+        metrics["improvement_by_seed"] = [metrics["improvement_last_period"]]
+        metrics["payload_recovery_s"] = None
+        return out
+    traj = trajectory(robot, c.variant, T)
+    _robustness(c, setup, traj, metrics, out, learned_stack, progress)
+    return out
+
+
+def _robustness(c, setup, traj, metrics, out, learned_stack, progress):
+    from gp_control.experiments.metrics import rms_norm
+
+    T = c.seconds
+    # --- payload at mid-run (at a period boundary, so the pre-payload period is a whole one); a run shorter than
+    # two periods (--quick) is extended to two for this study
+    Tp = max(T, 2 * PERIOD)
+    t_p = PERIOD * max(1, int(Tp / PERIOD) // 2)
+    ev = [(t_p, lambda p: p.set_payload(c.payload_kg))]
+    traj_p = traj if Tp == T else trajectory(setup.robot, c.variant, Tp)
+    pay = {}
+    for kind in ("nominal", "learned"):
+        rec, _, _ = run_learning(setup, traj_p, kind=kind, seed=c.seed, events=ev, progress=progress, seconds=Tp)
+        rt, pre = payload_recovery(rec, t_p)
+        pay[kind] = {"recovery_s": rt, "pre_payload_error": pre, **run_metrics(rec)}
+        out.setdefault("payload_recs", {})[kind] = rec
+    metrics["payload"] = {"mass_kg": c.payload_kg, "t_attach_s": t_p, **pay}
+    metrics["payload_recovery_s"] = pay["learned"]["recovery_s"]
+    out["t_payload"] = t_p
+    # --- encoders
+    enc = []
+    for counts in ENCODERS:
+        for noise in (0.0, c.encoder_noise):
+            row = {"counts_per_rev": counts, "noise": noise}
+            for kind in ("nominal", "learned"):
+                rec, _, _ = run_learning(setup, traj, kind=kind, seed=c.seed, counts=counts, noise=noise)
+                row[kind] = rms_norm(rec.e[-int(PERIOD / 1e-3):])
+            row["improvement"] = row["nominal"] / row["learned"]
+            enc.append(row)
+    metrics["encoders"] = enc
+    # --- seeds of the model error
+    by_seed = []
+    for s in range(c.seeds):
+        if s == c.seed:
+            by_seed.append({"seed": s, "nominal": metrics["nominal"]["last_period_rms_error_norm"],
+                            "learned": metrics["learned"]["last_period_rms_error_norm"]})
+            continue
+        row = {"seed": s}
+        for kind in ("nominal", "learned"):
+            rec, _, _ = run_learning(setup, traj, kind=kind, seed=s)
+            row[kind] = rms_norm(rec.e[-int(PERIOD / 1e-3):])
+        by_seed.append(row)
+    for r in by_seed:
+        r["improvement"] = r["nominal"] / r["learned"]
+    imp = np.array([r["improvement"] for r in by_seed])
+    metrics["seeds"] = by_seed
+    metrics["improvement_by_seed"] = imp.tolist()
+    metrics["improvement_by_seed_mean_std"] = [float(imp.mean()), float(imp.std())]
+    metrics["learned_last_period_by_seed_mean_std"] = [float(np.mean([r["learned"] for r in by_seed])),
+                                                       float(np.std([r["learned"] for r in by_seed]))]
+    # --- hyperparameter sensitivity
+    _, h0 = setup.seed(c.seed)
+    sens = []
+    for label, h in (("fitted", h0), ("lengthscale x0.5", scaled_hyperparameters(h0, lengthscale=0.5)),
+                     ("lengthscale x2", scaled_hyperparameters(h0, lengthscale=2.0)),
+                     ("noise x10", scaled_hyperparameters(h0, noise=10.0)),
+                     ("defaults from limits", default_hyperparameters(setup.robot, setup.seed(c.seed)[0], c.omega))):
+        if label == "fitted":
+            v = metrics["learned"]["last_period_rms_error_norm"]
+        else:
+            shared = c.share_dictionary and h.shareable
+            rec, _, _ = run_learning(setup, traj, kind="learned", seed=c.seed, hyper=h, share_dictionary=shared)
+            v = rms_norm(rec.e[-int(PERIOD / 1e-3):])
+        sens.append({"hyperparameters": label, "learned_last_period_rms_error_norm": v,
+                     "improvement": metrics["nominal"]["last_period_rms_error_norm"] / v})
+    metrics["hyper_sensitivity"] = sens
+    # --- the variance rule: the first second of learning, and a motion far from the data
+    first = {}
+    for rule in ("shrink", "mean"):
+        rec, _, _ = run_learning(setup, traj, kind="learned", seed=c.seed, seconds=1.0, rule=rule)
+        first[rule] = {"first_second_rms_error_norm": rms_norm(rec.e),
+                       "max_error": np.max(np.abs(rec.e), axis=0).tolist()}
+        out.setdefault("first_recs", {})[rule] = rec
+    rec_n, _, _ = run_learning(setup, traj, kind="nominal", seed=c.seed, seconds=1.0)
+    first["nominal"] = {"first_second_rms_error_norm": rms_norm(rec_n.e)}
+    out.setdefault("first_recs", {})["nominal"] = rec_n
+    far = _far_from_data(c, setup, learned_stack)
+    out["far"] = far.pop("_recs")
+    metrics["variance_rule"] = {"first_second": first, "far_from_data": far}
+    # --- the learned model in the Kalman prediction (beyond the paper)
+    lp = {}
+    for name, opt in (("kinematic", False), ("learned_model", True)):
+        rec, stack, _ = run_learning(setup, traj, kind="learned", seed=c.seed, learned_prediction=opt)
+        k0 = int(0.5 / 1e-3)
+        lp[name] = {"last_period_rms_error_norm": rms_norm(rec.e[-int(PERIOD / 1e-3):]),
+                    "rmse_qdd_causal": float(np.sqrt(np.mean((rec.a_hat[k0:] - rec.a[k0:]) ** 2)))}
+    metrics["learned_prediction"] = lp
+
+
+def _far_from_data(c, setup, stack) -> dict:
+    """The learned GP frozen (no more updates), a motion in another part of the workspace: the correction with
+    the variance rule, with the plain mean, and none at all."""
+    from gp_control.control import LearnedComputedTorque, MeanOnly, VarianceShrink
+    from gp_control.estimation import EncoderKalmanFilter
+    from gp_control.experiments.metrics import rms_norm
+    from gp_control.experiments.runner import simulate
+
+    robot = setup.robot
+    center = np.array(robot.q_home, float) + np.array([1.2, 0.6, -1.0, 0.6, 1.2, -0.8, 0.0])
+    traj = trajectory(robot, c.variant, 2 * PERIOD, center=center)
+    model, _ = setup.seed(c.seed)
+    gp = stack.gp
+    res, recs = {}, {}
+    for name, rule, on in (("shrink", VarianceShrink.for_gp(gp), True), ("mean", MeanOnly(), True),
+                           ("none", MeanOnly(), False)):
+        law = LearnedComputedTorque(model, setup.kp, setup.kd, gp, rule, enabled=on)
+        rec = simulate(setup.plant(c.seed), law, traj, 2 * PERIOD,
+                       estimator=EncoderKalmanFilter(_design(c, c.counts_per_rev, 0.0)))
+        v = rec.outputs["eps_var"]
+        res[name] = {"rms_error_norm": rms_norm(rec.e),
+                     "eps_far_norm": float(np.sqrt(np.mean(np.sum(rec.outputs["eps"] ** 2, axis=1)))),
+                     "variance_over_prior": float(np.mean(v / VarianceShrink.for_gp(gp).prior_var))}
+        recs[name] = rec
+    res["center_offset_rad"] = (center - np.array(robot.q_home)).tolist()
+    res["_recs"] = recs
+    return res
+
+
+# ------------------------------------------------------------------------------------------------ report
+def report(results) -> str:
+    from gp_control.experiments.report import format_table
+
+    m = results.metrics
+    names = m["joint_names"]
+    rows = []
+    for kind in RUNS:
+        r = m[kind]
+        rows.append({"run": kind, "RMS ||e|| [rad]": r["rms_error_norm"],
+                     "last period [rad]": r["last_period_rms_error_norm"],
+                     **{f"max {j[-1]} [deg]": math.degrees(x) for j, x in zip(names, r["max_error"])},
+                     "wall [s]": r["wall_s"]})
+    lines = [format_table(rows, list(rows[0]), {"RMS ||e|| [rad]": "{:.3e}", "last period [rad]": "{:.3e}"})]
+    lines.append(f"improvement (nominal / learned, last period): {m['improvement_last_period']:.1f}x; "
+                 f"realtime factor of the learned run {m['realtime_factor']:.2f}")
+    for v, vm in m.get("variants", {}).items():
+        lines.append(f"  variant {v}: nominal {vm['nominal']['last_period_rms_error_norm']:.3e}, learned "
+                     f"{vm['learned']['last_period_rms_error_norm']:.3e}, oracle "
+                     f"{vm['oracle']['last_period_rms_error_norm']:.3e} rad -> {vm['improvement_last_period']:.1f}x")
+    if "seeds" in m:
+        lines.append("improvement by seed: " + ", ".join(f"{x:.1f}x" for x in m["improvement_by_seed"]) +
+                     f"  (mean {m['improvement_by_seed_mean_std'][0]:.1f} ± {m['improvement_by_seed_mean_std'][1]:.1f})")
+        pr = m["payload_recovery_s"]
+        lines.append(f"payload {m['payload']['mass_kg']:g} kg at {m['payload']['t_attach_s']:g} s: learned recovers in "
+                     f"{'never' if pr is None else f'{pr:.2f} s'}; nominal "
+                     f"{m['payload']['nominal']['recovery_s'] if m['payload']['nominal']['recovery_s'] is None else round(m['payload']['nominal']['recovery_s'], 2)}")
+        lines.append(format_table(m["encoders"], ["counts_per_rev", "noise", "nominal", "learned", "improvement"],
+                                  {"nominal": "{:.3e}", "learned": "{:.3e}", "improvement": "{:.1f}", "noise": "{:g}"}))
+        lines.append(format_table(m["hyper_sensitivity"], ["hyperparameters", "learned_last_period_rms_error_norm",
+                                                           "improvement"],
+                                  {"learned_last_period_rms_error_norm": "{:.3e}", "improvement": "{:.1f}"}))
+        vr = m["variance_rule"]
+        fs = vr["first_second"]
+        lines.append(f"first second: nominal {fs['nominal']['first_second_rms_error_norm']:.3e}, shrink "
+                     f"{fs['shrink']['first_second_rms_error_norm']:.3e}, mean only "
+                     f"{fs['mean']['first_second_rms_error_norm']:.3e} rad")
+        ff = vr["far_from_data"]
+        lines.append(f"far from the data (GP frozen): shrink {ff['shrink']['rms_error_norm']:.3e}, mean only "
+                     f"{ff['mean']['rms_error_norm']:.3e}, no correction {ff['none']['rms_error_norm']:.3e} rad")
+        lp = m["learned_prediction"]
+        lines.append(f"Kalman prediction: kinematic q̈ RMSE {lp['kinematic']['rmse_qdd_causal']:.3f}, learned model "
+                     f"{lp['learned_model']['rmse_qdd_causal']:.3f} rad/s²; tracking "
+                     f"{lp['kinematic']['last_period_rms_error_norm']:.3e} vs "
+                     f"{lp['learned_model']['last_period_rms_error_norm']:.3e} rad")
+    return "\n".join(lines)
+
+
+# ------------------------------------------------------------------------------------------------ figures
+_STYLE = {"nominal": dict(color="C3", lw=1.0), "learned": dict(color="C0", lw=1.0),
+          "oracle": dict(color="0.4", lw=0.8, ls="--")}
+
+
+def _plot_per_joint(out):
+    """The paper's Fig. 4 layout: absolute error of each joint over time, nominal vs learned (oracle dashed)."""
+    from gp_control.experiments.plotting import figure
+
+    recs = out["recs"]
+    names = out["metrics"]["joint_names"]
+    fig, axes = figure(4, 2, figsize=(12, 10), sharex=True)
+    for j, ax in enumerate(axes.ravel()[:7]):
+        for kind in RUNS:
+            r = recs[kind]
+            ax.plot(r.t, np.degrees(np.abs(r.e[:, j])), label=kind, **_STYLE[kind])
+        ax.set_title(names[j], fontsize=9)
+        ax.set_ylabel("|e| [deg]")
+        ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    axes[0, 0].legend(fontsize=8)
+    axes.ravel()[7].set_visible(False)
+    fig.suptitle("iiwa7: absolute joint error, approximate FBL (nominal) vs online-learned vs oracle")
+    return fig
+
+
+def _plot_error_norm(out):
+    from gp_control.experiments.plotting import figure
+
+    recs = out["recs"]
+    fig, ax = figure(1, 1, figsize=(10, 4.5))
+    for kind in RUNS:
+        r = recs[kind]
+        ax.plot(r.t, np.maximum(np.degrees(np.linalg.norm(r.e, axis=1)), 1e-4), label=kind, **_STYLE[kind])
+    ax.set_yscale("log")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("||e|| [deg]")
+    for k in range(1, int(recs["learned"].t[-1] / PERIOD) + 1):
+        ax.axvline(k * PERIOD, color="0.8", lw=0.6)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    ax.set_title("tracking error norm (vertical lines: trajectory periods)")
+    return fig
+
+
+def _plot_cartesian(out):
+    """The paper's Fig. 5: end-effector path of the last period against the desired one (three projections)."""
+    from gp_control.experiments.plotting import figure
+
+    setup, recs = out["setup"], out["recs"]
+    model = setup.exact
+    k0 = recs["learned"].t.shape[0] - int(PERIOD / 1e-3)
+
+    def path(Q):
+        p = np.zeros((len(range(k0, Q.shape[0], 10)), 3))
+        for i, k in enumerate(range(k0, Q.shape[0], 10)):
+            model.ee_position(Q[k], p[i])
+        return p
+
+    desired = path(recs["learned"].q_d)
+    paths = {kind: path(recs[kind].q) for kind in ("nominal", "learned")}
+    fig, axes = figure(1, 3, figsize=(14, 4.6))
+    for ax, (i, j, lab) in zip(axes, ((0, 1, ("x [m]", "y [m]")), (0, 2, ("x [m]", "z [m]")),
+                                      (1, 2, ("y [m]", "z [m]")))):
+        ax.plot(desired[:, i], desired[:, j], "k", lw=2.0, label="desired")
+        for kind, p in paths.items():
+            ax.plot(p[:, i], p[:, j], label=kind, **_STYLE[kind])
+        ax.set_xlabel(lab[0])
+        ax.set_ylabel(lab[1])
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle("end-effector path over the last trajectory period")
+    return fig
+
+
+def _plot_robustness(out):
+    from gp_control.experiments.plotting import figure
+
+    m = out["metrics"]
+    fig, axes = figure(1, 3, figsize=(15, 4.6))
+    ax = axes[0]
+    for kind, rec in out["payload_recs"].items():
+        ax.plot(rec.t, np.degrees(windowed_error(rec)), label=kind, **_STYLE[kind])
+    ax.axvline(out["t_payload"], color="k", lw=0.8, ls=":", label=f"+{m['payload']['mass_kg']:g} kg")
+    pre = m["payload"]["learned"]["pre_payload_error"]
+    ax.axhline(np.degrees(1.5 * pre), color="C0", lw=0.6, ls="--", label="1.5x pre-payload (learned)")
+    ax.set_yscale("log")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("0.5 s RMS ||e|| [deg]")
+    ax.set_title("payload at the flange")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3, which="both")
+    ax = axes[1]
+    enc = m["encoders"]
+    x = np.arange(len(enc))
+    ax.bar(x - 0.2, [np.degrees(r["nominal"]) for r in enc], 0.4, color="C3", label="nominal")
+    ax.bar(x + 0.2, [np.degrees(r["learned"]) for r in enc], 0.4, color="C0", label="learned")
+    ax.set_xticks(x)
+    ax.set_xticklabels([f"2^{int(round(math.log2(r['counts_per_rev'])))}\n{'noise' if r['noise'] else 'no noise'}"
+                        for r in enc], fontsize=8)
+    ax.set_yscale("log")
+    ax.set_xlabel("encoder [counts/rev]")
+    ax.set_ylabel("last-period RMS ||e|| [deg]")
+    ax.set_title("encoder resolution and noise")
+    ax.legend(fontsize=8)
+    ax = axes[2]
+    s = m["seeds"]
+    x = np.arange(len(s))
+    ax.bar(x - 0.2, [np.degrees(r["nominal"]) for r in s], 0.4, color="C3", label="nominal")
+    ax.bar(x + 0.2, [np.degrees(r["learned"]) for r in s], 0.4, color="C0", label="learned")
+    ax.set_xticks(x)
+    ax.set_xticklabels([str(r["seed"]) for r in s])
+    ax.set_yscale("log")
+    ax.set_xlabel("model-error seed [-]")
+    ax.set_ylabel("last-period RMS ||e|| [deg]")
+    ax.set_title("seeds of the ±%g %% model error" % (100 * out["setup"].c.model_error))
+    ax.legend(fontsize=8)
+    return fig
+
+
+def _plot_variance_rule(out):
+    from gp_control.experiments.plotting import figure
+
+    fig, axes = figure(1, 2, figsize=(13, 4.5))
+    ax = axes[0]
+    styles = {"nominal": _STYLE["nominal"], "shrink": dict(color="C0", lw=1.0), "mean": dict(color="C2", lw=1.0)}
+    for name, rec in out["first_recs"].items():
+        ax.plot(rec.t, np.degrees(np.linalg.norm(rec.e, axis=1)), label={"shrink": "learned, shrink rule",
+                "mean": "learned, mean only", "nominal": "nominal"}[name], **styles[name])
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("||e|| [deg]")
+    ax.set_title("the first second of learning")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    ax = axes[1]
+    for name, rec in out["far"].items():
+        ax.plot(rec.t, np.degrees(np.linalg.norm(rec.e, axis=1)),
+                label={"shrink": "GP frozen, shrink rule", "mean": "GP frozen, mean only",
+                       "none": "no correction"}[name],
+                **{"shrink": dict(color="C0"), "mean": dict(color="C2"), "none": _STYLE["nominal"]}[name])
+    ax.set_yscale("log")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("||e|| [deg]")
+    ax.set_title("a motion far from the training data")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, which="both")
+    return fig

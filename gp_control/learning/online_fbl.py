@@ -1,0 +1,136 @@
+r"""The online-learning feedback-linearization controller as one component: law + estimator + GP + learner.
+
+.. math::
+    \tau = \hat M(\hat q)\,a + \hat n(\hat q, \hat{\dot q}),\quad a = u + \varepsilon,\quad
+    u = \ddot q_d + K_P(q_d - \hat q) + K_D(\dot q_d - \hat{\dot q}),\quad
+    \varepsilon = w(\sigma^2)\,\mu(\hat q, \hat{\dot q}, u)
+
+* M̂, n̂: the perturbed nominal model (no friction);
+* q̂, q̂̇: the encoder-only Kalman filter (:class:`~gp_control.estimation.EncoderKalmanFilter`, or the
+  model-based variant fed with the learned correction, :class:`LearnedForwardDynamics`), run inside a
+  :class:`~gp_control.estimation.FixedLagSmoother` whose lagged estimate (``lag`` steps, ``lag·dt`` seconds
+  late) gives the learning targets' q̈;
+* μ, σ²: per-joint sparse online GPs (:class:`~gp_control.gp.SparseOnlineGP`, inputs x = (q, q̇, u), 3n of
+  them), one dictionary per joint (ARD per joint) or one shared dictionary (``share_dictionary``);
+* w: the variance rule of :class:`~gp_control.control.LearnedComputedTorque` (``"shrink"`` by default);
+* the learner (:class:`~gp_control.learning.OnlineGPLearner`) updates the GP every ``every``-th step with the
+  pair of step k − lag (target y = a − q̈, derivation in :mod:`gp_control.learning.online_gp`).
+
+Hyperparameters: :func:`fit_correction_hyperparameters` — a short excitation run with the *nominal* law before
+learning, RTS-smoothed encoder data, the same training pairs as online, type-II ML with GPyTorch.
+
+Sources: the lecture's "On-line learning scheme"; Capotondi, Turrisi, Gaz, Modugno, Oriolo, De Luca, CoRL 2019.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gp_control.validation import check_vector
+
+__all__ = ["OnlineLearningFBL", "fit_correction_hyperparameters", "LearnedForwardDynamics", "RULES"]
+
+RULES = ("shrink", "gate", "mean")
+
+
+@dataclass
+class OnlineLearningFBL:
+    """The parts that run together: pass ``controller``, ``estimator`` and ``learner`` to ``simulate``.
+
+    Build with :meth:`build`; ``gp`` is the regressor (its memory survives ``controller.reset()`` and is kept
+    across :func:`~gp_control.experiments.simulate` calls, e.g. for a second run that continues learning).
+    """
+
+    controller: object
+    estimator: object
+    learner: object
+    gp: object
+
+    @classmethod
+    def build(cls, model, kp, kd, hyper, design, *, lag: int = 20, budget: int = 300, share_dictionary=None,
+              novelty_threshold: float = 0.05, forgetting: float = 1.0, rule: str = "shrink",
+              pairing: str = "command", every: int = 1, enabled: bool = True, learned_prediction: bool = False,
+              gp=None) -> "OnlineLearningFBL":
+        """Assemble the stack.
+
+        Parameters
+        ----------
+        model : the nominal :class:`robots.NominalModel` (M̂, n̂).
+        kp, kd : outer-loop gains [1/s², 1/s].
+        hyper : :class:`~gp_control.gp.GPHyperparameters` (3n inputs, n outputs).
+        design : :class:`~gp_control.estimation.KinematicDesign` of the encoder-only filter.
+        lag : fixed-lag smoother lag [steps].
+        budget, share_dictionary, novelty_threshold, forgetting : the GP (see :class:`SparseOnlineGP`).
+        rule : ``"shrink"``, ``"gate"`` or ``"mean"`` (the variance rule).
+        pairing, every : see :class:`~gp_control.learning.OnlineGPLearner`.
+        enabled : ``False`` = the nominal baseline (ε = 0, no updates) with the same estimator and outputs.
+        learned_prediction : the Kalman prediction uses the learned model (:class:`LearnedForwardDynamics`)
+            instead of the kinematic (encoder-only) prediction.
+        gp : continue with an existing GP instead of a new one.
+        """
+        from gp_control.control import LearnedComputedTorque, MeanOnly, VarianceGate, VarianceShrink
+        from gp_control.estimation import EncoderKalmanFilter, FixedLagSmoother, ModelBasedKalmanFilter
+        from gp_control.gp import SparseOnlineGP
+        from gp_control.learning.online_gp import OnlineGPLearner
+
+        if rule not in RULES:
+            raise ValueError(f"rule must be one of {RULES}; got {rule!r}")
+        if gp is None:
+            gp = SparseOnlineGP(hyper, budget=budget, novelty_threshold=novelty_threshold, forgetting=forgetting,
+                                share_dictionary=share_dictionary)
+        w = {"shrink": lambda: VarianceShrink.for_gp(gp), "gate": lambda: VarianceGate.for_gp(gp),
+             "mean": MeanOnly}[rule]()
+        law = LearnedComputedTorque(model, kp, kd, gp, w, enabled=enabled)
+        if learned_prediction:
+            kf = ModelBasedKalmanFilter(design, LearnedForwardDynamics(model, law))
+        else:
+            kf = EncoderKalmanFilter(design)
+        est = FixedLagSmoother(kf, lag)
+        learner = OnlineGPLearner(gp, est, law, pairing=pairing, every=every, enabled=enabled)
+        return cls(controller=law, estimator=est, learner=learner, gp=gp)
+
+
+class LearnedForwardDynamics:
+    r"""The learned model's acceleration prediction for a model-based Kalman filter.
+
+    The law applied :math:`a = u + \varepsilon` through M̂, n̂, so :math:`\hat M^{-1}(\tau - \hat n) = a`; the
+    learned relation (targets :math:`y = a - \ddot q`, :mod:`gp_control.learning.online_gp`) predicts
+    :math:`\ddot q = a - \hat y`. With the command pairing and ε = the GP mean at the applied input this is
+    :math:`\ddot q_{pred} = a - \varepsilon = u`: the learned closed loop predicts that the robot follows the
+    outer-loop command. ``forward_dynamics(q, v, tau, out)`` returns :math:`\hat M^{-1}(\tau - \hat n) -
+    \varepsilon_{k-1}`: the filter is updated at step k (before the law's compute of step k) with the torque of
+    step k − 1, and the law's ``outputs["eps"]`` still holds that step's ε. Before learning (ε = 0) it is the
+    nominal model.
+    """
+
+    def __init__(self, model, law):
+        self.model, self.n = model, model.n
+        self._eps = law.outputs["eps"]      # ε of the last compute = the step whose torque the filter receives
+
+    def forward_dynamics(self, q, v, tau, out):
+        check_vector("tau", tau, self.n)
+        self.model.forward_dynamics(q, v, tau, out)         # a = M̂⁻¹(τ − n̂)
+        out -= self._eps                                    # q̈ = a − ε
+        return out
+
+
+def fit_correction_hyperparameters(rec, design, *, pairing: str = "command", shared: bool = False,
+                                   start_s: float = 0.2, stride: int = 5, max_points: int = 600,
+                                   iterations: int = 60, lr: float = 0.1, seed: int = 0):
+    """GP hyperparameters from an excitation run (a :class:`Recording` of the nominal law, encoders only).
+
+    The run's encoder positions are RTS-smoothed with ``design``, the training pairs are formed as online
+    (:func:`~gp_control.learning.acceleration_targets`), every ``stride``-th step after ``start_s``, and
+    :func:`~gp_control.gp.fit_hyperparameters` (GPyTorch, type-II ML) fits them on ``max_points`` of them.
+    Returns ``(hyper, X, Y)``.
+    """
+    from gp_control.estimation import rts_smooth
+    from gp_control.gp import fit_hyperparameters
+    from gp_control.learning.online_gp import acceleration_targets
+
+    smoothed = rts_smooth(design, rec.q_meas)
+    k0 = int(round(start_s / rec.meta["dt"]))
+    X, Y = acceleration_targets(rec, smoothed, pairing=pairing, start=k0, stride=stride)
+    hyper = fit_hyperparameters(X, Y, shared=shared, iterations=iterations, lr=lr, max_points=max_points, seed=seed)
+    return hyper, X, Y
