@@ -32,6 +32,7 @@ COMMANDS: dict[tuple[str | None, str], str] = {
     ("run", "online-fbl"): "gp_control.experiments.online_fbl",
     ("run", "estimator"): "gp_control.experiments.estimator",
     ("bench", "gp"): "gp_control.experiments.gp_bench",
+    ("bench", "loop"): "gp_control.experiments.loop_bench",
 }
 
 GROUP_HELP = {

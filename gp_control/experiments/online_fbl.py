@@ -46,7 +46,7 @@ AMPLITUDE = (0.9, 0.7, 0.45, 0.8, 0.65, 0.8, 0.8)
 FREQUENCY = (0.25, 0.25, 0.5, 0.25, 0.5, 0.5, 0.5)
 RUNS = ("nominal", "learned", "oracle")
 ENCODERS = (2 ** 14, 2 ** 18, 2 ** 20)
-RECOVERY_WINDOW = 0.5
+RECOVERY_WINDOW = 0.2
 
 
 @dataclass(frozen=True)
@@ -62,7 +62,8 @@ class Config(ExperimentConfig):
     budget: int = param(300, "GP dictionary budget M per dictionary", lo=10, hi=5000)
     share_dictionary: bool = param(True, "one dictionary and shared lengthscales for all joints (else ARD per joint)")
     novelty: float = param(0.05, "novelty (ALD) threshold of the GP", unit="1", lo=0.0, hi=1.0, hi_open=True)
-    forgetting: float = param(1.0, "GP forgetting factor per sample (1 = none)", unit="1", lo=0.9, hi=1.0)
+    forgetting: float = param(0.9999, "GP forgetting factor per sample (1 = none; 0.9999 = 10 s memory, which "
+                                      "lets a payload be re-learned)", unit="1", lo=0.9, hi=1.0)
     rule: str = param("shrink", "variance rule for the correction", choices=("shrink", "gate", "mean"))
     pairing: str = param("command", "training pairs: x = (q, q̇, u) ('command') or (q, q̇, q̈) ('inverse')",
                          choices=("command", "inverse"))
@@ -252,17 +253,15 @@ def windowed_error(rec, window: float = RECOVERY_WINDOW) -> np.ndarray:
 
 
 def payload_recovery(rec, t_event: float, factor: float = 1.5, window: float = RECOVERY_WINDOW):
-    """Seconds after ``t_event`` until the trailing-window RMS error norm is back within ``factor`` × its maximum
-    over the trajectory period before the event, and stays there to the end; ``None`` if never."""
+    """Seconds after ``t_event`` until the trailing-window (``window`` s) RMS error norm is back within ``factor``
+    × its maximum over the trajectory period before the event and stays there to the end (0 if it never left;
+    ``None`` if it never comes back). Returns (recovery, pre-event maximum)."""
     from gp_control.experiments.metrics import recovery_time
 
     we = windowed_error(rec, window)
     before = (rec.t >= t_event - PERIOD) & (rec.t < t_event)
     pre = float(np.nanmax(we[before]))
-    after = rec.t >= t_event + window        # the window must contain only post-event samples
-    t = rec.t[after]
-    r = recovery_time(t, we[after], t_event + window, factor * pre)
-    return (None if r is None else r + window), pre
+    return recovery_time(rec.t, we, t_event, factor * pre), pre
 
 
 # ------------------------------------------------------------------------------------------------ run
@@ -287,7 +286,7 @@ def run(config: Config, progress: bool = False):
              "payload_recovery_s": "s", "realtime_factor": "1 (simulated s / wall s)", "period_s": "s",
              "last_period_rms_error_norm": "rad", "last_period_rms_error": "rad (per joint)",
              "last_period_max_error": "rad (per joint)", "wall_s": "s", "first_second_rms_error_norm": "rad",
-             "pre_payload_error": "rad (max of the 0.5 s trailing RMS of ‖e‖ over the period before)",
+             "pre_payload_error": "rad (max of the 0.2 s trailing RMS of ‖e‖ over the period before)",
              "rmse_qdd_causal": "rad/s²", "rmse_qdd_smoothed": "rad/s²", "eps_far_norm": "rad/s²",
              "lag": "steps", "lag_s": "s", "hyper_fit_s": "s"}
     keys = {
@@ -296,13 +295,15 @@ def run(config: Config, progress: bool = False):
         "oracle": "exact model + exact friction compensation, true state (the floor)",
         "improvement_last_period": "nominal / learned last-period RMS error norm, default seed",
         "improvement_by_seed": "the same for each model-error seed 0..seeds-1",
-        "payload_recovery_s": "learned run: time after the payload until the 0.5 s trailing RMS error norm stays "
-                              "within 1.5x its pre-payload maximum (null: never)",
+        "payload_recovery_s": "learned run: time after the payload until the 0.2 s trailing RMS error norm stays "
+                              "within 1.5x its maximum over the period before (0: never left; null: never back)",
         "variants": "the same three runs for each trajectory variant (six: joint 7 at rest; all: all joints move)",
         "encoders": "nominal and learned last-period RMS per encoder resolution and noise",
         "hyper_sensitivity": "learned last-period RMS with scaled hyperparameters and with the limit-based defaults",
         "variance_rule": "first second of learning and a motion far from the data, with and without the rule",
         "learned_prediction": "Kalman prediction through the learned model vs the kinematic (encoder-only) one",
+        "design_choices": "learned last-period RMS with the GP updated every m-th sample, and with the inverse "
+                          "pairing",
         "realtime_factor": "simulated seconds / wall seconds of the learned run (the whole loop: plant, "
                            "estimator, GP, learner)",
     }
@@ -437,6 +438,19 @@ def _robustness(c, setup, traj, metrics, out, learned_stack, progress):
     far = _far_from_data(c, setup, learned_stack)
     out["far"] = far.pop("_recs")
     metrics["variance_rule"] = {"first_second": first, "far_from_data": far}
+    # --- design choices: the update rate (every m-th sample) and the training pairing
+    choices = [{"choice": "every=1, command pairing (default)" if c.every == 1 and c.pairing == "command" else
+                f"every={c.every}, {c.pairing} pairing (as configured)",
+                "learned_last_period_rms_error_norm": metrics["learned"]["last_period_rms_error_norm"],
+                "gp_updates": metrics["learned"]["gp_updates"]}]
+    for label, opt in (("every=2", {"every": 2}), ("every=5", {"every": 5}), ("every=20", {"every": 20}),
+                       ("inverse pairing (x = (q, q̇, q̈), same hyperparameters)", {"pairing": "inverse"})):
+        rec, st, _ = run_learning(setup, traj, kind="learned", seed=c.seed, **opt)
+        choices.append({"choice": label, "learned_last_period_rms_error_norm": rms_norm(rec.e[-int(PERIOD / 1e-3):]),
+                        "gp_updates": st.learner.updates})
+    for r in choices:
+        r["improvement"] = metrics["nominal"]["last_period_rms_error_norm"] / r["learned_last_period_rms_error_norm"]
+    metrics["design_choices"] = choices
     # --- the learned model in the Kalman prediction (beyond the paper)
     lp = {}
     for name, opt in (("kinematic", False), ("learned_model", True)):
@@ -448,30 +462,35 @@ def _robustness(c, setup, traj, metrics, out, learned_stack, progress):
 
 
 def _far_from_data(c, setup, stack) -> dict:
-    """The learned GP frozen (no more updates), a motion in another part of the workspace: the correction with
-    the variance rule, with the plain mean, and none at all."""
+    """The learned GP frozen (no more updates) on motions away from its data: the correction with the variance
+    rule, with the plain mean, and none at all. ``other_posture``: the same motion about a posture 0.6–1.2 rad
+    away in six joints; ``unseen_joint``: the other trajectory variant (with ``six``, joint 7 moves, which it
+    never did in the data)."""
     from gp_control.control import LearnedComputedTorque, MeanOnly, VarianceShrink
     from gp_control.estimation import EncoderKalmanFilter
     from gp_control.experiments.metrics import rms_norm
     from gp_control.experiments.runner import simulate
 
     robot = setup.robot
-    center = np.array(robot.q_home, float) + np.array([1.2, 0.6, -1.0, 0.6, 1.2, -0.8, 0.0])
-    traj = trajectory(robot, c.variant, 2 * PERIOD, center=center)
+    offset = np.array([1.2, 0.6, -1.0, 0.6, 1.2, -0.8, 0.0])
+    cases = {"other_posture": trajectory(robot, c.variant, 2 * PERIOD, center=np.array(robot.q_home) + offset),
+             "unseen_joint": trajectory(robot, "all" if c.variant == "six" else "six", 2 * PERIOD)}
     model, _ = setup.seed(c.seed)
     gp = stack.gp
+    prior = VarianceShrink.for_gp(gp).prior_var
     res, recs = {}, {}
-    for name, rule, on in (("shrink", VarianceShrink.for_gp(gp), True), ("mean", MeanOnly(), True),
-                           ("none", MeanOnly(), False)):
-        law = LearnedComputedTorque(model, setup.kp, setup.kd, gp, rule, enabled=on)
-        rec = simulate(setup.plant(c.seed), law, traj, 2 * PERIOD,
-                       estimator=EncoderKalmanFilter(_design(c, c.counts_per_rev, 0.0)))
-        v = rec.outputs["eps_var"]
-        res[name] = {"rms_error_norm": rms_norm(rec.e),
-                     "eps_far_norm": float(np.sqrt(np.mean(np.sum(rec.outputs["eps"] ** 2, axis=1)))),
-                     "variance_over_prior": float(np.mean(v / VarianceShrink.for_gp(gp).prior_var))}
-        recs[name] = rec
-    res["center_offset_rad"] = (center - np.array(robot.q_home)).tolist()
+    for case, traj in cases.items():
+        for name, rule, on in (("shrink", VarianceShrink.for_gp(gp), True), ("mean", MeanOnly(), True),
+                               ("none", MeanOnly(), False)):
+            law = LearnedComputedTorque(model, setup.kp, setup.kd, gp, rule, enabled=on)
+            rec = simulate(setup.plant(c.seed), law, traj, 2 * PERIOD,
+                           estimator=EncoderKalmanFilter(_design(c, c.counts_per_rev, 0.0)))
+            res.setdefault(case, {})[name] = {
+                "rms_error_norm": rms_norm(rec.e),
+                "eps_far_norm": float(np.sqrt(np.mean(np.sum(rec.outputs["eps"] ** 2, axis=1)))),
+                "variance_over_prior": float(np.mean(rec.outputs["eps_var"] / prior))}
+            recs[(case, name)] = rec
+    res["other_posture"]["center_offset_rad"] = offset.tolist()
     res["_recs"] = recs
     return res
 
@@ -513,9 +532,13 @@ def report(results) -> str:
         lines.append(f"first second: nominal {fs['nominal']['first_second_rms_error_norm']:.3e}, shrink "
                      f"{fs['shrink']['first_second_rms_error_norm']:.3e}, mean only "
                      f"{fs['mean']['first_second_rms_error_norm']:.3e} rad")
-        ff = vr["far_from_data"]
-        lines.append(f"far from the data (GP frozen): shrink {ff['shrink']['rms_error_norm']:.3e}, mean only "
-                     f"{ff['mean']['rms_error_norm']:.3e}, no correction {ff['none']['rms_error_norm']:.3e} rad")
+        for case, ff in vr["far_from_data"].items():
+            lines.append(f"far from the data, {case} (GP frozen): shrink {ff['shrink']['rms_error_norm']:.3e}, "
+                         f"mean only {ff['mean']['rms_error_norm']:.3e}, no correction "
+                         f"{ff['none']['rms_error_norm']:.3e} rad (σ²/σ₀² {ff['shrink']['variance_over_prior']:.2f})")
+        lines.append(format_table(m["design_choices"], ["choice", "learned_last_period_rms_error_norm", "gp_updates",
+                                                        "improvement"],
+                                  {"learned_last_period_rms_error_norm": "{:.3e}", "improvement": "{:.1f}"}))
         lp = m["learned_prediction"]
         lines.append(f"Kalman prediction: kinematic q̈ RMSE {lp['kinematic']['rmse_qdd_causal']:.3f}, learned model "
                      f"{lp['learned_model']['rmse_qdd_causal']:.3f} rad/s²; tracking "
@@ -614,7 +637,7 @@ def _plot_robustness(out):
     ax.axhline(np.degrees(1.5 * pre), color="C0", lw=0.6, ls="--", label="1.5x pre-payload (learned)")
     ax.set_yscale("log")
     ax.set_xlabel("t [s]")
-    ax.set_ylabel("0.5 s RMS ||e|| [deg]")
+    ax.set_ylabel("0.2 s RMS ||e|| [deg]")
     ax.set_title("payload at the flange")
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3, which="both")
@@ -649,7 +672,7 @@ def _plot_robustness(out):
 def _plot_variance_rule(out):
     from gp_control.experiments.plotting import figure
 
-    fig, axes = figure(1, 2, figsize=(13, 4.5))
+    fig, axes = figure(1, 3, figsize=(16, 4.5))
     ax = axes[0]
     styles = {"nominal": _STYLE["nominal"], "shrink": dict(color="C0", lw=1.0), "mean": dict(color="C2", lw=1.0)}
     for name, rec in out["first_recs"].items():
@@ -660,16 +683,18 @@ def _plot_variance_rule(out):
     ax.set_title("the first second of learning")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    ax = axes[1]
-    for name, rec in out["far"].items():
-        ax.plot(rec.t, np.degrees(np.linalg.norm(rec.e, axis=1)),
-                label={"shrink": "GP frozen, shrink rule", "mean": "GP frozen, mean only",
-                       "none": "no correction"}[name],
-                **{"shrink": dict(color="C0"), "mean": dict(color="C2"), "none": _STYLE["nominal"]}[name])
-    ax.set_yscale("log")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("||e|| [deg]")
-    ax.set_title("a motion far from the training data")
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3, which="both")
+    for ax, case in zip(axes[1:], ("other_posture", "unseen_joint")):
+        for name in ("shrink", "mean", "none"):
+            rec = out["far"][(case, name)]
+            ax.plot(rec.t, np.degrees(np.linalg.norm(rec.e, axis=1)),
+                    label={"shrink": "GP frozen, shrink rule", "mean": "GP frozen, mean only",
+                           "none": "no correction"}[name],
+                    **{"shrink": dict(color="C0"), "mean": dict(color="C2"), "none": _STYLE["nominal"]}[name])
+        ax.set_yscale("log")
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("||e|| [deg]")
+        ax.set_title({"other_posture": "far from the data: another posture",
+                      "unseen_joint": "far from the data: a joint that never moved"}[case], fontsize=10)
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3, which="both")
     return fig

@@ -1,0 +1,200 @@
+"""``gpc bench loop``: the online-learning FBL controller's step, timed outside the simulator.
+
+Data: one learning run of the iiwa (``gpc run online-fbl``'s plant, model, trajectory and hyperparameters) is
+recorded — encoder positions, the reference, the applied torques — and replayed step by step through a fresh
+controller stack (:class:`gp_control.learning.OnlineLearningFBL`) on one BLAS thread, at dictionary budgets
+M = 100 and 300, with one shared dictionary (what ``gpc run online-fbl`` uses) and with ARD per joint.
+
+Before the timed pass, one untimed pass over the same data fills the dictionary to its budget (novelty
+threshold 0.001 for this fill, so that the budget, not the data, sets the size; the sizes reached are in
+``metrics.json``). Then, per step k:
+
+* ``latency_us`` — from the encoder reading to the torque command: the estimator update (Kalman filter inside
+  the fixed-lag smoother), the GP predict (mean and variance, for the variance rule) and the feedback
+  linearization (M̂, n̂ by Pinocchio): what must happen before the torque is sent;
+* ``period_us`` — everything the loop does in one period: the above plus the learner's step (the pair of step
+  k − L from the smoother, the GP update with it).
+
+Medians and 99th percentiles over ``steps`` steps. The peer, measured in the same process, is the nominal loop
+(the same estimator and feedback linearization, no GP): ``latency_over_nominal``. ``realtime_factor`` is the
+whole learning experiment — MuJoCo plant, estimator, controller, GP and learner — simulated seconds per wall
+second (the learned run of ``gpc run online-fbl`` with its defaults).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from gp_control.experiments.config import ExperimentConfig, param
+
+NAME = "loop"
+HELP = "benchmark: the online-learning FBL step (latency and period at M = 100, 300) and the real-time factor"
+
+
+@dataclass(frozen=True)
+class Config(ExperimentConfig):
+    steps: int = param(12000, "recorded steps replayed through the controller (1 ms each)", lo=1000, hi=10 ** 6,
+                       quick=2000)
+    budgets: tuple[int, ...] = param((100, 300), "dictionary budgets M", lo=10, hi=5000)
+    seconds: float = param(16.0, "simulated time of the real-time-factor run", unit="s", lo=1.0, hi=600.0,
+                           quick=4.0)
+
+
+def _pct(x) -> dict:
+    x = np.asarray(x, float) * 1e6
+    return {"median": float(np.median(x)), "p99": float(np.percentile(x, 99)), "mean": float(np.mean(x))}
+
+
+def _replay(stack, data, t):
+    from gp_control.types import Reference
+
+    est, law, learner = stack.estimator, stack.controller, stack.learner
+    Z, QD, VD, AD, TAU = data
+    N = Z.shape[0]
+    ref = Reference(Z.shape[1])
+    out = np.zeros(Z.shape[1])
+    lat = np.empty(N)
+    per = np.empty(N)
+    clock = time.perf_counter
+    est.reset(Z[0])
+    law.reset()
+    learner.begin_trial(0)
+    u = law.outputs["u"]
+    for k in range(N):
+        t0 = clock()
+        s = est.update(Z[k], TAU[k - 1] if k else TAU[0])
+        np.copyto(ref.q, QD[k])
+        np.copyto(ref.v, VD[k])
+        np.copyto(ref.a, AD[k])
+        law.compute(t[k], s, ref, out)
+        t1 = clock()
+        learner.observe(k, s, ref, u, out)
+        t2 = clock()
+        lat[k] = t1 - t0
+        per[k] = t2 - t0
+    return lat, per
+
+
+def run(config: Config, progress: bool = False):
+    from threadpoolctl import threadpool_limits
+
+    from gp_control.experiments import online_fbl as fbl
+    from gp_control.experiments.results import Results
+
+    c = config
+    fc = fbl.Config(quick=c.quick, seed=c.seed, seconds=c.seconds, robustness=False)
+    with threadpool_limits(1):
+        setup = fbl._Setup(fc)
+        model, hyper = setup.seed(c.seed)
+        seconds = c.steps * 1e-3
+        traj = fbl.trajectory(setup.robot, fc.variant, seconds)
+        rec, _, _ = fbl.run_learning(setup, traj, kind="learned", seed=c.seed, seconds=seconds, progress=progress)
+        data = (rec.q_meas, rec.q_d, rec.v_d, rec.a_d, rec.tau_applied)
+        design = fbl._design(fc, fc.counts_per_rev, 0.0)
+        results, sizes = {}, {}
+        for share in (True, False):
+            h = hyper if (share == fc.share_dictionary) else None
+            if h is None:   # the other mode needs hyperparameters of its own shape: refit on the same data
+                from gp_control.learning import fit_correction_hyperparameters
+                from gp_control.estimation import EncoderKalmanFilter
+                from gp_control.control import ComputedTorque
+                from gp_control.experiments.runner import simulate
+
+                ex = fbl.excitation_trajectory(setup.robot, fc.excitation_seconds)
+                r0 = simulate(setup.plant(c.seed), ComputedTorque(model, setup.kp, setup.kd), ex,
+                              fc.excitation_seconds, estimator=EncoderKalmanFilter(design))
+                h, _, _ = fit_correction_hyperparameters(r0, design, pairing=fc.pairing, shared=share,
+                                                         iterations=fc.fit_iterations, seed=c.seed)
+            mode = "shared" if share else "ard"
+            for M in c.budgets:
+                stack = setup.stack(model, h, design, budget=M, share_dictionary=share, novelty_threshold=0.001)
+                _replay(stack, data, rec.t)                 # fill the dictionary
+                lat, per = _replay(stack, data, rec.t)
+                key = f"M{M}"
+                results.setdefault(mode, {})[key] = {"latency_us": _pct(lat), "period_us": _pct(per)}
+                sizes.setdefault(mode, {})[key] = list(stack.gp.size)
+        nominal = setup.stack(model, hyper, design, enabled=False)
+        lat_n, per_n = _replay(nominal, data, rec.t)
+        # the whole learning experiment (plant included), the learned run with the experiment's defaults
+        traj_rt = fbl.trajectory(setup.robot, fc.variant, c.seconds)
+        _, _, wall = fbl.run_learning(setup, traj_rt, kind="learned", seed=c.seed, seconds=c.seconds)
+    used = "shared" if fc.share_dictionary else "ard"
+    metrics = {
+        "steps": c.steps, "budgets": list(c.budgets), "blas_threads": 1, "experiment_uses": used,
+        "latency_us": {k: v["latency_us"] for k, v in results[used].items()},
+        "period_us": {k: v["period_us"] for k, v in results[used].items()},
+        "by_mode": results, "dictionary_size": sizes,
+        "nominal_loop": {"latency_us": _pct(lat_n), "period_us": _pct(per_n)},
+        "latency_over_nominal": {k: v["latency_us"]["median"] / float(np.median(lat_n) * 1e6)
+                                 for k, v in results[used].items()},
+        "realtime_factor": c.seconds / wall, "realtime_run_s": c.seconds,
+        "load_average_at_end": _loadavg(),
+    }
+    return Results(
+        metrics=metrics,
+        units={"latency_us": "µs", "period_us": "µs", "realtime_factor": "1 (simulated s / wall s)",
+               "realtime_run_s": "s", "steps": "steps", "latency_over_nominal": "1"},
+        keys={"latency_us": "median / p99 / mean µs from encoder reading to torque command (the mode the "
+                            "experiment uses), per budget",
+              "period_us": "median / p99 / mean µs of the whole step incl. the GP update and the smoother",
+              "by_mode": "the same for the shared dictionary and for ARD per joint",
+              "nominal_loop": "the peer: the same loop without the GP",
+              "realtime_factor": "the whole learning experiment, simulated seconds / wall seconds"},
+        figures={"loop_latency.png": lambda: _plot(metrics)},
+        data={"latency_s": np.asarray(lat), "period_s": np.asarray(per)},
+    )
+
+
+def _loadavg():
+    import os
+
+    return list(os.getloadavg())
+
+
+def report(results) -> str:
+    from gp_control.experiments.report import format_table
+
+    m = results.metrics
+    rows = []
+    for mode, d in m["by_mode"].items():
+        for key, v in d.items():
+            rows.append({"dictionary": mode, "budget": key, "size": str(m["dictionary_size"][mode][key]),
+                         "latency median [us]": v["latency_us"]["median"], "latency p99": v["latency_us"]["p99"],
+                         "period median [us]": v["period_us"]["median"], "period p99": v["period_us"]["p99"]})
+    rows.append({"dictionary": "nominal (no GP)", "budget": "-", "size": "-",
+                 "latency median [us]": m["nominal_loop"]["latency_us"]["median"],
+                 "latency p99": m["nominal_loop"]["latency_us"]["p99"],
+                 "period median [us]": m["nominal_loop"]["period_us"]["median"],
+                 "period p99": m["nominal_loop"]["period_us"]["p99"]})
+    f = {k: "{:.1f}" for k in rows[0] if "[us]" in k or "p99" in k}
+    return "\n".join([format_table(rows, list(rows[0]), f),
+                      f"the experiment uses the {m['experiment_uses']} dictionary; realtime factor of the learning "
+                      f"experiment {m['realtime_factor']:.2f} ({m['realtime_run_s']:g} s simulated); load average "
+                      f"{', '.join(f'{x:.1f}' for x in m['load_average_at_end'])}"])
+
+
+def _plot(m):
+    from gp_control.experiments.plotting import figure
+
+    fig, ax = figure(1, 1, figsize=(9, 4.5))
+    labels, med, p99 = [], [], []
+    for mode, d in m["by_mode"].items():
+        for key, v in d.items():
+            for what in ("latency_us", "period_us"):
+                labels.append(f"{mode} {key}\n{what.split('_')[0]}")
+                med.append(v[what]["median"])
+                p99.append(v[what]["p99"])
+    x = np.arange(len(labels))
+    ax.bar(x - 0.2, med, 0.4, label="median")
+    ax.bar(x + 0.2, p99, 0.4, label="p99")
+    ax.axhline(m["nominal_loop"]["latency_us"]["median"], color="k", lw=0.8, ls="--", label="nominal loop median")
+    ax.set_xticks(x)
+    ax.set_xticklabels(labels, fontsize=7)
+    ax.set_ylabel("time per step [µs]")
+    ax.set_xlabel("dictionary, budget and what is timed [-]")
+    ax.set_yscale("log")
+    ax.legend(fontsize=8)
+    ax.set_title("online-learning FBL step, one BLAS thread")
+    return fig
