@@ -84,7 +84,7 @@ def run(config: Config, progress: bool = False):
     from gp_control.experiments.results import Results
 
     c = config
-    fc = fbl.Config(quick=c.quick, seed=c.seed, seconds=c.seconds, robustness=False)
+    fc = fbl.Config(quick=c.quick, seed=c.seed, robustness=False)
     with threadpool_limits(1):
         setup = fbl._Setup(fc)
         model, hyper = setup.seed(c.seed)
