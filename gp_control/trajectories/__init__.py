@@ -5,6 +5,7 @@ from gp_control.trajectories.fourier import SWEVERS_WAM, FourierSeries
 from gp_control.trajectories.quintic import Quintic
 from gp_control.trajectories.sinusoid import JointSinusoid
 from gp_control.trajectories.task_space import CartesianCircle, CartesianFigureEight, TaskSpaceTrajectory
+from gp_control.trajectories.trapezoid import SmoothTrapezoid
 
 __all__ = [
     "COSINE_CLASSES",
@@ -16,6 +17,7 @@ __all__ = [
     "Limits",
     "Quintic",
     "SWEVERS_WAM",
+    "SmoothTrapezoid",
     "TaskSpaceTrajectory",
     "sample_grid",
     "validate_trajectory",
