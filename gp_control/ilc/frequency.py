@@ -1,0 +1,419 @@
+r"""Frequency-domain iterative learning control: per-joint loop model, contraction factor, predicted limits.
+
+Scheme (De Luca, Paesano, Ulivi 1992)
+-------------------------------------
+Trial ``k`` applies the decentralized PD law with gravity compensation and a learned feedforward,
+
+.. math:: \tau_k = \underbrace{K_P (q_d - q_k) + K_D (\dot q_d - \dot q_k)}_{u'_k} + \hat g(q_k) + v_k(t),
+
+from the same initial state every time; between trials the feedforward is refined offline from the recorded
+feedback command,
+
+.. math:: v_{k+1} = \alpha\, u'_k + \beta\, v_k
+
+with learning filters α, β (:mod:`gp_control.ilc.filters`; non-causal, they act on whole trials).
+
+Linear model of one joint
+-------------------------
+With gravity compensated and the coupling neglected, joint ``i`` is :math:`\hat M_i \ddot q + \hat F_{V,i}\dot q
+= u' + v`, i.e. :math:`q = P(u' + v)` with :math:`P(s) = 1/(\hat M_i s^2 + \hat F_{V,i} s)` and the PD
+:math:`C(s) = K_{D,i} s + K_{P,i}` acting on :math:`e = q_d - q`. Call :math:`u_d = P^{-1} q_d` the ideal
+input (the torque that makes the plant track exactly). Then :math:`e = P(u_d - v - C e)`, so
+
+.. math::
+    e = \frac{P}{1 + PC}(u_d - v) = \frac{W}{C}(u_d - v),\qquad
+    u' = C e = W (u_d - v),\qquad
+    W(s) = \frac{PC}{1 + PC} = \frac{K_{D,i} s + K_{P,i}}{\hat M_i s^2 + (\hat F_{V,i} + K_{D,i}) s + K_{P,i}}.
+
+Iteration, contraction and fixed point
+--------------------------------------
+Substituting :math:`u'_k = W(u_d - v_k)` into the update (everything per frequency, :math:`s = j\omega`):
+
+.. math:: v_{k+1} = \alpha W u_d + (\beta - \alpha W)\, v_k .
+
+This is a contraction at ω iff the **contraction factor** :math:`\rho(\omega) = |\beta(j\omega) -
+\alpha(j\omega) W(j\omega)| < 1`, and then :math:`v_k` converges to the fixed point
+:math:`v_\infty = \alpha W u_d + (\beta - \alpha W) v_\infty`:
+
+.. math::
+    v_\infty = \frac{\alpha W}{1 - \beta + \alpha W}\, u_d,\qquad
+    e_\infty = \frac{W}{C}(u_d - v_\infty) = \frac{W}{C}\,\frac{1 - \beta}{1 - \beta + \alpha W}\, u_d,
+
+and the distance to it shrinks by ρ per trial: :math:`v_{k+1} - v_\infty = (\beta - \alpha W)(v_k - v_\infty)`,
+and, multiplying by :math:`W/C`, :math:`e_{k+1} - e_\infty = (\beta - \alpha W)(e_k - e_\infty)`. Special cases:
+
+* β = 1: :math:`v_\infty = u_d`, :math:`e_\infty = 0` wherever αW ≠ 0 — perfect tracking, with no model in
+  the law; α only sets the speed.
+* α = 1/W, β = 1: :math:`v_2 = W^{-1} W (u_d - v_1) + v_1 = u_d` — one iteration.
+* β ≠ 1 (|β| < 1 at high frequency keeps ρ < 1 where unmodeled dynamics turn the phase of W past 90° and α
+  has not rolled off): a bounded residual :math:`e_\infty \neq 0`, the price of robustness.
+
+Model-free form (what the experiments predict from data): with :math:`v_1 = 0` the first trial measures
+:math:`e_1 = (W/C) u_d` and :math:`u'_1 = W u_d`, so without knowing :math:`u_d`
+
+.. math::
+    e_\infty = \frac{1 - \beta}{1 - \beta + \alpha W}\, e_1,\qquad
+    v_\infty = \frac{\alpha}{1 - \beta + \alpha W}\, u'_1,\qquad
+    e_k = e_\infty + (\beta - \alpha W)^{k-1} (e_1 - e_\infty).
+
+The check is done before any trial (:meth:`ILCDesign.check`): ρ ≥ 1 at a frequency inside the trajectory's
+bandwidth (:func:`trajectory_bandwidth`) is an error (:class:`ContractionError`) — the error there would not
+decrease, or grow; ρ > 1 above it is a warning (:class:`ContractionWarning`) — content there grows slowly
+from trial to trial, the classical long-term instability of ILC. An unmodeled input delay τ (the
+``delay`` of :class:`JointLoop`, for analysis) multiplies the loop gain: :math:`W = PCe^{-s\tau}/(1 +
+PCe^{-s\tau})`.
+
+The frequency responses (P, C, W, the filters) are python-control's; time-domain predictions apply the
+frequency-domain formulas to a trial by FFT (:func:`gp_control.ilc.filters.apply_response`), exact for a
+linear time-invariant plant on a trial that starts and ends at rest.
+
+Source: A. De Luca, G. Paesano, G. Ulivi, "A frequency-domain approach to learning control: implementation for
+a robot manipulator", IEEE Trans. Industrial Electronics 39(1), pp. 1–10, 1992; A. De Luca, Robotics 2 lecture
+"Iterative learning control" (trajectory execution without a model, application to robots).
+"""
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gp_control.ilc.filters import Gain, LearningFilter, apply_response
+from gp_control.validation import as_vector, check_finite, check_positive
+
+__all__ = ["JointLoop", "ILCDesign", "ContractionError", "ContractionWarning", "ContractionReport",
+           "trajectory_bandwidth", "frequency_grid"]
+
+
+#: ρ = |1 − αW| with α ≈ 0 rounds to 1 ± a few ulp: above the bandwidth such a 1 is "no learning", not growth
+_RHO_TOL = 1e-9
+
+
+class ContractionError(ValueError):
+    """The contraction factor |β − αW| reaches 1 inside the trajectory's bandwidth: learning would not converge."""
+
+
+class ContractionWarning(UserWarning):
+    """The contraction factor exceeds 1 above the trajectory's bandwidth: slow growth of that content."""
+
+
+def frequency_grid(dt: float, f_min: float = 1e-2, points: int = 2000) -> np.ndarray:
+    """Log-spaced ω [rad/s] from 2π f_min to the Nyquist frequency π/dt (both included)."""
+    if not (math.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be a sampling period > 0 s; got {dt!r}")
+    w_max = math.pi / dt
+    if not (0 < 2 * math.pi * f_min < w_max):
+        raise ValueError(f"f_min must be in (0, {0.5 / dt:g}) Hz; got {f_min!r}")
+    return np.logspace(math.log10(2 * math.pi * f_min), math.log10(w_max), int(points))
+
+
+@dataclass(frozen=True)
+class JointLoop:
+    r"""Linear model of one PD-controlled joint: P = 1/(M s² + F_V s), C = K_D s + K_P, W = PC/(1 + PC).
+
+    Attributes
+    ----------
+    inertia : M̂_i [kg·m²] (> 0).
+    viscous : F̂_V,i [N·m·s/rad] (>= 0).
+    kp, kd : PD gains [N·m/rad], [N·m·s/rad] (> 0).
+    delay : input delay τ [s] (>= 0) — for analysing unmodeled dynamics; 0 in a design.
+    """
+
+    inertia: float
+    viscous: float
+    kp: float
+    kd: float
+    delay: float = 0.0
+
+    def __post_init__(self):
+        for name in ("inertia", "kp", "kd"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float, np.floating)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be > 0; got {v!r}")
+        for name in ("viscous", "delay"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float, np.floating)) and math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be >= 0; got {v!r}")
+
+    @property
+    def P(self):
+        """Plant 1/(M̂ s² + F̂_V s) (python-control transfer function)."""
+        import control
+
+        return control.tf([1.0], [self.inertia, self.viscous, 0.0])
+
+    @property
+    def C(self):
+        """PD K_D s + K_P (improper transfer function)."""
+        import control
+
+        return control.tf([self.kd, self.kp], [1.0])
+
+    @property
+    def W(self):
+        """(K_D s + K_P) / (M̂ s² + (F̂_V + K_D) s + K_P), the delay-free closed loop from u_d to u'."""
+        import control
+
+        return control.tf([self.kd, self.kp], [self.inertia, self.viscous + self.kd, self.kp])
+
+    def _terms(self, omega):
+        """(P⁻¹(jω), C(jω) e^{−jωτ}) from python-control: P⁻¹ = M̂ s² + F̂_V s is finite at ω = 0, P is not."""
+        import control
+
+        omega = np.asarray(omega, dtype=float)
+        p_inv = control.frequency_response(control.tf([self.inertia, self.viscous, 0.0], [1.0]), omega).complex
+        c = control.frequency_response(self.C, omega).complex * np.exp(-1j * omega * self.delay)
+        return p_inv, c
+
+    def loop_gain(self, omega) -> np.ndarray:
+        """L(jω) = P(jω) C(jω) e^{−jωτ} (infinite at ω = 0: P has a pole there)."""
+        p_inv, c = self._terms(omega)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return c / p_inv
+
+    def response(self, omega) -> np.ndarray:
+        """W(jω) = C e^{−jωτ} / (P⁻¹ + C e^{−jωτ}) = L / (1 + L) (python-control's frequency response of W when
+        τ = 0)."""
+        import control
+
+        omega = np.asarray(omega, dtype=float)
+        if self.delay == 0.0:
+            return control.frequency_response(self.W, omega).complex
+        p_inv, c = self._terms(omega)
+        return c / (p_inv + c)
+
+    def error_response(self, omega) -> np.ndarray:
+        """(W/C)(jω) = e^{−jωτ} / (P⁻¹ + C e^{−jωτ}): the map from u_d − v to the error e."""
+        omega = np.asarray(omega, dtype=float)
+        p_inv, c = self._terms(omega)
+        return np.exp(-1j * omega * self.delay) / (p_inv + c)
+
+    def with_delay(self, delay: float) -> "JointLoop":
+        return JointLoop(self.inertia, self.viscous, self.kp, self.kd, float(delay))
+
+    def closed_loop_stable(self) -> bool:
+        """Delay-free closed loop stable (all coefficients of M̂ s² + (F̂_V + K_D)s + K_P positive: always)."""
+        import control
+
+        return bool(np.all(np.real(control.poles(self.W)) < 0))
+
+
+@dataclass(frozen=True)
+class ContractionReport:
+    """Result of :meth:`ILCDesign.check` (frequencies in Hz)."""
+
+    bandwidth_hz: float
+    max_in_band: float               # max over joints and ω <= 2π·bandwidth of |β − αW|
+    max_in_band_joint: int
+    max_in_band_hz: float
+    max_overall: float               # the same over the whole grid (to Nyquist)
+    max_overall_joint: int
+    max_overall_hz: float
+    per_joint_in_band: tuple = field(default=())
+
+    def to_dict(self) -> dict:
+        return {"bandwidth_hz": self.bandwidth_hz, "max_in_band": self.max_in_band,
+                "max_in_band_joint": self.max_in_band_joint, "max_in_band_hz": self.max_in_band_hz,
+                "max_overall": self.max_overall, "max_overall_joint": self.max_overall_joint,
+                "max_overall_hz": self.max_overall_hz, "per_joint_in_band": list(self.per_joint_in_band)}
+
+
+def _as_filters(name: str, f, n: int) -> tuple:
+    fs = tuple(f) if isinstance(f, (list, tuple)) else (f,) * n
+    if len(fs) != n:
+        raise ValueError(f"{name} must be one filter or {n} (one per joint); got {len(fs)}")
+    for x in fs:
+        if not (callable(getattr(x, "response", None)) and callable(getattr(x, "apply", None))):
+            raise TypeError(f"{name} must implement response(omega) and apply(x) (gp_control.ilc.LearningFilter); "
+                            f"got {type(x).__name__}")
+    return fs
+
+
+class ILCDesign:
+    r"""Per-joint loop models W_i with the learning filters α_i, β_i of the update v_{k+1} = α u'_k + β v_k.
+
+    Parameters
+    ----------
+    loops : one :class:`JointLoop` per joint (the design model: M̂_i, F̂_V,i, K_P,i, K_D,i).
+    alpha, beta : a :class:`~gp_control.ilc.filters.LearningFilter` for all joints or one per joint
+        (default β = 1).
+    dt : sampling period of the trials [s] (the frequency grid reaches its Nyquist frequency).
+    """
+
+    def __init__(self, loops, alpha, beta=None, *, dt: float):
+        loops = tuple(loops)
+        if not loops or not all(isinstance(L, JointLoop) for L in loops):
+            raise TypeError("loops must be a non-empty sequence of JointLoop")
+        self.loops = loops
+        self.n = n = len(loops)
+        self.alpha = _as_filters("alpha", alpha, n)
+        self.beta = _as_filters("beta", Gain(1.0) if beta is None else beta, n)
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a sampling period > 0 s; got {dt!r}")
+        self.dt = float(dt)
+        self.kp = np.array([L.kp for L in loops])
+        self.kd = np.array([L.kd for L in loops])
+        for a in (self.kp, self.kd):
+            a.setflags(write=False)
+
+    @classmethod
+    def for_pd(cls, inertia, viscous, kp, kd, alpha, beta=None, *, dt: float) -> "ILCDesign":
+        """Design from per-joint M̂_i, F̂_V,i and PD gains (scalars broadcast to every joint)."""
+        kp = as_vector("kp", kp)
+        n = kp.shape[0]
+        M = as_vector("inertia", inertia, n)
+        F = as_vector("viscous", viscous, n)
+        kd = as_vector("kd", kd, n)
+        check_positive("inertia", M)
+        check_positive("viscous", F, strict=False)
+        check_positive("kp", kp)
+        check_positive("kd", kd)
+        return cls([JointLoop(float(M[i]), float(F[i]), float(kp[i]), float(kd[i])) for i in range(n)],
+                   alpha, beta, dt=dt)
+
+    def with_delay(self, delay: float) -> "ILCDesign":
+        """The same filters on loops with an input delay τ (analysis of unmodeled dynamics)."""
+        return ILCDesign([L.with_delay(delay) for L in self.loops], self.alpha, self.beta, dt=self.dt)
+
+    # ------------------------------------------------------------------------------------------ responses
+    def _stack(self, fn, omega) -> np.ndarray:
+        omega = np.asarray(omega, dtype=float)
+        return np.stack([np.asarray(fn(i, omega), dtype=complex) for i in range(self.n)], axis=-1)
+
+    def W(self, omega) -> np.ndarray:
+        """(len(ω), n) W_i(jω)."""
+        return self._stack(lambda i, w: self.loops[i].response(w), omega)
+
+    def locus(self, omega) -> np.ndarray:
+        """(len(ω), n) β_i(jω) − α_i(jω) W_i(jω): the learning map's complex gain (inside the unit disc = contraction)."""
+        return self._stack(lambda i, w: self.beta[i].response(w) - self.alpha[i].response(w)
+                           * self.loops[i].response(w), omega)
+
+    def contraction_factor(self, omega) -> np.ndarray:
+        """(len(ω), n) ρ_i(ω) = |β_i − α_i W_i|."""
+        return np.abs(self.locus(omega))
+
+    def fixed_point_gains(self, omega) -> tuple[np.ndarray, np.ndarray]:
+        """(G_v, G_e), each (len(ω), n): v_∞ = G_v u_d = αW/(1 − β + αW) u_d and e_∞ = G_e u_d =
+        (W/C)(1 − β)/(1 − β + αW) u_d."""
+        omega = np.asarray(omega, dtype=float)
+        a = self._stack(lambda i, w: self.alpha[i].response(w), omega)
+        b = self._stack(lambda i, w: self.beta[i].response(w), omega)
+        W = self.W(omega)
+        WC = self._stack(lambda i, w: self.loops[i].error_response(w), omega)
+        den = 1.0 - b + a * W
+        return a * W / den, WC * (1.0 - b) / den
+
+    # ------------------------------------------------------------------------------------------ check
+    def check(self, bandwidth_hz: float, omega=None, *, raise_error: bool = True,
+              warn: bool = True) -> ContractionReport:
+        """Evaluate ρ on ``omega`` (default :func:`frequency_grid`) before any trial.
+
+        Raises :class:`ContractionError` naming the joint, the frequency and ρ if ρ >= 1 at some ω <= 2π
+        ``bandwidth_hz``; warns (:class:`ContractionWarning`) if ρ > 1 above it. ``raise_error=False`` /
+        ``warn=False`` only report (analysis of a loop the design did not model).
+        """
+        if not (isinstance(bandwidth_hz, (int, float)) and math.isfinite(bandwidth_hz) and bandwidth_hz > 0):
+            raise ValueError(f"bandwidth_hz must be > 0 Hz; got {bandwidth_hz!r}")
+        omega = frequency_grid(self.dt) if omega is None else np.asarray(omega, dtype=float)
+        wb = 2.0 * math.pi * bandwidth_hz
+        omega = np.union1d(omega, [wb]) if wb < omega[-1] else omega
+        rho = self.contraction_factor(omega)
+        check_finite("contraction factor", rho)
+        inside = omega <= wb
+        hz = omega / (2.0 * math.pi)
+        ri = rho[inside]
+        ki, ji = np.unravel_index(int(np.argmax(ri)), ri.shape)
+        ko, jo = np.unravel_index(int(np.argmax(rho)), rho.shape)
+        rep = ContractionReport(bandwidth_hz=float(bandwidth_hz), max_in_band=float(ri[ki, ji]),
+                                max_in_band_joint=int(ji), max_in_band_hz=float(hz[inside][ki]),
+                                max_overall=float(rho[ko, jo]), max_overall_joint=int(jo),
+                                max_overall_hz=float(hz[ko]), per_joint_in_band=tuple(ri.max(axis=0).tolist()))
+        if raise_error and rep.max_in_band >= 1.0:
+            raise ContractionError(
+                f"ILC contraction condition violated: |beta - alpha W| = {rep.max_in_band:.4g} >= 1 for joint "
+                f"{rep.max_in_band_joint} at {rep.max_in_band_hz:.4g} Hz, inside the trajectory bandwidth "
+                f"{bandwidth_hz:.4g} Hz; the error there would not decrease from trial to trial (lower alpha's "
+                f"gain or cutoff, or raise the PD damping)")
+        if warn and rep.max_overall > 1.0 + _RHO_TOL and not inside[ko]:
+            warnings.warn(ContractionWarning(
+                f"|beta - alpha W| = {rep.max_overall:.4g} > 1 for joint {rep.max_overall_joint} at "
+                f"{rep.max_overall_hz:.4g} Hz, above the trajectory bandwidth {bandwidth_hz:.4g} Hz: that content "
+                f"grows slowly from trial to trial (use beta < 1 there, or a lower alpha cutoff)"), stacklevel=2)
+        return rep
+
+    # ------------------------------------------------------------------------------------------ trials
+    def update(self, u_fb, v) -> np.ndarray:
+        """v_{k+1} = α u'_k + β v_k on trial arrays (N, n) (non-causal filters act along time)."""
+        u_fb = np.asarray(u_fb, dtype=float)
+        v = np.asarray(v, dtype=float)
+        if u_fb.ndim != 2 or u_fb.shape[1] != self.n or v.shape != u_fb.shape:
+            raise ValueError(f"u_fb and v must both have shape (N, {self.n}); got {u_fb.shape} and {v.shape}")
+        out = np.empty_like(u_fb)
+        for group in self._groups():
+            j = list(group)
+            out[:, j] = self.alpha[j[0]].apply(u_fb[:, j]) + self.beta[j[0]].apply(v[:, j])  # α u' + β v
+        return out
+
+    def _groups(self):
+        """Joints sharing the same (α, β) objects, filtered together."""
+        seen = {}
+        for i in range(self.n):
+            seen.setdefault((id(self.alpha[i]), id(self.beta[i])), []).append(i)
+        return seen.values()
+
+    def predict_from_first_trial(self, e1, iterations: int) -> tuple[np.ndarray, np.ndarray]:
+        r"""Predicted errors of trials 1..``iterations`` and e_∞ from the first trial's error (v_1 = 0):
+        :math:`e_\infty = (1-\beta)/(1-\beta+\alpha W)\,e_1`, :math:`e_k = e_\infty + (\beta-\alpha W)^{k-1}(e_1 - e_\infty)`.
+
+        Returns ``(E, e_inf)``: E of shape (iterations, N, n) (E[0] = e1), e_inf (N, n).
+        """
+        e1 = np.asarray(e1, dtype=float)
+        if e1.ndim != 2 or e1.shape[1] != self.n:
+            raise ValueError(f"e1 must have shape (N, {self.n}); got {e1.shape}")
+        if not (isinstance(iterations, (int, np.integer)) and iterations >= 1):
+            raise ValueError(f"iterations must be an int >= 1; got {iterations!r}")
+
+        def gain_inf(w):
+            a = self._stack(lambda i, x: self.alpha[i].response(x), w)
+            b = self._stack(lambda i, x: self.beta[i].response(x), w)
+            return (1.0 - b) / (1.0 - b + a * self.W(w))
+
+        e_inf = apply_response(e1, self.dt, gain_inf)
+        d1 = e1 - e_inf
+        E = np.empty((iterations,) + e1.shape)
+        E[0] = e1
+        for k in range(1, iterations):
+            E[k] = e_inf + apply_response(d1, self.dt, lambda w, k=k: self.locus(w) ** k)  # (β − αW)^{k} (e_1 − e_∞)
+        return E, e_inf
+
+    def __repr__(self) -> str:
+        return f"ILCDesign(n={self.n}, alpha={self.alpha[0]!r}, beta={self.beta[0]!r}, dt={self.dt:g})"
+
+
+def trajectory_bandwidth(trajectory, dt: float, duration: float | None = None, fraction: float = 0.999) -> float:
+    """Frequency [Hz] below which ``fraction`` of the energy of the reference velocity q̇_d lies (max over joints).
+
+    The velocity of a rest-to-rest motion has finite energy; its spectrum (FFT of q̇_d sampled every ``dt`` over
+    [0, ``duration``], default the trajectory's duration) is accumulated from 0 Hz. Joints that do not move are
+    ignored. This is the band the learning must cover: ρ < 1 is required there.
+    """
+    from gp_control.trajectories import sample_grid
+
+    if not (0.0 < fraction < 1.0):
+        raise ValueError(f"fraction must be in (0, 1); got {fraction!r}")
+    T = trajectory.duration if duration is None else float(duration)
+    if not (math.isfinite(T) and T > 0):
+        raise ValueError(f"duration must be finite and > 0 s; got {T!r}")
+    t = np.arange(int(round(T / dt))) * dt
+    _, V, _ = sample_grid(trajectory, t)
+    S = np.abs(np.fft.rfft(V, n=4 * len(t), axis=0)) ** 2                 # zero-padded energy spectrum
+    f = np.fft.rfftfreq(4 * len(t), dt)
+    total = S.sum(axis=0)
+    moving = total > 1e-12 * max(float(total.max()), 1e-300)
+    if not moving.any():
+        raise ValueError("the trajectory does not move (q̇_d ≡ 0): its bandwidth is undefined")
+    cum = np.cumsum(S[:, moving], axis=0) / total[moving]
+    k = np.argmax(cum >= fraction, axis=0)
+    return float(f[k].max())
