@@ -8,6 +8,7 @@ import pytest
 import robots
 from gp_control.trajectories import SmoothTrapezoid, sample_grid
 from gp_control.types import Reference
+from tests.trajectories.test_basic_trajectories import _check_derivatives
 
 
 def _traj():
@@ -16,16 +17,10 @@ def _traj():
 
 
 def test_derivatives_match_finite_differences():
+    """The acceleration ramps are C¹ (jerk 2π sin(2πτ)/T_b² vanishes at both ends), so the shared central-difference
+    check holds with its tolerances across ramps, cruise, dwell and pause."""
     traj = _traj()
-    h = 1e-5
-    t = np.linspace(0.01, traj.duration - 0.01, 301)
-    Q, V, A = sample_grid(traj, t)
-    Qp, Vp, _ = sample_grid(traj, t + h)
-    Qm, Vm, _ = sample_grid(traj, t - h)
-    # central differences: truncation O(h²)|q'''| (q''' <= 2π·2V/T_b² ≈ 160 rad/s³) ≈ 1e-8; the acceleration is
-    # continuous but its derivative jumps at the ramp ends, where the difference quotient errs by <= h·jerk
-    assert np.allclose((Qp - Qm) / (2 * h), V, atol=1e-7)
-    assert np.allclose((Vp - Vm) / (2 * h), A, atol=2e-3)
+    _check_derivatives(traj, np.linspace(0.01, traj.duration - 0.01, 301))
 
 
 def test_rest_at_waypoints_cruise_speed_and_peak_acceleration():
