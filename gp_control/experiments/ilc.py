@@ -351,13 +351,16 @@ def _plot_contraction(out, c):
             if label == "with delay" and des is o["design"]:
                 continue
             z = des.locus(omega)
+            same = np.allclose(z, z[:, :1], rtol=1e-9, atol=1e-12)   # K ∝ M̂_ii and F̂_V = 0: one W for all joints
+            cols = [0] if same else range(z.shape[1])
             r = np.abs(z)
-            for j in range(z.shape[1]):
-                inside = f <= bw
-                ax1.plot(z[:, j].real, z[:, j].imag, ls, color=f"C{j}", lw=0.6)
-                ax1.plot(z[inside, j].real, z[inside, j].imag, ls, color=f"C{j}", lw=2.0)
-                ax2.semilogx(f, r[:, j], ls, color=f"C{j}", lw=1.0,
-                             label=f"joint {j + 1} ({label})" if j in (0, z.shape[1] - 1) else None)
+            inside = f <= bw
+            for j in cols:
+                name = "all joints" if same else f"joint {j + 1}"
+                col = f"C{j}" if not same else ("C0" if label == "design" else "C3")
+                ax1.plot(z[:, j].real, z[:, j].imag, ls, color=col, lw=0.6)
+                ax1.plot(z[inside, j].real, z[inside, j].imag, ls, color=col, lw=2.0)
+                ax2.semilogx(f, r[:, j], ls, color=col, lw=1.0, label=f"{name} ({label})")
         ax1.set_aspect("equal")
         ax1.set_xlabel("Re(beta - alpha W) [-]")
         ax1.set_ylabel("Im(beta - alpha W) [-]")
