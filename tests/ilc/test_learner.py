@@ -121,3 +121,29 @@ def test_pd_feedforward_law_outputs_checks_and_no_allocation():
     out = np.zeros(n)
     growth, _ = step_memory(lambda k: law.compute(k * 1e-3, state, ref, out))
     assert growth == 0
+
+
+def test_model_based_initial_feedforward():
+    """v_1 = û_d − ĝ(q_d) on the trial grid (RNEA of the nominal model), used as the learner's first table."""
+    from gp_control.ilc import model_feedforward
+    from gp_control.trajectories import SmoothTrapezoid
+
+    robot = robots.load("iiwa7")
+    model = robots.NominalModel(robot).perturbed(0.2, 1)
+    q0 = np.array(robot.q_home, float)
+    traj = SmoothTrapezoid([q0, q0 + 0.3], 0.5, 0.2, t_start=0.1, t_end=0.1)
+    steps = int(round(traj.duration / DT))
+    U = model_feedforward(model, traj, DT, steps)
+    U_g = model_feedforward(model, traj, DT, steps, gravity_in_law=False)
+    ref = Reference(7)
+    for k in (0, 150, 400, steps - 1):
+        traj.sample(k * DT, ref)
+        tau = model.inverse_dynamics(ref.q, ref.v, ref.a)
+        assert np.allclose(U_g[k], tau) and np.allclose(U[k], tau - model.gravity(ref.q))
+    des = ILCDesign.for_pd(np.ones(7), 0.0, np.full(7, 400.0), np.full(7, 40.0), alpha=ZeroPhaseLowpass(5.0, DT),
+                           dt=DT)
+    learner = ILCLearner(des, design_kinematic(7, DT, 1e4, counts_per_rev=2**18), steps, 2.0, v1=U)
+    out = np.zeros(7)
+    assert np.allclose(learner(150 * DT, out), U[150])
+    with pytest.raises(ValueError, match="v1"):
+        ILCLearner(des, design_kinematic(7, DT, 1e4, counts_per_rev=2**18), steps + 1, 2.0, v1=U)
