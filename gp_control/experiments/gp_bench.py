@@ -24,6 +24,7 @@ faster of LOVE and exact variances) and one ``get_fantasy_model`` update, in the
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -153,25 +154,12 @@ def exact_cholesky(hyper, X, Y, Xt, progress=True):
     if progress:
         joints = tqdm(joints, desc=f"exact GP N={len(X)}", unit="joint", leave=False)
     for j in joints:
-        A = (X - hyper.x_offset) / hyper.x_scale / hyper.lengthscale[j]  # x̃/ℓ
-        B = (Xt - hyper.x_offset) / hyper.x_scale / hyper.lengthscale[j]
-        an = 0.5 * np.sum(A * A, 1)
-        K = A @ A.T  # aᵀb
-        K -= an[:, None]
-        K -= an[None, :]  # -½‖a - b‖²
-        np.minimum(K, 0.0, out=K)
-        np.exp(K, out=K)
-        K *= hyper.signal_var[j]  # K = σ_f² exp(-½ r²)
+        K = hyper.kernel(j, X)  # K = σ_f² φ(-½ r²), symmetric
         K[np.diag_indices(len(X))] += hyper.noise_var[j]  # K + σ_n² I
         c = scipy.linalg.cho_factor(K, lower=True, overwrite_a=True, check_finite=False)
         alpha = scipy.linalg.cho_solve(c, Yn[:, j], check_finite=False)  # (K + σ_n² I)⁻¹ ỹ
         del K, c
-        Ks = B @ A.T
-        Ks -= 0.5 * np.sum(B * B, 1)[:, None]
-        Ks -= an[None, :]
-        np.minimum(Ks, 0.0, out=Ks)
-        np.exp(Ks, out=Ks)
-        out[:, j] = hyper.signal_var[j] * (Ks @ alpha)  # K_*X α
+        out[:, j] = hyper.kernel(j, Xt, X) @ alpha  # K_*X α
     return out * hyper.y_scale + hyper.y_offset
 
 
@@ -401,7 +389,7 @@ def main(args) -> int:
         "exact_gpytorch_vs_cholesky_max_rel_diff": exact_check,
         "dictionary": sizes,
         "wall_s": wall,
-        "load_average_at_end": list(__import__("os").getloadavg()),
+        "load_average_at_end": list(os.getloadavg()),
         "goals": {
             "nmse_M300_within_1.5x_exact": float(np.mean(results[m300])) <= 1.5 * float(np.mean(results["exact"])),
             "step_M300_le_250us": lat[f"{m300}_predict"] + lat[f"{m300}_update"] <= 250.0,

@@ -1,5 +1,7 @@
 """Sparse online Gaussian processes for learning the model error of a manipulator, one GP per joint.
 
+* :mod:`~gp_control.gp.kernels` – the covariance functions, written once (:class:`StationaryKernel`, :data:`SE`):
+  pure functions into caller buffers, used by every path below.
 * :class:`GPHyperparameters` – frozen SE-ARD kernel, noise and normalization (the structure).
 * :func:`fit_hyperparameters` – type-II maximum likelihood with GPyTorch on a batch (outside the control step).
 * :class:`SparseOnlineGP` – the working memory and the O(M²) numpy step path: ``predict(x, mean_out, var_out)``,
@@ -10,7 +12,10 @@ Sources: Csató & Opper, "Sparse on-line Gaussian processes", Neural Computation
 Santamaría, "Kernel recursive least-squares tracker for time-varying regression", IEEE TNNLS 23(8), 2012;
 Quiñonero-Candela & Rasmussen, "A unifying view of sparse approximate Gaussian process regression", JMLR 2005.
 """
+from gp_control.gp import kernels
 from gp_control.gp.hyperparameters import GPHyperparameters, fit_hyperparameters, normalization_from_data
+from gp_control.gp.kernels import SE, StationaryKernel
 from gp_control.gp.online import SparseOnlineGP
 
-__all__ = ["GPHyperparameters", "fit_hyperparameters", "normalization_from_data", "SparseOnlineGP"]
+__all__ = ["GPHyperparameters", "fit_hyperparameters", "normalization_from_data", "SparseOnlineGP",
+           "StationaryKernel", "SE", "kernels"]

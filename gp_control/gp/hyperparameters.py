@@ -17,14 +17,17 @@ structure (the Pinocchio ``Model`` of the GP); the mutable working memory is :cl
 :func:`fit_hyperparameters` maximizes the exact log marginal likelihood
 ``log p(ỹ_j | X̃) = -½ ỹᵀ(K_j + σ_n² I)⁻¹ỹ - ½ log|K_j + σ_n² I| - N/2 log 2π`` summed over outputs, with GPyTorch
 (a batch of independent exact GPs, Adam on the raw parameters). torch and GPyTorch are imported inside the function
-so that importing :mod:`gp_control.gp` stays light; nothing here is on the control step path.
+so that importing :mod:`gp_control.gp` stays light; nothing here is on the control step path. The kernel itself is
+:mod:`gp_control.gp.kernels` (:attr:`GPHyperparameters.stationary_kernel`).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
+from gp_control.gp import kernels
 from gp_control.validation import as_matrix, as_vector, check_positive
 
 __all__ = ["GPHyperparameters", "fit_hyperparameters", "normalization_from_data"]
@@ -64,6 +67,9 @@ class GPHyperparameters:
     y_offset: np.ndarray | None = None
     y_scale: np.ndarray | None = None
     n_outputs: int | None = field(default=None)
+
+    stationary_kernel: ClassVar[kernels.StationaryKernel] = kernels.SE
+    """The covariance function (:mod:`gp_control.gp.kernels`); every consumer resolves it once, at construction."""
 
     def __post_init__(self):
         ell = np.array(self.lengthscale, dtype=float)
@@ -123,12 +129,22 @@ class GPHyperparameters:
         return cls(**{k: np.asarray(d[k]) for k in
                       ("lengthscale", "signal_var", "noise_var", "x_offset", "x_scale", "y_offset", "y_scale")})
 
-    def kernel(self, j: int, A: np.ndarray, B: np.ndarray) -> np.ndarray:
-        """Reference (allocating) kernel matrix ``k_j(x̃_a, x̃_b)`` between raw inputs ``A`` (n, d), ``B`` (m, d)."""
-        a = (np.asarray(A, float) - self.x_offset) / self.x_scale / self.lengthscale[j]  # x̃/ℓ
-        b = (np.asarray(B, float) - self.x_offset) / self.x_scale / self.lengthscale[j]
-        r2 = np.sum(a * a, 1)[:, None] + np.sum(b * b, 1)[None, :] - 2.0 * a @ b.T  # ‖a - b‖²
-        return self.signal_var[j] * np.exp(-0.5 * np.maximum(r2, 0.0))  # σ_f² exp(-r²/2)
+    @property
+    def input_gain(self) -> np.ndarray:
+        """Gains ``w_j = 1/(x_s ℓ_j)`` (p, d): the scaled inputs of output j are ``u = (x - x_o) w_j = x̃/ℓ_j``."""
+        return 1.0 / (self.x_scale * self.lengthscale)
+
+    def kernel(self, j: int, A, B=None) -> np.ndarray:
+        """Kernel matrix ``k_j(x_a, x_b) = σ_f² φ(-½‖(x̃_a - x̃_b)/ℓ_j‖²)`` (allocating) between raw inputs A (n, d)
+        and B (m, d); with ``B=None`` the (exactly symmetric) Gram matrix of A."""
+        w = self.input_gain[j]
+        u, hu = kernels.scaled(A, self.x_offset, w)
+        if B is None:
+            K = self.stationary_kernel.gram(u, hu)
+        else:
+            K = self.stationary_kernel.cross(u, hu, *kernels.scaled(B, self.x_offset, w))
+        K *= self.signal_var[j]  # σ_f² φ
+        return K
 
     def __repr__(self) -> str:  # pragma: no cover - convenience
         return (f"GPHyperparameters(p={self.n_outputs}, d={self.n_inputs}, "

@@ -54,6 +54,9 @@ Implementation notes
   lengthscales differ (ARD per joint, the default), or all outputs together when the hyperparameters are
   :attr:`~gp_control.gp.GPHyperparameters.shareable` (exactly equivalent, 1/p of the cost).
 * Each group works in unit-signal coordinates, ỹ/σ_f, kernel k/σ_f², noise ratio ρ = σ_n²/σ_f².
+* The kernel is :attr:`GPHyperparameters.stationary_kernel <gp_control.gp.GPHyperparameters.stationary_kernel>`
+  (:mod:`gp_control.gp.kernels`, SE by default), resolved at construction; the dictionary is stored in the kernels'
+  basis layout, so a kernel vector is one ``matmul`` with the step's query layout and the profile in place.
 * The step path (:meth:`SparseOnlineGP.predict`, :meth:`SparseOnlineGP.update`) is numpy + BLAS level-2
   (``dsymv``, ``dsyr``, ``dsyr2``, ``dger`` on the lower triangle). Q and C̃ of each group live contiguously as
   L×L matrices (L = number of basis points while the dictionary fills, M + 1 once it is full, the spare row
@@ -78,6 +81,7 @@ import scipy.linalg
 from scipy.linalg import blas as _blas
 
 from gp_control.validation import as_matrix, check_vector
+from gp_control.gp import kernels
 from gp_control.gp.hyperparameters import GPHyperparameters
 
 __all__ = ["SparseOnlineGP"]
@@ -86,6 +90,7 @@ _dsymv = _blas.dsymv
 _dsyr = _blas.dsyr
 _dsyr2 = _blas.dsyr2
 _dger = _blas.dger
+_scale = kernels.scale
 
 _FORMAT_VERSION = 1
 
@@ -161,8 +166,10 @@ class SparseOnlineGP:
         self.n_groups, self._R = G, R
         rows = [0] if self.share_dictionary else list(range(p))
         # frozen per-group constants
+        self._kern = hyper.stationary_kernel  # resolved once (kernels module docstring)
+        self._kern_eval = self._kern.evaluate  # bound once: the step path calls it directly
         self._x_offset = np.array(hyper.x_offset)
-        self._inv_ell = 1.0 / (hyper.x_scale[None, :] * hyper.lengthscale[rows])  # x̃/ℓ = (x - x_o)/(x_s ℓ)
+        self._inv_ell = hyper.input_gain[rows]  # x̃/ℓ = (x - x_o)/(x_s ℓ)
         self.min_noise_ratio = float(min_noise_ratio)
         self._rho = np.maximum(hyper.noise_var / hyper.signal_var, min_noise_ratio)[rows].tolist()  # ρ = σ_n²/σ_f²
         self._y_offset = np.array(hyper.y_offset)
@@ -176,7 +183,8 @@ class SparseOnlineGP:
         # working memory (allocated once; reset() zeroes it)
         Mc = self.budget + 1
         self._Mc = Mc
-        # augmented scaled basis [z/ℓ, -1, -½‖z/ℓ‖²]: one matmul with [x̃/ℓ, ½‖x̃/ℓ‖², 1] gives -½‖x - z‖²/ℓ²
+        # scaled basis in the kernels' basis layout [z/ℓ, -1, -½‖z/ℓ‖²]: one matmul with the query layout
+        # [x̃/ℓ, ½‖x̃/ℓ‖², 1] gives -½‖x - z‖²/ℓ²
         self._Zaug = np.zeros((G, Mc, d + 2))
         self._Z = self._Zaug[:, :, :d]  # scaled basis z/ℓ (view)
         self._Xd = np.zeros((G, Mc, d))  # raw basis inputs
@@ -197,8 +205,7 @@ class SparseOnlineGP:
         self._kv, self._Ckv, self._Qkv, self._sv = [None] * G, [None] * G, [None] * G, [None] * G
         # step buffers
         self._dx = np.zeros(d)
-        self._xs_aug = np.zeros((G, d + 2))
-        self._xs_aug[:, d + 1] = 1.0
+        self._xs_aug = kernels.query_rows(np.zeros((G, d)), np.zeros(G))  # query layout of the step's x
         self._xs = self._xs_aug[:, :d]  # x̃/ℓ (view)
         self._hxsn = self._xs_aug[:, d]  # ½‖x̃/ℓ‖² (view)
         self._xs2 = np.zeros((G, d))
@@ -267,10 +274,9 @@ class SparseOnlineGP:
     def _set_basis_arrays(self, B: np.ndarray) -> None:
         m = B.shape[0]
         for g in range(self.n_groups):
-            zs = (B - self._x_offset) * self._inv_ell[g]  # z/ℓ
+            zs, self._hzn[g, :m] = kernels.scaled(B, self._x_offset, self._inv_ell[g])  # z/ℓ, ½‖z/ℓ‖²
             self._Z[g, :m] = zs
             self._Xd[g, :m] = B
-            self._hzn[g, :m] = 0.5 * np.sum(zs * zs, 1)  # ½‖z/ℓ‖²
             self._m[g] = m
             self._resize(g, m, keep=False)
         self._sync_aug()
@@ -312,12 +318,11 @@ class SparseOnlineGP:
         self._views(g)
 
     def _sync_aug(self) -> None:
-        d = self.n_inputs
+        """Rewrite the basis layout of every group from Z and hzn (empty slots all zero)."""
         for g in range(self.n_groups):
             m = self._m[g]
-            self._Zaug[g, :, d:] = 0.0
-            self._Zaug[g, :m, d] = -1.0
-            self._Zaug[g, :m, d + 1] = -self._hzn[g, :m]
+            self._Zaug[g, m:] = 0.0
+            kernels.basis_rows(self._Z[g, :m], self._hzn[g, :m], out=self._Zaug[g, :m])
 
     @property
     def size(self) -> list[int]:
@@ -333,15 +338,10 @@ class SparseOnlineGP:
 
     # ------------------------------------------------------------------ step path
     def _kernel(self, x: np.ndarray) -> None:
-        """k_g = exp(-½‖(x - z)/ℓ_g‖²) for every group and basis slot, into self._k."""
-        np.subtract(x, self._x_offset, out=self._dx)  # x - x_o
-        np.multiply(self._dx, self._inv_ell, out=self._xs)  # x̃/ℓ
-        np.multiply(self._xs, self._xs, out=self._xs2)
-        np.add.reduce(self._xs2, axis=1, out=self._hxsn)
-        self._hxsn *= 0.5  # ½‖x̃/ℓ‖²
-        np.matmul(self._Zaug, self._xs_col, out=self._k_col)  # zᵀx - ½‖x‖² - ½‖z‖² = -½‖x - z‖² (scaled)
-        np.minimum(self._k, 0.0, out=self._k)  # r² ≥ 0 (rounding)
-        np.exp(self._k, out=self._k)  # k = exp(-½ r²)
+        """k_g = φ(-½‖(x - z)/ℓ_g‖²) for every group and basis slot, into self._k (an empty slot, an all-zero basis
+        row, gives φ(0) = 1, which meets zero rows of α, Q and C)."""
+        _scale(x, self._x_offset, self._inv_ell, self._xs, self._hxsn, self._dx, self._xs2)  # x̃/ℓ, ½‖x̃/ℓ‖²
+        self._kern_eval(self._Zaug, self._xs_col, self._k_col)  # k = φ(zᵀx - ½‖x‖² - ½‖z‖²)
 
     def predict(self, x: np.ndarray, mean_out: np.ndarray, var_out: np.ndarray | None = None, *,
                 include_noise: bool = False) -> np.ndarray:
@@ -437,10 +437,8 @@ class SparseOnlineGP:
                 _dger(1.0 / den, self._e_rows[g], sg, a=self._alphaT[g], overwrite_a=1)  # α += e s/den
                 _dsyr(-1.0 / (den * kap[g]), self._Ckv[g], a=self._CT[g], overwrite_a=1)  # C -= s sᵀ/den
                 _dsyr(1.0 / gamma, self._Qkv[g], a=self._QT[g], overwrite_a=1)  # Q += [ê;-1][ê;-1]ᵀ/γ
-                self._Z[g, m] = self._xs[g]
+                kernels.basis_rows(self._xs[g], self._hxsn[g], out=self._Zaug[g, m])  # z = x̃/ℓ joins
                 self._hzn[g, m] = self._hxsn[g]
-                self._Zaug[g, m, self.n_inputs] = -1.0
-                self._Zaug[g, m, self.n_inputs + 1] = -self._hxsn[g]
                 self._Xd[g, m] = x
                 self._m[g] = m + 1
                 self.n_inserted += 1
@@ -546,9 +544,7 @@ class SparseOnlineGP:
             self._kappa[g] = 1.0
             if m == 0:
                 continue
-            Zs = self._Z[g, :m]
-            r2 = 2 * self._hzn[g, :m, None] + 2 * self._hzn[g, None, :m] - 2.0 * Zs @ Zs.T  # ‖z_a - z_b‖²
-            K = np.exp(-0.5 * np.maximum(r2, 0.0))  # K_ZZ
+            K = self._kern.gram(self._Z[g, :m], self._hzn[g, :m])  # K_ZZ
             K[np.diag_indices(m)] += self.jitter  # K_ZZ + εI
             L = np.linalg.cholesky(K)
             Linv = scipy.linalg.solve_triangular(L, np.eye(m), lower=True)
@@ -582,12 +578,8 @@ class SparseOnlineGP:
         var = np.empty((N, self.n_outputs))
         for g in range(G):
             m = self._m[g]
-            xs = (X - self._x_offset) * self._inv_ell[g]
-            if m == 0:
-                Kx = np.zeros((N, 0))
-            else:
-                r2 = np.sum(xs * xs, 1)[:, None] + 2 * self._hzn[g, None, :m] - 2 * xs @ self._Z[g, :m].T
-                Kx = np.exp(-0.5 * np.maximum(r2, 0.0))  # k_Z(x)
+            Kx = self._kern.cross(*kernels.scaled(X, self._x_offset, self._inv_ell[g]),
+                                  self._Z[g, :m], self._hzn[g, :m])  # k_Z(x), (N, m)
             mu = Kx @ self._alpha[g, :m]  # kᵀα, (N, R)
             Cs = self._kappa[g] * self._sym(self._C[g], m)
             v = np.maximum(1.0 + np.einsum("nm,nm->n", Kx @ Cs, Kx), 0.0)  # 1 + kᵀCk
@@ -627,12 +619,9 @@ class SparseOnlineGP:
         m = B.shape[0]
         R = self._R
         for g in range(self.n_groups):
-            zs = self._Z[g, :m]
-            xs = (X - self._x_offset) * self._inv_ell[g]
-            Kzz = np.exp(-0.5 * np.maximum(2 * self._hzn[g, :m, None] + 2 * self._hzn[g, None, :m]
-                                           - 2 * zs @ zs.T, 0.0)) + self.jitter * np.eye(m)
-            Kzx = np.exp(-0.5 * np.maximum(2 * self._hzn[g, :m, None] + np.sum(xs * xs, 1)[None, :]
-                                           - 2 * zs @ xs.T, 0.0))
+            zs, hz = self._Z[g, :m], self._hzn[g, :m]
+            Kzz = self._kern.gram(zs, hz) + self.jitter * np.eye(m)  # K_ZZ + εI
+            Kzx = self._kern.cross(zs, hz, *kernels.scaled(X, self._x_offset, self._inv_ell[g]))  # K_ZX
             L = np.linalg.cholesky(Kzz)
             V = scipy.linalg.solve_triangular(L, Kzx, lower=True)  # V = L⁻¹K_ZX
             rho = self._rho[g]
