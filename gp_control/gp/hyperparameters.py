@@ -16,9 +16,10 @@ structure (the Pinocchio ``Model`` of the GP); the mutable working memory is :cl
 
 :func:`fit_hyperparameters` maximizes the exact log marginal likelihood
 ``log p(ỹ_j | X̃) = -½ ỹᵀ(K_j + σ_n² I)⁻¹ỹ - ½ log|K_j + σ_n² I| - N/2 log 2π`` summed over outputs, with GPyTorch
-(a batch of independent exact GPs, Adam on the raw parameters). torch and GPyTorch are imported inside the function
-so that importing :mod:`gp_control.gp` stays light; nothing here is on the control step path. The kernel itself is
-:mod:`gp_control.gp.kernels` (:attr:`GPHyperparameters.stationary_kernel`).
+(a batch of independent exact GPs, :func:`gp_control.gp.reference.exact_gp`; Adam on the raw parameters). torch
+and GPyTorch are imported inside the function so that importing :mod:`gp_control.gp` stays light; nothing here is
+on the control step path. The kernel itself is :mod:`gp_control.gp.kernels`
+(:attr:`GPHyperparameters.stationary_kernel`).
 """
 from __future__ import annotations
 
@@ -187,6 +188,8 @@ def fit_hyperparameters(X, Y, *, shared: bool = False, iterations: int = 150, lr
     import gpytorch
     import torch
 
+    from gp_control.gp.reference import exact_gp
+
     X = as_matrix("X", X)
     Y = as_matrix("Y", Y)
     if X.shape[0] != Y.shape[0]:
@@ -207,19 +210,7 @@ def fit_hyperparameters(X, Y, *, shared: bool = False, iterations: int = 150, lr
     ty = torch.as_tensor(Yn.T.copy(), dtype=torch.float64)
     kb = torch.Size([]) if shared else torch.Size([p])
 
-    class _Batch(gpytorch.models.ExactGP):
-        def __init__(self, lik):
-            super().__init__(tx, ty, lik)
-            self.mean_module = gpytorch.means.ZeroMean(batch_shape=torch.Size([p]))
-            self.covar_module = gpytorch.kernels.ScaleKernel(
-                gpytorch.kernels.RBFKernel(ard_num_dims=d, batch_shape=kb), batch_shape=kb)
-
-        def forward(self, x):
-            return gpytorch.distributions.MultivariateNormal(self.mean_module(x), self.covar_module(x))
-
-    lik = gpytorch.likelihoods.GaussianLikelihood(
-        batch_shape=kb, noise_constraint=gpytorch.constraints.GreaterThan(min_noise_var)).double()
-    model = _Batch(lik).double()
+    model, lik = exact_gp(tx, ty, batch_shape=(p,), kernel_batch_shape=kb, noise_lower_bound=min_noise_var)
     ell0 = float(np.sqrt(d)) if init_lengthscale is None else float(init_lengthscale)
     model.covar_module.base_kernel.lengthscale = torch.full_like(model.covar_module.base_kernel.lengthscale, ell0)
     model.covar_module.outputscale = torch.full_like(model.covar_module.outputscale, 1.0)

@@ -28,11 +28,12 @@ The profile is all that is kernel specific; scaling, layouts and clipping are sh
 Adding a kernel
 ---------------
 A kernel is a frozen :class:`StationaryKernel`: a name, the profile φ (applied in place as
-``profile(t, out=t)``, no allocation) and the builder of its GPyTorch base kernel (for the GPyTorch
-references). Every consumer takes the kernel from
+``profile(t, out=t)``, no allocation) and the builder of its GPyTorch base kernel (for
+:mod:`gp_control.gp.reference`). Every consumer takes the kernel from
 :attr:`GPHyperparameters.stationary_kernel <gp_control.gp.GPHyperparameters.stationary_kernel>` once, at
 construction (never a name compared per step): the online GP's step path and batch helpers,
-:meth:`~gp_control.gp.GPHyperparameters.kernel` and the benchmark's dense exact GP. A second kernel is therefore
+:meth:`~gp_control.gp.GPHyperparameters.kernel`, :func:`~gp_control.gp.fit_hyperparameters`, the GPyTorch
+references and the benchmark's dense exact GP. A second kernel is therefore
 
 1. one more instance here, e.g. Matérn 5/2: φ(t) = (1 + s + s²/3) e^{−s} with s = √(−10 t) (= √5 r), GPyTorch
    ``MaternKernel(nu=2.5, ...)``; its profile needs one scratch array of t's shape for s, owned by the
@@ -40,7 +41,8 @@ construction (never a name compared per step): the online GP's step path and bat
 2. and, to choose it, :attr:`~gp_control.gp.GPHyperparameters.stationary_kernel` (today the class constant
    :data:`SE`) becoming a field of the hyperparameters, saved by ``to_dict``.
 
-The expansion of t loses absolute accuracy ≈ eps·(‖u‖² + ‖v‖²) to cancellation, harmless for
+``tests/gp/test_kernels.py`` plugs a Matérn 3/2 in this way and checks the online GP against GPyTorch's exact GP
+with that kernel. The expansion of t loses absolute accuracy ≈ eps·(‖u‖² + ‖v‖²) to cancellation, harmless for
 profiles that are Lipschitz in t at 0 (SE, Matérn 3/2 and 5/2); Matérn 1/2 (exp(−r), r = √(−2t)) would turn it
 into an error of √eps near coincident points, as GPyTorch's own distance does. Kernels that are not a function
 of ‖u − v‖² (linear, periodic) do not fit this form.

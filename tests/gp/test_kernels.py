@@ -1,5 +1,6 @@
 """The kernel module against independent computations (GPyTorch's ScaleKernel(RBFKernel), a plain loop over the
-definition), its buffer contract and shapes, bad input and the allocation-free step form.
+definition), its buffer contract and shapes, bad input, the allocation-free step form, and a second kernel plugged
+in at the one place the module docstring names.
 
 Tolerance: the expansion t = uᵀv − ½‖u‖² − ½‖v‖² of −½‖u − v‖² loses absolute accuracy of about
 eps·(‖u‖² + ‖v‖²) to cancellation (GPyTorch's distance does the same); k = φ(t) inherits it as a relative error
@@ -13,8 +14,8 @@ import sys
 import numpy as np
 import pytest
 
-from gp_control.gp import GPHyperparameters, kernels
-from gp_control.gp.kernels import SE
+from gp_control.gp import GPHyperparameters, SparseOnlineGP, kernels
+from gp_control.gp.kernels import SE, StationaryKernel
 from tests.alloc import step_memory
 
 EPS = np.finfo(float).eps
@@ -176,5 +177,51 @@ def test_profile_contract(kernel):
 
 
 def test_importing_gp_does_not_import_torch():
-    code = "import sys, gp_control.gp; assert 'torch' not in sys.modules, 'torch'"
+    code = "import sys, gp_control.gp, gp_control.gp.reference; assert 'torch' not in sys.modules, 'torch'"
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+# ------------------------------------------------------------------ a second kernel, plugged in at one place
+def _matern32_profile(t, out):
+    a = np.sqrt(-6.0 * t)  # √3 r, r² = -2t
+    np.subtract(np.log1p(a), a, out=out)  # (1 + √3 r) e^{-√3 r} = exp(log1p(a) - a); a test double may allocate
+    return np.exp(out, out=out)
+
+
+def _matern32_gpytorch(d, batch_shape=None):
+    import gpytorch
+    import torch
+
+    return gpytorch.kernels.MaternKernel(nu=1.5, ard_num_dims=d, batch_shape=torch.Size(batch_shape or ()))
+
+
+MATERN32 = StationaryKernel("matern32", _matern32_profile, _matern32_gpytorch)
+
+
+def test_a_second_kernel_reaches_every_consumer(monkeypatch):
+    """Matérn 3/2 defined as the module docstring says and made the hyperparameters' kernel: the online GP (step and
+    batch paths, budget >= N: the exact GP) equals GPyTorch's exact GP with MaternKernel(nu=1.5) at the rtol 1e-6 of
+    test_references, and GPHyperparameters.kernel equals GPyTorch's MaternKernel (rtol as above, ×4: √ and log1p)."""
+    import gpytorch
+
+    from gp_control.gp.reference import gpytorch_posterior
+
+    monkeypatch.setattr(GPHyperparameters, "stationary_kernel", MATERN32)
+    h = _hyper(seed=12, p=2, d=3)
+    X, Xt = _points(h, 40, 13, 1.0), _points(h, 15, 14, 1.0)
+    Y = np.c_[np.sin(X[:, 0]), np.cos(X[:, 1])] + 0.1 * np.random.default_rng(15).normal(size=(40, 2))
+    ref = _gpytorch_kernel(h, 1, X, Xt, gpytorch.kernels.MaternKernel(nu=1.5, ard_num_dims=3))
+    _assert_close(h.kernel(1, X, Xt), ref, 4 * _rtol(h, 1, X, Xt))
+
+    gp = SparseOnlineGP(h, budget=40, novelty_threshold=0.0, min_novelty=1e-12)
+    for i in range(40):
+        gp.update(X[i], Y[i])
+    assert gp.size == [40, 40]
+    ref_m, ref_v = gpytorch_posterior(h, X, Y, Xt)
+    mean, var = np.empty((15, 2)), np.empty((15, 2))
+    for i in range(15):
+        gp.predict(Xt[i], mean[i], var[i])
+    atol = 1e-9 * float(np.max(h.y_scale))
+    for m, v in ((mean, var), gp.predict_batch(Xt), SparseOnlineGP(h, budget=40).fit_batch(X, Y).predict_batch(Xt)):
+        np.testing.assert_allclose(m, ref_m, rtol=1e-6, atol=atol)
+        np.testing.assert_allclose(v, ref_v, rtol=1e-6, atol=atol ** 2)
