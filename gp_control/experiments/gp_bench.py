@@ -123,19 +123,9 @@ def run_online(hyper, X, Y, Xt, budget, novelty, threads, share=False, progress=
 
 def gpytorch_exact(hyper, X, Y, Xt):
     """GPyTorch ExactGP posterior mean on all training points, one joint at a time (Cholesky, float64)."""
-    import gpytorch
-    import torch
+    from gp_control.gp.reference import gpytorch_posterior
 
-    Xn = (X - hyper.x_offset) / hyper.x_scale
-    Xtn = (Xt - hyper.x_offset) / hyper.x_scale
-    Yn = (Y - hyper.y_offset) / hyper.y_scale
-    out = np.empty((len(Xt), Y.shape[1]))
-    for j in range(Y.shape[1]):
-        model, lik = _exact_model(hyper, j, torch.as_tensor(Xn), torch.as_tensor(Yn[:, j].copy()))
-        with torch.no_grad(), gpytorch.settings.max_cholesky_size(10**6), gpytorch.settings.fast_pred_var(False):
-            out[:, j] = model(torch.as_tensor(Xtn)).mean.numpy()
-        del model, lik
-    return out * hyper.y_scale + hyper.y_offset
+    return gpytorch_posterior(hyper, X, Y, Xt, variance=False, noise_lower_bound=1e-8)[0]
 
 
 def exact_cholesky(hyper, X, Y, Xt, progress=True):
@@ -163,35 +153,13 @@ def exact_cholesky(hyper, X, Y, Xt, progress=True):
     return out * hyper.y_scale + hyper.y_offset
 
 
-def _exact_model(hyper, j, tx, ty):
-    import gpytorch
-    import torch
-
-    lik = gpytorch.likelihoods.GaussianLikelihood(noise_constraint=gpytorch.constraints.GreaterThan(1e-8)).double()
-
-    class Exact(gpytorch.models.ExactGP):
-        def __init__(self):
-            super().__init__(tx, ty, lik)
-            self.mean_module = gpytorch.means.ZeroMean()
-            self.covar_module = gpytorch.kernels.ScaleKernel(gpytorch.kernels.RBFKernel(ard_num_dims=tx.shape[-1]))
-
-        def forward(self, x):
-            return gpytorch.distributions.MultivariateNormal(self.mean_module(x), self.covar_module(x))
-
-    model = Exact().double()
-    model.covar_module.base_kernel.lengthscale = torch.as_tensor(np.array(hyper.lengthscale[j]))
-    model.covar_module.outputscale = torch.tensor(float(hyper.signal_var[j]), dtype=torch.float64)
-    lik.noise = torch.tensor(float(hyper.noise_var[j]), dtype=torch.float64)
-    model.eval()
-    lik.eval()
-    return model, lik
-
-
 def gpytorch_sgpr(hyper, X, Y, Xt, m_inducing, iterations, seed, progress=True):
     """GPyTorch SGPR (Titsias VFE, InducingPointKernel), inducing inputs and hyperparameters trained with Adam."""
     import gpytorch
     import torch
     from tqdm import tqdm
+
+    from gp_control.gp.reference import exact_gp, load_hyperparameters
 
     rng = np.random.default_rng(seed)
     Xn = torch.as_tensor((X - hyper.x_offset) / hyper.x_scale)
@@ -203,23 +171,9 @@ def gpytorch_sgpr(hyper, X, Y, Xt, m_inducing, iterations, seed, progress=True):
         joints = tqdm(joints, desc=f"SGPR M={m_inducing}", unit="joint", leave=False)
     for j in joints:
         ty = torch.as_tensor(Yn[:, j].copy())
-        lik = gpytorch.likelihoods.GaussianLikelihood(noise_constraint=gpytorch.constraints.GreaterThan(1e-6)).double()
         Z0 = Xn[np.sort(rng.choice(len(X), m_inducing, replace=False))].clone()
-
-        class SGPR(gpytorch.models.ExactGP):
-            def __init__(self):
-                super().__init__(Xn, ty, lik)
-                self.mean_module = gpytorch.means.ZeroMean()
-                base = gpytorch.kernels.ScaleKernel(gpytorch.kernels.RBFKernel(ard_num_dims=X.shape[1]))
-                base.base_kernel.lengthscale = torch.as_tensor(np.array(hyper.lengthscale[j]))
-                base.outputscale = torch.tensor(float(hyper.signal_var[j]), dtype=torch.float64)
-                self.covar_module = gpytorch.kernels.InducingPointKernel(base, inducing_points=Z0, likelihood=lik)
-
-            def forward(self, x):
-                return gpytorch.distributions.MultivariateNormal(self.mean_module(x), self.covar_module(x))
-
-        model = SGPR().double()
-        lik.noise = torch.tensor(float(hyper.noise_var[j]), dtype=torch.float64)
+        model, lik = exact_gp(Xn, ty, noise_lower_bound=1e-6, inducing_points=Z0)
+        load_hyperparameters(model, lik, hyper, j)
         model.train()
         lik.train()
         opt = torch.optim.Adam(model.parameters(), lr=0.01)
@@ -241,27 +195,15 @@ def gpytorch_latency(hyper, X, Y, n_points=500, reps=15):
     import gpytorch
     import torch
 
+    from gp_control.gp.reference import exact_gp, load_hyperparameters
+
     p, d = Y.shape[1], X.shape[1]
     Xn = (X[:n_points] - hyper.x_offset) / hyper.x_scale
     Yn = (Y[:n_points] - hyper.y_offset) / hyper.y_scale
     tx = torch.as_tensor(Xn).unsqueeze(0).expand(p, -1, -1).contiguous()
     ty = torch.as_tensor(Yn.T.copy())
-    lik = gpytorch.likelihoods.GaussianLikelihood(batch_shape=torch.Size([p])).double()
-
-    class Batch(gpytorch.models.ExactGP):
-        def __init__(self):
-            super().__init__(tx, ty, lik)
-            self.mean_module = gpytorch.means.ZeroMean(batch_shape=torch.Size([p]))
-            self.covar_module = gpytorch.kernels.ScaleKernel(
-                gpytorch.kernels.RBFKernel(ard_num_dims=d, batch_shape=torch.Size([p])), batch_shape=torch.Size([p]))
-
-        def forward(self, x):
-            return gpytorch.distributions.MultivariateNormal(self.mean_module(x), self.covar_module(x))
-
-    model = Batch().double()
-    model.covar_module.base_kernel.lengthscale = torch.as_tensor(np.array(hyper.lengthscale)).unsqueeze(1)
-    model.covar_module.outputscale = torch.as_tensor(np.array(hyper.signal_var))
-    lik.noise = torch.as_tensor(np.array(hyper.noise_var)).unsqueeze(-1)
+    model, lik = exact_gp(tx, ty, batch_shape=(p,))  # GPyTorch's default noise constraint
+    load_hyperparameters(model, lik, hyper)
     model.eval()
     lik.eval()
     tp, tf, tl = [], [], []
