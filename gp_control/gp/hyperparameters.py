@@ -139,11 +139,11 @@ class GPHyperparameters:
         """Kernel matrix ``k_j(x_a, x_b) = σ_f² φ(-½‖(x̃_a - x̃_b)/ℓ_j‖²)`` (allocating) between raw inputs A (n, d)
         and B (m, d); with ``B=None`` the (exactly symmetric) Gram matrix of A."""
         w = self.input_gain[j]
-        u, hu = kernels.scaled(A, self.x_offset, w)
+        u, hu = kernels.scaled(A, self.x_offset, w, "A")
         if B is None:
             K = self.stationary_kernel.gram(u, hu)
         else:
-            K = self.stationary_kernel.cross(u, hu, *kernels.scaled(B, self.x_offset, w))
+            K = self.stationary_kernel.cross(u, hu, *kernels.scaled(B, self.x_offset, w, "B"))
         K *= self.signal_var[j]  # σ_f² φ
         return K
 

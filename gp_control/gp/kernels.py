@@ -54,6 +54,8 @@ from typing import Callable
 
 import numpy as np
 
+from gp_control.validation import check_finite
+
 __all__ = ["StationaryKernel", "SE", "KERNELS", "scale", "scaled", "query_rows", "basis_rows"]
 
 _matmul, _minimum = np.matmul, np.minimum
@@ -84,11 +86,13 @@ def scale(X: np.ndarray, offset: np.ndarray, gain: np.ndarray, u_out: np.ndarray
     h_out *= 0.5  # h = ½‖u‖²
 
 
-def scaled(X, offset: np.ndarray, gain: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Allocating :func:`scale`: ``(u, h)`` of the rows of X (N, d) for one gain vector (d,)."""
+def scaled(X, offset: np.ndarray, gain: np.ndarray, name: str = "X") -> tuple[np.ndarray, np.ndarray]:
+    """Allocating :func:`scale`: ``(u, h)`` of the rows of X (N, d) for one gain vector (d,); X is checked
+    (shape, finite; errors call it ``name``)."""
     X = np.asarray(X, dtype=float)
     if X.ndim != 2 or X.shape[1] != np.shape(gain)[-1]:
-        raise ValueError(f"X must have shape (N, {np.shape(gain)[-1]}); got shape {X.shape}")
+        raise ValueError(f"{name} must have shape (N, {np.shape(gain)[-1]}); got shape {X.shape}")
+    check_finite(name, X)
     u = np.empty(X.shape)
     h = np.empty(X.shape[0])
     tmp = np.empty(X.shape)
@@ -167,7 +171,7 @@ class StationaryKernel:
     """
 
     name: str
-    profile: Callable[[np.ndarray], np.ndarray]
+    profile: Callable[..., np.ndarray]
     gpytorch_base: Callable[..., object]
 
     def evaluate(self, left: np.ndarray, right: np.ndarray, out: np.ndarray) -> np.ndarray:

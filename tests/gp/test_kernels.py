@@ -134,6 +134,12 @@ def test_out_buffer_contract_and_bad_input():
         SE.gram(u.tolist(), hu)
     with pytest.raises(ValueError, match=r"X must have shape \(N, 5\); got shape \(3, 4\)"):
         kernels.scaled(np.zeros((3, 4)), h.x_offset, h.input_gain[0])
+    bad = np.zeros((3, 5))
+    bad[1, 2] = np.nan
+    with pytest.raises(ValueError, match=r"B must be finite; got non-finite entries at flat index \[7\]"):
+        h.kernel(0, np.zeros((2, 5)), bad)
+    with pytest.raises(ValueError, match=r"A must have shape \(N, 5\); got shape \(5,\)"):
+        h.kernel(0, np.zeros(5))
 
 
 def test_step_form_equals_the_batch_form_and_does_not_allocate():
