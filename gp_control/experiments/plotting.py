@@ -74,14 +74,23 @@ def plot_convergence(ax, series: dict, *, ylabel: str, log: bool = True, marker:
 
 
 def unlabeled_axes(fig) -> list[str]:
-    """Titles (or indices) of axes with data whose x or y label is missing or has no ``[unit]``."""
+    """Titles (or indices) of axes with data whose x or y label is missing or has no ``[unit]``.
+
+    An axis shared with a sibling that carries a unit label (``sharex``/``sharey`` panels labelled once) counts
+    as labelled."""
     bad = []
     for i, ax in enumerate(fig.axes):
-        if not (ax.lines or ax.collections or ax.patches or ax.images):
+        if not (ax.lines or ax.collections or ax.patches or ax.images) or not ax.get_visible():
             continue
         if getattr(ax, "_colorbar", None) is not None or ax.get_label() == "<colorbar>":
             continue
-        for which, text in (("x", ax.get_xlabel()), ("y", ax.get_ylabel())):
-            if not _UNIT.search(text or ""):
-                bad.append(f"axes {i} ({ax.get_title() or 'untitled'}): {which} label {text!r}")
+        for which, text, shared in (("x", ax.get_xlabel(), ax.get_shared_x_axes()),
+                                    ("y", ax.get_ylabel(), ax.get_shared_y_axes())):
+            if _UNIT.search(text or ""):
+                continue
+            sibs = [a for a in shared.get_siblings(ax) if a is not ax]
+            getter = "get_xlabel" if which == "x" else "get_ylabel"
+            if any(_UNIT.search(getattr(a, getter)() or "") for a in sibs):
+                continue
+            bad.append(f"axes {i} ({ax.get_title() or 'untitled'}): {which} label {text!r}")
     return bad
