@@ -31,6 +31,7 @@ COMMANDS: dict[tuple[str | None, str], str] = {
     ("run", "controllers"): "gp_control.experiments.controllers",
     ("run", "online-fbl"): "gp_control.experiments.online_fbl",
     ("run", "estimator"): "gp_control.experiments.estimator",
+    ("run", "ilc"): "gp_control.experiments.ilc",
     ("bench", "gp"): "gp_control.experiments.gp_bench",
     ("bench", "loop"): "gp_control.experiments.loop_bench",
 }
