@@ -19,13 +19,14 @@ $(STAMP): pyproject.toml
 venv: $(STAMP)
 
 demo: $(STAMP)
-	$(GPC) sim --robot iiwa7 --seconds 5 --model-error 0.2 --seed 0 --out $(OUT)/demo
+	$(GPC) run online-fbl --quick --out $(OUT)/demo
 
 test: $(STAMP)
 	$(PY) -m pytest -q -n 2
 
 bench: $(STAMP)
 	$(GPC) bench gp --out $(OUT)/bench/gp
+	$(GPC) bench loop --out $(OUT)/bench/loop
 	$(GPC) run estimator --out $(OUT)/bench/estimator
 	$(GPC) run controllers --out $(OUT)/bench/controllers
 

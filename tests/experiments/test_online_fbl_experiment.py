@@ -51,7 +51,10 @@ def test_payload_recovery_metric_on_a_known_signal():
     r.e, r.meta = e, {"dt": 1e-3}
     rec_s, pre = X.payload_recovery(r, 8.0)
     assert pre == pytest.approx(1e-3)
-    assert rec_s == pytest.approx(1.0 + X.RECOVERY_WINDOW, abs=2e-3)   # the trailing window clears 0.2 s later
+    # the trailing window is back under 1.5x once it holds at most a fraction f of the excursion:
+    # f·hi² + (1 − f)·lo² = (1.5 lo)²
+    f = (1.5 ** 2 - 1.0) * 1e-6 / (1e-4 - 1e-6)
+    assert rec_s == pytest.approx(1.0 + X.RECOVERY_WINDOW * (1.0 - f), abs=2e-3)
     e[r.t >= 8.0] = 1e-2                              # never back
     assert X.payload_recovery(r, 8.0)[0] is None
 
