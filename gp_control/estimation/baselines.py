@@ -117,7 +117,9 @@ def _check_joints(n) -> int:
 
 
 class FiniteDifference:
-    """Online backward differences (estimator protocol); a dropout holds q̇, q̈ and extrapolates q.
+    """Online backward differences (estimator protocol); a dropout holds q̇, q̈ and extrapolates q, and the next
+    measurement is differenced over the whole gap, q̇ = (q_k − q_last) / (h dt) with h the steps since the last
+    measurement.
 
     ``tau`` is accepted for the protocol and ignored.
     """
@@ -130,6 +132,7 @@ class FiniteDifference:
         self._vprev = np.zeros(self.n)
         self._step = np.zeros(self.n)
         self._inv_dt = 1.0 / self.dt
+        self._gap = 1                         # steps since the last measurement
 
     def reset(self, q0, v0=None) -> None:
         """Start at ``q0`` with velocity ``v0`` (default 0); both are checked before anything is written."""
@@ -140,18 +143,22 @@ class FiniteDifference:
         np.copyto(self.state.v, v0)
         self._vprev[:] = self.state.v
         self.state.a[:] = 0.0
+        self._gap = 1
 
     def update(self, q_meas, tau=None) -> JointState:
         s = self.state
         if q_meas is None:
             np.multiply(s.v, self.dt, out=self._step)
             s.q += self._step  # q = q + dt q̇
+            self._gap += 1
             return s
         check_vector("q_meas", q_meas, self.n)
+        inv_h = self._inv_dt / self._gap
         np.subtract(q_meas, self._prev, out=s.v)
-        s.v *= self._inv_dt  # q̇ = (q_k − q_{k−1}) / dt
+        s.v *= inv_h  # q̇ = (q_k − q_last) / (h dt)
         np.subtract(s.v, self._vprev, out=s.a)
-        s.a *= self._inv_dt  # q̈ = (q̇_k − q̇_{k−1}) / dt
+        s.a *= inv_h  # q̈ = (q̇_k − q̇_last) / (h dt)
+        self._gap = 1
         np.copyto(s.q, q_meas)
         np.copyto(self._prev, q_meas)
         np.copyto(self._vprev, s.v)
@@ -227,6 +234,7 @@ class ButterworthDifferentiator:
             s = self.state
             np.multiply(s.v, self.dt, out=self._x)
             s.q += self._x  # q = q + dt q̇
+            self.fd.update(None)  # the differences count the gap
             return s
         fd = self.fd.update(q_meas)
         s = self.state

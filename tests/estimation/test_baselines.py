@@ -132,3 +132,20 @@ def test_fixed_lag_batch_and_steady_rts_equal_the_online_and_time_varying_forms(
     st = steady_rts(d, xpost, xprior)
     scale = np.abs(tv.x).max(axis=(0, 2))[None, :, None]
     assert np.all(np.abs(st - tv.x) <= 1e-9 * scale)
+
+
+def test_finite_difference_differences_over_a_dropout_gap():
+    """A constant velocity seen through two dropouts: the next measurement gives the true q̇ (not twice it) and
+    q̈ = 0."""
+    from gp_control.estimation import FiniteDifference
+
+    fd = FiniteDifference(2, 1e-3)
+    v = np.array([0.5, -2.0])
+    fd.reset(np.zeros(2), v0=v)
+    for k in range(1, 4):
+        s = fd.update(k * 1e-3 * v)
+    fd.update(None)
+    fd.update(None)
+    s = fd.update(6 * 1e-3 * v)
+    np.testing.assert_allclose(s.v, v, rtol=1e-9)
+    np.testing.assert_allclose(s.a, 0.0, atol=1e-6)
