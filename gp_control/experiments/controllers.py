@@ -97,8 +97,9 @@ class _Timed:
         return out
 
 
-def make_controller(name: str, model, robot, q_ref0, omega: float = OMEGA):
-    """One law of the comparison with the documented gains, wrapped in the safety stack."""
+def make_controller(name: str, model, robot, q_ref0, omega: float = OMEGA, safety: bool = True):
+    """One law of the comparison with the documented gains, wrapped in the safety stack (``safety=False``: the
+    bare law)."""
     from gp_control import control as C
 
     n = robot.n
@@ -121,6 +122,8 @@ def make_controller(name: str, model, robot, q_ref0, omega: float = OMEGA):
         law = C.SlidingMode(model, omega, K, K / (20.0 * omega * m_ii))
     else:
         raise ValueError(f"unknown controller {name!r}; expected one of {CONTROLLERS}")
+    if not safety:
+        return law
     law = C.JointLimitAvoidance.for_robot(law, robot, model)
     return C.TorqueSaturation.for_robot(law, robot)
 

@@ -1,12 +1,21 @@
-"""``gpc sim``: computed torque on a joint sinusoid for any robot, with or without model mismatch.
+"""``gpc sim``: one control law on a joint sinusoid for any robot, under model mismatch and plant faults.
 
 The plant is MuJoCo with the robot's friction, armature and encoders; the controller uses the Pinocchio nominal
 model perturbed by ``--model-error`` (0 = exact parameters) and, by default, only sees encoder positions through
 the encoder-only Kalman filter (``--state encoder``: backward differences; ``--state truth``: the exact state).
 ``--robot`` takes a shipped name (iiwa7, pendubot, wam4) or the path of a URDF/MJCF file with inertials.
 
+``--controller`` picks any law of ``gpc run controllers`` with its documented gains (default: computed torque,
+K_P = ω², K_D = 2ω); ``--safety`` wraps it in that experiment's safety stack (joint-limit avoidance, then
+torque saturation). Faults, one cell of a robustness sweep each (``gpc sweep sim --grid ...``):
+``--counts-per-rev`` and ``--encoder-noise`` (the encoder), ``--torque-noise`` (Gaussian, seeded, added to
+every command before the plant's saturation) and ``--delay`` (the command of step k applied at step k + d; both
+plant-side, :mod:`robots.faults`), ``--payload`` (kg at the end effector, attached at ``--payload-time``).
+With the defaults the run is exactly the earlier ``gpc sim`` (bare computed torque, no fault).
+
 Metrics (``metrics.json``): per-joint ``rms_error``, ``max_error``, ``peak_torque``, ``chattering`` (lists over
-joints) and ``rms_error_norm``; ``data.npz`` is the whole :class:`~gp_control.experiments.Recording`.
+joints), ``rms_error_norm`` and the scalar summaries ``max_error_overall``, ``peak_torque_overall``;
+``data.npz`` is the whole :class:`~gp_control.experiments.Recording`.
 """
 from __future__ import annotations
 
@@ -16,9 +25,11 @@ from pathlib import Path
 import numpy as np
 
 from gp_control.experiments.config import ExperimentConfig, param
+from gp_control.experiments.controllers import CONTROLLERS
 
 NAME = "sim"
-HELP = "computed torque on a joint sinusoid for a robot (shipped name or URDF/MJCF path): perturbed model vs plant"
+HELP = ("one control law (default computed torque) on a joint sinusoid for a robot (shipped name or URDF/MJCF "
+        "path): perturbed model vs plant, optional encoder/torque-noise/delay/payload faults")
 
 
 def _robot_spec(v: str) -> str | None:
@@ -45,12 +56,30 @@ class Config(ExperimentConfig):
                        choices=("kalman", "encoder", "truth"))
     friction: bool = param(True, "plant friction (--no-friction: frictionless plant)")
     dt: float = param(1e-3, "control period", unit="s", lo=0.0, lo_open=True, hi=0.1)
+    controller: str = param("computed_torque", "control law (the laws and gains of gpc run controllers)",
+                            choices=CONTROLLERS)
+    safety: bool = param(False, "wrap the law in the safety stack of gpc run controllers (joint-limit avoidance, "
+                                "then torque saturation)")
+    counts_per_rev: int | None = param(None, "encoder resolution (default: the robot's)", unit="counts/rev", lo=2,
+                                       hi=2 ** 40, nullable=True)
+    encoder_noise: float = param(0.0, "standard deviation of additive Gaussian encoder noise", unit="rad", lo=0.0,
+                                 hi=1.0)
+    torque_noise: float = param(0.0, "standard deviation of additive Gaussian noise on every joint's torque "
+                                     "command, before saturation (seeded)", unit="N·m", lo=0.0, hi=1e4)
+    delay: int = param(0, "control delay: the torque computed at step k is applied at step k + delay",
+                       unit="steps", lo=0, hi=10_000)
+    payload: float = param(0.0, "point mass attached at the end effector at --payload-time", unit="kg", lo=0.0,
+                           hi=1000.0)
+    payload_time: float = param(0.0, "when the payload is attached", unit="s", lo=0.0)
 
     def validate(self) -> None:
         from gp_control.experiments.config import ConfigError
 
         if self.seconds < self.dt:
             raise ConfigError("seconds", f"must be at least one control period ({self.dt:g} s); got {self.seconds!r}")
+        if self.payload > 0 and self.payload_time >= self.seconds:
+            raise ConfigError("payload_time", f"must be before the end of the run ({self.seconds:g} s) for the "
+                                              f"payload to be attached; got {self.payload_time!r}")
 
 
 def load_robot(spec: str):
@@ -59,42 +88,67 @@ def load_robot(spec: str):
     return robots.load(spec) if spec in robots.SHIPPED else robots.from_description(spec)
 
 
+def make_plant(robot, c: Config):
+    """The MuJoCo plant with the config's encoder, wrapped in the actuator faults it asks for (none by default)."""
+    import robots
+    from robots.faults import ControlDelay, TorqueNoise
+
+    plant = robots.Plant(robot, dt=c.dt, friction="default" if c.friction else None, seed=c.seed,
+                         counts_per_rev=c.counts_per_rev, encoder_noise=c.encoder_noise)
+    if c.torque_noise > 0:
+        plant = TorqueNoise(plant, c.torque_noise, seed=(c.seed, 1))   # a stream apart from the encoder's
+    if c.delay > 0:
+        plant = ControlDelay(plant, c.delay)                             # delayed, then noisy when applied
+    return plant
+
+
 def run(config: Config, progress: bool = False):
     import robots
-    from gp_control.control import ComputedTorque, critically_damped_gains
+    from gp_control.control import critically_damped_gains
+    from gp_control.experiments.controllers import make_controller
     from gp_control.experiments.metrics import tracking_metrics
     from gp_control.experiments.results import Results
     from gp_control.experiments.runner import simulate
     from gp_control.trajectories import JointSinusoid
+    from gp_control.types import Reference
 
     c = config
     robot = load_robot(c.robot)
-    plant = robots.Plant(robot, dt=c.dt, friction="default" if c.friction else None, seed=c.seed)
+    plant = make_plant(robot, c)
     model = robots.NominalModel(robot)
     if c.model_error > 0:
         model = model.perturbed(c.model_error, c.seed)
     kp, kd = critically_damped_gains(c.omega, robot.n)
-    ctrl = ComputedTorque(model, kp, kd)
     traj = JointSinusoid.default_for(robot, duration=c.seconds)
     traj.validate(robot, horizon=c.seconds)
-    rec = simulate(plant, ctrl, traj, c.seconds, estimator=c.state, progress=f"{robot.name} sim" if progress else False)
+    ref0 = Reference(robot.n)
+    traj.sample(0.0, ref0)
+    ctrl = make_controller(c.controller, model, robot, ref0.q, c.omega, safety=c.safety)
+    events = [(c.payload_time, lambda p: p.set_payload(c.payload))] if c.payload > 0 else []
+    rec = simulate(plant, ctrl, traj, c.seconds, estimator=c.state, events=events,
+                   progress=f"{robot.name} sim" if progress else False)
     m = tracking_metrics(rec)
     rec.meta.update({"model_error": c.model_error, "seed": c.seed})
     metrics = {
         "robot": robot.name, "n_joints": robot.n, "joint_names": list(robot.joint_names),
-        "controller": "computed_torque", "trajectory": "joint_sinusoid", "estimator": rec.meta["estimator"],
+        "controller": c.controller, "trajectory": "joint_sinusoid", "estimator": rec.meta["estimator"],
         "kp": kp, "kd": kd, **m,
+        "max_error_overall": max(m["max_error"]), "peak_torque_overall": max(m["peak_torque"]),
         "passive_joints": [robot.joint_names[i] for i in np.flatnonzero(~robot.actuated)],
     }
-    title = (f"{robot.name}: computed torque, model error ±{c.model_error:.0%}, "
-             f"{'friction' if c.friction else 'no friction'}, state from {c.state}")
+    faults = [f"{k} {v:g}{u}" for k, v, u in (("torque noise", c.torque_noise, " N m"), ("delay", c.delay, " steps"),
+                                             ("payload", c.payload, " kg")) if v]
+    title = (f"{robot.name}: {c.controller.replace('_', ' ')}, model error ±{c.model_error:.0%}, "
+             f"{'friction' if c.friction else 'no friction'}, state from {c.state}"
+             + (", " + ", ".join(faults) if faults else ""))
     return Results(
         metrics=metrics,
-        units={"kp": "1/s²", "kd": "1/s"},
+        units={"kp": "1/s²", "kd": "1/s", "peak_torque_overall": "N·m"},
         keys={"rms_error": "RMS over time of q_d − q per joint (true state)",
               "rms_error_norm": "RMS over time of ‖q_d − q‖",
               "max_error": "max over time of |q_d − q| per joint",
               "peak_torque": "max |τ_applied| per joint",
+              "max_error_overall": "max over joints of max_error", "peak_torque_overall": "max over joints of peak_torque",
               "chattering": "mean |τ_k − τ_{k−1}| per joint",
               "passive_joints": "joints without an actuator (their torque is 0)"},
         figures={"tracking_error.png": lambda: _plot(rec, robot, title)},
@@ -110,7 +164,8 @@ def report(results) -> str:
              "max [deg]": np.degrees(m["max_error"][i]), "peak |tau| [Nm]": m["peak_torque"][i]}
             for i in range(m["n_joints"])]
     lines = [format_table(rows, list(rows[0])), f"RMS ||q_d - q|| = {m['rms_error_norm']:.4g} rad"]
-    lines += [f"note: {name} is passive; computed torque cannot act on it (its torque is saturated to 0)"
+    lines += [f"note: {name} is passive; {m['controller'].replace('_', ' ')} cannot act on it (its torque is saturated "
+              "to 0)"
               for name in m["passive_joints"]]
     return "\n".join(lines)
 

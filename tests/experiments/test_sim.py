@@ -113,3 +113,68 @@ def test_runner_state_sources_kalman_beats_backward_differences():
     assert err["kalman"] < 0.5 * err["encoder"], err
     with pytest.raises(ValueError, match="estimator must be"):
         simulate(robots.Plant(robot), ctrl, traj, 0.1, estimator="magic")
+
+
+def test_sim_defaults_are_the_bare_computed_torque_loop_bit_for_bit():
+    """`gpc sim` with its defaults (controller computed_torque, no safety stack, no fault) is exactly the loop it
+    ran before it took --controller and faults: a bare ComputedTorque on the plain plant (built here by hand)."""
+    from gp_control.experiments import sim
+
+    for name in ("iiwa7", "wam4"):
+        robot = robots.load(name)
+        rec = sim.run(sim.Config(robot=name, seconds=0.5, seed=4)).data
+        plant = robots.Plant(robot, seed=4)
+        ctrl = ComputedTorque(robots.NominalModel(robot).perturbed(0.2, 4), *critically_damped_gains(10.0, robot.n))
+        ref = simulate(plant, ctrl, JointSinusoid.default_for(robot, duration=0.5), 0.5, estimator="kalman")
+        for k in rec.ARRAYS:
+            assert np.array_equal(getattr(rec, k), getattr(ref, k)), (name, k)
+
+
+def test_sim_controller_option_runs_the_law_of_the_controllers_comparison():
+    from gp_control.experiments import sim
+
+    base = dict(robot="wam4", seconds=0.3, safety=True)
+    ct = sim.run(sim.Config(controller="computed_torque", **base))
+    smc = sim.run(sim.Config(controller="sliding_mode", **base))
+    assert smc.metrics["controller"] == "sliding_mode" and ct.metrics["controller"] == "computed_torque"
+    assert not np.array_equal(ct.data.tau, smc.data.tau)
+    from gp_control.experiments.controllers import make_controller
+    from gp_control.types import Reference
+
+    robot = robots.load("wam4")                    # the same law built by the comparison's own factory
+    traj = JointSinusoid.default_for(robot, duration=0.3)
+    ref0 = Reference(robot.n)
+    traj.sample(0.0, ref0)
+    law = make_controller("sliding_mode", robots.NominalModel(robot).perturbed(0.2, 0), robot, ref0.q, 10.0)
+    rec = simulate(robots.Plant(robot, seed=0), law, traj, 0.3, estimator="kalman")
+    assert np.array_equal(rec.tau, smc.data.tau)
+
+
+def test_sim_payload_is_attached_at_its_time_and_changes_only_what_follows():
+    from gp_control.experiments import sim
+
+    base = dict(robot="iiwa7", seconds=0.4, model_error=0.0)
+    plain = sim.run(sim.Config(**base)).data
+    loaded = sim.run(sim.Config(payload=5.0, payload_time=0.2, **base)).data
+    k = 200                                        # payload_time / dt
+    assert np.array_equal(plain.q[:k], loaded.q[:k]) and np.array_equal(plain.tau[:k], loaded.tau[:k])
+    assert np.max(np.abs(plain.e[k + 50:] - loaded.e[k + 50:])) > 1e-4   # the unmodelled 5 kg is felt
+    with pytest.raises(ValueError, match="payload_time"):
+        sim.Config(payload=1.0, payload_time=0.5, seconds=0.4)
+
+
+def test_sim_torque_noise_and_delay_reach_the_plant_reproducibly():
+    from gp_control.experiments import sim
+
+    tau_max = np.asarray(robots.load("wam4").tau_max)
+    base = dict(robot="wam4", seconds=0.3, seed=1)
+    a = sim.run(sim.Config(torque_noise=0.5, **base)).data
+    b = sim.run(sim.Config(torque_noise=0.5, **base)).data
+    plain = sim.run(sim.Config(**base)).data
+    assert np.array_equal(a.tau_applied, b.tau_applied)                  # seeded
+    d = a.tau_applied - np.clip(a.tau, -tau_max, tau_max)
+    assert 0.45 < np.std(d) < 0.55      # 0.5 N·m on top of the command (1200 draws: 1 % standard error)
+    assert not np.array_equal(a.q, plain.q)
+    late = sim.run(sim.Config(delay=4, **base)).data
+    assert np.array_equal(late.tau_applied[4:], np.clip(late.tau[:-4], -tau_max, tau_max))
+    assert np.array_equal(late.tau_applied[:4], np.zeros((4, 4)))

@@ -1,0 +1,203 @@
+r"""Actuator faults of the plant, by composition: a control delay and additive torque noise.
+
+Each fault is a wrapper around a plant (a :class:`~robots.Plant` or another wrapper) that forwards, explicitly,
+every method and attribute the runner and the estimators use (``reset``, ``read``, ``write``, ``advance``,
+``truth_into``, ``set_payload``, ``robot``, ``n``, ``dt``, ``counts_per_rev``, ``encoder_noise``, …) and changes
+only what happens to the torque command on its way to the motors. They stack:
+``ControlDelay(TorqueNoise(plant, σ), d)`` delays the command by ``d`` periods and then adds the noise at the
+moment it is applied (the order used by ``gpc sim``).
+
+Control delay of ``d`` steps: the command written at step k is applied over period k + d,
+
+.. math:: \tau_{applied,k} = \mathrm{sat}(\tau_{k-d}),\qquad \tau_{k-d} = 0 \text{ for } k < d
+
+(before the first command reaches the motors they apply no torque, as the plant does after ``reset``).
+
+Torque noise: a zero-mean Gaussian disturbance is added to every command before the plant's saturation,
+
+.. math:: \tau_{applied,k} = \mathrm{sat}(\tau_k + \sigma\,\nu_k),\qquad \nu_k \sim \mathcal N(0, I)
+
+so the motors never exceed their limits and passive joints still get 0. The generator is seeded and
+:meth:`TorqueNoise.reset` restores it (a run is reproducible from its seed, like the encoder noise).
+
+These are the actuator-side robustness tests of the double_pendulum benchmark (Wiebe et al., "Open Source
+Dual-Purpose Acrobot and Pendubot Platform", IEEE Robotics & Automation Magazine: torque noise, time delay); the
+measurement-side ones (encoder resolution and noise) are options of :class:`~robots.Plant` itself.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from gp_control.validation import check_vector
+
+__all__ = ["PlantWrapper", "ControlDelay", "TorqueNoise"]
+
+
+class PlantWrapper:
+    """Forwards the plant interface to ``inner`` (explicitly: no ``__getattr__``, so what a wrapper offers is
+    written here). Subclasses change :meth:`write` (and :meth:`reset` if they hold state)."""
+
+    def __init__(self, plant):
+        for name in ("reset", "read", "write", "advance", "truth_into"):
+            if not callable(getattr(plant, name, None)):
+                raise TypeError(f"plant must implement reset/read/write/advance/truth_into; "
+                                f"{type(plant).__name__} has no {name}()")
+        self.inner = plant
+
+    # ------------------------------------------------------------------ description (read-only)
+    @property
+    def robot(self):
+        return self.inner.robot
+
+    @property
+    def n(self) -> int:
+        return self.inner.n
+
+    @property
+    def dt(self) -> float:
+        return self.inner.dt
+
+    @property
+    def counts_per_rev(self):
+        return self.inner.counts_per_rev
+
+    @property
+    def resolution(self) -> float:
+        return self.inner.resolution
+
+    @property
+    def encoder_noise(self) -> float:
+        return self.inner.encoder_noise
+
+    @property
+    def friction(self):
+        return self.inner.friction
+
+    # ------------------------------------------------------------------ lifecycle and controller side
+    def reset(self, q0=None, v0=None) -> None:
+        self.inner.reset(q0, v0)
+
+    def read(self, out=None):
+        return self.inner.read(out)
+
+    def write(self, tau) -> None:
+        self.inner.write(tau)
+
+    def advance(self) -> None:
+        self.inner.advance()
+
+    def set_payload(self, mass: float, offset=(0.0, 0.0, 0.0), radius: float = 0.03) -> None:
+        self.inner.set_payload(mass, offset, radius)
+
+    @property
+    def payload_mass(self) -> float:
+        return self.inner.payload_mass
+
+    # ------------------------------------------------------------------ truth (tests, metrics)
+    def truth_into(self, q=None, v=None, a=None, tau=None) -> None:
+        self.inner.truth_into(q=q, v=v, a=a, tau=tau)
+
+    @property
+    def q_true(self):
+        return self.inner.q_true
+
+    @property
+    def v_true(self):
+        return self.inner.v_true
+
+    @property
+    def a_true(self):
+        return self.inner.a_true
+
+    @property
+    def tau_applied(self):
+        return self.inner.tau_applied
+
+    def energy(self):
+        return self.inner.energy()
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.inner!r})"
+
+
+class ControlDelay(PlantWrapper):
+    """The command reaches the motors ``steps`` control periods after it is written (a FIFO of commands).
+
+    Parameters
+    ----------
+    plant : the plant (or wrapper) that receives the delayed commands.
+    steps : delay d >= 0 in control periods (0: pass-through).
+    """
+
+    def __init__(self, plant, steps: int):
+        super().__init__(plant)
+        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 0:
+            raise ValueError(f"delay steps must be an integer >= 0; got {steps!r}")
+        self.steps = int(steps)
+        self._fifo = np.zeros((max(self.steps, 1), plant.n))   # row i: the command written d writes ago
+        self._head = 0
+        self._out = np.zeros(plant.n)
+
+    def reset(self, q0=None, v0=None) -> None:
+        """Reset the plant and empty the FIFO (zeros: no torque until the first command arrives)."""
+        self.inner.reset(q0, v0)
+        self._fifo[:] = 0.0
+        self._head = 0
+
+    def write(self, tau) -> None:
+        """Queue ``tau`` (checked now: NaN/Inf never enter the queue) and send the command of d periods ago."""
+        check_vector("tau", tau, self.n)
+        if self.steps == 0:
+            self.inner.write(tau)
+            return
+        row = self._fifo[self._head]
+        np.copyto(self._out, row)            # τ_{k−d}
+        np.copyto(row, tau)                  # τ_k waits d periods
+        self._head = (self._head + 1) % self.steps
+        self.inner.write(self._out)
+
+    def __repr__(self) -> str:
+        return f"ControlDelay({self.inner!r}, steps={self.steps})"
+
+
+class TorqueNoise(PlantWrapper):
+    """Additive Gaussian noise of standard deviation ``std`` [N·m] on every command, before saturation.
+
+    Parameters
+    ----------
+    plant : the plant (or wrapper) that receives the noisy commands.
+    std : standard deviation σ >= 0 [N·m], one value for every joint or one per joint.
+    seed : seed of the generator (an int >= 0 or a tuple of them, as ``numpy.random.default_rng`` takes it);
+        :meth:`reset` restores it. Give it a stream distinct from the plant's encoder noise (``gpc sim`` uses
+        ``(seed, 1)`` next to the plant's ``seed``).
+    """
+
+    def __init__(self, plant, std, seed=0):
+        super().__init__(plant)
+        s = np.array(np.broadcast_to(np.asarray(std, dtype=float), (plant.n,)))
+        if not (np.all(np.isfinite(s)) and np.all(s >= 0)):
+            raise ValueError(f"torque noise std must be >= 0 N·m and finite (scalar or one per joint); got {std!r}")
+        seeds = seed if isinstance(seed, tuple) else (seed,)
+        if not all(isinstance(x, (int, np.integer)) and not isinstance(x, bool) and x >= 0 for x in seeds):
+            raise ValueError(f"seed must be an integer >= 0 or a tuple of them; got {seed!r}")
+        self.std = s
+        self.seed = seed
+        self._rng = np.random.default_rng(seed)
+        self._nu = np.zeros(plant.n)
+        self._out = np.zeros(plant.n)
+
+    def reset(self, q0=None, v0=None) -> None:
+        """Reset the plant and reseed the noise (a run is reproducible)."""
+        self.inner.reset(q0, v0)
+        self._rng = np.random.default_rng(self.seed)
+
+    def write(self, tau) -> None:
+        check_vector("tau", tau, self.n)
+        self._rng.standard_normal(out=self._nu)   # ν ~ N(0, I)
+        np.multiply(self._nu, self.std, out=self._nu)
+        np.add(tau, self._nu, out=self._out)       # τ + σ ν (the plant saturates)
+        self.inner.write(self._out)
+
+    def __repr__(self) -> str:
+        std = self.std[0] if np.all(self.std == self.std[0]) else self.std
+        return f"TorqueNoise({self.inner!r}, std={std!r})"
