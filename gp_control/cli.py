@@ -27,9 +27,11 @@ import traceback
 # (group, name) -> module. group None = top-level command.
 COMMANDS: dict[tuple[str | None, str], str] = {
     (None, "sim"): "gp_control.experiments.sim",
+    (None, "sweep"): "gp_control.sweep.command",
     ("run", "controllers"): "gp_control.experiments.controllers",
     ("run", "estimator"): "gp_control.experiments.estimator",
     ("bench", "gp"): "gp_control.experiments.gp_bench",
+    ("bench", "sweep"): "gp_control.sweep.bench",
 }
 
 GROUP_HELP = {

@@ -25,7 +25,7 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["Results", "prepare_output", "write_results", "read_metrics", "jsonable"]
+__all__ = ["Results", "prepare_output", "write_results", "read_metrics", "jsonable", "units_of"]
 
 
 @dataclass
@@ -101,7 +101,6 @@ def write_results(out, results: Results, *, experiment: str, config=None, comman
                   wall_time_s: float | None = None, started: float | None = None) -> Path:
     """Write ``results`` into ``out`` atomically (see the module docstring); returns the folder."""
     from gp_control import __version__
-    from gp_control.experiments.metrics import UNITS
 
     out = prepare_output(out)
     parent = out.resolve().parent
@@ -121,8 +120,7 @@ def write_results(out, results: Results, *, experiment: str, config=None, comman
         rec.save(tmp / f"{name}.npz")
         files.append(f"{name}.npz")
     cfg = config.to_dict() if config is not None else {}
-    units = {**{k: v for k, v in UNITS.items() if _mentions(results.metrics, k)},
-             **(config.units() if config is not None else {}), **results.units}
+    units = units_of(results, config)
     envelope = {
         "experiment": experiment,
         "complete": True,
@@ -146,6 +144,14 @@ def write_results(out, results: Results, *, experiment: str, config=None, comman
     for stale in parent.glob(f".{out.name}.incomplete-*"):  # leftovers of earlier interrupted runs
         shutil.rmtree(stale, ignore_errors=True)
     return out
+
+
+def units_of(results: Results, config=None) -> dict:
+    """The ``units`` map of a results record: shared units of the metrics present, the config's, the results'."""
+    from gp_control.experiments.metrics import UNITS
+
+    return {**{k: v for k, v in UNITS.items() if _mentions(results.metrics, k)},
+            **(config.units() if config is not None else {}), **results.units}
 
 
 def _mentions(d, key) -> bool:

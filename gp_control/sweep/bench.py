@@ -1,0 +1,109 @@
+"""``gpc bench sweep``: the same grid serially and with N worker processes, in one process; the speedup.
+
+The grid: ``cells`` cells of ``gpc sim`` on the iiwa (every law of ``gpc run controllers`` in its safety stack,
+seeds 0, 1, …; ``seconds`` of simulated time each — the size of one ``gpc run controllers`` run), taken in
+order from controller × seed. It is run twice through :func:`gp_control.sweep.run_sweep` — the whole machinery:
+grid expansion, cell records written atomically, aggregation and plots — once with the serial backend and once
+with the process backend and ``workers`` workers, each into a fresh temporary folder (deleted afterwards: the
+benchmark writes only its own results). The start-up of the workers (spawned interpreters importing MuJoCo and
+Pinocchio) is part of the parallel time.
+
+Metrics: ``serial_s``, ``parallel_s`` (wall times), ``speedup`` = serial_s / parallel_s against ``goal_speedup``
+(1.8 on 2 cores), ``identical`` (every cell's metrics equal bit for bit between the two runs), the median wall
+time of a cell in each run, and the 1-minute load average of the machine before, between and after (the
+speedup on a shared machine says little without it).
+"""
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from gp_control.experiments.config import ExperimentConfig, param
+
+NAME = "sweep_bench"
+HELP = "a 100-cell sweep of gpc sim cells serially and with 2 worker processes in one process: speedup"
+GOAL_SPEEDUP = 1.8
+
+
+@dataclass(frozen=True)
+class Config(ExperimentConfig):
+    cells: int = param(100, "cells of the grid", lo=2, hi=100_000, quick=4)
+    seconds: float = param(10.0, "simulated time of each cell", unit="s", lo=0.0, lo_open=True, hi=600.0,
+                           quick=0.3)
+    workers: int = param(2, "worker processes of the parallel run", lo=2, hi=1024)
+    robot: str = param("iiwa7", "robot of the cells", choices=("iiwa7", "wam4", "pendubot"))
+
+
+def bench_grid(c: Config):
+    from gp_control.experiments import sim
+    from gp_control.experiments.controllers import CONTROLLERS
+    from gp_control.sweep.grid import load_grid
+
+    seeds = list(range(math.ceil(c.cells / len(CONTROLLERS))))
+    spec = {"experiment": "sim", "description": f"gpc bench sweep: {c.cells} cells of {c.seconds:g} s",
+            "base": {"robot": c.robot, "seconds": c.seconds, "safety": True},
+            "product": {"seed": seeds, "controller": list(CONTROLLERS)},
+            "method": "controller", "metrics": ["rms_error_norm"]}
+    grid = load_grid(spec, sim.Config, experiment="sim")
+    from dataclasses import replace
+
+    return replace(grid, cells=grid.cells[:c.cells])
+
+
+def run(config: Config, progress: bool = False):
+    import numpy as np
+
+    from gp_control.experiments.results import Results
+    from gp_control.sweep.engine import run_sweep
+    from gp_control.sweep.store import CellStore
+
+    grid = bench_grid(config)
+    times, load, records = {}, [os.getloadavg()[0]], {}
+    with tempfile.TemporaryDirectory(prefix="gpc-bench-sweep-") as tmp:
+        for label, backend, workers in (("serial", "serial", None), ("parallel", "process", config.workers)):
+            out = Path(tmp) / label
+            t0 = time.perf_counter()
+            run_sweep("sim", grid, out, backend=backend, workers=workers, progress=progress)
+            times[label] = time.perf_counter() - t0
+            load.append(os.getloadavg()[0])
+            records[label] = CellStore(out, "sim").records(grid.cells)
+    identical = all(records["serial"][c.name]["metrics"] == records["parallel"][c.name]["metrics"]
+                    for c in grid.cells)
+    ok = {k: sum(r["status"] == "ok" for r in v.values()) for k, v in records.items()}
+    cell_wall = {k: float(np.median([r["wall_time_s"] for r in v.values()])) for k, v in records.items()}
+    speedup = times["serial"] / times["parallel"]
+    metrics = {
+        "cells": len(grid.cells), "seconds_per_cell": config.seconds, "robot": config.robot,
+        "workers": config.workers, "cpu_count": os.cpu_count(),
+        "serial_s": times["serial"], "parallel_s": times["parallel"], "speedup": speedup,
+        "goal_speedup": GOAL_SPEEDUP, "goal_met": bool(speedup >= GOAL_SPEEDUP), "identical": identical,
+        "cells_ok": ok, "cell_wall_median_s": cell_wall,
+        "loadavg_1min": {"before": load[0], "after_serial": load[1], "after_parallel": load[2]},
+    }
+    return Results(
+        metrics=metrics,
+        units={"serial_s": "s", "parallel_s": "s", "speedup": "1 (serial_s / parallel_s)",
+               "cell_wall_median_s": "s", "loadavg_1min": "runnable processes (1-minute load average)"},
+        keys={"serial_s": "wall time of the sweep with the serial backend",
+              "parallel_s": "wall time of the same sweep with the process backend and `workers` workers",
+              "speedup": "serial_s / parallel_s", "goal_met": f"speedup >= {GOAL_SPEEDUP}",
+              "identical": "every cell's metrics equal bit for bit between the two runs",
+              "cells_ok": "cells that finished without error, per run",
+              "cell_wall_median_s": "median wall time of one cell, per run",
+              "loadavg_1min": "1-minute load average of the machine before and after each run"},
+    )
+
+
+def report(results) -> str:
+    m = results.metrics
+    la = m["loadavg_1min"]
+    return (f"{m['cells']} cells of {m['seconds_per_cell']:g} s ({m['robot']}): serial {m['serial_s']:.1f} s, "
+            f"{m['workers']} workers {m['parallel_s']:.1f} s -> speedup {m['speedup']:.2f}x "
+            f"(goal {m['goal_speedup']}x: {'met' if m['goal_met'] else 'NOT met'}); identical metrics: "
+            f"{m['identical']}\nmedian cell wall time: serial {m['cell_wall_median_s']['serial']:.2f} s, parallel "
+            f"{m['cell_wall_median_s']['parallel']:.2f} s; load average (1 min) before {la['before']:.1f}, after "
+            f"serial {la['after_serial']:.1f}, after parallel {la['after_parallel']:.1f} on {m['cpu_count']} CPUs")

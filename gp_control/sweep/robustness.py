@@ -1,0 +1,67 @@
+r"""Robustness score per method, in the spirit of the double_pendulum benchmark's robustness leaderboard.
+
+The double_pendulum benchmark (Wiebe et al., "Open Source Dual-Purpose Acrobot and Pendubot Platform", IEEE
+Robotics & Automation Magazine; its robustness leaderboard) perturbs one thing at a time — model parameters,
+measurement noise, torque noise, delay, … — over a range of magnitudes, counts for each perturbation the fraction
+of runs in which the controller still succeeds, and averages those fractions. Here, for a sweep with fault axes
+:math:`a` (``faults`` in the grid file: axis -> the settings that define it) and a success criterion
+(``success``: a bound on a metric, e.g. ``rms_error_norm <= 0.2`` rad, or a boolean metric such as ``caught``):
+
+* the *nominal* values of the fault settings are those of the grid's ``base`` (the experiment's defaults where
+  ``base`` says nothing);
+* a cell *belongs to axis a* when at least one setting of a differs from its nominal value; a cell at the
+  nominal values of every axis is a *nominal* cell. In a one-at-a-time grid each fault cell belongs to one axis;
+  in a full product a cell with several faults belongs to each of them (a marginal score);
+* per method m (the cell's label, :func:`gp_control.sweep.aggregate.label_keys`) and axis a,
+
+  .. math:: S_{m,a} = \frac{\#\{\text{cells of } m \text{ on } a \text{ that meet the criterion}\}}
+                           {\#\{\text{finished cells of } m \text{ on } a\}},
+
+  every seed a cell of its own; a failed cell (the experiment raised, e.g. the simulation diverged) counts as not
+  meeting it; cells not run yet are left out (and counted in ``missing``);
+* the *robustness score* of m is the mean of :math:`S_{m,a}` over the axes that have cells,
+  :math:`S_m = \frac{1}{|A_m|}\sum_{a\in A_m} S_{m,a}`; the nominal fraction is reported beside it, not in it.
+"""
+from __future__ import annotations
+
+from gp_control.sweep.aggregate import label_keys, label_of, meets
+
+__all__ = ["fault_axes_of", "robustness_scores"]
+
+
+def fault_axes_of(resolved: dict, nominal: dict, faults: dict) -> tuple:
+    """The fault axes on which a cell (its resolved config) differs from the nominal values."""
+    return tuple(a for a, keys in faults.items() if any(resolved.get(k) != nominal.get(k) for k in keys))
+
+
+def robustness_scores(grid, records: dict, resolved: dict, nominal: dict) -> dict | None:
+    """``{method: {"axes": {axis: {score, cells, met, failed, missing}}, "nominal": {...}, "score": S_m}}``.
+
+    records : cell name -> record (finished cells); resolved : cell name -> resolved config dict;
+    nominal : the resolved config of the grid's base. ``None`` when the grid has no success criterion."""
+    if not grid.success:
+        return None
+    keys = label_keys(grid)
+    out: dict = {}
+    for cell in grid.cells:
+        m = out.setdefault(label_of(cell.overrides, keys),
+                           {"axes": {a: _tally() for a in grid.faults}, "nominal": _tally()})
+        axes = fault_axes_of(resolved[cell.name], nominal, grid.faults)
+        rec = records.get(cell.name)
+        for t in ([m["axes"][a] for a in axes] if axes else [m["nominal"]]):
+            if rec is None:
+                t["missing"] += 1
+                continue
+            t["cells"] += 1
+            t["met"] += int(meets(rec, grid.success))
+            t["failed"] += int(rec.get("status") != "ok")
+    for m in out.values():
+        for t in [m["nominal"], *m["axes"].values()]:
+            t["score"] = t["met"] / t["cells"] if t["cells"] else None
+        scored = [t["score"] for t in m["axes"].values() if t["score"] is not None]
+        m["score"] = sum(scored) / len(scored) if scored else None
+    return out
+
+
+def _tally() -> dict:
+    return {"cells": 0, "met": 0, "failed": 0, "missing": 0}
