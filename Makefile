@@ -28,6 +28,7 @@ bench: $(STAMP)
 	$(GPC) bench gp --out $(OUT)/bench/gp
 	$(GPC) run estimator --out $(OUT)/bench/estimator
 	$(GPC) run controllers --out $(OUT)/bench/controllers
+	$(GPC) bench sweep --out $(OUT)/bench/sweep
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache

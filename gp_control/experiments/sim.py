@@ -61,7 +61,7 @@ class Config(ExperimentConfig):
     safety: bool = param(False, "wrap the law in the safety stack of gpc run controllers (joint-limit avoidance, "
                                 "then torque saturation)")
     counts_per_rev: int | None = param(None, "encoder resolution (default: the robot's)", unit="counts/rev", lo=2,
-                                       hi=2 ** 40, nullable=True)
+                                       nullable=True)
     encoder_noise: float = param(0.0, "standard deviation of additive Gaussian encoder noise", unit="rad", lo=0.0,
                                  hi=1.0)
     torque_noise: float = param(0.0, "standard deviation of additive Gaussian noise on every joint's torque "

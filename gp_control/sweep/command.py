@@ -28,7 +28,7 @@ def add_arguments(p) -> None:
     from gp_control.sweep.backends import BACKENDS
 
     p.add_argument("experiment", metavar="EXPERIMENT",
-                   help="a gpc experiment (sim, controllers, estimator, ...) or the module path of one")
+                   help="a gpc experiment with a Config (sim, controllers, ...) or the module path of one")
     p.add_argument("--grid", required=True, metavar="FILE.yaml",
                    help=f"grid file (YAML); a bare name is a shipped grid ({', '.join(shipped_grids())})")
     p.add_argument("--out", required=True, metavar="DIR", help="sweep folder (created; resumed if it exists)")

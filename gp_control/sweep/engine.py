@@ -87,17 +87,27 @@ def run_sweep(experiment, grid, out, *, backend: str = "process", workers: int |
     """Run the cells of ``grid`` (a :class:`~gp_control.sweep.grid.Grid`, a YAML path or a dict) of ``experiment``
     (a name, module path or module: :func:`resolve_experiment`) not yet finished in ``out``, then write ``summary.json`` and the plots. ``KeyboardInterrupt`` propagates after the backend has
     stopped; every cell finished before it is on disk."""
-    from gp_control import __version__
-    from gp_control.experiments.results import _render
     from gp_control.sweep.backends import make_backend
     from gp_control.sweep.grid import Grid
-    from gp_control.sweep.store import CellStore, write_json_atomic
+    from gp_control.sweep.store import CellStore
 
     name, module = resolve_experiment(experiment)
     if not isinstance(grid, Grid):
         grid = load_grid(grid, module.Config, experiment=name)
     store = CellStore(out, name)
     be = make_backend(backend, workers, address)
+    store.lock()
+    try:
+        return _run_locked(name, module, grid, store, be, backend, retry_failed, progress, command)
+    finally:
+        store.unlock()
+
+
+def _run_locked(name, module, grid, store, be, backend, retry_failed, progress, command) -> SweepOutcome:
+    from gp_control import __version__
+    from gp_control.experiments.results import _render
+    from gp_control.sweep.store import write_json_atomic
+
     todo = store.pending(grid.cells, retry_failed=retry_failed)
     write_json_atomic(store.out / "sweep.json", {
         "experiment": name, "module": module.__name__, "grid": grid.to_dict(), "command": command,

@@ -1,6 +1,6 @@
 """Grid files: which cells a sweep runs, how they are named, and what the robustness score counts.
 
-A grid file is YAML (read with PyYAML's ``safe_load``); every key but ``product`` is optional::
+A grid file is YAML (read with PyYAML's ``safe_load``; every entry is optional)::
 
     experiment: sim                 # the experiment it is meant for (checked against the command line)
     description: one line shown in summary.json
@@ -134,7 +134,8 @@ def load_grid(source, config_cls, *, experiment: str | None = None) -> Grid:
         except yaml.YAMLError as exc:
             raise GridError(f"grid {where!r}: not valid YAML ({str(exc).splitlines()[0]})") from None
     if not isinstance(raw, dict):
-        raise GridError(f"grid {where!r}: expected a mapping with a 'product' entry; got {type(raw).__name__}")
+        raise GridError(f"grid {where!r}: expected a mapping of the entries {', '.join(TOP_KEYS)}; "
+                        f"got {type(raw).__name__}")
     unknown = sorted(set(raw) - set(TOP_KEYS))
     if unknown:
         raise GridError(f"grid {where!r}: unknown entry {unknown[0]!r} (expected: {', '.join(TOP_KEYS)})")
@@ -155,7 +156,7 @@ def load_grid(source, config_cls, *, experiment: str | None = None) -> Grid:
     blocks = raw.get("cells", [{}]) or [{}]
     if not isinstance(blocks, list) or not all(isinstance(b, dict) for b in blocks):
         raise GridError(f"grid {where!r}: 'cells' must be a list of mappings (blocks); got {blocks!r}")
-    settings = {f for f in _field_names(config_cls)}
+    settings = set(_field_names(config_cls))
     for sec, d in [("base", base), ("product", product)] + [(f"cells[{i}]", b) for i, b in enumerate(blocks)]:
         bad = sorted(set(d) - settings)
         if bad:

@@ -67,6 +67,33 @@ class CellStore:
         for stale in self.cells_dir.glob(".*.tmp-*"):   # a previous run killed in the middle of a write
             stale.unlink(missing_ok=True)
 
+    def lock(self) -> None:
+        """Hold ``DIR/.lock`` (``flock``) for the life of this process: a second sweep into the same folder at the
+        same time is refused (it would run the same cells twice). The kernel drops the lock when the process
+        ends, however it ends, so a killed sweep never blocks its resume."""
+        import fcntl
+
+        f = open(self.out / ".lock", "a+")
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            f.seek(0)
+            holder = f.read().strip() or "another process"
+            f.close()
+            raise StoreError(f"--out {str(self.out)!r} is in use by a running sweep ({holder}); wait for it or "
+                             "use another folder") from None
+        f.seek(0)
+        f.truncate()
+        f.write(f"pid {os.getpid()}\n")
+        f.flush()
+        self._lock_file = f
+
+    def unlock(self) -> None:
+        f = getattr(self, "_lock_file", None)
+        if f is not None:
+            f.close()                      # closing the descriptor releases the flock
+            self._lock_file = None
+
     def path(self, cell) -> Path:
         return self.cells_dir / f"{cell.name}.json"
 

@@ -161,3 +161,15 @@ def _group_alive(pgid) -> bool:
     except ProcessLookupError:
         return False
     return True
+
+
+def test_a_second_sweep_into_a_running_sweeps_folder_is_refused(tmp_path):
+    from gp_control.sweep.store import StoreError
+
+    g = load_grid({"product": {"seed": [0]}}, fake.Config)
+    holder = CellStore(tmp_path / "s", "fake")
+    holder.lock()
+    with pytest.raises(StoreError, match="in use by a running sweep"):
+        run_sweep(FAKE, g, tmp_path / "s", backend="serial", progress=False)
+    holder.unlock()
+    assert run_sweep(FAKE, g, tmp_path / "s", backend="serial", progress=False).ran == 1
