@@ -40,8 +40,8 @@ def run_cell(module_name: str, overrides: dict) -> dict:
     """Run one cell; never raises for an error of the experiment (it is recorded with type and message).
 
     Returns a JSON-able record: ``status`` ("ok" | "failed"), ``overrides``, ``config`` (resolved), ``metrics``
-    and ``units`` (ok) or ``error`` {type, message, traceback} (failed), ``wall_time_s``, ``worker``
-    (host:pid), ``version``. ``KeyboardInterrupt``/``SystemExit`` propagate (an interrupted cell is not a result).
+    and ``units`` (ok) or ``error`` {type, message, traceback} (failed), ``wall_time_s``, ``cpu_time_s`` (CPU
+    time of the worker process during the cell), ``worker`` (host:pid), ``version``. ``KeyboardInterrupt``/``SystemExit`` propagate (an interrupted cell is not a result).
     """
     import importlib
 
@@ -51,7 +51,7 @@ def run_cell(module_name: str, overrides: dict) -> dict:
     from gp_control.experiments.results import jsonable, units_of
 
     record = {"overrides": overrides, "version": __version__, "worker": f"{socket.gethostname()}:{os.getpid()}"}
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
         module = importlib.import_module(module_name)
         config = module.Config.from_dict(overrides)
@@ -64,6 +64,7 @@ def run_cell(module_name: str, overrides: dict) -> dict:
         record.update(status="failed", error={"type": type(exc).__name__, "message": str(exc)[:2000],
                                               "traceback": "\n".join(tb[-12:])})
     record["wall_time_s"] = time.perf_counter() - t0
+    record["cpu_time_s"] = time.process_time() - c0      # < wall time: the cell waited for a CPU
     return record
 
 

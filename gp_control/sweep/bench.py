@@ -10,8 +10,9 @@ Pinocchio) is part of the parallel time.
 
 Metrics: ``serial_s``, ``parallel_s`` (wall times), ``speedup`` = serial_s / parallel_s against ``goal_speedup``
 (1.8 on 2 cores), ``identical`` (every cell's metrics equal bit for bit between the two runs), the median wall
-time of a cell in each run, and the 1-minute load average of the machine before, between and after (the
-speedup on a shared machine says little without it).
+and CPU time of a cell in each run, the CPU share the cells got, and the 1-minute load average of the machine
+before, between and after (the speedup on a shared machine says little without them: with the kernel's
+``sched_autogroup`` on, a saturated machine gives one session — the sweep and all its workers — one fair part).
 """
 from __future__ import annotations
 
@@ -75,27 +76,46 @@ def run(config: Config, progress: bool = False):
                     for c in grid.cells)
     ok = {k: sum(r["status"] == "ok" for r in v.values()) for k, v in records.items()}
     cell_wall = {k: float(np.median([r["wall_time_s"] for r in v.values()])) for k, v in records.items()}
+    cell_cpu = {k: float(np.median([r["cpu_time_s"] for r in v.values()])) for k, v in records.items()}
+    # CPU the cells got per worker and wall second: 1 = a whole core each; less = they waited for a CPU
+    used = {"serial": 1, "parallel": config.workers}
+    cpu_share = {k: sum(r["cpu_time_s"] for r in v.values()) / (times[k] * used[k]) for k, v in records.items()}
     speedup = times["serial"] / times["parallel"]
     metrics = {
         "cells": len(grid.cells), "seconds_per_cell": config.seconds, "robot": config.robot,
         "workers": config.workers, "cpu_count": os.cpu_count(),
         "serial_s": times["serial"], "parallel_s": times["parallel"], "speedup": speedup,
         "goal_speedup": GOAL_SPEEDUP, "goal_met": bool(speedup >= GOAL_SPEEDUP), "identical": identical,
-        "cells_ok": ok, "cell_wall_median_s": cell_wall,
+        "cells_ok": ok, "cell_wall_median_s": cell_wall, "cell_cpu_median_s": cell_cpu, "cpu_share": cpu_share,
+        "sched_autogroup": _autogroup(),
         "loadavg_1min": {"before": load[0], "after_serial": load[1], "after_parallel": load[2]},
     }
     return Results(
         metrics=metrics,
         units={"serial_s": "s", "parallel_s": "s", "speedup": "1 (serial_s / parallel_s)",
-               "cell_wall_median_s": "s", "loadavg_1min": "runnable processes (1-minute load average)"},
+               "cell_wall_median_s": "s", "cell_cpu_median_s": "s", "cpu_share": "1 (CPU s per worker per wall s)",
+               "loadavg_1min": "runnable processes (1-minute load average)"},
         keys={"serial_s": "wall time of the sweep with the serial backend",
               "parallel_s": "wall time of the same sweep with the process backend and `workers` workers",
               "speedup": "serial_s / parallel_s", "goal_met": f"speedup >= {GOAL_SPEEDUP}",
               "identical": "every cell's metrics equal bit for bit between the two runs",
               "cells_ok": "cells that finished without error, per run",
               "cell_wall_median_s": "median wall time of one cell, per run",
+              "cell_cpu_median_s": "median CPU time of one cell, per run (equal in both runs: the cells do the same "
+                                   "work; a wall time far above it is time spent waiting for a CPU)",
+              "cpu_share": "CPU seconds the cells got per worker per wall second of the run (1 = a core each)",
+              "sched_autogroup": "kernel.sched_autogroup_enabled: with 1, CPU time is shared fairly between "
+                                 "sessions, so on a saturated machine all workers of one sweep share one "
+                                 "session's part (None: unknown)",
               "loadavg_1min": "1-minute load average of the machine before and after each run"},
     )
+
+
+def _autogroup():
+    try:
+        return int(Path("/proc/sys/kernel/sched_autogroup_enabled").read_text())
+    except (OSError, ValueError):
+        return None
 
 
 def report(results) -> str:
@@ -105,5 +125,7 @@ def report(results) -> str:
             f"{m['workers']} workers {m['parallel_s']:.1f} s -> speedup {m['speedup']:.2f}x "
             f"(goal {m['goal_speedup']}x: {'met' if m['goal_met'] else 'NOT met'}); identical metrics: "
             f"{m['identical']}\nmedian cell wall time: serial {m['cell_wall_median_s']['serial']:.2f} s, parallel "
-            f"{m['cell_wall_median_s']['parallel']:.2f} s; load average (1 min) before {la['before']:.1f}, after "
-            f"serial {la['after_serial']:.1f}, after parallel {la['after_parallel']:.1f} on {m['cpu_count']} CPUs")
+            f"{m['cell_wall_median_s']['parallel']:.2f} s (CPU {m['cell_cpu_median_s']['serial']:.2f} s, "
+            f"{m['cell_cpu_median_s']['parallel']:.2f} s; CPU share per worker {m['cpu_share']['serial']:.2f}, "
+            f"{m['cpu_share']['parallel']:.2f})\nload average (1 min) before {la['before']:.1f}, after serial "
+            f"{la['after_serial']:.1f}, after parallel {la['after_parallel']:.1f} on {m['cpu_count']} CPUs")

@@ -173,3 +173,21 @@ def test_a_second_sweep_into_a_running_sweeps_folder_is_refused(tmp_path):
         run_sweep(FAKE, g, tmp_path / "s", backend="serial", progress=False)
     holder.unlock()
     assert run_sweep(FAKE, g, tmp_path / "s", backend="serial", progress=False).ran == 1
+
+
+def test_plots_name_their_axes_with_units_and_show_every_method(tmp_path):
+    from gp_control.experiments.plotting import unlabeled_axes
+    from gp_control.sweep import summarize
+
+    g = _grid()
+    run_sweep(FAKE, g, tmp_path / "s", backend="serial", progress=False)
+    _, figures = summarize(g, CellStore(tmp_path / "s", "fake"), fake, "fake")
+    assert set(figures) == {"error_vs_fault.png", "robustness.png"}
+    for name, make in figures.items():
+        fig = make()
+        assert not unlabeled_axes(fig), (name, unlabeled_axes(fig))
+        texts = [t.get_text() for leg in [*fig.legends, *(ax.get_legend() for ax in fig.axes)] if leg
+                 for t in leg.get_texts()]
+        assert {"a", "b"} <= set(texts), (name, texts)
+    ax = figures["error_vs_fault.png"]().axes[0]
+    assert ax.get_xlabel() == "noise [N·m]" and ax.get_ylabel() == "err [rad]"
