@@ -39,6 +39,9 @@ def build_summary(grid, records: dict, points: list, robustness, units: dict, ex
     return out
 
 
+_OPS = {"max": "<=", "min": ">=", "equals": "=="}
+
+
 def _pm(s: dict) -> str | None:
     if s is None or s.get("mean") is None:
         return None
@@ -70,7 +73,8 @@ def summary_text(summary: dict) -> str:
     if "robustness" in summary:
         rob = summary["robustness"]
         crit = rob["criterion"]
-        test = next(f"{k} {v}" for k, v in crit.items() if k != "metric")
+        test = next(k for k in crit if k != "metric")
+        rule = f"{crit['metric']} {_OPS[test]} {crit[test]}"
         axes = list(rob["axes"])
         srows = []
         for name, m in rob["methods"].items():
@@ -82,9 +86,8 @@ def summary_text(summary: dict) -> str:
             row["nominal"] = f"{n['met']}/{n['cells']}" if n["cells"] else None
             row["score"] = m["score"]
             srows.append(row)
-        lines += ["", f"robustness: fraction of cells with {crit['metric']} {test.replace('max', '<=').replace('min', '>=').replace('equals', '==')}"
-                  " per fault axis (met/cells); score = mean over axes", format_table(srows, list(srows[0]),
-                                                                                  {"score": "{:.3f}"})]
+        lines += ["", f"robustness: fraction of cells with {rule} per fault axis (met/cells); score = mean over axes",
+                  format_table(srows, list(srows[0]), {"score": "{:.3f}"})]
     lines.append(f"{c['ok']} ok, {c['failed']} failed, {c['missing']} not run of {c['total']} cells"
                  + ("" if summary["complete"] else " (incomplete: run the same command again to resume)"))
     for f in summary["failed_cells"][:5]:
