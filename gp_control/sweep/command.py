@@ -35,7 +35,8 @@ def add_arguments(p) -> None:
     p.add_argument("--backend", default="process", metavar="NAME",
                    help=f"where cells run: {', '.join(BACKENDS)} (default %(default)s)")
     p.add_argument("--workers", default=None, metavar="N",
-                   help="parallel workers of the process/ray backends (default: the number of CPUs)")
+                   help="parallel workers of the process backend, CPUs of a local Ray instance (default: the "
+                        "number of CPUs; a Ray cluster at --address uses all of its CPUs)")
     p.add_argument("--address", default=None, metavar="ADDR",
                    help="address of an existing Ray cluster (ray backend; default: start a local instance)")
     p.add_argument("--retry-failed", action="store_true", help="run the cells that failed earlier again")
