@@ -108,6 +108,7 @@ def test_controllers_grid_is_one_at_a_time_around_the_nominal_point():
     from gp_control.sweep.robustness import fault_axes_of
 
     g = load_grid(find_grid("controllers"), sim.Config, experiment="sim")
+    assert len(g.cells) == 7 * 3 * 20                      # as its header and the README say
     nominal = sim.Config.from_dict(g.base).to_dict()
     axes = [fault_axes_of(sim.Config.from_dict(c.overrides).to_dict(), nominal, g.faults) for c in g.cells]
     assert all(len(a) <= 1 for a in axes)                   # no cell varies two fault axes at once

@@ -1,6 +1,6 @@
 # Robustness of the tracking controllers of `gpc run controllers`, one fault axis at a time around the nominal
 # point (the default mismatch), every law in its safety stack, on the iiwa tracking the joint sinusoid of
-# `gpc sim` for 10 s. 7 laws x 3 seeds x 21 fault settings = 441 cells (about 4 s each on a quiet core):
+# `gpc sim` for 10 s. 7 laws x 3 seeds x 20 fault settings (nominal + 19) = 420 cells (about 1.4 s of CPU each):
 #   gpc sweep sim --grid controllers --out results/sweep/controllers            # 2 local workers
 #   gpc sweep sim --grid controllers --backend ray --address HOST:6379 --out ...  # a Ray cluster
 # For a full product instead of one-at-a-time, move the fault axes from `cells` into `product`.
