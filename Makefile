@@ -29,6 +29,7 @@ bench: $(STAMP)
 	$(GPC) bench loop --out $(OUT)/bench/loop
 	$(GPC) run estimator --out $(OUT)/bench/estimator
 	$(GPC) run controllers --out $(OUT)/bench/controllers
+	$(GPC) bench sweep --out $(OUT)/bench/sweep
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache

@@ -28,12 +28,14 @@ import warnings
 # (group, name) -> module. group None = top-level command.
 COMMANDS: dict[tuple[str | None, str], str] = {
     (None, "sim"): "gp_control.experiments.sim",
+    (None, "sweep"): "gp_control.sweep.command",
     ("run", "controllers"): "gp_control.experiments.controllers",
     ("run", "online-fbl"): "gp_control.experiments.online_fbl",
     ("run", "estimator"): "gp_control.experiments.estimator",
     ("run", "ilc"): "gp_control.experiments.ilc",
     ("bench", "gp"): "gp_control.experiments.gp_bench",
     ("bench", "loop"): "gp_control.experiments.loop_bench",
+    ("bench", "sweep"): "gp_control.sweep.bench",
 }
 
 GROUP_HELP = {
