@@ -127,22 +127,33 @@ class ControlDelay(PlantWrapper):
     ----------
     plant : the plant (or wrapper) that receives the delayed commands.
     steps : delay d >= 0 in control periods (0: pass-through).
+    hold_first : what the motors get before the first command arrives: zero torque (default; a robustness
+        fault), or the first command written after :meth:`reset`, as a drive that held it before the start
+        (an unmodeled latency of a trial that starts at rest, e.g. the ILC experiment).
     """
 
-    def __init__(self, plant, steps: int):
+    def __init__(self, plant, steps: int, hold_first: bool = False):
         super().__init__(plant)
         if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 0:
             raise ValueError(f"delay steps must be an integer >= 0; got {steps!r}")
         self.steps = int(steps)
+        self.hold_first = bool(hold_first)
         self._fifo = np.zeros((max(self.steps, 1), plant.n))   # row i: the command written d writes ago
         self._head = 0
+        self._primed = False
         self._out = np.zeros(plant.n)
 
+    @property
+    def delay(self) -> float:
+        """d · dt [s]."""
+        return self.steps * self.dt
+
     def reset(self, q0=None, v0=None) -> None:
-        """Reset the plant and empty the FIFO (zeros: no torque until the first command arrives)."""
+        """Reset the plant and empty the FIFO."""
         self.inner.reset(q0, v0)
         self._fifo[:] = 0.0
         self._head = 0
+        self._primed = False
 
     def write(self, tau) -> None:
         """Queue ``tau`` (checked now: NaN/Inf never enter the queue) and send the command of d periods ago."""
@@ -150,6 +161,9 @@ class ControlDelay(PlantWrapper):
         if self.steps == 0:
             self.inner.write(tau)
             return
+        if self.hold_first and not self._primed:
+            self._fifo[:] = tau
+        self._primed = True
         row = self._fifo[self._head]
         np.copyto(self._out, row)            # τ_{k−d}
         np.copyto(row, tau)                  # τ_k waits d periods
@@ -157,7 +171,7 @@ class ControlDelay(PlantWrapper):
         self.inner.write(self._out)
 
     def __repr__(self) -> str:
-        return f"ControlDelay({self.inner!r}, steps={self.steps})"
+        return f"ControlDelay({self.inner!r}, steps={self.steps}, hold_first={self.hold_first})"
 
 
 class TorqueNoise(PlantWrapper):

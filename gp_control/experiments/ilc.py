@@ -24,7 +24,7 @@ iiwa7_no_model_beta1
 iiwa7_gravity_beta1
     The same with the lecture's initial law PD + ĝ(q) (ĝ from the ±20 % model); β = 1.
 iiwa7_delay_beta1
-    The same as iiwa7_gravity_beta1 with an unmodeled input delay of ``delay_ms`` (:class:`robots.variants.InputDelay`):
+    The same as iiwa7_gravity_beta1 with an unmodeled input delay of ``delay_ms`` (:class:`robots.faults.ControlDelay`):
     with the delay, |1 − αW| exceeds 1 above the bandwidth (reported, and warned about before trial 1, by the
     analysis that knows the delay); content there grows slowly.
 iiwa7_delay_beta<β>
@@ -123,7 +123,8 @@ def _case_spec(name: str, c: Config) -> dict:
 
 def _plant(spec: dict, c: Config, robot, dt: float):
     import robots
-    from robots.variants import GravityBalancedPlant, InputDelay
+    from robots.faults import ControlDelay
+    from robots.variants import GravityBalancedPlant
 
     if spec["lecture"]:
         f = robot.friction
@@ -132,7 +133,7 @@ def _plant(spec: dict, c: Config, robot, dt: float):
         plant = GravityBalancedPlant(robot, balance=c.balance, dt=dt, friction=fp, seed=c.seed)
     else:
         plant = robots.Plant(robot, dt=dt, seed=c.seed)
-    return InputDelay(plant, spec["delay_steps"]) if spec["delay_steps"] else plant
+    return ControlDelay(plant, spec["delay_steps"], hold_first=True) if spec["delay_steps"] else plant
 
 
 def run_case(name: str, c: Config, robot, model, progress: bool = False) -> dict:

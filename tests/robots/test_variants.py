@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 import robots
-from robots.variants import GravityBalancedPlant, InputDelay
+from robots.faults import ControlDelay
+from robots.variants import GravityBalancedPlant
 
 
 def _hold(plant, tau, steps=200):
@@ -34,9 +35,9 @@ def test_balance_is_validated():
         GravityBalancedPlant(robots.load("wam4"), balance=1.5)
 
 
-def test_input_delay_applies_the_command_of_steps_periods_ago():
+def test_held_input_delay_applies_the_command_of_steps_periods_ago():
     robot = robots.load("wam4")
-    d = InputDelay(robots.Plant(robot, friction=None), 3)
+    d = ControlDelay(robots.Plant(robot, friction=None), 3, hold_first=True)
     assert d.delay == pytest.approx(3e-3) and d.counts_per_rev == robot.counts_per_rev
     d.reset(np.array(robot.q_center, float))
     applied = np.zeros(4)
@@ -57,7 +58,7 @@ def test_input_delay_applies_the_command_of_steps_periods_ago():
 
 def test_zero_delay_is_the_plant():
     robot = robots.load("wam4")
-    a, b = robots.Plant(robot), InputDelay(robots.Plant(robot), 0)
+    a, b = robots.Plant(robot), ControlDelay(robots.Plant(robot), 0, hold_first=True)
     q0 = np.array(robot.q_center, float)
     a.reset(q0)
     b.reset(q0)
@@ -69,4 +70,4 @@ def test_zero_delay_is_the_plant():
         b.advance()
     assert np.array_equal(a.q_true, b.q_true)
     with pytest.raises(ValueError, match="steps"):
-        InputDelay(a, -1)
+        ControlDelay(a, -1, hold_first=True)
