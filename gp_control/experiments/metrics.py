@@ -4,6 +4,11 @@ Conventions: errors are ``e = q_d − q`` on the plant's *true* state (what the 
 believed); an RMS "norm" is ``sqrt(mean_t ‖e(t)‖²)`` over time of the Euclidean norm over joints; per-joint
 quantities are lists of length ``n`` in joint order. :data:`UNITS` documents the unit of every key the shared
 functions produce; experiments add their own keys to the ``units`` map of their results.
+
+Estimation metrics: :func:`rmse` (over all samples and joints) and :func:`xcorr_delay` (delay of an estimate
+behind the truth at the peak of their cross-correlation) are defined with the estimators in
+:mod:`gp_control.estimation.baselines` and re-exported here (loaded on first use: importing this module stays
+cheap for the CLI).
 """
 from __future__ import annotations
 
@@ -12,7 +17,17 @@ import math
 import numpy as np
 
 __all__ = ["UNITS", "tracking_metrics", "rms", "rms_norm", "nmse", "cartesian_rms_error", "recovery_time",
-           "period_slice"]
+           "period_slice", "rmse", "xcorr_delay"]
+
+_ESTIMATION = ("rmse", "xcorr_delay")
+
+
+def __getattr__(name):  # PEP 562: the estimation metrics, imported on first use
+    if name in _ESTIMATION:
+        from gp_control.estimation import baselines
+
+        return getattr(baselines, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 #: Units of the keys produced by :func:`tracking_metrics` and the other shared functions.
 UNITS = {

@@ -12,7 +12,7 @@ import re
 import numpy as np
 
 __all__ = ["figure", "joint_labels", "plot_joint_errors", "plot_error_norm", "plot_convergence", "unlabeled_axes",
-           "legend_outside"]
+           "legend_outside", "label_points", "overlapping_texts"]
 
 _UNIT = re.compile(r"\[[^\]]+\]")
 
@@ -84,4 +84,93 @@ def unlabeled_axes(fig) -> list[str]:
         for which, text in (("x", ax.get_xlabel()), ("y", ax.get_ylabel())):
             if not _UNIT.search(text or ""):
                 bad.append(f"axes {i} ({ax.get_title() or 'untitled'}): {which} label {text!r}")
+    return bad
+
+
+#: candidate label directions around a point: (dx, dy, horizontal alignment, vertical alignment)
+_DIRECTIONS = ((1, 0, "left", "center"), (1, 1, "left", "bottom"), (1, -1, "left", "top"),
+               (-1, 0, "right", "center"), (-1, 1, "right", "bottom"), (-1, -1, "right", "top"),
+               (0, 1, "center", "bottom"), (0, -1, "center", "top"))
+_RADII_PT = (4.0, 11.0, 19.0, 28.0, 38.0, 50.0, 64.0)
+
+
+def label_points(ax, x, y, labels, *, fontsize: float = 7.0, marker_pt: float = 4.0, renderer=None):
+    """Annotate scatter points without overlaps: each label goes to the first free place around its point.
+
+    Candidates are tried at growing distances (``_RADII_PT``) in eight directions; a place is free when the
+    label's box overlaps no other label, no marker (a box of ``marker_pt`` around each point) and stays inside
+    the axes. Labels away from their point get a thin leader line; if no place is free, the one with the least
+    overlap is taken. Call it after the axes' limits, scales and the figure's legends are final: the figure is
+    drawn to fix its layout (pass the ``renderer`` of a figure already drawn to label several axes after one
+    draw; the labels are kept out of the layout, so it does not change). Returns the annotations.
+    """
+    from matplotlib.transforms import Bbox
+
+    fig = ax.figure
+    if renderer is None:
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()
+    px = fig.dpi / 72.0
+    xy = np.column_stack([np.asarray(x, float), np.asarray(y, float)])
+    pts = ax.transData.transform(xy)
+    r = marker_pt * px
+    markers = [Bbox.from_extents(u - r, v - r, u + r, v + r) for u, v in pts]
+    frame = ax.get_window_extent(renderer)
+
+    def overlap(a, b) -> float:
+        w = min(a.x1, b.x1) - max(a.x0, b.x0)
+        h = min(a.y1, b.y1) - max(a.y0, b.y0)
+        return w * h if w > 0 and h > 0 else 0.0
+
+    def outside(b) -> float:
+        return b.width * b.height - overlap(b, frame)
+
+    placed, out = [], []
+    for i, text in enumerate(labels):
+        probe = ax.annotate(text, xy[i], xytext=(0, 0), textcoords="offset points", fontsize=fontsize)
+        best = None
+        for rad in _RADII_PT:
+            for dx, dy, ha, va in _DIRECTIONS:
+                off = (dx * rad, dy * rad * 0.7)
+                probe.xyann = off
+                probe.set_ha(ha)
+                probe.set_va(va)
+                box = probe.get_window_extent(renderer)
+                cost = (sum(overlap(box, b) for b in placed)
+                        + sum(overlap(box, m) for j, m in enumerate(markers) if j != i) + outside(box))
+                if best is None or cost < best[0]:
+                    best = (cost, rad, off, ha, va, box)
+                if cost == 0.0:
+                    break
+            if best[0] == 0.0:
+                break
+        probe.remove()
+        _, rad, off, ha, va, box = best
+        arrow = dict(arrowstyle="-", lw=0.5, color="0.45", shrinkA=0.0, shrinkB=2.0) if rad > _RADII_PT[0] else None
+        ann = ax.annotate(text, xy[i], xytext=off, textcoords="offset points", ha=ha, va=va, fontsize=fontsize,
+                          arrowprops=arrow)
+        ann.set_in_layout(False)
+        placed.append(box)
+        out.append(ann)
+    return out
+
+
+def overlapping_texts(texts, renderer=None) -> list[tuple[str, str]]:
+    """Pairs of texts (annotations) whose text boxes overlap on the drawn figure (leader lines not counted)."""
+    from matplotlib.text import Text
+
+    texts = list(texts)
+    if not texts:
+        return []
+    fig = texts[0].figure
+    if renderer is None:
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()
+    boxes = [Text.get_window_extent(t, renderer) for t in texts]
+    bad = []
+    for i in range(len(texts)):
+        for j in range(i + 1, len(texts)):
+            a, b = boxes[i], boxes[j]
+            if min(a.x1, b.x1) > max(a.x0, b.x0) and min(a.y1, b.y1) > max(a.y0, b.y0):
+                bad.append((texts[i].get_text(), texts[j].get_text()))
     return bad
