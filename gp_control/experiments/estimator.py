@@ -5,12 +5,14 @@ records the same motion, and only :meth:`robots.Plant.read` — quantization ``�
 noise — differs):
 
 * **iiwa7** tracking a three-tone multi-sine per joint with computed torque on a ±10 % nominal model;
-* **iiwa7-frictionless** (full run only, 2^18): the same motion without plant friction, a diagnostic that
-  separates the estimators' noise/lag trade-off from the friction transients at velocity reversals;
+* **iiwa7-frictionless** (``--frictionless``, off in quick runs; 2^18): the same motion without plant friction, a
+  diagnostic that separates the estimators' noise/lag trade-off from the friction transients at velocity
+  reversals;
 * **pendubot** swung up by energy pumping on the shoulder (:class:`gp_control.control.EnergyPumping`,
   |τ₁| ≤ 6 N·m): both links reach several rad/s and the elbow tumbles — a benchmark signal, not a swing-up controller.
 
-Encoders 2^14, 2^18, 2^20 counts/rev, each without and with white noise (``--noise`` rad, default 1e-5).
+Encoders ``--counts`` (default 2^14, 2^18, 2^20 counts/rev; quick 2^18 only), each without and with white noise
+(``--noise`` rad, default 1e-5). The goals and figures are scored at 2^18.
 
 Methods (rows of ``metrics.json``; ``causal`` = the estimate of step k uses data up to k only):
 
@@ -33,7 +35,9 @@ rts                 no      RTS smoother over the whole trial
 
 Every tunable parameter (cutoffs, windows, spectral densities) is chosen per joint on a log grid by that
 joint's q̈ RMSE against the plant's truth on the evaluated signal itself (q̇ cutoff / window by the q̇ RMSE):
-"best tuned", oracle-style, for baselines and Kalman filters alike. Metrics skip the first 0.5 s (start-up transients)
+"best tuned", oracle-style, for baselines and Kalman filters alike (:mod:`gp_control.estimation.tuning`;
+``--tuning-grid coarse``, the quick default, uses about half the grid points; ``tuning_grids`` in metrics.json lists the
+grids used). Metrics skip the first 0.5 s (start-up transients)
 and the last 25 samples (which a 20 ms fixed-lag smoother has not emitted yet):
 
 * ``rmse_qd``, ``rmse_qdd``: over all joints and samples [rad/s, rad/s²];
@@ -44,30 +48,61 @@ and the last 25 samples (which a 20 ms fixed-lag smoother has not emitted yet):
 """
 from __future__ import annotations
 
-import argparse
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
+from gp_control.experiments.config import ConfigError, ExperimentConfig, param
+
+NAME = "estimator"
 HELP = ("encoder-only q̇/q̈ estimation benchmark: Kalman filters, fixed-lag/RTS smoothers vs finite "
         "differences, Butterworth, Savitzky-Golay (iiwa7 multi-sine, pendubot swing-up)")
 
 DT = 1e-3
-FULL = dict(seconds=20.0, counts=(2**14, 2**18, 2**20))
-QUICK = dict(seconds=3.0, counts=(2**18,))
 SKIP_S = 0.5
 TAIL = 25
 LAGS_MS = (5, 10, 20)
+REF_COUNTS = 2**18          # the goals and the figures are scored at this resolution
+ROBOTS = ("iiwa7", "pendubot")
+#: methods drawn in the estimates figures (name, matplotlib style)
+SHOWN = (("fd_butter", "C1"), ("kf_ca", "C0"), ("kf_model", "C4"), ("fls_20ms", "C2"), ("savgol", "C3:"))
+WINDOW_S = 1.0              # length of the window shown in the estimates figures
 
 
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--quick", action="store_true", help="short signals, 2^18 counts/rev only (< 60 s)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the encoder noise and the model perturbation")
-    p.add_argument("--out", default="results/estimator", help="results folder")
-    p.add_argument("--seconds", type=float, default=None, help="signal length [s] (default 20, quick 3)")
-    p.add_argument("--noise", type=float, default=1e-5, help="encoder noise standard deviation of the noisy runs [rad]")
-    p.add_argument("--robots", default="iiwa7,pendubot", help="comma-separated subset of iiwa7,pendubot")
+def _has_reference_counts(counts) -> str | None:
+    if REF_COUNTS not in counts:
+        return f"must include {REF_COUNTS} (2^18, where the goals and figures are scored); got {','.join(map(str, counts))}"
+    return None
+
+
+@dataclass(frozen=True)
+class Config(ExperimentConfig):
+    seconds: float = param(20.0, "signal length (the first 0.5 s are not scored)", unit="s", lo=SKIP_S + 1.0,
+                           hi=600.0, quick=3.0)
+    counts: tuple[int, ...] = param((2**14, 2**18, 2**20), "encoder resolutions, each run without and with noise",
+                                    unit="counts/rev", lo=2**8, hi=2**30, quick=(REF_COUNTS,),
+                                    check=_has_reference_counts)
+    noise: float = param(1e-5, "encoder noise standard deviation of the noisy runs", unit="rad", lo=0.0,
+                         lo_open=True, hi=1e-2)
+    robots: tuple[str, ...] = param(ROBOTS, "robots", choices=ROBOTS)
+    frictionless: bool = param(True, "also the iiwa7 motion without plant friction at 2^18 (diagnostic)",
+                               quick=False)
+    tuning_grid: str = param("fine", "tuning grids of cutoffs, windows and spectral densities (coarse: about half "
+                                     "the points)", choices=("fine", "coarse"), quick="coarse")
+
+
+def tuning_grids(coarse: bool) -> dict[str, np.ndarray]:
+    """The log grids every tunable parameter is chosen on (per joint)."""
+    return {
+        "fd_butter_cutoff_hz": np.geomspace(2.0, 450.0, 12 if coarse else 28),
+        "fd_butter_cascade_cutoff_hz": np.geomspace(2.0, 450.0, 8 if coarse else 16),
+        "savgol_window": np.unique((np.geomspace(7, 401, 10 if coarse else 20) // 2 * 2 + 1).astype(int)),
+        "kf_jerk_density": 10.0 ** np.arange(0.0, 9.01, 1.0 if coarse else 0.5),
+        "kf_cj_snap_density": 10.0 ** np.arange(3.0, 13.01, 1.0 if coarse else 0.5),
+        "kf_model_error_density": 10.0 ** np.arange(-2.0, 8.01, 2.0 if coarse else 1.0),
+    }
 
 
 # ------------------------------------------------------------------------------------------------ signals
@@ -101,7 +136,17 @@ def record_signal(robot_name: str, counts: int, noise: float, seconds: float, se
     return rec, robot, model
 
 
-# ------------------------------------------------------------------------------------------------ helpers
+def nominal_friction(robot, factor: float = 0.8, v_smooth: float = 0.02):
+    """A deliberately wrong 'data-sheet' friction model: viscous + Coulomb at ``factor`` of the plant's, no
+    Stribeck peak, a wider tanh (the plant: static = 1.3 x Coulomb, v_eps = 0.01 rad/s)."""
+    import robots
+
+    f = robot.friction
+    params = robots.FrictionParams.create(robot.n, f.viscous * factor, f.coulomb * factor, None,
+                                          v_smooth=v_smooth)
+    return robots.FrictionKernel(params)
+
+
 def _timed_loop(est, rows, tau_rows=None, repeats: int = 3, max_steps: int = 4000) -> float:
     """Median µs per ``est.update`` over ``repeats`` passes of up to ``max_steps`` samples (the loop's own
     overhead, ~0.05 µs, included). The cores are shared, so the median of a few passes is what is reported."""
@@ -122,66 +167,39 @@ def _timed_loop(est, rows, tau_rows=None, repeats: int = 3, max_steps: int = 400
     return float(np.median(times))
 
 
-def _run_online(est, Z, tau=None):
-    """Run an estimator over the record; returns q̇, q̈ (N, n) aligned with the samples."""
-    N, n = Z.shape
-    rows = list(Z)
-    V, A = np.zeros((N, n)), np.zeros((N, n))
-    est.reset(rows[0])
-    for k in range(1, N):
-        s = est.update(rows[k]) if tau is None else est.update(rows[k], tau[k - 1])
-        V[k], A[k] = s.v, s.a
-    return V, A
-
-
-def _kf_grid(Z, grid, counts, noise, order, keep_all: bool):
-    """Steady filter for every (grid value, joint) column at once; returns design and the recorded run."""
-    from gp_control.estimation import EncoderKalmanFilter, design_kinematic
-
-    N, n = Z.shape
-    G = len(grid)
-    d = design_kinematic(n * G, DT, np.repeat(grid, n), counts, noise, order=order)
-    f = EncoderKalmanFilter(d)
-    Zt = np.tile(Z, (1, G))
-    f.reset(Zt[0])
-    m = order
-    xpost = np.empty((N, m if keep_all else 2, n * G))
-    xprior = np.empty((N, m, n * G)) if keep_all else None
-    nu = np.zeros((N, n * G)) if keep_all else None
-    sl = slice(None) if keep_all else slice(1, 3)
-    xpost[0] = f.x[sl]
-    if keep_all:
-        xprior[0] = f.x
-    for k in range(1, N):
-        f.update(Zt[k])
-        xpost[k] = f.x[sl]
-        if keep_all:
-            xprior[k] = f.x_prior
-            nu[k] = f.innovation
-    return d, xpost, xprior, nu
-
-
-def _split(X, G, n):
-    """(N, C) with C = G·n -> (G, N, n)."""
-    return np.transpose(X.reshape(X.shape[0], G, n), (1, 0, 2))
-
-
 # ------------------------------------------------------------------------------------------------ evaluation
-def nominal_friction(robot, factor: float = 0.8, v_smooth: float = 0.02):
-    """A deliberately wrong 'data-sheet' friction model: viscous + Coulomb at ``factor`` of the plant's, no
-    Stribeck peak, a wider tanh (the plant: static = 1.3 x Coulomb, v_eps = 0.01 rad/s)."""
-    import robots
+class _Scorer:
+    """Collects the metrics rows of one signal (and the traces of the figure's methods)."""
 
-    f = robot.friction
-    params = robots.FrictionParams.create(robot.n, f.viscous * factor, f.coulomb * factor, None,
-                                          v_smooth=v_smooth)
-    return robots.FrictionKernel(params)
+    def __init__(self, rec, label, counts, noise, keep_traces):
+        from gp_control.experiments.metrics import rms, rmse, xcorr_delay
+
+        self._rms, self._rmse, self._delay = rms, rmse, xcorr_delay
+        self.V, self.A = rec.v, rec.a
+        N, self.n = self.V.shape
+        self.ev = slice(int(round(SKIP_S / DT)), N - TAIL)
+        self.head = dict(robot=label, n_joints=self.n)
+        self.counts, self.noise = int(counts), float(noise)
+        self.keep = keep_traces
+        self.rows, self.traces = [], {}
+
+    def add(self, method, causal, v, a, us, latency, **params):
+        ev, V, A = self.ev, self.V, self.A
+        self.rows.append(dict(
+            **self.head, method=method, causal=causal, counts_per_rev=self.counts, noise=self.noise,
+            rmse_qd=self._rmse(v[ev], V[ev]), rmse_qdd=self._rmse(a[ev], A[ev]),
+            lag_ms=1e3 * self._delay(a[ev], A[ev], DT), lag_qd_ms=1e3 * self._delay(v[ev], V[ev], DT),
+            latency_ms=latency, us_per_step=us, rmse_qdd_per_joint=self._rms(a[ev] - A[ev], axis=0).tolist(),
+            params={k: (np.asarray(x).tolist() if isinstance(x, np.ndarray) else x) for k, x in params.items()}))
+        if self.keep:
+            self.traces[method] = (v, a)
 
 
-def evaluate_signal(rec, robot, model, counts, noise, quick: bool, keep_traces: bool = False, label=None):
-    """All methods on one recorded signal; returns (rows, traces for plotting or None).
+def evaluate_signal(rec, robot, model, counts, noise, grids, keep_traces: bool = False, label=None):
+    """All methods on one recorded signal; returns (rows, traces of every method or None).
 
-    Tunable parameters are chosen per joint (argmin of that joint's RMSE on the grid) for every method.
+    Every tunable parameter is chosen per joint on its grid of ``grids`` (:func:`tuning_grids`) by
+    :func:`gp_control.estimation.tuning.tune_per_joint` against the plant's truth.
     """
     from gp_control.estimation import (
         ButterworthDifferentiator,
@@ -189,142 +207,115 @@ def evaluate_signal(rec, robot, model, counts, noise, quick: bool, keep_traces: 
         FilterpyKalmanFilter,
         FiniteDifference,
         FixedLagSmoother,
-        ModelBasedKalmanFilter,
         design_kinematic,
         fd_butterworth,
         fixed_lag_batch,
         rts_smooth,
         savitzky_golay,
         steady_rts,
-        xcorr_delay,
     )
-    from gp_control.estimation import rmse as rmse_all
+    from gp_control.estimation.tuning import (
+        kalman_grid,
+        replay,
+        replay_smoothed,
+        tune_pair_per_joint,
+        tune_per_joint,
+    )
 
     Z = np.array(rec.q_meas)
     V, A = rec.v, rec.a
-    TAU = rec.tau_applied
     N, n = Z.shape
-    k0, k1 = int(round(SKIP_S / DT)), N - TAIL
-    ev = slice(k0, k1)
-    rows_z, rows_tau = list(Z), list(TAU)
-
-    def err_j(x, y):  # per-joint RMSE on the scored range, (n,)
-        e = x[ev] - y[ev]
-        return np.sqrt(np.mean(e * e, axis=0))
-
-    def pick(grid, errs):  # errs (G, n) -> per-joint best grid value (n,)
-        return np.asarray(grid, dtype=float)[np.argmin(np.asarray(errs), axis=0)]
-
-    rows, traces = [], {}
-
-    def add(method, causal, v, a, us, latency, **params):
-        rows.append(dict(robot=label or robot.name, n_joints=n, method=method, causal=causal, counts_per_rev=int(counts),
-                         noise=float(noise), rmse_qd=rmse_all(v[ev], V[ev]), rmse_qdd=rmse_all(a[ev], A[ev]),
-                         lag_ms=1e3 * xcorr_delay(a[ev], A[ev], DT), lag_qd_ms=1e3 * xcorr_delay(v[ev], V[ev], DT),
-                         latency_ms=latency, us_per_step=us, rmse_qdd_per_joint=err_j(a, A).tolist(),
-                         params={k: (np.asarray(x).tolist() if isinstance(x, np.ndarray) else x)
-                                 for k, x in params.items()}))
-        if keep_traces:
-            traces[method] = (v, a)
+    out = _Scorer(rec, label or robot.name, counts, noise, keep_traces)
+    ev, add = out.ev, out.add
+    rows_z = list(Z)
 
     # --- finite differences
     fd = FiniteDifference(n, DT)
-    v, a = _run_online(fd, Z)
+    v, a = replay(fd, Z)
     add("fd", True, v, a, _timed_loop(fd, rows_z), 0.0)
 
-    # --- FD + Butterworth: cutoffs per joint on a log grid (q̇ by q̇ RMSE, q̈ by q̈ RMSE)
-    fcs = np.geomspace(2.0, 450.0, 12 if quick else 28)
-    runs = [fd_butterworth(Z, DT, fc, fc) for fc in fcs]
-    fc_v = pick(fcs, [err_j(r[0], V) for r in runs])
-    fc_a = pick(fcs, [err_j(r[1], A) for r in runs])
-    bw = ButterworthDifferentiator(n, DT, fc_v, fc_a)
-    v, a = _run_online(bw, Z)
-    add("fd_butter", True, v, a, _timed_loop(bw, rows_z), 0.0, fc_v_hz=fc_v, fc_a_hz=fc_a)
+    # --- FD + Butterworth: cutoffs per joint (q̇ by q̇ RMSE, q̈ by q̈ RMSE); cascade: both cutoffs for q̈
+    fc_v, fc_a = tune_per_joint(grids["fd_butter_cutoff_hz"], lambda fc: fd_butterworth(Z, DT, fc, fc), (V, A), ev)
+    bw = ButterworthDifferentiator(n, DT, fc_v.value, fc_a.value)
+    v, a = replay(bw, Z)
+    add("fd_butter", True, v, a, _timed_loop(bw, rows_z), 0.0, fc_v_hz=fc_v.value, fc_a_hz=fc_a.value)
 
-    fcs2 = np.geomspace(2.0, 450.0, 8 if quick else 16)
-    best_e, best_v, best_a = np.full(n, np.inf), np.zeros(n), np.zeros(n)
-    for fv in fcs2:
-        for fa in fcs2:
-            e = err_j(fd_butterworth(Z, DT, fv, fa, cascade=True)[1], A)
-            better = e < best_e
-            best_e[better], best_v[better], best_a[better] = e[better], fv, fa
-    bwc = ButterworthDifferentiator(n, DT, best_v, best_a, cascade=True)
-    v, a = _run_online(bwc, Z)
-    add("fd_butter_cascade", True, v, a, _timed_loop(bwc, rows_z), 0.0, fc_v_hz=best_v, fc_a_hz=best_a)
+    g2 = grids["fd_butter_cascade_cutoff_hz"]
+    best = tune_pair_per_joint(g2, g2, lambda fv, fa: fd_butterworth(Z, DT, fv, fa, cascade=True)[1], A, ev)
+    bwc = ButterworthDifferentiator(n, DT, best.first, best.second, cascade=True)
+    v, a = replay(bwc, Z)
+    add("fd_butter_cascade", True, v, a, _timed_loop(bwc, rows_z), 0.0, fc_v_hz=best.first, fc_a_hz=best.second)
 
     # --- Savitzky–Golay (offline): odd windows per joint
-    wins = np.unique((np.geomspace(7, 401, 10 if quick else 20) // 2 * 2 + 1).astype(int))
-    sg = [savitzky_golay(Z, DT, w, w) for w in wins]
-    w_v = pick(wins, [err_j(r[0], V) for r in sg]).astype(int)
-    w_a = pick(wins, [err_j(r[1], A) for r in sg]).astype(int)
+    w_v, w_a = tune_per_joint(grids["savgol_window"], lambda w: savitzky_golay(Z, DT, w, w), (V, A), ev)
+    w_v, w_a = w_v.value.astype(int), w_a.value.astype(int)
     t0 = time.perf_counter()
     v, a = savitzky_golay(Z, DT, w_v, w_a)
-    us = (time.perf_counter() - t0) / N * 1e6
-    add("savgol", False, v, a, us, None, window_v=w_v, window_a=w_a, polyorder=3)
-    del sg, runs
+    add("savgol", False, v, a, (time.perf_counter() - t0) / N * 1e6, None, window_v=w_v, window_a=w_a,
+        polyorder=3)
 
-    # --- Kalman, Wiener-acceleration model: one vectorized run over the spectral-density grid
-    grid3 = 10.0 ** np.arange(0.0, 9.01, 1.0 if quick else 0.5)
-    G = len(grid3)
-    d3, xpost, xprior, nu = _kf_grid(Z, grid3, counts, noise, 3, keep_all=True)
-    Aa = _split(xpost[:, 2], G, n)
-    q_ca = pick(grid3, [err_j(Aa[g], A) for g in range(G)])
+    # --- Kalman, Wiener-acceleration model: one vectorized run over the spectral-density grid; its priors and
+    # innovations tune the fixed-lag smoothers (batch form) and the RTS smoother (steady backward pass, exact for
+    # a filter started at the steady covariance) without filtering again
+    run = kalman_grid(Z, DT, grids["kf_jerk_density"], counts, noise, order=3)
+    q_ca = tune_per_joint(run.grid, run.estimates(2), A, ev).value
     design = design_kinematic(n, DT, q_ca, counts, noise)
     kf = EncoderKalmanFilter(design)
-    v, a = _run_online(kf, Z)
+    v, a = replay(kf, Z)
     add("kf_ca", True, v, a, _timed_loop(kf, rows_z), 0.0, jerk_density=q_ca)
 
     fp = FilterpyKalmanFilter(design)
-    v, a = _run_online(fp, Z)
+    v, a = replay(fp, Z)
     add("filterpy_kf", True, v, a, _timed_loop(fp, rows_z, repeats=1, max_steps=1000), 0.0, jerk_density=q_ca)
 
-    # fixed-lag smoothers: density per lag and joint on the batch form, then the online smoother is run
     for L in LAGS_MS:
         lag = int(round(L * 1e-3 / DT))
-        xs = fixed_lag_batch(d3, xprior, nu, lag)
-        As = _split(xs[:, 2], G, n)
-        q_l = pick(grid3, [err_j(As[g], A) for g in range(G)])
+        smoothed = run.split(fixed_lag_batch(run.design, run.x_prior, run.innovation, lag)[:, 2])
+        q_l = tune_per_joint(run.grid, smoothed, A, ev).value
+        del smoothed
         fls = FixedLagSmoother(EncoderKalmanFilter(design_kinematic(n, DT, q_l, counts, noise)), lag)
-        v, a = np.zeros((N, n)), np.zeros((N, n))
-        fls.reset(rows_z[0])
-        for k in range(1, N):
-            fls.update(rows_z[k])
-            if fls.ready:
-                v[fls.smoothed_step], a[fls.smoothed_step] = fls.smoothed.v, fls.smoothed.a
+        v, a = replay_smoothed(fls, Z)
         add(f"fls_{L}ms", False, v, a, _timed_loop(fls, rows_z), float(L), jerk_density=q_l, lag_steps=lag)
-        del xs, As
 
-    # RTS: tune on the steady backward pass (exact for a filter started at the steady covariance), then run
-    # the time-varying rts_smooth with the chosen densities
-    xs = steady_rts(d3, xpost, xprior)
-    As = _split(xs[:, 2], G, n)
-    q_r = pick(grid3, [err_j(As[g], A) for g in range(G)])
-    d_r = design_kinematic(n, DT, q_r, counts, noise)
+    smoothed = run.split(steady_rts(run.design, run.x_post, run.x_prior)[:, 2])
+    q_r = tune_per_joint(run.grid, smoothed, A, ev).value
+    del smoothed, run
     t0 = time.perf_counter()
-    tr = rts_smooth(d_r, Z)
-    us = (time.perf_counter() - t0) / N * 1e6
-    add("rts", False, tr.v, tr.a, us, None, jerk_density=q_r)
-    del xpost, xprior, nu, xs, As
+    tr = rts_smooth(design_kinematic(n, DT, q_r, counts, noise), Z)
+    add("rts", False, tr.v, tr.a, (time.perf_counter() - t0) / N * 1e6, None, jerk_density=q_r)
 
     # --- Wiener-jerk model (4 states)
-    grid4 = 10.0 ** np.arange(3.0, 13.01, 1.0 if quick else 0.5)
-    _, xpost4, _, _ = _kf_grid(Z, grid4, counts, noise, 4, keep_all=False)
-    A4 = _split(xpost4[:, 1], len(grid4), n)
-    q_cj = pick(grid4, [err_j(A4[g], A) for g in range(len(grid4))])
-    del xpost4, A4
+    run4 = kalman_grid(Z, DT, grids["kf_cj_snap_density"], counts, noise, order=4, smoother_inputs=False)
+    q_cj = tune_per_joint(run4.grid, run4.estimates(2), A, ev).value
+    del run4
     kf4 = EncoderKalmanFilter(design_kinematic(n, DT, q_cj, counts, noise, order=4))
-    v, a = _run_online(kf4, Z)
+    v, a = replay(kf4, Z)
     add("kf_cj", True, v, a, _timed_loop(kf4, rows_z), 0.0, snap_density=q_cj)
 
-    # --- model-based prediction: nominal rigid-body model (±10 %) and the torque applied over the last period;
-    # kf_model_friction adds a wrong-by-design nominal friction model (nominal_friction). Each grid run records
-    # priors, innovations and inputs, so the fixed-lag smoothers of the friction variant are tuned from the
-    # batch form (a = u_{k-1} + d_{k|k+L}) and then run online.
-    gridm = 10.0 ** np.arange(-2.0, 8.01, 2.0 if quick else 1.0)
+    _model_based(out, rec, robot, model, counts, noise, grids["kf_model_error_density"])
+    return out.rows, (out.traces if keep_traces else None)
+
+
+def _model_based(out, rec, robot, model, counts, noise, grid):
+    """kf_model, kf_model_friction and the fixed-lag smoothers around the latter (rows appended to ``out``).
+
+    Model-based prediction through the nominal rigid-body model (±10 %) and the torque applied over the last
+    period; kf_model_friction adds a wrong-by-design nominal friction model (:func:`nominal_friction`). Each
+    grid run of the friction variant records priors, innovations and inputs, so its fixed-lag smoothers are
+    tuned from the batch form (q̈ = u_{k−1} + d_{k|k+L}) and then run online.
+    """
+    from gp_control.estimation import FixedLagSmoother, ModelBasedKalmanFilter, design_kinematic, fixed_lag_batch
+    from gp_control.estimation.tuning import replay, replay_smoothed, tune_per_joint
+
+    Z, A, TAU = np.array(rec.q_meas), rec.a, rec.tau_applied
+    N, n = Z.shape
+    rows_z, rows_tau = list(Z), list(TAU)
+    lags = [int(round(L * 1e-3 / DT)) for L in LAGS_MS]
+
     for name, fric in (("kf_model", None), ("kf_model_friction", nominal_friction(robot))):
         smooth = fric is not None
-        errs, errs_l = [], {L: [] for L in LAGS_MS}
-        for qm in gridm:
+
+        def grid_run(qm):
             dm = design_kinematic(n, DT, qm, counts, noise)
             kfm = ModelBasedKalmanFilter(dm, model, friction=fric)
             kfm.reset(rows_z[0])
@@ -336,42 +327,36 @@ def evaluate_signal(rec, robot, model, counts, noise, quick: bool, keep_traces: 
                 am[k] = st.a
                 if smooth:
                     xp[k], nu_m[k], um[k] = kfm.x_prior, kfm.innovation, kfm.u
-            errs.append(err_j(am, A))
-            if smooth:
-                for L in LAGS_MS:
-                    xs = fixed_lag_batch(dm, xp, nu_m, int(round(L * 1e-3 / DT)))
-                    errs_l[L].append(err_j(xs[:, 2] + um, A))  # q̈ = u_{k-1} + d_{k|k+L}
-        q_m = pick(gridm, errs)
+            if not smooth:
+                return am
+            # q̈ = u_{k-1} + d_{k|k+L} for every lag
+            return (am, *(fixed_lag_batch(dm, xp, nu_m, lag)[:, 2] + um for lag in lags))
+
+        choice = tune_per_joint(grid, grid_run, A, out.ev)
+        q_m = (choice[0] if smooth else choice).value
         kfm = ModelBasedKalmanFilter(design_kinematic(n, DT, q_m, counts, noise), model, friction=fric)
-        v, a = _run_online(kfm, Z, TAU)
+        v, a = replay(kfm, Z, TAU)
         desc = "rigid body perturbed 10%" + (", friction 0.8x Coulomb+viscous" if fric else "")
-        add(name, True, v, a, _timed_loop(kfm, rows_z, rows_tau), 0.0, model_error_density=q_m,
-            nominal_model=desc)
+        out.add(name, True, v, a, _timed_loop(kfm, rows_z, rows_tau), 0.0, model_error_density=q_m,
+                nominal_model=desc)
         if not smooth:
             continue
-        for L in LAGS_MS:
-            lag = int(round(L * 1e-3 / DT))
-            q_l = pick(gridm, errs_l[L])
+        for L, lag, ch in zip(LAGS_MS, lags, choice[1:]):
+            q_l = ch.value
             fls = FixedLagSmoother(ModelBasedKalmanFilter(design_kinematic(n, DT, q_l, counts, noise), model,
                                                           friction=fric), lag)
-            v, a = np.zeros((N, n)), np.zeros((N, n))
-            fls.reset(rows_z[0])
-            for k in range(1, N):
-                fls.update(rows_z[k], rows_tau[k - 1])
-                if fls.ready:
-                    v[fls.smoothed_step], a[fls.smoothed_step] = fls.smoothed.v, fls.smoothed.a
-            add(f"fls_model_{L}ms", False, v, a, _timed_loop(fls, rows_z, rows_tau), float(L),
-                model_error_density=q_l, lag_steps=lag, nominal_model=desc)
-    return rows, (traces if keep_traces else None)
+            v, a = replay_smoothed(fls, Z, TAU)
+            out.add(f"fls_model_{L}ms", False, v, a, _timed_loop(fls, rows_z, rows_tau), float(L),
+                    model_error_density=q_l, lag_steps=lag, nominal_model=desc)
 
 
 def goals(rows) -> list[dict]:
     """The issue's goals at 2^18 counts/rev, per robot and noise setting."""
     out = []
-    keys = sorted({(r["robot"], r["noise"]) for r in rows if r["counts_per_rev"] == 2**18})
+    keys = sorted({(r["robot"], r["noise"]) for r in rows if r["counts_per_rev"] == REF_COUNTS})
     for robot, noise in keys:
         rs = {r["method"]: r for r in rows if r["robot"] == robot and r["noise"] == noise
-              and r["counts_per_rev"] == 2**18}
+              and r["counts_per_rev"] == REF_COUNTS}
         base = min((rs[m] for m in ("fd", "fd_butter", "fd_butter_cascade")), key=lambda r: r["rmse_qdd"])
         causal = min((rs[m] for m in ("kf_ca", "kf_cj", "kf_model", "kf_model_friction")),
                      key=lambda r: r["rmse_qdd"])
@@ -379,7 +364,7 @@ def goals(rows) -> list[dict]:
         smooth = min((rs[f"fls{v}_{L}ms"] for L in LAGS_MS for v in ("", "_model")), key=lambda r: r["rmse_qdd"])
         smooth_kin = min((rs[f"fls_{L}ms"] for L in LAGS_MS), key=lambda r: r["rmse_qdd"])
         out.append(dict(
-            robot=robot, noise=noise, counts_per_rev=2**18,
+            robot=robot, noise=noise, counts_per_rev=REF_COUNTS,
             baseline=base["method"], baseline_rmse_qdd=base["rmse_qdd"], baseline_lag_ms=base["lag_ms"],
             causal=causal["method"], causal_rmse_qdd=causal["rmse_qdd"], causal_lag_ms=causal["lag_ms"],
             causal_ratio=causal["rmse_qdd"] / base["rmse_qdd"],
@@ -398,129 +383,225 @@ def goals(rows) -> list[dict]:
     return out
 
 
-def _plot(traces, rec, robot, counts, noise, path, label):
-    from gp_control.experiments.io import figure
+GOAL_DEFINITIONS = {
+    "causal": "best of kf_ca/kf_cj/kf_model/kf_model_friction q̈ RMSE <= 0.5 x best tuned causal baseline "
+              "(fd, fd_butter, fd_butter_cascade) with lag_ms <= the baseline's, at 2^18 counts/rev",
+    "kinematic": "the same with the encoder-only filters kf_ca/kf_cj (no model, no torque)",
+    "smoothed": "best fixed-lag smoother (L <= 20 ms; fls_* encoder-only, fls_model_* with the friction-aware "
+                "nominal model) q̈ RMSE <= 0.25 x that baseline",
+    "step": "kf_ca us_per_step <= 10 for 7 joints (iiwa7)",
+}
+
+UNITS = {
+    "dt": "s", "seconds": "s", "noise_levels": "rad", "noise": "rad", "scored_from_s": "s",
+    "scored_tail_samples": "samples", "counts_per_rev": "counts/rev",
+    "rmse_qd": "rad/s", "rmse_qdd": "rad/s²", "rmse_qdd_per_joint": "rad/s² (per joint)",
+    "lag_ms": "ms", "lag_qd_ms": "ms", "latency_ms": "ms", "us_per_step": "µs",
+    "fc_v_hz": "Hz (per joint)", "fc_a_hz": "Hz (per joint)", "window_v": "samples (per joint)",
+    "window_a": "samples (per joint)", "jerk_density": "rad²/s⁵ (per joint)", "snap_density": "rad²/s⁷ (per joint)",
+    "model_error_density": "rad²/s⁵ (per joint; white jerk of the acceleration disturbance)",
+    "lag_steps": "steps", "baseline_rmse_qdd": "rad/s²", "causal_rmse_qdd": "rad/s²", "smoothed_rmse_qdd": "rad/s²",
+    "baseline_lag_ms": "ms", "causal_lag_ms": "ms", "kinematic_lag_ms": "ms", "causal_ratio": "1",
+    "kinematic_ratio": "1", "smoothed_ratio": "1", "smoothed_kinematic_ratio": "1", "kf_ca_us_per_step": "µs",
+    "fd_butter_cutoff_hz": "Hz", "fd_butter_cascade_cutoff_hz": "Hz", "savgol_window": "samples",
+    "kf_jerk_density": "rad²/s⁵", "kf_cj_snap_density": "rad²/s⁷", "kf_model_error_density": "rad²/s⁵",
+}
+
+KEYS = {
+    "results": "one row per (signal, method): q̇/q̈ errors against the plant's truth, lag, latency, cost, and the "
+               "per-joint tuned parameters (params)",
+    "goals": "the goals (goal_definitions) per robot and noise setting at 2^18 counts/rev",
+    "goal_definitions": "what each goal of goals means",
+    "signals": "the evaluated signals: robot label, counts/rev, encoder noise, plant friction",
+    "tuning_grids": "the grids the per-joint parameters were chosen on (their real sizes)",
+    "noise_levels": "encoder noise of the noise-free and the noisy runs",
+    "scored_from_s": "metrics skip the samples before this time (start-up transients)",
+    "scored_tail_samples": "metrics skip the last samples (a 20 ms fixed-lag smoother has not emitted them)",
+    "rmse_qd": "RMSE of q̇ over the scored samples and all joints",
+    "rmse_qdd": "RMSE of q̈ over the scored samples and all joints",
+    "lag_ms": "delay of the q̈ estimate behind the truth at the peak of their cross-correlation "
+              "(the estimate placed at the step it refers to); lag_qd_ms the same for q̇",
+    "latency_ms": "how long after its sample an estimate is available (0 causal, L fixed-lag, null offline)",
+    "us_per_step": "median wall time of one online update (3 repeats); offline methods: batch time / N",
+    "causal": "the estimate of step k uses data up to k only",
+    "data.npz": "the arrays of the figures: <label>/t, <label>/{v,a}/{truth,<method>} (the 1 s window of "
+                "<label>_estimates.png, every joint), <label>/joint (the joint drawn); "
+                "tradeoff/<robot>/noise=<σ>/{method, lag_plus_latency_ms, rmse_qdd, causal} (rmse_vs_lag.png)",
+}
+
+
+# ------------------------------------------------------------------------------------------------ experiment
+def run(config: Config, progress: bool = False):
+    from threadpoolctl import threadpool_limits
+    from tqdm import tqdm
+
+    from gp_control.experiments.results import Results
+
+    c = config
+    grids = tuning_grids(c.tuning_grid == "coarse")
+    signals = [(r, cpr, s, True) for r in c.robots for cpr in c.counts for s in (0.0, c.noise)]
+    if c.frictionless and "iiwa7" in c.robots:
+        # diagnostic: the same motion without plant friction (no acceleration transients at velocity reversals)
+        signals += [("iiwa7", REF_COUNTS, s, False) for s in (0.0, c.noise)]
+    rows, windows = [], {}
+    # small-matrix LAPACK calls (the DARE) spin BLAS threads on the shared cores; one thread is faster
+    with threadpool_limits(1):
+        bar = tqdm(signals, desc="estimator benchmark", unit="signal", disable=not progress)
+        for robot_name, counts, sigma, friction in bar:
+            label = robot_name if friction else f"{robot_name}-frictionless"
+            bar.set_postfix_str(f"{label} 2^{int(round(math.log2(counts)))} noise {sigma:g}")
+            rec, robot, model = record_signal(robot_name, counts, sigma, c.seconds, c.seed, friction)
+            keep = counts == REF_COUNTS and sigma > 0
+            r, traces = evaluate_signal(rec, robot, model, counts, sigma, grids, keep_traces=keep, label=label)
+            rows += r
+            if keep:
+                windows[label] = _window(rec, traces, robot, counts, sigma, label)
+    tradeoff = _tradeoff_data(rows)
+    figures = {f"{label}_estimates.png": (lambda w=w: _plot_estimates(w)) for label, w in windows.items()}
+    figures["rmse_vs_lag.png"] = lambda: _plot_tradeoff(tradeoff)
+    data = {f"{label}/{k}": v for label, w in windows.items() for k, v in w.items() if isinstance(v, np.ndarray)}
+    data.update({f"tradeoff/{panel}/{k}": v for panel, d in tradeoff.items() for k, v in d.items()})
+    metrics = dict(
+        dt=DT, seconds=c.seconds, noise_levels=[0.0, c.noise], scored_from_s=SKIP_S, scored_tail_samples=TAIL,
+        signals=[dict(robot=r if f else f"{r}-frictionless", counts_per_rev=cpr, noise=s, plant_friction=f)
+                 for r, cpr, s, f in signals],
+        tuning_grids={k: v.tolist() for k, v in grids.items()},
+        results=rows, goals=goals(rows), goal_definitions=GOAL_DEFINITIONS,
+    )
+    return Results(metrics=metrics, units=UNITS, keys=KEYS, figures=figures, data=data)
+
+
+def report(results) -> str:
+    from gp_control.experiments.report import format_table
+
+    m = results.metrics
+    cols = ["robot", "counts_per_rev", "noise", "method", "causal", "latency_ms", "rmse_qd", "rmse_qdd",
+            "lag_ms", "us_per_step"]
+    table = format_table(m["results"], cols, {"rmse_qd": "{:.3e}", "rmse_qdd": "{:.3e}", "lag_ms": "{:.2f}",
+                                              "us_per_step": "{:.2f}", "noise": "{:g}"})
+    gcols = ["robot", "noise", "baseline", "baseline_rmse_qdd", "baseline_lag_ms", "causal", "causal_rmse_qdd",
+             "causal_lag_ms", "causal_ratio", "causal_goal_met", "kinematic", "kinematic_ratio",
+             "kinematic_goal_met", "smoothed", "smoothed_ratio", "smoothed_goal_met", "smoothed_kinematic",
+             "smoothed_kinematic_ratio", "smoothed_kinematic_goal_met", "kf_ca_us_per_step"]
+    gtable = format_table(m["goals"], gcols, {"baseline_rmse_qdd": "{:.3e}", "causal_rmse_qdd": "{:.3e}",
+                                              "causal_ratio": "{:.3f}", "smoothed_ratio": "{:.3f}",
+                                              "kinematic_ratio": "{:.3f}", "smoothed_kinematic_ratio": "{:.3f}",
+                                              "baseline_lag_ms": "{:.2f}", "causal_lag_ms": "{:.2f}",
+                                              "kf_ca_us_per_step": "{:.2f}", "noise": "{:g}"})
+    sizes = ", ".join(f"{k} {len(v)}" for k, v in m["tuning_grids"].items())
+    return "\n".join([table, "", gtable, "", f"{len(m['signals'])} signals of {m['seconds']:g} s; grid points: {sizes}"])
+
+
+# ------------------------------------------------------------------------------------------------ figures
+def _window(rec, traces, robot, counts, noise, label) -> dict:
+    """The arrays of one estimates figure: a 1 s window of truth and the shown methods, all joints."""
+    from gp_control.experiments.plotting import joint_labels
 
     A = rec.a
     j = int(np.argmax(np.std(A, axis=0)))
     N = A.shape[0]
-    k0 = min(int(round(2.0 / DT)), max(0, N - int(1.0 / DT) - TAIL))
-    sl = slice(k0, min(N - TAIL, k0 + int(1.0 / DT)))
-    t = rec.t[sl]
+    k0 = min(int(round(2.0 / DT)), max(0, N - int(WINDOW_S / DT) - TAIL))
+    sl = slice(k0, min(N - TAIL, k0 + int(WINDOW_S / DT)))
+    w = {"t": rec.t[sl], "v/truth": rec.v[sl], "a/truth": A[sl], "joint": np.array(j)}
+    for m, _ in SHOWN:
+        if m in traces:
+            w[f"v/{m}"], w[f"a/{m}"] = traces[m][0][sl], traces[m][1][sl]
+    w["title"] = (f"{label}, {joint_labels(robot)[j]} (the joint with the largest q̈ spread): "
+                  f"{counts} counts/rev, noise {noise:g} rad")
+    return w
+
+
+def _plot_estimates(w):
+    from gp_control.experiments.plotting import figure
+
+    j = int(w["joint"])
     fig, axes = figure(2, 1, figsize=(10, 7), sharex=True)
-    for ax, idx, truth, label in ((axes[0], 0, rec.v, "q̇ [rad/s]"), (axes[1], 1, A, "q̈ [rad/s²]")):
-        ax.plot(t, truth[sl, j], "k", lw=2.0, label="truth")
-        for m, style in (("fd_butter", "C1"), ("kf_ca", "C0"), ("kf_model", "C4"), ("fls_20ms", "C2"),
-                         ("savgol", "C3:")):
-            if m in traces:
-                ax.plot(t, traces[m][idx][sl, j], style, lw=1.0, label=m)
-        ax.set_ylabel(label)
+    for ax, key, ylabel in ((axes[0], "v", "q̇ [rad/s]"), (axes[1], "a", "q̈ [rad/s²]")):
+        ax.plot(w["t"], w[f"{key}/truth"][:, j], "k", lw=2.0, label="truth")
+        for m, style in SHOWN:
+            if f"{key}/{m}" in w:
+                ax.plot(w["t"], w[f"{key}/{m}"][:, j], style, lw=1.0, label=m)
+        ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
+    axes[0].set_title("velocity q̇", fontsize=9)
+    axes[1].set_title("acceleration q̈", fontsize=9)
     axes[0].legend(ncol=6, fontsize=8)
-    axes[0].set_title(f"{label} joint {robot.joint_names[j]}: {counts} counts/rev, noise {noise:g} rad")
-    axes[1].set_xlabel("t [s]")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    for ax in axes:
+        ax.set_xlabel("t [s]")
+    fig.suptitle(w["title"], fontsize=10)
+    return fig
 
 
-def _plot_tradeoff(rows, path):
-    from gp_control.experiments.io import figure
+def _tradeoff_data(rows) -> dict:
+    """Per (robot, noise) at 2^18: method names, lag + latency [ms], q̈ RMSE [rad/s²], causal."""
+    sel = [r for r in rows if r["counts_per_rev"] == REF_COUNTS]
+    panels = {}
+    for robot, noise in sorted({(r["robot"], r["noise"]) for r in sel}):
+        rs = [r for r in sel if r["robot"] == robot and r["noise"] == noise]
+        panels[f"{robot}/noise={noise:g}"] = {
+            "method": np.array([r["method"] for r in rs]),
+            "lag_plus_latency_ms": np.array([r["lag_ms"] + (r["latency_ms"] or 0.0) for r in rs]),
+            "rmse_qdd": np.array([r["rmse_qdd"] for r in rs]),
+            "causal": np.array([r["causal"] for r in rs]),
+        }
+    return panels
 
-    sel = [r for r in rows if r["counts_per_rev"] == 2**18]
-    keys = sorted({(r["robot"], r["noise"]) for r in sel})
-    fig, axes = figure(1, len(keys), figsize=(5 * len(keys), 4.5), squeeze=False)
-    for ax, (robot, noise) in zip(axes[0], keys):
-        for r in sel:
-            if r["robot"] == robot and r["noise"] == noise and r["method"] != "fd":
-                x = r["lag_ms"] + (r["latency_ms"] or 0.0)
-                ax.scatter(x, r["rmse_qdd"], c="C0" if r["causal"] else "C2")
-                ax.annotate(r["method"], (x, r["rmse_qdd"]), fontsize=7)
+
+def _merge_coincident(names, x, y):
+    """Methods with identical points (filterpy_kf is the cross-check of kf_ca) get one label "a = b"."""
+    groups = []
+    for i in range(len(names)):
+        for g in groups:
+            if math.isclose(x[g[0]], x[i], rel_tol=1e-9, abs_tol=1e-12) and math.isclose(y[g[0]], y[i], rel_tol=1e-9):
+                g.append(i)
+                break
+        else:
+            groups.append([i])
+    return [(g[0], " = ".join(names[k] for k in g)) for g in groups]
+
+
+def _plot_tradeoff(panels):
+    from matplotlib.lines import Line2D
+
+    from gp_control.experiments.plotting import figure, label_points
+
+    keys = list(panels)
+    ncols = min(2, len(keys))
+    nrows = (len(keys) + ncols - 1) // ncols
+    fig, axes = figure(nrows, ncols, figsize=(7.0 * ncols, 5.2 * nrows), squeeze=False)
+    styles = {"fd": dict(marker="x", color="C3", s=40), True: dict(marker="o", color="C0", s=28),
+              False: dict(marker="s", color="C2", s=26)}
+    for ax, key in zip(axes.ravel(), keys):
+        d = panels[key]
+        names, x, y, causal = list(d["method"]), d["lag_plus_latency_ms"], d["rmse_qdd"], d["causal"]
+        kind = ["fd" if m == "fd" else bool(c) for m, c in zip(names, causal)]
+        for k, st in styles.items():
+            idx = [i for i, kk in enumerate(kind) if kk == k]
+            if idx:
+                ax.scatter(x[idx], y[idx], zorder=3, **st)
         ax.set_yscale("log")
+        lo, hi = float(np.min(y)), float(np.max(y))
+        ax.set_ylim(lo / 1.6, hi * 1.6)
+        ax.set_xlim(min(-1.0, float(np.min(x)) - 1.0), float(np.max(x)) * 1.12 + 2.0)
         ax.set_xlabel("lag + latency [ms]")
         ax.set_ylabel("q̈ RMSE [rad/s²]")
-        ax.set_title(f"{robot}, 2^18, noise {noise:g}", fontsize=9)
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-
-
-def run(quick=False, seed=0, out="results/estimator", seconds=None, noise=1e-5, robot_names=("iiwa7", "pendubot"),
-        quiet=False) -> dict:
-    from tqdm import tqdm
-
-    from gp_control.experiments.io import format_table, results_dir, write_metrics
-
-    cfg = QUICK if quick else FULL
-    seconds = float(cfg["seconds"] if seconds is None else seconds)
-    if seconds < SKIP_S + 1.0:
-        raise ValueError(f"seconds must be >= {SKIP_S + 1.0} (0.5 s start-up is not scored); got {seconds}")
-    outdir = results_dir(out)
-    try:  # small-matrix LAPACK calls (the DARE) spin BLAS threads on the shared cores; one thread is faster
-        from threadpoolctl import threadpool_limits
-
-        limiter = threadpool_limits(1)
-    except ImportError:  # pragma: no cover - optional
-        limiter = None
-    configs = [(r, c, s, True) for r in robot_names for c in cfg["counts"] for s in (0.0, noise)]
-    if not quick and "iiwa7" in robot_names:
-        # diagnostic: the same motion without plant friction (no acceleration transients at velocity reversals)
-        configs += [("iiwa7", 2**18, s, False) for s in (0.0, noise)]
-    rows, plots = [], []
-    t_start = time.perf_counter()
-    bar = tqdm(configs, desc="estimator benchmark", unit="signal", disable=quiet)
-    for robot_name, counts, sigma, friction in bar:
-        label = robot_name if friction else f"{robot_name}-frictionless"
-        bar.set_postfix_str(f"{label} 2^{int(round(math.log2(counts)))} noise {sigma:g}")
-        rec, robot, model = record_signal(robot_name, counts, sigma, seconds, seed, friction)
-        keep = counts == 2**18 and sigma > 0
-        r, traces = evaluate_signal(rec, robot, model, counts, sigma, quick, keep_traces=keep, label=label)
-        rows += r
-        if keep:
-            p = outdir / f"{label}_estimates.png"
-            _plot(traces, rec, robot, counts, sigma, p, label)
-            plots.append(p.name)
-    if limiter is not None:
-        limiter.restore_original_limits()
-    _plot_tradeoff(rows, outdir / "rmse_vs_lag.png")
-    plots.append("rmse_vs_lag.png")
-    g = goals(rows)
-    metrics = dict(
-        experiment="estimator", quick=bool(quick), seed=seed, dt=DT, seconds=seconds, noise_levels=[0.0, noise],
-        scored_from_s=SKIP_S, scored_tail_samples=TAIL, results=rows, goals=g, plots=plots,
-        goal_definitions={
-            "causal": "best of kf_ca/kf_cj/kf_model/kf_model_friction q̈ RMSE <= 0.5 x best tuned causal baseline "
-                      "(fd, fd_butter, fd_butter_cascade) with lag_ms <= the baseline's, at 2^18 counts/rev",
-            "kinematic": "the same with the encoder-only filters kf_ca/kf_cj (no model, no torque)",
-            "smoothed": "best fixed-lag smoother (L <= 20 ms; fls_* encoder-only, fls_model_* with the friction-aware "
-                        "nominal model) q̈ RMSE <= 0.25 x that baseline",
-            "step": "kf_ca us_per_step <= 10 for 7 joints (iiwa7)",
-        },
-        wall_time_s=time.perf_counter() - t_start,
-    )
-    write_metrics(outdir, metrics)
-    if not quiet:
-        cols = ["robot", "counts_per_rev", "noise", "method", "causal", "latency_ms", "rmse_qd", "rmse_qdd",
-                "lag_ms", "us_per_step"]
-        print(format_table(rows, cols, {"rmse_qd": "{:.3e}", "rmse_qdd": "{:.3e}", "lag_ms": "{:.2f}",
-                                        "us_per_step": "{:.2f}", "noise": "{:g}"}))
-        print()
-        gcols = ["robot", "noise", "baseline", "baseline_rmse_qdd", "baseline_lag_ms", "causal", "causal_rmse_qdd",
-                 "causal_lag_ms", "causal_ratio", "causal_goal_met", "kinematic", "kinematic_ratio",
-                 "kinematic_goal_met", "smoothed", "smoothed_ratio", "smoothed_goal_met", "smoothed_kinematic",
-                 "smoothed_kinematic_ratio", "smoothed_kinematic_goal_met", "kf_ca_us_per_step"]
-        print(format_table(g, gcols, {"baseline_rmse_qdd": "{:.3e}", "causal_rmse_qdd": "{:.3e}",
-                                      "causal_ratio": "{:.3f}", "smoothed_ratio": "{:.3f}",
-                                      "kinematic_ratio": "{:.3f}", "smoothed_kinematic_ratio": "{:.3f}",
-                                      "baseline_lag_ms": "{:.2f}", "causal_lag_ms": "{:.2f}",
-                                      "kf_ca_us_per_step": "{:.2f}", "noise": "{:g}"}))
-        print(f"wrote {outdir}/metrics.json and {', '.join(plots)} ({metrics['wall_time_s']:.0f} s)")
-    return metrics
-
-
-def main(args) -> int:
-    names = tuple(s.strip() for s in args.robots.split(",") if s.strip())
-    bad = [s for s in names if s not in ("iiwa7", "pendubot")]
-    if bad or not names:
-        raise SystemExit(f"--robots must name iiwa7 and/or pendubot; got {args.robots!r}")
-    run(args.quick, args.seed, args.out, args.seconds, args.noise, names)
-    return 0
+        robot, noise = key.split("/")
+        ax.set_title(f"{robot}, 2^18 counts/rev, {noise.replace('=', ' ')} rad", fontsize=9)
+        ax.grid(alpha=0.3, which="both")
+    for ax in axes.ravel()[len(keys):]:
+        ax.set_visible(False)
+    handles = [Line2D([], [], ls="", markersize=7, **{k: v for k, v in st.items() if k != "s"}) for st in
+               styles.values()]
+    fig.legend(handles, ["fd: backward differences (unfiltered)", "causal (estimate of step k from data up to k)",
+                         "non-causal (fixed-lag: latency L; offline: whole record)"],
+               loc="outside lower center", ncol=3, fontsize=8)
+    fig.suptitle("q̈ error vs delay: lag at the cross-correlation peak + latency of availability", fontsize=10)
+    fig.canvas.draw()       # fixes the layout once; the labels stay out of it
+    renderer = fig.canvas.get_renderer()
+    for ax, key in zip(axes.ravel(), keys):
+        d = panels[key]
+        names, x, y = list(d["method"]), d["lag_plus_latency_ms"], d["rmse_qdd"]
+        groups = _merge_coincident(names, x, y)
+        label_points(ax, [x[i] for i, _ in groups], [y[i] for i, _ in groups], [t for _, t in groups],
+                     renderer=renderer)
+    return fig
