@@ -3,50 +3,81 @@
 Protocol (Nguyen-Tuong & Peters, AISTATS 2010; ../shared/reference/experiments.md §2): the iiwa7 tracks joint
 sinusoids with computed torque on the ±20 % perturbed nominal model (MuJoCo plant with friction). Inputs
 x = (q, q̇, u) ∈ R²¹ (u = outer-loop acceleration of computed torque), targets y = q̈_true − u per joint (the
-acceleration perturbation the GP must learn). Samples at 500 Hz; the first N_train form the training stream, the
-following N_test (later in time, not interleaved) the test set. Metric nMSE = MSE / Var(y_test) per joint.
+acceleration perturbation the GP must learn). Samples at 500 Hz; ``--n-train`` points form the training stream,
+``--n-test`` points (blocks held out in time) the test set. Metric nMSE = MSE / Var(y_test) per joint.
 
-Methods: online sparse GP fed sample by sample (predict, then update, as in a control loop) at M = 100, 300,
-1000 with ARD per joint (``online_M*``; ν = ``--novelty``, and ``--novelty-large`` for M = 1000 so that the
-larger budget is actually used) and with one shared dictionary and shared hyperparameters
-(``online_shared_M300``); the exact GP on all training points (``exact``: dense float64 Cholesky with the same
-hyperparameters, because GPyTorch's ExactGP needs several minutes per joint at N = 12,000 on this machine;
-GPyTorch's ExactGP itself runs on a 2,000-point subset, ``exact_gpytorch_N2000``, and the two implementations
-are compared on that subset, ``exact_gpytorch_vs_cholesky_max_rel_diff``); GPyTorch SGPR with 300 inducing
-points (inducing inputs and hyperparameters trained by Adam); the zero correction. Hyperparameters of the online
-GPs and the exact GP: type-II ML with GPyTorch on a random 400-point subset of the training stream.
+Methods: online sparse GP fed sample by sample (predict, then update, as in a control loop) at the three
+``--budgets`` M (default 100, 300, 1000; quick 50, 100, 200) with ARD per joint (``online_M<M>``, named by the
+real budget; ν = ``--novelty``, and ``--novelty-large`` for the largest budget so that it is actually used) and,
+at the middle (reference) budget, with one shared dictionary and shared hyperparameters (``online_shared_M<M>``);
+the exact GP on all training points (``exact``: dense float64 Cholesky with the same hyperparameters, because
+GPyTorch's ExactGP needs several minutes per joint at N = 12,000 on this machine; GPyTorch's ExactGP itself runs
+on a ``--exact-gpytorch-points`` subset, ``exact_gpytorch_N<n>``, and the two implementations are compared on
+that subset, ``exact_gpytorch_vs_cholesky_max_rel_diff``); GPyTorch SGPR with ``--sgpr-inducing`` inducing
+points (``sgpr_M<m>``; inducing inputs and hyperparameters trained by Adam); the zero correction.
+Hyperparameters of the online GPs and the exact GP: type-II ML with GPyTorch on a random ``--fit-points``
+subset of the training stream.
 
-Latency (median µs per sample, all 7 joints, on one BLAS thread, over the second half of the stream): online
-predict (mean + variance) and update; GPyTorch ExactGP (N = 500, batch of 7 joints) single-point predict (the
-faster of LOVE and exact variances) and one ``get_fantasy_model`` update, in the same process.
-``speedup_vs_gpytorch`` = (GPyTorch predict + fantasy update) / (online M = 300 predict + update).
+Latency (µs per sample, all 7 joints, on ``--threads`` BLAS threads, over the second half of the stream):
+median of online predict (mean + variance) and update, and the 90th percentile of predict + update
+(``*_step_p90``); GPyTorch ExactGP (N = 500, batch of 7 joints) single-point predict with exact and with LOVE
+variances (``gpytorch_exact_predict`` is the faster of the two) and one ``get_fantasy_model`` update, in the
+same process. ``speedup_vs_gpytorch`` = (GPyTorch predict + fantasy update) / (online reference-budget predict
++ update).
 """
 from __future__ import annotations
 
-import argparse
 import os
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
+from gp_control.experiments.config import ConfigError, ExperimentConfig, param
+
+NAME = "bench/gp"
 HELP = "benchmark: sparse online GP vs GPyTorch ExactGP/SGPR on the iiwa acceleration perturbation (nMSE, latency)"
 
+LATENCY_POINTS = 500        # training points of the GPyTorch latency model
+DELAY = 20                  # samples of the delayed-update stream (a 20 ms fixed-lag smoother at 1 kHz)
 
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--quick", action="store_true", help="small N and M (< 60 s)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the model perturbation, encoders and subsets")
-    p.add_argument("--out", default="results/bench/gp", help="results folder")
-    p.add_argument("--n-train", type=int, default=None, help="training points (default 12000, quick 1500)")
-    p.add_argument("--n-test", type=int, default=None, help="test points (default 3000, quick 500)")
-    p.add_argument("--novelty", type=float, default=0.05, help="novelty threshold ν of the online GP")
-    p.add_argument("--novelty-large", type=float, default=0.01,
-                   help="ν for the largest budget (M = 1000): with the default ν the dictionary stays below 300 "
-                        "points on this data, so M = 1000 would repeat M = 300")
-    p.add_argument("--fit-points", type=int, default=None,
-                   help="random training subset for the GPyTorch hyperparameter fit (default 400, quick 200)")
-    p.add_argument("--threads", type=int, default=1, help="BLAS threads for the timed online loop")
-    p.add_argument("--exact-gpytorch-points", type=int, default=2000,
-                   help="training subset on which GPyTorch ExactGP itself runs (cross-check of the exact GP)")
+
+@dataclass(frozen=True)
+class Config(ExperimentConfig):
+    n_train: int = param(12000, "training points (the stream fed to the online GPs; the held-out blocks of a small "
+                                "set may take a few of them: metrics.json records the real sizes)", unit="samples",
+                         lo=100,
+                         hi=20000, quick=1500)
+    n_test: int = param(3000, "test points (blocks held out in time)", unit="samples", lo=10, hi=20000, quick=500)
+    budgets: tuple[int, ...] = param((100, 300, 1000), "dictionary budgets M of the online GP: small, reference, "
+                                     "large (the reference one also runs with a shared dictionary, a delayed "
+                                     "update and 2 threads)", unit="basis points", lo=1, hi=5000,
+                                     quick=(50, 100, 200))
+    novelty: float = param(0.05, "novelty threshold ν of the online GP", unit="1", lo=0.0, hi=1.0, hi_open=True)
+    novelty_large: float = param(0.01, "ν for the largest budget: with the default ν the dictionary stays below "
+                                       "300 points on this data, so M = 1000 would repeat M = 300", unit="1",
+                                 lo=0.0, hi=1.0, hi_open=True)
+    fit_points: int = param(400, "random training subset for the GPyTorch hyperparameter fit", unit="samples",
+                            lo=10, hi=5000, quick=200)
+    fit_iterations: int = param(50, "Adam iterations of the hyperparameter fit", lo=1, hi=5000, quick=20)
+    sgpr_inducing: int = param(300, "inducing points of GPyTorch SGPR", unit="basis points", lo=1, hi=5000,
+                               quick=100)
+    sgpr_iterations: int = param(20, "Adam iterations of SGPR", lo=1, hi=5000, quick=15)
+    exact_gpytorch_points: int = param(2000, "training subset on which GPyTorch ExactGP itself runs "
+                                             "(cross-check of the exact GP)", unit="samples", lo=10, hi=20000)
+    latency_reps: int = param(15, "timed GPyTorch predict and fantasy-update calls (after 2 warm-up calls)",
+                              lo=1, hi=50, quick=5)
+    threads: int = param(1, "BLAS threads of the timed online loop", lo=1, hi=64)
+
+    def validate(self) -> None:
+        b = self.budgets
+        if len(b) != 3 or not b[0] < b[1] < b[2]:
+            raise ConfigError("budgets", "must be three increasing budgets (small, reference, large); "
+                                         f"got {','.join(map(str, b))}")
+        if self.n_test > self.n_train:
+            raise ConfigError("n_test", f"must be <= n_train ({self.n_train}); got {self.n_test}")
+        if self.sgpr_inducing > self.n_train:
+            raise ConfigError("sgpr_inducing", f"must be <= n_train ({self.n_train}); got {self.sgpr_inducing}")
 
 
 def make_data(n_train: int, n_test: int, seed: int = 0, stride: int = 2, progress: bool = True):
@@ -70,17 +101,17 @@ def make_data(n_train: int, n_test: int, seed: int = 0, stride: int = 2, progres
     X = np.hstack([rec.q[idx], rec.v[idx], rec.u[idx]])  # x = (q, q̇, u)
     Y = rec.a[idx] - rec.u[idx]  # y = q̈ − u
     # blocks of `block` samples; one block in every n/n_test goes to the test set (held out in time, but from
-    # the same motion: no test sample is a 2-ms neighbour of most training samples, none is an extrapolation)
-    block = 250
+    # the same motion: no test sample is a 2-ms neighbour of most training samples, none is an extrapolation).
+    # Blocks of 250 samples, shorter for small sets so that at least two test blocks exist.
     period = max(int(round(n / max(n_test, 1))), 2)
+    block = max(1, min(250, n // (2 * period)))
     blk = np.arange(n) // block
     test = (blk % period) == period - 1
     ti, tr = np.flatnonzero(test)[:n_test], np.flatnonzero(~test)[:n_train]
+    if ti.size == 0 or tr.size == 0:  # pragma: no cover - excluded by the block length above
+        raise ValueError(f"no {'test' if ti.size == 0 else 'training'} samples from n_train={n_train}, "
+                         f"n_test={n_test}")
     return X[tr], Y[tr], X[ti], Y[ti]
-
-
-def nmse(pred, Y):
-    return np.mean((pred - Y) ** 2, 0) / np.var(Y, 0)  # MSE / Var(y) per joint
 
 
 def run_online(hyper, X, Y, Xt, budget, novelty, threads, share=False, progress=True, delay: int = 0):
@@ -235,92 +266,94 @@ def gpytorch_latency(hyper, X, Y, n_points=500, reps=15):
     return 1e6 * float(np.median(tp)), 1e6 * float(np.median(tf)), 1e6 * float(np.median(tl))
 
 
-def main(args) -> int:
+def run(config: Config, progress: bool = False):
     import torch
 
-    from gp_control.experiments.io import format_table, results_dir, write_metrics
+    prev = torch.get_default_dtype()
+    torch.set_default_dtype(torch.float64)
+    try:
+        return _run(config, progress)
+    finally:
+        torch.set_default_dtype(prev)
+
+
+def _run(c: Config, progress: bool):
+    from gp_control.experiments.metrics import nmse
+    from gp_control.experiments.results import Results
     from gp_control.gp import fit_hyperparameters
 
-    torch.set_default_dtype(torch.float64)
-    quick = args.quick
-    n_train = args.n_train or (1500 if quick else 12000)
-    n_test = args.n_test or (500 if quick else 3000)
-    budgets = (100, 300, 1000) if not quick else (50, 100, 200)
-    labels = dict(zip(budgets, ("online_M100", "online_M300", "online_M1000")))
-    m_sgpr = 300 if not quick else 100
+    budgets = c.budgets
+    labels = {M: f"online_M{M}" for M in budgets}
+    Ms = budgets[1]
+    ref, shared = labels[Ms], f"online_shared_M{Ms}"
     wall = {}
     t0 = time.perf_counter()
-    X, Y, Xt, Yt = make_data(n_train, n_test, args.seed)
+    X, Y, Xt, Yt = make_data(c.n_train, c.n_test, c.seed, progress=progress)
     wall["data_s"] = time.perf_counter() - t0
-    print(f"data: {len(X)} train + {len(Xt)} test samples, 21 inputs, 7 outputs ({wall['data_s']:.1f} s)")
 
     t0 = time.perf_counter()
-    n_fit = args.fit_points or (200 if quick else 400)
-    iters = 20 if quick else 50
-    hyper = fit_hyperparameters(X, Y, iterations=iters, lr=0.1, max_points=n_fit, seed=args.seed)
-    hyper_shared = fit_hyperparameters(X, Y, shared=True, iterations=iters, lr=0.1, max_points=n_fit, seed=args.seed)
+    fit = dict(iterations=c.fit_iterations, lr=0.1, max_points=c.fit_points, seed=c.seed)
+    hyper = fit_hyperparameters(X, Y, **fit)
+    hyper_shared = fit_hyperparameters(X, Y, shared=True, **fit)
     wall["hyperparameter_fit_s"] = time.perf_counter() - t0
-    print(f"hyperparameters (GPyTorch type-II ML on {min(n_fit, len(X))} points): {wall['hyperparameter_fit_s']:.1f} s")
 
-    results = {}
-    lat = {}
-    sizes = {}
-    novelty = {M: (args.novelty_large if M == budgets[-1] else args.novelty) for M in budgets}
-    for M in budgets:
+    results, lat, sizes = {}, {}, {}
+    novelty = {M: (c.novelty_large if M == budgets[-1] else c.novelty) for M in budgets}
+
+    def online(key, h, M, nu, share=False):
         t0 = time.perf_counter()
-        gp, pred, tpm, tum, t90 = run_online(hyper, X, Y, Xt, M, novelty[M], args.threads)
-        results[labels[M]] = nmse(pred, Yt)
-        lat[f"{labels[M]}_predict"], lat[f"{labels[M]}_update"] = tpm, tum
-        lat[f"{labels[M]}_step_p90"] = t90
-        sizes[labels[M]] = {"size": gp.size, "inserted": gp.n_inserted, "deleted": gp.n_deleted}
-        wall[labels[M] + "_s"] = time.perf_counter() - t0
-    Ms = budgets[1]
-    # the same stream with targets 20 samples late (a 20 ms fixed-lag smoother at 1 kHz, 40 ms at the data's
+        gp, pred, tpm, tum, t90 = run_online(h, X, Y, Xt, M, nu, c.threads, share=share, progress=progress)
+        results[key] = nmse(pred, Yt)
+        lat[f"{key}_predict"], lat[f"{key}_update"], lat[f"{key}_step_p90"] = tpm, tum, t90
+        sizes[key] = {"budget": M, "size": gp.size, "inserted": gp.n_inserted, "deleted": gp.n_deleted}
+        wall[key + "_s"] = time.perf_counter() - t0
+
+    for M in budgets:
+        online(labels[M], hyper, M, novelty[M])
+    # the same stream with targets DELAY samples late (a 20 ms fixed-lag smoother at 1 kHz, 40 ms at the data's
     # 500 Hz): the update cannot reuse the predict's kernel vector
-    _, _, tpd, tud, t90d = run_online(hyper, X, Y, Xt, Ms, novelty[Ms], args.threads, delay=20)
-    lat[f"{labels[Ms]}_update_delayed"], lat[f"{labels[Ms]}_step_p90_delayed"] = tud, t90d
-    gp, pred, tpm, tum, t90 = run_online(hyper_shared, X, Y, Xt, Ms, args.novelty, args.threads, share=True)
-    key = "online_shared_M300" if not quick else f"online_shared_M{Ms}"
-    results[key] = nmse(pred, Yt)
-    lat[f"{key}_predict"], lat[f"{key}_update"], lat[f"{key}_step_p90"] = tpm, tum, t90
-    sizes[key] = {"size": gp.size, "inserted": gp.n_inserted, "deleted": gp.n_deleted}
-    if threads_extra := (2 if args.threads == 1 else None):
-        _, _, tpm2, tum2, _ = run_online(hyper, X, Y, Xt, Ms, args.novelty, threads_extra, progress=True)
-        lat[f"{labels[Ms]}_predict_2threads"], lat[f"{labels[Ms]}_update_2threads"] = tpm2, tum2
+    _, _, _, tud, t90d = run_online(hyper, X, Y, Xt, Ms, novelty[Ms], c.threads, delay=DELAY, progress=progress)
+    lat[f"{ref}_update_delayed"], lat[f"{ref}_step_p90_delayed"] = tud, t90d
+    online(shared, hyper_shared, Ms, c.novelty, share=True)
+    if c.threads == 1:
+        _, _, tpm2, tum2, _ = run_online(hyper, X, Y, Xt, Ms, c.novelty, 2, progress=progress)
+        lat[f"{ref}_predict_2threads"], lat[f"{ref}_update_2threads"] = tpm2, tum2
 
     t0 = time.perf_counter()
-    n_sub = min(len(X), args.exact_gpytorch_points)
-    sub = np.sort(np.random.default_rng(args.seed).choice(len(X), n_sub, replace=False))
+    n_sub = min(len(X), c.exact_gpytorch_points)
+    sub = np.sort(np.random.default_rng(c.seed).choice(len(X), n_sub, replace=False))
     pred_gpt = gpytorch_exact(hyper, X[sub], Y[sub], Xt)
     pred_chol_sub = exact_cholesky(hyper, X[sub], Y[sub], Xt, progress=False)
     exact_check = float(np.max(np.abs(pred_gpt - pred_chol_sub)) / np.max(np.abs(pred_chol_sub - hyper.y_offset)))
     results[f"exact_gpytorch_N{n_sub}"] = nmse(pred_gpt, Yt)
     wall["exact_gpytorch_subset_s"] = time.perf_counter() - t0
-    print(f"GPyTorch ExactGP on {n_sub} points == dense Cholesky on the same points: max rel. diff {exact_check:.1e}")
     t0 = time.perf_counter()
-    results["exact"] = nmse(exact_cholesky(hyper, X, Y, Xt), Yt)
+    results["exact"] = nmse(exact_cholesky(hyper, X, Y, Xt, progress=progress), Yt)
     wall["exact_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    results["sgpr_M300"] = nmse(gpytorch_sgpr(hyper, X, Y, Xt, m_sgpr, 15 if quick else 20, args.seed), Yt)
+    sgpr = f"sgpr_M{c.sgpr_inducing}"
+    results[sgpr] = nmse(gpytorch_sgpr(hyper, X, Y, Xt, c.sgpr_inducing, c.sgpr_iterations, c.seed,
+                                       progress=progress), Yt)
     wall["sgpr_s"] = time.perf_counter() - t0
     results["zero"] = nmse(np.zeros_like(Yt), Yt)
 
-    gp_pred_exact, gp_fant, gp_pred_love = gpytorch_latency(hyper, X, Y, n_points=min(500, len(X) - 20),
-                                                            reps=5 if quick else 15)
+    gp_pred_exact, gp_fant, gp_pred_love = gpytorch_latency(
+        hyper, X, Y, n_points=min(LATENCY_POINTS, len(X) - c.latency_reps - 2), reps=c.latency_reps)
     # the peer's faster predict (LOVE or exact variances) counts: the speedup is not inflated by a slow setting
     gp_pred = min(gp_pred_exact, gp_pred_love)
     lat["gpytorch_exact_predict"], lat["gpytorch_fantasy_update"] = gp_pred, gp_fant
     lat["gpytorch_exact_predict_exact_variance"], lat["gpytorch_exact_predict_love"] = gp_pred_exact, gp_pred_love
-    m300 = labels[Ms]
-    speedup = (gp_pred + gp_fant) / (lat[f"{m300}_predict"] + lat[f"{m300}_update"])
-    speedup_shared = (gp_pred + gp_fant) / (lat[f"{key}_predict"] + lat[f"{key}_update"])
+    speedup = (gp_pred + gp_fant) / (lat[f"{ref}_predict"] + lat[f"{ref}_update"])
+    speedup_shared = (gp_pred + gp_fant) / (lat[f"{shared}_predict"] + lat[f"{shared}_update"])
 
+    protocol = ("quick run (smoke-test sizes, not the goal numbers)" if c.quick
+                else "full protocol" if c == Config(seed=c.seed, threads=c.threads) else "custom sizes")
+    note = (f"{protocol}: {len(X)} training and {len(Xt)} test points, budgets {'/'.join(map(str, budgets))}, "
+            f"SGPR with {c.sgpr_inducing} inducing points; every label names its real size")
     metrics = {
-        "quick": quick, "seed": args.seed, "n_train": len(X), "n_test": len(Xt), "n_inputs": X.shape[1],
-        "novelty_threshold": {labels[M]: novelty[M] for M in budgets}, "blas_threads": args.threads,
-        "budgets": list(budgets),
-        "note": ("quick run: budgets 50/100/200 are stored under the M100/M300/M1000 names and SGPR uses 100 "
-                 "inducing points" if quick else "full protocol"),
+        "n_train": len(X), "n_test": len(Xt), "n_inputs": X.shape[1], "budgets": list(budgets),
+        "novelty_threshold": {labels[M]: novelty[M] for M in budgets}, "blas_threads": c.threads,
+        "hyperparameter_fit_points": min(c.fit_points, len(X)), "note": note,
         "nmse": {k: list(map(float, v)) for k, v in results.items()},
         "nmse_mean": {k: float(np.mean(v)) for k, v in results.items()},
         "latency_us": lat,
@@ -333,47 +366,106 @@ def main(args) -> int:
         "wall_s": wall,
         "load_average_at_end": list(os.getloadavg()),
         "goals": {
-            "nmse_M300_within_1.5x_exact": float(np.mean(results[m300])) <= 1.5 * float(np.mean(results["exact"])),
-            "step_M300_le_250us": lat[f"{m300}_predict"] + lat[f"{m300}_update"] <= 250.0,
-            "step_shared_M300_le_250us": lat[f"{key}_predict"] + lat[f"{key}_update"] <= 250.0,
+            f"nmse_M{Ms}_within_1.5x_exact": float(np.mean(results[ref])) <= 1.5 * float(np.mean(results["exact"])),
+            f"step_M{Ms}_le_250us": lat[f"{ref}_predict"] + lat[f"{ref}_update"] <= 250.0,
+            f"step_shared_M{Ms}_le_250us": lat[f"{shared}_predict"] + lat[f"{shared}_update"] <= 250.0,
             "speedup_ge_100": speedup >= 100.0,
         },
     }
-    out = results_dir(args.out)
-    write_metrics(out, metrics)
-    rows = [{"method": k, **{f"j{i + 1}": float(v[i]) for i in range(7)}, "mean": float(np.mean(v))}
-            for k, v in results.items()]
-    print(format_table(rows, ["method"] + [f"j{i + 1}" for i in range(7)] + ["mean"],
-                       {c: "{:.4f}" for c in [f"j{i + 1}" for i in range(7)] + ["mean"]}))
-    print(format_table([{"latency": k, "median µs (7 joints)": v} for k, v in lat.items()],
-                       ["latency", "median µs (7 joints)"], {"median µs (7 joints)": "{:.1f}"}))
-    print(f"speedup vs GPyTorch predict + fantasy update: {speedup:.0f}x (ARD per joint), "
-          f"{speedup_shared:.0f}x (shared dictionary)")
-    for g, ok in metrics["goals"].items():
-        print(f"goal {g}: {'met' if ok else 'NOT met'}")
-    _plot(results, lat, out / "gp_bench.png")
-    print(f"wrote {out}/metrics.json, gp_bench.png")
-    return 0
+    same_posterior = n_sub == len(X)   # the cross-check ran on all points: the same posterior as "exact"
+    data = {**{f"nmse/{k}": np.asarray(v) for k, v in results.items()},
+            **{f"latency_us/{k}": np.asarray(v) for k, v in lat.items()}}
+    return Results(
+        metrics=metrics,
+        units={"n_train": "samples", "n_test": "samples", "n_inputs": "1", "budgets": "basis points",
+               "novelty_threshold": "1", "hyperparameter_fit_points": "samples", "nmse_mean": "1",
+               "latency_us": "µs per sample (all 7 joints)", "speedup_vs_gpytorch": "1",
+               "speedup_vs_gpytorch_shared_dictionary": "1", "exact_gpytorch_vs_cholesky_max_rel_diff": "1",
+               "dictionary": "basis points (size per joint; inserted, deleted: counts)", "wall_s": "s",
+               "load_average_at_end": "runnable processes (1, 5, 15 min averages)"},
+        keys={"nmse": "test nMSE per joint (MSE / Var(y_test)) of each method; labels name the real budget / "
+                      "inducing points / subset size",
+              "nmse_mean": "mean over joints of nmse",
+              "latency_us": "per sample, all 7 joints: *_predict, *_update medians over the second half of the "
+                            "stream, *_step_p90 the 90th percentile of predict + update; gpytorch_exact_predict "
+                            "= the faster of _exact_variance and _love (used by the speedup)",
+              "speedup_vs_gpytorch": "(GPyTorch predict + fantasy update) / (online reference-budget predict + "
+                                     "update), same process",
+              "speedup_vs_gpytorch_shared_dictionary": "the same against the shared-dictionary online GP",
+              "exact_gpytorch_vs_cholesky_max_rel_diff": "max |GPyTorch ExactGP − Cholesky| / max |Cholesky − "
+                                                         "y_offset| on the cross-check subset",
+              "dictionary": "final dictionary of each online GP (per joint, or one shared)",
+              "goals": "the benchmark goals, evaluated at the reference budget",
+              "note": "quick or full protocol; a quick run lists its real sizes",
+              "data.npz": "the figure's arrays: nmse/<method> (per joint), latency_us/<measurement>"},
+        figures={"gp_bench.png": lambda: _plot(results, lat, same_posterior)},
+        data=data,
+    )
 
 
-def _plot(results, lat, path):
-    from gp_control.experiments.io import figure
+def report(results) -> str:
+    from gp_control.experiments.report import format_table
 
-    fig, (a1, a2) = figure(1, 2, figsize=(12, 4.5))
-    names = list(results)
+    m = results.metrics
+    cols = [f"j{i + 1}" for i in range(7)]
+    rows = [{"method": k, **{c: float(v[i]) for i, c in enumerate(cols)}, "mean": float(np.mean(v))}
+            for k, v in m["nmse"].items()]
+    lat = [{"latency": k, "statistic": "p90" if "p90" in k else "median", "µs (7 joints)": v}
+           for k, v in m["latency_us"].items()]
+    w = m["wall_s"]
+    lines = [
+        f"data: {m['n_train']} train + {m['n_test']} test samples, {m['n_inputs']} inputs, 7 outputs "
+        f"({w['data_s']:.1f} s); hyperparameters (GPyTorch type-II ML on {m['hyperparameter_fit_points']} points): "
+        f"{w['hyperparameter_fit_s']:.1f} s",
+        m["exact_method"], "",
+        format_table(rows, ["method"] + cols + ["mean"], {c: "{:.4f}" for c in cols + ["mean"]}), "",
+        format_table(lat, ["latency", "statistic", "µs (7 joints)"], {"µs (7 joints)": "{:.1f}"}), "",
+        f"speedup vs GPyTorch predict + fantasy update: {m['speedup_vs_gpytorch']:.0f}x (ARD per joint), "
+        f"{m['speedup_vs_gpytorch_shared_dictionary']:.0f}x (shared dictionary)",
+        *(f"goal {g}: {'met' if ok else 'NOT met'}" for g, ok in m["goals"].items()),
+        m["note"],
+    ]
+    return "\n".join(lines)
+
+
+def _plot(results, lat, same_posterior: bool):
+    """nMSE per joint (one bar per method), median latencies (predict / update), p90 step latencies."""
+    from matplotlib.patches import Patch
+
+    from gp_control.experiments.plotting import figure
+
+    fig, (a1, a2, a3) = figure(1, 3, figsize=(18, 5.5), width_ratios=(1.5, 1.0, 0.8))
+    names = [k for k in results if not (same_posterior and k.startswith("exact_gpytorch_N"))]
     w = 0.8 / len(names)
     for i, k in enumerate(names):
-        a1.bar(np.arange(7) + i * w, results[k], w, label=k)
+        label = "exact (Cholesky = GPyTorch ExactGP, same points)" if k == "exact" and same_posterior else k
+        a1.bar(np.arange(7) + i * w, results[k], w, label=label)
     a1.set_yscale("log")
     a1.set_xticks(np.arange(7) + 0.4 - w / 2)
     a1.set_xticklabels([f"j{i + 1}" for i in range(7)])
-    a1.set_ylabel("nMSE (test)")
+    a1.set_xlabel("joint [-]")
+    a1.set_ylabel("test nMSE = MSE / Var(y) [-]")
     a1.legend(fontsize=7)
-    a1.set_title("acceleration perturbation, iiwa7")
-    keys = [k for k in lat if not k.endswith("p90")]
-    a2.barh(keys, [lat[k] for k in keys])
+    a1.set_title("acceleration perturbation, iiwa7", fontsize=10)
+
+    faster = ("gpytorch_exact_predict_love" if lat["gpytorch_exact_predict_love"]
+              <= lat["gpytorch_exact_predict_exact_variance"] else "gpytorch_exact_predict_exact_variance")
+    med = [k for k in lat if "p90" not in k and k != "gpytorch_exact_predict"]   # that one repeats `faster`
+    colours = ["C0" if "predict" in k else "C1" for k in med]
+    a2.barh([k + (" (used for the speedup)" if k == faster else "") for k in med], [lat[k] for k in med], color=colours)
+    a2.invert_yaxis()   # first measurement on top
     a2.set_xscale("log")
-    a2.set_xlabel("median µs per sample, 7 joints")
+    a2.set_xlabel("median latency per sample, 7 joints [µs]")
+    a2.set_ylabel("measurement [-]")
     a2.tick_params(axis="y", labelsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    a2.legend([Patch(color="C0"), Patch(color="C1")], ["predict (mean + variance)", "update"], fontsize=7)
+    a2.set_title("median latencies", fontsize=10)
+
+    p90 = [k for k in lat if "p90" in k]
+    a3.barh(p90, [lat[k] for k in p90], color="C2")
+    a3.invert_yaxis()
+    a3.set_xlabel("p90 of predict + update, 7 joints [µs]")
+    a3.set_ylabel("online GP [-]")
+    a3.tick_params(axis="y", labelsize=7)
+    a3.set_title("90th-percentile step latency", fontsize=10)
+    return fig
