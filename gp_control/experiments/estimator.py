@@ -54,7 +54,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gp_control.experiments.config import ConfigError, ExperimentConfig, param
+from gp_control.experiments.config import ExperimentConfig, param
 
 NAME = "estimator"
 HELP = ("encoder-only q̇/q̈ estimation benchmark: Kalman filters, fixed-lag/RTS smoothers vs finite "
@@ -73,7 +73,8 @@ WINDOW_S = 1.0              # length of the window shown in the estimates figure
 
 def _has_reference_counts(counts) -> str | None:
     if REF_COUNTS not in counts:
-        return f"must include {REF_COUNTS} (2^18, where the goals and figures are scored); got {','.join(map(str, counts))}"
+        return (f"must include {REF_COUNTS} (2^18, where the goals and figures are scored); "
+                f"got {','.join(map(str, counts))}")
     return None
 
 
@@ -489,7 +490,8 @@ def report(results) -> str:
                                               "baseline_lag_ms": "{:.2f}", "causal_lag_ms": "{:.2f}",
                                               "kf_ca_us_per_step": "{:.2f}", "noise": "{:g}"})
     sizes = ", ".join(f"{k} {len(v)}" for k, v in m["tuning_grids"].items())
-    return "\n".join([table, "", gtable, "", f"{len(m['signals'])} signals of {m['seconds']:g} s; grid points: {sizes}"])
+    summary = f"{len(m['signals'])} signals of {m['seconds']:g} s; grid points: {sizes}"
+    return "\n".join([table, "", gtable, "", summary])
 
 
 # ------------------------------------------------------------------------------------------------ figures
