@@ -50,6 +50,16 @@ class UsageError(Exception):
     """A user error on the command line (bad option value, unusable --out): exit status 2."""
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors: ``gpc sim: error: … (gpc sim --help lists the options)``, exit status 2."""
+
+    def error(self, message):
+        hint = ""
+        if "expected one argument" in message:
+            hint = "; a value that starts with '-' is written --flag=VALUE"
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}{hint} ({self.prog} --help lists the options)\n")
+
+
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                    help="show the full traceback on errors (also: environment variable GPC_DEBUG=1)")
@@ -76,7 +86,7 @@ def _add_module_command(subparsers, name: str, module_name: str):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="gpc",
         description="gp-control: learning control experiments on simulated manipulators "
                     "(MuJoCo plant, Pinocchio nominal model).",

@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import math
+import os
 import typing
 
 import numpy as np
@@ -21,7 +22,8 @@ from gp_control.cli import COMMANDS
 from gp_control.experiments.config import ConfigError, ExperimentConfig, _base_type, flag_name
 
 DOCUMENTED = (ValueError, TypeError, FileNotFoundError)
-SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+# GPC_FUZZ_EXAMPLES=500 for a longer search than CI's
+SETTINGS = settings(max_examples=int(os.environ.get("GPC_FUZZ_EXAMPLES", "40")), deadline=None, suppress_health_check=[HealthCheck.too_slow,
                                                                            HealthCheck.function_scoped_fixture])
 
 
@@ -107,12 +109,15 @@ def test_cli_flags_end_in_status_0_or_2_never_a_traceback(module, data, monkeypa
         v = data.draw(st.one_of(WILD_NUMBERS, st.text(alphabet="abc,-.0123456789en", max_size=8)))
         argv += [flag_name(f.name), str(v)]
     argv += ["--out", str(tmp_path / "o")]
-    code = cli.main(argv)
+    try:
+        code = cli.main(argv)
+    except SystemExit as exc:        # argparse itself refused the value (usage + one error line, status 2)
+        code = exc.code
     err = capsys.readouterr().err
     assert code in (0, 2), (argv, code, err)
     assert "Traceback" not in err
     if code == 2:
-        assert len([ln for ln in err.splitlines() if ln.strip()]) <= 3, err    # argparse: usage + error
+        assert len([ln for ln in err.splitlines() if ln.strip()]) == 1, err
     else:
         cfg = seen["config"]
         assert _satisfies(getattr(cfg, f.name), f.metadata) or getattr(cfg, f.name) is None, (argv, cfg)
@@ -160,8 +165,7 @@ def test_kalman_design(dt, qc, counts, noise, order):
 
     try:
         d = design_kinematic(2, dt, qc, counts_per_rev=counts, noise_std=noise, order=order)
-    except (DOCUMENTED, np.linalg.LinAlgError):
-        # LinAlgError: the DARE has no stabilizing solution for absurd scales; it is raised, not propagated as NaN
+    except DOCUMENTED:
         return
     f = EncoderKalmanFilter(d)
     f.reset(np.zeros(2))

@@ -230,6 +230,8 @@ def design_kinematic(n: int, dt: float, spectral_density, counts_per_rev=None, n
         raise ValueError(f"order must be 3 (Wiener acceleration) or 4 (Wiener jerk); got {order!r}")
     check_positive("dt", dt)
     dt = float(dt)
+    if dt > 1.0:
+        raise ValueError(f"dt must be a sample period in (0, 1] s; got {dt!r}")
     qc = as_vector("spectral_density", spectral_density, n)
     check_positive("spectral_density", qc)
     sigma = as_vector("noise_std", noise_std, n)
@@ -260,7 +262,16 @@ def design_kinematic(n: int, dt: float, spectral_density, counts_per_rev=None, n
     for j in range(n):
         key = (float(qc[j]), float(R[j]))
         if key not in solved:
-            solved[key] = steady_state_covariance(F, Q[j], R[j], dt)
+            try:
+                P = steady_state_covariance(F, Q[j], R[j], dt)
+            except (np.linalg.LinAlgError, ValueError, OverflowError) as exc:
+                P = None
+                why = str(exc)
+            if P is None or not np.all(np.isfinite(P)):
+                raise ValueError(f"no stationary Kalman gain for joint {j}: spectral_density={qc[j]:.3g}, "
+                                 f"R={R[j]:.3g} rad², dt={dt:.3g} s are out of the range the Riccati equation can "
+                                 f"be solved in ({why if P is None else 'non-finite solution'})") from None
+            solved[key] = P
         P_prior[j] = solved[key]
     S = P_prior[:, 0, 0] + R  # S = H P⁻ H' + R
     Kjm = P_prior[:, :, 0] / S[:, None]  # K = P⁻ H' / S
