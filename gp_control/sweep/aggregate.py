@@ -35,14 +35,18 @@ def stats(values) -> dict:
             "min": float(np.min(x)), "max": float(np.max(x)), "count": m}
 
 
-def scalar_metrics(metrics: dict) -> dict:
-    """The top-level scalar entries of a metrics dict (numbers, booleans as 0/1, None for NaN)."""
+def scalar_metrics(metrics: dict, prefix: str = "") -> dict:
+    """The scalar entries of a metrics dict (numbers, booleans as 0/1, None for NaN); nested dicts are flattened
+    with dotted keys (``learned.last_period_rms_error_norm``), lists are left out."""
     out = {}
     for k, v in metrics.items():
+        key = f"{prefix}{k}"
         if isinstance(v, bool):
-            out[k] = float(v)
+            out[key] = float(v)
         elif isinstance(v, (int, float)) or v is None:
-            out[k] = v
+            out[key] = v
+        elif isinstance(v, dict):
+            out.update(scalar_metrics(v, key + "."))
     return out
 
 
@@ -51,7 +55,8 @@ def meets(record: dict, success: dict) -> bool:
     missing or NaN metric do not)."""
     if record.get("status") != "ok":
         return False
-    v = record.get("metrics", {}).get(success["metric"])
+    m = record.get("metrics", {})
+    v = m[success["metric"]] if success["metric"] in m else scalar_metrics(m).get(success["metric"])
     if "equals" in success:
         return v is not None and v == success["equals"]
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):

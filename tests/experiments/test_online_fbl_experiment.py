@@ -68,3 +68,5 @@ def test_loop_bench_structure():
     assert m["period_us"]["M20"]["median"] >= m["latency_us"]["M20"]["median"]
     assert m["dictionary_size"]["shared"]["M20"] == [20]
     assert m["realtime_factor"] > 0
+    for name, make in res.figures.items():
+        assert not unlabeled_axes(make()), name
