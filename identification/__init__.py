@@ -1,9 +1,54 @@
-"""Dynamic identification: regressor, base parameters, excitation trajectories, physically consistent estimation.
+"""Dynamic identification: observation model, base parameters, estimators, excitation design, identified model.
 
-Not implemented yet — this package is reserved by the design card's layout. Available building blocks today:
-``robots.NominalModel.regressor`` (τ = Y(q, q̇, q̈) θ, 10 inertial parameters per body + armature),
-``robots.NominalModel.parameters`` / ``with_parameters``, ``robots.consistency_violations``, the excitation
-trajectories in :mod:`gp_control.trajectories` (cosine classes, Swevers Fourier series with the WAM preset) and
-``gp_control.estimation.rts_smooth`` for q̇, q̈ of recorded trials.
+>>> import robots, identification as ident
+>>> robot = robots.load("iiwa7")
+>>> obs = ident.ObservationModel(robots.NominalModel(robot))      # τ = W θ: inertials, armature, friction
+>>> base = ident.BaseParameters(obs)                               # β = K θ (QR), obs.p -> base.rank columns
+>>> limits = ident.ExcitationLimits.for_robot(robot, a_max=10.0)
+>>> exc = ident.optimize_fourier(obs, base, limits, N=5, omega_f=0.2 * 3.14159)   # min cond, rest-to-rest
+>>> # ... drive the plant along exc.series (sliding mode + safety layers), record encoders and torques ...
+>>> eq = ident.equations(obs, recording, counts_per_rev=robot.counts_per_rev)     # RTS + parallel filter
+>>> est = ident.consistent(obs, base, base.columns(eq.W), eq.y, prior=cad_theta)  # LMI-consistent WLS
+>>> model = ident.IdentifiedModel(obs, est.theta)                  # drop-in for robots.NominalModel
+
+Modules: :mod:`.regressor` (observation model), :mod:`.base` (base parameters), :mod:`.estimation` (OLS, WLS,
+physically consistent), :mod:`.excitation` (Fourier-series design), :mod:`.data` (recording -> equations),
+:mod:`.model` (identified model). ``gpc run identification`` is the study.
 """
-__all__: list[str] = []
+from identification.base import BaseParameters, preference_order
+from identification.data import Equations, Processing, equations, smoothed_states
+from identification.estimation import Estimate, consistent, lmi_margins, ols, pseudo_inertia, wls
+from identification.excitation import (
+    ExcitationLimits,
+    ExcitationResult,
+    FourierDesign,
+    condition_numbers,
+    optimize_fourier,
+    scaled_condition,
+)
+from identification.model import IdentifiedModel
+from identification.regressor import INERTIAL_NAMES, ObservationModel
+
+__all__ = [
+    "BaseParameters",
+    "Equations",
+    "Estimate",
+    "ExcitationLimits",
+    "ExcitationResult",
+    "FourierDesign",
+    "INERTIAL_NAMES",
+    "IdentifiedModel",
+    "ObservationModel",
+    "Processing",
+    "condition_numbers",
+    "consistent",
+    "equations",
+    "lmi_margins",
+    "ols",
+    "optimize_fourier",
+    "preference_order",
+    "pseudo_inertia",
+    "scaled_condition",
+    "smoothed_states",
+    "wls",
+]

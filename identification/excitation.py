@@ -1,0 +1,325 @@
+r"""Optimal excitation: finite Fourier series whose coefficients minimize the condition number of the
+column-scaled base-parameter observation matrix, under joint position, velocity and acceleration limits.
+
+Trajectory (Swevers et al. 1997; :class:`gp_control.trajectories.FourierSeries`), per joint i:
+
+.. math::
+    q_i(t) = q_{0,i} + \sum_{l=1}^{N} \frac{a_{l,i}}{\omega_f l}\sin(\omega_f l t)
+                                    - \frac{b_{l,i}}{\omega_f l}\cos(\omega_f l t),\qquad
+    \dot q_i(0) = \sum_l a_{l,i} = 0
+
+periodic with period T = 2π/ω_f, so it starts and ends (after whole periods) at rest in the same state.
+Decision vector x = [q0, a (N × n), b (N × n)]; positions, velocities and accelerations are *linear* in x, so
+the limits become linear inequalities on a sampling grid (``check_samples`` points per period):
+
+.. math::
+    q_{lo} \le q(t_k) \le q_{hi},\quad |\dot q(t_k)| \le \dot q_{max},\quad |\ddot q(t_k)| \le \ddot q_{max},
+    \qquad \textstyle\sum_l a_{l} = 0
+
+Criterion: κ(x) = cond(W_b(x) D(x)⁻¹), the 2-norm condition number of the base observation matrix W_b
+(:class:`~identification.BaseParameters` columns of the stacked :class:`~identification.ObservationModel`
+rows, friction columns included) over ``samples`` points of one period, after scaling each column to unit
+norm (D = diag of column norms). The scaling makes κ independent of the parameters' units — the unscaled
+cond of a matrix mixing masses [kg] and inertias [kg·m²] mostly measures those units — and it is the number
+the goal "cond ≤ 100" refers to. ``criterion="d_optimal"`` minimizes −log det(D⁻¹W_bᵀW_bD⁻¹ / m) instead.
+The optimizer is scipy's SLSQP on log κ (finite-difference gradients; the constraints enter with their exact
+Jacobians); after it, the trajectory is checked on a 1 ms grid and its amplitudes shrunk by the smallest factor
+that makes it feasible there (sampled constraints can be exceeded between grid points).
+
+The full, unreduced observation matrix (standard parameters) is rank deficient for every trajectory: its cond
+is ~1e16–1e18 (round-off over zero), like the thesis' 5.154e16, and says nothing about the excitation;
+:func:`condition_numbers` reports it next to the base one.
+
+References: J. Swevers, C. Ganseman, D. B. Tükel, J. De Schutter, H. Van Brussel, "Optimal robot excitation
+and identification", IEEE T-RA 13(5), 1997; M. Gautier, W. Khalil, "Exciting trajectories for the
+identification of base inertial parameters of robots", IJRR 11(4), 1992 (condition number criterion).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.optimize
+from threadpoolctl import threadpool_limits
+
+from gp_control.trajectories import FourierSeries, Limits
+from gp_control.validation import as_vector
+
+__all__ = ["ExcitationLimits", "FourierDesign", "ExcitationResult", "optimize_fourier", "condition_numbers",
+           "scaled_condition"]
+
+
+@dataclass(frozen=True)
+class ExcitationLimits:
+    """Limits an excitation must respect (per joint): q_lo ≤ q ≤ q_hi [rad], |q̇| ≤ v_max [rad/s],
+    |q̈| ≤ a_max [rad/s²]. Construction validates them and names the first infeasible joint."""
+
+    q_lo: np.ndarray
+    q_hi: np.ndarray
+    v_max: np.ndarray
+    a_max: np.ndarray
+    names: tuple = ()
+
+    def __post_init__(self):
+        n = np.asarray(self.q_lo).shape[0] if np.ndim(self.q_lo) else 1
+        vals = {}
+        for k in ("q_lo", "q_hi", "v_max", "a_max"):
+            vals[k] = as_vector(f"limits.{k}", getattr(self, k), n)
+            vals[k].setflags(write=False)
+            object.__setattr__(self, k, vals[k])
+        names = tuple(self.names) or tuple(f"joint {i + 1}" for i in range(n))
+        object.__setattr__(self, "names", names)
+        for i in range(n):
+            if not vals["q_lo"][i] < vals["q_hi"][i]:
+                raise ValueError(f"infeasible excitation limits for {names[i]} (index {i}): position range "
+                                 f"[{vals['q_lo'][i]:.4g}, {vals['q_hi'][i]:.4g}] rad is empty "
+                                 "(lower must be < upper; a margin larger than half the joint range?)")
+            for k, unit in (("v_max", "rad/s"), ("a_max", "rad/s²")):
+                if not vals[k][i] > 0:
+                    raise ValueError(f"infeasible excitation limits for {names[i]} (index {i}): {k} = "
+                                     f"{vals[k][i]:.4g} {unit}; expected > 0")
+
+    @property
+    def n(self) -> int:
+        return self.q_lo.shape[0]
+
+    @classmethod
+    def for_robot(cls, robot, a_max, *, band: float = 0.05, margin: float = 0.02,
+                  v_fraction: float = 0.9) -> "ExcitationLimits":
+        """Positions inside the joint-limit-avoidance thresholds (``band`` of the range inside the hard limits)
+        less ``margin`` of the range, so the avoidance layer never acts on the excitation; velocities within
+        ``v_fraction`` of the data-sheet limits; accelerations ``a_max`` (scalar or per joint)."""
+        rng = robot.q_max - robot.q_min
+        inset = (band + margin) * rng
+        return cls(robot.q_min + inset, robot.q_max - inset, v_fraction * np.asarray(robot.v_max),
+                   np.broadcast_to(np.asarray(a_max, dtype=float), (robot.n,)).copy(), tuple(robot.joint_names))
+
+    def as_limits(self) -> Limits:
+        return Limits(self.q_lo, self.q_hi, self.v_max, self.a_max, self.names)
+
+
+class FourierDesign:
+    """Layout of the decision vector x = [q0 (n), a (N n), b (N n)] and the linear maps to q, q̇, q̈."""
+
+    def __init__(self, n: int, N: int, omega_f: float):
+        if not isinstance(N, (int, np.integer)) or N < 1:
+            raise ValueError(f"N (harmonics) must be an integer >= 1; got {N!r}")
+        if not (math.isfinite(omega_f) and omega_f > 0):
+            raise ValueError(f"omega_f must be > 0 rad/s; got {omega_f!r}")
+        self.n, self.N, self.omega_f = int(n), int(N), float(omega_f)
+        self.period = 2.0 * math.pi / self.omega_f
+        self.dim = self.n * (1 + 2 * self.N)
+
+    def unpack(self, x):
+        n, N = self.n, self.N
+        return x[:n], x[n:n + N * n].reshape(N, n), x[n + N * n:].reshape(N, n)
+
+    def pack(self, q0, a, b) -> np.ndarray:
+        return np.concatenate([np.asarray(q0, float).ravel(), np.asarray(a, float).ravel(),
+                               np.asarray(b, float).ravel()])
+
+    def series(self, x, duration: float = math.inf) -> FourierSeries:
+        q0, a, b = self.unpack(np.asarray(x, float))
+        return FourierSeries(q0, a, b, self.omega_f, duration)
+
+    def basis(self, t):
+        """Per time: rows mapping [a_1..a_N, b_1..b_N] of one joint to q − q0, q̇, q̈ (each (len(t), 2N))."""
+        t = np.asarray(t, float)[:, None]
+        wl = self.omega_f * np.arange(1, self.N + 1)[None, :]
+        s, c = np.sin(wl * t), np.cos(wl * t)
+        Bq = np.hstack([s / wl, -c / wl])                   # q − q0 = Σ a/(ωl) sin − b/(ωl) cos
+        Bv = np.hstack([c, s])                              # q̇ = Σ a cos + b sin
+        Ba = np.hstack([-wl * s, wl * c])                   # q̈ = Σ ωl (b cos − a sin)
+        return Bq, Bv, Ba
+
+    def sample(self, x, t):
+        """(Q, V, A) arrays (len(t), n) of the series x at times t."""
+        q0, a, b = self.unpack(np.asarray(x, float))
+        Bq, Bv, Ba = self.basis(t)
+        ab = np.vstack([a, b])                              # (2N, n)
+        return q0 + Bq @ ab, Bv @ ab, Ba @ ab
+
+    def linear_limits(self, limits: ExcitationLimits, t):
+        """(G, h, E): G x ≤ h encodes the limits on the grid t, E x = 0 the rest condition q̇(0) = 0."""
+        n, N = self.n, self.N
+        Bq, Bv, Ba = self.basis(t)
+        blocks, rhs = [], []
+        for i in range(n):
+            cols = np.r_[n + np.arange(N) * n + i, n + N * n + np.arange(N) * n + i]   # a_{l,i}, b_{l,i}
+            for B, lo, hi, q0col in ((Bq, limits.q_lo[i], limits.q_hi[i], True),
+                                     (Bv, -limits.v_max[i], limits.v_max[i], False),
+                                     (Ba, -limits.a_max[i], limits.a_max[i], False)):
+                G = np.zeros((2 * B.shape[0], self.dim))
+                G[: B.shape[0], cols] = B
+                G[B.shape[0]:, cols] = -B
+                if q0col:
+                    G[: B.shape[0], i] = 1.0
+                    G[B.shape[0]:, i] = -1.0
+                blocks.append(G)
+                rhs.append(np.r_[np.full(B.shape[0], hi), np.full(B.shape[0], -lo)])
+        E = np.zeros((n, self.dim))
+        for i in range(n):
+            E[i, n + np.arange(N) * n + i] = 1.0            # Σ_l a_{l,i} = q̇_i(0) = 0
+        return np.vstack(blocks), np.concatenate(rhs), E
+
+
+def scaled_condition(W) -> float:
+    """cond(W D⁻¹), D = diag(column norms) (inf for a zero column or a rank-deficient matrix)."""
+    W = np.asarray(W, float)
+    d = np.linalg.norm(W, axis=0)
+    if np.any(d == 0):
+        return math.inf
+    s = np.linalg.svd(W / d, compute_uv=False)
+    return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
+
+
+def condition_numbers(observation, base, trajectory, t) -> dict:
+    """cond of the full (standard-parameter) observation matrix along ``trajectory`` at times ``t`` (inf:
+    it has exactly zero columns; ``full_nonzero_columns``: without them, the thesis' kind of number — finite
+    only through round-off), and of the base one, unscaled and column-scaled (the criterion)."""
+    from gp_control.trajectories import sample_grid
+
+    Q, V, A = sample_grid(trajectory, np.asarray(t, float))
+    W = observation.matrix(Q, V, A)
+    Wb = base.columns(W)
+    nz = np.linalg.norm(W, axis=0) > 0
+    return {"full": _cond(W), "full_nonzero_columns": _cond(W[:, nz]), "base": _cond(Wb),
+            "base_scaled": scaled_condition(Wb), "rank_full": int(np.linalg.matrix_rank(W)),
+            "columns_full": int(W.shape[1]), "zero_columns_full": int(np.sum(~nz)), "columns_base": int(Wb.shape[1])}
+
+
+def _cond(W) -> float:
+    s = np.linalg.svd(W, compute_uv=False)
+    return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
+
+
+@dataclass
+class ExcitationResult:
+    """Outcome of :func:`optimize_fourier`: the series (one period long), its vector, the start and the
+    criterion values, the optimizer's report and the amplitude factor of the final feasibility check."""
+
+    series: FourierSeries
+    design: FourierDesign
+    x: np.ndarray
+    x0: np.ndarray
+    cond_initial: float
+    cond_optimized: float
+    success: bool
+    message: str
+    iterations: int
+    evaluations: int
+    shrink: float
+    history: list = field(default_factory=list)
+
+
+def optimize_fourier(observation, base, limits: ExcitationLimits, N: int, omega_f: float, *,
+                     samples: int | None = None, check_samples: int | None = None, x0=None, seed: int = 0,
+                     criterion: str = "cond", maxiter: int = 200, start_fraction: float = 0.7) -> ExcitationResult:
+    """Optimize a Fourier-series excitation (see the module docstring).
+
+    Parameters
+    ----------
+    observation, base : the observation model and its base parameters.
+    limits : :class:`ExcitationLimits` (for the robot: ``ExcitationLimits.for_robot``).
+    N, omega_f : harmonics and fundamental frequency [rad/s].
+    samples : points per period for the criterion (default 20 (2N + 1), at least 60).
+    check_samples : points per period for the linear limit constraints (default 40 N + 40).
+    x0 : starting vector (default: seeded random coefficients with q̇(0) = 0, scaled to ``start_fraction`` of
+        the feasible amplitude, centred in the position box).
+    criterion : ``"cond"`` (log of the scaled condition number) or ``"d_optimal"``.
+    """
+    if criterion not in ("cond", "d_optimal"):
+        raise ValueError(f"criterion must be 'cond' or 'd_optimal'; got {criterion!r}")
+    if not isinstance(limits, ExcitationLimits):
+        raise TypeError(f"limits must be an ExcitationLimits; got {type(limits).__name__}")
+    n = observation.n
+    if limits.n != n:
+        raise ValueError(f"limits are for {limits.n} joints; the robot has {n}")
+    design = FourierDesign(n, N, omega_f)
+    M = samples or max(60, 20 * (2 * N + 1))
+    Mc = check_samples or 40 * N + 40
+    T = design.period
+    t_obj = np.arange(M) * T / M
+    t_chk = np.arange(Mc) * T / Mc
+    G, h, E = design.linear_limits(limits, t_chk)
+    x_start = _start(design, limits, seed, start_fraction) if x0 is None else as_vector("x0", x0, design.dim)
+    if np.any(G @ x_start > h + 1e-9) or np.any(np.abs(E @ x_start) > 1e-9):
+        raise ValueError("x0 violates the excitation limits or q̇(0) = 0; give a feasible start or none")
+
+    def crit(x):
+        Q, V, A = design.sample(x, t_obj)
+        Wb = base.columns(observation.matrix(Q, V, A))
+        d = np.linalg.norm(Wb, axis=0)
+        if np.any(d < 1e-12):
+            return 1e3
+        Ws = Wb / d
+        if criterion == "cond":
+            s = np.linalg.svd(Ws, compute_uv=False)
+            return float(np.log(s[0] / max(s[-1], 1e-300)))          # log κ(W_b D⁻¹)
+        sign, logdet = np.linalg.slogdet(Ws.T @ Ws / Ws.shape[0])
+        return float(-logdet) if sign > 0 else 1e3                     # −log det(D⁻¹WᵀWD⁻¹ / m)
+
+    history = []
+    with threadpool_limits(1):   # small SVDs: a multi-threaded BLAS is ~100x slower on a shared machine
+        res = scipy.optimize.minimize(
+            crit, x_start, method="SLSQP", callback=lambda xk: history.append(float(crit(xk))),
+            constraints=[{"type": "ineq", "fun": lambda x: h - G @ x, "jac": lambda x: -G},
+                         {"type": "eq", "fun": lambda x: E @ x, "jac": lambda x: E}],
+            options={"maxiter": int(maxiter), "ftol": 1e-6})
+    x = np.array(res.x)
+    if not np.all(np.isfinite(x)):
+        raise RuntimeError(f"excitation optimization failed: SLSQP returned non-finite coefficients ({res.message})")
+    q0, a, b = design.unpack(x)
+    x = design.pack(q0, a - a.sum(axis=0) / N, b)                      # Σ_l a_l = 0 exactly (SLSQP: to ~1e-10)
+    shrink = _fit_to_limits(design, limits, x)
+    q0, a, b = design.unpack(x)
+    x = design.pack(q0, a * shrink, b * shrink)
+    series = design.series(x, duration=T)
+    cond0 = scaled_condition(_base_matrix(observation, base, design, x_start, t_obj))
+    cond1 = scaled_condition(_base_matrix(observation, base, design, x, t_obj))
+    return ExcitationResult(series=series, design=design, x=x, x0=x_start, cond_initial=cond0,
+                            cond_optimized=cond1, success=bool(res.success), message=str(res.message),
+                            iterations=int(res.get("nit", 0)), evaluations=int(res.get("nfev", 0)),
+                            shrink=float(shrink), history=history)
+
+
+def _base_matrix(observation, base, design, x, t):
+    Q, V, A = design.sample(x, t)
+    return base.columns(observation.matrix(Q, V, A))
+
+
+def _start(design, limits, seed, fraction):
+    """Seeded random coefficients (1/l spectrum), q̇(0) = 0, scaled to ``fraction`` of the feasible amplitude."""
+    rng = np.random.default_rng(seed)
+    n, N = design.n, design.N
+    a = rng.standard_normal((N, n)) / np.arange(1, N + 1)[:, None]
+    b = rng.standard_normal((N, n)) / np.arange(1, N + 1)[:, None]
+    a -= a.sum(axis=0) / N                                # Σ_l a_l = 0
+    q0 = 0.5 * (limits.q_lo + limits.q_hi)
+    s = fraction * _amplitude_scale(design, limits, design.pack(q0, a, b))
+    return design.pack(q0, s * a, s * b)
+
+
+def _amplitude_scale(design, limits, x, samples: int = 2000):
+    """Largest common factor s such that q0 + s (q − q0), s q̇, s q̈ respect the limits on a fine grid."""
+    t = np.arange(samples) * design.period / samples
+    q0 = design.unpack(x)[0]
+    Q, V, A = design.sample(x, t)
+    dq = Q - q0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        up = np.where(dq > 0, (limits.q_hi - q0) / dq, np.inf)
+        dn = np.where(dq < 0, (limits.q_lo - q0) / dq, np.inf)
+        sv = limits.v_max / np.abs(V)
+        sa = limits.a_max / np.abs(A)
+    return float(np.min([up.min(), dn.min(), sv.min(), sa.min()]))
+
+
+def _fit_to_limits(design, limits, x) -> float:
+    """1 if the series respects the limits on a 1 ms grid over one period, else the shrink factor that does."""
+    samples = max(2000, int(math.ceil(design.period / 1e-3)))
+    s = _amplitude_scale(design, limits, x, samples)
+    q0 = design.unpack(x)[0]
+    if np.any(q0 < limits.q_lo) or np.any(q0 > limits.q_hi):
+        raise RuntimeError(f"excitation optimization returned an offset q0 = {q0} outside the position limits")
+    return 1.0 if s >= 1.0 else 0.999 * s

@@ -1,0 +1,85 @@
+r"""The identified model: Pinocchio rigid-body dynamics from identified standard parameters, plus friction.
+
+.. math::
+    \hat\tau(q,\dot q,\ddot q) = \hat M(q)\ddot q + \hat C(q,\dot q)\dot q + \hat g(q) + \hat\tau_f(\dot q),\qquad
+    \hat\tau_f = \hat f_v\dot q + (\hat f_c + \hat f_{s-c}\,e^{-(\dot q/v_s)^2})\tanh(\dot q/v_\epsilon)
+
+It offers the interface of :class:`robots.NominalModel` that the controllers use (``mass_matrix``, ``bias``,
+``gravity``, ``coriolis``, ``inverse_dynamics`` with ``out=``), so any law takes it in place of the CAD model.
+Friction, a velocity-dependent generalized force, is part of ``bias`` and ``inverse_dynamics`` (a computed-torque
+or feedforward law then compensates it); ``gravity``, ``coriolis`` and ``mass_matrix`` are rigid-body only.
+The friction law is the plant's form (:class:`robots.FrictionKernel`) with the identified magnitudes.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from gp_control.validation import as_vector
+
+__all__ = ["IdentifiedModel"]
+
+
+class IdentifiedModel:
+    """Rigid-body model + friction from standard parameters θ (layout of an :class:`ObservationModel`).
+
+    ``theta`` must be physically consistent (the consistent estimate is): the rigid part is built by
+    ``NominalModel.with_parameters``, which refuses inconsistent inertias, and friction must be >= 0.
+    """
+
+    def __init__(self, observation, theta):
+        import robots
+
+        self.observation = observation
+        theta = as_vector("theta", theta, observation.p)
+        n = self.n = observation.n
+        b = observation.blocks
+        self.theta = theta.copy()
+        self.theta.setflags(write=False)
+        self.rigid = observation.nominal.with_parameters(theta[: 11 * n])
+        self.robot = self.rigid.robot
+        self.model = self.rigid.model          # the pin.Model (kinematics users read it)
+        coulomb = theta[b["coulomb"]]
+        excess = theta[b["stribeck"]] if "stribeck" in b else np.zeros(n)
+        v_s = observation.v_stribeck if observation.stribeck else self.robot.friction.v_stribeck
+        self.friction = robots.FrictionParams.create(n, theta[b["viscous"]], coulomb, coulomb + excess, v_s,
+                                                     observation.v_smooth)
+        self._kernel = robots.FrictionKernel(self.friction)
+        self._f = np.zeros(n)
+
+    # the rigid-body matrices
+    def mass_matrix(self, q, out=None):
+        return self.rigid.mass_matrix(q, out)
+
+    def gravity(self, q, out=None):
+        return self.rigid.gravity(q, out)
+
+    def coriolis(self, q, v, out=None):
+        return self.rigid.coriolis(q, v, out)
+
+    def friction_torque(self, v, out=None) -> np.ndarray:
+        """τ̂_f(q̇): the torque that compensates the identified friction (= −plant-convention friction)."""
+        v = as_vector("v", v, self.n)
+        out = np.empty(self.n) if out is None else out
+        self._kernel(v, out)
+        np.negative(out, out=out)
+        return out
+
+    def bias(self, q, v, out=None):
+        """n̂(q, q̇) + τ̂_f(q̇)."""
+        out = self.rigid.bias(q, v, out)
+        self._kernel(v, self._f)
+        out -= self._f                              # + τ̂_f (the kernel returns −τ̂_f)
+        return out
+
+    def inverse_dynamics(self, q, v, a, out=None):
+        """M̂ q̈ + n̂ + τ̂_f."""
+        out = self.rigid.inverse_dynamics(q, v, a, out)
+        self._kernel(v, self._f)
+        out -= self._f
+        return out
+
+    def ee_position(self, q, out=None):
+        return self.rigid.ee_position(q, out)
+
+    def __repr__(self) -> str:
+        return f"IdentifiedModel({self.robot.name}, p={self.observation.p})"

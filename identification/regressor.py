@@ -1,0 +1,162 @@
+r"""The observation model of dynamic identification: joint-torque regressor plus friction columns, stacked.
+
+Per sample (q, q̇, q̈) the commanded joint torque is linear in the standard parameters θ:
+
+.. math::
+    \tau = Y(q,\dot q,\ddot q)\,\pi + \mathrm{diag}(\ddot q)\,I_a + \mathrm{diag}(\dot q)\,f_v
+         + \mathrm{diag}(\tanh(\dot q / v_\epsilon))\,f_c
+         \;[\, + \mathrm{diag}(e^{-(\dot q/v_s)^2}\tanh(\dot q/v_\epsilon))\,(f_s - f_c)\,]
+
+θ = [π_1 … π_n (10 per body: m, m c, I about the joint frame origin — :mod:`robots.inertia`), armature I_a,
+viscous f_v, Coulomb f_c (, Stribeck excess f_s − f_c)], one of each per joint. The first two blocks are
+Pinocchio's ``computeJointTorqueRegressor`` and the armature columns (``robots.NominalModel.regressor``); the
+rest mirror the plant's friction law (:mod:`robots.friction`) with the sign convention of a torque the motors
+must supply (friction opposes motion, so the command includes +f_v q̇ + f_c tanh(q̇/v_ε) …).
+
+The Coulomb column. The plant smooths sign(q̇) by tanh(q̇/v_ε) (v_ε = 0.01 rad/s on the shipped robots); the
+column uses the same tanh with the robot's documented v_ε (``robot.friction.v_smooth``: a data-sheet fact of
+the friction law, not of its magnitudes). With estimated velocities the difference from sign(q̇) is confined to
+|q̇| < 3 v_ε = 0.03 rad/s, a few per mille of an excitation's samples; there it avoids the ±f_c jumps that a
+velocity estimate of the wrong sign would put into the regression.
+
+The Stribeck term. The plant's friction adds (f_s − f_c) e^{−(q̇/v_s)²} tanh(q̇/v_ε) (v_s = 0.05 rad/s): extra
+torque only near velocity reversals. Without its column (the default, the issue's viscous + Coulomb model) the
+fit absorbs it mostly into f_c, which comes out above the plant's f_c by roughly (f_s − f_c) times the weight
+of slow samples (measured in ``gpc run identification``: ``friction_bias``); the residual is a short pulse at
+each reversal. ``stribeck=True`` adds the column with v_s fixed at the robot's documented value (the model is
+then exactly the plant's and noise-free data recover every base parameter, see the tests).
+
+Rows are stacked sample-major: row ``k n + i`` is joint i at sample k (so ``rows % n`` is the joint).
+
+References: Atkeson, An, Hollerbach, IJRR 1986 (linearity in the inertial parameters); Swevers et al.,
+IEEE T-RA 13(5) 1997 (friction in the identification model); Armstrong-Hélouvry et al., Automatica 1994
+(Stribeck curve).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from gp_control.validation import as_matrix, as_vector
+
+__all__ = ["ObservationModel", "INERTIAL_NAMES"]
+
+#: Names of the 10 inertial parameters of one body (Pinocchio's order, about the joint frame origin).
+INERTIAL_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+
+
+class ObservationModel:
+    """Regressor of a robot's rigid-body model plus armature and friction columns (see module docstring).
+
+    Parameters
+    ----------
+    model : :class:`robots.NominalModel` — only its kinematics enter the regressor (any perturbed copy gives
+        the same Y); its robot supplies v_ε (and v_s with ``stribeck=True``).
+    stribeck : add the Stribeck column (v_s = ``robot.friction.v_stribeck``).
+    v_smooth : override v_ε of the Coulomb column [rad/s] (default: the robot's).
+
+    Attributes: ``n`` joints, ``p`` parameters, ``names`` (p,), ``blocks`` name -> slice of θ.
+    """
+
+    def __init__(self, model, *, stribeck: bool = False, v_smooth=None):
+        for attr in ("model", "data", "robot", "n"):
+            if not hasattr(model, attr):
+                raise TypeError(f"model must be a robots.NominalModel; got {type(model).__name__}")
+        self.nominal = model
+        self.robot = model.robot
+        self.n = n = int(model.n)
+        fr = self.robot.friction
+        self.v_smooth = as_vector("v_smooth", fr.v_smooth if v_smooth is None else v_smooth, n)
+        if np.any(self.v_smooth <= 0):
+            raise ValueError(f"v_smooth must be > 0 rad/s per joint; got {self.v_smooth}")
+        self.stribeck = bool(stribeck)
+        self.v_stribeck = np.array(fr.v_stribeck, dtype=float) if self.stribeck else None
+        self._pin_model = model.model.copy()      # own structure + data: the caller's model is never touched
+        self._pin_data = self._pin_model.createData()
+        blocks = {"inertial": slice(0, 10 * n), "armature": slice(10 * n, 11 * n),
+                  "viscous": slice(11 * n, 12 * n), "coulomb": slice(12 * n, 13 * n)}
+        if self.stribeck:
+            blocks["stribeck"] = slice(13 * n, 14 * n)
+        self.blocks = blocks
+        self.p = (14 if self.stribeck else 13) * n
+        joints = self.robot.joint_names
+        names = [f"{k}_{joints[j]}" for j in range(n) for k in INERTIAL_NAMES]
+        for block in list(blocks)[1:]:
+            names += [f"{block}_{joints[j]}" for j in range(n)]
+        self.names = tuple(names)
+
+    # ------------------------------------------------------------------------------------------- parameters
+    def parameters(self, model=None, friction=None) -> np.ndarray:
+        """θ of a nominal model (inertials + armature) and a :class:`robots.FrictionParams` (zero if None).
+
+        With ``model`` None the exact description (``robots.NominalModel(robot)``: the plant's inertials and
+        armature) and ``friction`` None the robot's (the plant's) friction: the true θ of the default plant.
+        """
+        import robots
+
+        model = robots.NominalModel(self.robot) if model is None else model
+        fr = self.robot.friction if friction is None else friction
+        if fr.n != self.n:
+            raise ValueError(f"friction is for {fr.n} joints; the model has {self.n}")
+        parts = [model.parameters(), np.asarray(fr.viscous), np.asarray(fr.coulomb)]
+        if self.stribeck:
+            parts.append(np.asarray(fr.static) - np.asarray(fr.coulomb))
+        return np.concatenate(parts)
+
+    # ------------------------------------------------------------------------------------------- rows
+    def rows(self, q, v, a, out: np.ndarray | None = None) -> np.ndarray:
+        """(n, p) observation rows of one sample; τ = rows θ."""
+        q = as_vector("q", q, self.n)
+        v = as_vector("v", v, self.n)
+        a = as_vector("a", a, self.n)
+        if out is None:
+            out = np.zeros((self.n, self.p))
+        self._rows(q, v, a, out)
+        return out
+
+    def _rows(self, q, v, a, out):
+        n = self.n
+        out[:, : 10 * n] = pin.computeJointTorqueRegressor(self._pin_model, self._pin_data, q, v, a)
+        idx = np.arange(n)
+        out[:, 10 * n:] = 0.0
+        out[idx, 10 * n + idx] = a                                  # armature: I_a q̈
+        out[idx, 11 * n + idx] = v                                  # viscous: f_v q̇
+        s = np.tanh(v / self.v_smooth)
+        out[idx, 12 * n + idx] = s                                  # Coulomb: f_c tanh(q̇/v_ε)
+        if self.stribeck:
+            out[idx, 13 * n + idx] = np.exp(-(v / self.v_stribeck) ** 2) * s   # (f_s − f_c) e^{−(q̇/v_s)²} tanh
+
+    def matrix(self, Q, V, A) -> np.ndarray:
+        """Stacked observation matrix (K n, p) of K samples (rows sample-major, see module docstring)."""
+        Q = as_matrix("Q", Q)
+        K = Q.shape[0]
+        if Q.shape[1] != self.n:
+            raise ValueError(f"Q must have shape (K, {self.n}); got {Q.shape}")
+        V = as_matrix("V", V, (K, self.n))
+        A = as_matrix("A", A, (K, self.n))
+        W = np.zeros((K * self.n, self.p))
+        Wv = W.reshape(K, self.n, self.p)
+        for k in range(K):
+            self._rows(Q[k], V[k], A[k], Wv[k])
+        return W
+
+    def torque(self, theta, Q, V, A) -> np.ndarray:
+        """τ = W θ as (K, n)."""
+        theta = as_vector("theta", theta, self.p)
+        Q = as_matrix("Q", Q)
+        return (self.matrix(Q, V, A) @ theta).reshape(Q.shape[0], self.n)
+
+    def random_samples(self, count: int, seed: int = 0, margin: float = 0.05):
+        """``count`` random (q, q̇, q̈) inside the joint limits (q̇, q̈ standard normal): for structural analysis."""
+        if not isinstance(count, (int, np.integer)) or count < 1:
+            raise ValueError(f"count must be a positive int; got {count!r}")
+        rng = np.random.default_rng(seed)
+        r = self.robot
+        lo = np.where(np.isfinite(r.q_min), r.q_min, -np.pi)
+        hi = np.where(np.isfinite(r.q_max), r.q_max, np.pi)
+        pad = margin * (hi - lo)
+        Q = rng.uniform(lo + pad, hi - pad, (count, self.n))
+        return Q, rng.standard_normal((count, self.n)), rng.standard_normal((count, self.n))
+
+    def __repr__(self) -> str:
+        return f"ObservationModel({self.robot.name}, p={self.p}, stribeck={self.stribeck})"
