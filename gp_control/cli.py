@@ -29,6 +29,7 @@ COMMANDS: dict[tuple[str | None, str], str] = {
     (None, "sim"): "gp_control.experiments.sim",
     ("run", "controllers"): "gp_control.experiments.controllers",
     ("run", "estimator"): "gp_control.experiments.estimator",
+    ("run", "identification"): "gp_control.experiments.identification",
     ("bench", "gp"): "gp_control.experiments.gp_bench",
 }
 

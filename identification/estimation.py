@@ -8,7 +8,8 @@ Ordinary least squares on the base observation matrix W (m × r, full column ran
 
 Weighted least squares (Gautier 1997): the joints' equation errors have different variances, so each row of
 joint i is divided by σ̂_i, the residual standard deviation of joint i's rows after OLS
-(σ̂_i² = ‖ρ_i‖² / (m_i − r m_i / m), the degrees of freedom shared among the joints by their row counts):
+(σ̂_i² = ‖ρ_i‖² / (m_i − r m_i / m), the degrees of freedom shared among the joints by their row counts),
+re-estimated once from the weighted fit's residuals (iterated WLS; see :func:`wls`):
 
 .. math::
     \hat\beta_{WLS} = \arg\min \sum_i \|W_i\beta - y_i\|^2/\hat\sigma_i^2,\qquad
@@ -131,23 +132,35 @@ def ols(W, y, n: int) -> Estimate:
                     residual_rms=np.sqrt(np.mean(res.reshape(-1, n) ** 2, axis=0)), method="ols")
 
 
-def wls(W, y, n: int, sigma=None) -> Estimate:
-    """Weighted least squares with per-joint weights 1/σ_i (default: σ_i from the OLS residuals)."""
+def wls(W, y, n: int, sigma=None, iterations: int = 2) -> Estimate:
+    """Weighted least squares with per-joint weights 1/σ_i.
+
+    ``sigma`` given: one fit with those weights. Otherwise σ_i from the OLS residuals (Gautier), then
+    ``iterations − 1`` times re-estimated from the last weighted fit's residuals: with joints of very different
+    noise levels the OLS residual of a quiet joint also carries the noisy joints' estimation error (σ of a
+    joint with 10× less noise came out ~40 % high in the tests' Monte Carlo), one re-weighting removes most of it.
+    """
     W, y, n = _check(W, y, n)
     m, r = W.shape
-    if sigma is None:
+    if not isinstance(iterations, (int, np.integer)) or iterations < 1:
+        raise ValueError(f"iterations must be an integer >= 1; got {iterations!r}")
+    fixed = sigma is not None
+    if not fixed:
         sigma = ols(W, y, n).sigma
-    sigma = as_vector("sigma", sigma, n)
-    if np.any(sigma <= 0):
-        raise ValueError(f"sigma must be > 0 per joint; got {sigma} (a joint without residual: use ols)")
-    g = np.tile(1.0 / sigma, m // n)                       # G = diag(1/σ_i) row by row
-    beta, WtWi = _lstsq(W * g[:, None], y * g)
-    res = y - W @ beta
+    for it in range(1 if fixed else int(iterations)):
+        sigma = as_vector("sigma", sigma, n)
+        if np.any(sigma <= 0):
+            raise ValueError(f"sigma must be > 0 per joint; got {sigma} (a joint without residual: use ols)")
+        g = np.tile(1.0 / sigma, m // n)                   # G = diag(1/σ_i) row by row
+        beta, WtWi = _lstsq(W * g[:, None], y * g)
+        res = y - W @ beta
+        if not fixed and it + 1 < iterations:
+            sigma = _joint_sigma(res, n, r)
     wr = res * g
     s2 = float(wr @ wr) / (m - r)
     return Estimate(beta=beta, cov=s2 * WtWi, sigma=sigma,
                     residual_rms=np.sqrt(np.mean(res.reshape(-1, n) ** 2, axis=0)), method="wls",
-                    info={"weighted_residual_variance": s2})
+                    info={"weighted_residual_variance": s2, "iterations": 1 if fixed else int(iterations)})
 
 
 # ----------------------------------------------------------------------------------------------- consistency
@@ -203,9 +216,12 @@ def consistent(observation, base, W, y, prior, *, sigma=None, eps: float | None 
     if r != base.rank:
         raise ValueError(f"W has {r} columns; the base parameters number {base.rank}")
     prior = as_vector("prior", prior, observation.p)
-    if sigma is None:
-        sigma = ols(W, y, n).sigma
+    if sigma is None:   # OLS residual (minimum-norm least squares: the data may leave base directions unexcited)
+        sol, _, rank_w, _ = np.linalg.lstsq(W, y, rcond=None)
+        sigma = _joint_sigma(y - W @ sol, n, rank_w)
     sigma = as_vector("sigma", sigma, n)
+    if np.any(sigma <= 0):
+        raise ValueError(f"sigma must be > 0 per joint; got {sigma}")
     g = np.tile(1.0 / sigma, m // n)
     Qf, R = np.linalg.qr(W * g[:, None])
     c = Qf.T @ (y * g)
@@ -251,12 +267,16 @@ def consistent(observation, base, W, y, prior, *, sigma=None, eps: float | None 
     res = y - W @ beta
     wr = res * g
     s2 = float(wr @ wr) / (m - r)
-    Rinv = scipy.linalg.solve_triangular(R, np.eye(r))
-    beta_ls = scipy.linalg.solve_triangular(R, c)
+    # covariance of the (unconstrained) weighted LS estimate, the usual linearized confidence; with unexcited
+    # base directions the pseudo-inverse gives the excited part only (``rank_data`` < r says so)
+    Rp = np.linalg.pinv(R, rcond=1e-12)
+    beta_ls = Rp @ c
+    rank_data = int(np.linalg.matrix_rank(R, tol=1e-12 * max(np.abs(R).max(), 1e-300)))
     return Estimate(
-        beta=beta, cov=s2 * Rinv @ Rinv.T, sigma=sigma,
+        beta=beta, cov=s2 * Rp @ Rp.T, sigma=sigma,
         residual_rms=np.sqrt(np.mean(res.reshape(-1, n) ** 2, axis=0)), method="consistent", theta=th,
-        info={"stage1_status": p1.status, "stage2_status": status2, "solver": solver,
+        info={"stage1_status": p1.status, "stage2_status": status2, "solver": solver, "rank_data": rank_data,
+              "free_directions": int(free.size),
               "distance_to_wls": float(np.linalg.norm(beta - beta_ls) / max(np.linalg.norm(beta_ls), 1e-300))})
 
 

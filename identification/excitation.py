@@ -215,7 +215,8 @@ class ExcitationResult:
 
 def optimize_fourier(observation, base, limits: ExcitationLimits, N: int, omega_f: float, *,
                      samples: int | None = None, check_samples: int | None = None, x0=None, seed: int = 0,
-                     criterion: str = "cond", maxiter: int = 200, start_fraction: float = 0.7) -> ExcitationResult:
+                     criterion: str = "cond", maxiter: int = 200, start_fraction: float = 0.7,
+                     torque_model=None, tau_max=None) -> ExcitationResult:
     """Optimize a Fourier-series excitation (see the module docstring).
 
     Parameters
@@ -228,6 +229,10 @@ def optimize_fourier(observation, base, limits: ExcitationLimits, N: int, omega_
     x0 : starting vector (default: seeded random coefficients with q̇(0) = 0, scaled to ``start_fraction`` of
         the feasible amplitude, centred in the position box).
     criterion : ``"cond"`` (log of the scaled condition number) or ``"d_optimal"``.
+    torque_model, tau_max : optional torque limit |τ̂(q, q̇, q̈)| ≤ tau_max on the criterion grid, with τ̂ the
+        inverse dynamics of ``torque_model`` (the CAD model: the only one known before identification; give
+        ``tau_max`` with a margin for its error and the unmodelled friction). A nonlinear constraint
+        (finite-difference Jacobian); the final check enforces it on the 1 ms grid too.
     """
     if criterion not in ("cond", "d_optimal"):
         raise ValueError(f"criterion must be 'cond' or 'd_optimal'; got {criterion!r}")
@@ -243,9 +248,21 @@ def optimize_fourier(observation, base, limits: ExcitationLimits, N: int, omega_
     t_obj = np.arange(M) * T / M
     t_chk = np.arange(Mc) * T / Mc
     G, h, E = design.linear_limits(limits, t_chk)
+    torque = None
+    if torque_model is not None or tau_max is not None:
+        if torque_model is None or tau_max is None:
+            raise ValueError("a torque limit needs both torque_model and tau_max")
+        tmax = as_vector("tau_max", tau_max, n)
+        if np.any(tmax <= 0):
+            raise ValueError(f"infeasible excitation limits: tau_max must be > 0 N·m per joint; got {tmax}")
+        torque = (torque_model, tmax)
     x_start = _start(design, limits, seed, start_fraction) if x0 is None else as_vector("x0", x0, design.dim)
     if np.any(G @ x_start > h + 1e-9) or np.any(np.abs(E @ x_start) > 1e-9):
         raise ValueError("x0 violates the excitation limits or q̇(0) = 0; give a feasible start or none")
+    if torque is not None and x0 is None:
+        x_start = _shrink_to_torque(design, x_start, torque, t_obj)
+    elif torque is not None and _torque_excess(design, x_start, torque, t_obj) > 0:
+        raise ValueError("x0 violates the torque limit; give a feasible start or none")
 
     def crit(x):
         Q, V, A = design.sample(x, t_obj)
@@ -261,12 +278,14 @@ def optimize_fourier(observation, base, limits: ExcitationLimits, N: int, omega_
         return float(-logdet) if sign > 0 else 1e3                     # −log det(D⁻¹WᵀWD⁻¹ / m)
 
     history = []
+    cons = [{"type": "ineq", "fun": lambda x: h - G @ x, "jac": lambda x: -G},
+            {"type": "eq", "fun": lambda x: E @ x, "jac": lambda x: E}]
+    if torque is not None:
+        cons.append({"type": "ineq", "fun": lambda x: _torque_margin(design, x, torque, t_obj)})
     with threadpool_limits(1):   # small SVDs: a multi-threaded BLAS is ~100x slower on a shared machine
-        res = scipy.optimize.minimize(
-            crit, x_start, method="SLSQP", callback=lambda xk: history.append(float(crit(xk))),
-            constraints=[{"type": "ineq", "fun": lambda x: h - G @ x, "jac": lambda x: -G},
-                         {"type": "eq", "fun": lambda x: E @ x, "jac": lambda x: E}],
-            options={"maxiter": int(maxiter), "ftol": 1e-6})
+        res = scipy.optimize.minimize(crit, x_start, method="SLSQP", constraints=cons,
+                                      callback=lambda xk: history.append(float(crit(xk))),
+                                      options={"maxiter": int(maxiter), "ftol": 1e-6})
     x = np.array(res.x)
     if not np.all(np.isfinite(x)):
         raise RuntimeError(f"excitation optimization failed: SLSQP returned non-finite coefficients ({res.message})")
@@ -275,6 +294,11 @@ def optimize_fourier(observation, base, limits: ExcitationLimits, N: int, omega_
     shrink = _fit_to_limits(design, limits, x)
     q0, a, b = design.unpack(x)
     x = design.pack(q0, a * shrink, b * shrink)
+    if torque is not None:
+        fine = np.arange(max(2000, int(math.ceil(T / 1e-3)))) * T / max(2000, int(math.ceil(T / 1e-3)))
+        x2 = _shrink_to_torque(design, x, torque, fine, factor=0.995)
+        shrink *= _amplitude_ratio(design, x2, x)
+        x = x2
     series = design.series(x, duration=T)
     cond0 = scaled_condition(_base_matrix(observation, base, design, x_start, t_obj))
     cond1 = scaled_condition(_base_matrix(observation, base, design, x, t_obj))
@@ -282,6 +306,39 @@ def optimize_fourier(observation, base, limits: ExcitationLimits, N: int, omega_
                             cond_optimized=cond1, success=bool(res.success), message=str(res.message),
                             iterations=int(res.get("nit", 0)), evaluations=int(res.get("nfev", 0)),
                             shrink=float(shrink), history=history)
+
+
+def _torque_margin(design, x, torque, t) -> np.ndarray:
+    """tau_max − |τ̂| at every (sample, joint) as two smooth one-sided margins (SLSQP: ≥ 0)."""
+    model, tmax = torque
+    Q, V, A = design.sample(x, t)
+    tau = np.empty_like(Q)
+    for k in range(Q.shape[0]):
+        model.inverse_dynamics(Q[k], V[k], A[k], tau[k])
+    return np.concatenate([(tmax - tau).ravel(), (tmax + tau).ravel()])
+
+
+def _torque_excess(design, x, torque, t) -> float:
+    return float(max(0.0, -np.min(_torque_margin(design, x, torque, t))))
+
+
+def _shrink_to_torque(design, x, torque, t, factor: float = 0.98, tries: int = 200):
+    """Scale the amplitudes (about q0) by ``factor`` until the torque limit holds on grid ``t``."""
+    q0, a, b = design.unpack(np.asarray(x, float))
+    for _ in range(tries):
+        xs = design.pack(q0, a, b)
+        if _torque_excess(design, xs, torque, t) == 0.0:
+            return xs
+        a, b = a * factor, b * factor
+    raise ValueError(f"infeasible excitation limits: the torque limit {torque[1]} N·m is exceeded even by a "
+                     f"motion of {factor ** tries:.1e} of the start amplitude (gravity at q0 alone?)")
+
+
+def _amplitude_ratio(design, x_new, x_old) -> float:
+    _, a1, b1 = design.unpack(x_new)
+    _, a0, b0 = design.unpack(x_old)
+    den = np.linalg.norm(np.r_[a0.ravel(), b0.ravel()])
+    return float(np.linalg.norm(np.r_[a1.ravel(), b1.ravel()]) / den) if den > 0 else 1.0
 
 
 def _base_matrix(observation, base, design, x, t):

@@ -11,9 +11,10 @@ import os
 import tracemalloc
 
 import gp_control
+import identification
 import robots
 
-_PROJECT = [os.path.dirname(m.__file__) for m in (gp_control, robots)]
+_PROJECT = [os.path.dirname(m.__file__) for m in (gp_control, identification, robots)]
 _FILTERS = [tracemalloc.Filter(True, os.path.join(d, "*")) for d in _PROJECT]
 
 
