@@ -31,11 +31,18 @@ parameters are ≥ 0. J ≻ 0 is equivalent to m > 0 and I_c ≻ 0 obeying the t
 can realize it). The estimate is solved with cvxpy (Clarabel) in two stages, so that the fit is never traded
 for the prior:
 
-1. min over consistent θ of the weighted residual ‖G(W K θ − y)‖ → β* = K θ*. When the (weighted) LS
-   estimate is realizable by some consistent θ this *is* the LS estimate (the base fit is strictly convex).
-2. among consistent θ whose residual is within a factor (1 + 1e-6) (+ 1e-8 ‖Qᵀ G y‖) of stage 1, the one nearest to the prior θ₀
-   (the CAD values) in the scaled norm ‖(θ − θ₀)/s‖: this fixes the non-identifiable directions, which no
-   data can, and yields a model Pinocchio can use (``robots.NominalModel.with_parameters``).
+1. min over consistent θ (J ≽ ε·1) of the weighted residual ‖G(W K θ − y)‖ → θ₁, β* = K θ₁. When the
+   (weighted) LS estimate is realizable by some consistent θ this *is* the LS estimate (the base fit is
+   strictly convex when W has full column rank).
+2. θ = θ₁ + V_f w, with V_f the directions the data cannot see (the right singular vectors of G W K with
+   singular value ≤ ``STAGE2_FREE_TOL`` of the largest: the null space of K, and for an excitation that leaves
+   base directions unexcited, those too), minimizing the scaled distance ‖(θ − θ₀)/s‖ to the prior θ₀ (the CAD
+   values) subject to the LMIs with half the margin (so w = 0 stays strictly feasible): the fit is exactly
+   stage 1's, the non-identifiable directions — which no data can fix — come from the prior, and the result
+   is a model Pinocchio accepts (``robots.NominalModel.with_parameters``).
+
+The reported covariance is that of the unconstrained weighted LS estimate (the usual linearized confidence;
+the constraints can only shrink the set of admissible values).
 
 The residual is reduced to the r × r triangular factor of GW first (‖GWβ − Gy‖² = ‖Rβ − Qᵀ G y‖² + const), so
 the conic program is small however many samples there are.

@@ -22,8 +22,11 @@ rows, friction columns included) over ``samples`` points of one period, after sc
 norm (D = diag of column norms). The scaling makes κ independent of the parameters' units — the unscaled
 cond of a matrix mixing masses [kg] and inertias [kg·m²] mostly measures those units — and it is the number
 the goal "cond ≤ 100" refers to. ``criterion="d_optimal"`` minimizes −log det(D⁻¹W_bᵀW_bD⁻¹ / m) instead.
-The optimizer is scipy's SLSQP on log κ (finite-difference gradients; the constraints enter with their exact
-Jacobians); after it, the trajectory is checked on a 1 ms grid and its amplitudes shrunk by the smallest factor
+The optimizer is scipy's SLSQP on log κ (finite-difference gradients; the linear limits enter with their exact
+Jacobians). An optional torque limit |τ̂(q, q̇, q̈)| ≤ τ_lim with the CAD model's inverse dynamics (the only model
+known before identification; nonlinear, finite-difference Jacobian) keeps the excitation trackable — without it
+the WAM's optimized series asked joint 2 for more than its 20 N·m and the exploration controller saturated.
+After the optimizer, the trajectory is checked on a 1 ms grid and its amplitudes shrunk by the smallest factor
 that makes it feasible there (sampled constraints can be exceeded between grid points).
 
 The full, unreduced observation matrix (standard parameters) is rank deficient for every trajectory: its cond
