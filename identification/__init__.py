@@ -9,7 +9,7 @@
 >>> # ... drive the plant along exc.series (sliding mode + safety layers), record encoders and torques ...
 >>> eq = ident.equations(obs, recording, counts_per_rev=robot.counts_per_rev)     # RTS + parallel filter
 >>> est = ident.consistent(obs, base, base.columns(eq.W), eq.y, prior=cad_theta)  # LMI-consistent WLS
->>> model = ident.IdentifiedModel(obs, est.theta)                  # drop-in for robots.NominalModel
+>>> model = ident.IdentifiedModel.from_theta(obs, est.theta)                  # drop-in for robots.NominalModel
 
 Modules: :mod:`.regressor` (observation model), :mod:`.base` (base parameters), :mod:`.estimation` (OLS, WLS,
 physically consistent), :mod:`.excitation` (Fourier-series design), :mod:`.data` (recording -> equations),

@@ -20,31 +20,51 @@ __all__ = ["IdentifiedModel"]
 
 
 class IdentifiedModel:
-    """Rigid-body model + friction from standard parameters θ (layout of an :class:`ObservationModel`).
+    """Rigid-body model + friction (see the module docstring).
 
-    ``theta`` must be physically consistent (the consistent estimate is): the rigid part is built by
-    ``NominalModel.with_parameters``, which refuses inconsistent inertias, and friction must be >= 0.
+    Parameters
+    ----------
+    rigid : a :class:`robots.NominalModel` (the identified inertials, or any other, e.g. the CAD model).
+    friction : a :class:`robots.FrictionParams` (the identified friction).
+
+    :meth:`from_theta` builds it from standard parameters θ of an :class:`ObservationModel`; θ must be
+    physically consistent (the consistent estimate is): ``NominalModel.with_parameters`` refuses inconsistent
+    inertias and ``FrictionParams`` negative friction.
     """
 
-    def __init__(self, observation, theta):
+    def __init__(self, rigid, friction):
         import robots
 
-        self.observation = observation
+        if not isinstance(rigid, robots.NominalModel):
+            raise TypeError(f"rigid must be a robots.NominalModel; got {type(rigid).__name__}")
+        if not isinstance(friction, robots.FrictionParams) or friction.n != rigid.n:
+            raise TypeError(f"friction must be a robots.FrictionParams for {rigid.n} joints; got {friction!r}")
+        self.rigid, self.friction = rigid, friction
+        self.n = rigid.n
+        self.robot = rigid.robot
+        self.model = rigid.model               # the pin.Model (kinematics users read it)
+        self._kernel = robots.FrictionKernel(friction)
+        self._f = np.zeros(self.n)
+        self.theta = None                       # the standard parameters when built by from_theta
+
+    @classmethod
+    def from_theta(cls, observation, theta) -> "IdentifiedModel":
+        """From standard parameters θ (layout of ``observation``): inertials + armature, viscous, Coulomb
+        (, Stribeck excess), with the observation model's v_ε (and v_s)."""
+        import robots
+
         theta = as_vector("theta", theta, observation.p)
-        n = self.n = observation.n
-        b = observation.blocks
-        self.theta = theta.copy()
-        self.theta.setflags(write=False)
-        self.rigid = observation.nominal.with_parameters(theta[: 11 * n])
-        self.robot = self.rigid.robot
-        self.model = self.rigid.model          # the pin.Model (kinematics users read it)
+        n, b = observation.n, observation.blocks
+        rigid = observation.nominal.with_parameters(theta[: 11 * n])
         coulomb = theta[b["coulomb"]]
         excess = theta[b["stribeck"]] if "stribeck" in b else np.zeros(n)
-        v_s = observation.v_stribeck if observation.stribeck else self.robot.friction.v_stribeck
-        self.friction = robots.FrictionParams.create(n, theta[b["viscous"]], coulomb, coulomb + excess, v_s,
-                                                     observation.v_smooth)
-        self._kernel = robots.FrictionKernel(self.friction)
-        self._f = np.zeros(n)
+        v_s = observation.v_stribeck if observation.stribeck else observation.robot.friction.v_stribeck
+        friction = robots.FrictionParams.create(n, theta[b["viscous"]], coulomb, coulomb + excess, v_s,
+                                                observation.v_smooth)
+        out = cls(rigid, friction)
+        out.theta = theta.copy()
+        out.theta.setflags(write=False)
+        return out
 
     # the rigid-body matrices
     def mass_matrix(self, q, out=None):
@@ -82,4 +102,4 @@ class IdentifiedModel:
         return self.rigid.ee_position(q, out)
 
     def __repr__(self) -> str:
-        return f"IdentifiedModel({self.robot.name}, p={self.observation.p})"
+        return f"IdentifiedModel({self.robot.name}, rigid={self.rigid!r})"

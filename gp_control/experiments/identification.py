@@ -245,15 +245,6 @@ def _evaluate(s: _Setup, model, traj, seconds: float, omega: float, seed: int) -
     return np.mean(e * e, axis=0).tolist()
 
 
-class _RigidOnly:
-    """The identified model without its friction (to show how much of the gain friction feedforward is)."""
-
-    def __init__(self, model):
-        self.inner, self.n, self.robot = model.rigid, model.n, model.robot
-        for k in ("mass_matrix", "bias", "gravity", "coriolis", "inverse_dynamics"):
-            setattr(self, k, getattr(model.rigid, k))
-
-
 def _smoother_sweep(s: _Setup, rec, rec_h) -> list:
     import identification as ident
 
@@ -275,6 +266,7 @@ def _smoother_sweep(s: _Setup, rec, rec_h) -> list:
 
 def _run_robot(rn: str, c: Config, progress: bool) -> tuple[dict, dict, dict]:
     import identification as ident
+    import robots
     from tqdm import tqdm
 
     s = _Setup(rn, c)
@@ -292,7 +284,7 @@ def _run_robot(rn: str, c: Config, progress: bool) -> tuple[dict, dict, dict]:
                                                          np.arange(0.0, math.pi, 1e-2))
     excitations = [e for e in c.excitations if e in trajs]
     tests = c.tests
-    bar = tqdm(total=len(excitations) + 1 + (len(excitations) + 2) * len(tests), desc=rn, unit="run",
+    bar = tqdm(total=len(excitations) + 1 + (len(excitations) + 4) * len(tests), desc=rn, unit="run",
                disable=not progress, mininterval=0.5)
     # held-out data: exploration on cosine class 1 (never identified from)
     rec_h, _ = _explore(s, trajs["cosine1"], c.heldout_seconds, c.seed + 1)
@@ -305,7 +297,7 @@ def _run_robot(rn: str, c: Config, progress: bool) -> tuple[dict, dict, dict]:
         eq = ident.equations(s.obs, rec, s.processing, counts_per_rev=robot.counts_per_rev)
         est = _estimates(s, eq)
         cons = est["consistent"]
-        models[exc] = ident.IdentifiedModel(s.obs, cons.theta)
+        models[exc] = ident.IdentifiedModel.from_theta(s.obs, cons.theta)
         pred = (eq_h.W @ cons.theta).reshape(-1, n)
         row = {"exploration": summary, "cond_data": est["cond_data"],
                "cond_reference": ident.condition_numbers(s.obs, s.base, trajs[exc],
@@ -318,31 +310,39 @@ def _run_robot(rn: str, c: Config, progress: bool) -> tuple[dict, dict, dict]:
         if exc == "fourier_opt":
             recs["fourier_opt"], main_est = rec, est
         bar.update()
-    # tracking: every identified model, the CAD model, the main model without friction
+    # friction: default (viscous + Coulomb) vs with the Stribeck column (v_s known), on the same data
+    obs_s = ident.ObservationModel(s.exact, stribeck=True)
+    base_s = ident.BaseParameters(obs_s)
+    eq_s = ident.equations(obs_s, recs["fourier_opt"], s.processing, counts_per_rev=robot.counts_per_rev)
+    wls_s = ident.wls(base_s.columns(eq_s.W), eq_s.y, n)
+    prior_s = obs_s.parameters(s.cad, robots.FrictionParams.zero(n))
+    cons_s = ident.consistent(obs_s, base_s, base_s.columns(eq_s.W), eq_s.y, prior_s, sigma=wls_s.sigma)
+    stribeck_model = ident.IdentifiedModel.from_theta(obs_s, cons_s.theta)
+    # tracking: every identified model, the CAD model, the main model without friction, CAD + its friction,
+    # the model with the Stribeck column
     tracking = {exc: {} for exc in excitations}
-    cad_tracking, rigid_tracking = {}, {}
+    cad_tracking, rigid_tracking, cad_friction_tracking, stribeck_tracking = {}, {}, {}, {}
+    main = models["fourier_opt"]
+    cad_friction = ident.IdentifiedModel(s.cad, main.friction)     # CAD rigid body + identified friction
     for tn in tests:
         for exc in excitations:
             tracking[exc][tn] = _evaluate(s, models[exc], trajs[tn], c.test_seconds, c.omega, c.seed)
             bar.update()
         cad_tracking[tn] = _evaluate(s, s.cad, trajs[tn], c.test_seconds, c.omega, c.seed)
         bar.update()
-        rigid_tracking[tn] = _evaluate(s, _RigidOnly(models["fourier_opt"]), trajs[tn], c.test_seconds, c.omega,
-                                       c.seed)
+        rigid_tracking[tn] = _evaluate(s, main.rigid, trajs[tn], c.test_seconds, c.omega, c.seed)
+        bar.update()
+        cad_friction_tracking[tn] = _evaluate(s, cad_friction, trajs[tn], c.test_seconds, c.omega, c.seed)
+        bar.update()
+        stribeck_tracking[tn] = _evaluate(s, stribeck_model, trajs[tn], c.test_seconds, c.omega, c.seed)
         bar.update()
     bar.close()
-    main = models["fourier_opt"]
     pred_main = (eq_h.W @ main.theta).reshape(-1, n)
     pred_cad = (eq_h.W @ s.prior).reshape(-1, n)
     # the same held-out run, raw commanded torque vs prediction from the RTS states at 1 kHz (no filter)
     q, v, a = ident.smoothed_states(rec_h.q_meas, rec_h.meta["dt"], c.jerk_density, robot.counts_per_rev)
     k0 = int(round(SKIP / rec_h.meta["dt"]))
     raw_pred = s.obs.torque(main.theta, q[k0:-k0], v[k0:-k0], a[k0:-k0])
-    # friction: default (viscous + Coulomb) vs with the Stribeck column, on the same data
-    obs_s = ident.ObservationModel(s.exact, stribeck=True)
-    base_s = ident.BaseParameters(obs_s)
-    eq_s = ident.equations(obs_s, recs["fourier_opt"], s.processing, counts_per_rev=robot.counts_per_rev)
-    wls_s = ident.wls(base_s.columns(eq_s.W), eq_s.y, n)
     names = s.base.names
     names_s = base_s.names
     fr = robot.friction
@@ -358,9 +358,15 @@ def _run_robot(rn: str, c: Config, progress: bool) -> tuple[dict, dict, dict]:
         "with_stribeck_column": {"viscous": pick(names_s, wls_s.beta, "viscous"),
                                  "coulomb": pick(names_s, wls_s.beta, "coulomb"),
                                  "stribeck_excess": pick(names_s, wls_s.beta, "stribeck")},
+        "with_stribeck_column_consistent": {"viscous": stribeck_model.friction.viscous.tolist(),
+                                            "coulomb": stribeck_model.friction.coulomb.tolist(),
+                                            "stribeck_excess": (stribeck_model.friction.static
+                                                                - stribeck_model.friction.coulomb).tolist()},
+        "stribeck_base_parameter_error_wls": float(np.linalg.norm(wls_s.beta - base_s.from_standard(obs_s.parameters()))
+                                                   / np.linalg.norm(base_s.from_standard(obs_s.parameters()))),
     }
     eqh_s = ident.equations(obs_s, rec_h, s.processing, counts_per_rev=robot.counts_per_rev)
-    friction["torque_nmse_heldout_with_stribeck"] = _nmse((base_s.columns(eqh_s.W) @ wls_s.beta).reshape(-1, n), y_h)
+    friction["torque_nmse_heldout_with_stribeck"] = _nmse((eqh_s.W @ cons_s.theta).reshape(-1, n), y_h)
     friction["coulomb_bias"] = (np.array(friction["viscous_coulomb_model"]["coulomb"]) - fr.coulomb).tolist()
     # improvement of the main model over CAD (mean over joints of the MSE, per test trajectory)
     improvement = {tn: float(np.mean(cad_tracking[tn]) / np.mean(tracking["fourier_opt"][tn])) for tn in tests}
@@ -376,6 +382,8 @@ def _run_robot(rn: str, c: Config, progress: bool) -> tuple[dict, dict, dict]:
         "tracking_mse": tracking,
         "cad_tracking_mse": cad_tracking,
         "rigid_only_tracking_mse": rigid_tracking,
+        "cad_with_identified_friction_tracking_mse": cad_friction_tracking,
+        "stribeck_tracking_mse": stribeck_tracking,
         "improvement_over_cad": improvement,
         "cad_torque_nmse_heldout": _nmse(pred_cad, y_h),
         "torque_nmse_heldout_unfiltered": _nmse(raw_pred, rec_h.tau_applied[k0:-k0]),
@@ -429,7 +437,9 @@ def run(config: Config, progress: bool = False):
     units = {"cond_initial": "1 (cond of the column-scaled base observation matrix)", "cond_optimized": "1",
              "torque_nmse_heldout": "1 (per joint; MSE / variance of the filtered commanded torque)",
              "tracking_mse": "rad² (per joint)", "cad_tracking_mse": "rad² (per joint)",
-             "rigid_only_tracking_mse": "rad² (per joint)", "improvement_over_cad": "1 (ratio of joint-mean MSE)",
+             "rigid_only_tracking_mse": "rad² (per joint)", "cad_with_identified_friction_tracking_mse": "rad² (per joint)",
+             "stribeck_tracking_mse": "rad² (per joint)",
+             "improvement_over_cad": "1 (ratio of joint-mean MSE)",
              "skip_s": "s", "jerk_density": "rad²/s⁵", "cutoff_hz": "Hz", "rate_hz": "Hz", "omega_f": "rad/s",
              "period": "s", "a_max": "rad/s²", "tau_limit": "N·m", "v_rms_error": "rad/s", "a_rms_error": "rad/s²",
              "peak_torque": "N·m", "rms_error": "rad", "coulomb_bias": "N·m", "thesis_cond_reported": "1"}
@@ -441,6 +451,10 @@ def run(config: Config, progress: bool = False):
         "torque_nmse_heldout_unfiltered": "same model vs the raw 1 kHz commanded torque (RTS states)",
         "cad_tracking_mse": "the ±20 % CAD model (no friction) with the same feedforward + PD",
         "rigid_only_tracking_mse": "optimized-series model without its friction feedforward",
+        "cad_with_identified_friction_tracking_mse": "CAD rigid body + the optimized-series model's friction: "
+                                                     "isolates what identifying the inertials adds",
+        "stribeck_tracking_mse": "the model identified from the optimized series with a Stribeck column "
+                                 "(v_s = the robot's documented 0.05 rad/s)",
         "improvement_over_cad": "test trajectory -> mean-over-joints MSE of CAD / of the optimized-series model",
         "parameter_error": "‖β̂ − β‖ / ‖β‖ against the plant's true base parameters, per estimator",
         "friction": "identified viscous/Coulomb (WLS, optimized series) vs the plant, with and without a Stribeck column",
@@ -481,6 +495,9 @@ def report(results) -> str:
                     for exc in m["tracking_mse"]]
             rows.append({"model": "CAD ±20%", **dict(zip(joints, m["cad_tracking_mse"][tn]))})
             rows.append({"model": "fourier_opt, no friction", **dict(zip(joints, m["rigid_only_tracking_mse"][tn]))})
+            rows.append({"model": "CAD + identified friction",
+                         **dict(zip(joints, m["cad_with_identified_friction_tracking_mse"][tn]))})
+            rows.append({"model": "fourier_opt + Stribeck column", **dict(zip(joints, m["stribeck_tracking_mse"][tn]))})
             lines.append(f"   tracking MSE [rad²] on {tn} (feedforward + PD):")
             lines.append(_indent(format_table(rows, ["model", *joints], {j: "{:.2e}" for j in joints})))
         lines.append("   improvement over CAD (joint-mean MSE ratio): "
@@ -516,16 +533,21 @@ def _plot_tracking(out, tests):
     for r, rn in enumerate(rn_list):
         m = out[rn]
         rows = ([(exc, m["tracking_mse"][exc]) for exc in m["tracking_mse"]]
-                + [("fourier_opt, no friction ff", m["rigid_only_tracking_mse"]), ("CAD ±20%", m["cad_tracking_mse"])])
+                + [("fourier_opt, no friction ff", m["rigid_only_tracking_mse"]),
+                   ("CAD + identified friction", m["cad_with_identified_friction_tracking_mse"]),
+                   ("CAD ±20%", m["cad_tracking_mse"])])
         n = len(m["joint_names"])
         width = 0.85 / len(rows)
         for c, tn in enumerate(tests):
             ax = axes[r, c]
             for i, (label, d) in enumerate(rows):
                 vals = np.maximum(np.asarray(d[tn], float), 1e-12)
-                color = "k" if label.startswith("CAD") else ("0.6" if "no friction" in label else f"C{i}")
+                special = "no friction" in label or "identified friction" in label
+                color = "k" if label.startswith("CAD ±") else ("0.6" if "no friction" in label else
+                                                              ("0.35" if special else f"C{i}"))
                 ax.bar(np.arange(n) + (i - len(rows) / 2 + 0.5) * width, vals, width, label=label, color=color,
-                       hatch="//" if "no friction" in label else None, edgecolor="w" if "no friction" in label else None)
+                       hatch=("//" if "no friction" in label else "..") if special else None,
+                       edgecolor="w" if special else None)
             ax.set_yscale("log")
             ax.set_xticks(np.arange(n))
             ax.set_xticklabels([f"j{k + 1}" for k in range(n)], fontsize=8)
@@ -536,7 +558,7 @@ def _plot_tracking(out, tests):
     handles, labels = axes[0, 0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 5), fontsize=8,
                title="model identified from (colours) / optimized-series model without friction feedforward "
-                     "(hatched) / CAD ±20 % (black)", title_fontsize=8)
+                     "(//) / CAD rigid body + identified friction (..) / CAD ±20 % (black)", title_fontsize=8)
     fig.suptitle("feedforward + PD tracking with each identified model (thesis Fig. 4.6/4.7)", fontsize=10)
     return fig
 

@@ -40,7 +40,7 @@ def test_identified_model_predicts_the_plant_torque_on_a_new_trajectory(wam, wam
     rec, held = wam_run
     eq = ident.equations(wam.obs, rec, counts_per_rev=wam.robot.counts_per_rev)
     est = ident.consistent(wam.obs, wam.base, wam.base.columns(eq.W), eq.y, wam.prior)
-    model = ident.IdentifiedModel(wam.obs, est.theta)
+    model = ident.IdentifiedModel.from_theta(wam.obs, est.theta)
     plant = robots.Plant(wam.robot)
     k = np.arange(500, held.q.shape[0] - 500, 20)
     truth = np.array([plant.inverse_dynamics_true(held.q[i], held.v[i], held.a[i])
@@ -62,7 +62,7 @@ def test_consistent_estimate_satisfies_the_lmis_and_equals_ols_when_ols_is_consi
     margins = ident.lmi_margins(wam.obs, c.theta)
     assert min(margins["pseudo_inertia_min_eig"]) > 0
     assert min(v for k, v in margins.items() if k.endswith("_min")) >= -1e-9
-    ident.IdentifiedModel(wam.obs, c.theta)
+    ident.IdentifiedModel.from_theta(wam.obs, c.theta)
     np.testing.assert_allclose(wam.base.from_standard(c.theta), c.beta)
     # small noise around the truth: OLS is consistent, certified independently of the solver by an explicit
     # preimage θ = θ_true + K⁺(β̂ − β) whose every body passes robots.consistency_violations
@@ -139,7 +139,7 @@ def test_estimators_reject_bad_input(wam):
 def test_identified_model_step_path_does_not_allocate(wam, wam_run):
     from tests.alloc import step_memory
 
-    model = ident.IdentifiedModel(wam.obs, wam.theta)
+    model = ident.IdentifiedModel.from_theta(wam.obs, wam.theta)
     q, v, a = (np.array(x) for x in (wam.robot.q_center, [0.3, -0.2, 0.1, 0.4], [1.0, 0.5, -0.3, 0.2]))
     tau, h = np.zeros(4), np.zeros(4)
     # θ_true gives the plant's rigid body + viscous/Coulomb friction
