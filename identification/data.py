@@ -61,12 +61,6 @@ class Equations:
     t: np.ndarray
     n: int
 
-    def stack(self, *others) -> "Equations":
-        """These equations and ``others`` one after the other (several runs identified together)."""
-        eqs = (self,) + others
-        return Equations(np.vstack([e.W for e in eqs]), np.concatenate([e.y for e in eqs]),
-                         np.concatenate([e.t for e in eqs]), self.n)
-
 
 def smoothed_states(q_meas, dt: float, jerk_density: float, counts_per_rev, noise_std: float = 0.0):
     """RTS-smoothed (q, q̇, q̈) of encoder readings (N, n)."""

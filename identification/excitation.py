@@ -199,8 +199,9 @@ def _cond(W) -> float:
 
 @dataclass
 class ExcitationResult:
-    """Outcome of :func:`optimize_fourier`: the series (one period long), its vector, the start and the
-    criterion values, the optimizer's report and the amplitude factor of the final feasibility check."""
+    """Outcome of :func:`optimize_fourier`: the series (one period long), its vector, the start, the scaled
+    condition numbers of start and result, the optimizer's report, the amplitude factor of the final
+    feasibility check and ``history``, the criterion after each iteration (log κ for ``"cond"``)."""
 
     series: FourierSeries
     design: FourierDesign
