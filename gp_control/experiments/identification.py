@@ -460,8 +460,8 @@ def run(config: Config, progress: bool = False):
         "friction": "identified viscous/Coulomb (WLS, optimized series) vs the plant, with and without a Stribeck column",
         "smoother_sweep": "jerk density of the RTS smoother vs held-out nMSE (no truth) and q̇, q̈ errors (truth)",
         "goals": "the issue's goals per robot (the cond goal is stated for the iiwa)",
-        "cond": "cond numbers: full (standard parameters; inf = exactly zero columns), full_nonzero_columns "
-                "(the thesis' kind), base, base_scaled (the criterion)",
+        "cond": "cond numbers: full (standard parameters; null = infinite: exactly zero columns), "
+                "full_nonzero_columns (the thesis' kind), base, base_scaled (the criterion)",
     }
     figures = {"tracking_mse.png": lambda: _plot_tracking(out, c.tests),
                "condition.png": lambda: _plot_condition(out),
