@@ -16,14 +16,16 @@ must supply (friction opposes motion, so the command includes +f_v q̇ + f_c tan
 The Coulomb column. The plant smooths sign(q̇) by tanh(q̇/v_ε) (v_ε = 0.01 rad/s on the shipped robots); the
 column uses the same tanh with the robot's documented v_ε (``robot.friction.v_smooth``: a data-sheet fact of
 the friction law, not of its magnitudes). With estimated velocities the difference from sign(q̇) is confined to
-|q̇| < 3 v_ε = 0.03 rad/s, a few per mille of an excitation's samples; there it avoids the ±f_c jumps that a
-velocity estimate of the wrong sign would put into the regression.
+|q̇| < 3 v_ε = 0.03 rad/s (1.4–7 % of the samples of the study's optimized excitations: reversals and the
+rest points between periods); there it avoids the ±f_c jumps that a velocity estimate of the wrong sign would
+put into the regression.
 
 The Stribeck term. The plant's friction adds (f_s − f_c) e^{−(q̇/v_s)²} tanh(q̇/v_ε) (v_s = 0.05 rad/s): extra
 torque only near velocity reversals. Without its column (the default, the issue's viscous + Coulomb model) the
-fit absorbs it mostly into f_c, which comes out above the plant's f_c by roughly (f_s − f_c) times the weight
-of slow samples (measured in ``gpc run identification``: ``friction_bias``); the residual is a short pulse at
-each reversal. ``stribeck=True`` adds the column with v_s fixed at the robot's documented value (the model is
+fit absorbs it into f_c and f_v (``gpc run identification``, ``friction``: Coulomb −0.5 … +3.4 % of the
+plant's f_c, viscous 0 … 7 % low); the residual is a short pulse at each reversal, which is what the
+identified model then mispredicts (in the study the Stribeck-column model's per-joint tracking MSE is 1× to
+3,000× lower, median 3.5× on the iiwa and 9× on the WAM). ``stribeck=True`` adds the column with v_s fixed at the robot's documented value (the model is
 then exactly the plant's and noise-free data recover every base parameter, see the tests).
 
 Rows are stacked sample-major: row ``k n + i`` is joint i at sample k (so ``rows % n`` is the joint).
