@@ -33,6 +33,7 @@ COMMANDS: dict[tuple[str | None, str], str] = {
     ("run", "online-fbl"): "gp_control.experiments.online_fbl",
     ("run", "estimator"): "gp_control.experiments.estimator",
     ("run", "ilc"): "gp_control.experiments.ilc",
+    ("run", "identification"): "gp_control.experiments.identification",
     ("bench", "gp"): "gp_control.experiments.gp_bench",
     ("bench", "loop"): "gp_control.experiments.loop_bench",
     ("bench", "sweep"): "gp_control.sweep.bench",
