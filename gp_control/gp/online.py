@@ -328,6 +328,22 @@ class SparseOnlineGP:
         """Copy of the raw basis inputs of a group (shape (m, d))."""
         return self._Xd[group, :self._m[group]].copy()
 
+    def mean_weights(self, output: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        r"""The posterior mean of one output in closed form, for use outside numpy (e.g. as a CasADi expression).
+
+        Returns copies ``(Z, s, w, y0)``: the raw basis inputs ``Z`` (m, d), the inverse lengthscales in raw input
+        units ``s = 1/(x_s ℓ)`` (d,), the weights in output units ``w = y_s σ_f α`` (m,) and the offset
+        ``y0 = y_o``, such that :math:`\mu(x) = y_0 + \sum_i w_i \exp(-\tfrac12\|(x - z_i)\odot s\|^2)`, equal to
+        :meth:`predict`'s mean.
+        """
+        if not (isinstance(output, (int, np.integer)) and 0 <= output < self.n_outputs):
+            raise ValueError(f"output must be an int in [0, {self.n_outputs}); got {output!r}")
+        g = self.group_of_output(int(output))
+        r = int(output) - g * self._R
+        m = self._m[g]
+        w = self._y_gain[output] * self._alpha[g, :m, r]  # w = y_s σ_f α
+        return (self._Xd[g, :m].copy(), self._inv_ell[g].copy(), np.array(w), float(self._y_offset[output]))
+
     def group_of_output(self, j: int) -> int:
         return 0 if self.share_dictionary else j
 

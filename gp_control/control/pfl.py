@@ -1,0 +1,247 @@
+r"""Collocated partial feedback linearization (PFL) of an arm with one passive joint, LQR balancing, and the switch.
+
+Inner loop (Spong 1994). With the active joint ``a`` and the passive joint ``p`` of a 2-DoF arm, eliminating the
+passive joint's acceleration from :math:`M\ddot q + n = (\tau_a, 0)` gives
+
+.. math::
+    \bar M(q)\,\ddot q_a + \bar n(q, \dot q) = \tau_a,\qquad \bar M = M_{aa} - \frac{M_{ap}M_{pa}}{M_{pp}},\quad
+    \bar n = n_a - \frac{M_{ap}n_p}{M_{pp}},
+
+so :math:`\tau_a = \hat{\bar M}(\hat q)\,(w + \varepsilon) + \hat{\bar n}(\hat q, \hat{\dot q})` makes the active joint
+accelerate at the outer-loop command :math:`w` on the nominal model. :math:`\varepsilon = \rho(\mu, \sigma^2)` is a
+learned correction of the active joint's acceleration evaluated at :math:`\xi = (\hat q, \hat{\dot q}, w)` from any
+regressor with ``predict(x, mean_out, var_out)`` (one output; see :mod:`gp_control.control.learned` for the variance
+rules) — the same function :math:`\mu_a` the planner uses (:mod:`gp_control.planning.dynamics`).
+
+Outer loops (``w``):
+
+* :class:`TrackActive` — :math:`w = \ddot q_{a,d} + k_P e_a + k_D \dot e_a` on the active joint's reference (the
+  passive joint follows its own dynamics; the planner made its motion the right one),
+* :class:`LQRBalance` — :math:`w = -K\,\tilde x`, :math:`\tilde x = (\mathrm{wrap}(q - q^\*), \dot q)`, with
+  :math:`K = R^{-1}B^\top P` from the continuous algebraic Riccati equation of the linearization
+  :math:`\dot{\tilde x} = A\tilde x + B w` of the planning model (nominal PFL plus learned passive correction) at the
+  goal (:func:`lqr`, scipy's ``solve_continuous_are``).
+
+Switch (:class:`CostToGoSwitch`): the swing-up law runs until the LQR cost-to-go :math:`V = \tilde x^\top P\tilde x`
+falls to :math:`\rho`, then the balancing law runs until ``reset()`` (latched). :func:`switching_level` chooses
+:math:`\rho = w_{lim}^2 / (K P^{-1} K^\top)`, the largest sublevel set of :math:`V` on which the linear law asks for
+no more than :math:`|w| \le w_{lim}` (the maximum of :math:`|K\tilde x|` on :math:`\tilde x^\top P\tilde x \le \rho`
+is :math:`\sqrt{\rho\,K P^{-1} K^\top}`), with :math:`w_{lim}` a fraction of the torque limit over
+:math:`\bar M(q^\*)`: inside it the balancing law does not saturate, so the linear analysis holds.
+
+Sources: M. W. Spong, "The swing up control problem for the Acrobot" (IEEE CSM 15(1), 1995) and "Partial feedback
+linearization of underactuated mechanical systems" (IROS 1994); Turrisi et al., "On-line learning for planning and
+control of underactuated robots with uncertain dynamics", IEEE RA-L 7(1), 2022 (PFL + learned corrections); B. D. O.
+Anderson, J. B. Moore, *Optimal Control: Linear Quadratic Methods*, 1990 (LQR).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.linalg
+
+from gp_control.control._common import check_model, check_state_ref
+from gp_control.control.learned import MeanOnly
+from gp_control.types import JointState, Reference
+from gp_control.validation import as_matrix, as_vector, check_gain
+
+__all__ = ["CollocatedPFL", "TrackActive", "LQRBalance", "CostToGoSwitch", "lqr", "switching_level", "pfl_terms"]
+
+
+def pfl_terms(model, q: np.ndarray, v: np.ndarray, a: int, M: np.ndarray, h: np.ndarray) -> tuple[float, float]:
+    """(M̄, n̄) of the collocated PFL at (q, q̇) with caller-owned buffers ``M`` (2, 2), ``h`` (2,)."""
+    p = 1 - a
+    model.mass_matrix(q, M)
+    model.bias(q, v, h)
+    r = M[a, p] / M[p, p]
+    return M[a, a] - r * M[p, a], h[a] - r * h[p]       # M̄ = M_aa − M_ap M_pa/M_pp, n̄ = n_a − M_ap n_p/M_pp
+
+
+def lqr(A, B, Q, R) -> tuple[np.ndarray, np.ndarray]:
+    """Continuous-time LQR: (K, P) with K = R⁻¹BᵀP and AᵀP + PA − PBR⁻¹BᵀP + Q = 0."""
+    A = as_matrix("A", A)
+    n = A.shape[0]
+    B = as_matrix("B", B)
+    if B.shape[0] != n:
+        raise ValueError(f"B must have {n} rows (the states of A); got shape {B.shape}")
+    Q = as_matrix("Q", Q, (n, n))
+    R = as_matrix("R", np.atleast_2d(R), (B.shape[1], B.shape[1]))
+    P = scipy.linalg.solve_continuous_are(A, B, Q, R)
+    K = np.linalg.solve(R, B.T @ P)
+    return K, 0.5 * (P + P.T)
+
+
+def switching_level(K, P, w_limit: float) -> float:
+    r"""ρ = w_lim² / (K P⁻¹ Kᵀ): on {x̃ᵀPx̃ ≤ ρ} the law w = −K x̃ stays within |w| ≤ w_lim."""
+    K = np.atleast_2d(np.asarray(K, float))
+    if not (math.isfinite(w_limit) and w_limit > 0):
+        raise ValueError(f"w_limit must be > 0 rad/s²; got {w_limit!r}")
+    return float(w_limit ** 2 / (K @ np.linalg.solve(P, K.T))[0, 0])
+
+
+class TrackActive:
+    """Outer loop w = q̈_a,d + k_P (q_a,d − q̂_a) + k_D (q̇_a,d − q̂̇_a) on the active joint."""
+
+    def __init__(self, kp: float, kd: float):
+        self.kp = float(check_gain("kp", kp, 1)[0])
+        self.kd = float(check_gain("kd", kd, 1)[0])
+
+    def __call__(self, a: int, state: JointState, ref: Reference) -> float:
+        return ref.a[a] + self.kp * (ref.q[a] - state.q[a]) + self.kd * (ref.v[a] - state.v[a])
+
+    def reset(self) -> None:
+        pass
+
+
+class LQRBalance:
+    """Outer loop w = −K x̃ at the goal (x̃ with wrapped angles); ``K`` (1, 4) or (4,), ``q_goal`` (2,)."""
+
+    def __init__(self, K, q_goal):
+        self.K = as_vector("K", np.ravel(K), 4)
+        self.q_goal = as_vector("q_goal", q_goal, 2)
+        self.x = np.zeros(4)
+
+    def error(self, state: JointState, out: np.ndarray) -> np.ndarray:
+        """x̃ = (wrap(q − q*), q̇) into ``out`` (4,)."""
+        np.subtract(state.q, self.q_goal, out=out[:2])
+        out[:2] += math.pi
+        np.mod(out[:2], 2 * math.pi, out=out[:2])
+        out[:2] -= math.pi                                   # wrap to [−π, π)
+        out[2:] = state.v
+        return out
+
+    def __call__(self, a: int, state: JointState, ref: Reference) -> float:
+        return -float(self.K @ self.error(state, self.x))   # w = −K x̃
+
+    def reset(self) -> None:
+        self.x.fill(0.0)
+
+
+class CollocatedPFL:
+    """τ_a = M̄(q̂)(w + ε) + n̄(q̂, q̂̇), τ_p = 0 (module docstring).
+
+    Parameters
+    ----------
+    model : :class:`robots.NominalModel` of a 2-DoF arm with one actuated joint.
+    outer : the outer loop ``outer(a, state, ref) -> w`` (:class:`TrackActive`, :class:`LQRBalance`).
+    regressor : optional, ``n_inputs == 5`` (q, q̇, w), ``n_outputs == 1``: the active joint's acceleration
+        correction; ``rule`` its variance rule (default :class:`~gp_control.control.MeanOnly`).
+
+    ``outputs``: ``u`` (w in the active joint's slot), ``eps``, ``eps_var`` (active slot), all of shape (2,).
+    """
+
+    def __init__(self, model, outer, regressor=None, rule=None):
+        self.n = n = check_model(model)
+        if n != 2:
+            raise ValueError(f"collocated PFL here is for 2-DoF arms; the model has {n} joints")
+        act = np.flatnonzero(np.asarray(model.robot.actuated, bool))
+        if act.size != 1:
+            raise ValueError(f"expected exactly one actuated joint; actuated = {model.robot.actuated.tolist()}")
+        self.a = int(act[0])
+        self.model = model
+        if not callable(outer):
+            raise TypeError(f"outer must be callable outer(a, state, ref) -> w; got {type(outer).__name__}")
+        self.outer = outer
+        if regressor is not None:
+            if not callable(getattr(regressor, "predict", None)):
+                raise TypeError(f"regressor must offer predict(x, mean_out, var_out); got {type(regressor).__name__}")
+            if getattr(regressor, "n_inputs", None) != 5 or getattr(regressor, "n_outputs", None) != 1:
+                raise ValueError("regressor must map 5 inputs (q, q̇, w) to 1 output (the active joint's "
+                                 f"acceleration correction); got {getattr(regressor, 'n_inputs', None)} -> "
+                                 f"{getattr(regressor, 'n_outputs', None)}")
+        self.regressor = regressor
+        self.rule = MeanOnly() if rule is None else rule
+        self.xi = np.zeros(5)
+        self.u = np.zeros(n)
+        self.eps = np.zeros(n)
+        self.eps_var = np.zeros(n)
+        self.outputs = {"u": self.u, "eps": self.eps, "eps_var": self.eps_var}
+        self._mu, self._var, self._e = np.zeros(1), np.zeros(1), np.zeros(1)
+        self._M = np.zeros((n, n))
+        self._h = np.zeros(n)
+
+    def reset(self) -> None:
+        for arr in (self.xi, self.u, self.eps, self.eps_var):
+            arr.fill(0.0)
+        getattr(self.outer, "reset", lambda: None)()
+
+    def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
+        check_state_ref(self.n, state, ref)
+        a = self.a
+        w = self.outer(a, state, ref)
+        if not math.isfinite(w):
+            raise FloatingPointError(f"outer loop returned a non-finite acceleration command w = {w}")
+        self.u[a] = w
+        eps = 0.0
+        if self.regressor is not None:
+            self.xi[:2], self.xi[2:4], self.xi[4] = state.q, state.v, w      # ξ = (q̂, q̂̇, w)
+            self.regressor.predict(self.xi, self._mu, self._var)
+            if not (math.isfinite(self._mu[0]) and math.isfinite(self._var[0])):
+                raise FloatingPointError(f"regressor returned a non-finite prediction (mean {self._mu[0]}, "
+                                         f"variance {self._var[0]}); refusing to form a torque from it")
+            self.rule(self._mu, self._var, self._e)                         # ε = ρ(μ, σ²)
+            eps = self._e[0]
+            self.eps_var[a] = self._var[0]
+        self.eps[a] = eps
+        Mbar, nbar = pfl_terms(self.model, state.q, state.v, a, self._M, self._h)
+        out[a] = Mbar * (w + eps) + nbar                                     # τ_a = M̄ (w + ε) + n̄
+        out[1 - a] = 0.0
+        return out
+
+    def __repr__(self) -> str:
+        return f"CollocatedPFL(active joint {self.a + 1}, outer={type(self.outer).__name__})"
+
+
+class CostToGoSwitch:
+    """Run ``swing`` until x̃ᵀ P x̃ ≤ ρ, then ``balance`` until ``reset()`` (latched; module docstring).
+
+    ``outputs``: the active law's outputs copied in (``u``, ``eps``, ``eps_var``), plus ``mode`` (0 swing,
+    1 balance) and ``cost_to_go`` (V of the current state), each of shape (2,) (the value in both slots).
+    """
+
+    def __init__(self, swing, balance: CollocatedPFL, P, rho: float, q_goal):
+        if not isinstance(balance, CollocatedPFL) and not callable(getattr(balance, "compute", None)):
+            raise TypeError("balance must be a controller")
+        self.n = swing.n
+        if balance.n != self.n:
+            raise ValueError(f"swing has {swing.n} joints, balance {balance.n}")
+        self.swing, self.balance = swing, balance
+        self.P = as_matrix("P", P, (4, 4))
+        if not (math.isfinite(rho) and rho > 0):
+            raise ValueError(f"rho must be a switching level > 0; got {rho!r}")
+        self.rho = float(rho)
+        self._err = LQRBalance(np.zeros(4), q_goal)
+        self._x = np.zeros(4)
+        self._Px = np.zeros(4)
+        self.switched_at: float | None = None
+        self.u, self.eps, self.eps_var = np.zeros(self.n), np.zeros(self.n), np.zeros(self.n)
+        self.mode, self.cost_to_go = np.zeros(self.n), np.zeros(self.n)
+        self.outputs = {"u": self.u, "eps": self.eps, "eps_var": self.eps_var, "mode": self.mode,
+                        "cost_to_go": self.cost_to_go}
+
+    def reset(self) -> None:
+        self.swing.reset()
+        self.balance.reset()
+        self.switched_at = None
+        for arr in (self.u, self.eps, self.eps_var, self.mode, self.cost_to_go):
+            arr.fill(0.0)
+
+    def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
+        self._err.error(state, self._x)
+        np.dot(self.P, self._x, out=self._Px)
+        V = float(self._x @ self._Px)                       # V = x̃ᵀ P x̃
+        if self.switched_at is None and V <= self.rho:
+            self.switched_at = float(t)
+        law = self.swing if self.switched_at is None else self.balance
+        law.compute(t, state, ref, out)
+        for name in ("u", "eps", "eps_var"):
+            src = law.outputs.get(name)
+            if src is not None:
+                np.copyto(self.outputs[name], src)
+        self.mode.fill(0.0 if self.switched_at is None else 1.0)
+        self.cost_to_go.fill(V)
+        return out
+
+    def __repr__(self) -> str:
+        return f"CostToGoSwitch(rho={self.rho:.4g}, swing={self.swing!r}, balance={self.balance!r})"

@@ -1,0 +1,190 @@
+r"""Symbolic (CasADi) dynamics of a planar two-link arm with one passive joint, plus learned corrections.
+
+Rigid-body part (Euler–Lagrange, derived symbolically from the nominal model's parameters)
+----------------------------------------------------------------------------------------------
+Both joints rotate about the world :math:`+y` axis; body :math:`i` has mass :math:`m_i`, centre of mass
+:math:`c_i` (joint frame), rotational inertia :math:`I_{yy,i}` about its COM and the armature :math:`a_i`; joint 2 sits
+at :math:`p_2` in the frame of link 1. With :math:`R(\theta)` the rotation about :math:`y`,
+:math:`\theta_1 = q_1`, :math:`\theta_2 = q_1 + q_2`,
+
+.. math::
+    x_{c,1} = R(\theta_1) c_1,\quad x_{c,2} = R(\theta_1) p_2 + R(\theta_2) c_2,\qquad
+    T = \tfrac12\sum_i \big(m_i \|\dot x_{c,i}\|^2 + I_{yy,i}\dot\theta_i^2 + a_i \dot q_i^2\big),\quad
+    V = -\sum_i m_i\, g^\top x_{c,i},
+
+.. math:: M(q) = \partial^2 T / \partial\dot q^2,\qquad
+          n(q, \dot q) = \frac{\partial (M\dot q)}{\partial q}\dot q - \frac{\partial T}{\partial q}
+          + \frac{\partial V}{\partial q}
+
+(CasADi's algorithmic differentiation does the calculus; the tests check M and n against Pinocchio's CRBA/RNEA of the
+same :class:`robots.NominalModel` to 1e-10). Pinocchio's own CasADi bindings are not in the ``pin`` wheel.
+
+Collocated partial feedback linearization (Spong 1994) as the planning model
+---------------------------------------------------------------------------
+With the active joint ``a`` and the passive joint ``p``, the passive row :math:`M_{pa}\ddot q_a + M_{pp}\ddot q_p +
+n_p = 0` gives
+
+.. math::
+    \ddot q_p = \varphi(q, \dot q, \ddot q_a) = -\frac{M_{pa}\ddot q_a + n_p}{M_{pp}},\qquad
+    \tau_a = \bar M(q)\,\ddot q_a + \bar n(q, \dot q),\quad
+    \bar M = M_{aa} - \frac{M_{ap}M_{pa}}{M_{pp}},\ \bar n = n_a - \frac{M_{ap} n_p}{M_{pp}},
+
+so the active joint's acceleration :math:`w = \ddot q_a` is the planning input. The learned corrections are two
+functions of :math:`\xi = (q, \dot q, w)`:
+
+.. math::
+    \ddot q_p = \varphi(q, \dot q, w) + \mu_p(\xi),\qquad \tau_a = \bar M(q)\,(w + \mu_a(\xi)) + \bar n(q, \dot q)
+
+:math:`\mu_p` is the passive joint's acceleration perturbation, :math:`\mu_a` the active joint's (the acceleration the
+nominal PFL law must add so that the active joint really accelerates at :math:`w`). Both are SE-ARD GP posterior
+means :math:`\mu(\xi) = y_o + \sum_i w_i \exp(-\tfrac12\|(\xi - z_i)\odot s\|^2)` written in CasADi symbols from the
+GP's dictionary and weights (:meth:`gp_control.gp.SparseOnlineGP.mean_weights`), so the planner differentiates
+through them exactly.
+
+Source: M. W. Spong, "Partial feedback linearization of underactuated mechanical systems", IROS 1994; J. T. Betts,
+*Practical Methods for Optimal Control*, SIAM 2010 (the transcription in :mod:`gp_control.planning.swingup`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["PlanarTwoLink", "gp_mean_expression", "AccelerationModel"]
+
+
+@dataclass(frozen=True)
+class PlanarTwoLink:
+    """Parameters of a planar 2-link arm read from a :class:`robots.NominalModel` (both joints about +y)."""
+
+    mass: tuple[float, float]
+    com: tuple[tuple[float, float], tuple[float, float]]    # (x, z) of each COM in its joint frame [m]
+    inertia_yy: tuple[float, float]                         # about the COM [kg m²]
+    joint2: tuple[float, float]                             # (x, z) of joint 2 in link 1's frame [m]
+    armature: tuple[float, float]
+    gravity: tuple[float, float]                            # (x, z) of the gravity vector [m/s²]
+    actuated: int                                           # index of the actuated joint (0 or 1)
+
+    @classmethod
+    def from_model(cls, model) -> "PlanarTwoLink":
+        """Read the parameters of ``model`` (a :class:`robots.NominalModel` of a planar 2-DoF robot)."""
+        pm = model.model
+        if pm.nq != 2 or pm.njoints != 3:
+            raise ValueError(f"{model.robot.name}: expected a 2-joint robot; got nq = {pm.nq}")
+        for j in (1, 2):
+            if pm.joints[j].shortname() != "JointModelRY":
+                raise ValueError(f"{model.robot.name}: joint {j} is {pm.joints[j].shortname()}; the planar model "
+                                 "needs both joints revolute about +y")
+            if not np.allclose(pm.jointPlacements[j].rotation, np.eye(3), atol=1e-12):
+                raise ValueError(f"{model.robot.name}: joint {j} placement is rotated; expected parallel +y axes")
+        if np.abs(pm.jointPlacements[1].translation).max() > 1e-12:
+            raise ValueError(f"{model.robot.name}: joint 1 must sit at the origin of the base frame (x-z plane)")
+        act = np.flatnonzero(np.asarray(model.robot.actuated, bool))
+        if act.size != 1:
+            raise ValueError(f"{model.robot.name}: expected exactly one actuated joint; actuated = "
+                             f"{np.asarray(model.robot.actuated).tolist()}")
+        I = [pm.inertias[j] for j in (1, 2)]
+        p2 = pm.jointPlacements[2].translation
+        g = pm.gravity.linear
+        return cls(mass=(float(I[0].mass), float(I[1].mass)),
+                   com=tuple((float(i.lever[0]), float(i.lever[2])) for i in I),
+                   inertia_yy=(float(I[0].inertia[1, 1]), float(I[1].inertia[1, 1])),
+                   joint2=(float(p2[0]), float(p2[2])), armature=tuple(float(a) for a in pm.armature),
+                   gravity=(float(g[0]), float(g[2])), actuated=int(act[0]))
+
+    @property
+    def passive(self) -> int:
+        return 1 - self.actuated
+
+    def mass_and_bias(self, q, v):
+        r"""Symbolic M(q) (2×2) and n(q, q̇) (2,) for CasADi ``q``, ``v`` (SX or MX of length 2)."""
+        qs, vs = ca.SX.sym("q", 2), ca.SX.sym("v", 2)
+        T, V = self._energies(qs, vs)
+        M = ca.hessian(T, vs)[0]                                       # M = ∂²T/∂q̇²
+        nvec = ca.jacobian(M @ vs, qs) @ vs - ca.gradient(T, qs) + ca.gradient(V, qs)  # n = ∂(Mq̇)/∂q q̇ − ∂T/∂q + ∂V/∂q
+        return ca.Function("mass_and_bias", [qs, vs], [M, nvec])(q, v)
+
+    def _energies(self, q, v):
+        th1, th2 = q[0], q[0] + q[1]
+        w1, w2 = v[0], v[0] + v[1]
+
+        def rot(th, p):
+            return ca.vertcat(p[0] * ca.cos(th) + p[1] * ca.sin(th), -p[0] * ca.sin(th) + p[1] * ca.cos(th))
+
+        xc1 = rot(th1, self.com[0])
+        xc2 = rot(th1, self.joint2) + rot(th2, self.com[1])
+        dx1 = ca.jtimes(xc1, q, v)
+        dx2 = ca.jtimes(xc2, q, v)
+        m1, m2 = self.mass
+        T = 0.5 * (m1 * ca.sumsqr(dx1) + m2 * ca.sumsqr(dx2) + self.inertia_yy[0] * w1 ** 2
+                   + self.inertia_yy[1] * w2 ** 2 + self.armature[0] * v[0] ** 2 + self.armature[1] * v[1] ** 2)
+        g = ca.DM(self.gravity)
+        V = -(m1 * ca.dot(g, xc1) + m2 * ca.dot(g, xc2))
+        return T, V
+
+
+def gp_mean_expression(gp, output: int, xi):
+    r"""The posterior mean of output ``output`` of a :class:`~gp_control.gp.SparseOnlineGP` as a CasADi
+    expression of ``xi`` (length ``gp.n_inputs``): :math:`y_o + \sum_i w_i \exp(-\frac12\|(\xi - z_i)\odot s\|^2)`.
+
+    ``None`` for ``gp`` gives 0 (no correction)."""
+    if gp is None:
+        return ca.DM(0.0) if not isinstance(xi, ca.SX) else ca.SX(0.0)
+    Z, s, w, y0 = gp.mean_weights(output)
+    if Z.shape[0] == 0:
+        return y0 + 0.0 * xi[0]
+    Zs = ca.DM(Z * s)                                 # z_i ⊙ s, (m, d)
+    xs = xi * ca.DM(s)                                # ξ ⊙ s
+    d2 = ca.sum2((ca.repmat(xs.T, Z.shape[0], 1) - Zs) ** 2)   # ‖(ξ − z_i) ⊙ s‖², (m, 1)
+    return y0 + ca.dot(ca.DM(w), ca.exp(-0.5 * d2))   # y_o + Σ w_i exp(−½ d²_i)
+
+
+class AccelerationModel:
+    r"""Nominal PFL model plus learned corrections as CasADi functions of ``(x, w)`` (see the module docstring).
+
+    ``x = (q_1, q_2, q̇_1, q̇_2)``, ``w`` the active joint's acceleration. ``correction`` is a 2-output
+    :class:`~gp_control.gp.SparseOnlineGP` on inputs ``(q, q̇, w)`` with output 0 = μ_a (active), 1 = μ_p (passive),
+    or ``None`` (the nominal model).
+
+    Functions (CasADi ``Function``, SX inside):
+
+    * ``ode(x, w) -> ẋ``,
+    * ``torque(x, w) -> τ_a``,
+    * ``accel(x, w) -> (q̈_1, q̈_2)``.
+    """
+
+    def __init__(self, params: PlanarTwoLink, correction=None):
+        self.params = params
+        self.correction = correction
+        if correction is not None and (correction.n_inputs != 5 or correction.n_outputs != 2):
+            raise ValueError(f"correction must map 5 inputs (q, q̇, w) to 2 outputs (μ_a, μ_p); got "
+                             f"{correction.n_inputs} -> {correction.n_outputs}")
+        a, p = params.actuated, params.passive
+        x = ca.SX.sym("x", 4)
+        w = ca.SX.sym("w")
+        q, v = x[:2], x[2:]
+        M, nb = params.mass_and_bias(q, v)
+        xi = ca.vertcat(x, w)
+        mu_a = gp_mean_expression(correction, 0, xi)
+        mu_p = gp_mean_expression(correction, 1, xi)
+        Mbar = M[a, a] - M[a, p] * M[p, a] / M[p, p]                 # M̄ = M_aa − M_ap M_pa / M_pp
+        nbar = nb[a] - M[a, p] * nb[p] / M[p, p]                     # n̄ = n_a − M_ap n_p / M_pp
+        acc_p = -(M[p, a] * w + nb[p]) / M[p, p] + mu_p              # q̈_p = φ + μ_p
+        acc = [None, None]
+        acc[a], acc[p] = w, acc_p
+        qdd = ca.vertcat(*acc)
+        self.ode = ca.Function("ode", [x, w], [ca.vertcat(v, qdd)], ["x", "w"], ["xdot"])
+        self.torque = ca.Function("torque", [x, w], [Mbar * (w + mu_a) + nbar], ["x", "w"], ["tau"])
+        self.accel = ca.Function("accel", [x, w], [qdd], ["x", "w"], ["qdd"])
+        self.pfl_terms = ca.Function("pfl_terms", [x], [Mbar, nbar], ["x"], ["Mbar", "nbar"])
+        self.mass_bias = ca.Function("mass_bias", [x], [M, nb], ["x"], ["M", "n"])
+
+    def linearize(self, x0, w0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """(A, B) of ẋ = f(x, w) at (x0, w0): A = ∂f/∂x (4×4), B = ∂f/∂w (4×1)."""
+        x = ca.SX.sym("x", 4)
+        w = ca.SX.sym("w")
+        f = self.ode(x, w)
+        J = ca.Function("J", [x, w], [ca.jacobian(f, x), ca.jacobian(f, w)])
+        A, B = J(np.asarray(x0, float), float(w0))
+        return np.array(A), np.array(B)
