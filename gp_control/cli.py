@@ -30,6 +30,7 @@ COMMANDS: dict[tuple[str | None, str], str] = {
     ("run", "controllers"): "gp_control.experiments.controllers",
     ("run", "estimator"): "gp_control.experiments.estimator",
     ("bench", "gp"): "gp_control.experiments.gp_bench",
+    ("run", "pendubot-ilc"): "gp_control.experiments.pendubot_ilc",
 }
 
 GROUP_HELP = {

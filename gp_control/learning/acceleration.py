@@ -43,6 +43,7 @@ import numpy as np
 
 from gp_control.control.pfl import pfl_terms
 from gp_control.gp import GPHyperparameters, SparseOnlineGP, fit_hyperparameters
+from gp_control.learning.corrections import BasisGPCorrection, GPCorrection
 
 __all__ = ["AccelerationLearner", "acceleration_targets"]
 
@@ -77,8 +78,8 @@ class AccelerationLearner:
     """
 
     def __init__(self, model, design, tau_max: float, *, window: float | None = None, stride: int = 10,
-                 budget: int = 150, fit_points: int = 400, fit_iterations: int = 100, online_stride: int = 5,
-                 seed: int = 0):
+                 budget: int = 150, fit_points: int = 300, fit_iterations: int = 100, online_stride: int = 5,
+                 basis: bool = True, residual_gp: bool = True, v_eps: float = 0.05, seed: int = 0):
         act = np.flatnonzero(np.asarray(model.robot.actuated, bool))
         if model.n != 2 or act.size != 1:
             raise ValueError("AccelerationLearner needs a 2-DoF model with one actuated joint")
@@ -98,13 +99,18 @@ class AccelerationLearner:
         self.fit_points, self.fit_iterations = int(fit_points), int(fit_iterations)
         self.online_stride = int(online_stride)
         self.seed = int(seed)
+        self.basis = bool(basis)
+        self.residual_gp = bool(residual_gp)
+        self.v_eps = float(v_eps)
         self.a = int(act[0])
         self.X = np.zeros((0, 5))
         self.Y = np.zeros((0, 2))
-        self.correction: SparseOnlineGP | None = None
-        self.online: SparseOnlineGP | None = None
+        self.correction = None      # GPCorrection or BasisGPCorrection: the planner's and the LQR's model
+        self.online = None          # its active part as a 5 -> 1 regressor for the PFL law (updated online)
         self.hyper: GPHyperparameters | None = None
         self.trials = 0
+        self.last_t: np.ndarray | None = None     # the last trial's smoothed (q, q̇, q̈_a) (encoder-only), (N, 5)
+        self.last_x: np.ndarray | None = None
         self.online_updates = 0
         self.fit_seconds: list[float] = []
         # step-path buffers
@@ -141,6 +147,7 @@ class AccelerationLearner:
         dt = float(rec.meta.get("dt", rec.t[1] - rec.t[0]))
         stop = rec.steps if self.window is None else min(rec.steps, int(round(self.window / dt)) + 1)
         sm = rts_smooth(self.design, rec.q_meas[:stop])
+        self.last_t, self.last_x = rec.t[:stop].copy(), np.hstack([sm.q, sm.v, sm.a[:, self.a:self.a + 1]])
         idx = np.arange(self.stride, stop - 1, self.stride)
         # τ over [k, k+1] is what the plant integrated from the state at k: the sample's torque
         tau = np.clip(rec.tau[idx, self.a], -self.tau_max, self.tau_max)
@@ -153,21 +160,44 @@ class AccelerationLearner:
         self.fit()
         self.fit_seconds.append(time.perf_counter() - t0)
 
+    def executed(self, t) -> np.ndarray | None:
+        """The last trial's smoothed (q, q̇, q̈_a) at times ``t`` (linear interpolation), or ``None`` before any."""
+        if self.last_x is None:
+            return None
+        t = np.asarray(t, float)
+        return np.column_stack([np.interp(t, self.last_t, self.last_x[:, j]) for j in range(5)])
+
     # -------------------------------------------------------------------------------- between trials
     def fit(self) -> None:
         """Hyperparameters (GPyTorch) and batch posteriors on all data so far."""
+        import torch
+
         X, Y = self.X, self.Y
         if X.shape[0] < 10:
             raise ValueError(f"too little data to fit the correction ({X.shape[0]} samples)")
-        self.hyper = fit_hyperparameters(X, Y, iterations=self.fit_iterations, max_points=self.fit_points,
-                                         seed=self.seed + self.trials)
-        basis = X[np.unique(np.linspace(0, X.shape[0] - 1, min(self.budget, X.shape[0])).round().astype(int))]
-        self.correction = SparseOnlineGP(self.hyper, budget=basis.shape[0], basis=basis).fit_batch(X, Y, basis)
+        X0 = X
+        if self.basis:
+            beta_a, beta_p, Y = BasisGPCorrection.fit_basis(self.model, X, Y, self.v_eps)
+        threads = torch.get_num_threads()
+        torch.set_num_threads(1)   # small exact GPs: extra threads only contend for the shared cores (10x slower)
+        try:
+            self.hyper = fit_hyperparameters(X, Y, iterations=self.fit_iterations, max_points=self.fit_points,
+                                             seed=self.seed + self.trials)
+        finally:
+            torch.set_num_threads(threads)
+        basis = X0[np.unique(np.linspace(0, X.shape[0] - 1, min(self.budget, X.shape[0])).round().astype(int))]
+        gp = SparseOnlineGP(self.hyper, budget=basis.shape[0], basis=basis).fit_batch(X, Y, basis)
         h = self.hyper
         ha = GPHyperparameters(h.lengthscale[:1], h.signal_var[:1], h.noise_var[:1], h.x_offset, h.x_scale,
                                h.y_offset[:1], h.y_scale[:1])
-        self.online = SparseOnlineGP(ha, budget=basis.shape[0], basis=basis).fit_batch(X, Y[:, :1], basis)
+        gpa = SparseOnlineGP(ha, budget=basis.shape[0], basis=basis).fit_batch(X, Y[:, :1], basis)
+        if self.basis:
+            self.correction = BasisGPCorrection(self.model, beta_a, beta_p, gp if self.residual_gp else None, gpa,
+                                                self.v_eps)
+        else:
+            self.correction = GPCorrection(gp, gpa)
+        self.online = self.correction.active_regressor(self.model)
 
     def __repr__(self) -> str:
         return (f"AccelerationLearner(trials={self.trials}, samples={self.X.shape[0]}, "
-                f"basis={None if self.correction is None else self.correction.size[0]})")
+                f"correction={type(self.correction).__name__})")

@@ -143,33 +143,39 @@ def gp_mean_expression(gp, output: int, xi):
 class AccelerationModel:
     r"""Nominal PFL model plus learned corrections as CasADi functions of ``(x, w)`` (see the module docstring).
 
-    ``x = (q_1, q_2, q̇_1, q̇_2)``, ``w`` the active joint's acceleration. ``correction`` is a 2-output
-    :class:`~gp_control.gp.SparseOnlineGP` on inputs ``(q, q̇, w)`` with output 0 = μ_a (active), 1 = μ_p (passive),
-    or ``None`` (the nominal model).
+    ``x = (q_1, q_2, q̇_1, q̇_2)``, ``w`` the active joint's acceleration. ``correction`` is ``None`` (the nominal
+    model), an object with ``casadi_means(xi, Mbar) -> (μ_a, μ_p)`` (:mod:`gp_control.learning.corrections`), or a
+    2-output :class:`~gp_control.gp.SparseOnlineGP` on inputs ``(q, q̇, w)`` with output 0 = μ_a, 1 = μ_p.
 
     Functions (CasADi ``Function``, SX inside):
 
     * ``ode(x, w) -> ẋ``,
     * ``torque(x, w) -> τ_a``,
-    * ``accel(x, w) -> (q̈_1, q̈_2)``.
+    * ``accel(x, w) -> (q̈_1, q̈_2)``,
+    * ``mu(x, w) -> (μ_a, μ_p)`` and ``ode_given(x, w, μ_p) -> ẋ`` (the passive correction as an input).
     """
 
     def __init__(self, params: PlanarTwoLink, correction=None):
         self.params = params
         self.correction = correction
-        if correction is not None and (correction.n_inputs != 5 or correction.n_outputs != 2):
-            raise ValueError(f"correction must map 5 inputs (q, q̇, w) to 2 outputs (μ_a, μ_p); got "
-                             f"{correction.n_inputs} -> {correction.n_outputs}")
+        if correction is not None and not callable(getattr(correction, "casadi_means", None)):
+            if getattr(correction, "n_inputs", None) != 5 or getattr(correction, "n_outputs", None) != 2:
+                raise ValueError("correction must offer casadi_means(xi, Mbar) or be a GP mapping 5 inputs "
+                                 "(q, q̇, w) to 2 outputs (μ_a, μ_p)")
         a, p = params.actuated, params.passive
         x = ca.SX.sym("x", 4)
         w = ca.SX.sym("w")
         q, v = x[:2], x[2:]
         M, nb = params.mass_and_bias(q, v)
         xi = ca.vertcat(x, w)
-        mu_a = gp_mean_expression(correction, 0, xi)
-        mu_p = gp_mean_expression(correction, 1, xi)
         Mbar = M[a, a] - M[a, p] * M[p, a] / M[p, p]                 # M̄ = M_aa − M_ap M_pa / M_pp
         nbar = nb[a] - M[a, p] * nb[p] / M[p, p]                     # n̄ = n_a − M_ap n_p / M_pp
+        if correction is None:
+            mu_a, mu_p = ca.SX(0.0), ca.SX(0.0)
+        elif callable(getattr(correction, "casadi_means", None)):
+            mu_a, mu_p = correction.casadi_means(xi, Mbar)           # e.g. gp_control.learning.BasisGPCorrection
+        else:
+            mu_a, mu_p = gp_mean_expression(correction, 0, xi), gp_mean_expression(correction, 1, xi)
         acc_p = -(M[p, a] * w + nb[p]) / M[p, p] + mu_p              # q̈_p = φ + μ_p
         acc = [None, None]
         acc[a], acc[p] = w, acc_p
@@ -177,6 +183,12 @@ class AccelerationModel:
         self.ode = ca.Function("ode", [x, w], [ca.vertcat(v, qdd)], ["x", "w"], ["xdot"])
         self.torque = ca.Function("torque", [x, w], [Mbar * (w + mu_a) + nbar], ["x", "w"], ["tau"])
         self.accel = ca.Function("accel", [x, w], [qdd], ["x", "w"], ["qdd"])
+        self.mu = ca.Function("mu", [x, w], [mu_a, mu_p], ["x", "w"], ["mu_a", "mu_p"])
+        # the nominal ODE with the passive correction as an input (the planner interpolates μ_p over an interval)
+        d = ca.SX.sym("mu_p")
+        acc[p] = -(M[p, a] * w + nb[p]) / M[p, p] + d
+        self.ode_given = ca.Function("ode_given", [x, w, d], [ca.vertcat(v, ca.vertcat(*acc))],
+                                     ["x", "w", "mu_p"], ["xdot"])
         self.pfl_terms = ca.Function("pfl_terms", [x], [Mbar, nbar], ["x"], ["Mbar", "nbar"])
         self.mass_bias = ca.Function("mass_bias", [x], [M, nb], ["x"], ["M", "n"])
 

@@ -1,10 +1,10 @@
 r"""Optimal-control swing-up of a Pendubot-like arm (one actuated, one passive joint) by multiple shooting.
 
 Problem (fixed horizon :math:`T`, :math:`N` intervals of length :math:`h = T/N`, the active joint's acceleration
-:math:`w` held constant over each interval):
+:math:`w` linear in time between its knot values, :math:`w_N = 0`):
 
 .. math::
-    \min_{x_{0..N},\,w_{0..N-1}} \sum_{k} h\,\big(\tau_k^2 + \lambda\,w_k^2\big)
+    \min_{x_{0..N},\,w_{0..N}} \sum_{k} h\,\big(\tau_k^2 + \lambda\,w_k^2\big)
     \quad\text{s.t.}\quad x_{k+1} = \Phi_h(x_k, w_k),\quad x_0 = x_{start},\quad x_N = x_{goal},
 
 .. math::
@@ -13,7 +13,10 @@ Problem (fixed horizon :math:`T`, :math:`N` intervals of length :math:`h = T/N`,
 
 with :math:`\Phi_h` ``substeps`` classical Runge–Kutta steps of the planning model
 (:class:`~gp_control.planning.dynamics.AccelerationModel`: nominal PFL dynamics plus the learned GP means as CasADi
-expressions). The active joint is a double integrator under piecewise-constant :math:`w`, which RK4 integrates
+expressions). The nominal part is evaluated at every RK4 stage; the passive correction :math:`\mu_p` is evaluated at
+both knots of the interval, :math:`(x_k, w_k)` and :math:`(x_{k+1}, w_{k+1})`, and interpolated linearly in time in
+between (second order, like a trapezoidal rule; the GP is the expensive term, this keeps it at two evaluations per
+interval instead of ``4 substeps``). The active joint is a double integrator under piecewise-constant :math:`w`, which RK4 integrates
 exactly, so the active reference :math:`q_{a,d}(t)` (piecewise quadratic) is exact between the knots; the passive
 joint's reference between knots is the cubic Hermite interpolant of its knot positions and velocities.
 
@@ -60,8 +63,8 @@ def goal_state(maneuver: str) -> np.ndarray:
 
 
 class Plan:
-    """A planned swing-up: knots ``t`` (N+1), states ``x`` (N+1, 4), active accelerations ``w`` (N), the planned
-    torque ``tau`` (N). Implements :class:`gp_control.types.Trajectory` (after ``duration`` it holds the goal at rest).
+    """A planned swing-up: knots ``t`` (N+1), states ``x`` (N+1, 4), the active joint's acceleration ``w`` (N+1) at the
+    knots (linear in between), the planned torque ``tau`` (N) at the knots. Implements :class:`gp_control.types.Trajectory` (after ``duration`` it holds the goal at rest).
     """
 
     def __init__(self, t, x, w, tau, *, maneuver: str, actuated: int, cost: float, iterations: int,
@@ -76,7 +79,7 @@ class Plan:
         self.maneuver = maneuver
         self.actuated = int(actuated)
         self.cost, self.iterations, self.solve_time, self.status = float(cost), int(iterations), float(solve_time), status
-        self._N = self.w.shape[0]
+        self._N = self.w.shape[0] - 1
 
     def sample(self, t: float, out: Reference) -> Reference:
         """q_d, q̇_d, q̈_d at ``t``: active joint exact (piecewise quadratic), passive joint cubic Hermite."""
@@ -89,10 +92,10 @@ class Plan:
             return out
         k = min(int(max(t, 0.0) / self.h), self._N - 1)
         s = max(t, 0.0) - k * self.h
-        x0, x1, w = self.x[k], self.x[k + 1], self.w[k]
-        out.q[a] = x0[a] + x0[2 + a] * s + 0.5 * w * s * s      # q_a = q_k + q̇_k s + ½ w s²
-        out.v[a] = x0[2 + a] + w * s
-        out.a[a] = w
+        x0, x1, w, dw = self.x[k], self.x[k + 1], self.w[k], (self.w[k + 1] - self.w[k]) / self.h
+        out.q[a] = x0[a] + x0[2 + a] * s + 0.5 * w * s * s + dw * s ** 3 / 6.0   # w(t) linear: q_a cubic
+        out.v[a] = x0[2 + a] + w * s + 0.5 * dw * s * s
+        out.a[a] = w + dw * s
         h = self.h
         u = s / h                                               # cubic Hermite on (q_p, q̇_p) at the knots
         h00, h10, h01, h11 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u, -2 * u**3 + 3 * u**2, u**3 - u**2
@@ -185,35 +188,54 @@ class SwingUpPlanner:
         X = (1 - s) * self.start + s * self.goal
         X[:, 2:] = (self.goal[:2] - self.start[:2]) / self.horizon
         X[0, 2:] = X[-1, 2:] = 0.0
-        return X, np.zeros(self.N)
+        return X, np.zeros(self.N + 1)
 
-    def plan(self, correction=None, warm: Plan | None = None) -> Plan:
+    def plan(self, correction=None, warm: Plan | None = None, anchor=None, anchor_weight: float = 0.0) -> Plan:
         """Solve the swing-up on the nominal model plus ``correction`` (a 2-output GP or ``None``); warm start
-        from ``warm`` (a previous :class:`Plan` of the same size)."""
+        from ``warm`` (a previous :class:`Plan` of the same size).
+
+        ``anchor`` (N+1, 5): (x, w) at the knot times to stay near (the last executed motion, where the learned
+        correction has its data: the GP inputs ξ) with the cost
+        ``anchor_weight · h Σ_k ‖((x_k, w_k) − (x̄_k, w̄_k)) ⊙ (1, 1, 0.1, 0.1, 0.01)‖²``
+        (a soft trust region: the GP mean is only trustworthy near its data)."""
         import time
 
         t0 = time.perf_counter()
         model = AccelerationModel(self.params, correction)
         N, h, L = self.N, self.horizon / self.N, self.limits
-        x, w = ca.SX.sym("x", 4), ca.SX.sym("w")
+        x, x1, w, w1 = ca.SX.sym("x", 4), ca.SX.sym("x1", 4), ca.SX.sym("w"), ca.SX.sym("w1")
         hs = h / self.substeps
+        _, mu0 = model.mu(x, w)
+        _, mu1 = model.mu(x1, w1)
+
+        def f(xe, s):                                        # w and μ_p linear in time between the knots
+            return model.ode_given(xe, (1.0 - s) * w + s * w1, (1.0 - s) * mu0 + s * mu1)
+
         xe = x
-        for _ in range(self.substeps):                       # classical RK4, w held
-            k1 = model.ode(xe, w)
-            k2 = model.ode(xe + 0.5 * hs * k1, w)
-            k3 = model.ode(xe + 0.5 * hs * k2, w)
-            k4 = model.ode(xe + hs * k3, w)
+        for i in range(self.substeps):                       # classical RK4, w held
+            s0 = i / self.substeps
+            k1 = f(xe, s0)
+            k2 = f(xe + 0.5 * hs * k1, s0 + 0.5 / self.substeps)
+            k3 = f(xe + 0.5 * hs * k2, s0 + 0.5 / self.substeps)
+            k4 = f(xe + hs * k3, s0 + 1.0 / self.substeps)
             xe = xe + hs / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-        step = ca.Function("step", [x, w], [xe, model.torque(x, w)]).map(N, "thread", 2)
+        step = ca.Function("step", [x, x1, w, w1], [xe, model.torque(x, w)]).map(N)
         X = ca.MX.sym("X", 4, N + 1)
-        W = ca.MX.sym("W", 1, N)
-        Xn, Tau = step(X[:, :N], W)
+        W = ca.MX.sym("W", 1, N + 1)
+        Xn, Tau = step(X[:, :N], X[:, 1:], W[:, :N], W[:, 1:])
         defects = ca.vec(X[:, 1:] - Xn)
         g = ca.vertcat(defects, Tau.T)
         J = h * (ca.sumsqr(Tau) + self.effort_weight * ca.sumsqr(W))
+        if anchor is not None and anchor_weight > 0:
+            anchor = np.asarray(anchor, float)
+            if anchor.shape != (N + 1, 5) or not np.isfinite(anchor).all():
+                raise ValueError(f"anchor must be a finite array of shape ({N + 1}, 5) (x, w); got {anchor.shape}")
+            S = ca.DM(np.diag([1.0, 1.0, 0.1, 0.1, 0.01]))
+            J = J + float(anchor_weight) * h * ca.sumsqr(S @ (ca.vertcat(X, W) - ca.DM(anchor.T)))  # trust region
         z = ca.vertcat(ca.vec(X), ca.vec(W))
-        lbx = np.concatenate([np.tile([*L.q_min, -L.v_max, -L.v_max], N + 1), np.full(N, -np.inf)])
-        ubx = np.concatenate([np.tile([*L.q_max, L.v_max, L.v_max], N + 1), np.full(N, np.inf)])
+        lbx = np.concatenate([np.tile([*L.q_min, -L.v_max, -L.v_max], N + 1), np.full(N + 1, -np.inf)])
+        ubx = np.concatenate([np.tile([*L.q_max, L.v_max, L.v_max], N + 1), np.full(N + 1, np.inf)])
+        lbx[-1] = ubx[-1] = 0.0                               # w(T) = 0: the reference comes to rest at the goal
         lbx[:4] = ubx[:4] = self.start
         lbx[4 * N:4 * N + 4] = ubx[4 * N:4 * N + 4] = self.goal
         lbg = np.concatenate([np.zeros(4 * N), np.full(N, -L.tau_max)])

@@ -1,0 +1,365 @@
+"""``gpc run pendubot-ilc``: Pendubot swing-up by iterative learning with GP regressors.
+
+Per model-error seed and maneuver (down-down → up-up, down-down → down-up), iterations 0..K: plan the swing-up
+(CasADi + IPOPT, :mod:`gp_control.planning`) on the nominal model (iteration 0) or the nominal model plus the
+learned acceleration corrections, warm-started from the last plan; run one trial on the MuJoCo plant from rest at
+down-down — collocated PFL of the active joint tracking the plan (PD + the online GP's correction), LQR balancing at
+the goal once the LQR cost-to-go falls below the switching level (:mod:`gp_control.control.pfl`), states from the
+encoder positions through the Kalman filter; then refit the GPs of the passive and active joints' acceleration
+perturbations on all data so far (RTS-smoothed encoder record, GPyTorch hyperparameters;
+:class:`gp_control.learning.AccelerationLearner`).
+
+The plant's parameters come from a parameter file (``--robot-params FILE``, default the benchmark set C.1,
+:mod:`robots.pendubot`); the nominal model is off by ±``model_error`` (masses, COMs, inertias; seeded) and has no
+friction; the plant has viscous + Coulomb friction on both joints and the torque limit.
+
+Balancing: the LQR is designed on the linearization at the goal of the nominal PFL model plus the *structured* part
+of the learned correction (explicit basis, not the residual GP: near the goal the GP has little data), with a
+virtual viscous term d on the passive joint (``--lqr-damping-up-up``, ``--lqr-damping-down-up``). Without it the
+up-up LQR does not hold the top against the passive joint's Coulomb friction (stick–slip), not even on the exact
+model (``tests/control/test_pfl.py``); d = 2 N·m·s/rad for up-up held 4 of 4 perturbed models against 0.02–0.2 rad
+pushes on the C.1 plant, while for down-up any d > 0 made it worse (so 0 there).
+
+Metrics (``metrics.json``): ``maneuvers`` (the first seed) and ``seeds`` (every seed) map ``up-up`` / ``down-up`` to
+``{"iterations": [{"final_state_error", "tracking_rms", "peak_torque", "caught", ...}], "first_success_iteration"}``;
+``summary`` has per maneuver the first success iteration of every seed and the wall time per iteration.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from gp_control.experiments.config import ConfigError, ExperimentConfig, param
+
+NAME = "pendubot-ilc"
+HELP = "Pendubot swing-up by iterative learning: CasADi planner + PFL + LQR catch, GP corrections refitted per trial"
+
+_MANEUVERS = ("up-up", "down-up")
+
+
+def _params_file(v: str) -> str | None:
+    return None if Path(v).is_file() else f"must be an existing Pendubot parameter file (JSON); got {v!r}"
+
+
+@dataclass(frozen=True)
+class Config(ExperimentConfig):
+    robot_params: str = param(str(Path(__file__).resolve().parents[2] / "robots" / "descriptions" / "pendubot_c1.json"),
+                              "Pendubot parameter file (JSON, see robots/pendubot.py)", check=_params_file)
+    seeds: int = param(5, "number of model-error seeds (seed, seed+1, ...)", lo=1, hi=100, quick=1)
+    iterations: int = param(3, "learning iterations K after iteration 0 (the nominal plan)", lo=0, hi=20, quick=1)
+    maneuvers: tuple[str, ...] = param(_MANEUVERS, "maneuvers from down-down", choices=_MANEUVERS)
+    model_error: float = param(0.2, "relative perturbation of masses, COMs and inertias of the nominal model",
+                               unit="1", lo=0.0, hi=1.0, hi_open=True)
+    horizon: float = param(2.5, "planning horizon T", unit="s", lo=0.5, hi=10.0)
+    intervals: int = param(60, "shooting intervals of the plan", lo=8, hi=400)
+    substeps: int = param(6, "RK4 steps per shooting interval", lo=1, hi=20)
+    hold: float = param(5.0, "time the LQR must hold the goal after the catch", unit="s", lo=0.0, lo_open=True,
+                        hi=60.0, quick=2.0)
+    catch_window: float = param(0.5, "latest catch after T", unit="s", lo=0.0, hi=10.0)
+    hold_tolerance: float = param(0.3, "max |wrapped angle error| of both joints while held", unit="rad", lo=0.0,
+                                  lo_open=True, hi=3.0)
+    tau_margin: float = param(0.8, "share of the motor torque limit the plan may use", unit="1", lo=0.1, hi=1.0)
+    omega: float = param(40.0, "active-joint PD bandwidth: k_P = ω², k_D = 2ω", unit="rad/s", lo=0.0, lo_open=True,
+                         hi=200.0)
+    switch_fraction: float = param(1.0, "switching level: LQR command within this share of τ_max / M̄(goal)",
+                                   unit="1", lo=0.0, lo_open=True, hi=1.0)
+    trust_weight: float = param(30.0, "weight of the plan's distance to the last executed motion (soft trust "
+                                      "region of the learned model)", unit="1/s", lo=0.0)
+    basis: bool = param(True, "GP with explicit basis functions of the rigid-body + friction error "
+                             "(--no-basis: plain SE-ARD GPs)")
+    residual_gp: bool = param(True, "the planner's model includes the GP of the basis residual (--no-residual-gp: "
+                                    "basis part only; the controller's online GP is kept)")
+    online_stride: int = param(5, "control steps between online updates of the active GP (0: prediction only)",
+                               lo=0, hi=1000)
+    lqr_damping_up_up: float = param(2.0, "virtual passive-joint damping in the up-up LQR design (passive "
+                                          "Coulomb friction; see the module docstring)", unit="N·m·s/rad", lo=0.0)
+    lqr_damping_down_up: float = param(0.0, "virtual passive-joint damping in the down-up LQR design",
+                                       unit="N·m·s/rad", lo=0.0)
+    online_gp: bool = param(True, "online GP correction of the active joint during the trial (--no-online-gp: off)")
+    budget: int = param(150, "basis points of the batch GPs (cost of the planner's GP expressions)", lo=10, hi=2000)
+    filter_density: float = param(1e5, "jerk spectral density of the online Kalman filter", unit="rad²/s⁵",
+                                  lo=0.0, lo_open=True)
+    smoother_density: float = param(1e5, "jerk spectral density of the offline RTS smoother", unit="rad²/s⁵",
+                                    lo=0.0, lo_open=True)
+    encoder_noise: float = param(0.0, "additive encoder noise (on top of the quantization)", unit="rad", lo=0.0)
+    dt: float = param(1e-3, "control period", unit="s", lo=0.0, lo_open=True, hi=0.01)
+
+    def validate(self) -> None:
+        if len(set(self.maneuvers)) != len(self.maneuvers):
+            raise ConfigError("maneuvers", f"must not repeat a maneuver; got {','.join(self.maneuvers)}")
+
+
+# --------------------------------------------------------------------------------------------- one maneuver
+def build_controller(model, params, correction, online, maneuver, c, tau_max):
+    from gp_control.control.pfl import CollocatedPFL, CostToGoSwitch, LQRBalance, TrackActive, lqr, switching_level
+    from gp_control.planning import AccelerationModel, goal_state
+
+    goal = goal_state(maneuver)
+    structured = getattr(correction, "basis_only", None)
+    am = AccelerationModel(params, structured() if structured is not None else correction)
+    A, B = am.linearize(goal, 0.0)
+    damping = c.lqr_damping_up_up if maneuver == "up-up" else c.lqr_damping_down_up
+    M = np.array(am.mass_bias(goal)[0])
+    A[3, 3] -= damping / M[1, 1]        # virtual passive-joint damping d: q̈₂ −= d q̇₂ / M₂₂ (module docstring)
+    K, P = lqr(A, B, np.diag([10.0, 10.0, 1.0, 1.0]), np.array([[1e-3]]))
+    Mbar = float(am.pfl_terms(goal)[0])
+    rho = switching_level(K, P, c.switch_fraction * tau_max / Mbar)
+    reg = online if c.online_gp else None
+    swing = CollocatedPFL(model, TrackActive(c.omega ** 2, 2 * c.omega), reg)
+    balance = CollocatedPFL(model, LQRBalance(K, goal[:2]), reg)
+    return CostToGoSwitch(swing, balance, P, rho, goal[:2]), {"K": K.ravel().tolist(), "rho": rho}
+
+
+def _score(rec, plan, ctrl, maneuver, c):
+    from gp_control.planning import goal_state, wrap_angle
+
+    goal = goal_state(maneuver)
+    dt = rec.meta["dt"]
+    kT = min(int(round(plan.duration / dt)), rec.steps - 1)
+    xT = np.concatenate([wrap_angle(rec.q[kT] - goal[:2]), rec.v[kT]])
+    e = rec.q[:kT] - rec.q_d[:kT]
+    e[:, 1] = wrap_angle(e[:, 1])
+    ts = ctrl.switched_at
+    caught = False
+    if ts is not None and ts <= plan.duration + c.catch_window + 1e-9:
+        kh = rec.steps - int(round(c.hold / dt))             # the last `hold` seconds, all after the switch
+        dev = np.abs(wrap_angle(rec.q[kh:] - goal[:2])).max()
+        caught = bool(kh * dt >= ts - 1e-9 and dev <= c.hold_tolerance)
+    return {"final_state_error": float(np.linalg.norm(xT)),
+            "tracking_rms": np.sqrt(np.mean(e * e, axis=0)).tolist(),
+            "peak_torque": float(np.max(np.abs(rec.tau_applied[:, plan.actuated]))),
+            "caught": caught, "switch_time": ts}
+
+
+def run_maneuver(robot, model, maneuver: str, c: Config, seed: int, progress=False) -> dict:
+    """Iterations 0..K of one maneuver on one model-error seed; returns the per-iteration records and plans."""
+    import robots
+    from gp_control.estimation import design_kinematic, kalman_for_plant
+    from gp_control.experiments.runner import simulate
+    from gp_control.learning import AccelerationLearner
+    from gp_control.planning import PlanarTwoLink, PlanningInfeasible, SwingUpPlanner
+
+    a = int(np.flatnonzero(robot.actuated)[0])
+    tau_max = float(robot.tau_max[a])
+    plant = robots.Plant(robot, dt=c.dt, encoder_noise=c.encoder_noise, seed=seed)
+    params = PlanarTwoLink.from_model(model)
+    planner = SwingUpPlanner(params, maneuver, c.horizon, tau_max=c.tau_margin * tau_max,
+                             v_max=0.8 * float(np.min(robot.v_max)), q_min=robot.q_min, q_max=robot.q_max,
+                             intervals=c.intervals, substeps=c.substeps)
+    design = design_kinematic(2, c.dt, c.smoother_density, counts_per_rev=plant.counts_per_rev,
+                              noise_std=c.encoder_noise)
+    learner = AccelerationLearner(model, design, tau_max, window=c.horizon + c.catch_window + 0.5,
+                                  budget=c.budget, basis=c.basis,
+                                  residual_gp=c.residual_gp, online_stride=c.online_stride, seed=seed)
+    seconds = c.horizon + c.catch_window + c.hold
+    plan, out, recs, plans = None, [], [], []
+    for it in range(c.iterations + 1):
+        t0 = time.perf_counter()
+        try:
+            anchor = None if plan is None else learner.executed(plan.t)
+            plan = planner.plan(learner.correction, warm=plan, anchor=anchor, anchor_weight=c.trust_weight)
+        except PlanningInfeasible as exc:
+            out.append({"final_state_error": None, "tracking_rms": None, "peak_torque": None, "caught": False,
+                        "switch_time": None, "plan_error": str(exc)})
+            continue
+        t1 = time.perf_counter()
+        ctrl, lq = build_controller(model, params, learner.correction, learner.online, maneuver, c, tau_max)
+        est = kalman_for_plant(plant, c.filter_density)
+        rec = simulate(plant, ctrl, plan, seconds, estimator=est, learner=learner, trial=it, q0=np.zeros(2),
+                       v0=np.zeros(2), progress=f"{maneuver} seed {seed} it {it}" if progress else False)
+        t2 = time.perf_counter()
+        row = _score(rec, plan, ctrl, maneuver, c)
+        row.update({"plan_cost": plan.cost, "plan_iterations": plan.iterations, "plan_peak_torque":
+                    float(np.max(np.abs(plan.tau))), "lqr_rho": lq["rho"], "plan_s": t1 - t0,
+                    "trial_s": t2 - t1 - learner.fit_seconds[-1], "fit_s": learner.fit_seconds[-1],
+                    "iteration_s": t2 - t0, "samples": int(learner.X.shape[0])})
+        out.append(row)
+        recs.append(rec)
+        plans.append(plan)
+    first = next((i for i, r in enumerate(out) if r["caught"]), None)
+    return {"iterations": out, "first_success_iteration": first, "recordings": recs, "plans": plans}
+
+
+# --------------------------------------------------------------------------------------------- experiment
+def run(config: Config, progress: bool = False):
+    import robots
+    from robots.pendubot import from_params
+    from gp_control.experiments.results import Results
+
+    c = config
+    robot = from_params(c.robot_params)
+    seeds = [c.seed + i for i in range(c.seeds)]
+    per_seed, keep = {}, {}
+    t_start = time.perf_counter()
+    for s in seeds:
+        model = robots.NominalModel(robot)
+        if c.model_error > 0:
+            model = model.perturbed(c.model_error, s)
+        per_seed[str(s)] = {}
+        for man in c.maneuvers:
+            r = run_maneuver(robot, model, man, c, s, progress)
+            per_seed[str(s)][man] = {"iterations": r["iterations"], "first_success_iteration": r["first_success_iteration"]}
+            if s == seeds[0]:
+                keep[man] = r
+    wall = time.perf_counter() - t_start
+    it_s = [row["iteration_s"] for sd in per_seed.values() for m in sd.values() for row in m["iterations"]
+            if row.get("iteration_s") is not None]
+    summary = {}
+    for man in c.maneuvers:
+        firsts = [per_seed[str(s)][man]["first_success_iteration"] for s in seeds]
+        summary[man] = {
+            "first_success_iteration_per_seed": firsts,
+            "caught_by_iteration_2_all_seeds": all(f is not None and f <= 2 for f in firsts),
+            "iteration_0_fails_all_seeds": all(not per_seed[str(s)][man]["iterations"][0]["caught"] for s in seeds),
+        }
+    summary["iteration_wall_s"] = {"median": float(np.median(it_s)), "max": float(np.max(it_s)),
+                                   "mean": float(np.mean(it_s))} if it_s else None
+    summary["total_wall_s"] = wall
+    metrics = {
+        "robot": robot.name, "robot_params": str(Path(c.robot_params).resolve()),
+        "seeds_run": seeds, "iterations_run": c.iterations + 1, "hold_s": c.hold,
+        "sizes": {"seeds": len(seeds), "iterations": c.iterations + 1, "hold_s": c.hold, "intervals": c.intervals,
+                  "quick": c.quick},
+        "maneuvers": per_seed[str(seeds[0])], "seeds": per_seed, "summary": summary,
+    }
+    keys = {
+        "maneuvers": "first seed: maneuver -> {iterations: per-iteration metrics, first_success_iteration}",
+        "seeds": "every seed: seed -> maneuver -> the same",
+        "summary": "per maneuver: first success iteration of every seed, all caught by iteration 2, iteration 0 "
+                   "failed in all seeds; wall time per iteration (plan + trial + fit)",
+        "final_state_error": "‖x(T) − x_goal‖ of the true state at the end of the plan, angles wrapped [rad, rad/s]",
+        "tracking_rms": "RMS over [0, T] of q − q_d per joint (active, passive) against the plan",
+        "peak_torque": "max |τ_applied| of the active joint over the trial",
+        "caught": "LQR engaged by T + catch_window and both angles within hold_tolerance of the goal over the last "
+                  "hold s of the trial (which all follow the switch)",
+        "switch_time": "time the cost-to-go switch handed over to the LQR (null: never)",
+        "sizes": "the sizes this run really used (a --quick run is a smoke test, not the goal numbers)",
+    }
+    units = {"final_state_error": "rad, rad/s (mixed norm)", "tracking_rms": "rad", "peak_torque": "N·m",
+             "switch_time": "s", "plan_s": "s", "trial_s": "s", "fit_s": "s", "iteration_s": "s",
+             "total_wall_s": "s", "lqr_rho": "1", "plan_cost": "N²·m²·s"}
+    figures = {"convergence.png": lambda: _plot_convergence(per_seed, c),
+               "trajectories.png": lambda: _plot_trajectories(keep, c, robot),
+               "phase_portrait.png": lambda: _plot_phase(keep, c)}
+    data = {}
+    for man, r in keep.items():
+        for i, (rec, pl) in enumerate(zip(r["recordings"], r["plans"])):
+            tag = f"{man.replace('-', '_')}_it{i}"
+            data[f"{tag}_t"], data[f"{tag}_q"], data[f"{tag}_v"] = rec.t, rec.q, rec.v
+            data[f"{tag}_q_d"], data[f"{tag}_tau"] = rec.q_d, rec.tau_applied
+            data[f"{tag}_plan_x"], data[f"{tag}_plan_w"] = pl.x, pl.w
+    return Results(metrics=metrics, units=units, keys=keys, figures=figures, data=data)
+
+
+def report(results) -> str:
+    from gp_control.experiments.report import format_table
+
+    m = results.metrics
+    rows = []
+    for s, sd in m["seeds"].items():
+        for man, r in sd.items():
+            for i, it in enumerate(r["iterations"]):
+                rows.append({"seed": s, "maneuver": man, "it": i, "caught": it["caught"],
+                             "|x(T)-x*|": it["final_state_error"],
+                             "rms q1 [rad]": None if it["tracking_rms"] is None else it["tracking_rms"][0],
+                             "rms q2 [rad]": None if it["tracking_rms"] is None else it["tracking_rms"][1],
+                             "peak |tau| [Nm]": it["peak_torque"], "wall [s]": it.get("iteration_s")})
+    lines = [format_table(rows, list(rows[0])) if rows else "(no iterations)"]
+    for man, sm in m["summary"].items():
+        if isinstance(sm, dict) and "first_success_iteration_per_seed" in sm:
+            lines.append(f"{man}: first success iteration per seed {sm['first_success_iteration_per_seed']}; "
+                         f"caught by iteration 2 in every seed: {sm['caught_by_iteration_2_all_seeds']}; "
+                         f"iteration 0 failed in every seed: {sm['iteration_0_fails_all_seeds']}")
+    w = m["summary"].get("iteration_wall_s")
+    if w:
+        lines.append(f"wall time per iteration (plan + trial + fit): median {w['median']:.1f} s, max {w['max']:.1f} s")
+    if m["sizes"]["quick"]:
+        lines.append(f"quick run: {m['sizes']['seeds']} seed(s), {m['sizes']['iterations']} iteration(s), hold "
+                     f"{m['sizes']['hold_s']:g} s — smoke-test sizes, not the goal numbers")
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------- figures
+def _plot_convergence(per_seed, c):
+    from gp_control.experiments.plotting import figure, legend_outside
+
+    fig, axes = figure(1, 3, figsize=(14, 4.2))
+    for man, ls in zip(c.maneuvers, ("-", "--")):
+        for s, sd in per_seed.items():
+            its = sd[man]["iterations"]
+            k = np.arange(len(its))
+            fe = [np.nan if r["final_state_error"] is None else r["final_state_error"] for r in its]
+            tr = [np.nan if r["tracking_rms"] is None else r["tracking_rms"][1] for r in its]
+            line, = axes[0].plot(k, fe, ls, marker="o", label=f"{man} seed {s}")
+            axes[1].plot(k, tr, ls, marker="o", color=line.get_color())
+            caught = [i for i, r in enumerate(its) if r["caught"]]
+            axes[0].plot(caught, [fe[i] for i in caught], "*", ms=13, color=line.get_color())
+    axes[0].set_yscale("log")
+    axes[0].set_ylabel("||x(T) - x_goal|| [rad, rad/s]")
+    axes[0].set_title("final-state error (star: caught and held)", fontsize=10)
+    axes[1].set_yscale("log")
+    axes[1].set_ylabel("RMS q2 - q2_d over [0, T] [rad]")
+    axes[1].set_title("passive-joint tracking of the plan", fontsize=10)
+    for man, ls in zip(c.maneuvers, ("-", "--")):
+        n_it = max(len(sd[man]["iterations"]) for sd in per_seed.values())
+        share = [np.mean([len(sd[man]["iterations"]) > i and sd[man]["iterations"][i]["caught"]
+                          for sd in per_seed.values()]) for i in range(n_it)]
+        axes[2].plot(np.arange(n_it), 100 * np.array(share), ls, marker="s", label=man)
+    axes[2].set_ylim(-5, 105)
+    axes[2].set_ylabel("seeds caught [%]")
+    axes[2].set_title(f"{len(per_seed)} model-error seeds, ±{c.model_error:.0%}", fontsize=10)
+    for ax in axes:
+        ax.set_xlabel("iteration [-]")
+        ax.grid(alpha=0.3, which="both")
+    legend_outside(axes[2])
+    axes[0].legend(fontsize=6, ncol=2)
+    return fig
+
+
+def _plot_trajectories(keep, c, robot):
+    from gp_control.experiments.plotting import figure, legend_outside
+
+    mans = list(keep)
+    fig, axes = figure(2, len(mans), figsize=(7 * len(mans), 6.5), sharex=True, squeeze=False)
+    for j, man in enumerate(mans):
+        r = keep[man]
+        for i, rec in enumerate(r["recordings"]):
+            for row in range(2):
+                ax = axes[row, j]
+                line, = ax.plot(rec.t, rec.q[:, row], lw=1, label=f"it {i}")
+                ax.plot(rec.t, rec.q_d[:, row], ":", lw=1, color=line.get_color())
+        for row in range(2):
+            ax = axes[row, j]
+            ax.axvline(c.horizon, color="k", lw=0.6)
+            ax.set_ylabel(f"q{row + 1}{'' if robot.actuated[row] else ' (passive)'} [rad]")
+            ax.grid(alpha=0.3)
+        axes[0, j].set_title(f"{man}: solid true, dotted plan (T = {c.horizon:g} s)", fontsize=10)
+        axes[1, j].set_xlabel("t [s]")
+    legend_outside(axes[0, -1])
+    return fig
+
+
+def _plot_phase(keep, c):
+    from gp_control.experiments.plotting import figure, legend_outside
+    from gp_control.planning import wrap_angle
+
+    mans = list(keep)
+    fig, axes = figure(1, len(mans), figsize=(6.5 * len(mans), 5), squeeze=False)
+    for j, man in enumerate(mans):
+        ax = axes[0, j]
+        r = keep[man]
+        for i, (rec, pl) in enumerate(zip(r["recordings"], r["plans"])):
+            k = int(round((c.horizon + c.catch_window) / rec.meta["dt"]))
+            line, = ax.plot(rec.q[:k, 1], rec.v[:k, 1], lw=1, label=f"it {i} true")
+            ax.plot(pl.x[:, 1], pl.x[:, 3], ".", ms=3, color=line.get_color())
+        ax.set_xlabel("q2 [rad]")
+        ax.set_ylabel("dq2/dt [rad/s]")
+        ax.set_title(f"{man}: passive joint, [0, T + {c.catch_window:g} s] (dots: plan knots)", fontsize=10)
+        ax.grid(alpha=0.3)
+    legend_outside(axes[0, -1])
+    _ = wrap_angle
+    return fig

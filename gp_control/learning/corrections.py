@@ -1,0 +1,200 @@
+r"""Learned acceleration corrections of a planar two-link arm with one passive joint, usable in numpy and CasADi.
+
+Both corrections are functions of :math:`\xi = (q_1, q_2, \dot q_1, \dot q_2, w)`, :math:`w` the active joint's
+acceleration (definitions in :mod:`gp_control.learning.acceleration`): output 0 the active correction :math:`\mu_a`,
+output 1 the passive perturbation :math:`\mu_p`.
+
+* :class:`GPCorrection` — two SE-ARD GP posterior means (a 2-output :class:`~gp_control.gp.SparseOnlineGP`).
+* :class:`BasisGPCorrection` — GP regression with explicit basis functions (Rasmussen & Williams 2006, §2.7):
+  :math:`y = h(\xi)^\top\beta + f(\xi)`, :math:`f \sim \mathcal{GP}`; :math:`\beta` by ridge least squares, the GP on the
+  residual. The bases are the terms in which the rigid-body and friction error of a planar 2-link arm are exactly
+  linear (with :math:`c_2 = \cos q_2`, :math:`s_2 = \sin q_2`, :math:`s_{12} = \sin(q_1 + q_2)`, ...):
+
+  .. math::
+      h_p = [w,\ c_2 w,\ s_2 w,\ s_2\dot q_1^2,\ c_2\dot q_1^2,\ s_{12},\ \dot q_2,\ \tanh(\dot q_2/v_\epsilon)]
+
+  (the passive row divided by the constant :math:`M_{pp}`), and the active correction's torque
+  :math:`\hat{\bar M}(q)\,y_a = \tau_a - \hat{\bar n} - \hat{\bar M} w` is linear in the terms of the true PFL row
+  :math:`\tau_a = \bar M(q_2) w + \bar n(q, \dot q) + f_a - (M_{ap}/M_{pp}) f_p` (:func:`active_basis`), so
+  :math:`\mu_a = h_a^\top\beta_a / \hat{\bar M}(q) + f_a(\xi)`. Friction on both joints is viscous plus a tanh-smoothed
+  Coulomb term with :math:`v_\epsilon` = ``v_eps`` (the Stribeck hump and anything else is left to the GP). Gravity
+  enters through sines only: the COMs lie on the link axes (as the parameter files define them and
+  :meth:`robots.NominalModel.perturbed` keeps them: it scales COM coordinates, so a zero stays zero); the cosine terms
+  of an off-axis COM are poorly excited by one swing-up, and fitted to noise they make the goals (π, 0), (0, π)
+  non-equilibria of the learned model. With sines only, every basis term vanishes at a goal at rest. The
+  SE kernel alone reverts to its mean away from the data; the basis carries the structure to the next plan, which
+  is where the data of the last trial is not.
+
+Every correction offers ``predict_batch(X) -> (N, 2)`` and ``casadi_means(xi, Mbar) -> (μ_a, μ_p)`` (CasADi
+expressions; the planner differentiates through them), and the active part as a 5 → 1 regressor for the PFL
+controller (:meth:`active_regressor`), whose residual GP is updated online.
+"""
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+
+from gp_control.control.pfl import pfl_terms
+from gp_control.planning.dynamics import gp_mean_expression
+
+__all__ = ["GPCorrection", "BasisGPCorrection", "passive_basis", "active_basis", "ActiveRegressor"]
+
+
+#: columns of the friction terms: passive basis (v₂, tanh v₂), active basis (v₁, tanh v₁)
+PASSIVE_FRICTION = [6, 7]
+ACTIVE_FRICTION = [11, 12]
+
+
+def _terms(xi, lib):
+    q1, q2, v1, v2, w = (xi[:, i] for i in range(5)) if lib is np else (xi[i] for i in range(5))
+    return q1, q2, v1, v2, w, lib.cos(q2), lib.sin(q2), lib.sin(q1 + q2), lib.cos(q1 + q2)
+
+
+def passive_basis(xi, v_eps: float, lib=np):
+    """h_p(ξ) (module docstring): (N, 9) for a numpy (N, 5) array, a CasADi column for a CasADi ξ."""
+    q1, q2, v1, v2, w, c2, s2, s12, c12 = _terms(xi, lib)
+    cols = [w, c2 * w, s2 * w, s2 * v1 ** 2, c2 * v1 ** 2, s12, v2, lib.tanh(v2 / v_eps)]
+    return np.column_stack(cols) if lib is np else ca.vertcat(*cols)
+
+
+def active_basis(xi, v_eps: float, lib=np):
+    r"""h_a(ξ): the terms of the PFL row τ_a = M̄(q₂)w + n̄(q, q̇) + friction of a planar 2-link arm (19 columns)."""
+    q1, q2, v1, v2, w, c2, s2, s12, c12 = _terms(xi, lib)
+    V = (v1 + v2) ** 2
+    t1, t2 = lib.tanh(v1 / v_eps), lib.tanh(v2 / v_eps)
+    cols = [w, c2 * c2 * w, c2 * s2 * w,                                   # M̄ = k − u²/M_pp, u = A c₂ + B s₂
+            s2 * V, c2 * V, v1 ** 2, c2 * c2 * v1 ** 2, c2 * s2 * v1 ** 2,  # velocity products of n̄
+            lib.sin(q1), s12, c2 * s12,                                     # gravity (COMs on the link axes)
+            v1, t1, v2, t2, c2 * v2, s2 * v2, c2 * t2, s2 * t2]            # f_a − (M_ap/M_pp) f_p
+    return np.column_stack(cols) if lib is np else ca.vertcat(*cols)
+
+
+class GPCorrection:
+    """μ_a, μ_p as the posterior means of a 2-output GP (no explicit basis)."""
+
+    def __init__(self, gp, active_gp=None):
+        if gp.n_inputs != 5 or gp.n_outputs != 2:
+            raise ValueError(f"gp must map 5 inputs to 2 outputs; got {gp.n_inputs} -> {gp.n_outputs}")
+        self.gp = gp
+        self.active_gp = active_gp
+
+    def predict_batch(self, X) -> np.ndarray:
+        return self.gp.predict_batch(X)[0]
+
+    def casadi_means(self, xi, Mbar):
+        return gp_mean_expression(self.gp, 0, xi), gp_mean_expression(self.gp, 1, xi)
+
+    def active_regressor(self, model):
+        return None if self.active_gp is None else ActiveRegressor(model, self.active_gp, None, 1.0)
+
+
+class BasisGPCorrection:
+    """μ = hᵀβ (+ ÷ M̄̂ for the active output) + residual GP mean (module docstring).
+
+    ``beta_a`` (19,), ``beta_p`` (8,), ``gp`` a 2-output residual GP, ``active_gp`` the 1-output copy of its
+    active part for the controller (updated online), ``model`` the nominal model (for M̄̂ in numpy)."""
+
+    def __init__(self, model, beta_a, beta_p, gp, active_gp=None, v_eps: float = 0.05):
+        self.model = model
+        self.beta_a = np.asarray(beta_a, float)
+        self.beta_p = np.asarray(beta_p, float)
+        self.gp = gp
+        self.active_gp = active_gp
+        self.v_eps = float(v_eps)
+        self.a = int(np.flatnonzero(np.asarray(model.robot.actuated, bool))[0])
+
+    @staticmethod
+    def fit_basis(model, X, Y, v_eps: float = 0.05, ridge: float = 1e-6):
+        """(β_a, β_p, residuals (N, 2)) by ridge least squares on standardized columns."""
+        a = int(np.flatnonzero(np.asarray(model.robot.actuated, bool))[0])
+        Mbar = _mbar(model, X, a)
+        Hp = passive_basis(X, v_eps)
+        Ha = active_basis(X, v_eps)
+        # friction opposes motion: the passive acceleration gets −(b v₂ + f_c tanh(v₂/v_ε))/M_pp (coefficients
+        # <= 0), the active torque +(b v₁ + f_c tanh(v₁/v_ε)) (>= 0); the sign bounds keep a fit on one swing-up
+        # from trading the Coulomb term against the others (its slope at v = 0 is the damping the LQR sees)
+        lo_p, hi_p = np.full(Hp.shape[1], -np.inf), np.full(Hp.shape[1], np.inf)
+        hi_p[PASSIVE_FRICTION] = 0.0
+        lo_a, hi_a = np.full(Ha.shape[1], -np.inf), np.full(Ha.shape[1], np.inf)
+        lo_a[ACTIVE_FRICTION] = 0.0
+        beta_p = _ridge(Hp, Y[:, 1], ridge, lo_p, hi_p)
+        beta_a = _ridge(Ha, Mbar * Y[:, 0], ridge, lo_a, hi_a)      # torque residual M̄̂ y_a
+        R = np.column_stack([Y[:, 0] - Ha @ beta_a / Mbar, Y[:, 1] - Hp @ beta_p])
+        return beta_a, beta_p, R
+
+    def linear_part(self, X) -> np.ndarray:
+        X = np.atleast_2d(np.asarray(X, float))
+        Mbar = _mbar(self.model, X, self.a)
+        return np.column_stack([active_basis(X, self.v_eps) @ self.beta_a / Mbar,
+                                passive_basis(X, self.v_eps) @ self.beta_p])
+
+    def predict_batch(self, X) -> np.ndarray:
+        lin = self.linear_part(X)
+        return lin if self.gp is None else lin + self.gp.predict_batch(X)[0]
+
+    def casadi_means(self, xi, Mbar):
+        ha = active_basis(xi, self.v_eps, ca)
+        hp = passive_basis(xi, self.v_eps, ca)
+        mu_a = ca.dot(ca.DM(self.beta_a), ha) / Mbar + gp_mean_expression(self.gp, 0, xi)
+        mu_p = ca.dot(ca.DM(self.beta_p), hp) + gp_mean_expression(self.gp, 1, xi)
+        return mu_a, mu_p
+
+    def active_regressor(self, model):
+        return None if self.active_gp is None else ActiveRegressor(model, self.active_gp, self.beta_a, self.v_eps)
+
+    def basis_only(self) -> "BasisGPCorrection":
+        """The same correction without the residual GP (the structured part, e.g. for a linearization)."""
+        return BasisGPCorrection(self.model, self.beta_a, self.beta_p, None, None, self.v_eps)
+
+
+class ActiveRegressor:
+    r"""The active correction as a 5 → 1 regressor for :class:`~gp_control.control.pfl.CollocatedPFL`:
+    ``predict(ξ) = h_a(ξ)ᵀβ_a / M̄̂(q) + μ_GP(ξ)`` (``beta_a=None``: the GP alone); ``update(ξ, y)`` feeds the residual
+    to the GP. Allocation-light step path (one Pinocchio CRBA/RNEA for M̄̂)."""
+
+    n_inputs, n_outputs = 5, 1
+
+    def __init__(self, model, gp, beta_a, v_eps: float):
+        self.model, self.gp = model, gp
+        self.beta_a = None if beta_a is None else np.asarray(beta_a, float)
+        self.v_eps = float(v_eps)
+        self.a = int(np.flatnonzero(np.asarray(model.robot.actuated, bool))[0])
+        self.hyper = gp.hyper
+        self._M, self._h = np.zeros((2, 2)), np.zeros(2)
+        self._row = np.zeros((1, 5))
+        self._y = np.zeros(1)
+
+    def _linear(self, x) -> float:
+        if self.beta_a is None:
+            return 0.0
+        self._row[0] = x
+        Mbar, _ = pfl_terms(self.model, x[:2], x[2:4], self.a, self._M, self._h)
+        return float(active_basis(self._row, self.v_eps)[0] @ self.beta_a) / Mbar
+
+    def predict(self, x, mean_out, var_out=None):
+        self.gp.predict(x, mean_out, var_out)
+        mean_out[0] += self._linear(x)
+        return mean_out
+
+    def update(self, x, y) -> None:
+        self._y[0] = y[0] - self._linear(x)
+        self.gp.update(x, self._y)
+
+
+def _mbar(model, X, a) -> np.ndarray:
+    M, h = np.zeros((2, 2)), np.zeros(2)
+    return np.array([pfl_terms(model, x[:2], x[2:4], a, M, h)[0] for x in X])
+
+
+def _ridge(H, y, lam, lo, hi) -> np.ndarray:
+    """min ‖H β − y‖² + λ N ‖β ⊙ s‖² subject to lo <= β <= hi (s: column scales), by scipy's bounded least squares."""
+    from scipy.optimize import lsq_linear
+
+    s = H.std(0)
+    s[s < 1e-12] = 1.0
+    Hs = np.vstack([H / s, math.sqrt(lam * len(y)) * np.eye(H.shape[1])])      # ridge as extra rows
+    ys = np.concatenate([y, np.zeros(H.shape[1])])
+    res = lsq_linear(Hs, ys, bounds=(lo * s, hi * s), lsmr_tol="auto", method="bvls")
+    return res.x / s
