@@ -186,6 +186,17 @@ def run_maneuver(robot, model, maneuver: str, c: Config, seed: int, progress=Fal
 
 # --------------------------------------------------------------------------------------------- experiment
 def run(config: Config, progress: bool = False):
+    """All seeds and maneuvers (pure: no printing, no files). One BLAS/torch thread: the step path's level-2 BLAS
+    and the small exact GPs of the hyperparameter fit only lose from threads on shared cores (measured 10-60x)."""
+    import scipy.linalg  # noqa: F401  - load the BLAS libraries (numpy's, scipy's, torch's) before limiting them
+    import torch  # noqa: F401
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(1):
+        return _run(config, progress)
+
+
+def _run(config: Config, progress: bool = False):
     import robots
     from robots.pendubot import from_params
     from gp_control.experiments.results import Results

@@ -1,0 +1,154 @@
+"""Collocated PFL, LQR balancing and the cost-to-go switch on the Pendubot.
+
+* PFL on the exact model (frictionless plant, exact state) makes the active joint follow a reference within 1e-3 rad
+  while the passive joint swings freely;
+* the LQR holds the top against a push on the plant with friction (perturbed nominal model, encoder-only state);
+  without the virtual passive damping it does not (passive-joint Coulomb friction, even on the exact model);
+* the switch latches on the cost-to-go; the step path does not allocate.
+"""
+import math
+
+import numpy as np
+import pytest
+
+import robots
+from gp_control.control.pfl import (CollocatedPFL, CostToGoSwitch, LQRBalance, TrackActive, lqr, pfl_terms,
+                                    switching_level)
+from gp_control.estimation import kalman_for_plant
+from gp_control.experiments.runner import simulate
+from gp_control.planning import AccelerationModel, PlanarTwoLink, goal_state, wrap_angle
+from gp_control.types import JointState, Reference
+from tests.alloc import step_memory
+
+
+class _ActiveSine:
+    """q_a,d = 0.8 sin(3t) (1 − cos t)/2 … smooth from rest; the passive entries are ignored by the law."""
+
+    n, duration = 2, 3.0
+
+    def sample(self, t, out):
+        s, ds, dds = 0.5 * (1 - math.cos(2 * t)), math.sin(2 * t), 2 * math.cos(2 * t)
+        f, df, ddf = 0.8 * math.sin(3 * t), 2.4 * math.cos(3 * t), -7.2 * math.sin(3 * t)
+        out.q[:] = (f * s, 0.0)
+        out.v[:] = (df * s + f * ds, 0.0)
+        out.a[:] = (ddf * s + 2 * df * ds + f * dds, 0.0)
+        return out
+
+
+def test_pfl_tracks_active_joint_on_exact_model():
+    robot = robots.load("pendubot")
+    plant = robots.Plant(robot, friction=None)
+    ctrl = CollocatedPFL(robots.NominalModel(robot), TrackActive(1600.0, 80.0))
+    rec = simulate(plant, ctrl, _ActiveSine(), 3.0, estimator="truth")
+    assert np.abs(rec.q[:, 0] - rec.q_d[:, 0]).max() <= 1e-3
+    assert np.abs(rec.q[:, 1]).max() > 0.1                  # the passive joint really moved (coupling)
+
+
+def _lqr_for(model, maneuver, damping):
+    am = AccelerationModel(PlanarTwoLink.from_model(model))
+    goal = goal_state(maneuver)
+    A, B = am.linearize(goal)
+    A[3, 3] -= damping / model.mass_matrix(goal[:2])[1, 1]
+    K, P = lqr(A, B, np.diag([10.0, 10.0, 1.0, 1.0]), np.array([[1e-3]]))
+    return K, P, goal
+
+
+class _Goal:
+    n, duration = 2, 1.0
+
+    def __init__(self, q):
+        self.q = q
+
+    def sample(self, t, out):
+        out.q[:] = self.q
+        out.v[:] = 0.0
+        out.a[:] = 0.0
+        return out
+
+
+def _push(dv):
+    def fn(plant):
+        plant.data.qvel[1] += dv                                # an impulse on the passive link (test only)
+    return fn
+
+
+@pytest.mark.parametrize("maneuver,damping", [("up-up", 2.0), ("down-up", 0.0)])
+def test_lqr_holds_top_against_push(maneuver, damping):
+    """C.1 plant with friction, nominal model ±20 % (seed 0), Kalman state: a 0.2 rad/s push on the passive link
+    at t = 0.5 s is rejected: the angles never leave the goal by more than the experiment's hold tolerance
+    (0.3 rad) and end within 0.15 rad (friction leaves a slowly creeping offset: the LQR has no integral action)."""
+    robot = robots.load("pendubot")
+    model = robots.NominalModel(robot).perturbed(0.2, 0)
+    K, _, goal = _lqr_for(model, maneuver, damping)
+    plant = robots.Plant(robot)
+    rec = simulate(plant, CollocatedPFL(model, LQRBalance(K, goal[:2])), _Goal(goal[:2]), 3.0,
+                   estimator=kalman_for_plant(plant, 1e5), q0=goal[:2], v0=np.zeros(2), events=[(0.5, _push(0.2))])
+    dev = np.abs(wrap_angle(rec.q - goal[:2]))
+    assert dev[500:700, 1].max() > 0.005                    # the push was felt
+    assert dev.max() <= 0.3 and dev[-1000:].max() <= 0.15
+
+
+def test_up_up_lqr_without_damping_loses_the_top_to_passive_friction():
+    """The reason for the virtual damping: exact model, exact state, friction plant, 0.02 rad offset -> falls."""
+    robot = robots.load("pendubot")
+    model = robots.NominalModel(robot)
+    K, _, goal = _lqr_for(model, "up-up", 0.0)
+    plant = robots.Plant(robot)
+    rec = simulate(plant, CollocatedPFL(model, LQRBalance(K, goal[:2])), _Goal(goal[:2]), 3.0, estimator="truth",
+                   q0=goal[:2] + np.array([0.0, 0.02]), v0=np.zeros(2))
+    assert np.abs(wrap_angle(rec.q[-1000:] - goal[:2])).max() > 0.5
+
+
+def test_scalar_lqr_matches_riccati_closed_form():
+    """ẋ = a x + b u, cost q x² + r u²: P = r (a + sqrt(a² + b² q / r)) / b²."""
+    a, b, q, r = 2.0, 3.0, 5.0, 0.7
+    K, P = lqr([[a]], [[b]], [[q]], [[r]])
+    p = r * (a + math.sqrt(a * a + b * b * q / r)) / (b * b)
+    assert abs(P[0, 0] - p) <= 1e-12 * p and abs(K[0, 0] - b * p / r) <= 1e-12 * b * p / r
+
+
+def test_switching_level_bounds_the_linear_command():
+    rng = np.random.default_rng(0)
+    model = robots.NominalModel(robots.load("pendubot"))
+    K, P, _ = _lqr_for(model, "up-up", 0.0)
+    rho = switching_level(K, P, 100.0)
+    L = np.linalg.cholesky(np.linalg.inv(P))
+    for _ in range(200):                                     # points on the boundary x̃ᵀPx̃ = ρ
+        z = rng.normal(size=4)
+        x = math.sqrt(rho) * L @ (z / np.linalg.norm(z))
+        assert abs(float((K @ x)[0])) <= 100.0 * (1 + 1e-9)
+
+
+def test_switch_latches_and_reports_mode():
+    model = robots.NominalModel(robots.load("pendubot"))
+    K, P, goal = _lqr_for(model, "up-up", 0.0)
+    sw = CostToGoSwitch(CollocatedPFL(model, TrackActive(100.0, 20.0)), CollocatedPFL(model, LQRBalance(K, goal[:2])),
+                        P, 1.0, goal[:2])
+    s, ref, out = JointState(2), Reference(2), np.zeros(2)
+    s.q[:] = (0.0, 0.0)
+    sw.compute(0.0, s, ref, out)
+    assert sw.switched_at is None and sw.outputs["mode"][0] == 0.0
+    s.q[:] = goal[:2] + 1e-3
+    sw.compute(0.1, s, ref, out)
+    assert sw.switched_at == 0.1 and sw.outputs["mode"][0] == 1.0
+    s.q[:] = (0.0, 0.0)                                     # far again: stays on the LQR
+    sw.compute(0.2, s, ref, out)
+    assert sw.outputs["mode"][0] == 1.0
+    sw.reset()
+    assert sw.switched_at is None
+
+
+def test_pfl_rejects_bad_input_and_allocates_nothing():
+    model = robots.NominalModel(robots.load("pendubot"))
+    ctrl = CollocatedPFL(model, TrackActive(100.0, 20.0))
+    s, ref, out = JointState(2), Reference(2), np.zeros(2)
+    s.q[0] = np.nan
+    with pytest.raises(ValueError, match="state.q"):
+        ctrl.compute(0.0, s, ref, out)
+    s.q[0] = 0.1
+    growth, _ = step_memory(lambda k: ctrl.compute(k * 1e-3, s, ref, out))
+    assert growth <= 512
+    M, h = np.zeros((2, 2)), np.zeros(2)
+    Mbar, nbar = pfl_terms(model, s.q, s.v, 0, M, h)
+    tau = np.array([Mbar * 3.0 + nbar, 0.0])                 # τ = M̄ w + n̄ gives q̈_a = w (Pinocchio ABA)
+    assert abs(model.forward_dynamics(s.q, s.v, tau)[0] - 3.0) <= 1e-9

@@ -1,0 +1,30 @@
+"""`gpc run pendubot-ilc` end to end at smoke-test size: the metrics schema of the issue, the figures, a bad option."""
+import json
+
+import pytest
+
+from gp_control.cli import main
+from gp_control.experiments import pendubot_ilc as E
+
+
+@pytest.mark.slow
+def test_cli_writes_the_issue_schema(tmp_path):
+    out = tmp_path / "r"
+    assert main(["run", "pendubot-ilc", "--quick", "--maneuvers", "down-up", "--hold", "0.5", "--intervals", "20",
+                 "--substeps", "3", "--out", str(out), "--no-progress"]) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["quick"] is True and m["sizes"]["iterations"] == 2 and m["sizes"]["seeds"] == 1
+    man = m["maneuvers"]["down-up"]
+    assert len(man["iterations"]) == 2 and set(man) >= {"iterations", "first_success_iteration"}
+    for it in man["iterations"]:
+        assert set(it) >= {"final_state_error", "tracking_rms", "peak_torque", "caught"}
+        assert isinstance(it["caught"], bool) and len(it["tracking_rms"]) == 2 and it["peak_torque"] <= 6.0 + 1e-9
+    assert m["seeds"]["0"]["down-up"] == man
+    assert {"convergence.png", "trajectories.png", "phase_portrait.png", "data.npz"} <= set(m["files"])
+
+
+def test_bad_options_name_the_flag(tmp_path, capsys):
+    assert main(["run", "pendubot-ilc", "--robot-params", str(tmp_path / "nope.json"), "--out", str(tmp_path)]) == 2
+    assert "--robot-params" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="maneuvers"):
+        E.Config(maneuvers=("up-up", "up-up"))
