@@ -356,7 +356,6 @@ def _plot_trajectories(keep, c, robot):
 
 def _plot_phase(keep, c):
     from gp_control.experiments.plotting import figure, legend_outside
-    from gp_control.planning import wrap_angle
 
     mans = list(keep)
     fig, axes = figure(1, len(mans), figsize=(6.5 * len(mans), 5), squeeze=False)
@@ -372,5 +371,4 @@ def _plot_phase(keep, c):
         ax.set_title(f"{man}: passive joint, [0, T + {c.catch_window:g} s] (dots: plan knots)", fontsize=10)
         ax.grid(alpha=0.3)
     legend_outside(axes[0, -1])
-    _ = wrap_angle
     return fig
