@@ -3,10 +3,14 @@
 * :class:`OnlineGPLearner` – feeds a sparse online GP at the control rate from a fixed-lag smoother of the
   encoder positions (online-learning approximate feedback linearization);
 * :class:`OnlineLearningFBL` – that controller as one component (law + Kalman/fixed-lag estimator + GP + learner),
-  and :func:`fit_correction_hyperparameters` (GPyTorch on a short excitation run).
+  and :func:`fit_correction_hyperparameters` (GPyTorch on a short excitation run);
+* :class:`AccelerationLearner` – the active and passive joints' acceleration perturbations of an arm with one
+  passive joint (Pendubot swing-up by iterative learning): online during a trial, refitted on all data after each
+  trial (:func:`pfl_acceleration_targets` forms its targets).
 """
+from gp_control.learning.acceleration import AccelerationLearner, pfl_acceleration_targets
 from gp_control.learning.online_fbl import LearnedForwardDynamics, OnlineLearningFBL, fit_correction_hyperparameters
 from gp_control.learning.online_gp import OnlineGPLearner, acceleration_targets
 
 __all__ = ["OnlineGPLearner", "OnlineLearningFBL", "LearnedForwardDynamics", "acceleration_targets",
-           "fit_correction_hyperparameters"]
+           "fit_correction_hyperparameters", "AccelerationLearner", "pfl_acceleration_targets"]
