@@ -34,8 +34,8 @@ COMMANDS: dict[tuple[str | None, str], str] = {
     ("run", "estimator"): "gp_control.experiments.estimator",
     ("run", "ilc"): "gp_control.experiments.ilc",
     ("run", "identification"): "gp_control.experiments.identification",
-    ("bench", "gp"): "gp_control.experiments.gp_bench",
     ("run", "pendubot-ilc"): "gp_control.experiments.pendubot_ilc",
+    ("bench", "gp"): "gp_control.experiments.gp_bench",
     ("bench", "loop"): "gp_control.experiments.loop_bench",
     ("bench", "sweep"): "gp_control.sweep.bench",
 }
