@@ -641,32 +641,28 @@ def _plot_robustness(out):
     ax.set_title("payload at the flange")
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3, which="both")
-    ax = axes[1]
     enc = m["encoders"]
-    x = np.arange(len(enc))
-    ax.bar(x - 0.2, [np.degrees(r["nominal"]) for r in enc], 0.4, color="C3", label="nominal")
-    ax.bar(x + 0.2, [np.degrees(r["learned"]) for r in enc], 0.4, color="C0", label="learned")
-    ax.set_xticks(x)
-    ax.set_xticklabels([f"2^{int(round(math.log2(r['counts_per_rev'])))}\n{'noise' if r['noise'] else 'no noise'}"
-                        for r in enc], fontsize=8)
-    ax.set_yscale("log")
-    ax.set_xlabel("encoder [counts/rev]")
-    ax.set_ylabel("last-period RMS ||e|| [deg]")
-    ax.set_title("encoder resolution and noise")
-    ax.legend(fontsize=8)
-    ax = axes[2]
+    _nominal_learned_bars(axes[1], enc, [f"2^{int(round(math.log2(r['counts_per_rev'])))}\n"
+                                         f"{'noise' if r['noise'] else 'no noise'}" for r in enc],
+                          "encoder [counts/rev]", "encoder resolution and noise")
     s = m["seeds"]
-    x = np.arange(len(s))
-    ax.bar(x - 0.2, [np.degrees(r["nominal"]) for r in s], 0.4, color="C3", label="nominal")
-    ax.bar(x + 0.2, [np.degrees(r["learned"]) for r in s], 0.4, color="C0", label="learned")
-    ax.set_xticks(x)
-    ax.set_xticklabels([str(r["seed"]) for r in s])
-    ax.set_yscale("log")
-    ax.set_xlabel("model-error seed [-]")
-    ax.set_ylabel("last-period RMS ||e|| [deg]")
-    ax.set_title("seeds of the ±%g %% model error" % (100 * out["setup"].c.model_error))
-    ax.legend(fontsize=8)
+    _nominal_learned_bars(axes[2], s, [str(r["seed"]) for r in s], "model-error seed [-]",
+                          "seeds of the ±%g %% model error" % (100 * out["setup"].c.model_error))
     return fig
+
+
+def _nominal_learned_bars(ax, rows, ticks, xlabel, title):
+    """Last-period RMS of the nominal and the learned run side by side, one pair per row (log scale)."""
+    x = np.arange(len(rows))
+    ax.bar(x - 0.2, [np.degrees(r["nominal"]) for r in rows], 0.4, color="C3", label="nominal")
+    ax.bar(x + 0.2, [np.degrees(r["learned"]) for r in rows], 0.4, color="C0", label="learned")
+    ax.set_xticks(x)
+    ax.set_xticklabels(ticks, fontsize=8)
+    ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("last-period RMS ||e|| [deg]")
+    ax.set_title(title)
+    ax.legend(fontsize=8)
 
 
 def _plot_variance_rule(out):
