@@ -39,6 +39,11 @@ class JointSinusoid:
             raise ValueError(f"duration must be > 0 s; got {duration}")
         self.amplitude, self.frequency, self.phase = A, f, ph
         self.omega = 2 * np.pi * f
+        with np.errstate(over="ignore", invalid="ignore"):
+            peak_accel = np.abs(A) * self.omega ** 2
+        if not np.all(np.isfinite(peak_accel)):
+            raise ValueError(f"amplitude × (2π frequency)² overflows (amplitude {A.max():.3g} rad, frequency "
+                             f"{f.max():.3g} Hz): not a usable reference")
         self.duration = float(duration)
         self._arg = np.zeros((K, n))
         self._s = np.zeros((K, n))
