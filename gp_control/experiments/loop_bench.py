@@ -6,8 +6,11 @@ controller stack (:class:`gp_control.learning.OnlineLearningFBL`) on one BLAS th
 M = 100 and 300, with one shared dictionary (what ``gpc run online-fbl`` uses) and with ARD per joint.
 
 Before the timed pass, one untimed pass over the same data fills the dictionary to its budget (novelty
-threshold 0.001 for this fill, so that the budget, not the data, sets the size; the sizes reached are in
-``metrics.json``). Then, per step k:
+threshold ``FILL_NOVELTY`` = 1e-4, the GP's floor, for this fill, so that the budget rather than the data sets
+the size, and the timed pass runs with replacement at every insertion; the sizes reached are in
+``metrics.json``). The replay is open loop — the recorded accelerations do not respond to the correction — so the
+correction is computed at every step (GP mean and variance) but not applied (``enabled = False``): otherwise the
+learner's targets y = u + ε − q̈ would contain the GP's own output and the GP would chase itself. Per step k:
 
 * ``latency_us`` — from the encoder reading to the torque command: the estimator update (Kalman filter inside
   the fixed-lag smoother), the GP predict (mean and variance, for the variance rule) and the feedback
@@ -30,6 +33,7 @@ import numpy as np
 from gp_control.experiments.config import ExperimentConfig, param
 
 NAME = "loop"
+FILL_NOVELTY = 1e-4
 HELP = "benchmark: the online-learning FBL step (latency and period at M = 100, 300) and the real-time factor"
 
 
@@ -51,6 +55,7 @@ def _replay(stack, data, t):
     from gp_control.types import Reference
 
     est, law, learner = stack.estimator, stack.controller, stack.learner
+    law.enabled = False      # open-loop replay: predict every step, apply nothing (module docstring)
     Z, QD, VD, AD, TAU = data
     N = Z.shape[0]
     ref = Reference(Z.shape[1])
@@ -109,7 +114,7 @@ def run(config: Config, progress: bool = False):
                                                          iterations=fc.fit_iterations, seed=c.seed)
             mode = "shared" if share else "ard"
             for M in c.budgets:
-                stack = setup.stack(model, h, design, budget=M, share_dictionary=share, novelty_threshold=0.001)
+                stack = setup.stack(model, h, design, budget=M, share_dictionary=share, novelty_threshold=FILL_NOVELTY)
                 _replay(stack, data, rec.t)                 # fill the dictionary
                 lat, per = _replay(stack, data, rec.t)
                 key = f"M{M}"
