@@ -100,18 +100,7 @@ def run(config: Config, progress: bool = False):
         design = fbl._design(fc, fc.counts_per_rev, 0.0)
         results, sizes = {}, {}
         for share in (True, False):
-            h = hyper if (share == fc.share_dictionary) else None
-            if h is None:   # the other mode needs hyperparameters of its own shape: refit on the same data
-                from gp_control.learning import fit_correction_hyperparameters
-                from gp_control.estimation import EncoderKalmanFilter
-                from gp_control.control import ComputedTorque
-                from gp_control.experiments.runner import simulate
-
-                ex = fbl.excitation_trajectory(setup.robot, fc.excitation_seconds)
-                r0 = simulate(setup.plant(c.seed), ComputedTorque(model, setup.kp, setup.kd), ex,
-                              fc.excitation_seconds, estimator=EncoderKalmanFilter(design))
-                h, _, _ = fit_correction_hyperparameters(r0, design, pairing=fc.pairing, shared=share,
-                                                         iterations=fc.fit_iterations, seed=c.seed)
+            h = setup.seed(c.seed, shared=share)[1]   # the other mode gets its own fit on the same excitation
             mode = "shared" if share else "ard"
             for M in c.budgets:
                 stack = setup.stack(model, h, design, budget=M, share_dictionary=share, novelty_threshold=FILL_NOVELTY)

@@ -163,14 +163,17 @@ class _Setup:
         return robots.Plant(self.robot, seed=seed, counts_per_rev=counts or self.c.counts_per_rev,
                             encoder_noise=noise, friction=friction)
 
-    def seed(self, s: int):
-        """(perturbed model, hyperparameters) of model-error seed ``s`` (cached)."""
-        if s not in self._seed:
+    def seed(self, s: int, shared: bool | None = None):
+        """(perturbed model, hyperparameters) of model-error seed ``s`` (cached); ``shared`` overrides the
+        config's dictionary mode for the fit (one set of lengthscales for all joints, or ARD per joint)."""
+        c = self.c
+        shared = c.share_dictionary if shared is None else bool(shared)
+        key = (s, shared)
+        if key not in self._seed:
             from gp_control.control import ComputedTorque
             from gp_control.experiments.runner import simulate
             from gp_control.learning import fit_correction_hyperparameters
 
-            c = self.c
             model = self.exact.perturbed(c.model_error, s) if c.model_error > 0 else self.exact.copy()
             t0 = time.perf_counter()
             if c.hyper == "defaults":
@@ -182,12 +185,12 @@ class _Setup:
                 ex = excitation_trajectory(self.robot, c.excitation_seconds)
                 rec = simulate(self.plant(s), ComputedTorque(model, self.kp, self.kd), ex, c.excitation_seconds,
                                estimator=EncoderKalmanFilter(design))
-                hyper, _, _ = fit_correction_hyperparameters(rec, design, pairing=c.pairing,
-                                                             shared=c.share_dictionary,
+                hyper, _, _ = fit_correction_hyperparameters(rec, design, pairing=c.pairing, shared=shared,
                                                              iterations=c.fit_iterations, seed=s)
-            self.fit_wall[s] = time.perf_counter() - t0
-            self._seed[s] = (model, hyper)
-        return self._seed[s]
+            if shared == c.share_dictionary:
+                self.fit_wall[s] = time.perf_counter() - t0
+            self._seed[key] = (model, hyper)
+        return self._seed[key]
 
     def stack(self, model, hyper, design, *, enabled=True, gp=None, **kw):
         from gp_control.learning import OnlineLearningFBL
@@ -443,8 +446,12 @@ def _robustness(c, setup, traj, metrics, out, learned_stack, progress):
                 f"every={c.every}, {c.pairing} pairing (as configured)",
                 "learned_last_period_rms_error_norm": metrics["learned"]["last_period_rms_error_norm"],
                 "gp_updates": metrics["learned"]["gp_updates"]}]
+    other = not c.share_dictionary
     for label, opt in (("every=2", {"every": 2}), ("every=5", {"every": 5}), ("every=20", {"every": 20}),
-                       ("inverse pairing (x = (q, q̇, q̈), same hyperparameters)", {"pairing": "inverse"})):
+                       ("inverse pairing (x = (q, q̇, q̈), same hyperparameters)", {"pairing": "inverse"}),
+                       ("shared dictionary (one set of lengthscales)" if other else
+                        "ARD per joint (one dictionary and lengthscales per joint, own fit)",
+                        {"share_dictionary": other, "hyper": setup.seed(c.seed, shared=other)[1]})):
         rec, st, _ = run_learning(setup, traj, kind="learned", seed=c.seed, **opt)
         choices.append({"choice": label, "learned_last_period_rms_error_norm": rms_norm(rec.e[-int(PERIOD / 1e-3):]),
                         "gp_updates": st.learner.updates})
