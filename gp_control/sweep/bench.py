@@ -107,7 +107,10 @@ def run(config: Config, progress: bool = False):
               "sched_autogroup": "kernel.sched_autogroup_enabled: with 1, CPU time is shared fairly between "
                                  "sessions, so on a saturated machine all workers of one sweep share one "
                                  "session's part (None: unknown)",
-              "loadavg_1min": "1-minute load average of the machine before and after each run"},
+              "loadavg_1min": "1-minute load average of the machine before and after each run",
+              "data.npz": "per cell (in grid order) wall and CPU seconds of each run"},
+        data={f"{k}_{what}": np.array([v[c.name][f"{what}_time_s"] for c in grid.cells], dtype=float)
+              for k, v in records.items() for what in ("wall", "cpu")},
     )
 
 
