@@ -135,6 +135,14 @@ def _score(rec, plan, ctrl, maneuver, c):
             "caught": caught, "switch_time": ts}
 
 
+def make_plant(robot, c: Config, seed: int):
+    """The MuJoCo plant of the experiment: friction and torque limit of ``robot``, encoders, and no joint stops —
+    a Pendubot's joints are continuous (the URDF's ±2π range bounds the planner, not the hardware)."""
+    import robots
+
+    return robots.Plant(robot, dt=c.dt, encoder_noise=c.encoder_noise, joint_limits=False, seed=seed)
+
+
 def run_maneuver(robot, model, maneuver: str, c: Config, seed: int, progress=False) -> dict:
     """Iterations 0..K of one maneuver on one model-error seed; returns the per-iteration records and plans."""
     import robots
@@ -145,7 +153,7 @@ def run_maneuver(robot, model, maneuver: str, c: Config, seed: int, progress=Fal
 
     a = int(np.flatnonzero(robot.actuated)[0])
     tau_max = float(robot.tau_max[a])
-    plant = robots.Plant(robot, dt=c.dt, encoder_noise=c.encoder_noise, seed=seed)
+    plant = make_plant(robot, c, seed)
     params = PlanarTwoLink.from_model(model)
     planner = SwingUpPlanner(params, maneuver, c.horizon, tau_max=c.tau_margin * tau_max,
                              v_max=0.8 * float(np.min(robot.v_max)), q_min=robot.q_min, q_max=robot.q_max,

@@ -28,3 +28,20 @@ def test_bad_options_name_the_flag(tmp_path, capsys):
     assert "--robot-params" in capsys.readouterr().err
     with pytest.raises(ValueError, match="maneuvers"):
         E.Config(maneuvers=("up-up", "up-up"))
+
+
+def test_experiment_plant_has_no_joint_stops():
+    """The Pendubot's joints are continuous: the plant the experiment builds has no MuJoCo limits, and a joint
+    spinning through the URDF's ±2π keeps going (with stops it would be held at 2π)."""
+    import numpy as np
+
+    from robots.pendubot import from_params
+
+    c = E.Config()
+    robot = from_params(c.robot_params)
+    plant = E.make_plant(robot, c, 0)
+    assert not plant.model.jnt_limited.any()
+    plant.reset(np.array([0.0, 6.0]), np.array([0.0, 20.0]))
+    for _ in range(100):                                     # 0.1 s from 20 rad/s: 1.25 rad further (gravity)
+        plant.advance()
+    assert plant.q_true[1] > 2 * np.pi + 0.5                 # with stops: 6.289 (measured)
