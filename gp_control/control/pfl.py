@@ -16,7 +16,13 @@ rules) — the same function :math:`\mu_a` the planner uses (:mod:`gp_control.pl
 Outer loops (``w``):
 
 * :class:`TrackActive` — :math:`w = \ddot q_{a,d} + k_P e_a + k_D \dot e_a` on the active joint's reference (the
-  passive joint follows its own dynamics; the planner made its motion the right one),
+  passive joint follows its own dynamics, open loop; the planner made its motion the right one),
+* :class:`TrackPlanLQR` — :math:`w = \ddot q_{a,d}(t) + K(t)\,(x_d(t) - \hat x)` with :math:`x = (q, \dot q)` of
+  both joints (angle errors wrapped) and the time-varying LQR gain :math:`K(t)` of the planning model linearized
+  along the plan (:func:`gp_control.planning.tvlqr_gains`): state feedback that also steers the passive joint back
+  to its planned motion through the coupling,
+* :class:`StickSlipBalance` — the LQR below while the passive joint moves, and a rigid-body law for joint 1
+  while it sticks (static friction; see the class),
 * :class:`LQRBalance` — :math:`w = -K\,\tilde x`, :math:`\tilde x = (\mathrm{wrap}(q - q^\*), \dot q)`, with
   :math:`K = R^{-1}B^\top P` from the continuous algebraic Riccati equation of the linearization
   :math:`\dot{\tilde x} = A\tilde x + B w` of the planning model (nominal PFL plus learned passive correction) at the
@@ -46,7 +52,8 @@ from gp_control.control.learned import MeanOnly
 from gp_control.types import JointState, Reference
 from gp_control.validation import as_matrix, as_vector, check_gain
 
-__all__ = ["CollocatedPFL", "TrackActive", "LQRBalance", "CostToGoSwitch", "lqr", "switching_level", "pfl_terms"]
+__all__ = ["CollocatedPFL", "TrackActive", "TrackPlanLQR", "StickSlipBalance", "LQRBalance", "CostToGoSwitch",
+           "lqr", "switching_level", "stuck_mode_poles", "pfl_terms"]
 
 
 def pfl_terms(model, q: np.ndarray, v: np.ndarray, a: int, M: np.ndarray, h: np.ndarray) -> tuple[float, float]:
@@ -72,6 +79,17 @@ def lqr(A, B, Q, R) -> tuple[np.ndarray, np.ndarray]:
     return K, 0.5 * (P + P.T)
 
 
+def stuck_mode_poles(A_locked, B_locked, K, actuated: int = 0) -> np.ndarray:
+    r"""Poles of the active joint's closed loop :math:`(q_a, \dot q_a)` under :math:`w = -K\tilde x` while the passive
+    joint is stuck (``A_locked``, ``B_locked`` from
+    :meth:`gp_control.planning.AccelerationModel.locked_linearization`); the stuck joint's offset is a constant input
+    there, so these two poles decide whether the law holds the arm while the joint sticks."""
+    A, B = as_matrix("A_locked", A_locked, (4, 4)), np.asarray(B_locked, float).reshape(4, 1)
+    K = np.asarray(K, float).reshape(1, 4)
+    idx = [actuated, 2 + actuated]
+    return np.linalg.eigvals((A - B @ K)[np.ix_(idx, idx)])
+
+
 def switching_level(K, P, w_limit: float) -> float:
     r"""ρ = w_lim² / (K P⁻¹ Kᵀ): on {x̃ᵀPx̃ ≤ ρ} the law w = −K x̃ stays within |w| ≤ w_lim."""
     K = np.atleast_2d(np.asarray(K, float))
@@ -87,11 +105,110 @@ class TrackActive:
         self.kp = float(check_gain("kp", kp, 1)[0])
         self.kd = float(check_gain("kd", kd, 1)[0])
 
-    def __call__(self, a: int, state: JointState, ref: Reference) -> float:
+    def __call__(self, t: float, a: int, state: JointState, ref: Reference) -> float:
         return ref.a[a] + self.kp * (ref.q[a] - state.q[a]) + self.kd * (ref.v[a] - state.v[a])
 
     def reset(self) -> None:
         pass
+
+
+def _wrapped_error(q: np.ndarray, q_ref: np.ndarray, v: np.ndarray, v_ref: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """out = (wrap(q − q_ref), v − v_ref) (4,), angles wrapped to [−π, π) (continuous joints)."""
+    np.subtract(q, q_ref, out=out[:2])
+    out[:2] += math.pi
+    np.mod(out[:2], 2 * math.pi, out=out[:2])
+    out[:2] -= math.pi
+    np.subtract(v, v_ref, out=out[2:])
+    return out
+
+
+class TrackPlanLQR:
+    """Outer loop w = q̈_a,d(t) + K(t) (x_d(t) − x̂) (module docstring); ``K`` (N+1, 4): the gain at t = k ``dt``
+    (held after the last row)."""
+
+    def __init__(self, K, dt: float):
+        K = as_matrix("K", K)
+        if K.shape[1] != 4 or K.shape[0] < 1:
+            raise ValueError(f"K must have shape (N+1, 4); got {K.shape}")
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a period > 0 s; got {dt!r}")
+        self.K = K
+        self.dt = float(dt)
+        self._last = K.shape[0] - 1
+        self.e = np.zeros(4)
+
+    def __call__(self, t: float, a: int, state: JointState, ref: Reference) -> float:
+        k = min(max(int(t / self.dt + 0.5), 0), self._last)
+        e = _wrapped_error(ref.q, state.q, ref.v, state.v, self.e)          # x_d − x̂, angles wrapped
+        return ref.a[a] + float(self.K[k] @ e)                              # w = q̈_a,d + K(t)(x_d − x̂)
+
+    def reset(self) -> None:
+        self.e.fill(0.0)
+
+
+class StickSlipBalance:
+    r"""Balancing at the goal when the passive joint sticks (static/Coulomb friction); Pendubot (joint 1 active).
+
+    * slip (the passive joint moves): the LQR, :math:`w = -K\tilde x` (:class:`LQRBalance`);
+    * stuck (:math:`|\hat{\dot q}_2|` fell below ``v_stick``, until it exceeds ``v_slip``): the two links move as one
+      rigid body about joint 1, so joint 1 is driven by the computed torque of that body,
+      :math:`\tau = M_{11}(q)\,(\omega^2 e - 2\omega\dot q_1) + n_1(q, (\dot q_1, 0))`, toward the posture that
+      puts link 2 at its goal *absolute* angle, :math:`e = \mathrm{wrap}(q_1^\* + q_2^\* - q_1 - q_2)`: there
+      gravity exerts no torque on the stuck joint, so it stays stuck, and the arm rests at
+      :math:`(q_1^\* - \delta, q_2^\* + \delta)` with :math:`\delta` the stuck joint's offset. It is returned as
+      the PFL command :math:`w = (\tau - \bar n)/\bar M` (the PFL law then sends :math:`\tau`).
+
+    Why: with the passive joint stuck the arm is a single inverted pendulum on joint 1, and an LQR gain designed for
+    the moving passive joint destabilizes it (for the C.1 Pendubot at up-up the stuck closed loop has a pole at
+    +88 1/s); a virtual passive damping in the design stabilizes the stuck mode but makes the slip mode unstable
+    (+8 1/s at 2 N·m·s/rad), and a search over static gains found none that makes both stable at up-up. Each mode
+    here has its own law, stable in that mode. ``model`` is the nominal model (the locked body's M₁₁, n₁).
+    """
+
+    def __init__(self, K, q_goal, model, *, omega: float = 5.0, v_stick: float = 0.05, v_slip: float = 0.2):
+        self.lqr = LQRBalance(K, q_goal)
+        self.q_goal = self.lqr.q_goal
+        act = np.flatnonzero(np.asarray(model.robot.actuated, bool))
+        if model.n != 2 or act.tolist() != [0]:
+            raise ValueError("StickSlipBalance is for a 2-DoF arm with joint 1 actuated and joint 2 passive "
+                             f"(Pendubot); actuated = {np.asarray(model.robot.actuated).tolist()}")
+        for name, v in (("omega", omega), ("v_stick", v_stick), ("v_slip", v_slip)):
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a finite number > 0; got {v!r}")
+        if v_slip <= v_stick:
+            raise ValueError(f"v_slip ({v_slip}) must exceed v_stick ({v_stick}) (hysteresis)")
+        self.model = model
+        self.omega, self.v_stick, self.v_slip = float(omega), float(v_stick), float(v_slip)
+        self.stuck = False
+        self.apply_correction = True     # the PFL row's learned correction does not hold for the locked body
+        self.stuck_steps = 0
+        self._M, self._h, self._v = np.zeros((2, 2)), np.zeros(2), np.zeros(2)
+
+    def __call__(self, t: float, a: int, state: JointState, ref: Reference) -> float:
+        v2 = abs(state.v[1])
+        if self.stuck and v2 > self.v_slip:
+            self.stuck = False
+        elif not self.stuck and v2 < self.v_stick:
+            self.stuck = True
+        self.apply_correction = not self.stuck
+        if not self.stuck:
+            return self.lqr(t, a, state, ref)
+        self.stuck_steps += 1
+        e = self.q_goal[0] + self.q_goal[1] - state.q[0] - state.q[1]
+        e = (e + math.pi) % (2 * math.pi) - math.pi                      # wrap(θ₂* − θ₂), θ₂ = q₁ + q₂
+        acc = self.omega * (self.omega * e - 2.0 * state.v[0])           # ω² e − 2ω q̇₁
+        self._v[0], self._v[1] = state.v[0], 0.0
+        self.model.mass_matrix(state.q, self._M)
+        self.model.bias(state.q, self._v, self._h)
+        tau = self._M[0, 0] * acc + self._h[0]                           # τ = M₁₁ a + n₁(q, (q̇₁, 0))
+        Mbar, nbar = pfl_terms(self.model, state.q, state.v, 0, self._M, self._h)
+        return (tau - nbar) / Mbar                                       # w = (τ − n̄)/M̄
+
+    def reset(self) -> None:
+        self.lqr.reset()
+        self.stuck = False
+        self.apply_correction = True
+        self.stuck_steps = 0
 
 
 class LQRBalance:
@@ -101,17 +218,13 @@ class LQRBalance:
         self.K = as_vector("K", np.ravel(K), 4)
         self.q_goal = as_vector("q_goal", q_goal, 2)
         self.x = np.zeros(4)
+        self._zero = np.zeros(2)
 
     def error(self, state: JointState, out: np.ndarray) -> np.ndarray:
         """x̃ = (wrap(q − q*), q̇) into ``out`` (4,)."""
-        np.subtract(state.q, self.q_goal, out=out[:2])
-        out[:2] += math.pi
-        np.mod(out[:2], 2 * math.pi, out=out[:2])
-        out[:2] -= math.pi                                   # wrap to [−π, π)
-        out[2:] = state.v
-        return out
+        return _wrapped_error(state.q, self.q_goal, state.v, self._zero, out)
 
-    def __call__(self, a: int, state: JointState, ref: Reference) -> float:
+    def __call__(self, t: float, a: int, state: JointState, ref: Reference) -> float:
         return -float(self.K @ self.error(state, self.x))   # w = −K x̃
 
     def reset(self) -> None:
@@ -124,9 +237,12 @@ class CollocatedPFL:
     Parameters
     ----------
     model : :class:`robots.NominalModel` of a 2-DoF arm with one actuated joint.
-    outer : the outer loop ``outer(a, state, ref) -> w`` (:class:`TrackActive`, :class:`LQRBalance`).
+    outer : the outer loop ``outer(t, a, state, ref) -> w`` (:class:`TrackActive`, :class:`TrackPlanLQR`,
+        :class:`LQRBalance`).
     regressor : optional, ``n_inputs == 5`` (q, q̇, w), ``n_outputs == 1``: the active joint's acceleration
-        correction; ``rule`` its variance rule (default :class:`~gp_control.control.MeanOnly`).
+        correction; ``rule`` its variance rule (default :class:`~gp_control.control.MeanOnly`). An outer loop whose
+        ``apply_correction`` attribute is ``False`` at a step gets no correction at that step (its command is not
+        a PFL acceleration then: :class:`StickSlipBalance` while the passive joint sticks).
 
     ``outputs``: ``u`` (w in the active joint's slot), ``eps``, ``eps_var`` (active slot), all of shape (2,).
     """
@@ -141,7 +257,7 @@ class CollocatedPFL:
         self.a = int(act[0])
         self.model = model
         if not callable(outer):
-            raise TypeError(f"outer must be callable outer(a, state, ref) -> w; got {type(outer).__name__}")
+            raise TypeError(f"outer must be callable outer(t, a, state, ref) -> w; got {type(outer).__name__}")
         self.outer = outer
         if regressor is not None:
             if not callable(getattr(regressor, "predict", None)):
@@ -169,12 +285,12 @@ class CollocatedPFL:
     def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
         check_state_ref(self.n, state, ref)
         a = self.a
-        w = self.outer(a, state, ref)
+        w = self.outer(t, a, state, ref)
         if not math.isfinite(w):
             raise FloatingPointError(f"outer loop returned a non-finite acceleration command w = {w}")
         self.u[a] = w
         eps = 0.0
-        if self.regressor is not None:
+        if self.regressor is not None and getattr(self.outer, "apply_correction", True):
             self.xi[:2], self.xi[2:4], self.xi[4] = state.q, state.v, w      # ξ = (q̂, q̂̇, w)
             self.regressor.predict(self.xi, self._mu, self._var)
             if not (math.isfinite(self._mu[0]) and math.isfinite(self._var[0])):
@@ -194,13 +310,15 @@ class CollocatedPFL:
 
 
 class CostToGoSwitch:
-    """Run ``swing`` until x̃ᵀ P x̃ ≤ ρ, then ``balance`` until ``reset()`` (latched; module docstring).
+    """Run ``swing`` until x̃ᵀ P x̃ ≤ ρ at a time t ≥ ``not_before``, then ``balance`` until ``reset()`` (latched;
+    module docstring). ``not_before``: e.g. the plan's duration when the swing law itself stabilizes the plan's
+    approach to the goal (:class:`TrackPlanLQR`), so the hand-over happens at rest, not on a pass near the goal.
 
     ``outputs``: the active law's outputs copied in (``u``, ``eps``, ``eps_var``), plus ``mode`` (0 swing,
-    1 balance) and ``cost_to_go`` (V of the current state), each of shape (2,) (the value in both slots).
+    1 balance, 2 balance with the passive joint stuck (:class:`StickSlipBalance`)) and ``cost_to_go`` (V of the current state), each of shape (2,) (the value in both slots).
     """
 
-    def __init__(self, swing, balance: CollocatedPFL, P, rho: float, q_goal):
+    def __init__(self, swing, balance: CollocatedPFL, P, rho: float, q_goal, not_before: float = 0.0):
         if not isinstance(balance, CollocatedPFL) and not callable(getattr(balance, "compute", None)):
             raise TypeError("balance must be a controller")
         self.n = swing.n
@@ -208,9 +326,12 @@ class CostToGoSwitch:
             raise ValueError(f"swing has {swing.n} joints, balance {balance.n}")
         self.swing, self.balance = swing, balance
         self.P = as_matrix("P", P, (4, 4))
-        if not (math.isfinite(rho) and rho > 0):
-            raise ValueError(f"rho must be a switching level > 0; got {rho!r}")
+        if not (rho > 0):                                    # rho = inf: switch at not_before
+            raise ValueError(f"rho must be a switching level > 0 (inf: at not_before); got {rho!r}")
         self.rho = float(rho)
+        if not (math.isfinite(not_before) and not_before >= 0):
+            raise ValueError(f"not_before must be a time >= 0 s; got {not_before!r}")
+        self.not_before = float(not_before)
         self._err = LQRBalance(np.zeros(4), q_goal)
         self._x = np.zeros(4)
         self._Px = np.zeros(4)
@@ -231,7 +352,7 @@ class CostToGoSwitch:
         self._err.error(state, self._x)
         np.dot(self.P, self._x, out=self._Px)
         V = float(self._x @ self._Px)                       # V = x̃ᵀ P x̃
-        if self.switched_at is None and V <= self.rho:
+        if self.switched_at is None and V <= self.rho and t >= self.not_before:
             self.switched_at = float(t)
         law = self.swing if self.switched_at is None else self.balance
         law.compute(t, state, ref, out)
@@ -239,7 +360,7 @@ class CostToGoSwitch:
             src = law.outputs.get(name)
             if src is not None:
                 np.copyto(self.outputs[name], src)
-        self.mode.fill(0.0 if self.switched_at is None else 1.0)
+        self.mode.fill(0.0 if self.switched_at is None else 1.0 + bool(getattr(getattr(law, "outer", None), "stuck", False)))
         self.cost_to_go.fill(V)
         return out
 

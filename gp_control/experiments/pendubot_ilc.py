@@ -13,12 +13,23 @@ The plant's parameters come from a parameter file (``--robot-params FILE``, defa
 :mod:`robots.pendubot`); the nominal model is off by ±``model_error`` (masses, COMs, inertias; seeded) and has no
 friction; the plant has viscous + Coulomb friction on both joints and the torque limit.
 
-Balancing: the LQR is designed on the linearization at the goal of the nominal PFL model plus the *structured* part
-of the learned correction (explicit basis, not the residual GP: near the goal the GP has little data), with a
-virtual viscous term d on the passive joint (``--lqr-damping-up-up``, ``--lqr-damping-down-up``). Without it the
-up-up LQR does not hold the top against the passive joint's Coulomb friction (stick–slip), not even on the exact
-model (``tests/control/test_pfl.py``); d = 2 N·m·s/rad for up-up held 4 of 4 perturbed models against 0.02–0.2 rad
-pushes on the C.1 plant, while for down-up any d > 0 made it worse (so 0 there).
+Swing law (``--tracking``): by default PFL + a time-varying LQR along the plan (gains from the planning model —
+nominal plus the learned corrections, GP means included — linearized along the plan; :mod:`gp_control.planning.tracking`),
+so the passive joint is steered back to its planned motion through the coupling; ``pd`` = PFL + PD on the active
+joint only (the passive joint open loop). With the TVLQR the hand-over to the balancing law happens at the plan's
+end T (the TVLQR's terminal cost is the balancing LQR's).
+
+Balancing (``--balance``): the LQR is designed on the linearization at the goal of the nominal PFL model plus the
+*structured* part of the learned correction without its Coulomb terms (explicit basis, not the residual GP: near the
+goal the GP has little data; the Coulomb slope at zero velocity is a stiff damping a stuck joint does not have).
+The passive joint's static friction (0.08 N·m on the C.1 set, inside the documented 0.03–0.09 N·m) makes the up-up
+balance hard: on the exact model, from four pushes of ≤ 0.05 rad and ≤ 0.3 rad/s at the top, the LQR alone held 4 of
+4 with friction on joint 1 only and 0 of 4 with the passive joint's friction (it fell every time); while the passive joint sticks
+the arm is a single inverted pendulum on joint 1, which the up-up LQR gain destabilizes (stuck-mode pole at
++88 1/s). ``stick-slip`` (default) therefore switches to a locked-body law while the passive joint sticks
+(:class:`gp_control.control.pfl.StickSlipBalance`): it holds link 2 upright, but at the offset at which the joint
+stuck. A virtual passive damping d in the LQR design (``--lqr-damping-up-up``) stabilizes the stuck mode but
+destabilizes the slipping one; default 0.
 
 Metrics (``metrics.json``): ``maneuvers`` (the first seed) and ``seeds`` (every seed) map ``up-up`` / ``down-up`` to
 ``{"iterations": [{"final_state_error", "tracking_rms", "peak_torque", "caught", ...}], "first_success_iteration"}``;
@@ -63,8 +74,25 @@ class Config(ExperimentConfig):
     hold_tolerance: float = param(0.3, "max |wrapped angle error| of both joints while held", unit="rad", lo=0.0,
                                   lo_open=True, hi=3.0)
     tau_margin: float = param(0.8, "share of the motor torque limit the plan may use", unit="1", lo=0.1, hi=1.0)
+    tracking: str = param("tvlqr", "swing law: 'tvlqr' = PFL + time-varying LQR along the plan (both joints' "
+                                   "states), 'pd' = PFL + PD on the active joint only (passive joint open loop)",
+                          choices=("tvlqr", "pd"))
+    lqr_q_angle: float = param(10.0, "LQR and TVLQR state weight of both angles", unit="1/rad²", lo=0.0,
+                               lo_open=True)
+    lqr_q_rate: float = param(1.0, "LQR and TVLQR state weight of both velocities", unit="s²/rad²", lo=0.0,
+                              lo_open=True)
+    lqr_r: float = param(1e-3, "LQR and TVLQR weight of the active acceleration", unit="s⁴/rad²", lo=0.0,
+                         lo_open=True)
     omega: float = param(40.0, "active-joint PD bandwidth: k_P = ω², k_D = 2ω", unit="rad/s", lo=0.0, lo_open=True,
                          hi=200.0)
+    balance: str = param("stick-slip", "balancing law: 'stick-slip' = LQR while the passive joint moves, locked-body "
+                                       "law while it sticks; 'lqr' = the LQR alone", choices=("stick-slip", "lqr"))
+    stuck_omega: float = param(5.0, "bandwidth of the locked-body law while the passive joint sticks", unit="rad/s",
+                               lo=0.0, lo_open=True, hi=100.0)
+    stick_velocity: float = param(0.05, "|passive velocity| below which the balancing law treats the passive joint "
+                                        "as stuck", unit="rad/s", lo=0.0, lo_open=True, hi=10.0)
+    slip_velocity: float = param(0.2, "|passive velocity| above which it counts as slipping again (> "
+                                      "stick_velocity)", unit="rad/s", lo=0.0, lo_open=True, hi=10.0)
     switch_fraction: float = param(1.0, "switching level: LQR command within this share of τ_max / M̄(goal)",
                                    unit="1", lo=0.0, lo_open=True, hi=1.0)
     trust_weight: float = param(30.0, "weight of the plan's distance to the last executed motion (soft trust "
@@ -75,7 +103,7 @@ class Config(ExperimentConfig):
                                     "basis part only; the controller's online GP is kept)")
     online_stride: int = param(5, "control steps between online updates of the active GP (0: prediction only)",
                                lo=0, hi=1000)
-    lqr_damping_up_up: float = param(2.0, "virtual passive-joint damping in the up-up LQR design (passive "
+    lqr_damping_up_up: float = param(0.0, "virtual passive-joint damping in the up-up LQR design (passive "
                                           "Coulomb friction; see the module docstring)", unit="N·m·s/rad", lo=0.0)
     lqr_damping_down_up: float = param(0.0, "virtual passive-joint damping in the down-up LQR design",
                                        unit="N·m·s/rad", lo=0.0)
@@ -89,29 +117,61 @@ class Config(ExperimentConfig):
     dt: float = param(1e-3, "control period", unit="s", lo=0.0, lo_open=True, hi=0.01)
 
     def validate(self) -> None:
+        if self.slip_velocity <= self.stick_velocity:
+            raise ConfigError("slip_velocity", f"must exceed stick_velocity = {self.stick_velocity:g} rad/s; "
+                                               f"got {self.slip_velocity:g}")
         if len(set(self.maneuvers)) != len(self.maneuvers):
             raise ConfigError("maneuvers", f"must not repeat a maneuver; got {','.join(self.maneuvers)}")
 
 
 # --------------------------------------------------------------------------------------------- one maneuver
-def build_controller(model, params, correction, online, maneuver, c, tau_max):
-    from gp_control.control.pfl import CollocatedPFL, CostToGoSwitch, LQRBalance, TrackActive, lqr, switching_level
-    from gp_control.planning import AccelerationModel, goal_state
+def build_controller(model, params, correction, online, maneuver, c, tau_max, plan=None):
+    """The cost-to-go switch from the swing law to the balancing law (module docstring).
+
+    Swing (``c.tracking``): ``"tvlqr"`` = PFL + the time-varying LQR along ``plan`` on the planner's model (nominal
+    plus ``correction``), ``"pd"`` = PFL + PD on the active joint. Balance (``c.balance``): ``"stick-slip"`` =
+    the LQR while the passive joint moves, the locked-body law while it sticks, ``"lqr"`` = the LQR alone. The
+    balancing LQR is designed on the nominal model plus the structured part of ``correction`` without its Coulomb
+    terms (the basis, not the residual GP: near the goal the GP has little data)."""
+    from gp_control.control.pfl import (CollocatedPFL, CostToGoSwitch, LQRBalance, StickSlipBalance, TrackActive,
+                                        TrackPlanLQR, lqr, stuck_mode_poles, switching_level)
+    from gp_control.planning import AccelerationModel, goal_state, tvlqr_gains
 
     goal = goal_state(maneuver)
     structured = getattr(correction, "basis_only", None)
-    am = AccelerationModel(params, structured() if structured is not None else correction)
+    am = AccelerationModel(params, structured(coulomb=False) if structured is not None else correction)
     A, B = am.linearize(goal, 0.0)
     damping = c.lqr_damping_up_up if maneuver == "up-up" else c.lqr_damping_down_up
     M = np.array(am.mass_bias(goal)[0])
     A[3, 3] -= damping / M[1, 1]        # virtual passive-joint damping d: q̈₂ −= d q̇₂ / M₂₂ (module docstring)
-    K, P = lqr(A, B, np.diag([10.0, 10.0, 1.0, 1.0]), np.array([[1e-3]]))
+    Q = np.diag([c.lqr_q_angle] * 2 + [c.lqr_q_rate] * 2)
+    K, P = lqr(A, B, Q, np.array([[c.lqr_r]]))
     Mbar = float(am.pfl_terms(goal)[0])
     rho = switching_level(K, P, c.switch_fraction * tau_max / Mbar)
     reg = online if c.online_gp else None
-    swing = CollocatedPFL(model, TrackActive(c.omega ** 2, 2 * c.omega), reg)
-    balance = CollocatedPFL(model, LQRBalance(K, goal[:2]), reg)
-    return CostToGoSwitch(swing, balance, P, rho, goal[:2]), {"K": K.ravel().tolist(), "rho": rho}
+    if c.tracking == "tvlqr":
+        if plan is None:
+            raise ValueError("tracking 'tvlqr' needs the plan to linearize along")
+        Kt, _ = tvlqr_gains(AccelerationModel(params, correction), plan, c.dt, Q, c.lqr_r)
+        outer = TrackPlanLQR(Kt, c.dt)
+    else:
+        outer = TrackActive(c.omega ** 2, 2 * c.omega)
+    stuck = stuck_mode_poles(*AccelerationModel(params).locked_linearization(goal), K, params.actuated)
+    stuck_stable = bool(stuck.real.max() < 0)
+    if c.balance == "stick-slip" and not stuck_stable:     # the LQR alone would let a stuck passive joint fall
+        hold = StickSlipBalance(K, goal[:2], model, omega=c.stuck_omega, v_stick=c.stick_velocity,
+                                v_slip=c.slip_velocity)
+    else:
+        hold = LQRBalance(K, goal[:2])
+    swing = CollocatedPFL(model, outer, reg)
+    balance = CollocatedPFL(model, hold, reg)
+    if c.tracking == "tvlqr":          # the TVLQR ends in the LQR: hand over at T (module docstring)
+        switch = CostToGoSwitch(swing, balance, P, math.inf, goal[:2], not_before=plan.duration)
+    else:
+        switch = CostToGoSwitch(swing, balance, P, rho, goal[:2])
+    return (switch,
+            {"K": K.ravel().tolist(), "rho": rho, "balance_law": type(hold).__name__,
+             "stuck_mode_max_real_pole": float(stuck.real.max())})
 
 
 def _score(rec, plan, ctrl, maneuver, c):
@@ -129,7 +189,7 @@ def _score(rec, plan, ctrl, maneuver, c):
         kh = rec.steps - int(round(c.hold / dt))             # the last `hold` seconds, all after the switch
         dev = np.abs(wrap_angle(rec.q[kh:] - goal[:2])).max()
         caught = bool(kh * dt >= ts - 1e-9 and dev <= c.hold_tolerance)
-    return {"final_state_error": float(np.linalg.norm(xT)),
+    return {"final_state_error": float(np.linalg.norm(xT)), "final_state": xT.tolist(),
             "tracking_rms": np.sqrt(np.mean(e * e, axis=0)).tolist(),
             "peak_torque": float(np.max(np.abs(rec.tau_applied[:, plan.actuated]))),
             "caught": caught, "switch_time": ts}
@@ -175,7 +235,7 @@ def run_maneuver(robot, model, maneuver: str, c: Config, seed: int, progress=Fal
                         "switch_time": None, "plan_error": str(exc)})
             continue
         t1 = time.perf_counter()
-        ctrl, lq = build_controller(model, params, learner.correction, learner.online, maneuver, c, tau_max)
+        ctrl, lq = build_controller(model, params, learner.correction, learner.online, maneuver, c, tau_max, plan)
         est = kalman_for_plant(plant, c.filter_density)
         rec = simulate(plant, ctrl, plan, seconds, estimator=est, learner=learner, trial=it, q0=np.zeros(2),
                        v0=np.zeros(2), progress=f"{maneuver} seed {seed} it {it}" if progress else False)
@@ -184,7 +244,8 @@ def run_maneuver(robot, model, maneuver: str, c: Config, seed: int, progress=Fal
         row.update({"plan_cost": plan.cost, "plan_iterations": plan.iterations, "plan_peak_torque":
                     float(np.max(np.abs(plan.tau))), "lqr_rho": lq["rho"], "plan_s": t1 - t0,
                     "trial_s": t2 - t1 - learner.fit_seconds[-1], "fit_s": learner.fit_seconds[-1],
-                    "iteration_s": t2 - t0, "samples": int(learner.X.shape[0])})
+                    "iteration_s": t2 - t0, "samples": int(learner.X.shape[0]), "balance_law": lq["balance_law"],
+                    "stuck_s": getattr(ctrl.balance.outer, "stuck_steps", 0) * c.dt})
         out.append(row)
         recs.append(rec)
         plans.append(plan)

@@ -45,6 +45,9 @@ __all__ = ["GPCorrection", "BasisGPCorrection", "passive_basis", "active_basis",
 #: columns of the friction terms: passive basis (v₂, tanh v₂), active basis (v₁, tanh v₁)
 PASSIVE_FRICTION = [6, 7]
 ACTIVE_FRICTION = [11, 12]
+#: the Coulomb (tanh) columns of both bases (the passive-joint terms of the active row included)
+PASSIVE_COULOMB = [7]
+ACTIVE_COULOMB = [12, 14, 17, 18]
 
 
 def _terms(xi, lib):
@@ -144,9 +147,15 @@ class BasisGPCorrection:
     def active_regressor(self, model):
         return None if self.active_gp is None else ActiveRegressor(model, self.active_gp, self.beta_a, self.v_eps)
 
-    def basis_only(self) -> "BasisGPCorrection":
-        """The same correction without the residual GP (the structured part, e.g. for a linearization)."""
-        return BasisGPCorrection(self.model, self.beta_a, self.beta_p, None, None, self.v_eps)
+    def basis_only(self, coulomb: bool = True) -> "BasisGPCorrection":
+        """The same correction without the residual GP (the structured part, e.g. for a linearization);
+        ``coulomb=False`` also drops the Coulomb (tanh) terms, whose slope at zero velocity is a stiff damping
+        that a stuck joint does not have (for the LQR at a goal at rest)."""
+        beta_a, beta_p = self.beta_a.copy(), self.beta_p.copy()
+        if not coulomb:
+            beta_a[ACTIVE_COULOMB] = 0.0
+            beta_p[PASSIVE_COULOMB] = 0.0
+        return BasisGPCorrection(self.model, beta_a, beta_p, None, None, self.v_eps)
 
 
 class ActiveRegressor:

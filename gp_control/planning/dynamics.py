@@ -192,6 +192,29 @@ class AccelerationModel:
         self.pfl_terms = ca.Function("pfl_terms", [x], [Mbar, nbar], ["x"], ["Mbar", "nbar"])
         self.mass_bias = ca.Function("mass_bias", [x], [M, nb], ["x"], ["M", "n"])
 
+    def locked_linearization(self, x0, w0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        r"""(A, B) at (x0, w0) of the arm with the passive joint *stuck* (static friction) under the PFL torque
+        :math:`\tau_a = \bar M w + \bar n` (nominal rigid body, no correction): the links turn as one body,
+        :math:`\ddot q_a = (\bar M w + \bar n(q, \dot q) - n_a(q, \dot q_a e_a)) / M_{aa}`, :math:`\dot q_p = 0`.
+        A is 4×4 on x (the passive rows zero), B (4, 1)."""
+        a, p = self.params.actuated, self.params.passive
+        x, w = ca.SX.sym("x", 4), ca.SX.sym("w")
+        q = x[:2]
+        vl = [None, None]
+        vl[a], vl[p] = x[2 + a], ca.SX(0.0)
+        v_locked = ca.vertcat(*vl)
+        M, nb = self.params.mass_and_bias(q, ca.vertcat(x[2], x[3]))
+        Mbar = M[a, a] - M[a, p] * M[p, a] / M[p, p]
+        nbar = nb[a] - M[a, p] * nb[p] / M[p, p]
+        _, n_locked = self.params.mass_and_bias(q, v_locked)
+        acc = (Mbar * w + nbar - n_locked[a]) / M[a, a]             # q̈_a of the locked body
+        f = [None] * 4
+        f[a], f[p], f[2 + a], f[2 + p] = x[2 + a], ca.SX(0.0), acc, ca.SX(0.0)
+        fx = ca.vertcat(*f)
+        J = ca.Function("J_locked", [x, w], [ca.jacobian(fx, x), ca.jacobian(fx, w)])
+        A, B = J(np.asarray(x0, float), float(w0))
+        return np.array(A), np.array(B)
+
     def linearize(self, x0, w0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """(A, B) of ẋ = f(x, w) at (x0, w0): A = ∂f/∂x (4×4), B = ∂f/∂w (4×1)."""
         x = ca.SX.sym("x", 4)

@@ -52,16 +52,18 @@ def test_plan_is_feasible_and_sampled_consistently(exact, maneuver):
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("tracking", ["pd", "tvlqr"])
 @pytest.mark.parametrize("maneuver", ["up-up", "down-up"])
-def test_nominal_plan_on_exact_plant_is_caught(exact, maneuver):
-    """Exact model, frictionless plant, encoder-only Kalman state: the LQR takes over by T + catch window, the
-    angles never leave the goal by more than 0.4 rad from then on and settle there (last second within 5 mrad)."""
+def test_nominal_plan_on_exact_plant_is_caught(exact, maneuver, tracking):
+    """Exact model, frictionless plant (no joint stops), encoder-only Kalman state, either swing law: the LQR takes
+    over by T + catch window, the angles never leave the goal by more than 0.4 rad from then on and settle there
+    (last second within 5 mrad)."""
     robot, model, params = exact
-    c = Config(lqr_damping_up_up=0.0)                       # no friction to compensate
-    plant = robots.Plant(robot, friction=None)
+    c = Config(tracking=tracking, balance="lqr")             # frictionless: nothing sticks
+    plant = robots.Plant(robot, friction=None, joint_limits=False)
     plan = SwingUpPlanner(params, maneuver, c.horizon, tau_max=4.8, intervals=c.intervals,
                           substeps=c.substeps).plan()
-    ctrl, _ = build_controller(model, params, None, None, maneuver, c, 6.0)
+    ctrl, _ = build_controller(model, params, None, None, maneuver, c, 6.0, plan)
     rec = simulate(plant, ctrl, plan, c.horizon + 3.0, estimator=kalman_for_plant(plant, c.filter_density),
                    q0=np.zeros(2), v0=np.zeros(2))
     assert ctrl.switched_at is not None and ctrl.switched_at <= c.horizon + c.catch_window
