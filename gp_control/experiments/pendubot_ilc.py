@@ -296,6 +296,7 @@ def _run(config: Config, progress: bool = False):
             "caught_by_iteration_2_all_seeds": all(f is not None and f <= 2 for f in firsts),
             "iteration_0_fails_all_seeds": all(not per_seed[str(s)][man]["iterations"][0]["caught"] for s in seeds),
         }
+    summary["all_caught_by_iteration_2"] = all(summary[m]["caught_by_iteration_2_all_seeds"] for m in c.maneuvers)
     summary["iteration_wall_s"] = {"median": float(np.median(it_s)), "max": float(np.max(it_s)),
                                    "mean": float(np.mean(it_s))} if it_s else None
     summary["total_wall_s"] = wall
@@ -310,7 +311,8 @@ def _run(config: Config, progress: bool = False):
         "maneuvers": "first seed: maneuver -> {iterations: per-iteration metrics, first_success_iteration}",
         "seeds": "every seed: seed -> maneuver -> the same",
         "summary": "per maneuver: first success iteration of every seed, all caught by iteration 2, iteration 0 "
-                   "failed in all seeds; wall time per iteration (plan + trial + fit)",
+                   "failed in all seeds; all_caught_by_iteration_2: every maneuver in every seed (the issue's goal; "
+                   "the success metric of the sweep grid pendubot_ilc); wall time per iteration (plan + trial + fit)",
         "final_state_error": "‖x(T) − x_goal‖ of the true state at the end of the plan, angles wrapped [rad, rad/s]",
         "tracking_rms": "RMS over [0, T] of q − q_d per joint (active, passive) against the plan",
         "peak_torque": "max |τ_applied| of the active joint over the trial",
