@@ -4,6 +4,7 @@
   while the passive joint swings freely;
 * the LQR holds the top against a push on the plant with friction (perturbed nominal model, encoder-only state);
   without the virtual passive damping it does not (passive-joint Coulomb friction, even on the exact model);
+* with the passive joint stuck, the LQR falls and the stick-slip law holds;
 * the switch latches on the cost-to-go; the step path does not allocate.
 """
 import math
@@ -152,3 +153,26 @@ def test_pfl_rejects_bad_input_and_allocates_nothing():
     Mbar, nbar = pfl_terms(model, s.q, s.v, 0, M, h)
     tau = np.array([Mbar * 3.0 + nbar, 0.0])                 # τ = M̄ w + n̄ gives q̈_a = w (Pinocchio ABA)
     assert abs(model.forward_dynamics(s.q, s.v, tau)[0] - 3.0) <= 1e-9
+
+
+def test_stick_slip_law_holds_a_stuck_passive_joint_where_the_lqr_falls():
+    """Why StickSlipBalance exists. Exact model, friction plant without joint stops, Kalman state; the arm at rest
+    at (π − δ, δ), δ = 0.1 rad: link 2 upright, link 1 tilted, the passive joint stuck by its static friction.
+    The up-up LQR gain destabilizes this stuck mode (pole > 0) and the arm falls (> 1 rad away); the locked-body
+    law holds link 2 upright and the arm stays within 0.02 rad of where it stuck."""
+    from gp_control.control.pfl import StickSlipBalance, stuck_mode_poles
+
+    robot = robots.load("pendubot")
+    model = robots.NominalModel(robot)
+    K, _, goal = _lqr_for(model, "up-up", 0.0)
+    A_l, B_l = AccelerationModel(PlanarTwoLink.from_model(model)).locked_linearization(goal)
+    assert stuck_mode_poles(A_l, B_l, K).real.max() > 10.0
+    q0 = goal[:2] + np.array([-0.1, 0.1])
+    devs = {}
+    for name, law in (("lqr", LQRBalance(K, goal[:2])), ("stick-slip", StickSlipBalance(K, goal[:2], model))):
+        plant = robots.Plant(robot, joint_limits=False)
+        rec = simulate(plant, CollocatedPFL(model, law), _Goal(goal[:2]), 3.0,
+                       estimator=kalman_for_plant(plant, 1e5), q0=q0, v0=np.zeros(2))
+        devs[name] = np.abs(wrap_angle(rec.q - q0)).max()
+    assert devs["lqr"] > 1.0
+    assert devs["stick-slip"] <= 0.02
