@@ -197,11 +197,10 @@ class StickSlipBalance:
         e = self.q_goal[0] + self.q_goal[1] - state.q[0] - state.q[1]
         e = (e + math.pi) % (2 * math.pi) - math.pi                      # wrap(θ₂* − θ₂), θ₂ = q₁ + q₂
         acc = self.omega * (self.omega * e - 2.0 * state.v[0])           # ω² e − 2ω q̇₁
+        Mbar, nbar = pfl_terms(self.model, state.q, state.v, 0, self._M, self._h)   # fills M(q) too
         self._v[0], self._v[1] = state.v[0], 0.0
-        self.model.mass_matrix(state.q, self._M)
         self.model.bias(state.q, self._v, self._h)
         tau = self._M[0, 0] * acc + self._h[0]                           # τ = M₁₁ a + n₁(q, (q̇₁, 0))
-        Mbar, nbar = pfl_terms(self.model, state.q, state.v, 0, self._M, self._h)
         return (tau - nbar) / Mbar                                       # w = (τ − n̄)/M̄
 
     def reset(self) -> None:

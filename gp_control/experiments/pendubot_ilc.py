@@ -156,7 +156,7 @@ def build_controller(model, params, correction, online, maneuver, c, tau_max, pl
         outer = TrackPlanLQR(Kt, c.dt)
     else:
         outer = TrackActive(c.omega ** 2, 2 * c.omega)
-    stuck = stuck_mode_poles(*AccelerationModel(params).locked_linearization(goal), K, params.actuated)
+    stuck = stuck_mode_poles(*am.locked_linearization(goal), K, params.actuated)     # rigid body: params only
     stuck_stable = bool(stuck.real.max() < 0)
     if c.balance == "stick-slip" and not stuck_stable:     # the LQR alone would let a stuck passive joint fall
         hold = StickSlipBalance(K, goal[:2], model, omega=c.stuck_omega, v_stick=c.stick_velocity,

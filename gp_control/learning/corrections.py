@@ -52,19 +52,19 @@ ACTIVE_COULOMB = [12, 14, 17, 18]
 
 def _terms(xi, lib):
     q1, q2, v1, v2, w = (xi[:, i] for i in range(5)) if lib is np else (xi[i] for i in range(5))
-    return q1, q2, v1, v2, w, lib.cos(q2), lib.sin(q2), lib.sin(q1 + q2), lib.cos(q1 + q2)
+    return q1, q2, v1, v2, w, lib.cos(q2), lib.sin(q2), lib.sin(q1 + q2)
 
 
 def passive_basis(xi, v_eps: float, lib=np):
-    """h_p(ξ) (module docstring): (N, 9) for a numpy (N, 5) array, a CasADi column for a CasADi ξ."""
-    q1, q2, v1, v2, w, c2, s2, s12, c12 = _terms(xi, lib)
+    """h_p(ξ) (module docstring): (N, 8) for a numpy (N, 5) array, a CasADi column for a CasADi ξ."""
+    q1, q2, v1, v2, w, c2, s2, s12 = _terms(xi, lib)
     cols = [w, c2 * w, s2 * w, s2 * v1 ** 2, c2 * v1 ** 2, s12, v2, lib.tanh(v2 / v_eps)]
     return np.column_stack(cols) if lib is np else ca.vertcat(*cols)
 
 
 def active_basis(xi, v_eps: float, lib=np):
     r"""h_a(ξ): the terms of the PFL row τ_a = M̄(q₂)w + n̄(q, q̇) + friction of a planar 2-link arm (19 columns)."""
-    q1, q2, v1, v2, w, c2, s2, s12, c12 = _terms(xi, lib)
+    q1, q2, v1, v2, w, c2, s2, s12 = _terms(xi, lib)
     V = (v1 + v2) ** 2
     t1, t2 = lib.tanh(v1 / v_eps), lib.tanh(v2 / v_eps)
     cols = [w, c2 * c2 * w, c2 * s2 * w,                                   # M̄ = k − u²/M_pp, u = A c₂ + B s₂

@@ -203,9 +203,8 @@ class AccelerationModel:
         vl = [None, None]
         vl[a], vl[p] = x[2 + a], ca.SX(0.0)
         v_locked = ca.vertcat(*vl)
-        M, nb = self.params.mass_and_bias(q, ca.vertcat(x[2], x[3]))
-        Mbar = M[a, a] - M[a, p] * M[p, a] / M[p, p]
-        nbar = nb[a] - M[a, p] * nb[p] / M[p, p]
+        M = self.mass_bias(x)[0]
+        Mbar, nbar = self.pfl_terms(x)
         _, n_locked = self.params.mass_and_bias(q, v_locked)
         acc = (Mbar * w + nbar - n_locked[a]) / M[a, a]             # q̈_a of the locked body
         f = [None] * 4
