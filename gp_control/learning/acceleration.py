@@ -175,7 +175,6 @@ class AccelerationLearner:
         X, Y = self.X, self.Y
         if X.shape[0] < 10:
             raise ValueError(f"too little data to fit the correction ({X.shape[0]} samples)")
-        X0 = X
         if self.basis:
             beta_a, beta_p, Y = BasisGPCorrection.fit_basis(self.model, X, Y, self.v_eps)
         threads = torch.get_num_threads()
@@ -185,15 +184,16 @@ class AccelerationLearner:
                                              seed=self.seed + self.trials)
         finally:
             torch.set_num_threads(threads)
-        basis = X0[np.unique(np.linspace(0, X.shape[0] - 1, min(self.budget, X.shape[0])).round().astype(int))]
-        gp = SparseOnlineGP(self.hyper, budget=basis.shape[0], basis=basis).fit_batch(X, Y, basis)
+        basis = X[np.unique(np.linspace(0, X.shape[0] - 1, min(self.budget, X.shape[0])).round().astype(int))]
+        gp = None                  # the 2-output residual GP: only where the planner's model uses it
+        if self.residual_gp or not self.basis:
+            gp = SparseOnlineGP(self.hyper, budget=basis.shape[0], basis=basis).fit_batch(X, Y, basis)
         h = self.hyper
         ha = GPHyperparameters(h.lengthscale[:1], h.signal_var[:1], h.noise_var[:1], h.x_offset, h.x_scale,
                                h.y_offset[:1], h.y_scale[:1])
         gpa = SparseOnlineGP(ha, budget=basis.shape[0], basis=basis).fit_batch(X, Y[:, :1], basis)
         if self.basis:
-            self.correction = BasisGPCorrection(self.model, beta_a, beta_p, gp if self.residual_gp else None, gpa,
-                                                self.v_eps)
+            self.correction = BasisGPCorrection(self.model, beta_a, beta_p, gp, gpa, self.v_eps)
         else:
             self.correction = GPCorrection(gp, gpa)
         self.online = self.correction.active_regressor(self.model)
