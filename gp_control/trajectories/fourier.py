@@ -87,19 +87,10 @@ class FourierSeries:
         """Sampled check over [0, ``horizon``] (default: the duration), at most one period (exact: the series
         is periodic)."""
         T = self.duration if horizon is None else float(horizon)
-        validate_trajectory(_Horizon(self, min(T, self.period)), limits, dt, a_max)
+        validate_trajectory(self, limits, dt, a_max, min(T, self.period))
 
     @classmethod
     def swevers_wam(cls, duration: float = math.inf) -> "FourierSeries":
         p = SWEVERS_WAM
         return cls(p["q0"], p["a"], p["b"], p["omega_f"], duration)
 
-
-class _Horizon:
-    """The same trajectory seen over a finite horizon (for validation of periodic/endless references)."""
-
-    def __init__(self, traj, duration):
-        self.traj, self.n, self.duration = traj, traj.n, float(duration)
-
-    def sample(self, t, out):
-        return self.traj.sample(t, out)
