@@ -41,16 +41,16 @@ class NominalModel:
             model = (pin.buildModelFromXML(robot.urdf) if robot.urdf is not None
                      else pin.buildModelFromMJCF(str(robot.description_path)))
             model.armature[:] = robot.armature if armature is None else np.asarray(armature, dtype=float)
+            for j in range(1, model.njoints):  # never a model with a negative mass or an impossible inertia
+                why = consistency_violations(model.inertias[j].mass, np.array(model.inertias[j].inertia))
+                if why:
+                    raise ValueError(f"{robot.name}: the body moved by joint {model.names[j]!r} is not physically "
+                                     f"consistent: {'; '.join(why)}")
         else:
-            model = _pin_model
+            model = _pin_model     # with_parameters / perturbed / copy: checked where the inertias were made
         if model.nq != robot.n or model.nv != robot.n:
             raise ValueError(f"{robot.name}: Pinocchio model has nq={model.nq}, nv={model.nv}; expected {robot.n} "
                              "(only 1-DoF revolute/prismatic joints are supported)")
-        for j in range(1, model.njoints):  # never a model with a negative mass or an impossible inertia
-            why = consistency_violations(model.inertias[j].mass, np.array(model.inertias[j].inertia))
-            if why:
-                raise ValueError(f"{robot.name}: the body moved by joint {model.names[j]!r} is not physically "
-                                 f"consistent: {'; '.join(why)}")
         self.model = model
         self.data = model.createData()
         self.n = robot.n
