@@ -18,6 +18,7 @@ lighter link 2, more friction).
 from __future__ import annotations
 
 import hashlib
+import os
 import json
 import math
 import tempfile
@@ -116,7 +117,7 @@ def from_params(path) -> Robot:
     folder.mkdir(parents=True, exist_ok=True)
     urdf = folder / f"{p['name']}-{digest}.urdf"
     if not urdf.is_file():
-        tmp = urdf.with_suffix(f".tmp{id(text)}")
+        tmp = urdf.with_suffix(f".tmp-{os.getpid()}")           # unique per process (parallel sweep workers)
         tmp.write_text(text)
         tmp.replace(urdf)                                     # atomic: parallel runs never see a partial file
     fr = p.get("friction", {})
