@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from robots.inertia import consistency_violations
+from robots.inertia import consistency_violations, skew
 
 __all__ = ["DescriptionNotice", "CleanURDF", "clean_urdf"]
 
@@ -87,7 +87,7 @@ def _attr(el: ET.Element | None, key: str, default: float, what: str) -> float:
 
 def _rot(axis: np.ndarray, angle: float) -> np.ndarray:
     """Rodrigues: R = I + sin θ [a]× + (1 − cos θ) [a]×²."""
-    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    k = skew(axis)
     return np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
 
 
