@@ -38,6 +38,12 @@ from gp_control.validation import as_vector, check_positive
 __all__ = ["LearnedComputedTorque", "MeanOnly", "VarianceShrink", "VarianceGate"]
 
 
+def _latent_prior_var(gp) -> np.ndarray:
+    """σ_f² y_s² per output of a :class:`~gp_control.gp.SparseOnlineGP`: its latent prior variance in output units."""
+    h = gp.hyper
+    return np.asarray(h.signal_var) * np.asarray(h.y_scale) ** 2
+
+
 class MeanOnly:
     """ε = μ (the variance is ignored)."""
 
@@ -62,8 +68,7 @@ class VarianceShrink:
     @classmethod
     def for_gp(cls, gp) -> "VarianceShrink":
         """The rule for a :class:`~gp_control.gp.SparseOnlineGP`: σ²_0 = σ_f² y_s² (its latent prior variance)."""
-        h = gp.hyper
-        return cls(np.asarray(h.signal_var) * np.asarray(h.y_scale) ** 2)
+        return cls(_latent_prior_var(gp))
 
     def __call__(self, mean: np.ndarray, var: np.ndarray, out: np.ndarray) -> np.ndarray:
         w = self._w
@@ -91,8 +96,8 @@ class VarianceGate:
 
     @classmethod
     def for_gp(cls, gp, fraction: float = 0.5) -> "VarianceGate":
-        h = gp.hyper
-        return cls(np.asarray(h.signal_var) * np.asarray(h.y_scale) ** 2, fraction)
+        """The rule for a :class:`~gp_control.gp.SparseOnlineGP` (σ²_0 as in :meth:`VarianceShrink.for_gp`)."""
+        return cls(_latent_prior_var(gp), fraction)
 
     def __call__(self, mean: np.ndarray, var: np.ndarray, out: np.ndarray) -> np.ndarray:
         np.less_equal(var, self._thr, out=self._w)   # 1.0 where confident
