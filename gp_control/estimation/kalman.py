@@ -285,6 +285,20 @@ def design_kinematic(n: int, dt: float, spectral_density, counts_per_rev=None, n
                            K=K, S=S, spectral_density=qc, counts_per_rev=cpr, noise_std=sigma)
 
 
+def _initial_covariance(design: KinematicDesign, P0=None) -> np.ndarray:
+    """Initial posterior covariance as a new ``(n, m, m)`` array: ``P0`` of shape ``(m, m)`` (every joint) or
+    ``(n, m, m)``, finite; default the design's steady-state posterior."""
+    n, m = design.n, design.m
+    P0 = np.array(design.P_post if P0 is None else P0, dtype=float)
+    if P0.shape == (m, m):
+        P0 = np.broadcast_to(P0, (n, m, m)).copy()
+    if P0.shape != (n, m, m):
+        raise ValueError(f"P0 must have shape ({m}, {m}) or ({n}, {m}, {m}); got {P0.shape}")
+    if not np.all(np.isfinite(P0)):
+        raise ValueError("P0 must be finite")
+    return P0
+
+
 class EncoderKalmanFilter:
     r"""Kinematic (encoder-only) Kalman filter, causal; implements :class:`gp_control.types.Estimator`.
 
@@ -331,16 +345,7 @@ class EncoderKalmanFilter:
         self._FT = np.ascontiguousarray(design.F.T)
         self._K = design.K
         # Riccati recursion memory (P is validated before anything else is allocated)
-        if P0 is None:
-            P0 = design.P_post
-        P0 = np.array(P0, dtype=float)
-        if P0.shape == (m, m):
-            P0 = np.broadcast_to(P0, (n, m, m)).copy()
-        if P0.shape != (n, m, m):
-            raise ValueError(f"P0 must have shape ({m}, {m}) or ({n}, {m}, {m}); got {P0.shape}")
-        if not np.all(np.isfinite(P0)):
-            raise ValueError("P0 must be finite")
-        self._P0 = P0
+        self._P0 = P0 = _initial_covariance(design, P0)
         self.P = P0.copy()
         self._T1 = np.zeros((n, m, m))
         self._Kt = np.zeros((n, m))  # time-varying gain, joint-major
