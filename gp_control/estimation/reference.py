@@ -80,10 +80,9 @@ class FilterpyKalmanFilter:
         kf.H = H
         kf.R = np.diag(design.R)
         if model is not None:
-            B = np.zeros((m * n, n))
-            B[np.arange(n) * m, np.arange(n)] = 0.5 * dt * dt  # B = [dt²/2, dt, 0, ...] per joint
-            B[np.arange(n) * m + 1, np.arange(n)] = dt
-            kf.B = B
+            b = np.zeros((m, 1))
+            b[0, 0], b[1, 0] = 0.5 * dt * dt, dt  # B = [dt²/2, dt, 0, ...] per joint
+            kf.B = scipy.linalg.block_diag(*[b] * n)
         if self.steady:
             kf.K = scipy.linalg.block_diag(*[design.K[:, j:j + 1] for j in range(n)])
         self.kf = kf
