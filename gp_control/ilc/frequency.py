@@ -80,7 +80,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from gp_control.ilc.filters import Gain, LearningFilter, apply_response
-from gp_control.validation import as_vector, check_finite, check_positive
+from gp_control.validation import as_vector, check_finite
 
 __all__ = ["JointLoop", "ILCDesign", "ContractionError", "ContractionWarning", "ContractionReport",
            "trajectory_bandwidth", "frequency_grid"]
@@ -265,10 +265,6 @@ class ILCDesign:
         M = as_vector("inertia", inertia, n)
         F = as_vector("viscous", viscous, n)
         kd = as_vector("kd", kd, n)
-        check_positive("inertia", M)
-        check_positive("viscous", F, strict=False)
-        check_positive("kp", kp)
-        check_positive("kd", kd)
         return cls([JointLoop(float(M[i]), float(F[i]), float(kp[i]), float(kd[i])) for i in range(n)],
                    alpha, beta, dt=dt)
 
