@@ -82,6 +82,13 @@ def apply_response(x, dt: float, response: Callable[[np.ndarray], np.ndarray], p
         frequencies are their complex conjugates: a real system).
     pad : odd-reflection samples at each end (default N: the circular wrap-around lands in the extension).
     """
+    omega, filtered = _spectrum(x, dt, pad)
+    return filtered(response(omega))
+
+
+def _spectrum(x, dt: float, pad: int | None = None):
+    """``(omega, filtered)`` of :func:`apply_response`: the FFT bins ω [rad/s] of the extended trial and
+    ``filtered(R)``, the trial with the response values ``R`` at ω applied (one FFT of ``x`` for many ``R``)."""
     x = _check_trial("x", x)
     dt = _check_dt(dt)
     N = x.shape[0]
@@ -89,12 +96,16 @@ def apply_response(x, dt: float, response: Callable[[np.ndarray], np.ndarray], p
     p = (ext.shape[0] - N) // 2
     L = ext.shape[0]
     omega = 2.0 * np.pi * np.fft.rfftfreq(L, dt)
-    R = np.asarray(response(omega), dtype=complex)
-    if x.ndim == 2 and R.ndim == 1:
-        R = R[:, None]
     X = np.fft.rfft(ext, axis=0)
-    y = np.fft.irfft(X * R, n=L, axis=0)
-    return np.ascontiguousarray(y[p:p + N])
+
+    def filtered(R) -> np.ndarray:
+        R = np.asarray(R, dtype=complex)
+        if x.ndim == 2 and R.ndim == 1:
+            R = R[:, None]
+        y = np.fft.irfft(X * R, n=L, axis=0)
+        return np.ascontiguousarray(y[p:p + N])
+
+    return omega, filtered
 
 
 class Gain:

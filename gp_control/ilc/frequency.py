@@ -79,7 +79,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gp_control.ilc.filters import Gain, LearningFilter, apply_response
+from gp_control.ilc.filters import Gain, LearningFilter, _spectrum
 from gp_control.validation import as_vector, check_finite
 
 __all__ = ["JointLoop", "ILCDesign", "ContractionError", "ContractionWarning", "ContractionReport",
@@ -281,10 +281,16 @@ class ILCDesign:
         """(len(ω), n) W_i(jω)."""
         return self._stack(lambda i, w: self.loops[i].response(w), omega)
 
+    def _terms(self, omega) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(α, β, W), each (len(ω), n)."""
+        a = self._stack(lambda i, w: self.alpha[i].response(w), omega)
+        b = self._stack(lambda i, w: self.beta[i].response(w), omega)
+        return a, b, self.W(omega)
+
     def locus(self, omega) -> np.ndarray:
         """(len(ω), n) β_i(jω) − α_i(jω) W_i(jω): the learning map's complex gain (inside the unit disc = contraction)."""
-        return self._stack(lambda i, w: self.beta[i].response(w) - self.alpha[i].response(w)
-                           * self.loops[i].response(w), omega)
+        a, b, W = self._terms(omega)
+        return b - a * W
 
     def contraction_factor(self, omega) -> np.ndarray:
         """(len(ω), n) ρ_i(ω) = |β_i − α_i W_i|."""
@@ -294,9 +300,7 @@ class ILCDesign:
         """(G_v, G_e), each (len(ω), n): v_∞ = G_v u_d = αW/(1 − β + αW) u_d and e_∞ = G_e u_d =
         (W/C)(1 − β)/(1 − β + αW) u_d."""
         omega = np.asarray(omega, dtype=float)
-        a = self._stack(lambda i, w: self.alpha[i].response(w), omega)
-        b = self._stack(lambda i, w: self.beta[i].response(w), omega)
-        W = self.W(omega)
+        a, b, W = self._terms(omega)
         WC = self._stack(lambda i, w: self.loops[i].error_response(w), omega)
         den = 1.0 - b + a * W
         return a * W / den, WC * (1.0 - b) / den
@@ -371,17 +375,15 @@ class ILCDesign:
         if not (isinstance(iterations, (int, np.integer)) and iterations >= 1):
             raise ValueError(f"iterations must be an int >= 1; got {iterations!r}")
 
-        def gain_inf(w):
-            a = self._stack(lambda i, x: self.alpha[i].response(x), w)
-            b = self._stack(lambda i, x: self.beta[i].response(x), w)
-            return (1.0 - b) / (1.0 - b + a * self.W(w))
-
-        e_inf = apply_response(e1, self.dt, gain_inf)
-        d1 = e1 - e_inf
+        omega, filtered_e1 = _spectrum(e1, self.dt)
+        a, b, W = self._terms(omega)
+        e_inf = filtered_e1((1.0 - b) / (1.0 - b + a * W))
+        _, filtered_d1 = _spectrum(e1 - e_inf, self.dt)    # the same bins ω: same N and dt
+        locus = b - a * W
         E = np.empty((iterations,) + e1.shape)
         E[0] = e1
         for k in range(1, iterations):
-            E[k] = e_inf + apply_response(d1, self.dt, lambda w, k=k: self.locus(w) ** k)  # (β − αW)^{k} (e_1 − e_∞)
+            E[k] = e_inf + filtered_d1(locus ** k)           # (β − αW)^{k} (e_1 − e_∞)
         return E, e_inf
 
     def __repr__(self) -> str:
