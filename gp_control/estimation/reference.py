@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gp_control.estimation.kalman import KinematicDesign
+from gp_control.estimation.kalman import KinematicDesign, _initial_covariance
 from gp_control.types import JointState
 from gp_control.validation import as_vector, check_vector
 
@@ -69,11 +69,7 @@ class FilterpyKalmanFilter:
                                  "(process_noise='discrete'?): use matrices='design'")
         else:
             raise ValueError(f"matrices must be 'design' or 'filterpy'; got {matrices!r}")
-        P0 = design.P_post if P0 is None else np.asarray(P0, dtype=float)
-        if P0.shape == (m, m):
-            P0 = np.broadcast_to(P0, (n, m, m))
-        if P0.shape != (n, m, m) or not np.isfinite(P0).all():
-            raise ValueError(f"P0 must be finite with shape ({m}, {m}) or ({n}, {m}, {m}); got {P0.shape}")
+        P0 = _initial_covariance(design, P0)
         self.design, self.model, self.steady = design, model, bool(steady)
         self.n, self.m = n, m
         kf = KalmanFilter(dim_x=m * n, dim_z=n, dim_u=n if model is not None else 0)
@@ -84,10 +80,9 @@ class FilterpyKalmanFilter:
         kf.H = H
         kf.R = np.diag(design.R)
         if model is not None:
-            B = np.zeros((m * n, n))
-            B[np.arange(n) * m, np.arange(n)] = 0.5 * dt * dt  # B = [dt²/2, dt, 0, ...] per joint
-            B[np.arange(n) * m + 1, np.arange(n)] = dt
-            kf.B = B
+            b = np.zeros((m, 1))
+            b[0, 0], b[1, 0] = 0.5 * dt * dt, dt  # B = [dt²/2, dt, 0, ...] per joint
+            kf.B = scipy.linalg.block_diag(*[b] * n)
         if self.steady:
             kf.K = scipy.linalg.block_diag(*[design.K[:, j:j + 1] for j in range(n)])
         self.kf = kf
