@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from gp_control.control.feedforward import FeedforwardTable, precompute_feedforward
+from gp_control.control.feedforward import FeedforwardTable
 from gp_control.ilc.frequency import ContractionReport, ILCDesign
 from gp_control.validation import as_matrix, check_finite
 
@@ -116,18 +116,20 @@ class ILCLearner:
 
 
 def model_feedforward(model, trajectory, dt: float, steps: int, gravity_in_law: bool = True) -> np.ndarray:
-    """Model-based v_1 on the trial grid: û_d = M̂(q_d) q̈_d + n̂(q_d, q̇_d) (:func:`precompute_feedforward` at
-    t_k = k·dt, k < ``steps`` >= 2), minus ĝ(q_d) when the law already adds ĝ(q) (so gravity is not counted twice).
-    Shape (steps, n) [N·m]."""
+    """Model-based v_1 on the trial grid: û_d = M̂(q_d) q̈_d + n̂(q_d, q̇_d), minus ĝ(q_d) when the law already adds
+    ĝ(q) (so gravity is not counted twice). Shape (steps, n) [N·m]."""
     from gp_control.types import Reference
 
-    table = precompute_feedforward(model, trajectory, dt, duration=(steps - 1) * dt)
-    U = table.U[:steps].copy()                                # the table's array is read-only
-    if gravity_in_law:
-        ref = Reference(model.n)
-        g = np.zeros(model.n)
-        for k in range(steps):
-            trajectory.sample(k * dt, ref)
+    n = model.n
+    if trajectory.n != n:
+        raise ValueError(f"trajectory is for {trajectory.n} joints; the model has {n}")
+    ref = Reference(n)
+    U = np.zeros((steps, n))
+    g = np.zeros(n)
+    for k in range(steps):
+        trajectory.sample(k * dt, ref)
+        model.inverse_dynamics(ref.q, ref.v, ref.a, U[k])    # û_d = ID(q_d, q̇_d, q̈_d)
+        if gravity_in_law:
             model.gravity(ref.q, g)
             U[k] -= g                                         # − ĝ(q_d)
     return U
