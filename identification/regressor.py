@@ -112,21 +112,23 @@ class ObservationModel:
         v = as_vector("v", v, self.n)
         a = as_vector("a", a, self.n)
         if out is None:
-            out = np.zeros((self.n, self.p))
-        self._rows(q, v, a, out)
+            out = np.empty((self.n, self.p))
+        self._fill(q[None], v[None], a[None], out[None])
         return out
 
-    def _rows(self, q, v, a, out):
+    def _fill(self, Q, V, A, out):
+        """Write every entry of ``out`` (K, n, p): the rows of K samples (Q, V, A each (K, n))."""
         n = self.n
-        out[:, : 10 * n] = pin.computeJointTorqueRegressor(self._pin_model, self._pin_data, q, v, a)
+        for k in range(Q.shape[0]):         # Pinocchio's regressor is per sample; the rest is column-wise
+            out[k, :, : 10 * n] = pin.computeJointTorqueRegressor(self._pin_model, self._pin_data, Q[k], V[k], A[k])
         idx = np.arange(n)
-        out[:, 10 * n:] = 0.0
-        out[idx, 10 * n + idx] = a                                  # armature: I_a q̈
-        out[idx, 11 * n + idx] = v                                  # viscous: f_v q̇
-        s = np.tanh(v / self.v_smooth)
-        out[idx, 12 * n + idx] = s                                  # Coulomb: f_c tanh(q̇/v_ε)
+        out[:, :, 10 * n:] = 0.0
+        out[:, idx, 10 * n + idx] = A                               # armature: I_a q̈
+        out[:, idx, 11 * n + idx] = V                               # viscous: f_v q̇
+        S = np.tanh(V / self.v_smooth)
+        out[:, idx, 12 * n + idx] = S                               # Coulomb: f_c tanh(q̇/v_ε)
         if self.stribeck:
-            out[idx, 13 * n + idx] = np.exp(-(v / self.v_stribeck) ** 2) * s   # (f_s − f_c) e^{−(q̇/v_s)²} tanh
+            out[:, idx, 13 * n + idx] = np.exp(-(V / self.v_stribeck) ** 2) * S   # (f_s − f_c) e^{−(q̇/v_s)²} tanh
 
     def matrix(self, Q, V, A) -> np.ndarray:
         """Stacked observation matrix (K n, p) of K samples (rows sample-major, see module docstring)."""
@@ -136,10 +138,8 @@ class ObservationModel:
             raise ValueError(f"Q must have shape (K, {self.n}); got {Q.shape}")
         V = as_matrix("V", V, (K, self.n))
         A = as_matrix("A", A, (K, self.n))
-        W = np.zeros((K * self.n, self.p))
-        Wv = W.reshape(K, self.n, self.p)
-        for k in range(K):
-            self._rows(Q[k], V[k], A[k], Wv[k])
+        W = np.empty((K * self.n, self.p))
+        self._fill(Q, V, A, W.reshape(K, self.n, self.p))
         return W
 
     def torque(self, theta, Q, V, A) -> np.ndarray:
