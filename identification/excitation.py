@@ -173,8 +173,7 @@ def scaled_condition(W) -> float:
     d = np.linalg.norm(W, axis=0)
     if np.any(d == 0):
         return math.inf
-    s = np.linalg.svd(W / d, compute_uv=False)
-    return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
+    return _cond(W / d)
 
 
 def condition_numbers(observation, base, trajectory, t) -> dict:
@@ -269,8 +268,7 @@ def optimize_fourier(observation, base, limits: ExcitationLimits, N: int, omega_
         raise ValueError("x0 violates the torque limit; give a feasible start or none")
 
     def crit(x):
-        Q, V, A = design.sample(x, t_obj)
-        Wb = base.columns(observation.matrix(Q, V, A))
+        Wb = _base_matrix(observation, base, design, x, t_obj)
         d = np.linalg.norm(Wb, axis=0)
         if np.any(d < 1e-12):
             return 1e3
@@ -299,7 +297,8 @@ def optimize_fourier(observation, base, limits: ExcitationLimits, N: int, omega_
     q0, a, b = design.unpack(x)
     x = design.pack(q0, a * shrink, b * shrink)
     if torque is not None:
-        fine = np.arange(max(2000, int(math.ceil(T / 1e-3)))) * T / max(2000, int(math.ceil(T / 1e-3)))
+        M_fine = _fine_samples(T)
+        fine = np.arange(M_fine) * T / M_fine
         x2 = _shrink_to_torque(design, x, torque, fine, factor=0.995)
         shrink *= _amplitude_ratio(design, x2, x)
         x = x2
@@ -376,10 +375,14 @@ def _amplitude_scale(design, limits, x, samples: int = 2000):
     return float(np.min([up.min(), dn.min(), sv.min(), sa.min()]))
 
 
+def _fine_samples(period: float) -> int:
+    """Points of the final checks' grid over one period: 1 ms spacing, at least 2000."""
+    return max(2000, int(math.ceil(period / 1e-3)))
+
+
 def _fit_to_limits(design, limits, x) -> float:
     """1 if the series respects the limits on a 1 ms grid over one period, else the shrink factor that does."""
-    samples = max(2000, int(math.ceil(design.period / 1e-3)))
-    s = _amplitude_scale(design, limits, x, samples)
+    s = _amplitude_scale(design, limits, x, _fine_samples(design.period))
     q0 = design.unpack(x)[0]
     if np.any(q0 < limits.q_lo) or np.any(q0 > limits.q_hi):
         raise RuntimeError(f"excitation optimization returned an offset q0 = {q0} outside the position limits")
