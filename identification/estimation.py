@@ -128,6 +128,24 @@ def _joint_sigma(res, n, r):
     return np.sqrt(np.sum(rho * rho, axis=0) / dof)
 
 
+def _residual_rms(res, n):
+    return np.sqrt(np.mean(res.reshape(-1, n) ** 2, axis=0))
+
+
+def _weights(sigma, n, m, hint=""):
+    """σ (n,) checked > 0 and the row weights g = 1/σ_i of m sample-major rows (G = diag(g))."""
+    sigma = as_vector("sigma", sigma, n)
+    if np.any(sigma <= 0):
+        raise ValueError(f"sigma must be > 0 per joint; got {sigma}{hint}")
+    return sigma, np.tile(1.0 / sigma, m // n)
+
+
+def _weighted_variance(res, g, r):
+    """σ² of the weighted residual: ‖G ρ‖² / (m − r)."""
+    wr = res * g
+    return float(wr @ wr) / (res.shape[0] - r)
+
+
 def ols(W, y, n: int) -> Estimate:
     """Ordinary least squares on base columns ``W`` (rows sample-major, ``n`` joints)."""
     W, y, n = _check(W, y, n)
@@ -136,7 +154,7 @@ def ols(W, y, n: int) -> Estimate:
     res = y - W @ beta
     s2 = float(res @ res) / (m - r)                        # σ² = ‖ρ‖² / (m − r)
     return Estimate(beta=beta, cov=s2 * WtWi, sigma=_joint_sigma(res, n, r),
-                    residual_rms=np.sqrt(np.mean(res.reshape(-1, n) ** 2, axis=0)), method="ols")
+                    residual_rms=_residual_rms(res, n), method="ols")
 
 
 def wls(W, y, n: int, sigma=None, iterations: int = 2) -> Estimate:
@@ -155,18 +173,14 @@ def wls(W, y, n: int, sigma=None, iterations: int = 2) -> Estimate:
     if not fixed:
         sigma = ols(W, y, n).sigma
     for it in range(1 if fixed else int(iterations)):
-        sigma = as_vector("sigma", sigma, n)
-        if np.any(sigma <= 0):
-            raise ValueError(f"sigma must be > 0 per joint; got {sigma} (a joint without residual: use ols)")
-        g = np.tile(1.0 / sigma, m // n)                   # G = diag(1/σ_i) row by row
+        sigma, g = _weights(sigma, n, m, " (a joint without residual: use ols)")
         beta, WtWi = _lstsq(W * g[:, None], y * g)
         res = y - W @ beta
         if not fixed and it + 1 < iterations:
             sigma = _joint_sigma(res, n, r)
-    wr = res * g
-    s2 = float(wr @ wr) / (m - r)
+    s2 = _weighted_variance(res, g, r)
     return Estimate(beta=beta, cov=s2 * WtWi, sigma=sigma,
-                    residual_rms=np.sqrt(np.mean(res.reshape(-1, n) ** 2, axis=0)), method="wls",
+                    residual_rms=_residual_rms(res, n), method="wls",
                     info={"weighted_residual_variance": s2, "iterations": 1 if fixed else int(iterations)})
 
 
@@ -226,10 +240,7 @@ def consistent(observation, base, W, y, prior, *, sigma=None, eps: float | None 
     if sigma is None:   # OLS residual (minimum-norm least squares: the data may leave base directions unexcited)
         sol, _, rank_w, _ = np.linalg.lstsq(W, y, rcond=None)
         sigma = _joint_sigma(y - W @ sol, n, rank_w)
-    sigma = as_vector("sigma", sigma, n)
-    if np.any(sigma <= 0):
-        raise ValueError(f"sigma must be > 0 per joint; got {sigma}")
-    g = np.tile(1.0 / sigma, m // n)
+    sigma, g = _weights(sigma, n, m)
     Qf, R = np.linalg.qr(W * g[:, None])
     c = Qf.T @ (y * g)
     K = base.K
@@ -272,8 +283,7 @@ def consistent(observation, base, W, y, prior, *, sigma=None, eps: float | None 
             th = theta1 + Vf @ np.array(w.value)
     beta = K @ th
     res = y - W @ beta
-    wr = res * g
-    s2 = float(wr @ wr) / (m - r)
+    s2 = _weighted_variance(res, g, r)
     # covariance of the (unconstrained) weighted LS estimate, the usual linearized confidence; with unexcited
     # base directions the pseudo-inverse gives the excited part only (``rank_data`` < r says so)
     Rp = np.linalg.pinv(R, rcond=1e-12)
@@ -281,7 +291,7 @@ def consistent(observation, base, W, y, prior, *, sigma=None, eps: float | None 
     rank_data = int(np.linalg.matrix_rank(R, tol=1e-12 * max(np.abs(R).max(), 1e-300)))
     return Estimate(
         beta=beta, cov=s2 * Rp @ Rp.T, sigma=sigma,
-        residual_rms=np.sqrt(np.mean(res.reshape(-1, n) ** 2, axis=0)), method="consistent", theta=th,
+        residual_rms=_residual_rms(res, n), method="consistent", theta=th,
         info={"stage1_status": p1.status, "stage2_status": status2, "solver": solver, "rank_data": rank_data,
               "free_directions": int(free.size),
               "distance_to_wls": float(np.linalg.norm(beta - beta_ls) / max(np.linalg.norm(beta_ls), 1e-300))})
