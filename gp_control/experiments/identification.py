@@ -66,6 +66,7 @@ PRESETS = {
 @dataclass(frozen=True)
 class Config(ExperimentConfig):
     robots: tuple[str, ...] = param(ROBOTS, "robots", choices=ROBOTS)
+    # lo = 2 s: more than the 0.5 s trimmed at both ends plus the start-up
     excitation_seconds: float = param(30.0, "length of each exploration run (identification data)", unit="s",
                                       lo=2.0, hi=600.0, quick=4.0)
     test_seconds: float = param(20.0, "length of each feedforward + PD evaluation run", unit="s", lo=1.0,
@@ -96,9 +97,6 @@ class Config(ExperimentConfig):
         if "fourier_opt" not in self.excitations:
             raise ConfigError("excitations", "must include fourier_opt (it is also a test trajectory and the "
                                              "reference of the held-out and parameter metrics)")
-        if 2 * 0.5 + 0.5 >= self.excitation_seconds:
-            raise ConfigError("excitation_seconds", f"must exceed 1.5 s (0.5 s trimmed at both ends and "
-                                                    f"start-up); got {self.excitation_seconds!r}")
 
 
 # ------------------------------------------------------------------------------------------------- pieces
