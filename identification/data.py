@@ -74,12 +74,15 @@ def smoothed_states(q_meas, dt: float, jerk_density: float, counts_per_rev, nois
 
 
 def equations(observation, rec, processing: Processing | None = None, *, source: str = "encoder",
-              counts_per_rev=None, noise_std: float = 0.0) -> Equations:
+              counts_per_rev=None, noise_std: float = 0.0, states=None) -> Equations:
     """The identification equations of a :class:`~gp_control.experiments.Recording`.
 
     source : ``"encoder"`` — RTS-smoothed encoder readings and commanded torques, parallel filtered and
         decimated (see the module docstring; ``counts_per_rev`` of the encoders is required); ``"truth"`` — the
         plant's true (q, q̇, q̈) with the applied torques, no filtering, decimated (noise-free: for tests).
+    states : ``"encoder"`` only: (q, q̇, q̈) of :func:`smoothed_states` of this record at ``processing``'s jerk
+        density, already computed (several observation models on one record smooth it once); then
+        ``counts_per_rev`` and ``noise_std`` are not used.
     """
     p = processing or Processing()
     n = observation.n
@@ -94,11 +97,15 @@ def equations(observation, rec, processing: Processing | None = None, *, source:
     keep = np.arange(k0, N - k0, step)
     tau = np.asarray(rec.tau_applied, dtype=float)
     if source == "truth":
+        if states is not None:
+            raise ValueError("states are the smoothed encoder states: they apply to source='encoder' only")
         W = observation.matrix(rec.q[keep], rec.v[keep], rec.a[keep])
         return Equations(W, tau[keep].ravel(), rec.t[keep], n)
-    if counts_per_rev is None:
-        raise ValueError("counts_per_rev of the encoders is needed to smooth encoder data")
-    q, v, a = smoothed_states(rec.q_meas, dt, p.jerk_density, counts_per_rev, noise_std)
+    if states is None:
+        if counts_per_rev is None:
+            raise ValueError("counts_per_rev of the encoders is needed to smooth encoder data")
+        states = smoothed_states(rec.q_meas, dt, p.jerk_density, counts_per_rev, noise_std)
+    q, v, a = states
     sos = signal.butter(p.order, p.cutoff_hz, fs=1.0 / dt, output="sos")
     Wfull = observation.matrix(q, v, a).reshape(N, n, observation.p)
     W = np.empty((keep.size, n, observation.p))

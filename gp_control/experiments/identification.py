@@ -243,18 +243,27 @@ def _evaluate(s: _Setup, model, traj, seconds: float, omega: float, seed: int) -
     return np.mean(e * e, axis=0).tolist()
 
 
-def _smoother_sweep(s: _Setup, rec, rec_h) -> list:
+def _states(s: _Setup, rec, jerk_density: float):
+    """RTS-smoothed (q, q̇, q̈) of a run's encoder readings: computed once per (run, density), then passed on."""
+    import identification as ident
+
+    return ident.smoothed_states(rec.q_meas, rec.meta["dt"], jerk_density, s.robot.counts_per_rev)
+
+
+def _smoother_sweep(s: _Setup, rec, rec_h, known: dict) -> list:
+    """``known``: jerk density -> (states of ``rec``, of ``rec_h``) already smoothed (reused)."""
     import identification as ident
 
     rows = []
     sl = slice(int(round(SKIP / rec.meta["dt"])), -int(round(SKIP / rec.meta["dt"])))
     for qc in SMOOTHER_SWEEP:
         proc = ident.Processing(jerk_density=qc, cutoff_hz=s.processing.cutoff_hz, rate_hz=s.processing.rate_hz)
-        eq = ident.equations(s.obs, rec, proc, counts_per_rev=s.robot.counts_per_rev)
-        eqh = ident.equations(s.obs, rec_h, proc, counts_per_rev=s.robot.counts_per_rev)
+        st, st_h = known[qc] if qc in known else (_states(s, rec, qc), _states(s, rec_h, qc))
+        eq = ident.equations(s.obs, rec, proc, states=st)
+        eqh = ident.equations(s.obs, rec_h, proc, states=st_h)
         est = ident.wls(s.base.columns(eq.W), eq.y, s.robot.n)
         pred = (s.base.columns(eqh.W) @ est.beta).reshape(-1, s.robot.n)
-        q, v, a = ident.smoothed_states(rec.q_meas, rec.meta["dt"], qc, s.robot.counts_per_rev)
+        q, v, a = st
         rows.append({"jerk_density": qc, "torque_nmse_heldout_mean": float(np.mean(_nmse(pred, eqh.y.reshape(pred.shape)))),
                      "v_rms_error": np.sqrt(np.mean((v - rec.v)[sl] ** 2, axis=0)).tolist(),
                      "a_rms_error": np.sqrt(np.mean((a - rec.a)[sl] ** 2, axis=0)).tolist(),
@@ -286,13 +295,15 @@ def _run_robot(rn: str, c: Config, progress: bool) -> tuple[dict, dict, dict]:
                disable=not progress, mininterval=0.5)
     # held-out data: exploration on cosine class 1 (never identified from)
     rec_h, _ = _explore(s, trajs["cosine1"], c.heldout_seconds, c.seed + 1)
-    eq_h = ident.equations(s.obs, rec_h, s.processing, counts_per_rev=robot.counts_per_rev)
+    states_h = _states(s, rec_h, s.processing.jerk_density)
+    eq_h = ident.equations(s.obs, rec_h, s.processing, states=states_h)
     y_h = eq_h.y.reshape(-1, n)
     bar.update()
     models, per_exc, recs = {}, {}, {}
     for exc in excitations:
         rec, summary = _explore(s, trajs[exc], c.excitation_seconds, c.seed)
-        eq = ident.equations(s.obs, rec, s.processing, counts_per_rev=robot.counts_per_rev)
+        states = _states(s, rec, s.processing.jerk_density)
+        eq = ident.equations(s.obs, rec, s.processing, states=states)
         est = _estimates(s, eq)
         cons = est["consistent"]
         models[exc] = ident.IdentifiedModel.from_theta(s.obs, cons.theta)
@@ -306,12 +317,12 @@ def _run_robot(rn: str, c: Config, progress: bool) -> tuple[dict, dict, dict]:
                "consistent_info": cons.info}
         per_exc[exc] = row
         if exc == "fourier_opt":
-            recs["fourier_opt"], main_est = rec, est
+            recs["fourier_opt"], states_opt, main_est = rec, states, est
         bar.update()
     # friction: default (viscous + Coulomb) vs with the Stribeck column (v_s known), on the same data
     obs_s = ident.ObservationModel(s.exact, stribeck=True)
     base_s = ident.BaseParameters(obs_s)
-    eq_s = ident.equations(obs_s, recs["fourier_opt"], s.processing, counts_per_rev=robot.counts_per_rev)
+    eq_s = ident.equations(obs_s, recs["fourier_opt"], s.processing, states=states_opt)
     wls_s = ident.wls(base_s.columns(eq_s.W), eq_s.y, n)
     prior_s = obs_s.parameters(s.cad, robots.FrictionParams.zero(n))
     cons_s = ident.consistent(obs_s, base_s, base_s.columns(eq_s.W), eq_s.y, prior_s, sigma=wls_s.sigma)
@@ -338,7 +349,7 @@ def _run_robot(rn: str, c: Config, progress: bool) -> tuple[dict, dict, dict]:
     pred_main = (eq_h.W @ main.theta).reshape(-1, n)
     pred_cad = (eq_h.W @ s.prior).reshape(-1, n)
     # the same held-out run, raw commanded torque vs prediction from the RTS states at 1 kHz (no filter)
-    q, v, a = ident.smoothed_states(rec_h.q_meas, rec_h.meta["dt"], c.jerk_density, robot.counts_per_rev)
+    q, v, a = states_h
     k0 = int(round(SKIP / rec_h.meta["dt"]))
     raw_pred = s.obs.torque(main.theta, q[k0:-k0], v[k0:-k0], a[k0:-k0])
     names = s.base.names
@@ -363,7 +374,7 @@ def _run_robot(rn: str, c: Config, progress: bool) -> tuple[dict, dict, dict]:
         "stribeck_base_parameter_error_wls": float(np.linalg.norm(wls_s.beta - base_s.from_standard(obs_s.parameters()))
                                                    / np.linalg.norm(base_s.from_standard(obs_s.parameters()))),
     }
-    eqh_s = ident.equations(obs_s, rec_h, s.processing, counts_per_rev=robot.counts_per_rev)
+    eqh_s = ident.equations(obs_s, rec_h, s.processing, states=states_h)
     friction["torque_nmse_heldout_with_stribeck"] = _nmse((eqh_s.W @ cons_s.theta).reshape(-1, n), y_h)
     friction["coulomb_bias"] = (np.array(friction["viscous_coulomb_model"]["coulomb"]) - fr.coulomb).tolist()
     # improvement of the main model over CAD (mean over joints of the MSE, per test trajectory)
@@ -404,7 +415,9 @@ def _run_robot(rn: str, c: Config, progress: bool) -> tuple[dict, dict, dict]:
                  "regrouping_error": s.base.regrouping_error},
         "estimates_fourier_opt": est_table,
         "friction": friction,
-        "smoother_sweep": _smoother_sweep(s, recs["fourier_opt"], rec_h) if c.smoother_sweep else None,
+        "smoother_sweep": _smoother_sweep(s, recs["fourier_opt"], rec_h,
+                                          {s.processing.jerk_density: (states_opt, states_h)})
+                           if c.smoother_sweep else None,
         "joint_names": list(robot.joint_names),
     }
     t_h = eq_h.t
