@@ -2,8 +2,11 @@
 
 Net growth counts only allocations made from the project's own source files (numpy buffers are attributed to
 the project line that asked for them). Without the filter, allocations of other threads — pytest-xdist's I/O
-thread among them — land in the window and show up as phantom growth. The transient peak cannot be filtered
-and is reported as traced; bounds on it must leave room for a few hundred bytes of such noise.
+thread among them — land in the window and show up as phantom growth. The transient peak cannot be filtered by
+frame. With ``repeats > 1`` it is measured over that many consecutive windows of ``steps`` calls and the smallest
+is reported: the step path's own peak is the same in every window, another thread's allocation lands in one of
+them at random (it pushed a 4 KB bound to 4371 B once under load), so the minimum is the step path's peak without
+that noise. The calls go on counting (k = 0 … repeats·steps − 1), so ``step`` must accept every such k.
 """
 from __future__ import annotations
 
@@ -18,8 +21,9 @@ _PROJECT = [os.path.dirname(m.__file__) for m in (gp_control, identification, ro
 _FILTERS = [tracemalloc.Filter(True, os.path.join(d, "*")) for d in _PROJECT]
 
 
-def step_memory(step, steps: int = 1000, warmup: int = 20) -> tuple[int, int]:
-    """Call ``step(k)`` ``warmup`` times, then measure ``steps`` calls: (net growth [B] in project code, peak [B])."""
+def step_memory(step, steps: int = 1000, warmup: int = 20, repeats: int = 1) -> tuple[int, int]:
+    """Call ``step(k)`` ``warmup`` times, then measure ``steps`` calls: (net growth [B] in project code over the
+    first window, smallest transient peak [B] over ``repeats`` windows of ``steps`` calls)."""
     for k in range(warmup):
         step(k)
     tracemalloc.start()
@@ -31,7 +35,14 @@ def step_memory(step, steps: int = 1000, warmup: int = 20) -> tuple[int, int]:
             step(k)
         _, peak = tracemalloc.get_traced_memory()
         after = tracemalloc.take_snapshot().filter_traces(_FILTERS)
+        peaks = [peak - base]
+        for r in range(1, repeats):
+            base, _ = tracemalloc.get_traced_memory()
+            tracemalloc.reset_peak()
+            for k in range(r * steps, (r + 1) * steps):
+                step(k)
+            peaks.append(tracemalloc.get_traced_memory()[1] - base)
     finally:
         tracemalloc.stop()
     growth = sum(s.size_diff for s in after.compare_to(before, "filename"))
-    return growth, peak - base
+    return growth, min(peaks)

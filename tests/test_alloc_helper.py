@@ -15,3 +15,9 @@ def test_probe_detects_project_allocations_and_passes_in_place_code():
     kernel, out = FrictionKernel(params), np.zeros(7)
     growth, peak = step_memory(lambda k: kernel(v, out), 1000)
     assert abs(growth) < 256 and peak < 1024
+
+
+def test_least_peak_over_windows_still_sees_a_transient_of_every_step():
+    """repeats > 1 reports the smallest window peak; a temporary that every step makes and frees is in each."""
+    _, peak = step_memory(lambda k: np.zeros(1000).sum(), 50, warmup=2, repeats=3)
+    assert peak >= 1000 * 8
