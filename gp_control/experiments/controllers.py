@@ -10,7 +10,7 @@ Conditions
 exact : nominal model = the plant's parameters, frictionless plant, controller reads the plant's true state.
 mismatch : nominal model perturbed ±20 % (``NominalModel.perturbed(0.2, seed)``), plant friction on, quantized
     encoders; state from :class:`gp_control.estimation.EncoderKalmanFilter` (steady-state kinematic filter,
-    jerk density ``KALMAN_JERK_DENSITY``) on the encoder positions.
+    jerk density :data:`gp_control.estimation.kalman.DEFAULT_JERK_DENSITY`) on the encoder positions.
 
 Gains (one bandwidth ω = 10 rad/s for all, so the laws are comparable): acceleration-level laws (computed
 torque, FL + PID, variable PD) K_P = ω², K_D = 2ω, K_I = ω³/4 (Routh margin K_P K_D / K_I = 8); torque-level laws
@@ -36,7 +36,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gp_control.estimation.kalman import DEFAULT_JERK_DENSITY as KALMAN_JERK_DENSITY
 from gp_control.experiments.config import ExperimentConfig, param
 
 NAME = "controllers"
@@ -233,6 +232,7 @@ def run(config: Config, progress: bool = False):
     import robots
     from tqdm import tqdm
 
+    from gp_control.estimation.kalman import DEFAULT_JERK_DENSITY
     from gp_control.experiments.results import Results
 
     c = config
@@ -264,7 +264,7 @@ def run(config: Config, progress: bool = False):
     est_name = next((r["estimator"] for r in rows if r.get("condition") == "mismatch" and "estimator" in r), None)
     metrics = {
         "seconds_per_run": seconds, "skip_s": SKIP, "omega": OMEGA, "model_error": MODEL_ERROR,
-        "estimator": {"exact": "truth", "mismatch": est_name, "kalman_jerk_density": KALMAN_JERK_DENSITY},
+        "estimator": {"exact": "truth", "mismatch": est_name, "kalman_jerk_density": DEFAULT_JERK_DENSITY},
         "sweep_tc_s": list(SWEEP_TC), "results": rows, "mismatch_breakdown": breakdown,
         "smc_cost": {rn: smc_cost(setups[rn][0], setups[rn][1]) for rn in robots_},
     }
