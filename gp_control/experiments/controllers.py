@@ -170,14 +170,13 @@ def run_one(robot, traj_name, traj, condition, ctrl_name, seconds, seed, model_e
                  "condition": condition, "dt": dt, "diverged": True, "diverged_reason": str(exc)[:160]}, None)
     k0 = min(int(round(SKIP / dt)), steps - 2)
     m = tracking_metrics(rec, skip=k0 * dt)
-    e = rec.e[k0:]
     row = {
         "robot": robot.name, "controller": label or ctrl_name, "trajectory": traj_name, "condition": condition,
         "rms_error_norm": m["rms_error_norm"],
-        "max_error_overall": float(np.max(np.abs(e))),
+        "max_error_overall": m["max_error_overall"],
         "rms_cartesian_error": cartesian_rms_error(rec, model_exact, getattr(traj, "cartesian", None),
                                                    max(1, int(round(5e-3 / dt))), k0),
-        "peak_torque_overall": float(np.max(m["peak_torque"])),
+        "peak_torque_overall": m["peak_torque_overall"],
         "chattering_mean": float(np.mean(m["chattering"])),
         "us_per_step": float(np.median(ctrl.ns[: ctrl.k])) / 1e3,
         "rms_error": m["rms_error"], "max_error": m["max_error"], "peak_torque": m["peak_torque"],
@@ -271,7 +270,7 @@ def run(config: Config, progress: bool = False):
     return Results(
         metrics=metrics,
         units={"skip_s": "s", "omega": "rad/s", "model_error": "1", "sweep_tc_s": "s", "us_per_step": "µs",
-               "seconds_per_run": "s", "dt": "s", "max_error_overall": "rad", "peak_torque_overall": "N·m",
+               "seconds_per_run": "s", "dt": "s",
                "chattering_mean": "N·m per step (mean over joints)", "kalman_jerk_density": "rad²/s⁵",
                "saturated_fraction": "1", "limit_layer_active_fraction": "1",
                "sliding_mode_us": "µs", "six_rnea_us": "µs"},

@@ -36,6 +36,7 @@ UNITS = {
     "max_error": "rad (per joint)",
     "max_error_overall": "rad",
     "peak_torque": "N·m (per joint)",
+    "peak_torque_overall": "N·m",
     "chattering": "N·m per step (per joint; mean |τ_k − τ_{k−1}|)",
     "rms_cartesian_error": "m",
     "nmse": "1 (MSE / variance of the target)",
@@ -58,7 +59,8 @@ def rms_norm(e) -> float:
 
 
 def tracking_metrics(rec, skip: float = 0.0, stop: float | None = None) -> dict:
-    """Per-joint RMS and peak tracking error [rad], RMS over time of ‖q_d − q‖, peak torque, chattering.
+    """Per-joint RMS and peak tracking error [rad], RMS over time of ‖q_d − q‖, peak torque, chattering, and the
+    peaks over all joints (``max_error_overall``, ``peak_torque_overall``).
 
     Steps with ``skip <= t < stop`` are scored (``stop=None``: to the end). Chattering = mean |τ_k − τ_{k−1}| per
     joint of the applied torque.
@@ -70,12 +72,15 @@ def tracking_metrics(rec, skip: float = 0.0, stop: float | None = None) -> dict:
     tau = rec.tau_applied[k0:k1]
     if e.shape[0] == 0:
         raise ValueError(f"no samples to score between {skip} s and {stop} s (recording of {len(rec.t) * dt} s)")
+    max_error, peak_torque = np.max(np.abs(e), axis=0), np.max(np.abs(tau), axis=0)
     return {
         "rms_error": rms(e, axis=0).tolist(),
         "rms_error_norm": rms_norm(e),
-        "max_error": np.max(np.abs(e), axis=0).tolist(),
-        "peak_torque": np.max(np.abs(tau), axis=0).tolist(),
+        "max_error": max_error.tolist(),
+        "peak_torque": peak_torque.tolist(),
         "chattering": np.mean(np.abs(np.diff(tau, axis=0)), axis=0).tolist() if len(tau) > 1 else [0.0] * e.shape[1],
+        "max_error_overall": float(np.max(max_error)),
+        "peak_torque_overall": float(np.max(peak_torque)),
     }
 
 

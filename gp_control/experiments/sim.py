@@ -127,7 +127,6 @@ def run(config: Config, progress: bool = False):
         "robot": robot.name, "n_joints": robot.n, "joint_names": list(robot.joint_names),
         "controller": c.controller, "trajectory": "joint_sinusoid", "estimator": rec.meta["estimator"],
         "kp": kp, "kd": kd, **m,
-        "max_error_overall": max(m["max_error"]), "peak_torque_overall": max(m["peak_torque"]),
         "passive_joints": [robot.joint_names[i] for i in np.flatnonzero(~robot.actuated)],
     }
     faults = [f"{k} {v:g}{u}" for k, v, u in (("torque noise", c.torque_noise, " N m"), ("delay", c.delay, " steps"),
@@ -137,7 +136,7 @@ def run(config: Config, progress: bool = False):
              + (", " + ", ".join(faults) if faults else ""))
     return Results(
         metrics=metrics,
-        units={"kp": "1/s²", "kd": "1/s", "peak_torque_overall": "N·m"},
+        units={"kp": "1/s²", "kd": "1/s"},
         keys={"rms_error": "RMS over time of q_d − q per joint (true state)",
               "rms_error_norm": "RMS over time of ‖q_d − q‖",
               "max_error": "max over time of |q_d − q| per joint",
