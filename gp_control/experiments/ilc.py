@@ -139,7 +139,7 @@ def _plant(spec: dict, c: Config, robot, dt: float):
 def run_case(name: str, c: Config, robot, model, progress: bool = False) -> dict:
     """All trials of one case -> metrics, decimated series of the shown iterations, the last recording."""
     from gp_control.estimation import design_kinematic
-    from gp_control.experiments.metrics import rms_norm
+    from gp_control.experiments.metrics import rms, rms_norm
     from gp_control.experiments.runner import simulate
     from gp_control.ilc import (Gain, ILCDesign, ILCLearner, PDFeedforward, ScaledGravity, ZeroPhaseLowpass,
                                 trajectory_bandwidth)
@@ -184,7 +184,7 @@ def run_case(name: str, c: Config, robot, model, progress: bool = False) -> dict
         if k == 0:
             e1 = e.copy()
         errs.append(rms_norm(e[:, scored]))
-        per_joint.append(np.sqrt(np.mean(e * e, axis=0)))
+        per_joint.append(rms(e, axis=0))
         peak = np.maximum(peak, np.max(np.abs(rec.tau_applied), axis=0))
         if (k + 1) in SHOWN_ITERATIONS:
             h = learner.history[-1]                     # u'_k (smoothed) and v_k of this trial
@@ -212,7 +212,7 @@ def run_case(name: str, c: Config, robot, model, progress: bool = False) -> dict
         "predicted_error_rms_per_iteration": pred,
         "predicted_residual_rms": rms_norm(e_inf[:, scored]),
         "measured_residual_rms": float(errs_a[-1]),
-        "per_joint_predicted_residual_rms": np.sqrt(np.mean(e_inf * e_inf, axis=0)).tolist(),
+        "per_joint_predicted_residual_rms": rms(e_inf, axis=0).tolist(),
         "contraction_warnings": caught,
     }
     if spec["delay_steps"]:

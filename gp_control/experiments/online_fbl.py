@@ -363,7 +363,7 @@ def _run(c: Config, progress: bool) -> dict:
 
 
 def _robustness(c, setup, traj, metrics, out, learned_stack, progress):
-    from gp_control.experiments.metrics import rms_norm
+    from gp_control.experiments.metrics import rms_norm, rmse
 
     T = c.seconds
     # --- payload at mid-run (at a period boundary, so the pre-payload period is a whole one); a run shorter than
@@ -464,7 +464,7 @@ def _robustness(c, setup, traj, metrics, out, learned_stack, progress):
         rec, stack, _ = run_learning(setup, traj, kind="learned", seed=c.seed, learned_prediction=opt)
         k0 = int(0.5 / 1e-3)
         lp[name] = {"last_period_rms_error_norm": rms_norm(rec.e[-int(PERIOD / 1e-3):]),
-                    "rmse_qdd_causal": float(np.sqrt(np.mean((rec.a_hat[k0:] - rec.a[k0:]) ** 2)))}
+                    "rmse_qdd_causal": rmse(rec.a_hat, rec.a, skip=k0)}
     metrics["learned_prediction"] = lp
 
 
@@ -494,7 +494,7 @@ def _far_from_data(c, setup, stack) -> dict:
                            estimator=EncoderKalmanFilter(_design(c, c.counts_per_rev, 0.0)))
             res.setdefault(case, {})[name] = {
                 "rms_error_norm": rms_norm(rec.e),
-                "eps_far_norm": float(np.sqrt(np.mean(np.sum(rec.outputs["eps"] ** 2, axis=1)))),
+                "eps_far_norm": rms_norm(rec.outputs["eps"]),
                 "variance_over_prior": float(np.mean(rec.outputs["eps_var"] / prior))}
             recs[(case, name)] = rec
     res["other_posture"]["center_offset_rad"] = offset.tolist()

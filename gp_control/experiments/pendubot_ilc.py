@@ -175,6 +175,7 @@ def build_controller(model, params, correction, online, maneuver, c, tau_max, pl
 
 
 def _score(rec, plan, ctrl, maneuver, c):
+    from gp_control.experiments.metrics import rms
     from gp_control.planning import goal_state, wrap_angle
 
     goal = goal_state(maneuver)
@@ -190,7 +191,7 @@ def _score(rec, plan, ctrl, maneuver, c):
         dev = np.abs(wrap_angle(rec.q[kh:] - goal[:2])).max()
         caught = bool(kh * dt >= ts - 1e-9 and dev <= c.hold_tolerance)
     return {"final_state_error": float(np.linalg.norm(xT)), "final_state": xT.tolist(),
-            "tracking_rms": np.sqrt(np.mean(e * e, axis=0)).tolist(),
+            "tracking_rms": rms(e, axis=0).tolist(),
             "peak_torque": float(np.max(np.abs(rec.tau_applied[:, plan.actuated]))),
             "caught": caught, "switch_time": ts}
 
