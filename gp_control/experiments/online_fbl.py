@@ -229,6 +229,13 @@ def run_learning(setup: _Setup, traj, *, kind: str, seed: int, counts=None, nois
 
 
 # ------------------------------------------------------------------------------------------------ metrics
+def _last_period_norm(rec) -> float:
+    """RMS over the last trajectory period of ‖q_d − q‖ [rad] (``last_period_rms_error_norm``)."""
+    from gp_control.experiments.metrics import period_slice, rms_norm
+
+    return rms_norm(rec.e[period_slice(rec.t, PERIOD)])
+
+
 def run_metrics(rec) -> dict:
     """Whole-run and last-period tracking metrics (true state)."""
     from gp_control.experiments.metrics import period_slice, rms, rms_norm
@@ -325,9 +332,9 @@ def _run(c: Config, progress: bool) -> dict:
     metrics: dict = {"period_s": PERIOD, "lag": c.lag, "lag_s": c.lag * 1e-3, "robot": robot.name,
                      "joint_names": list(robot.joint_names), "trajectory": {"amplitude": list(AMPLITUDE),
                      "frequency": list(FREQUENCY), "center": list(robot.q_home)}}
-    recs, walls = {}, {}
-    for vi, variant in enumerate(variants if c.robustness else variants[:1]):
-        traj = trajectory(robot, variant, T)
+    recs = {}
+    trajs = {variant: trajectory(robot, variant, T) for variant in (variants if c.robustness else variants[:1])}
+    for vi, (variant, traj) in enumerate(trajs.items()):
         vm = {}
         for kind in RUNS:
             rec, stack, wall = run_learning(setup, traj, kind=kind, seed=c.seed, progress=progress)
@@ -336,7 +343,7 @@ def _run(c: Config, progress: bool) -> dict:
                 vm[kind]["dictionary_size"] = list(stack.gp.size)
                 vm[kind]["gp_updates"] = stack.learner.updates
             if vi == 0:
-                recs[kind], walls[kind] = rec, wall
+                recs[kind] = rec
                 if kind == "learned":
                     learned_stack = stack
         vm["improvement_last_period"] = vm["nominal"]["last_period_rms_error_norm"] / \
@@ -346,7 +353,7 @@ def _run(c: Config, progress: bool) -> dict:
             for kind in RUNS:
                 metrics[kind] = vm[kind]
             metrics["improvement_last_period"] = vm["improvement_last_period"]
-    metrics["realtime_factor"] = T / walls["learned"]
+    metrics["realtime_factor"] = metrics["learned"]["realtime_factor"]
     metrics["hyper_fit_s"] = setup.fit_wall.get(c.seed)
     model0, hyper0 = setup.seed(c.seed)
     metrics["hyperparameters"] = {"source": c.hyper, "lengthscale_median": np.median(hyper0.lengthscale, 1),
@@ -357,8 +364,7 @@ def _run(c: Config, progress: bool) -> dict:
         metrics["improvement_by_seed"] = [metrics["improvement_last_period"]]
         metrics["payload_recovery_s"] = None
         return out
-    traj = trajectory(robot, c.variant, T)
-    _robustness(c, setup, traj, metrics, out, learned_stack, progress)
+    _robustness(c, setup, trajs[c.variant], metrics, out, learned_stack, progress)
     return out
 
 
@@ -388,7 +394,7 @@ def _robustness(c, setup, traj, metrics, out, learned_stack, progress):
             row = {"counts_per_rev": counts, "noise": noise}
             for kind in ("nominal", "learned"):
                 rec, _, _ = run_learning(setup, traj, kind=kind, seed=c.seed, counts=counts, noise=noise)
-                row[kind] = rms_norm(rec.e[-int(PERIOD / 1e-3):])
+                row[kind] = _last_period_norm(rec)
             row["improvement"] = row["nominal"] / row["learned"]
             enc.append(row)
     metrics["encoders"] = enc
@@ -402,7 +408,7 @@ def _robustness(c, setup, traj, metrics, out, learned_stack, progress):
         row = {"seed": s}
         for kind in ("nominal", "learned"):
             rec, _, _ = run_learning(setup, traj, kind=kind, seed=s)
-            row[kind] = rms_norm(rec.e[-int(PERIOD / 1e-3):])
+            row[kind] = _last_period_norm(rec)
         by_seed.append(row)
     for r in by_seed:
         r["improvement"] = r["nominal"] / r["learned"]
@@ -424,7 +430,7 @@ def _robustness(c, setup, traj, metrics, out, learned_stack, progress):
         else:
             shared = c.share_dictionary and h.shareable
             rec, _, _ = run_learning(setup, traj, kind="learned", seed=c.seed, hyper=h, share_dictionary=shared)
-            v = rms_norm(rec.e[-int(PERIOD / 1e-3):])
+            v = _last_period_norm(rec)
         sens.append({"hyperparameters": label, "learned_last_period_rms_error_norm": v,
                      "improvement": metrics["nominal"]["last_period_rms_error_norm"] / v})
     metrics["hyper_sensitivity"] = sens
@@ -453,7 +459,7 @@ def _robustness(c, setup, traj, metrics, out, learned_stack, progress):
                         "ARD per joint (one dictionary and lengthscales per joint, own fit)",
                         {"share_dictionary": other, "hyper": setup.seed(c.seed, shared=other)[1]})):
         rec, st, _ = run_learning(setup, traj, kind="learned", seed=c.seed, **opt)
-        choices.append({"choice": label, "learned_last_period_rms_error_norm": rms_norm(rec.e[-int(PERIOD / 1e-3):]),
+        choices.append({"choice": label, "learned_last_period_rms_error_norm": _last_period_norm(rec),
                         "gp_updates": st.learner.updates})
     for r in choices:
         r["improvement"] = metrics["nominal"]["last_period_rms_error_norm"] / r["learned_last_period_rms_error_norm"]
@@ -463,7 +469,7 @@ def _robustness(c, setup, traj, metrics, out, learned_stack, progress):
     for name, opt in (("kinematic", False), ("learned_model", True)):
         rec, stack, _ = run_learning(setup, traj, kind="learned", seed=c.seed, learned_prediction=opt)
         k0 = int(0.5 / 1e-3)
-        lp[name] = {"last_period_rms_error_norm": rms_norm(rec.e[-int(PERIOD / 1e-3):]),
+        lp[name] = {"last_period_rms_error_norm": _last_period_norm(rec),
                     "rmse_qdd_causal": rmse(rec.a_hat, rec.a, skip=k0)}
     metrics["learned_prediction"] = lp
 
@@ -602,11 +608,12 @@ def _plot_error_norm(out):
 
 def _plot_cartesian(out):
     """The paper's Fig. 5: end-effector path of the last period against the desired one (three projections)."""
+    from gp_control.experiments.metrics import period_slice
     from gp_control.experiments.plotting import figure
 
     setup, recs = out["setup"], out["recs"]
     model = setup.exact
-    k0 = recs["learned"].t.shape[0] - int(PERIOD / 1e-3)
+    k0 = period_slice(recs["learned"].t, PERIOD).start
 
     def path(Q):
         p = np.zeros((len(range(k0, Q.shape[0], 10)), 3))
