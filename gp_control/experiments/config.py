@@ -16,7 +16,6 @@ resolves it to 2.0 when ``quick=True`` and 10.0 otherwise; an explicit value alw
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 import types
 import typing
@@ -92,7 +91,7 @@ def _base_type(tp):
     return tp, False, optional
 
 
-def _coerce_scalar(name, tp, v, m):
+def _coerce_scalar(name, tp, v):
     if tp is bool:
         if isinstance(v, bool):
             return v
@@ -160,13 +159,13 @@ class ExperimentConfig:
                 items = v.split(",") if isinstance(v, str) else v
                 if not isinstance(items, (list, tuple)):
                     raise ConfigError(f.name, f"must be a list; got {v!r}")
-                v = tuple(_coerce_scalar(f.name, tp, x.strip() if isinstance(x, str) else x, m) for x in items)
+                v = tuple(_coerce_scalar(f.name, tp, x.strip() if isinstance(x, str) else x) for x in items)
                 if not v:
                     raise ConfigError(f.name, "must not be empty")
                 for x in v:
                     _check_scalar(f.name, x, m)
             else:
-                v = _coerce_scalar(f.name, tp, v, m)
+                v = _coerce_scalar(f.name, tp, v)
                 _check_scalar(f.name, v, m)
             if v is not None and m.get("check") is not None:
                 why = m["check"](v)
@@ -193,10 +192,6 @@ class ExperimentConfig:
         if unknown:
             raise ConfigError(unknown[0], f"is not a setting of this experiment (settings: {', '.join(sorted(names))})")
         return cls(**d)
-
-    def replace(self, **changes):
-        """A copy with some fields changed (quick-resolved fields keep their resolved values)."""
-        return dataclasses.replace(self, **changes)
 
     @classmethod
     def units(cls) -> dict:

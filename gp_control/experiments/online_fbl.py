@@ -115,7 +115,7 @@ def excitation_trajectory(robot, seconds: float):
     return tr
 
 
-def default_hyperparameters(robot, model, omega: float):
+def default_hyperparameters(robot, model):
     """Hyperparameters without data, from the robot's limits: inputs normalized by half their range (q by half
     the joint range, q̇ by the velocity limit, u by the acceleration the torque limit gives the nominal inertia
     at home), unit lengthscales; outputs scaled by a tenth of that acceleration, unit signal variance,
@@ -177,7 +177,7 @@ class _Setup:
             model = self.exact.perturbed(c.model_error, s) if c.model_error > 0 else self.exact.copy()
             t0 = time.perf_counter()
             if c.hyper == "defaults":
-                hyper = default_hyperparameters(self.robot, model, c.omega)
+                hyper = default_hyperparameters(self.robot, model)
             else:
                 design = _design(c, c.counts_per_rev, 0.0)
                 from gp_control.estimation import EncoderKalmanFilter
@@ -424,7 +424,7 @@ def _robustness(c, setup, traj, metrics, out, learned_stack, progress):
     for label, h in (("fitted", h0), ("lengthscale x0.5", scaled_hyperparameters(h0, lengthscale=0.5)),
                      ("lengthscale x2", scaled_hyperparameters(h0, lengthscale=2.0)),
                      ("noise x10", scaled_hyperparameters(h0, noise=10.0)),
-                     ("defaults from limits", default_hyperparameters(setup.robot, setup.seed(c.seed)[0], c.omega))):
+                     ("defaults from limits", default_hyperparameters(setup.robot, setup.seed(c.seed)[0]))):
         if label == "fitted":
             v = metrics["learned"]["last_period_rms_error_norm"]
         else:

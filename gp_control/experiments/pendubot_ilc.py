@@ -206,7 +206,6 @@ def make_plant(robot, c: Config, seed: int):
 
 def run_maneuver(robot, model, maneuver: str, c: Config, seed: int, progress=False) -> dict:
     """Iterations 0..K of one maneuver on one model-error seed; returns the per-iteration records and plans."""
-    import robots
     from gp_control.estimation import design_kinematic, kalman_for_plant
     from gp_control.experiments.runner import simulate
     from gp_control.learning import AccelerationLearner

@@ -11,7 +11,7 @@ import re
 
 import numpy as np
 
-__all__ = ["figure", "joint_labels", "plot_joint_errors", "plot_error_norm", "plot_convergence", "unlabeled_axes",
+__all__ = ["figure", "joint_labels", "plot_joint_errors", "plot_error_norm", "unlabeled_axes",
            "legend_outside", "label_points", "overlapping_texts"]
 
 _UNIT = re.compile(r"\[[^\]]+\]")
@@ -59,18 +59,6 @@ def plot_error_norm(ax, t, e, *, unit: str = "deg", label=None, **kw):
     ax.set_xlabel("t [s]")
     ax.set_ylabel(f"||e|| [{unit}]")
     ax.grid(alpha=0.3)
-
-
-def plot_convergence(ax, series: dict, *, ylabel: str, log: bool = True, marker: str = "o"):
-    """Per-iteration convergence curves: ``series`` name -> values indexed by iteration."""
-    for name, ys in series.items():
-        ys = np.asarray(ys, dtype=float)
-        ax.plot(np.arange(len(ys)), ys, marker=marker, label=name)
-    if log:
-        ax.set_yscale("log")
-    ax.set_xlabel("iteration [-]")
-    ax.set_ylabel(ylabel)
-    ax.grid(alpha=0.3, which="both")
 
 
 def unlabeled_axes(fig) -> list[str]:
