@@ -149,12 +149,11 @@ class _Setup:
 
     def __init__(self, c: Config):
         import robots
-        from gp_control.control import critically_damped_gains
 
         self.c = c
         self.robot = robots.load("iiwa7")
         self.exact = robots.NominalModel(self.robot)
-        self.kp, self.kd = critically_damped_gains(c.omega, 7)
+        self.kp, self.kd = c.omega ** 2 * np.ones(7), 2 * c.omega * np.ones(7)
         self._seed = {}
         self.fit_wall = {}
 
