@@ -10,7 +10,7 @@ Conditions
 exact : nominal model = the plant's parameters, frictionless plant, controller reads the plant's true state.
 mismatch : nominal model perturbed ±20 % (``NominalModel.perturbed(0.2, seed)``), plant friction on, quantized
     encoders; state from :class:`gp_control.estimation.EncoderKalmanFilter` (steady-state kinematic filter,
-    jerk density ``KALMAN_JERK_DENSITY``) on the encoder positions.
+    jerk density :data:`gp_control.estimation.kalman.DEFAULT_JERK_DENSITY`) on the encoder positions.
 
 Gains (one bandwidth ω = 10 rad/s for all, so the laws are comparable): acceleration-level laws (computed
 torque, FL + PID, variable PD) K_P = ω², K_D = 2ω, K_I = ω³/4 (Routh margin K_P K_D / K_I = 8); torque-level laws
@@ -36,7 +36,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gp_control.estimation.kalman import DEFAULT_JERK_DENSITY as KALMAN_JERK_DENSITY
 from gp_control.experiments.config import ExperimentConfig, param
 
 NAME = "controllers"
@@ -171,14 +170,13 @@ def run_one(robot, traj_name, traj, condition, ctrl_name, seconds, seed, model_e
                  "condition": condition, "dt": dt, "diverged": True, "diverged_reason": str(exc)[:160]}, None)
     k0 = min(int(round(SKIP / dt)), steps - 2)
     m = tracking_metrics(rec, skip=k0 * dt)
-    e = rec.e[k0:]
     row = {
         "robot": robot.name, "controller": label or ctrl_name, "trajectory": traj_name, "condition": condition,
         "rms_error_norm": m["rms_error_norm"],
-        "max_error_overall": float(np.max(np.abs(e))),
+        "max_error_overall": m["max_error_overall"],
         "rms_cartesian_error": cartesian_rms_error(rec, model_exact, getattr(traj, "cartesian", None),
                                                    max(1, int(round(5e-3 / dt))), k0),
-        "peak_torque_overall": float(np.max(m["peak_torque"])),
+        "peak_torque_overall": m["peak_torque_overall"],
         "chattering_mean": float(np.mean(m["chattering"])),
         "us_per_step": float(np.median(ctrl.ns[: ctrl.k])) / 1e3,
         "rms_error": m["rms_error"], "max_error": m["max_error"], "peak_torque": m["peak_torque"],
@@ -233,6 +231,7 @@ def run(config: Config, progress: bool = False):
     import robots
     from tqdm import tqdm
 
+    from gp_control.estimation.kalman import DEFAULT_JERK_DENSITY
     from gp_control.experiments.results import Results
 
     c = config
@@ -264,14 +263,14 @@ def run(config: Config, progress: bool = False):
     est_name = next((r["estimator"] for r in rows if r.get("condition") == "mismatch" and "estimator" in r), None)
     metrics = {
         "seconds_per_run": seconds, "skip_s": SKIP, "omega": OMEGA, "model_error": MODEL_ERROR,
-        "estimator": {"exact": "truth", "mismatch": est_name, "kalman_jerk_density": KALMAN_JERK_DENSITY},
+        "estimator": {"exact": "truth", "mismatch": est_name, "kalman_jerk_density": DEFAULT_JERK_DENSITY},
         "sweep_tc_s": list(SWEEP_TC), "results": rows, "mismatch_breakdown": breakdown,
         "smc_cost": {rn: smc_cost(setups[rn][0], setups[rn][1]) for rn in robots_},
     }
     return Results(
         metrics=metrics,
         units={"skip_s": "s", "omega": "rad/s", "model_error": "1", "sweep_tc_s": "s", "us_per_step": "µs",
-               "seconds_per_run": "s", "dt": "s", "max_error_overall": "rad", "peak_torque_overall": "N·m",
+               "seconds_per_run": "s", "dt": "s",
                "chattering_mean": "N·m per step (mean over joints)", "kalman_jerk_density": "rad²/s⁵",
                "saturated_fraction": "1", "limit_layer_active_fraction": "1",
                "sliding_mode_us": "µs", "six_rnea_us": "µs"},

@@ -115,7 +115,7 @@ def excitation_trajectory(robot, seconds: float):
     return tr
 
 
-def default_hyperparameters(robot, model, omega: float):
+def default_hyperparameters(robot, model):
     """Hyperparameters without data, from the robot's limits: inputs normalized by half their range (q by half
     the joint range, q̇ by the velocity limit, u by the acceleration the torque limit gives the nominal inertia
     at home), unit lengthscales; outputs scaled by a tenth of that acceleration, unit signal variance,
@@ -177,7 +177,7 @@ class _Setup:
             model = self.exact.perturbed(c.model_error, s) if c.model_error > 0 else self.exact.copy()
             t0 = time.perf_counter()
             if c.hyper == "defaults":
-                hyper = default_hyperparameters(self.robot, model, c.omega)
+                hyper = default_hyperparameters(self.robot, model)
             else:
                 design = _design(c, c.counts_per_rev, 0.0)
                 from gp_control.estimation import EncoderKalmanFilter
@@ -229,6 +229,13 @@ def run_learning(setup: _Setup, traj, *, kind: str, seed: int, counts=None, nois
 
 
 # ------------------------------------------------------------------------------------------------ metrics
+def _last_period_norm(rec) -> float:
+    """RMS over the last trajectory period of ‖q_d − q‖ [rad] (``last_period_rms_error_norm``)."""
+    from gp_control.experiments.metrics import period_slice, rms_norm
+
+    return rms_norm(rec.e[period_slice(rec.t, PERIOD)])
+
+
 def run_metrics(rec) -> dict:
     """Whole-run and last-period tracking metrics (true state)."""
     from gp_control.experiments.metrics import period_slice, rms, rms_norm
@@ -325,9 +332,9 @@ def _run(c: Config, progress: bool) -> dict:
     metrics: dict = {"period_s": PERIOD, "lag": c.lag, "lag_s": c.lag * 1e-3, "robot": robot.name,
                      "joint_names": list(robot.joint_names), "trajectory": {"amplitude": list(AMPLITUDE),
                      "frequency": list(FREQUENCY), "center": list(robot.q_home)}}
-    recs, walls = {}, {}
-    for vi, variant in enumerate(variants if c.robustness else variants[:1]):
-        traj = trajectory(robot, variant, T)
+    recs = {}
+    trajs = {variant: trajectory(robot, variant, T) for variant in (variants if c.robustness else variants[:1])}
+    for vi, (variant, traj) in enumerate(trajs.items()):
         vm = {}
         for kind in RUNS:
             rec, stack, wall = run_learning(setup, traj, kind=kind, seed=c.seed, progress=progress)
@@ -336,7 +343,7 @@ def _run(c: Config, progress: bool) -> dict:
                 vm[kind]["dictionary_size"] = list(stack.gp.size)
                 vm[kind]["gp_updates"] = stack.learner.updates
             if vi == 0:
-                recs[kind], walls[kind] = rec, wall
+                recs[kind] = rec
                 if kind == "learned":
                     learned_stack = stack
         vm["improvement_last_period"] = vm["nominal"]["last_period_rms_error_norm"] / \
@@ -346,7 +353,7 @@ def _run(c: Config, progress: bool) -> dict:
             for kind in RUNS:
                 metrics[kind] = vm[kind]
             metrics["improvement_last_period"] = vm["improvement_last_period"]
-    metrics["realtime_factor"] = T / walls["learned"]
+    metrics["realtime_factor"] = metrics["learned"]["realtime_factor"]
     metrics["hyper_fit_s"] = setup.fit_wall.get(c.seed)
     model0, hyper0 = setup.seed(c.seed)
     metrics["hyperparameters"] = {"source": c.hyper, "lengthscale_median": np.median(hyper0.lengthscale, 1),
@@ -357,13 +364,12 @@ def _run(c: Config, progress: bool) -> dict:
         metrics["improvement_by_seed"] = [metrics["improvement_last_period"]]
         metrics["payload_recovery_s"] = None
         return out
-    traj = trajectory(robot, c.variant, T)
-    _robustness(c, setup, traj, metrics, out, learned_stack, progress)
+    _robustness(c, setup, trajs[c.variant], metrics, out, learned_stack, progress)
     return out
 
 
 def _robustness(c, setup, traj, metrics, out, learned_stack, progress):
-    from gp_control.experiments.metrics import rms_norm
+    from gp_control.experiments.metrics import rms_norm, rmse
 
     T = c.seconds
     # --- payload at mid-run (at a period boundary, so the pre-payload period is a whole one); a run shorter than
@@ -388,7 +394,7 @@ def _robustness(c, setup, traj, metrics, out, learned_stack, progress):
             row = {"counts_per_rev": counts, "noise": noise}
             for kind in ("nominal", "learned"):
                 rec, _, _ = run_learning(setup, traj, kind=kind, seed=c.seed, counts=counts, noise=noise)
-                row[kind] = rms_norm(rec.e[-int(PERIOD / 1e-3):])
+                row[kind] = _last_period_norm(rec)
             row["improvement"] = row["nominal"] / row["learned"]
             enc.append(row)
     metrics["encoders"] = enc
@@ -402,7 +408,7 @@ def _robustness(c, setup, traj, metrics, out, learned_stack, progress):
         row = {"seed": s}
         for kind in ("nominal", "learned"):
             rec, _, _ = run_learning(setup, traj, kind=kind, seed=s)
-            row[kind] = rms_norm(rec.e[-int(PERIOD / 1e-3):])
+            row[kind] = _last_period_norm(rec)
         by_seed.append(row)
     for r in by_seed:
         r["improvement"] = r["nominal"] / r["learned"]
@@ -418,13 +424,13 @@ def _robustness(c, setup, traj, metrics, out, learned_stack, progress):
     for label, h in (("fitted", h0), ("lengthscale x0.5", scaled_hyperparameters(h0, lengthscale=0.5)),
                      ("lengthscale x2", scaled_hyperparameters(h0, lengthscale=2.0)),
                      ("noise x10", scaled_hyperparameters(h0, noise=10.0)),
-                     ("defaults from limits", default_hyperparameters(setup.robot, setup.seed(c.seed)[0], c.omega))):
+                     ("defaults from limits", default_hyperparameters(setup.robot, setup.seed(c.seed)[0]))):
         if label == "fitted":
             v = metrics["learned"]["last_period_rms_error_norm"]
         else:
             shared = c.share_dictionary and h.shareable
             rec, _, _ = run_learning(setup, traj, kind="learned", seed=c.seed, hyper=h, share_dictionary=shared)
-            v = rms_norm(rec.e[-int(PERIOD / 1e-3):])
+            v = _last_period_norm(rec)
         sens.append({"hyperparameters": label, "learned_last_period_rms_error_norm": v,
                      "improvement": metrics["nominal"]["last_period_rms_error_norm"] / v})
     metrics["hyper_sensitivity"] = sens
@@ -453,7 +459,7 @@ def _robustness(c, setup, traj, metrics, out, learned_stack, progress):
                         "ARD per joint (one dictionary and lengthscales per joint, own fit)",
                         {"share_dictionary": other, "hyper": setup.seed(c.seed, shared=other)[1]})):
         rec, st, _ = run_learning(setup, traj, kind="learned", seed=c.seed, **opt)
-        choices.append({"choice": label, "learned_last_period_rms_error_norm": rms_norm(rec.e[-int(PERIOD / 1e-3):]),
+        choices.append({"choice": label, "learned_last_period_rms_error_norm": _last_period_norm(rec),
                         "gp_updates": st.learner.updates})
     for r in choices:
         r["improvement"] = metrics["nominal"]["last_period_rms_error_norm"] / r["learned_last_period_rms_error_norm"]
@@ -463,8 +469,8 @@ def _robustness(c, setup, traj, metrics, out, learned_stack, progress):
     for name, opt in (("kinematic", False), ("learned_model", True)):
         rec, stack, _ = run_learning(setup, traj, kind="learned", seed=c.seed, learned_prediction=opt)
         k0 = int(0.5 / 1e-3)
-        lp[name] = {"last_period_rms_error_norm": rms_norm(rec.e[-int(PERIOD / 1e-3):]),
-                    "rmse_qdd_causal": float(np.sqrt(np.mean((rec.a_hat[k0:] - rec.a[k0:]) ** 2)))}
+        lp[name] = {"last_period_rms_error_norm": _last_period_norm(rec),
+                    "rmse_qdd_causal": rmse(rec.a_hat, rec.a, skip=k0)}
     metrics["learned_prediction"] = lp
 
 
@@ -494,7 +500,7 @@ def _far_from_data(c, setup, stack) -> dict:
                            estimator=EncoderKalmanFilter(_design(c, c.counts_per_rev, 0.0)))
             res.setdefault(case, {})[name] = {
                 "rms_error_norm": rms_norm(rec.e),
-                "eps_far_norm": float(np.sqrt(np.mean(np.sum(rec.outputs["eps"] ** 2, axis=1)))),
+                "eps_far_norm": rms_norm(rec.outputs["eps"]),
                 "variance_over_prior": float(np.mean(rec.outputs["eps_var"] / prior))}
             recs[(case, name)] = rec
     res["other_posture"]["center_offset_rad"] = offset.tolist()
@@ -602,11 +608,12 @@ def _plot_error_norm(out):
 
 def _plot_cartesian(out):
     """The paper's Fig. 5: end-effector path of the last period against the desired one (three projections)."""
+    from gp_control.experiments.metrics import period_slice
     from gp_control.experiments.plotting import figure
 
     setup, recs = out["setup"], out["recs"]
     model = setup.exact
-    k0 = recs["learned"].t.shape[0] - int(PERIOD / 1e-3)
+    k0 = period_slice(recs["learned"].t, PERIOD).start
 
     def path(Q):
         p = np.zeros((len(range(k0, Q.shape[0], 10)), 3))
