@@ -75,6 +75,7 @@ Implementation notes
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 import scipy.linalg
@@ -93,6 +94,14 @@ _dger = _blas.dger
 _scale = kernels.scale
 
 _FORMAT_VERSION = 1
+
+
+def _physical_memory() -> float:
+    """Bytes of RAM of this machine (inf where the OS does not say)."""
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (AttributeError, ValueError, OSError):
+        return math.inf
 
 
 class SparseOnlineGP:
@@ -132,7 +141,8 @@ class SparseOnlineGP:
                  basis=None):
         if not isinstance(hyper, GPHyperparameters):
             raise TypeError(f"hyper must be a GPHyperparameters; got {type(hyper).__name__}")
-        if int(budget) != budget or budget < 1:
+        if not (isinstance(budget, (int, float, np.integer, np.floating)) and math.isfinite(budget)
+                and int(budget) == budget and budget >= 1):
             raise ValueError(f"budget must be a positive integer; got {budget!r}")
         if not (0.0 <= novelty_threshold < 1.0):
             raise ValueError(f"novelty_threshold must be in [0, 1); got {novelty_threshold!r}")
@@ -163,6 +173,11 @@ class SparseOnlineGP:
         self.refactor_every = int(refactor_every)
         G = 1 if self.share_dictionary else p
         R = p // G
+        need = (2 * G + 1) * (self.budget + 1) ** 2 * 8          # Q, C̃ per group + scratch, float64 (below)
+        if need > _physical_memory():
+            raise ValueError(f"budget={self.budget} needs {need / 2 ** 30:.3g} GiB for its O(M²) factors "
+                             f"({2 * G + 1} matrices of (M + 1)² floats); this machine has "
+                             f"{_physical_memory() / 2 ** 30:.3g} GiB")
         self.n_groups, self._R = G, R
         rows = [0] if self.share_dictionary else list(range(p))
         # frozen per-group constants

@@ -339,3 +339,15 @@ def test_automatic_refactorization_leaves_the_posterior_unchanged():
     assert a.n_deleted > 0 and a._since_refactor < 50
     for u, v in zip(a.predict_batch(X[:50]), b.predict_batch(X[:50])):
         np.testing.assert_allclose(u, v, rtol=1e-8, atol=1e-10)
+
+
+@pytest.mark.parametrize("budget", [631899940.0, 10 ** 9, float("inf"), float("nan"), 0, -3, 2.5, "300"])
+def test_impossible_budgets_are_refused_before_any_allocation(budget):
+    """The fuzz test found budget = 631899940.0 accepted and 3.4 PiB of buffers requested: a budget whose O(M²)
+    factors cannot fit in this machine's memory (or that is no positive integer) is a ValueError naming it."""
+    with pytest.raises(ValueError, match="budget"):
+        SparseOnlineGP(_hyper(), budget=budget)
+
+
+def test_budget_given_as_an_integral_float_is_still_accepted():
+    assert SparseOnlineGP(_hyper(), budget=30.0).budget == 30
