@@ -18,7 +18,7 @@ import identification
 import robots
 
 _PROJECT = [os.path.dirname(m.__file__) for m in (gp_control, identification, robots)]
-_FILTERS = [tracemalloc.Filter(True, os.path.join(d, "*")) for d in _PROJECT]
+FILTERS = [tracemalloc.Filter(True, os.path.join(d, "*")) for d in _PROJECT]
 
 
 def step_memory(step, steps: int = 1000, warmup: int = 20, repeats: int = 1) -> tuple[int, int]:
@@ -28,13 +28,13 @@ def step_memory(step, steps: int = 1000, warmup: int = 20, repeats: int = 1) -> 
         step(k)
     tracemalloc.start()
     try:
-        before = tracemalloc.take_snapshot().filter_traces(_FILTERS)
+        before = tracemalloc.take_snapshot().filter_traces(FILTERS)
         base, _ = tracemalloc.get_traced_memory()
         tracemalloc.reset_peak()
         for k in range(steps):
             step(k)
         _, peak = tracemalloc.get_traced_memory()
-        after = tracemalloc.take_snapshot().filter_traces(_FILTERS)
+        after = tracemalloc.take_snapshot().filter_traces(FILTERS)
         peaks = [peak - base]
         for r in range(1, repeats):
             base, _ = tracemalloc.get_traced_memory()

@@ -8,6 +8,7 @@ from hypothesis import strategies as st
 
 from gp_control.gp import GPHyperparameters, SparseOnlineGP
 from gp_control.types import Regressor
+from tests.alloc import FILTERS
 
 
 def _hyper(p=3, d=4, seed=0, shared=False):
@@ -273,18 +274,31 @@ def _step_path_memory(shared, budget):
     steps(1, 600)  # warm-up: budget full, insertions and deletions running
     assert gp.size[0] == budget
     n_del = gp.n_deleted
+    # offset and growth count only the project's own allocations (tests/alloc.py: other threads' allocations land
+    # in the window otherwise); the transient peak cannot be filtered by frame, so it is the least of three
+    # windows of 300 steps: another thread's allocation lands in one of them (it pushed a 40-point peak to 3748 B
+    # against 2392 B at 120 points once in CI), the step path's own peak is in all three
     tracemalloc.start()
     try:
-        base = tracemalloc.get_traced_memory()[0]
-        tracemalloc.reset_peak()
+        snap0 = tracemalloc.take_snapshot().filter_traces(FILTERS)
         steps(600, 900)
-        after_300 = tracemalloc.get_traced_memory()[0]
+        snap300 = tracemalloc.take_snapshot().filter_traces(FILTERS)
         steps(900, 1500)
-        current, peak = tracemalloc.get_traced_memory()
+        snap900 = tracemalloc.take_snapshot().filter_traces(FILTERS)
+        peaks = []
+        for lo in (1500, 1800, 2100):
+            base = tracemalloc.get_traced_memory()[0]
+            tracemalloc.reset_peak()
+            steps(lo, lo + 300)
+            peaks.append(tracemalloc.get_traced_memory()[1] - base)
     finally:
         tracemalloc.stop()
     assert gp.n_deleted > n_del  # the replacement branch ran inside the measured window
-    return after_300 - base, current - after_300, peak - base
+
+    def diff(a, b):
+        return sum(s.size_diff for s in b.compare_to(a, "filename"))
+
+    return diff(snap0, snap300), diff(snap300, snap900), min(peaks)
 
 
 @pytest.mark.parametrize("shared", [False, True])
@@ -299,7 +313,7 @@ def test_step_path_does_not_allocate(shared):
     # the constant offset is the per-group set of ndarray views (≈ 100 B each) rebuilt when a deletion moves a
     # basis point; it does not depend on the budget
     assert offset40 < 12 * 1024 and abs(offset120 - offset40) < 1024, (offset40, offset120)
-    assert peak40 < 16 * 1024 and abs(peak120 - peak40) < 1024, (peak40, peak120)  # a (7, 80) array is 4.5 KB
+    assert peak40 < 16 * 1024 and abs(peak120 - peak40) < 256, (peak40, peak120)  # an (80,) float array is 640 B
 
 
 @settings(max_examples=25, deadline=None)
@@ -341,9 +355,11 @@ def test_automatic_refactorization_leaves_the_posterior_unchanged():
         np.testing.assert_allclose(u, v, rtol=1e-8, atol=1e-10)
 
 
-@pytest.mark.parametrize("budget", [631899940.0, 10 ** 9, float("inf"), float("nan"), 0, -3, 2.5, "300"])
+@pytest.mark.parametrize("budget", [631899940.0, 10 ** 9, 8.968134109211675e+157, float("inf"), float("nan"), 0, -3,
+                                    2.5, "300"])
 def test_impossible_budgets_are_refused_before_any_allocation(budget):
-    """The fuzz test found budget = 631899940.0 accepted and 3.4 PiB of buffers requested: a budget whose O(M²)
+    """The fuzz test found budget = 631899940.0 accepted and 3.4 PiB of buffers requested, then budget = 8.97e157
+    turning the refusal into an OverflowError (its byte count is too large for a float): a budget whose O(M²)
     factors cannot fit in this machine's memory (or that is no positive integer) is a ValueError naming it."""
     with pytest.raises(ValueError, match="budget"):
         SparseOnlineGP(_hyper(), budget=budget)
