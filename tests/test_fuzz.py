@@ -22,7 +22,7 @@ from gp_control.cli import COMMANDS
 from gp_control.experiments.config import ConfigError, ExperimentConfig, _base_type, flag_name
 
 DOCUMENTED = (ValueError, TypeError, FileNotFoundError)
-# GPC_FUZZ_EXAMPLES=500 for a longer search than CI's
+# GPC_FUZZ_RANDOM=1 GPC_FUZZ_EXAMPLES=4000 for a longer, fresh search than CI's (tests/conftest.py: CI draws the same examples every run)
 SETTINGS = settings(max_examples=int(os.environ.get("GPC_FUZZ_EXAMPLES", "40")), deadline=None, suppress_health_check=[HealthCheck.too_slow,
                                                                            HealthCheck.function_scoped_fixture])
 

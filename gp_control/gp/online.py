@@ -75,6 +75,7 @@ Implementation notes
 from __future__ import annotations
 
 import math
+from decimal import Decimal
 import os
 
 import numpy as np
@@ -175,7 +176,8 @@ class SparseOnlineGP:
         R = p // G
         need = (2 * G + 1) * (self.budget + 1) ** 2 * 8          # Q, C̃ per group + scratch, float64 (below)
         if need > _physical_memory():
-            raise ValueError(f"budget={self.budget} needs {need / 2 ** 30:.3g} GiB for its O(M²) factors "
+            # Decimal: an integer budget of 1e158 makes ``need`` too large for a float division
+            raise ValueError(f"budget={budget!r} needs {Decimal(need) / 2 ** 30:.3g} GiB for its O(M²) factors "
                              f"({2 * G + 1} matrices of (M + 1)² floats); this machine has "
                              f"{_physical_memory() / 2 ** 30:.3g} GiB")
         self.n_groups, self._R = G, R
