@@ -23,6 +23,8 @@ Outer loops (``w``):
   to its planned motion through the coupling,
 * :class:`StickSlipBalance` — the LQR below while the passive joint moves, and a rigid-body law for joint 1
   while it sticks (static friction; see the class),
+* :class:`DitheredBalance` — the LQR plus a sinusoidal dither that keeps a passive joint with dry friction slipping
+  (see the class and :func:`dither_design`),
 * :class:`LQRBalance` — :math:`w = -K\,\tilde x`, :math:`\tilde x = (\mathrm{wrap}(q - q^\*), \dot q)`, with
   :math:`K = R^{-1}B^\top P` from the continuous algebraic Riccati equation of the linearization
   :math:`\dot{\tilde x} = A\tilde x + B w` of the planning model (nominal PFL plus learned passive correction) at the
@@ -46,14 +48,16 @@ import math
 
 import numpy as np
 import scipy.linalg
+import scipy.optimize
 
 from gp_control.control._common import check_model, check_state_ref
 from gp_control.control.learned import MeanOnly
 from gp_control.types import JointState, Reference
 from gp_control.validation import as_matrix, as_vector, check_gain
 
-__all__ = ["CollocatedPFL", "TrackActive", "TrackPlanLQR", "StickSlipBalance", "LQRBalance", "CostToGoSwitch",
-           "lqr", "switching_level", "stuck_mode_poles", "pfl_terms"]
+__all__ = ["CollocatedPFL", "TrackActive", "TrackPlanLQR", "StickSlipBalance", "DitheredBalance", "LQRBalance",
+           "CostToGoSwitch", "lqr", "switching_level", "stuck_mode_poles", "pfl_terms", "with_passive_damping",
+           "critical_passive_damping", "dither_design"]
 
 
 def pfl_terms(model, q: np.ndarray, v: np.ndarray, a: int, M: np.ndarray, h: np.ndarray) -> tuple[float, float]:
@@ -88,6 +92,71 @@ def stuck_mode_poles(A_locked, B_locked, K, actuated: int = 0) -> np.ndarray:
     K = np.asarray(K, float).reshape(1, 4)
     idx = [actuated, 2 + actuated]
     return np.linalg.eigvals((A - B @ K)[np.ix_(idx, idx)])
+
+
+def with_passive_damping(A, M, k: float, actuated: int = 0) -> np.ndarray:
+    r"""The PFL linearization ``A`` (4×4, :math:`x = (q, \dot q)`) of a plant whose passive joint has a viscous
+    damping ``k`` [N·m·s/rad] that the PFL does not model; ``M`` the mass matrix (2×2) at the linearization point.
+
+    With :math:`M_{pa}\ddot q_a + M_{pp}\ddot q_p + n_p = -k\dot q_p` and :math:`\tau_a = \bar M w + \bar n`, the
+    active joint accelerates at :math:`\ddot q_a = w + c\,\dot q_p`, :math:`c = M_{ap}k/(M_{pp}\bar M)`, and the passive
+    one at :math:`\ddot q_p = \ldots - (M_{pa}c + k)\,\dot q_p / M_{pp}`: the damping enters both rows."""
+    A = as_matrix("A", A, (4, 4)).copy()
+    M = as_matrix("M", M, (2, 2))
+    if not (math.isfinite(k) and k >= 0):
+        raise ValueError(f"passive damping k must be a finite number >= 0 N·m·s/rad; got {k!r}")
+    a, p = actuated, 1 - actuated
+    Mbar = M[a, a] - M[a, p] * M[p, a] / M[p, p]
+    c = M[a, p] * k / (M[p, p] * Mbar)
+    A[2 + a, 2 + p] += c
+    A[2 + p, 2 + p] -= (M[p, a] * c + k) / M[p, p]
+    return A
+
+
+def critical_passive_damping(A, B, M, actuated: int = 0, k_max: float = 10.0) -> float | None:
+    r"""The smallest passive damping :math:`k^\*` in (0, ``k_max``] at which the linearization
+    :func:`with_passive_damping` (A, B) loses controllability (its controllability matrix is singular), or
+    ``None``. At the Pendubot's up-up goal it exists (C.1: 0.14 N·m·s/rad): a gain designed below :math:`k^\*`
+    changes sign above it, so no one linear law holds for every damping in a range that contains it — and dry
+    friction sweeps its describing-function damping :math:`4F_c/(\pi a)` through every value as the amplitude
+    :math:`a` of the passive joint's velocity shrinks, up to :math:`\infty` (stuck)."""
+    B = np.asarray(B, float).reshape(4, 1)
+
+    def det(k):
+        Ak = with_passive_damping(A, M, k, actuated)
+        return float(np.linalg.det(np.hstack([np.linalg.matrix_power(Ak, i) @ B for i in range(4)])))
+
+    ks = np.linspace(0.0, k_max, 4001)
+    d = np.array([det(k) for k in ks])
+    cross = np.flatnonzero(np.sign(d[1:]) != np.sign(d[:-1]))
+    if cross.size == 0:
+        return None
+    i = int(cross[0])
+    return float(scipy.optimize.brentq(det, ks[i], ks[i + 1], xtol=1e-12))
+
+
+def dither_design(M, frequency: float, velocity: float, viscous: float = 0.0, coulomb: float = 0.0,
+                  actuated: int = 0) -> tuple[float, float]:
+    r"""Amplitude [rad/s²] of the active joint's acceleration dither and the passive damping it leaves.
+
+    A dither :math:`w_d = A\sin\omega t` (:math:`\omega = 2\pi f`) moves a slipping passive joint at
+    :math:`\ddot q_p = -(M_{pa}/M_{pp})\,w_d`, a relative velocity of amplitude
+    :math:`v_d = |M_{pa}/M_{pp}|\,A/\omega`; ``velocity`` is that :math:`v_d`, so
+    :math:`A = v_d\,\omega\,M_{pp}/|M_{pa}|`. Averaged over a period, Coulomb friction :math:`F_c\,\mathrm{sign}(v +
+    v_d\sin\omega t)` on a slow velocity :math:`|v| < v_d` is :math:`F_c\,\tfrac{2}{\pi}\arcsin(v/v_d) \approx
+    (2F_c/\pi v_d)\,v`: the joint never sticks and presents the damping
+    :math:`k_{\mathrm{eff}} = b + 2F_c/(\pi v_d)` (returned), for which the balancing LQR is designed
+    (:func:`with_passive_damping`). ``viscous`` b, ``coulomb`` F_c: the passive joint's friction as known (learned)."""
+    M = as_matrix("M", M, (2, 2))
+    for name, v in (("frequency", frequency), ("velocity", velocity)):
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f"dither {name} must be a finite number > 0; got {v!r}")
+    for name, v in (("viscous", viscous), ("coulomb", coulomb)):
+        if not (math.isfinite(v) and v >= 0):
+            raise ValueError(f"passive {name} friction must be a finite number >= 0; got {v!r}")
+    a, p = actuated, 1 - actuated
+    amplitude = velocity * 2 * math.pi * frequency * M[p, p] / abs(M[p, a])
+    return float(amplitude), float(viscous + 2 * coulomb / (math.pi * velocity))
 
 
 def switching_level(K, P, w_limit: float) -> float:
@@ -208,6 +277,49 @@ class StickSlipBalance:
         self.stuck = False
         self.apply_correction = True
         self.stuck_steps = 0
+
+
+class DitheredBalance:
+    r"""The balancing LQR plus a dither: :math:`w = -K\tilde x + A\sin(2\pi f (t - t_0))`, :math:`t_0` the first step.
+
+    Why: with dry friction on the passive joint no fixed linear law holds the Pendubot's up-up goal
+    (:func:`critical_passive_damping`): the LQR of the frictionless model falls as the joint's friction stiffens
+    at small velocities, and a stuck joint needs a gain of the opposite sign. The dither keeps the passive joint
+    slipping at a relative velocity of amplitude :math:`v_d`, which turns its Coulomb friction into the small
+    viscous damping :math:`k_{\mathrm{eff}}` of :func:`dither_design`; ``K`` is the LQR designed for that damping
+    (:func:`with_passive_damping`). The price is a small oscillation of both joints at f (amplitude
+    :math:`\approx A/\omega^2` on the active one). Dither against friction: B. Armstrong-Hélouvry, P. Dupont, C. Canudas
+    de Wit, Automatica 30(7), 1994, §5.2.
+    """
+
+    def __init__(self, K, q_goal, amplitude: float, frequency: float, ramp_periods: float = 3.0):
+        self.lqr = LQRBalance(K, q_goal)
+        self.q_goal = self.lqr.q_goal
+        for name, v in (("amplitude", amplitude), ("frequency", frequency), ("ramp_periods", ramp_periods)):
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"dither {name} must be a finite number > 0; got {v!r}")
+        self.amplitude, self.frequency = float(amplitude), float(frequency)
+        self._omega = 2 * math.pi * self.frequency
+        self.ramp = float(ramp_periods) / self.frequency
+        self._t0: float | None = None
+
+    def dither(self, t: float) -> float:
+        r"""The dither at ``t``: :math:`A\,s(\tau)\sin\omega\tau`, :math:`\tau = t - t_0`, with the smoothstep envelope
+        :math:`s` rising from 0 to 1 over ``ramp_periods`` periods. Switched on at full amplitude, the first half
+        period alone would leave the active joint a mean velocity :math:`A/\omega` (1.2 rad/s in the C.1 setup,
+        measured as a 0.5 rad excursion after the catch); the ramp makes that drift :math:`\lesssim A/(\omega^2 T_r)`."""
+        if self._t0 is None:
+            self._t0 = t
+        tau = t - self._t0
+        s = min(1.0, tau / self.ramp)
+        return self.amplitude * s * s * (3.0 - 2.0 * s) * math.sin(self._omega * tau)
+
+    def __call__(self, t: float, a: int, state: JointState, ref: Reference) -> float:
+        return self.lqr(t, a, state, ref) + self.dither(t)
+
+    def reset(self) -> None:
+        self.lqr.reset()
+        self._t0 = None
 
 
 class LQRBalance:

@@ -176,3 +176,120 @@ def test_stick_slip_law_holds_a_stuck_passive_joint_where_the_lqr_falls():
         devs[name] = np.abs(wrap_angle(rec.q - q0)).max()
     assert devs["lqr"] > 1.0
     assert devs["stick-slip"] <= 0.02
+
+
+# ------------------------------------------------------------------------------------------ dithered balancing
+def _pfl_with_damped_passive(model, x, w, k):
+    """ẋ of the exact arm under τ_a = M̄ w + n̄ (Pinocchio) with a viscous damping k on the passive joint."""
+    q, v = x[:2], x[2:]
+    M, h = np.zeros((2, 2)), np.zeros(2)
+    Mbar, nbar = pfl_terms(model, q, v, 0, M, h)
+    return np.concatenate([v, model.forward_dynamics(q, v, np.array([Mbar * w + nbar, -k * v[1]]))])
+
+
+@pytest.mark.parametrize("maneuver", ["up-up", "down-up"])
+@pytest.mark.parametrize("k", [0.0, 0.07, 0.5])
+def test_passive_damping_linearization_matches_pinocchio(maneuver, k):
+    """with_passive_damping on the planner's CasADi linearization = the central-difference Jacobian of the
+    Pinocchio dynamics under the PFL with a damping the PFL does not know (two engines)."""
+    from gp_control.control.pfl import with_passive_damping
+
+    model = robots.NominalModel(robots.load("pendubot"))
+    am = AccelerationModel(PlanarTwoLink.from_model(model))
+    goal = goal_state(maneuver)
+    A, _ = am.linearize(goal)
+    Ak = with_passive_damping(A, model.mass_matrix(goal[:2]), k)
+    h = 1e-6
+    J = np.column_stack([(_pfl_with_damped_passive(model, goal + h * e, 0.0, k)
+                          - _pfl_with_damped_passive(model, goal - h * e, 0.0, k)) / (2 * h) for e in np.eye(4)])
+    np.testing.assert_allclose(Ak, J, atol=1e-6 * np.abs(J).max())
+    if k > 0:
+        assert abs(Ak[2, 3] - A[2, 3]) > 0.1 * k              # the damping reaches the active row too
+
+
+def test_up_up_loses_controllability_at_the_critical_passive_damping():
+    """At k* the PBH rank test fails (an eigenvalue λ of A with [λI − A, B] rank-deficient), not at k*/2 or 2k*;
+    an LQR gain designed below k* changes sign above it (why no one linear law holds a dry-friction joint)."""
+    from gp_control.control.pfl import critical_passive_damping, with_passive_damping
+
+    model = robots.NominalModel(robots.load("pendubot"))
+    am = AccelerationModel(PlanarTwoLink.from_model(model))
+    goal = goal_state("up-up")
+    A, B = am.linearize(goal)
+    M = model.mass_matrix(goal[:2])
+    ks = critical_passive_damping(A, B, M)
+    assert 0.05 < ks < 0.5
+
+    def pbh(k):
+        Ak = with_passive_damping(A, M, k)
+        return min(np.linalg.svd(np.hstack([lam * np.eye(4) - Ak, B]), compute_uv=False)[-1]
+                   for lam in np.linalg.eigvals(Ak))
+
+    assert pbh(ks) < 1e-8 and pbh(0.5 * ks) > 1e-3 and pbh(2 * ks) > 1e-3
+    Q, R = np.diag([10.0, 10.0, 1.0, 1.0]), np.array([[1e-2]])
+    K_lo, _ = lqr(with_passive_damping(A, M, 0.5 * ks), B, Q, R)
+    K_hi, _ = lqr(with_passive_damping(A, M, 2 * ks), B, Q, R)
+    assert np.all(np.sign(K_lo) == -np.sign(K_hi))
+
+
+def test_dither_design_gives_the_asked_passive_velocity_amplitude():
+    """MuJoCo, frictionless, exact model and state, at rest at down-down (a stable passive joint, natural frequency
+    ≈ 5.5 rad/s ≪ ω): the PFL with w = the ramped dither alone moves the passive joint at the asked velocity
+    amplitude v_d (Fourier projection on sin/cos ωt over the last 10 periods), within 3 %."""
+    from gp_control.control.pfl import DitheredBalance, dither_design
+
+    robot = robots.load("pendubot")
+    model = robots.NominalModel(robot)
+    down = np.zeros(2)
+    f, vd = 10.0, 1.5
+    amp, k_eff = dither_design(model.mass_matrix(down), f, vd, 0.035, 0.06)
+    assert abs(k_eff - (0.035 + 2 * 0.06 / (math.pi * vd))) < 1e-12
+    law = DitheredBalance(np.zeros(4), down, amp, f)
+    rec = simulate(robots.Plant(robot, friction=None, joint_limits=False), CollocatedPFL(model, law),
+                   _Goal(down), 1.5, estimator="truth", q0=down, v0=np.zeros(2))
+    t, v2 = rec.t[-1000:], rec.v[-1000:, 1]
+    w = 2 * math.pi * f
+    a = np.hypot(2 * np.mean(v2 * np.sin(w * t)), 2 * np.mean(v2 * np.cos(w * t)))
+    assert abs(a / vd - 1) < 0.03, a
+
+
+def test_dither_ramps_in_and_restarts_on_reset():
+    from gp_control.control.pfl import DitheredBalance
+
+    law = DitheredBalance(np.zeros(4), [math.pi, 0.0], 50.0, 10.0, ramp_periods=3)
+    assert law.dither(2.0) == 0.0                            # t₀ = the first call
+    assert abs(law.dither(2.0 + 0.025)) < 0.025 * 50.0       # a quarter period in: the envelope is still ≈ 2 %
+    assert abs(law.dither(2.0 + 0.325) - 50.0) < 1e-9        # after the ramp: full amplitude at sin = 1
+    law.reset()
+    assert law.dither(5.0) == 0.0
+    for bad in (0.0, -1.0, math.nan, math.inf):
+        with pytest.raises(ValueError, match="dither"):
+            DitheredBalance(np.zeros(4), [math.pi, 0.0], bad, 10.0)
+
+
+@pytest.mark.parametrize("push", [(0.0, 0.3), (-0.3, 0.2)])
+def test_dithered_lqr_holds_the_top_where_the_lqr_falls(push):
+    """C.1 friction plant (Coulomb 0.06, static 0.08 N·m on the passive joint), exact model, Kalman state, a
+    velocity push at the top: the LQR of the frictionless model falls (> 1 rad); the LQR designed for the
+    dithered joint's damping b + 2F_c/(π v_d) plus the dither holds it (within 0.1 rad over the last second; the
+    dither's own oscillation is ≈ 0.03 rad)."""
+    from gp_control.control.pfl import DitheredBalance, dither_design, with_passive_damping
+
+    robot = robots.load("pendubot")
+    model = robots.NominalModel(robot)
+    am = AccelerationModel(PlanarTwoLink.from_model(model))
+    goal = goal_state("up-up")
+    A, B = am.linearize(goal)
+    M = model.mass_matrix(goal[:2])
+    fr = robot.friction
+    amp, k_eff = dither_design(M, 10.0, 2.0, fr.viscous[1], fr.coulomb[1])
+    Q, R = np.diag([10.0, 10.0, 1.0, 1.0]), np.array([[1e-2]])
+    laws = {"lqr": LQRBalance(lqr(A, B, Q, R)[0], goal[:2]),
+            "dither": DitheredBalance(lqr(with_passive_damping(A, M, k_eff), B, Q, R)[0], goal[:2], amp, 10.0)}
+    devs = {}
+    for name, law in laws.items():
+        plant = robots.Plant(robot, joint_limits=False)
+        rec = simulate(plant, CollocatedPFL(model, law), _Goal(goal[:2]), 4.0,
+                       estimator=kalman_for_plant(plant, 1e5), q0=goal[:2], v0=np.array(push))
+        devs[name] = np.abs(wrap_angle(rec.q[-1000:] - goal[:2])).max()
+    assert devs["lqr"] > 1.0 and devs["dither"] <= 0.1, devs
