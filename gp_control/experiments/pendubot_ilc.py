@@ -22,14 +22,21 @@ end T (the TVLQR's terminal cost is the balancing LQR's).
 Balancing (``--balance``): the LQR is designed on the linearization at the goal of the nominal PFL model plus the
 *structured* part of the learned correction without its Coulomb terms (explicit basis, not the residual GP: near the
 goal the GP has little data; the Coulomb slope at zero velocity is a stiff damping a stuck joint does not have).
-The passive joint's static friction (0.08 N·m on the C.1 set, inside the documented 0.03–0.09 N·m) makes the up-up
-balance hard: on the exact model, from four pushes of ≤ 0.05 rad and ≤ 0.3 rad/s at the top, the LQR alone held 4 of
-4 with friction on joint 1 only and 0 of 4 with the passive joint's friction (it fell every time); while the passive joint sticks
-the arm is a single inverted pendulum on joint 1, which the up-up LQR gain destabilizes (stuck-mode pole at
-+88 1/s). ``stick-slip`` (default) therefore switches to a locked-body law while the passive joint sticks
+The passive joint's dry friction (Coulomb 0.06, static 0.08 N·m on the C.1 set, inside the documented 0.03–0.09
+N·m) makes the up-up balance hard: on the exact model, from four pushes of ≤ 0.05 rad and ≤ 0.3 rad/s at the top,
+the LQR alone held 4 of 4 with friction on joint 1 only and 0 of 4 with the passive joint's friction. The reason
+(:func:`gp_control.control.pfl.critical_passive_damping`): the up-up linearization with a passive damping k loses
+controllability at k* = 0.14 N·m·s/rad (C.1), the LQR gain changes sign across it, and dry friction's
+describing-function damping 4F_c/(πa) passes through k* (up to ∞, stuck) as the passive velocity amplitude a shrinks.
+``dither`` (default) keeps the passive joint slipping with a 10 Hz dither on the active joint's acceleration
+(:class:`gp_control.control.pfl.DitheredBalance`, ``--dither-frequency``, ``--dither-velocity`` = the passive
+velocity amplitude it asks for, 2 rad/s): averaged over a period its Coulomb friction is the damping
+2F̂_c/(πv_d), well below k*, for which the LQR is designed (weight ``--balance-r``); F̂_c is the learned basis'
+passive Coulomb term (0 at iteration 0). On the exact model it holds the pushes the LQR alone loses
+(tests/control/test_pfl.py). ``stick-slip`` switches to a locked-body law while the passive joint sticks
 (:class:`gp_control.control.pfl.StickSlipBalance`): it holds link 2 upright, but at the offset at which the joint
 stuck. A virtual passive damping d in the LQR design (``--lqr-damping-up-up``) stabilizes the stuck mode but
-destabilizes the slipping one; default 0.
+destabilizes the slipping one; default 0. Where the stuck mode is stable (down-up) the LQR alone is used.
 
 Metrics (``metrics.json``): ``maneuvers`` (the first seed) and ``seeds`` (every seed) map ``up-up`` / ``down-up`` to
 ``{"iterations": [{"final_state_error", "tracking_rms", "peak_torque", "caught", ...}], "first_success_iteration"}``;
@@ -85,8 +92,16 @@ class Config(ExperimentConfig):
                          lo_open=True)
     omega: float = param(40.0, "active-joint PD bandwidth: k_P = ω², k_D = 2ω", unit="rad/s", lo=0.0, lo_open=True,
                          hi=200.0)
-    balance: str = param("stick-slip", "balancing law: 'stick-slip' = LQR while the passive joint moves, locked-body "
-                                       "law while it sticks; 'lqr' = the LQR alone", choices=("stick-slip", "lqr"))
+    balance: str = param("dither", "balancing law where the stuck passive joint would fall (up-up): 'dither' = LQR "
+                                   "designed for the damping of a dithered passive joint plus the dither; "
+                                   "'stick-slip' = LQR while the passive joint moves, locked-body law while it "
+                                   "sticks; 'lqr' = the LQR alone", choices=("dither", "stick-slip", "lqr"))
+    dither_frequency: float = param(10.0, "frequency of the balancing law's dither", unit="Hz", lo=0.0, lo_open=True,
+                                    hi=100.0)
+    dither_velocity: float = param(2.0, "passive-joint velocity amplitude the dither asks for (frictionless, open "
+                                        "loop)", unit="rad/s", lo=0.0, lo_open=True, hi=20.0)
+    balance_r: float = param(3e-3, "weight of the active acceleration in the balancing LQR with dither",
+                             unit="s⁴/rad²", lo=0.0, lo_open=True)
     stuck_omega: float = param(5.0, "bandwidth of the locked-body law while the passive joint sticks", unit="rad/s",
                                lo=0.0, lo_open=True, hi=100.0)
     stick_velocity: float = param(0.05, "|passive velocity| below which the balancing law treats the passive joint "
@@ -129,12 +144,14 @@ def build_controller(model, params, correction, online, maneuver, c, tau_max, pl
     """The cost-to-go switch from the swing law to the balancing law (module docstring).
 
     Swing (``c.tracking``): ``"tvlqr"`` = PFL + the time-varying LQR along ``plan`` on the planner's model (nominal
-    plus ``correction``), ``"pd"`` = PFL + PD on the active joint. Balance (``c.balance``): ``"stick-slip"`` =
+    plus ``correction``), ``"pd"`` = PFL + PD on the active joint. Balance (``c.balance``), where a stuck passive
+    joint would fall: ``"dither"`` = the LQR for the dithered joint's damping plus the dither, ``"stick-slip"`` =
     the LQR while the passive joint moves, the locked-body law while it sticks, ``"lqr"`` = the LQR alone. The
     balancing LQR is designed on the nominal model plus the structured part of ``correction`` without its Coulomb
     terms (the basis, not the residual GP: near the goal the GP has little data)."""
-    from gp_control.control.pfl import (CollocatedPFL, CostToGoSwitch, LQRBalance, StickSlipBalance, TrackActive,
-                                        TrackPlanLQR, lqr, stuck_mode_poles, switching_level)
+    from gp_control.control.pfl import (CollocatedPFL, CostToGoSwitch, DitheredBalance, LQRBalance, StickSlipBalance,
+                                        TrackActive, TrackPlanLQR, dither_design, lqr, stuck_mode_poles,
+                                        switching_level)
     from gp_control.planning import AccelerationModel, goal_state, tvlqr_gains
 
     goal = goal_state(maneuver)
@@ -146,6 +163,16 @@ def build_controller(model, params, correction, online, maneuver, c, tau_max, pl
     A[3, 3] -= damping / M[1, 1]        # virtual passive-joint damping d: q̈₂ −= d q̇₂ / M₂₂ (module docstring)
     Q = np.diag([c.lqr_q_angle] * 2 + [c.lqr_q_rate] * 2)
     K, P = lqr(A, B, Q, np.array([[c.lqr_r]]))
+    stuck = stuck_mode_poles(*am.locked_linearization(goal), K, params.actuated)     # rigid body: params only
+    stuck_stable = bool(stuck.real.max() < 0)
+    dither = c.balance == "dither" and not stuck_stable
+    info = {}
+    if dither:    # the LQR for the damping the dithered passive joint presents (module docstring)
+        coulomb = passive_coulomb(correction, M[1, 1])
+        amplitude, k_eff = dither_design(M, c.dither_frequency, c.dither_velocity, 0.0, coulomb)
+        A[3, 3] -= k_eff / M[1, 1]
+        K, P = lqr(A, B, Q, np.array([[c.balance_r]]))
+        info = {"dither_amplitude": amplitude, "dither_damping": k_eff, "passive_coulomb_learned": coulomb}
     Mbar = float(am.pfl_terms(goal)[0])
     rho = switching_level(K, P, c.switch_fraction * tau_max / Mbar)
     reg = online if c.online_gp else None
@@ -156,9 +183,9 @@ def build_controller(model, params, correction, online, maneuver, c, tau_max, pl
         outer = TrackPlanLQR(Kt, c.dt)
     else:
         outer = TrackActive(c.omega ** 2, 2 * c.omega)
-    stuck = stuck_mode_poles(*am.locked_linearization(goal), K, params.actuated)     # rigid body: params only
-    stuck_stable = bool(stuck.real.max() < 0)
-    if c.balance == "stick-slip" and not stuck_stable:     # the LQR alone would let a stuck passive joint fall
+    if dither:
+        hold = DitheredBalance(K, goal[:2], amplitude, c.dither_frequency)
+    elif c.balance == "stick-slip" and not stuck_stable:     # the LQR alone would let a stuck passive joint fall
         hold = StickSlipBalance(K, goal[:2], model, omega=c.stuck_omega, v_stick=c.stick_velocity,
                                 v_slip=c.slip_velocity)
     else:
@@ -171,7 +198,18 @@ def build_controller(model, params, correction, online, maneuver, c, tau_max, pl
         switch = CostToGoSwitch(swing, balance, P, rho, goal[:2])
     return (switch,
             {"K": K.ravel().tolist(), "rho": rho, "balance_law": type(hold).__name__,
-             "stuck_mode_max_real_pole": float(stuck.real.max())})
+             "stuck_mode_max_real_pole": float(stuck.real.max()), **info})
+
+
+def passive_coulomb(correction, m_pp: float) -> float:
+    """The passive joint's Coulomb friction [N·m] as the learned basis has it (``-β_p`` of the tanh column times
+    the nominal M_pp: the passive row is in acceleration units), 0 without a learned basis (iteration 0)."""
+    from gp_control.learning.corrections import PASSIVE_COULOMB
+
+    beta = getattr(correction, "beta_p", None)
+    if beta is None:
+        return 0.0
+    return max(0.0, -float(beta[PASSIVE_COULOMB[0]]) * float(m_pp))
 
 
 def _score(rec, plan, ctrl, maneuver, c):
@@ -245,7 +283,8 @@ def run_maneuver(robot, model, maneuver: str, c: Config, seed: int, progress=Fal
                     float(np.max(np.abs(plan.tau))), "lqr_rho": lq["rho"], "plan_s": t1 - t0,
                     "trial_s": t2 - t1 - learner.fit_seconds[-1], "fit_s": learner.fit_seconds[-1],
                     "iteration_s": t2 - t0, "samples": int(learner.X.shape[0]), "balance_law": lq["balance_law"],
-                    "stuck_s": getattr(ctrl.balance.outer, "stuck_steps", 0) * c.dt})
+                    "stuck_s": getattr(ctrl.balance.outer, "stuck_steps", 0) * c.dt,
+                    **{k: v for k, v in lq.items() if k.startswith(("dither_", "passive_"))}})
         out.append(row)
         recs.append(rec)
         plans.append(plan)
@@ -319,11 +358,17 @@ def _run(config: Config, progress: bool = False):
         "caught": "LQR engaged by T + catch_window and both angles within hold_tolerance of the goal over the last "
                   "hold s of the trial (which all follow the switch)",
         "switch_time": "time the cost-to-go switch handed over to the LQR (null: never)",
+        "dither_amplitude": "amplitude of the balancing law's dither on the active acceleration (up-up, --balance "
+                            "dither)",
+        "dither_damping": "passive damping the balancing LQR was designed for: 2 F_c / (π v_d) from the learned "
+                          "Coulomb term (the learned viscous term is in the model already)",
+        "passive_coulomb_learned": "the passive joint's Coulomb friction in the learned basis (0: no basis yet)",
         "sizes": "the sizes this run really used (a --quick run is a smoke test, not the goal numbers)",
     }
     units = {"final_state_error": "rad, rad/s (mixed norm)", "tracking_rms": "rad", "peak_torque": "N·m",
              "switch_time": "s", "plan_s": "s", "trial_s": "s", "fit_s": "s", "iteration_s": "s",
-             "total_wall_s": "s", "lqr_rho": "1", "plan_cost": "N²·m²·s"}
+             "total_wall_s": "s", "lqr_rho": "1", "plan_cost": "N²·m²·s", "dither_amplitude": "rad/s²",
+             "dither_damping": "N·m·s/rad", "passive_coulomb_learned": "N·m"}
     figures = {"convergence.png": lambda: _plot_convergence(per_seed, c),
                "trajectories.png": lambda: _plot_trajectories(keep, c, robot),
                "phase_portrait.png": lambda: _plot_phase(keep, c)}
