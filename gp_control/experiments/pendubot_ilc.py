@@ -13,6 +13,12 @@ The plant's parameters come from a parameter file (``--robot-params FILE``, defa
 :mod:`robots.pendubot`); the nominal model is off by ±``model_error`` (masses, COMs, inertias; seeded) and has no
 friction; the plant has viscous + Coulomb friction on both joints and the torque limit.
 
+The planner's learned model (``--residual-gp``): by default the explicit-basis part of the learned correction
+(rigid-body and friction terms, :mod:`gp_control.learning.corrections`); ``--residual-gp`` adds the 2-output GP of
+the basis residual. Measured on the C.1 set, 5 seeds, with the dithered balance: up-up caught by iteration 2 in 5
+of 5 seeds with the basis part and in 1 of 5 with the residual GP (whose plans missed the goal by ‖x(T) − x*‖ of
+0.5–6 at iteration 2); down-up in 4 of 5 and 5 of 5.
+
 Swing law (``--tracking``): by default PFL + a time-varying LQR along the plan (gains from the planning model —
 nominal plus the learned corrections, GP means included — linearized along the plan; :mod:`gp_control.planning.tracking`),
 so the passive joint is steered back to its planned motion through the coupling; ``pd`` = PFL + PD on the active
@@ -29,14 +35,18 @@ the LQR alone held 4 of 4 with friction on joint 1 only and 0 of 4 with the pass
 controllability at k* = 0.14 N·m·s/rad (C.1), the LQR gain changes sign across it, and dry friction's
 describing-function damping 4F_c/(πa) passes through k* (up to ∞, stuck) as the passive velocity amplitude a shrinks.
 ``dither`` (default) keeps the passive joint slipping with a 10 Hz dither on the active joint's acceleration
-(:class:`gp_control.control.pfl.DitheredBalance`, ``--dither-frequency``, ``--dither-velocity`` = the passive
-velocity amplitude it asks for, 2 rad/s): averaged over a period its Coulomb friction is the damping
-2F̂_c/(πv_d), well below k*, for which the LQR is designed (weight ``--balance-r``); F̂_c is the learned basis'
-passive Coulomb term (0 at iteration 0). On the exact model it holds the pushes the LQR alone loses
-(tests/control/test_pfl.py). ``stick-slip`` switches to a locked-body law while the passive joint sticks
+(:class:`gp_control.control.pfl.DitheredBalance`, ``--dither-frequency``, ``--dither-velocity-up-up`` = the passive
+velocity amplitude it asks for, 1.5 rad/s, ramped in over one period): averaged over a period its Coulomb friction
+is the damping 2F̂_c/(πv_d), well below k*, for which the LQR is designed (weight ``--balance-r``); F̂_c is the
+learned basis' passive Coulomb term (0 at iteration 0). On the exact model it holds the pushes the LQR alone loses
+(tests/control/test_pfl.py). At down-up the LQR is stable for every passive damping, but its slowest pole goes to 0
+as the damping grows (−3.2 1/s at 0, −0.19 at 1 N·m·s/rad): a stuck joint leaves the arm at an offset it leaves
+only by creeping (seed 3 of the full run sat 0.30 rad off for seconds). A weak dither
+(``--dither-velocity-down-up`` 0.3 rad/s; the coupling is weak there, M_pa/M_pp = 0.37, so more would saturate the
+motor) unsticks it. ``stick-slip`` switches to a locked-body law while the passive joint sticks
 (:class:`gp_control.control.pfl.StickSlipBalance`): it holds link 2 upright, but at the offset at which the joint
 stuck. A virtual passive damping d in the LQR design (``--lqr-damping-up-up``) stabilizes the stuck mode but
-destabilizes the slipping one; default 0. Where the stuck mode is stable (down-up) the LQR alone is used.
+destabilizes the slipping one; default 0.
 
 Metrics (``metrics.json``): ``maneuvers`` (the first seed) and ``seeds`` (every seed) map ``up-up`` / ``down-up`` to
 ``{"iterations": [{"final_state_error", "tracking_rms", "peak_torque", "caught", ...}], "first_success_iteration"}``;
@@ -92,14 +102,20 @@ class Config(ExperimentConfig):
                          lo_open=True)
     omega: float = param(40.0, "active-joint PD bandwidth: k_P = ω², k_D = 2ω", unit="rad/s", lo=0.0, lo_open=True,
                          hi=200.0)
-    balance: str = param("dither", "balancing law where the stuck passive joint would fall (up-up): 'dither' = LQR "
-                                   "designed for the damping of a dithered passive joint plus the dither; "
-                                   "'stick-slip' = LQR while the passive joint moves, locked-body law while it "
-                                   "sticks; 'lqr' = the LQR alone", choices=("dither", "stick-slip", "lqr"))
+    balance: str = param("dither", "balancing law: 'dither' = LQR designed for the damping of a dithered passive "
+                                   "joint plus the dither; 'stick-slip' = LQR while the passive joint moves, "
+                                   "locked-body law while it sticks (where a stuck joint would fall: up-up), else "
+                                   "the LQR; 'lqr' = the LQR alone", choices=("dither", "stick-slip", "lqr"))
     dither_frequency: float = param(10.0, "frequency of the balancing law's dither", unit="Hz", lo=0.0, lo_open=True,
                                     hi=100.0)
-    dither_velocity: float = param(2.0, "passive-joint velocity amplitude the dither asks for (frictionless, open "
-                                        "loop)", unit="rad/s", lo=0.0, lo_open=True, hi=20.0)
+    dither_velocity_up_up: float = param(1.5, "passive-joint velocity amplitude the up-up dither asks for "
+                                              "(frictionless, open loop)", unit="rad/s", lo=0.0, lo_open=True,
+                                         hi=20.0)
+    dither_velocity_down_up: float = param(0.3, "the same at down-up (where the passive joint couples weakly to "
+                                                "the active one: M_pa/M_pp = 0.37 on C.1, 1.6 at up-up)",
+                                           unit="rad/s", lo=0.0, lo_open=True, hi=20.0)
+    dither_ramp: float = param(1.0, "periods over which the dither's amplitude rises after the catch", unit="1",
+                               lo=0.0, lo_open=True, hi=1000.0)
     balance_r: float = param(3e-3, "weight of the active acceleration in the balancing LQR with dither",
                              unit="s⁴/rad²", lo=0.0, lo_open=True)
     stuck_omega: float = param(5.0, "bandwidth of the locked-body law while the passive joint sticks", unit="rad/s",
@@ -114,8 +130,10 @@ class Config(ExperimentConfig):
                                       "region of the learned model)", unit="1/s", lo=0.0)
     basis: bool = param(True, "GP with explicit basis functions of the rigid-body + friction error "
                              "(--no-basis: plain SE-ARD GPs)")
-    residual_gp: bool = param(True, "the planner's model includes the GP of the basis residual (--no-residual-gp: "
-                                    "basis part only; the controller's online GP is kept)")
+    residual_gp: bool = param(False, "the planner's model also includes the 2-output GP of the basis residual "
+                                     "(default: the basis part only, measured better for up-up; GPyTorch still "
+                                     "fits the hyperparameters, and the active joint's residual GP still corrects "
+                                     "the controller, updated online)")
     online_stride: int = param(5, "control steps between online updates of the active GP (0: prediction only)",
                                lo=0, hi=1000)
     lqr_damping_up_up: float = param(0.0, "virtual passive-joint damping in the up-up LQR design (passive "
@@ -144,9 +162,9 @@ def build_controller(model, params, correction, online, maneuver, c, tau_max, pl
     """The cost-to-go switch from the swing law to the balancing law (module docstring).
 
     Swing (``c.tracking``): ``"tvlqr"`` = PFL + the time-varying LQR along ``plan`` on the planner's model (nominal
-    plus ``correction``), ``"pd"`` = PFL + PD on the active joint. Balance (``c.balance``), where a stuck passive
-    joint would fall: ``"dither"`` = the LQR for the dithered joint's damping plus the dither, ``"stick-slip"`` =
-    the LQR while the passive joint moves, the locked-body law while it sticks, ``"lqr"`` = the LQR alone. The
+    plus ``correction``), ``"pd"`` = PFL + PD on the active joint. Balance (``c.balance``): ``"dither"`` = the LQR
+    for the dithered joint's damping plus the dither, ``"stick-slip"`` = where a stuck passive joint would fall, the
+    LQR while the passive joint moves and the locked-body law while it sticks, ``"lqr"`` = the LQR alone. The
     balancing LQR is designed on the nominal model plus the structured part of ``correction`` without its Coulomb
     terms (the basis, not the residual GP: near the goal the GP has little data)."""
     from gp_control.control.pfl import (CollocatedPFL, CostToGoSwitch, DitheredBalance, LQRBalance, StickSlipBalance,
@@ -165,11 +183,12 @@ def build_controller(model, params, correction, online, maneuver, c, tau_max, pl
     K, P = lqr(A, B, Q, np.array([[c.lqr_r]]))
     stuck = stuck_mode_poles(*am.locked_linearization(goal), K, params.actuated)     # rigid body: params only
     stuck_stable = bool(stuck.real.max() < 0)
-    dither = c.balance == "dither" and not stuck_stable
+    dither = c.balance == "dither"
     info = {}
     if dither:    # the LQR for the damping the dithered passive joint presents (module docstring)
         coulomb = passive_coulomb(correction, M[1, 1])
-        amplitude, k_eff = dither_design(M, c.dither_frequency, c.dither_velocity, 0.0, coulomb)
+        vd = c.dither_velocity_up_up if maneuver == "up-up" else c.dither_velocity_down_up
+        amplitude, k_eff = dither_design(M, c.dither_frequency, vd, 0.0, coulomb)
         A[3, 3] -= k_eff / M[1, 1]
         K, P = lqr(A, B, Q, np.array([[c.balance_r]]))
         info = {"dither_amplitude": amplitude, "dither_damping": k_eff, "passive_coulomb_learned": coulomb}
@@ -184,7 +203,7 @@ def build_controller(model, params, correction, online, maneuver, c, tau_max, pl
     else:
         outer = TrackActive(c.omega ** 2, 2 * c.omega)
     if dither:
-        hold = DitheredBalance(K, goal[:2], amplitude, c.dither_frequency)
+        hold = DitheredBalance(K, goal[:2], amplitude, c.dither_frequency, c.dither_ramp)
     elif c.balance == "stick-slip" and not stuck_stable:     # the LQR alone would let a stuck passive joint fall
         hold = StickSlipBalance(K, goal[:2], model, omega=c.stuck_omega, v_stick=c.stick_velocity,
                                 v_slip=c.slip_velocity)
@@ -358,8 +377,7 @@ def _run(config: Config, progress: bool = False):
         "caught": "LQR engaged by T + catch_window and both angles within hold_tolerance of the goal over the last "
                   "hold s of the trial (which all follow the switch)",
         "switch_time": "time the cost-to-go switch handed over to the LQR (null: never)",
-        "dither_amplitude": "amplitude of the balancing law's dither on the active acceleration (up-up, --balance "
-                            "dither)",
+        "dither_amplitude": "amplitude of the balancing law's dither on the active acceleration (--balance dither)",
         "dither_damping": "passive damping the balancing LQR was designed for: 2 F_c / (π v_d) from the learned "
                           "Coulomb term (the learned viscous term is in the model already)",
         "passive_coulomb_learned": "the passive joint's Coulomb friction in the learned basis (0: no basis yet)",

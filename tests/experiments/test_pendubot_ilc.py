@@ -23,6 +23,26 @@ def test_cli_writes_the_issue_schema(tmp_path):
     assert {"convergence.png", "trajectories.png", "phase_portrait.png", "data.npz"} <= set(m["files"])
 
 
+@pytest.mark.slow
+def test_up_up_balances_with_the_dithered_lqr_designed_from_the_learned_friction(tmp_path):
+    """Up-up gets DitheredBalance (the default balance); from iteration 1 on its design damping is
+    2 F̂_c / (π v_d) with F̂_c the learned passive Coulomb term (a positive number: the plant has 0.06 N·m), at
+    iteration 0 (nothing learned) 0; the dither amplitude is v_d ω M_pp / |M_pa| of the nominal model."""
+    import math
+
+    out = tmp_path / "r"
+    assert main(["run", "pendubot-ilc", "--quick", "--maneuvers", "up-up", "--hold", "0.5", "--out", str(out),
+                 "--no-progress"]) == 0                        # (20 intervals: no feasible up-up plan)
+    its = json.loads((out / "metrics.json").read_text())["maneuvers"]["up-up"]["iterations"]
+    c = E.Config()
+    for i, it in enumerate(its):
+        assert it["balance_law"] == "DitheredBalance"
+        fc = it["passive_coulomb_learned"]
+        assert (fc == 0.0) if i == 0 else (0.0 < fc < 0.2), (i, fc)
+        assert math.isclose(it["dither_damping"], 2 * it["passive_coulomb_learned"] / (math.pi * c.dither_velocity_up_up))
+        assert it["dither_amplitude"] > 0
+
+
 def test_bad_options_name_the_flag(tmp_path, capsys):
     assert main(["run", "pendubot-ilc", "--robot-params", str(tmp_path / "nope.json"), "--out", str(tmp_path)]) == 2
     assert "--robot-params" in capsys.readouterr().err
