@@ -15,9 +15,9 @@ friction; the plant has viscous + Coulomb friction on both joints and the torque
 
 The planner's learned model (``--residual-gp``): by default the explicit-basis part of the learned correction
 (rigid-body and friction terms, :mod:`gp_control.learning.corrections`); ``--residual-gp`` adds the 2-output GP of
-the basis residual. Measured on the C.1 set, 5 seeds, with the dithered balance: up-up caught by iteration 2 in 5
-of 5 seeds with the basis part and in 1 of 5 with the residual GP (whose plans missed the goal by ‖x(T) − x*‖ of
-0.5–6 at iteration 2); down-up in 4 of 5 and 5 of 5.
+the basis residual. Measured on the C.1 set, 5 seeds, iterations 0..3, with the dithered balance: caught and held
+by iteration 2 in 5 of 5 seeds for both maneuvers with the basis part; with the residual GP, up-up in 1 of 5 (its
+iteration-2 plans missed the goal by ‖x(T) − x*‖ = 0.26–2.05) and down-up in 3 of 5.
 
 Swing law (``--tracking``): by default PFL + a time-varying LQR along the plan (gains from the planning model —
 nominal plus the learned corrections, GP means included — linearized along the plan; :mod:`gp_control.planning.tracking`),
