@@ -7,8 +7,8 @@ from hypothesis import settings
 import robots
 
 # Property tests draw the same examples on every run (a fixed seed per test), so the suite that gates a merge
-# gives the same verdict on every machine: twice a fresh random draw found a real bug in CI (budget 631899940 and
-# 8.97e157 for SparseOnlineGP) and failed a merge that had nothing to do with it. Bugs are searched for on purpose:
+# gives the same verdict on every machine: in two full runs in a row a fresh random draw found a new bug unrelated to
+# the change under test (SparseOnlineGP budgets 631899940 and 8.97e157). Bugs are searched for on purpose:
 # GPC_FUZZ_RANDOM=1 (fresh examples each run) with GPC_FUZZ_EXAMPLES=4000 (tests/test_fuzz.py).
 settings.register_profile("reproducible", derandomize=True)
 settings.register_profile("search", derandomize=False)
