@@ -292,7 +292,7 @@ class DitheredBalance:
     de Wit, Automatica 30(7), 1994, §5.2.
     """
 
-    def __init__(self, K, q_goal, amplitude: float, frequency: float, ramp_periods: float = 3.0):
+    def __init__(self, K, q_goal, amplitude: float, frequency: float, ramp_periods: float = 1.0):
         self.lqr = LQRBalance(K, q_goal)
         self.q_goal = self.lqr.q_goal
         for name, v in (("amplitude", amplitude), ("frequency", frequency), ("ramp_periods", ramp_periods)):
@@ -306,8 +306,10 @@ class DitheredBalance:
     def dither(self, t: float) -> float:
         r"""The dither at ``t``: :math:`A\,s(\tau)\sin\omega\tau`, :math:`\tau = t - t_0`, with the smoothstep envelope
         :math:`s` rising from 0 to 1 over ``ramp_periods`` periods. Switched on at full amplitude, the first half
-        period alone would leave the active joint a mean velocity :math:`A/\omega` (1.2 rad/s in the C.1 setup,
-        measured as a 0.5 rad excursion after the catch); the ramp makes that drift :math:`\lesssim A/(\omega^2 T_r)`."""
+        period alone would leave the active joint a mean velocity :math:`A/\omega` (0.9 rad/s for the C.1 up-up
+        default, A = 56 rad/s² at 10 Hz); the ramp makes that drift :math:`\lesssim A/(\omega^2 T_r)`. A long ramp
+        is worse: with ten periods, up-up was caught in 0–1 of 5 seeds of the full experiment against 5 of 5 with
+        one (measured; likely the passive joint sticks while the dither is still weak)."""
         if self._t0 is None:
             self._t0 = t
         tau = t - self._t0
