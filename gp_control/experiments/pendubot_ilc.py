@@ -180,18 +180,24 @@ def build_controller(model, params, correction, online, maneuver, c, tau_max, pl
     M = np.array(am.mass_bias(goal)[0])
     A[3, 3] -= damping / M[1, 1]        # virtual passive-joint damping d: q̈₂ −= d q̇₂ / M₂₂ (module docstring)
     Q = np.diag([c.lqr_q_angle] * 2 + [c.lqr_q_rate] * 2)
-    K, P = lqr(A, B, Q, np.array([[c.lqr_r]]))
-    stuck = stuck_mode_poles(*am.locked_linearization(goal), K, params.actuated)     # rigid body: params only
-    stuck_stable = bool(stuck.real.max() < 0)
-    dither = c.balance == "dither"
-    info = {}
-    if dither:    # the LQR for the damping the dithered passive joint presents (module docstring)
+    design = {}                        # the dither's design, recorded per iteration
+    if c.balance == "dither":          # the LQR for the damping the dithered passive joint presents (module docstring)
         coulomb = passive_coulomb(correction, M[1, 1])
         vd = c.dither_velocity_up_up if maneuver == "up-up" else c.dither_velocity_down_up
         amplitude, k_eff = dither_design(M, c.dither_frequency, vd, 0.0, coulomb)
         A[3, 3] -= k_eff / M[1, 1]
         K, P = lqr(A, B, Q, np.array([[c.balance_r]]))
-        info = {"dither_amplitude": amplitude, "dither_damping": k_eff, "passive_coulomb_learned": coulomb}
+        hold = DitheredBalance(K, goal[:2], amplitude, c.dither_frequency, c.dither_ramp)
+        design = {"dither_amplitude": amplitude, "dither_damping": k_eff, "passive_coulomb_learned": coulomb}
+    else:
+        K, P = lqr(A, B, Q, np.array([[c.lqr_r]]))
+        # stick-slip where the LQR alone would let a stuck joint fall (the locked rigid body: params only)
+        if c.balance == "stick-slip" and not stuck_mode_poles(*am.locked_linearization(goal), K,
+                                                              params.actuated).real.max() < 0:
+            hold = StickSlipBalance(K, goal[:2], model, omega=c.stuck_omega, v_stick=c.stick_velocity,
+                                    v_slip=c.slip_velocity)
+        else:
+            hold = LQRBalance(K, goal[:2])
     Mbar = float(am.pfl_terms(goal)[0])
     rho = switching_level(K, P, c.switch_fraction * tau_max / Mbar)
     reg = online if c.online_gp else None
@@ -202,22 +208,13 @@ def build_controller(model, params, correction, online, maneuver, c, tau_max, pl
         outer = TrackPlanLQR(Kt, c.dt)
     else:
         outer = TrackActive(c.omega ** 2, 2 * c.omega)
-    if dither:
-        hold = DitheredBalance(K, goal[:2], amplitude, c.dither_frequency, c.dither_ramp)
-    elif c.balance == "stick-slip" and not stuck_stable:     # the LQR alone would let a stuck passive joint fall
-        hold = StickSlipBalance(K, goal[:2], model, omega=c.stuck_omega, v_stick=c.stick_velocity,
-                                v_slip=c.slip_velocity)
-    else:
-        hold = LQRBalance(K, goal[:2])
     swing = CollocatedPFL(model, outer, reg)
     balance = CollocatedPFL(model, hold, reg)
     if c.tracking == "tvlqr":          # the TVLQR ends in the LQR: hand over at T (module docstring)
         switch = CostToGoSwitch(swing, balance, P, math.inf, goal[:2], not_before=plan.duration)
     else:
         switch = CostToGoSwitch(swing, balance, P, rho, goal[:2])
-    return (switch,
-            {"K": K.ravel().tolist(), "rho": rho, "balance_law": type(hold).__name__,
-             "stuck_mode_max_real_pole": float(stuck.real.max()), **info})
+    return switch, {"rho": rho, "balance_law": type(hold).__name__, "design": design}
 
 
 def passive_coulomb(correction, m_pp: float) -> float:
@@ -302,8 +299,7 @@ def run_maneuver(robot, model, maneuver: str, c: Config, seed: int, progress=Fal
                     float(np.max(np.abs(plan.tau))), "lqr_rho": lq["rho"], "plan_s": t1 - t0,
                     "trial_s": t2 - t1 - learner.fit_seconds[-1], "fit_s": learner.fit_seconds[-1],
                     "iteration_s": t2 - t0, "samples": int(learner.X.shape[0]), "balance_law": lq["balance_law"],
-                    "stuck_s": getattr(ctrl.balance.outer, "stuck_steps", 0) * c.dt,
-                    **{k: v for k, v in lq.items() if k.startswith(("dither_", "passive_"))}})
+                    "stuck_s": getattr(ctrl.balance.outer, "stuck_steps", 0) * c.dt, **lq["design"]})
         out.append(row)
         recs.append(rec)
         plans.append(plan)
