@@ -75,8 +75,8 @@ Implementation notes
 from __future__ import annotations
 
 import math
-from decimal import Decimal
 import os
+from decimal import Decimal
 
 import numpy as np
 import scipy.linalg

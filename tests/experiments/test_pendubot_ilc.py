@@ -27,7 +27,7 @@ def test_cli_writes_the_issue_schema(tmp_path):
 def test_up_up_balances_with_the_dithered_lqr_designed_from_the_learned_friction(tmp_path):
     """Up-up gets DitheredBalance (the default balance); from iteration 1 on its design damping is
     2 F̂_c / (π v_d) with F̂_c the learned passive Coulomb term (a positive number: the plant has 0.06 N·m), at
-    iteration 0 (nothing learned) 0; the dither amplitude is v_d ω M_pp / |M_pa| of the nominal model."""
+    iteration 0 (nothing learned) 0; the dither amplitude is positive (its formula: tests/control/test_pfl.py)."""
     import math
 
     out = tmp_path / "r"
@@ -39,7 +39,7 @@ def test_up_up_balances_with_the_dithered_lqr_designed_from_the_learned_friction
         assert it["balance_law"] == "DitheredBalance"
         fc = it["passive_coulomb_learned"]
         assert (fc == 0.0) if i == 0 else (0.0 < fc < 0.2), (i, fc)
-        assert math.isclose(it["dither_damping"], 2 * it["passive_coulomb_learned"] / (math.pi * c.dither_velocity_up_up))
+        assert math.isclose(it["dither_damping"], 2 * fc / (math.pi * c.dither_velocity_up_up))
         assert it["dither_amplitude"] > 0
 
 
