@@ -215,6 +215,12 @@ class TrackPlanLQR:
         self.e.fill(0.0)
 
 
+def _positive_number(label: str, v) -> None:
+    """A law's scalar parameter: a finite Python int or float > 0 (a string or an array is refused)."""
+    if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+        raise ValueError(f"{label} must be a finite number > 0; got {v!r}")
+
+
 class StickSlipBalance:
     r"""Balancing at the goal when the passive joint sticks (static/Coulomb friction); Pendubot (joint 1 active).
 
@@ -242,8 +248,7 @@ class StickSlipBalance:
             raise ValueError("StickSlipBalance is for a 2-DoF arm with joint 1 actuated and joint 2 passive "
                              f"(Pendubot); actuated = {np.asarray(model.robot.actuated).tolist()}")
         for name, v in (("omega", omega), ("v_stick", v_stick), ("v_slip", v_slip)):
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be a finite number > 0; got {v!r}")
+            _positive_number(name, v)
         if v_slip <= v_stick:
             raise ValueError(f"v_slip ({v_slip}) must exceed v_stick ({v_stick}) (hysteresis)")
         self.model = model
@@ -296,8 +301,7 @@ class DitheredBalance:
         self.lqr = LQRBalance(K, q_goal)
         self.q_goal = self.lqr.q_goal
         for name, v in (("amplitude", amplitude), ("frequency", frequency), ("ramp_periods", ramp_periods)):
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"dither {name} must be a finite number > 0; got {v!r}")
+            _positive_number(f"dither {name}", v)
         self.amplitude, self.frequency = float(amplitude), float(frequency)
         self._omega = 2 * math.pi * self.frequency
         self.ramp = float(ramp_periods) / self.frequency
