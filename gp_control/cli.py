@@ -131,6 +131,10 @@ def run_experiment(module, args, command: list[str] | None = None) -> int:
     text = module.report(results)
     if text:
         print(text)
+    if results.failures:
+        print(f"gpc: warning: {len(results.failures)} sub-problem(s) failed and their results are missing "
+              f"({'; '.join(f['what'] for f in results.failures)}): see 'failures' in {out}/metrics.json",
+              file=sys.stderr)
     quick = " (quick run: smoke-test sizes, not the goal numbers)" if getattr(config, "quick", False) else ""
     print(f"wrote {out}/ ({', '.join(sorted(p.name for p in out.iterdir()))}) in {wall:.1f} s{quick}")
     return 0

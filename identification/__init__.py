@@ -17,8 +17,9 @@ physically consistent), :mod:`.excitation` (Fourier-series design), :mod:`.data`
 """
 from identification.base import BaseParameters, preference_order
 from identification.data import Equations, Processing, equations, smoothed_states
-from identification.estimation import Estimate, consistent, lmi_margins, ols, pseudo_inertia, wls
+from identification.estimation import SOLVERS, Estimate, SolverFailed, consistent, lmi_margins, ols, pseudo_inertia, wls
 from identification.excitation import (
+    ExcitationFailed,
     ExcitationLimits,
     ExcitationResult,
     FourierDesign,
@@ -33,6 +34,7 @@ __all__ = [
     "BaseParameters",
     "Equations",
     "Estimate",
+    "ExcitationFailed",
     "ExcitationLimits",
     "ExcitationResult",
     "FourierDesign",
@@ -40,6 +42,8 @@ __all__ = [
     "IdentifiedModel",
     "ObservationModel",
     "Processing",
+    "SOLVERS",
+    "SolverFailed",
     "condition_numbers",
     "consistent",
     "equations",

@@ -28,7 +28,7 @@ physically consistent when each body's pseudo-inertia is positive definite,
 
 (Ī the rotational inertia about the joint frame origin, h = m c), and armature, viscous, Coulomb and Stribeck
 parameters are ≥ 0. J ≻ 0 is equivalent to m > 0 and I_c ≻ 0 obeying the triangle inequalities (a density
-can realize it). The estimate is solved with cvxpy (Clarabel) in two stages, so that the fit is never traded
+can realize it). The estimate is solved with cvxpy (Clarabel, then SCS if Clarabel fails) in two stages, so that the fit is never traded
 for the prior:
 
 1. min over consistent θ (J ≽ ε·1) of the weighted residual ‖G(W K θ − y)‖ → θ₁, β* = K θ₁. When the
@@ -62,7 +62,8 @@ import scipy.linalg
 
 from gp_control.validation import as_matrix, as_vector
 
-__all__ = ["Estimate", "ols", "wls", "consistent", "pseudo_inertia", "lmi_margins", "STAGE2_FREE_TOL"]
+__all__ = ["Estimate", "ols", "wls", "consistent", "pseudo_inertia", "lmi_margins", "STAGE2_FREE_TOL", "SOLVERS",
+           "SolverFailed"]
 
 #: Stage 2 of :func:`consistent` moves θ only along singular directions of the weighted R K below this fraction
 #: of the largest singular value (exactly zero ones: the null space of K).
@@ -218,17 +219,102 @@ def _pseudo_inertia_expr(cp, t):
                     [hx, hy, hz, m]])
 
 
+#: Conic solvers tried in turn by :func:`consistent` (cvxpy names): an interior-point method first, then the
+#: first-order splitting solver, which is less accurate but fails on other problems than the interior point does.
+SOLVERS = ("CLARABEL", "SCS")
+#: Settings per solver. SCS's defaults (Anderson acceleration, ε = 1e-4) return "optimal" points on these
+#: problems whose fit is ~15× worse than Clarabel's or whose LMIs fail; without acceleration and with tight
+#: tolerances its fit comes within ~20 % per joint of Clarabel's (noise-free WAM data), at ~10 s a problem.
+SOLVER_OPTIONS = {"SCS": {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iters": 200_000, "acceleration_lookback": 0}}
+
+
+class SolverFailed(RuntimeError):
+    """Every solver of the chain failed on one stage of :func:`consistent`.
+
+    Attributes
+    ----------
+    stage : int
+        The stage that failed (1: the consistent fit).
+    attempts : list of dict
+        One ``{"stage", "solver", "status"}`` entry per solver tried, with the status or the error it raised.
+    """
+
+    def __init__(self, stage: int, attempts: list[dict]):
+        self.stage, self.attempts = stage, attempts
+        tried = "; ".join(f"{a['solver']}: {a['status']}" for a in attempts)
+        super().__init__(f"consistent estimate, stage {stage}: every solver failed ({tried})")
+
+
+def _solve_chain(cp, problem, variable, solvers, stage: int, check) -> tuple[str | None, list[dict]]:
+    """Solve ``problem`` with each solver in turn until one returns a point that ``check`` accepts.
+
+    ``check(value)`` returns ``(point, None)`` for an acceptable point (possibly repaired) or ``(None, reason)``
+    (checked independently of the solver, in numpy: an "optimal" answer of a first-order solver can violate
+    the LMIs by its tolerance). The accepted point is left in ``variable.value``.
+    Returns the solver that succeeded (None if none did) and one ``{"stage", "solver", "status"}`` entry per
+    attempt: the status cvxpy reports, the error a solver raised (a ``SolverError`` on numerical trouble), or
+    why its point was rejected.
+    """
+    attempts = []
+    for name in solvers:
+        try:
+            problem.solve(solver=name, **SOLVER_OPTIONS.get(name, {}))
+            status = problem.status
+        except (cp.error.SolverError, ArithmeticError, ValueError) as exc:
+            attempts.append({"stage": stage, "solver": name, "status": f"error: {str(exc).splitlines()[0]}"})
+            continue
+        value = variable.value
+        if status not in ("optimal", "optimal_inaccurate") or value is None or not np.all(np.isfinite(value)):
+            attempts.append({"stage": stage, "solver": name, "status": status})
+            continue
+        point, why = check(np.array(value))
+        attempts.append({"stage": stage, "solver": name, "status": status if why is None else
+                         f"{status}, rejected: {why}"})
+        if why is None:
+            variable.value = point
+            return name, attempts
+    return None, attempts
+
+
 def consistent(observation, base, W, y, prior, *, sigma=None, eps: float | None = None,
-               solver: str = "CLARABEL") -> Estimate:
+               solvers=SOLVERS) -> Estimate:
     """Physically consistent estimate (two-stage LMI program, see the module docstring).
 
     Parameters
     ----------
-    observation, base : the :class:`~identification.ObservationModel` and its :class:`~identification.BaseParameters`.
-    W, y : base observation matrix (m, r) and torques (m,), rows sample-major.
-    prior : (p,) standard parameters used only for the non-identifiable directions (e.g. the CAD values).
-    sigma : per-joint weights 1/σ_i (default: from OLS, as :func:`wls`).
-    eps : margin of J ≽ ε·1 per body (default 1e-6 × the prior's tr J, at least 1e-9).
+    observation : identification.ObservationModel
+        The observation model (regressor, parameter blocks).
+    base : identification.BaseParameters
+        Its base parameters (``K`` maps standard to base parameters).
+    W : array_like, shape (m, r)
+        Base observation matrix, rows sample-major.
+    y : array_like, shape (m,)
+        Measured torques.
+    prior : array_like, shape (p,)
+        Standard parameters used only for the non-identifiable directions (e.g. the CAD values).
+    sigma : array_like, shape (n,), optional
+        Per-joint weights 1/σ_i (default: from the OLS residual, as :func:`wls`).
+    eps : float, optional
+        Margin of J ≽ ε·1 per body (default 1e-6 × the prior's tr J, at least 1e-9).
+    solvers : sequence of str, optional
+        cvxpy solver names tried in turn on each stage (default :data:`SOLVERS`).
+
+    Returns
+    -------
+    Estimate
+        ``method="consistent"``; ``info`` records the solver and status of each stage (``stage1_solver``,
+        ``stage1_status``, ``stage2_solver``, ``stage2_status``) and every attempt (``attempts``).
+
+    Raises
+    ------
+    SolverFailed
+        When every solver fails on stage 1 (a failed stage 2 keeps stage 1's θ and says so in ``info``).
+
+    Notes
+    -----
+    The solver sees numbers near 1: the variable is z = θ / s with s the prior's per-parameter scale
+    (:func:`_prior_scale`), each body's pseudo-inertia LMI is divided by the trace of the prior's J, and the
+    residual by ‖c‖. The scaling changes neither the feasible set nor the minimizer, only the conditioning.
     """
     import cvxpy as cp
 
@@ -237,6 +323,9 @@ def consistent(observation, base, W, y, prior, *, sigma=None, eps: float | None 
     if r != base.rank:
         raise ValueError(f"W has {r} columns; the base parameters number {base.rank}")
     prior = as_vector("prior", prior, observation.p)
+    solvers = tuple(solvers)
+    if not solvers or not all(isinstance(sv, str) for sv in solvers):
+        raise ValueError(f"solvers must be a non-empty sequence of cvxpy solver names; got {solvers!r}")
     if sigma is None:   # OLS residual (minimum-norm least squares: the data may leave base directions unexcited)
         sol, _, rank_w, _ = np.linalg.lstsq(W, y, rcond=None)
         sigma = _joint_sigma(y - W @ sol, n, rank_w)
@@ -245,42 +334,95 @@ def consistent(observation, base, W, y, prior, *, sigma=None, eps: float | None 
     c = Qf.T @ (y * g)
     K = base.K
     p = observation.p
-    eps_body = [eps if eps is not None else max(1e-6 * np.trace(pseudo_inertia(prior[10 * j:10 * j + 10])), 1e-9)
-                for j in range(n)]
+    s = _prior_scale(observation, prior)                    # θ = s ⊙ z: the solver's variable z is O(1)
+    tr_prior = [max(float(np.trace(pseudo_inertia(prior[10 * j:10 * j + 10]))), 1e-9) for j in range(n)]
+    eps_body = [eps if eps is not None else max(1e-6 * tr_prior[j], 1e-9) for j in range(n)]
 
     def constraints(th, margin):
-        cons = [_pseudo_inertia_expr(cp, th[10 * j:10 * j + 10]) >> margin * eps_body[j] * np.eye(4)
-                for j in range(n)]
+        # J(π_j)/tr J(π_j,prior) ≽ margin ε_j/tr J(π_j,prior) 1: the same LMI with O(1) entries
+        cons = [_pseudo_inertia_expr(cp, th[10 * j:10 * j + 10]) / tr_prior[j]
+                >> (margin * eps_body[j] / tr_prior[j]) * np.eye(4) for j in range(n)]
         cons += [th[sl] >= 0 for name, sl in observation.blocks.items() if name != "inertial"]
         return cons
 
+    def lmi_slack(th):
+        """min over bodies of (λ_min J(π_j) − ε_j/2) / tr J(π_j,prior): ≥ 0 where stage 2's LMIs hold."""
+        return min((float(np.linalg.eigvalsh(pseudo_inertia(th[10 * j:10 * j + 10]))[0]) - 0.5 * eps_body[j])
+                   / tr_prior[j] for j in range(n))
+
+    def bounds_ok(th):
+        low = [float(np.min(th[sl] / s[sl])) for name, sl in observation.blocks.items() if name != "inertial"]
+        return not low or min(low) >= -1e-6
+
+    repaired = {"lambda": 0.0}
+
+    def stage1_point(zv):
+        """Accept z (θ = s z) if consistent; a point that misses the LMIs by a solver's tolerance is pulled
+        toward the (consistent) prior, θ ← (1 − λ)θ + λθ₀, with the least λ ≤ 10 % that restores them."""
+        th = s * zv
+        if not bounds_ok(th):
+            return None, "a bounded parameter below 0 by more than 1e-6 of its scale"
+        if lmi_slack(th) >= 0.0:
+            return zv, None
+        if lmi_slack(prior) <= 0.0 or lmi_slack(0.9 * th + 0.1 * prior) < 0.0:
+            return None, f"pseudo-inertia not positive semidefinite (min slack / tr J_prior = {lmi_slack(th):.2e})"
+        lo, hi = 0.0, 0.1
+        for _ in range(50):                                   # bisection on the concave slack along the segment
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if lmi_slack((1 - mid) * th + mid * prior) >= 0.0 else (mid, hi)
+        repaired["lambda"] = hi
+        return ((1 - hi) * th + hi * prior) / s, None
+
+    def stage2_point(uv):
+        th = theta_ls + Vf @ uv
+        if lmi_slack(th) < -1e-12 or not bounds_ok(th):
+            return None, f"pseudo-inertia not positive semidefinite (min slack / tr J_prior = {lmi_slack(th):.2e})"
+        return uv, None
+
     # stage 1: the best consistent fit (residual scaled by ‖c‖ so the solver sees O(1) numbers)
-    theta = cp.Variable(p)
+    z = cp.Variable(p)
     c_norm = max(float(np.linalg.norm(c)), 1e-300)
-    p1 = cp.Problem(cp.Minimize(cp.norm(R @ (K @ theta) - c, 2) / c_norm), constraints(theta, 1.0))
-    p1.solve(solver=solver)
-    if p1.status not in ("optimal", "optimal_inaccurate") or theta.value is None:
-        raise RuntimeError(f"consistent estimate, stage 1: solver {solver} returned {p1.status}")
-    theta1 = np.array(theta.value)
+    A1 = (R @ K) * s / c_norm                                # R K diag(s) / ‖c‖, and c / ‖c‖ (unit norm)
+    p1 = cp.Problem(cp.Minimize(cp.norm(A1 @ z - c / c_norm, 2)), constraints(cp.multiply(s, z), 1.0))
+    solver1, attempts = _solve_chain(cp, p1, z, solvers, 1, stage1_point)
+    if solver1 is None:
+        raise SolverFailed(1, attempts)
+    theta1 = s * np.array(z.value)
+    status1 = attempts[-1]["status"]
     # stage 2: nearest consistent θ to the prior among those with the same fit: θ = θ₁ + V_f w, V_f spanning the
     # directions the weighted data do not see (singular values of R K below STAGE2_FREE_TOL of the largest: the
     # null space of K, and for a poor excitation also its unexcited base directions). Half the LMI margin
     # keeps w = 0 strictly feasible despite the solver's tolerance.
     _, S, Vt = np.linalg.svd(R @ K, full_matrices=True)
     free = np.r_[np.flatnonzero(S <= STAGE2_FREE_TOL * S[0]), np.arange(len(S), p)]
-    s = _prior_scale(observation, prior)
     th = theta1
-    status2 = "skipped (no free direction)"
+    status2, solver2 = "skipped (no free direction)", None
     if free.size:
         Vf = Vt[free].T
-        w = cp.Variable(free.size)
-        th_w = theta1 + Vf @ w
-        p2 = cp.Problem(cp.Minimize(cp.sum_squares(cp.multiply(1.0 / s, th_w - prior))), constraints(th_w, 0.5))
-        p2.solve(solver=solver)
-        ok = p2.status in ("optimal", "optimal_inaccurate") and w.value is not None
-        status2 = p2.status if ok else f"{p2.status} (stage-1 θ kept)"
-        if ok:
-            th = theta1 + Vf @ np.array(w.value)
+        Vf = Vf / np.linalg.norm(Vf / s[:, None], axis=0)    # columns of unit norm in the prior's scale
+        B = Vf / s[:, None]
+        # θ = θ_ls + V_f u with θ_ls the point of the data's affine set nearest the prior (unconstrained):
+        # ‖(θ − θ₀)/s‖² = const + ‖B u‖², so the solver sees no large constant; u = −w_ls is θ₁ (feasible)
+        w_ls = np.linalg.lstsq(B, (prior - theta1) / s, rcond=None)[0]
+        theta_ls = theta1 + Vf @ w_ls
+        u = cp.Variable(free.size)
+        th_u = theta_ls + Vf @ u
+        # divided by its value at the feasible u = −w_ls, so the optimum lies in [0, 1]
+        f0 = max(float(np.sum((B @ w_ls) ** 2)), 1e-300)
+        p2 = cp.Problem(cp.Minimize(cp.sum_squares(B @ u) / f0), constraints(th_u, 0.5))
+        solver2, attempts2 = _solve_chain(cp, p2, u, solvers, 2, stage2_point)
+        attempts += attempts2
+        status2 = attempts2[-1]["status"] if solver2 is not None else "failed (stage-1 θ kept)"
+        if solver2 is not None:
+            th = theta_ls + Vf @ np.array(u.value)
+    # the bounds θ ≥ 0 (armature, friction) hold to the solver's tolerance in the scaled variable, i.e. to
+    # ~1e-8 s: a parameter at its bound may come back at −1e-7. Project onto the box (exactly feasible; the
+    # pseudo-inertia LMIs do not involve these parameters) and record how far that moved θ.
+    bounded = np.zeros(p, dtype=bool)
+    for name, sl in observation.blocks.items():
+        bounded[sl] = name != "inertial"
+    clip = float(np.max(-th[bounded], initial=0.0))
+    th = np.where(bounded, np.maximum(th, 0.0), th)
     beta = K @ th
     res = y - W @ beta
     s2 = _weighted_variance(res, g, r)
@@ -292,8 +434,9 @@ def consistent(observation, base, W, y, prior, *, sigma=None, eps: float | None 
     return Estimate(
         beta=beta, cov=s2 * Rp @ Rp.T, sigma=sigma,
         residual_rms=_residual_rms(res, n), method="consistent", theta=th,
-        info={"stage1_status": p1.status, "stage2_status": status2, "solver": solver, "rank_data": rank_data,
-              "free_directions": int(free.size),
+        info={"stage1_solver": solver1, "stage1_status": status1, "stage2_solver": solver2,
+              "stage2_status": status2, "attempts": attempts,
+              "bound_projection": clip, "stage1_pulled_to_prior": repaired["lambda"], "rank_data": rank_data, "free_directions": int(free.size),
               "distance_to_wls": float(np.linalg.norm(beta - beta_ls) / max(np.linalg.norm(beta_ls), 1e-300))})
 
 

@@ -49,8 +49,8 @@ from threadpoolctl import threadpool_limits
 from gp_control.trajectories import FourierSeries, Limits
 from gp_control.validation import as_vector
 
-__all__ = ["ExcitationLimits", "FourierDesign", "ExcitationResult", "optimize_fourier", "condition_numbers",
-           "scaled_condition"]
+__all__ = ["ExcitationLimits", "FourierDesign", "ExcitationResult", "ExcitationFailed", "optimize_fourier",
+           "condition_numbers", "scaled_condition"]
 
 
 @dataclass(frozen=True)
@@ -196,6 +196,10 @@ def _cond(W) -> float:
     return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
 
 
+class ExcitationFailed(RuntimeError):
+    """The excitation optimizer found no usable series (SLSQP raised, or returned non-finite coefficients)."""
+
+
 @dataclass
 class ExcitationResult:
     """Outcome of :func:`optimize_fourier`: the series (one period long), its vector, the start, the scaled
@@ -285,12 +289,17 @@ def optimize_fourier(observation, base, limits: ExcitationLimits, N: int, omega_
     if torque is not None:
         cons.append({"type": "ineq", "fun": lambda x: _torque_margin(design, x, torque, t_obj)})
     with threadpool_limits(1):   # small SVDs: a multi-threaded BLAS is ~100x slower on a shared machine
-        res = scipy.optimize.minimize(crit, x_start, method="SLSQP", constraints=cons,
-                                      callback=lambda xk: history.append(float(crit(xk))),
-                                      options={"maxiter": int(maxiter), "ftol": 1e-6})
+        try:
+            res = scipy.optimize.minimize(crit, x_start, method="SLSQP", constraints=cons,
+                                          callback=lambda xk: history.append(float(crit(xk))),
+                                          options={"maxiter": int(maxiter), "ftol": 1e-6})
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+            raise ExcitationFailed(f"excitation optimization failed: SLSQP raised {type(exc).__name__}: {exc}") \
+                from exc
     x = np.array(res.x)
     if not np.all(np.isfinite(x)):
-        raise RuntimeError(f"excitation optimization failed: SLSQP returned non-finite coefficients ({res.message})")
+        raise ExcitationFailed(f"excitation optimization failed: SLSQP returned non-finite coefficients "
+                               f"({res.message})")
     q0, a, b = design.unpack(x)
     x = design.pack(q0, a - a.sum(axis=0) / N, b)                      # Σ_l a_l = 0 exactly (SLSQP: to ~1e-10)
     shrink = _fit_to_limits(design, limits, x)

@@ -121,14 +121,21 @@ class _Setup:
         self.limits = ident.ExcitationLimits.for_robot(robot, self.preset["a_max"])
 
 
-def _design(s: _Setup, c: Config):
+def _design(s: _Setup, c: Config, failures: list):
+    """The optimized series and the one-harmonic one (None when not asked for, or when its design failed:
+    recorded in ``failures``). A failed main design raises :class:`identification.ExcitationFailed`."""
     import identification as ident
+    from gp_control.experiments.results import failure
 
     p = s.preset
     kw = dict(maxiter=c.maxiter, seed=c.seed, torque_model=s.cad, tau_max=c.torque_fraction * s.robot.tau_max)
     opt = ident.optimize_fourier(s.obs, s.base, s.limits, p["N"], p["omega_f"], **kw)
-    n1 = ident.optimize_fourier(s.obs, s.base, s.limits, 1, p["omega_f"], **kw) \
-        if "fourier_n1" in c.excitations else None
+    n1 = None
+    if "fourier_n1" in c.excitations:
+        try:
+            n1 = ident.optimize_fourier(s.obs, s.base, s.limits, 1, p["omega_f"], **kw)
+        except ident.ExcitationFailed as exc:
+            failures.append(failure(f"{s.robot.name}: excitation fourier_n1 (design)", exc))
     return opt, n1
 
 
@@ -185,9 +192,11 @@ def _explore(s: _Setup, traj, seconds: float, seed: int):
     return rec, summary
 
 
-def _estimates(s: _Setup, eq) -> dict:
-    """OLS, WLS (None where the data are rank deficient) and the consistent estimate of one run."""
+def _estimates(s: _Setup, eq, label: str, failures: list) -> dict:
+    """OLS, WLS (None where the data are rank deficient) and the consistent estimate of one run (None when
+    every solver failed on it: recorded in ``failures`` under ``label``)."""
     import identification as ident
+    from gp_control.experiments.results import failure
 
     Wb = s.base.columns(eq.W)
     out = {}
@@ -196,8 +205,12 @@ def _estimates(s: _Setup, eq) -> dict:
             out[name] = fn(Wb, eq.y, s.robot.n)
         except np.linalg.LinAlgError:
             out[name] = None
-    out["consistent"] = ident.consistent(s.obs, s.base, Wb, eq.y, s.prior,
-                                         sigma=out["wls"].sigma if out["wls"] is not None else None)
+    try:
+        out["consistent"] = ident.consistent(s.obs, s.base, Wb, eq.y, s.prior,
+                                             sigma=out["wls"].sigma if out["wls"] is not None else None)
+    except ident.SolverFailed as exc:
+        out["consistent"] = None
+        failures.append(failure(f"{s.robot.name}: consistent estimate from {label}", exc, attempts=exc.attempts))
     out["cond_data"] = ident.scaled_condition(Wb)
     return out
 
@@ -271,14 +284,18 @@ def _smoother_sweep(s: _Setup, rec, rec_h, known: dict) -> list:
     return rows
 
 
-def _run_robot(rn: str, c: Config, progress: bool) -> tuple[dict, dict, dict]:
+def _run_robot(rn: str, c: Config, progress: bool, failures: list) -> tuple[dict, dict, dict]:
+    """Every metric of one robot. Failed sub-problems are appended to ``failures``: a failed estimate of a
+    side excitation drops that excitation; a failed main design or main estimate (fourier_opt) raises."""
     import identification as ident
     import robots
     from tqdm import tqdm
 
+    from gp_control.experiments.results import failure
+
     s = _Setup(rn, c)
     robot, n = s.robot, s.robot.n
-    opt, n1 = _design(s, c)
+    opt, n1 = _design(s, c, failures)
     trajs, skipped = _trajectories(s, c, opt, n1)
     T = opt.design.period
     grid = np.arange(0.0, T, 1e-2)
@@ -304,8 +321,13 @@ def _run_robot(rn: str, c: Config, progress: bool) -> tuple[dict, dict, dict]:
         rec, summary = _explore(s, trajs[exc], c.excitation_seconds, c.seed)
         states = _states(s, rec, s.processing.jerk_density)
         eq = ident.equations(s.obs, rec, s.processing, states=states)
-        est = _estimates(s, eq)
+        est = _estimates(s, eq, exc, failures)
         cons = est["consistent"]
+        if cons is None:
+            if exc == "fourier_opt":                       # every other metric of the robot rests on it
+                raise ident.SolverFailed(1, failures[-1]["attempts"])
+            bar.update(1 + len(tests))
+            continue
         models[exc] = ident.IdentifiedModel.from_theta(s.obs, cons.theta)
         pred = (eq_h.W @ cons.theta).reshape(-1, n)
         row = {"exploration": summary, "cond_data": est["cond_data"],
@@ -325,10 +347,15 @@ def _run_robot(rn: str, c: Config, progress: bool) -> tuple[dict, dict, dict]:
     eq_s = ident.equations(obs_s, recs["fourier_opt"], s.processing, states=states_opt)
     wls_s = ident.wls(base_s.columns(eq_s.W), eq_s.y, n)
     prior_s = obs_s.parameters(s.cad, robots.FrictionParams.zero(n))
-    cons_s = ident.consistent(obs_s, base_s, base_s.columns(eq_s.W), eq_s.y, prior_s, sigma=wls_s.sigma)
-    stribeck_model = ident.IdentifiedModel.from_theta(obs_s, cons_s.theta)
+    try:
+        cons_s = ident.consistent(obs_s, base_s, base_s.columns(eq_s.W), eq_s.y, prior_s, sigma=wls_s.sigma)
+        stribeck_model = ident.IdentifiedModel.from_theta(obs_s, cons_s.theta)
+    except ident.SolverFailed as exc:
+        failures.append(failure(f"{rn}: consistent estimate with the Stribeck column", exc, attempts=exc.attempts))
+        cons_s = stribeck_model = None
     # tracking: every identified model, the CAD model, the main model without friction, CAD + its friction,
     # the model with the Stribeck column
+    excitations = [e for e in excitations if e in models]     # those whose estimate succeeded
     tracking = {exc: {} for exc in excitations}
     cad_tracking, rigid_tracking, cad_friction_tracking, stribeck_tracking = {}, {}, {}, {}
     main = models["fourier_opt"]
@@ -343,7 +370,8 @@ def _run_robot(rn: str, c: Config, progress: bool) -> tuple[dict, dict, dict]:
         bar.update()
         cad_friction_tracking[tn] = _evaluate(s, cad_friction, trajs[tn], c.test_seconds, c.omega, c.seed)
         bar.update()
-        stribeck_tracking[tn] = _evaluate(s, stribeck_model, trajs[tn], c.test_seconds, c.omega, c.seed)
+        stribeck_tracking[tn] = (_evaluate(s, stribeck_model, trajs[tn], c.test_seconds, c.omega, c.seed)
+                                 if stribeck_model is not None else None)
         bar.update()
     bar.close()
     pred_main = (eq_h.W @ main.theta).reshape(-1, n)
@@ -367,15 +395,15 @@ def _run_robot(rn: str, c: Config, progress: bool) -> tuple[dict, dict, dict]:
         "with_stribeck_column": {"viscous": pick(names_s, wls_s.beta, "viscous"),
                                  "coulomb": pick(names_s, wls_s.beta, "coulomb"),
                                  "stribeck_excess": pick(names_s, wls_s.beta, "stribeck")},
-        "with_stribeck_column_consistent": {"viscous": stribeck_model.friction.viscous.tolist(),
-                                            "coulomb": stribeck_model.friction.coulomb.tolist(),
-                                            "stribeck_excess": (stribeck_model.friction.static
-                                                                - stribeck_model.friction.coulomb).tolist()},
+        "with_stribeck_column_consistent": None if stribeck_model is None else {
+            "viscous": stribeck_model.friction.viscous.tolist(), "coulomb": stribeck_model.friction.coulomb.tolist(),
+            "stribeck_excess": (stribeck_model.friction.static - stribeck_model.friction.coulomb).tolist()},
         "stribeck_base_parameter_error_wls": float(np.linalg.norm(wls_s.beta - base_s.from_standard(obs_s.parameters()))
                                                    / np.linalg.norm(base_s.from_standard(obs_s.parameters()))),
     }
     eqh_s = ident.equations(obs_s, rec_h, s.processing, states=states_h)
-    friction["torque_nmse_heldout_with_stribeck"] = _nmse((eqh_s.W @ cons_s.theta).reshape(-1, n), y_h)
+    friction["torque_nmse_heldout_with_stribeck"] = (_nmse((eqh_s.W @ cons_s.theta).reshape(-1, n), y_h)
+                                                     if cons_s is not None else None)
     friction["coulomb_bias"] = (np.array(friction["viscous_coulomb_model"]["coulomb"]) - fr.coulomb).tolist()
     # improvement of the main model over CAD (mean over joints of the MSE, per test trajectory)
     improvement = {tn: float(np.mean(cad_tracking[tn]) / np.mean(tracking["fourier_opt"][tn])) for tn in tests}
@@ -428,13 +456,20 @@ def _run_robot(rn: str, c: Config, progress: bool) -> tuple[dict, dict, dict]:
 def run(config: Config, progress: bool = False):
     from threadpoolctl import threadpool_limits
 
-    from gp_control.experiments.results import Results
+    import identification as ident
+    from gp_control.experiments.results import Results, failure
 
     c = config
-    out, series, recordings = {}, {}, {}
+    out, series, recordings, failures, failed_robots = {}, {}, {}, [], {}
     with threadpool_limits(1):          # small dense algebra throughout: one BLAS thread is much faster
         for rn in c.robots:
-            out[rn], series[rn], recs = _run_robot(rn, c, progress)
+            try:
+                out[rn], series[rn], recs = _run_robot(rn, c, progress, failures)
+            except (ident.SolverFailed, ident.ExcitationFailed) as exc:   # the other robots still run
+                failures.append(failure(f"{rn}: every metric (its main excitation design or estimate failed)",
+                                        exc))
+                failed_robots[rn] = failures[-1]["reason"]
+                continue
             recordings.update(recs)
     goals = {}
     for rn, m in out.items():
@@ -443,7 +478,7 @@ def run(config: Config, progress: bool = False):
             "torque_nmse_heldout_le_1pct": max(m["torque_nmse_heldout"]) <= 0.01,
             "tracking_improvement_ge_5x": min(m["improvement_over_cad"].values()) >= 5.0,
         }
-    metrics = {"robots": out, "goals": goals, "tests": list(c.tests), "skip_s": SKIP,
+    metrics = {"robots": out, "failed_robots": failed_robots, "goals": goals, "tests": list(c.tests), "skip_s": SKIP,
                "processing": {"jerk_density": c.jerk_density, "cutoff_hz": c.cutoff_hz, "rate_hz": c.rate_hz}}
     units = {"cond_initial": "1 (cond of the column-scaled base observation matrix)", "cond_optimized": "1",
              "torque_nmse_heldout": "1 (per joint; MSE / variance of the filtered commanded torque)",
@@ -471,16 +506,18 @@ def run(config: Config, progress: bool = False):
         "friction": "identified viscous/Coulomb (WLS, optimized series) vs the plant, with and without a Stribeck column",
         "smoother_sweep": "jerk density of the RTS smoother vs held-out nMSE (no truth) and q̇, q̈ errors (truth)",
         "goals": "the issue's goals per robot (the cond goal is stated for the iiwa)",
+        "failed_robots": "robot -> why none of its metrics exist (its main design or estimate failed; see failures)",
         "cond": "cond numbers: full (standard parameters; null = infinite: exactly zero columns), "
                 "full_nonzero_columns (the thesis' kind), base, base_scaled (the criterion)",
     }
     figures = {"tracking_mse.png": lambda: _plot_tracking(out, c.tests),
                "condition.png": lambda: _plot_condition(out),
-               "torque_prediction.png": lambda: _plot_torque(out, series)}
-    if c.smoother_sweep:
+               "torque_prediction.png": lambda: _plot_torque(out, series)} if out else {}
+    if c.smoother_sweep and out:
         figures["smoother_sweep.png"] = lambda: _plot_sweep(out)
     data = {f"{rn}/heldout/{k}": v for rn, sr in series.items() for k, v in sr.items()}
-    return Results(metrics=metrics, units=units, keys=keys, figures=figures, data=data, recordings=recordings)
+    return Results(metrics=metrics, units=units, keys=keys, figures=figures, data=data or None,
+                   recordings=recordings, failures=failures)
 
 
 # ------------------------------------------------------------------------------------------------- report
@@ -508,7 +545,9 @@ def report(results) -> str:
             rows.append({"model": "fourier_opt, no friction", **dict(zip(joints, m["rigid_only_tracking_mse"][tn]))})
             rows.append({"model": "CAD + identified friction",
                          **dict(zip(joints, m["cad_with_identified_friction_tracking_mse"][tn]))})
-            rows.append({"model": "fourier_opt + Stribeck column", **dict(zip(joints, m["stribeck_tracking_mse"][tn]))})
+            if m["stribeck_tracking_mse"][tn] is not None:
+                rows.append({"model": "fourier_opt + Stribeck column",
+                             **dict(zip(joints, m["stribeck_tracking_mse"][tn]))})
             lines.append(f"   tracking MSE [rad²] on {tn} (feedforward + PD):")
             lines.append(_indent(format_table(rows, ["model", *joints], {j: "{:.2e}" for j in joints})))
         lines.append("   improvement over CAD (joint-mean MSE ratio): "

@@ -263,7 +263,7 @@ def run_maneuver(robot, model, maneuver: str, c: Config, seed: int, progress=Fal
     from gp_control.estimation import design_kinematic, kalman_for_plant
     from gp_control.experiments.runner import simulate
     from gp_control.learning import AccelerationLearner
-    from gp_control.planning import PlanarTwoLink, PlanningInfeasible, SwingUpPlanner
+    from gp_control.planning import PlanarTwoLink, PlanningFailed, SwingUpPlanner
 
     a = int(np.flatnonzero(robot.actuated)[0])
     tau_max = float(robot.tau_max[a])
@@ -284,7 +284,7 @@ def run_maneuver(robot, model, maneuver: str, c: Config, seed: int, progress=Fal
         try:
             anchor = None if plan is None else learner.executed(plan.t)
             plan = planner.plan(learner.correction, warm=plan, anchor=anchor, anchor_weight=c.trust_weight)
-        except PlanningInfeasible as exc:
+        except PlanningFailed as exc:         # infeasible, or IPOPT raised: this iteration has no trial
             out.append({"final_state_error": None, "tracking_rms": None, "peak_torque": None, "caught": False,
                         "switch_time": None, "plan_error": str(exc)})
             continue
@@ -325,6 +325,7 @@ def _run(config: Config, progress: bool = False):
     from gp_control.experiments.results import Results
 
     c = config
+    failures = []
     robot = from_params(c.robot_params)
     seeds = [c.seed + i for i in range(c.seeds)]
     per_seed, keep = {}, {}
@@ -337,6 +338,8 @@ def _run(config: Config, progress: bool = False):
         for man in c.maneuvers:
             r = run_maneuver(robot, model, man, c, s, progress)
             per_seed[str(s)][man] = {"iterations": r["iterations"], "first_success_iteration": r["first_success_iteration"]}
+            failures += [{"what": f"{man} seed {s} iteration {i}: plan and trial", "reason": row["plan_error"]}
+                         for i, row in enumerate(r["iterations"]) if row.get("plan_error")]
             if s == seeds[0]:
                 keep[man] = r
     wall = time.perf_counter() - t_start
@@ -393,7 +396,7 @@ def _run(config: Config, progress: bool = False):
             data[f"{tag}_t"], data[f"{tag}_q"], data[f"{tag}_v"] = rec.t, rec.q, rec.v
             data[f"{tag}_q_d"], data[f"{tag}_tau"] = rec.q_d, rec.tau_applied
             data[f"{tag}_plan_x"], data[f"{tag}_plan_w"] = pl.x, pl.w
-    return Results(metrics=metrics, units=units, keys=keys, figures=figures, data=data)
+    return Results(metrics=metrics, units=units, keys=keys, figures=figures, data=data, failures=failures)
 
 
 def report(results) -> str:

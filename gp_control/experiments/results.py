@@ -9,7 +9,9 @@ file); :func:`write_results` writes everything into a temporary sibling folder `
 then swaps it in place of the target with two renames. An interrupted run therefore leaves either the previous
 complete results or a folder whose name says it is incomplete — never a mix of old and new files.
 ``metrics.json`` carries ``complete: true``, the command line, the package version, the wall time, the resolved
-config, a ``units`` map and a ``keys`` map that explains the top-level keys.
+config, a ``units`` map, a ``keys`` map that explains the top-level keys, ``failures`` (the sub-problems that
+failed while the run went on, each with its reason: the results they would have given are missing) and
+``provenance`` (package versions, Python, CPU and BLAS: :mod:`gp_control.experiments.provenance`).
 """
 from __future__ import annotations
 
@@ -25,7 +27,7 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["Results", "prepare_output", "write_results", "read_metrics", "jsonable", "units_of"]
+__all__ = ["Results", "prepare_output", "write_results", "read_metrics", "jsonable", "units_of", "failure"]
 
 
 @dataclass
@@ -38,6 +40,9 @@ class Results:
     figures : file name -> ``fn() -> matplotlib Figure`` (rendered by the writer, not by ``run``).
     data : a :class:`Recording` or a dict of arrays, written as ``data.npz``.
     recordings : further recordings, written as ``<name>.npz``.
+    failures : sub-problems that failed while the run went on (a solver that found no solution for one
+        estimate, say): one dict each, with at least ``what`` (which result is missing) and ``reason``.
+        Recorded as ``failures`` in ``metrics.json``; the CLI prints a one-line warning.
     """
 
     metrics: dict
@@ -46,6 +51,12 @@ class Results:
     figures: dict[str, Callable] = field(default_factory=dict)
     data: object = None
     recordings: dict = field(default_factory=dict)
+    failures: list = field(default_factory=list)
+
+
+def failure(what: str, exc: BaseException, **details) -> dict:
+    """A failure record (see :attr:`Results.failures`) from the exception that caused it."""
+    return {"what": what, "reason": f"{type(exc).__name__}: {exc}", **details}
 
 
 def jsonable(x):
@@ -101,6 +112,7 @@ def write_results(out, results: Results, *, experiment: str, config=None, comman
                   wall_time_s: float | None = None, started: float | None = None) -> Path:
     """Write ``results`` into ``out`` atomically (see the module docstring); returns the folder."""
     from gp_control import __version__
+    from gp_control.experiments.provenance import provenance
 
     out = prepare_output(out)
     parent = out.resolve().parent
@@ -133,6 +145,8 @@ def write_results(out, results: Results, *, experiment: str, config=None, comman
         "files": sorted(files + ["metrics.json"]),
         "units": units,
         "keys": results.keys,
+        "failures": results.failures,
+        "provenance": provenance(),
     }
     clash = set(envelope) & set(results.metrics)
     if clash:

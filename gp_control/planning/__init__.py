@@ -7,8 +7,16 @@
   :class:`gp_control.control.pfl.TrackPlanLQR`).
 """
 from gp_control.planning.dynamics import AccelerationModel, PlanarTwoLink, gp_mean_expression
-from gp_control.planning.swingup import MANEUVERS, Plan, PlanningInfeasible, SwingUpPlanner, goal_state, wrap_angle
+from gp_control.planning.swingup import (
+    MANEUVERS,
+    Plan,
+    PlanningFailed,
+    PlanningInfeasible,
+    SwingUpPlanner,
+    goal_state,
+    wrap_angle,
+)
 from gp_control.planning.tracking import plan_jacobians, tvlqr_gains
 
-__all__ = ["AccelerationModel", "PlanarTwoLink", "gp_mean_expression", "MANEUVERS", "Plan", "PlanningInfeasible",
-           "SwingUpPlanner", "goal_state", "wrap_angle", "plan_jacobians", "tvlqr_gains"]
+__all__ = ["AccelerationModel", "PlanarTwoLink", "gp_mean_expression", "MANEUVERS", "Plan", "PlanningFailed",
+           "PlanningInfeasible", "SwingUpPlanner", "goal_state", "wrap_angle", "plan_jacobians", "tvlqr_gains"]

@@ -40,13 +40,17 @@ import numpy as np
 from gp_control.planning.dynamics import AccelerationModel, PlanarTwoLink
 from gp_control.types import Reference
 
-__all__ = ["MANEUVERS", "SwingUpPlanner", "Plan", "PlanningInfeasible", "wrap_angle", "goal_state"]
+__all__ = ["MANEUVERS", "SwingUpPlanner", "Plan", "PlanningFailed", "PlanningInfeasible", "wrap_angle", "goal_state"]
 
 #: Goal positions (q1, q2) from the downward vertical, q2 relative to link 1; the start is (0, 0) at rest.
 MANEUVERS = {"up-up": (math.pi, 0.0), "down-up": (0.0, math.pi)}
 
 
-class PlanningInfeasible(RuntimeError):
+class PlanningFailed(RuntimeError):
+    """The planner returned no plan: the solver raised (an evaluation error, say), or the problem is infeasible."""
+
+
+class PlanningInfeasible(PlanningFailed):
     """The optimal-control problem has no solution under the given limits (the message names them)."""
 
 
@@ -251,7 +255,11 @@ class SwingUpPlanner:
                            {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
                             "ipopt.max_iter": self.max_iter, "ipopt.tol": self.tol,
                             "ipopt.constr_viol_tol": 1e-8, "ipopt.acceptable_tol": 1e-6})
-        sol = solver(x0=z0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        try:
+            sol = solver(x0=z0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        except RuntimeError as exc:                           # CasADi raises on a failed evaluation
+            raise PlanningFailed(f"IPOPT failed on the {self.maneuver} swing-up: {str(exc).splitlines()[0]}") \
+                from exc
         stats = solver.stats()
         zs = np.array(sol["x"]).ravel()
         gs = np.array(sol["g"]).ravel()

@@ -65,3 +65,32 @@ def test_experiment_plant_has_no_joint_stops():
     for _ in range(100):                                     # 0.1 s from 20 rad/s: 1.25 rad further (gravity)
         plant.advance()
     assert plant.q_true[1] > 2 * np.pi + 0.5                 # with stops: 6.289 (measured)
+
+
+@pytest.mark.slow
+def test_run_completes_and_records_the_failure_when_ipopt_raises(tmp_path, monkeypatch, capsys):
+    """IPOPT raising inside CasADi (an evaluation error, say) costs that iteration its plan and trial, not the
+    run: exit 0, complete, each failed iteration in ``failures`` with the reason, one warning line."""
+    import casadi
+
+    real = casadi.nlpsol
+
+    def nlpsol(*args, **kw):
+        solver = real(*args, **kw)
+
+        def broken(**inputs):
+            raise RuntimeError("Error in Function::call for 'swingup' [IpoptInterface] at .../casadi/core/"
+                               "function.cpp: forced by the test")
+        return broken
+
+    monkeypatch.setattr(casadi, "nlpsol", nlpsol)
+    out = tmp_path / "r"
+    assert main(["run", "pendubot-ilc", "--quick", "--maneuvers", "down-up", "--hold", "0.5", "--intervals", "20",
+                 "--substeps", "3", "--out", str(out), "--no-progress"]) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["complete"] is True
+    its = m["maneuvers"]["down-up"]["iterations"]
+    assert len(its) == 2 and all(not it["caught"] and "IPOPT failed" in it["plan_error"] for it in its)
+    assert [f["what"] for f in m["failures"]] == ["down-up seed 0 iteration 0: plan and trial",
+                                                  "down-up seed 0 iteration 1: plan and trial"]
+    assert "gpc: warning: 2 sub-problem(s) failed" in capsys.readouterr().err
