@@ -133,7 +133,10 @@ def _run_locked(name, module, grid, store, be, backend, retry_failed, progress, 
     finally:
         if bar is not None:
             bar.close()
+    from gp_control.experiments.provenance import provenance
+
     summary, figures = summarize(grid, store, module, name)
+    summary["provenance"] = provenance()          # of the process that aggregated; cells record their own config
     write_json_atomic(store.out / "summary.json", summary)
     for fname, make in figures.items():
         tmp = store.out / f".tmp-{fname}"          # same suffix: matplotlib picks the format from it

@@ -76,3 +76,28 @@ def test_read_metrics_refuses_an_incomplete_folder(tmp_path):
     (d / "metrics.json").write_text(json.dumps({"complete": False}))
     with pytest.raises(ValueError, match="not a complete"):
         read_metrics(d)
+
+
+def test_every_results_folder_records_its_provenance_and_failures(tmp_path):
+    """The versions in metrics.json are those the interpreter really imports (an independent reading), and the
+    BLAS entry names its library, kernel and thread count as threadpoolctl sees them."""
+    import platform
+
+    import cvxpy
+    import scipy
+    from threadpoolctl import threadpool_info
+
+    res = Results(metrics={"x": 1.0}, failures=[{"what": "estimate A", "reason": "SolverError: forced"}])
+    m = read_metrics(write_results(tmp_path / "r", res, experiment="t"))
+    pv = m["provenance"]
+    assert pv["packages"]["numpy"] == np.__version__ and pv["packages"]["scipy"] == scipy.__version__
+    assert pv["packages"]["cvxpy"] == cvxpy.__version__
+    assert set(pv["packages"]) >= {"numpy", "scipy", "mujoco", "pin", "torch", "gpytorch", "cvxpy", "clarabel",
+                                   "casadi", "control"}
+    assert all(pv["packages"][k] for k in ("mujoco", "pin", "torch", "gpytorch", "clarabel", "casadi", "control"))
+    assert pv["python"] == platform.python_version() and pv["cpu"] and pv["cpu_count"] >= 1
+    blas = [b for b in pv["blas"] if b["user_api"] == "blas"]
+    seen = {(i["internal_api"], i["num_threads"]) for i in threadpool_info() if i["user_api"] == "blas"}
+    assert blas and {(b["internal_api"], b["num_threads"]) for b in blas} == seen
+    assert all("architecture" in b for b in blas if b["internal_api"] == "openblas")
+    assert m["failures"] == [{"what": "estimate A", "reason": "SolverError: forced"}]
