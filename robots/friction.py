@@ -16,7 +16,13 @@ __all__ = ["FrictionKernel", "friction_torque"]
 
 
 class FrictionKernel:
-    """Allocation-free evaluation of the friction law for one set of parameters."""
+    """Allocation-free evaluation of the friction law for one set of parameters.
+
+    Parameters
+    ----------
+    params : FrictionParams
+        The per-joint friction parameters; the kernel keeps its own work buffers sized to them.
+    """
 
     __slots__ = ("b", "fc", "dfs", "vs", "ve", "_w", "_s")
 
@@ -48,6 +54,21 @@ class FrictionKernel:
 
 
 def friction_torque(params, v: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """Convenience (allocating) evaluation of the friction law; the plant uses :class:`FrictionKernel`."""
+    """Convenience (allocating) evaluation of the friction law; the plant uses :class:`FrictionKernel`.
+
+    Parameters
+    ----------
+    params : FrictionParams
+        Per-joint friction parameters (viscous, Coulomb, static, Stribeck and smoothing velocities).
+    v : numpy.ndarray
+        Joint velocities, shape ``(n,)`` [rad/s].
+    out : numpy.ndarray, optional
+        Output buffer of shape ``(n,)``; a new array when omitted.
+
+    Returns
+    -------
+    numpy.ndarray
+        Friction generalized force ``tau_f(v)`` [N·m], shape ``(n,)``; it opposes the motion.
+    """
     v = np.asarray(v, dtype=float)
     return FrictionKernel(params)(v, np.empty_like(v) if out is None else out)

@@ -22,7 +22,23 @@ def skew(c: np.ndarray) -> np.ndarray:
 
 
 def consistency_violations(mass: float, inertia_com: np.ndarray, tol: float = 1e-12) -> list[str]:
-    """Reasons why (mass, I_c) is not physically consistent; empty list when it is."""
+    """Reasons why (mass, I_c) is not physically consistent; empty list when it is.
+
+    Parameters
+    ----------
+    mass : float
+        Link mass [kg]; must be finite and positive.
+    inertia_com : numpy.ndarray
+        Rotational inertia about the centre of mass, shape ``(3, 3)`` [kg·m²]; must be symmetric, positive
+        definite and satisfy the triangle inequality of its principal moments.
+    tol : float, optional
+        Relative tolerance of the symmetry check.
+
+    Returns
+    -------
+    list of str
+        One human-readable reason per violated condition; empty when the inertial is consistent.
+    """
     why = []
     if not np.isfinite(mass) or mass <= 0:
         why.append(f"mass {mass} must be > 0")
@@ -42,4 +58,18 @@ def consistency_violations(mass: float, inertia_com: np.ndarray, tol: float = 1e
 
 
 def is_physically_consistent(mass: float, inertia_com: np.ndarray) -> bool:
+    """Whether a link's mass and inertia about its centre of mass are physically consistent.
+
+    Parameters
+    ----------
+    mass : float
+        Link mass [kg].
+    inertia_com : numpy.ndarray
+        Rotational inertia about the centre of mass, shape ``(3, 3)`` [kg·m²].
+
+    Returns
+    -------
+    bool
+        ``True`` when :func:`consistency_violations` finds nothing.
+    """
     return not consistency_violations(mass, inertia_com)

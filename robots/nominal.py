@@ -31,7 +31,19 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 class NominalModel:
-    """Pinocchio rigid-body model of a :class:`~robots.Robot` (no friction: that lives in the plant only)."""
+    """Pinocchio rigid-body model of a :class:`~robots.Robot` (no friction: that lives in the plant only).
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot description; Pinocchio loads its cleaned URDF text (or its MJCF file).
+    armature : array_like, optional
+        Reflected rotor inertia [kg·m²] per joint (default: the robot's).
+    _pin_model : pinocchio.Model, optional
+        Internal: an already built (perturbed, re-parameterized or copied) model to wrap instead of loading one.
+    perturbation : dict, optional
+        The relative factors that produced this model (see :meth:`perturbed`), kept as ``.perturbation``.
+    """
 
     def __init__(self, robot: Robot, *, armature=None, _pin_model: pin.Model | None = None, perturbation=None):
         if not isinstance(robot, Robot):
@@ -65,7 +77,20 @@ class NominalModel:
 
     # ----------------------------------------------------------------------------------------- dynamics
     def mass_matrix(self, q: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """M(q) (symmetric, armature included)."""
+        """M(q) (symmetric, armature included).
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+        out : numpy.ndarray, optional
+            Output buffer of shape ``(n, n)``; a new array when omitted (the step path passes one).
+
+        Returns
+        -------
+        numpy.ndarray
+            The joint-space inertia matrix, shape ``(n, n)`` [kg·m²].
+        """
         check_vector("q", q, self.n)
         M = pin.crba(self.model, self.data, q)
         if out is None:
@@ -74,20 +99,63 @@ class NominalModel:
         return out
 
     def bias(self, q: np.ndarray, v: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """n(q, q̇) = C(q, q̇) q̇ + g(q)."""
+        """Bias forces n(q, q̇) = C(q, q̇) q̇ + g(q).
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+        v : numpy.ndarray
+            Joint velocities, shape ``(n,)`` [rad/s].
+        out : numpy.ndarray, optional
+            Output buffer of shape ``(n,)``; a new array when omitted (the step path passes one).
+
+        Returns
+        -------
+        numpy.ndarray
+            The Coriolis, centrifugal and gravity torque, shape ``(n,)`` [N·m].
+        """
         check_vector("q", q, self.n)
         check_vector("v", v, self.n)
         r = pin.nonLinearEffects(self.model, self.data, q, v)
         return np.array(r) if out is None else _copy(out, r)
 
     def gravity(self, q: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """g(q)."""
+        """Gravity torque g(q).
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+        out : numpy.ndarray, optional
+            Output buffer of shape ``(n,)``; a new array when omitted (the step path passes one).
+
+        Returns
+        -------
+        numpy.ndarray
+            The gravity torque g(q), shape ``(n,)`` [N·m].
+        """
         check_vector("q", q, self.n)
         r = pin.computeGeneralizedGravity(self.model, self.data, q)
         return np.array(r) if out is None else _copy(out, r)
 
     def coriolis(self, q: np.ndarray, v: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """C(q, q̇) with Ṁ − 2C skew-symmetric."""
+        """C(q, q̇) with Ṁ − 2C skew-symmetric.
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+        v : numpy.ndarray
+            Joint velocities, shape ``(n,)`` [rad/s].
+        out : numpy.ndarray, optional
+            Output buffer of shape ``(n, n)``; a new array when omitted (the step path passes one).
+
+        Returns
+        -------
+        numpy.ndarray
+            The Coriolis matrix, shape ``(n, n)``; C(q, q̇) q̇ is the velocity part of the bias.
+        """
         check_vector("q", q, self.n)
         check_vector("v", v, self.n)
         r = pin.computeCoriolisMatrix(self.model, self.data, q, v)
@@ -95,7 +163,24 @@ class NominalModel:
 
     def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray,
                          out: np.ndarray | None = None) -> np.ndarray:
-        """τ = M(q) q̈ + C(q, q̇) q̇ + g(q) by RNEA."""
+        """Inverse dynamics τ = M(q) q̈ + C(q, q̇) q̇ + g(q) by RNEA.
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+        v : numpy.ndarray
+            Joint velocities, shape ``(n,)`` [rad/s].
+        a : numpy.ndarray
+            Joint accelerations, shape ``(n,)`` [rad/s²].
+        out : numpy.ndarray, optional
+            Output buffer of shape ``(n,)``; a new array when omitted (the step path passes one).
+
+        Returns
+        -------
+        numpy.ndarray
+            Joint torques τ, shape ``(n,)`` [N·m].
+        """
         check_vector("q", q, self.n)
         check_vector("v", v, self.n)
         check_vector("a", a, self.n)
@@ -104,7 +189,24 @@ class NominalModel:
 
     def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                          out: np.ndarray | None = None) -> np.ndarray:
-        """q̈ = M(q)⁻¹ (τ − n(q, q̇)) by ABA."""
+        """Forward dynamics q̈ = M(q)⁻¹ (τ − n(q, q̇)) by ABA.
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+        v : numpy.ndarray
+            Joint velocities, shape ``(n,)`` [rad/s].
+        tau : numpy.ndarray
+            Joint torques, shape ``(n,)`` [N·m].
+        out : numpy.ndarray, optional
+            Output buffer of shape ``(n,)``; a new array when omitted (the step path passes one).
+
+        Returns
+        -------
+        numpy.ndarray
+            Joint accelerations q̈, shape ``(n,)`` [rad/s²].
+        """
         check_vector("q", q, self.n)
         check_vector("v", v, self.n)
         check_vector("tau", tau, self.n)
@@ -112,31 +214,98 @@ class NominalModel:
         return np.array(r) if out is None else _copy(out, r)
 
     def kinetic_energy(self, q, v) -> float:
+        """Kinetic energy T = ½ q̇ᵀ M(q) q̇ (armature included).
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+        v : numpy.ndarray
+            Joint velocities, shape ``(n,)`` [rad/s].
+
+        Returns
+        -------
+        float
+            T [J].
+        """
         check_vector("q", q, self.n)
         check_vector("v", v, self.n)
         M = pin.crba(self.model, self.data, q)
         return 0.5 * float(v @ M @ v)
 
     def potential_energy(self, q) -> float:
+        """Gravitational potential energy V(q) in the world frame.
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+
+        Returns
+        -------
+        float
+            V [J].
+        """
         check_vector("q", q, self.n)
         return float(pin.computePotentialEnergy(self.model, self.data, q))
 
     # ----------------------------------------------------------------------------------------- kinematics
     def ee_position(self, q: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """End-effector frame origin in the world frame [m]."""
+        """End-effector frame origin in the world frame [m].
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+        out : numpy.ndarray, optional
+            Output buffer of shape ``(3,)``; a new array when omitted (the step path passes one).
+
+        Returns
+        -------
+        numpy.ndarray
+            Position, shape ``(3,)`` [m].
+        """
         check_vector("q", q, self.n)
         pin.framesForwardKinematics(self.model, self.data, q)
         p = self.data.oMf[self.ee_frame_id].translation
         return np.array(p) if out is None else _copy(out, p)
 
     def ee_jacobian(self, q: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """Translational Jacobian (3, n) of the end-effector origin, world-aligned axes."""
+        """Translational Jacobian (3, n) of the end-effector origin, world-aligned axes.
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+        out : numpy.ndarray, optional
+            Output buffer of shape ``(3, n)``; a new array when omitted (the step path passes one).
+
+        Returns
+        -------
+        numpy.ndarray
+            J(q), shape ``(3, n)``, with ṗ = J(q) q̇.
+        """
         check_vector("q", q, self.n)
         J = pin.computeFrameJacobian(self.model, self.data, q, self.ee_frame_id, _LWA)
         return np.array(J[:3]) if out is None else _copy(out, J[:3])
 
     def ee_jacobian_dot_v(self, q: np.ndarray, v: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """J̇(q, q̇) q̇ of the end-effector origin (classical acceleration at q̈ = 0), world-aligned."""
+        """J̇(q, q̇) q̇ of the end-effector origin (classical acceleration at q̈ = 0), world-aligned.
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+        v : numpy.ndarray
+            Joint velocities, shape ``(n,)`` [rad/s].
+        out : numpy.ndarray, optional
+            Output buffer of shape ``(3,)``; a new array when omitted (the step path passes one).
+
+        Returns
+        -------
+        numpy.ndarray
+            J̇ q̇, shape ``(3,)`` [m/s²].
+        """
         check_vector("q", q, self.n)
         check_vector("v", v, self.n)
         pin.forwardKinematics(self.model, self.data, q, v, self._zero)
@@ -145,7 +314,23 @@ class NominalModel:
 
     # ----------------------------------------------------------------------------------------- parameters
     def regressor(self, q, v, a) -> np.ndarray:
-        """Y(q, q̇, q̈) of shape (n, 11 n) with τ = Y θ (see :meth:`parameters`)."""
+        """Y(q, q̇, q̈) of shape (n, 11 n) with τ = Y θ (see :meth:`parameters`).
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+        v : numpy.ndarray
+            Joint velocities, shape ``(n,)`` [rad/s].
+        a : numpy.ndarray
+            Joint accelerations, shape ``(n,)`` [rad/s²].
+
+        Returns
+        -------
+        numpy.ndarray
+            The inverse-dynamics regressor, shape ``(n, 11 n)``: ten inertial parameters per body and one armature
+            column per joint.
+        """
         check_vector("q", q, self.n)
         check_vector("v", v, self.n)
         check_vector("a", a, self.n)
@@ -153,12 +338,25 @@ class NominalModel:
         return np.hstack([Y, np.diag(a)])
 
     def parameters(self) -> np.ndarray:
-        """θ = [π_1 … π_n, armature_1 … armature_n] matching :meth:`regressor`."""
+        """Parameter vector θ = [π_1 … π_n, armature_1 … armature_n] matching :meth:`regressor`.
+
+        Returns
+        -------
+        numpy.ndarray
+            The vector θ, shape ``(11 n,)``: per body (m, m c, I about the joint origin) in Pinocchio's order,
+            then the armatures.
+        """
         pis = [self.model.inertias[j].toDynamicParameters() for j in range(1, self.model.njoints)]
         return np.concatenate(pis + [np.array(self.model.armature)])
 
     def link_inertials(self) -> list[tuple[float, np.ndarray, np.ndarray]]:
-        """Per moving body: (mass, COM in joint frame, rotational inertia about the COM)."""
+        """Per moving body: (mass, COM in joint frame, rotational inertia about the COM).
+
+        Returns
+        -------
+        list of tuple
+            One ``(mass [kg], com (3,) [m], inertia_com (3, 3) [kg·m²])`` per moving joint, root to tip.
+        """
         out = []
         for j in range(1, self.model.njoints):
             I = self.model.inertias[j]
@@ -166,7 +364,18 @@ class NominalModel:
         return out
 
     def with_parameters(self, theta) -> "NominalModel":
-        """A new model with parameter vector θ (layout of :meth:`parameters`); must be physically consistent."""
+        """A new model with parameter vector θ (layout of :meth:`parameters`); must be physically consistent.
+
+        Parameters
+        ----------
+        theta : array_like
+            Parameter vector, shape ``(11 n,)``.
+
+        Returns
+        -------
+        NominalModel
+            The re-parameterized model; ``ValueError`` names the first inconsistent body.
+        """
         theta = np.asarray(theta, dtype=float)
         n = self.n
         if theta.shape != (11 * n,):
@@ -187,12 +396,24 @@ class NominalModel:
         return NominalModel(self.robot, _pin_model=model, perturbation=self.perturbation)
 
     def perturbed(self, scale: float = 0.2, seed: int = 0) -> "NominalModel":
-        r"""A reproducible, physically consistent perturbation of every body by up to ±``scale``.
+        """A reproducible, physically consistent perturbation of every body by up to ±``scale``.
 
         Per body, with independent draws u ~ U(−scale, scale):
         mass m' = m (1 + u_m); COM c'_k = c_k (1 + u_{c,k}) in the joint frame; principal moments of the
         rotational inertia about the COM λ'_k = λ_k (1 + u_{λ,k}) on the unchanged principal axes, redrawn until
         the triangle inequalities hold; armature a' = a (1 + u_a). The factors are kept in ``.perturbation``.
+
+        Parameters
+        ----------
+        scale : float, optional
+            Largest relative error of each parameter, in [0, 1).
+        seed : int, optional
+            Seed of the draws; the same seed gives the same model.
+
+        Returns
+        -------
+        NominalModel
+            The perturbed model (this one is unchanged).
         """
         scale = float(scale)
         if not (0.0 <= scale < 1.0) or not np.isfinite(scale):
@@ -232,6 +453,13 @@ class NominalModel:
         return NominalModel(self.robot, _pin_model=model, perturbation=factors)
 
     def copy(self) -> "NominalModel":
+        """An independent copy (own Pinocchio model and data, same parameters and perturbation record).
+
+        Returns
+        -------
+        NominalModel
+            The copy.
+        """
         return NominalModel(self.robot, _pin_model=self.model.copy(), perturbation=self.perturbation)
 
     def __repr__(self) -> str:

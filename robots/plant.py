@@ -43,15 +43,29 @@ class Plant:
 
     Parameters
     ----------
-    robot : the robot description.
-    dt : control period [s]; ``substeps`` MuJoCo steps of ``dt / substeps`` each.
-    friction : ``"default"`` (the robot's documented values), ``None`` (frictionless) or a
+    robot : Robot
+        The robot description.
+    dt : float, optional
+        Control period [s], in (0, 0.1].
+    substeps : int, optional
+        MuJoCo steps of ``dt / substeps`` each per control period.
+    friction : {"default", None} or FrictionParams, optional
+        ``"default"`` (the robot's documented values), ``None`` (frictionless) or a
         :class:`~robots.FrictionParams`.
-    armature : ``"default"`` (the robot's), or a per-joint vector [kg·m²].
-    counts_per_rev : encoder resolution (default: the robot's); ``None``/``0`` with ``quantize=False`` reads exact.
-    encoder_noise : standard deviation of additive Gaussian encoder noise [rad].
-    integrator : ``"RK4"`` (default), ``"Euler"`` (semi-implicit) or ``"implicitfast"``.
-    seed : seed of the encoder-noise generator; :meth:`reset` restores it, so runs are reproducible.
+    armature : "default" or array_like, optional
+        ``"default"`` (the robot's), or a per-joint vector [kg·m²].
+    counts_per_rev : int, optional
+        Encoder resolution (default: the robot's); ``None``/``0`` with ``quantize=False`` reads exact.
+    encoder_noise : float, optional
+        Standard deviation of additive Gaussian encoder noise [rad].
+    quantize : bool, optional
+        Whether :meth:`read` rounds to encoder counts.
+    integrator : {"RK4", "Euler", "implicitfast"}, optional
+        ``"RK4"`` (default), ``"Euler"`` (semi-implicit) or ``"implicitfast"``.
+    joint_limits : bool, optional
+        Whether MuJoCo enforces the joint position limits.
+    seed : int, optional
+        Seed of the encoder-noise generator; :meth:`reset` restores it, so runs are reproducible.
     """
 
     def __init__(self, robot: Robot, dt: float = 1e-3, substeps: int = 4, *, friction="default",
@@ -147,7 +161,15 @@ class Plant:
 
     # ------------------------------------------------------------------------------------------ lifecycle
     def reset(self, q0=None, v0=None) -> None:
-        """Set the state (default: home posture at rest), zero the command, detach the payload, reseed noise."""
+        """Set the state (default: home posture at rest), zero the command, detach the payload, reseed noise.
+
+        Parameters
+        ----------
+        q0 : array_like, optional
+            Initial joint positions [rad] (default: the robot's home posture).
+        v0 : array_like, optional
+            Initial joint velocities [rad/s] (default: zero).
+        """
         q0 = np.array(self.robot.q_home) if q0 is None else as_vector("q0", q0, self.n)
         v0 = np.zeros(self.n) if v0 is None else as_vector("v0", v0, self.n)
         lo, hi = self.robot.q_min, self.robot.q_max
@@ -166,7 +188,18 @@ class Plant:
 
     # ------------------------------------------------------------------------------------------ controller side
     def read(self, out: np.ndarray | None = None) -> np.ndarray:
-        """Encoder positions: quantized truth plus configured noise. The only measurement the controller gets."""
+        """Encoder positions: quantized truth plus configured noise. The only measurement the controller gets.
+
+        Parameters
+        ----------
+        out : numpy.ndarray, optional
+            Output buffer of shape ``(n,)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            Measured joint positions, shape ``(n,)`` [rad].
+        """
         if out is None:
             out = np.empty(self.n)
         q = self.data.qpos
@@ -183,8 +216,16 @@ class Plant:
         return out
 
     def write(self, tau: np.ndarray) -> None:
-        """Hold ``tau`` for the next period, saturated at ±tau_max. NaN/Inf or a wrong shape raise ``ValueError``
-        and the previous command stays in place (it never reaches the simulator)."""
+        """Hold ``tau`` for the next period, saturated at ±tau_max.
+
+        NaN/Inf or a wrong shape raise ``ValueError`` and the previous command stays in place (it never reaches
+        the simulator).
+
+        Parameters
+        ----------
+        tau : numpy.ndarray
+            Commanded joint torques, shape ``(n,)`` [N·m]; passive joints get 0.
+        """
         check_vector("tau", tau, self.n)
         np.minimum(tau, self._tau_hi, out=self._tau_cmd)            # ufuncs, not np.clip's Python wrapper
         np.maximum(self._tau_cmd, self._tau_lo, out=self._tau_cmd)
@@ -210,7 +251,17 @@ class Plant:
 
     # ------------------------------------------------------------------------------------------ payload
     def set_payload(self, mass: float, offset=(0.0, 0.0, 0.0), radius: float = 0.03) -> None:
-        """Attach a point-like payload (solid sphere of ``radius``) at ``offset`` from the end effector; 0 detaches."""
+        """Attach a point-like payload (solid sphere of ``radius``) at ``offset`` from the end effector; 0 detaches.
+
+        Parameters
+        ----------
+        mass : float
+            Payload mass [kg], >= 0.
+        offset : array_like, optional
+            Position of its centre in the end-effector body frame [m], shape ``(3,)``.
+        radius : float, optional
+            Radius of the solid sphere that gives its inertia [m].
+        """
         if not (math.isfinite(mass) and mass >= 0):
             raise ValueError(f"payload mass must be >= 0 kg; got {mass!r}")
         off = as_vector("payload offset", offset, 3)
@@ -222,20 +273,23 @@ class Plant:
 
     @property
     def payload_mass(self) -> float:
+        """Mass of the attached payload [kg] (0 when none)."""
         return self._payload_mass
 
     # ------------------------------------------------------------------------------------------ truth (tests, metrics)
     @property
     def q_true(self) -> np.ndarray:
+        """True joint positions [rad] (a copy; tests and metrics only)."""
         return self.data.qpos.copy()
 
     @property
     def v_true(self) -> np.ndarray:
+        """True joint velocities [rad/s] (a copy; tests and metrics only)."""
         return self.data.qvel.copy()
 
     @property
     def a_true(self) -> np.ndarray:
-        """q̈ at the start of the last integrated period (after :meth:`reset`: at rest under zero torque)."""
+        """True q̈ at the start of the last integrated period (after :meth:`reset`: at rest under zero torque)."""
         return self._a.copy()
 
     @property
@@ -245,14 +299,23 @@ class Plant:
 
     @property
     def tau_friction(self) -> np.ndarray:
+        """Friction generalized force at the last substep [N·m] (a copy; tests and metrics only)."""
         return self._tau_f.copy()
 
     def truth_into(self, q: np.ndarray | None = None, v: np.ndarray | None = None, a: np.ndarray | None = None,
                    tau: np.ndarray | None = None) -> None:
         """Copy truth into caller buffers (the recorder's allocation-free path); ``None`` skips a part.
 
-        q, v: current state; a: q̈ at the start of the last period (as :attr:`a_true`); tau: the saturated
-        command held over the current period (as :attr:`tau_applied`).
+        Parameters
+        ----------
+        q : numpy.ndarray, optional
+            Buffer ``(n,)`` for the current true positions.
+        v : numpy.ndarray, optional
+            Buffer ``(n,)`` for the current true velocities.
+        a : numpy.ndarray, optional
+            Buffer ``(n,)`` for q̈ at the start of the last period (as :attr:`a_true`).
+        tau : numpy.ndarray, optional
+            Buffer ``(n,)`` for the saturated command held over the current period (as :attr:`tau_applied`).
         """
         if q is not None:
             np.copyto(q, self.data.qpos)
@@ -264,18 +327,46 @@ class Plant:
             np.copyto(tau, self._tau_cmd)
 
     def energy(self) -> tuple[float, float]:
-        """(kinetic, potential) energy of the plant [J], armature included in the kinetic part."""
+        """Kinetic and potential energy of the plant [J], armature included in the kinetic part.
+
+        Returns
+        -------
+        tuple of float
+            ``(kinetic, potential)`` [J].
+        """
         mujoco.mj_forward(self.model, self.data)
         return float(self.data.energy[1]), float(self.data.energy[0])
 
     def mass_matrix_true(self) -> np.ndarray:
+        """MuJoCo's joint-space inertia matrix at the current true state (armature included).
+
+        Returns
+        -------
+        numpy.ndarray
+            M(q), shape ``(n, n)`` [kg·m²].
+        """
         M = np.zeros((self.n, self.n))
         mujoco.mj_forward(self.model, self.data)
         mujoco.mj_fullM(self.model, self.data, M)
         return M
 
     def inverse_dynamics_true(self, q, v, a) -> np.ndarray:
-        """MuJoCo's inverse dynamics at (q, q̇, q̈) without friction (for cross-engine tests); state is restored."""
+        """MuJoCo's inverse dynamics at (q, q̇, q̈) without friction (for cross-engine tests); state is restored.
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, shape ``(n,)`` [rad].
+        v : array_like
+            Joint velocities, shape ``(n,)`` [rad/s].
+        a : array_like
+            Joint accelerations, shape ``(n,)`` [rad/s²].
+
+        Returns
+        -------
+        numpy.ndarray
+            Joint torques, shape ``(n,)`` [N·m], armature included, friction excluded.
+        """
         q = as_vector("q", q, self.n)
         v = as_vector("v", v, self.n)
         a = as_vector("a", a, self.n)

@@ -41,9 +41,20 @@ class FrictionParams:
         \tau_{f,i}(\dot q_i) = -\Big[b_i \dot q_i + \big(f_{c,i} + (f_{s,i} - f_{c,i})
         e^{-(\dot q_i / v_{s,i})^2}\big)\tanh(\dot q_i / v_{\epsilon,i})\Big]
 
-    viscous ``b`` [N·m·s/rad], Coulomb ``f_c`` and static (breakaway) ``f_s >= f_c`` [N·m], Stribeck velocity
-    ``v_s`` [rad/s], and the smoothing velocity ``v_eps`` [rad/s] of the tanh that replaces sign(q̇) so the law is
-    smooth enough to integrate explicitly (its stiffness is f_s / v_eps).
+    The tanh replaces sign(q̇) so the law is smooth enough to integrate explicitly (its stiffness is f_s / v_eps).
+
+    Parameters
+    ----------
+    viscous : numpy.ndarray
+        Viscous coefficients ``b`` [N·m·s/rad], shape ``(n,)``.
+    coulomb : numpy.ndarray
+        Coulomb levels ``f_c`` [N·m], shape ``(n,)``.
+    static : numpy.ndarray
+        Static (breakaway) levels ``f_s >= f_c`` [N·m], shape ``(n,)``.
+    v_stribeck : numpy.ndarray
+        Stribeck velocities ``v_s`` [rad/s], shape ``(n,)``.
+    v_smooth : numpy.ndarray
+        Smoothing velocities ``v_eps`` of the tanh [rad/s], shape ``(n,)``.
     """
 
     viscous: np.ndarray
@@ -54,6 +65,28 @@ class FrictionParams:
 
     @staticmethod
     def create(n: int, viscous=0.0, coulomb=0.0, static=None, v_stribeck=0.05, v_smooth=0.01) -> "FrictionParams":
+        """Validated friction parameters for ``n`` joints from scalars or per-joint vectors.
+
+        Parameters
+        ----------
+        n : int
+            Number of joints.
+        viscous : float or array_like, optional
+            Viscous coefficients [N·m·s/rad], >= 0.
+        coulomb : float or array_like, optional
+            Coulomb levels [N·m], >= 0.
+        static : float or array_like, optional
+            Static levels [N·m], >= the Coulomb levels; default equal to ``coulomb`` (no Stribeck peak).
+        v_stribeck : float or array_like, optional
+            Stribeck velocities [rad/s], > 0.
+        v_smooth : float or array_like, optional
+            Smoothing velocities of the tanh [rad/s], > 0.
+
+        Returns
+        -------
+        FrictionParams
+            The frozen parameters; ``ValueError`` names the first entry out of range.
+        """
         b = as_vector("friction.viscous", viscous, n)
         fc = as_vector("friction.coulomb", coulomb, n)
         fs = fc.copy() if static is None else as_vector("friction.static", static, n)
@@ -69,22 +102,61 @@ class FrictionParams:
 
     @staticmethod
     def zero(n: int) -> "FrictionParams":
+        """Frictionless parameters for ``n`` joints.
+
+        Parameters
+        ----------
+        n : int
+            Number of joints.
+
+        Returns
+        -------
+        FrictionParams
+            All levels and coefficients zero.
+        """
         return FrictionParams.create(n)
 
     @property
     def n(self) -> int:
+        """Number of joints."""
         return self.viscous.shape[0]
 
     @property
     def is_zero(self) -> bool:
+        """Whether every viscous, Coulomb and static level is zero (the plant then skips the friction term)."""
         return not (np.any(self.viscous) or np.any(self.coulomb) or np.any(self.static))
 
     def scaled(self, factor: float) -> "FrictionParams":
+        """The same law with the viscous, Coulomb and static levels multiplied by ``factor``.
+
+        Parameters
+        ----------
+        factor : float
+            Non-negative scale of the levels; the Stribeck and smoothing velocities are kept.
+
+        Returns
+        -------
+        FrictionParams
+            The scaled parameters (a new object).
+        """
         return FrictionParams.create(self.n, self.viscous * factor, self.coulomb * factor, self.static * factor,
                                      self.v_stribeck, self.v_smooth)
 
     def torque(self, v: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """Friction generalized force at velocity ``v`` (opposes motion). See :func:`robots.friction.friction_torque`."""
+        """Friction generalized force at velocity ``v`` (opposes motion).
+
+        Parameters
+        ----------
+        v : numpy.ndarray
+            Joint velocities, shape ``(n,)`` [rad/s].
+        out : numpy.ndarray, optional
+            Output buffer of shape ``(n,)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``tau_f(v)`` [N·m]; see :func:`robots.friction.friction_torque`.
+        """
         from robots.friction import friction_torque
 
         return friction_torque(self, v, out)
@@ -94,8 +166,38 @@ class FrictionParams:
 class Robot:
     """Frozen description of a fixed-base serial robot.
 
-    ``description_path`` is the user's file; ``urdf`` the cleaned URDF text both engines load (``None`` for MJCF,
-    which they load from the file); ``locked`` the joints locked off the main chain and their values.
+    Parameters
+    ----------
+    name : str
+        Short name (a shipped robot's, or the file stem).
+    description_path : pathlib.Path
+        The user's description file (URDF or MJCF).
+    joint_names : tuple of str
+        The ``n`` moving joints of the main chain, root to tip.
+    q_min, q_max : numpy.ndarray
+        Position limits [rad], shape ``(n,)``.
+    v_max : numpy.ndarray
+        Velocity limits [rad/s], shape ``(n,)``.
+    tau_max : numpy.ndarray
+        Torque limits [N·m], shape ``(n,)``; the plant saturates at them.
+    actuated : numpy.ndarray
+        Boolean mask, shape ``(n,)``; passive joints receive zero torque.
+    ee_frame : str
+        End-effector link or frame.
+    q_home : numpy.ndarray
+        Home configuration [rad], shape ``(n,)``.
+    armature : numpy.ndarray
+        Reflected rotor inertia [kg·m²], shape ``(n,)``, added to the diagonal of M by the plant.
+    friction : FrictionParams
+        The plant's friction (the nominal model never sees it).
+    counts_per_rev : int
+        Encoder resolution.
+    extras : dict, optional
+        Robot-specific data from the sidecar (e.g. ``q_center``), read-only.
+    urdf : str or None, optional
+        The cleaned URDF text both engines load; ``None`` for MJCF, which they load from the file.
+    locked : types.MappingProxyType, optional
+        The joints locked off the main chain and their values.
     """
 
     name: str
@@ -117,14 +219,17 @@ class Robot:
 
     @property
     def n(self) -> int:
+        """Number of moving joints of the main chain."""
         return len(self.joint_names)
 
     @property
     def q_range(self) -> np.ndarray:
+        """Width of the joint range ``q_max - q_min`` [rad], shape ``(n,)``."""
         return self.q_max - self.q_min
 
     @property
     def q_center(self) -> np.ndarray:
+        """Centre of the workspace [rad]: the sidecar's ``q_center`` if given, otherwise the middle of the joint range."""
         c = self.extras.get("q_center")
         return _frozen(c) if c is not None else _frozen(0.5 * (self.q_min + self.q_max))
 
@@ -144,16 +249,34 @@ def from_description(path, *, name: str | None = None, ee_frame: str | None = No
 
     Parameters
     ----------
-    path : URDF file (``.urdf``). MJCF (``.xml``) is accepted when it has a single serial chain of hinge joints;
+    path : str or pathlib.Path
+        URDF file (``.urdf``). MJCF (``.xml``) is accepted when it has a single serial chain of hinge joints;
         Pinocchio reads it with ``buildModelFromMJCF`` (no cleaning, no locking).
-    ee_frame : end-effector link; the main chain runs from the root to it (default: the end of the longest chain
+    name : str, optional
+        The robot's name (default: the file stem).
+    ee_frame : str, optional
+        End-effector link; the main chain runs from the root to it (default: the end of the longest chain
         of moving joints; when ends tie, as two fingers do, their deepest common link).
-    lock : ``{joint: value}`` [rad or m] for locked joints (default: 0 clipped into the joint's limits, or what
+    lock : dict, optional
+        ``{joint: value}`` [rad or m] for locked joints (default: 0 clipped into the joint's limits, or what
         a ``<mimic>`` implies); a joint named here is locked even on the main chain.
-    friction : the plant's friction. Default: viscous = ``<dynamics damping>``, Coulomb = static =
+    armature : float or array_like, optional
+        Plant-side reflected rotor inertia [kg·m²] (the URDF cannot carry it).
+    friction : FrictionParams or dict, optional
+        The plant's friction. Default: viscous = ``<dynamics damping>``, Coulomb = static =
         ``<dynamics friction>`` (0 where absent). A dict overrides those entries (the others keep the URDF's
         values); a :class:`FrictionParams` replaces them all.
-    armature, counts_per_rev, q_home : plant-side defaults (the URDF cannot carry them).
+    counts_per_rev : int, optional
+        Plant-side encoder resolution.
+    q_home : array_like, optional
+        Home configuration [rad] (default: the centre of the limits).
+    extras : dict, optional
+        Robot-specific data kept in :attr:`Robot.extras`.
+
+    Returns
+    -------
+    Robot
+        The frozen description.
     """
     path = Path(path)
     if not path.is_file():
@@ -225,7 +348,17 @@ def _from_mjcf(path: Path, ee_frame):
 def load(spec: str | Path, **kwargs) -> Robot:
     """A shipped robot by name (``"iiwa7"``, ``"pendubot"``, ``"wam4"``) or a ``.urdf``/``.xml`` file by path.
 
-    Keyword arguments go to :func:`from_description`; for a shipped robot they override its sidecar's values.
+    Parameters
+    ----------
+    spec : str or pathlib.Path
+        A shipped robot's name or a description file's path.
+    **kwargs
+        Keyword arguments of :func:`from_description`; for a shipped robot they override its sidecar's values.
+
+    Returns
+    -------
+    Robot
+        The frozen description.
     """
     if isinstance(spec, str) and spec in SHIPPED:
         side = json.loads((DESCRIPTIONS / f"{spec}.json").read_text())
