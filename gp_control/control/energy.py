@@ -27,7 +27,7 @@ __all__ = ["EnergyPumping"]
 
 
 class EnergyPumping:
-    r"""τ₁ = sat_{τ_max}(k_E (E* − E) q̇₁), τ₂ = 0 (Controller protocol; ``ref`` is ignored).
+    """Energy pumping τ₁ = sat_{τ_max}(k_E (E* − E) q̇₁), τ₂ = 0 (Controller protocol; ``ref`` is ignored).
 
     Parameters
     ----------
@@ -54,13 +54,45 @@ class EnergyPumping:
         self.e_target = model.potential_energy(up)  # E* = P̂(π, 0): at rest upright
 
     def reset(self) -> None:
+        """Clear per-run working memory (integrators, filters, recorded outputs); learned memory survives."""
         pass  # stateless
 
     def energy(self, q, v) -> float:
-        """Total nominal energy :math:`E = \\tfrac12 \\dot q^\\top \\hat M \\dot q + \\hat P(q)` [J]."""
+        r"""Total nominal energy :math:`E = \tfrac12 \dot q^\top \hat M \dot q + \hat P(q)` [J].
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions [rad].
+        v : array_like
+            Joint velocities [rad/s].
+
+        Returns
+        -------
+        float
+            E [J].
+        """
         return self.model.kinetic_energy(q, v) + self.model.potential_energy(q)
 
     def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
+        """Write the torque command for time ``t`` into ``out`` and return it (:class:`~gp_control.types.Controller`).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        state : JointState
+            Estimated joint state (q̂, q̂̇).
+        ref : Reference
+            Desired q_d, q̇_d, q̈_d at ``t``.
+        out : numpy.ndarray
+            Output buffer of shape ``(n,)``, written in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``, the torque command [N·m].
+        """
         check_vector("state.q", state.q, self.n)
         check_vector("state.v", state.v, self.n)
         e = self.energy(state.q, state.v)

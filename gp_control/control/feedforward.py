@@ -39,12 +39,16 @@ __all__ = ["FeedforwardTable", "precompute_feedforward", "FeedforwardPD", "Feedf
 
 
 class FeedforwardTable:
-    """û_d sampled on a uniform grid t_k = t0 + k·dt, linearly interpolated, clamped at both ends.
+    """Feedforward û_d sampled on a uniform grid t_k = t0 + k·dt, linearly interpolated, clamped at both ends.
 
     Parameters
     ----------
-    t0, dt : grid start and spacing [s].
-    U : (K, n) torques [N·m] at the grid points.
+    t0 : float
+        Grid start [s].
+    dt : float
+        Grid spacing [s], > 0.
+    U : array_like
+        Torques at the grid points, shape ``(K, n)`` [N·m].
     """
 
     def __init__(self, t0: float, dt: float, U):
@@ -83,7 +87,26 @@ class FeedforwardTable:
 
 def precompute_feedforward(model, trajectory, dt: float, duration: float | None = None,
                            t0: float = 0.0) -> FeedforwardTable:
-    """Sample û_d = ID(q_d, q̇_d, q̈_d) of ``trajectory`` on a grid (offline; allocates)."""
+    """Sample û_d = ID(q_d, q̇_d, q̈_d) of ``trajectory`` on a grid (offline; allocates).
+
+    Parameters
+    ----------
+    model : robots.NominalModel
+        The nominal model whose inverse dynamics give û_d.
+    trajectory : gp_control.types.Trajectory
+        The desired motion; its ``n`` must match the model's.
+    dt : float
+        Grid spacing [s], > 0.
+    duration : float, optional
+        Sampled span [s] (default: the trajectory's duration; required for an endless one).
+    t0 : float, optional
+        Grid start [s].
+
+    Returns
+    -------
+    FeedforwardTable
+        The sampled torques, ``ceil(duration / dt) + 1`` rows.
+    """
     n = check_model(model)
     if trajectory.n != n:
         raise ValueError(f"trajectory is for {trajectory.n} joints; the model has {n}")
@@ -102,14 +125,19 @@ def precompute_feedforward(model, trajectory, dt: float, duration: float | None 
 
 
 class FeedforwardPD:
-    r"""τ = û_d + K_P e + K_D ė (gains in N·m/rad, N·m·s/rad).
+    """Feedforward plus PD: τ = û_d + K_P e + K_D ė (gains in N·m/rad, N·m·s/rad).
 
     Parameters
     ----------
-    model : :class:`robots.NominalModel` (used on line unless ``feedforward`` is given).
-    kp, kd : per-joint gains (> 0).
-    feedforward : optional :class:`FeedforwardTable` (from :func:`precompute_feedforward`); then the loop
-        never evaluates the model and ``compute`` reads û_d(t) from the table.
+    model : robots.NominalModel
+        Used on line to compute û_d = ID(q_d, q̇_d, q̈_d) unless ``feedforward`` is given.
+    kp : float or array_like
+        Stiffness K_P per joint [N·m/rad], > 0.
+    kd : float or array_like
+        Damping K_D per joint [N·m·s/rad], > 0.
+    feedforward : FeedforwardTable, optional
+        A table from :func:`precompute_feedforward`; then the loop never evaluates the model and ``compute``
+        reads û_d(t) from the table.
     """
 
     def __init__(self, model, kp, kd, feedforward: FeedforwardTable | None = None):
@@ -126,9 +154,28 @@ class FeedforwardPD:
         self._w = np.zeros(n)
 
     def reset(self) -> None:
+        """Clear per-run working memory (integrators, filters, recorded outputs); learned memory survives."""
         self.u_ff[:] = 0.0
 
     def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
+        """Write the torque command for time ``t`` into ``out`` and return it (:class:`~gp_control.types.Controller`).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        state : JointState
+            Estimated joint state (q̂, q̂̇).
+        ref : Reference
+            Desired q_d, q̇_d, q̈_d at ``t``.
+        out : numpy.ndarray
+            Output buffer of shape ``(n,)``, written in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``, the torque command [N·m].
+        """
         check_state_ref(self.n, state, ref)
         if self.feedforward is None:
             self.model.inverse_dynamics(ref.q, ref.v, ref.a, self.u_ff)   # û_d = ID(q_d, q̇_d, q̈_d)
@@ -140,9 +187,19 @@ class FeedforwardPD:
 
 
 class FeedforwardVariablePD:
-    r"""τ = û_d + M̂(q_d)(K_P e + K_D ė) = ID(q_d, q̇_d, q̈_d + K_P e + K_D ė) (gains in 1/s², 1/s).
+    """Feedforward with a configuration-dependent PD: τ = û_d + M̂(q_d)(K_P e + K_D ė).
 
-    ``outputs["u"]`` holds the commanded acceleration q̈_d + K_P e + K_D ė of the last compute.
+    Equivalently τ = ID(q_d, q̇_d, q̈_d + K_P e + K_D ė) (gains in 1/s², 1/s). ``outputs["u"]`` holds the
+    commanded acceleration q̈_d + K_P e + K_D ė of the last compute.
+
+    Parameters
+    ----------
+    model : robots.NominalModel
+        The nominal (wrong) model the law evaluates.
+    kp : float or array_like
+        Outer-loop stiffness K_P per joint [1/s²], > 0.
+    kd : float or array_like
+        Outer-loop damping K_D per joint [1/s], > 0.
     """
 
     def __init__(self, model, kp, kd):
@@ -156,9 +213,28 @@ class FeedforwardVariablePD:
         self._w = np.zeros(n)
 
     def reset(self) -> None:
+        """Clear per-run working memory (integrators, filters, recorded outputs); learned memory survives."""
         self.u[:] = 0.0
 
     def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
+        """Write the torque command for time ``t`` into ``out`` and return it (:class:`~gp_control.types.Controller`).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        state : JointState
+            Estimated joint state (q̂, q̂̇).
+        ref : Reference
+            Desired q_d, q̇_d, q̈_d at ``t``.
+        out : numpy.ndarray
+            Output buffer of shape ``(n,)``, written in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``, the torque command [N·m].
+        """
         check_state_ref(self.n, state, ref)
         u = self.u
         pd_feedback(self.kp, self.kd, state, ref, u, self._e, self._w)     # u = K_P e + K_D ė

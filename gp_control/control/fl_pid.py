@@ -27,15 +27,43 @@ __all__ = ["ComputedTorquePID", "routh_pid_margin"]
 
 
 def routh_pid_margin(kp, kd, ki) -> np.ndarray:
-    """K_P K_D − K_I per joint: > 0 iff s³ + K_D s² + K_P s + K_I is Hurwitz (given positive gains)."""
+    """Routh margin K_P K_D − K_I per joint: > 0 iff s³ + K_D s² + K_P s + K_I is Hurwitz (given positive gains).
+
+    Parameters
+    ----------
+    kp : array_like
+        K_P per joint [1/s²].
+    kd : array_like
+        K_D per joint [1/s].
+    ki : array_like
+        K_I per joint [1/s³].
+
+    Returns
+    -------
+    numpy.ndarray
+        K_P K_D − K_I per joint.
+    """
     return np.asarray(kp, float) * np.asarray(kd, float) - np.asarray(ki, float)
 
 
 class ComputedTorquePID:
-    """τ = M̂(q)(q̈_d + K_P e + K_D ė + K_I ∫e) + n̂(q, q̇); gains in 1/s², 1/s, 1/s³.
+    """Computed torque with integral action τ = M̂(q)(q̈_d + K_P e + K_D ė + K_I ∫e) + n̂(q, q̇).
 
     ``outputs["u"]`` is the outer-loop acceleration as in :class:`~gp_control.control.ComputedTorque`;
     ``integral`` holds ∫e [rad·s].
+
+    Parameters
+    ----------
+    model : robots.NominalModel
+        The nominal (wrong) model the law evaluates.
+    kp : float or array_like
+        Outer-loop stiffness K_P per joint [1/s²], > 0.
+    kd : float or array_like
+        Outer-loop damping K_D per joint [1/s], > 0.
+    ki : float or array_like
+        Integral gain K_I per joint [1/s³], with 0 < K_I < K_P K_D (Routh; see :func:`routh_pid_margin`).
+    integral_limit : float or array_like, optional
+        Anti-windup clamp of |∫e| per joint [rad·s], > 0 (default: unlimited).
     """
 
     def __init__(self, model, kp, kd, ki, integral_limit=None):
@@ -66,11 +94,30 @@ class ComputedTorquePID:
         self._h = np.zeros(n)
 
     def reset(self) -> None:
+        """Clear per-run working memory (integrators, filters, recorded outputs); learned memory survives."""
         self.u[:] = 0.0
         self.integral[:] = 0.0
         self._t_prev = math.nan
 
     def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
+        """Write the torque command for time ``t`` into ``out`` and return it (:class:`~gp_control.types.Controller`).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        state : JointState
+            Estimated joint state (q̂, q̂̇).
+        ref : Reference
+            Desired q_d, q̇_d, q̈_d at ``t``.
+        out : numpy.ndarray
+            Output buffer of shape ``(n,)``, written in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``, the torque command [N·m].
+        """
         check_state_ref(self.n, state, ref)
         t = float(t)
         if not math.isfinite(t):

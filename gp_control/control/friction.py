@@ -20,9 +20,16 @@ __all__ = ["FrictionCompensation"]
 
 
 class FrictionCompensation(_Wrapper):
-    """τ = τ_c − τ̂_f(q̂̇) around ``controller``; ``friction(v, out)`` writes τ̂_f (e.g. ``robots.FrictionKernel``).
+    """Friction compensation τ = τ_c − τ̂_f(q̂̇) around ``controller``.
 
     ``outputs["tau_friction"]`` is the compensation −τ̂_f of the last compute [N·m].
+
+    Parameters
+    ----------
+    controller : gp_control.types.Controller
+        The inner law this layer wraps.
+    friction : callable
+        ``friction(v, out)`` writes the estimated friction force τ̂_f(v) (e.g. a ``robots.FrictionKernel``).
     """
 
     def __init__(self, controller, friction):
@@ -34,6 +41,24 @@ class FrictionCompensation(_Wrapper):
         self._f = np.zeros(self.n)
 
     def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
+        """Write the torque command for time ``t`` into ``out`` and return it (:class:`~gp_control.types.Controller`).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        state : JointState
+            Estimated joint state (q̂, q̂̇).
+        ref : Reference
+            Desired q_d, q̇_d, q̈_d at ``t``.
+        out : numpy.ndarray
+            Output buffer of shape ``(n,)``, written in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``, the torque command [N·m].
+        """
         self.inner.compute(t, state, ref, out)
         check_vector("state.v", state.v, self.n)
         self.friction(state.v, self._f)                 # τ̂_f(q̂̇), opposes motion

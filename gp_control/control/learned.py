@@ -45,7 +45,7 @@ def _latent_prior_var(gp) -> np.ndarray:
 
 
 class MeanOnly:
-    """ε = μ (the variance is ignored)."""
+    """Variance rule ε = μ (the variance is ignored)."""
 
     def __call__(self, mean: np.ndarray, var: np.ndarray, out: np.ndarray) -> np.ndarray:
         np.copyto(out, mean)
@@ -56,8 +56,13 @@ class MeanOnly:
 
 
 class VarianceShrink:
-    r"""ε_i = μ_i max(0, 1 − σ²_i / σ²_{0,i}); ``prior_var`` σ²_0 per joint (> 0), e.g. the GP's prior variance
-    in output units (:meth:`for_gp`)."""
+    """Variance rule ε_i = μ_i max(0, 1 − σ²_i / σ²_{0,i}).
+
+    Parameters
+    ----------
+    prior_var : float or array_like
+        The prior variance σ²_0 per joint (> 0), e.g. the GP's prior variance in output units (:meth:`for_gp`).
+    """
 
     def __init__(self, prior_var):
         self.prior_var = as_vector("prior_var", prior_var)
@@ -67,7 +72,18 @@ class VarianceShrink:
 
     @classmethod
     def for_gp(cls, gp) -> "VarianceShrink":
-        """The rule for a :class:`~gp_control.gp.SparseOnlineGP`: σ²_0 = σ_f² y_s² (its latent prior variance)."""
+        """The rule for a :class:`~gp_control.gp.SparseOnlineGP`: σ²_0 = σ_f² y_s² (its latent prior variance).
+
+        Parameters
+        ----------
+        gp : gp_control.gp.SparseOnlineGP
+            The regressor whose latent prior variance σ_f² y_s² per output gives σ²_0.
+
+        Returns
+        -------
+        VarianceShrink
+            The rule.
+        """
         return cls(_latent_prior_var(gp))
 
     def __call__(self, mean: np.ndarray, var: np.ndarray, out: np.ndarray) -> np.ndarray:
@@ -83,7 +99,15 @@ class VarianceShrink:
 
 
 class VarianceGate:
-    r"""ε_i = μ_i if σ²_i ≤ γ σ²_{0,i} else 0, with 0 < γ < 1 (``fraction``)."""
+    """Variance rule ε_i = μ_i if σ²_i ≤ γ σ²_{0,i} else 0, with 0 < γ < 1 (``fraction``).
+
+    Parameters
+    ----------
+    prior_var : float or array_like
+        The prior variance σ²_0 per joint (> 0).
+    fraction : float, optional
+        The share γ of the prior variance below which the mean is trusted, in (0, 1).
+    """
 
     def __init__(self, prior_var, fraction: float = 0.5):
         self.prior_var = as_vector("prior_var", prior_var)
@@ -96,7 +120,20 @@ class VarianceGate:
 
     @classmethod
     def for_gp(cls, gp, fraction: float = 0.5) -> "VarianceGate":
-        """The rule for a :class:`~gp_control.gp.SparseOnlineGP` (σ²_0 as in :meth:`VarianceShrink.for_gp`)."""
+        """The rule for a :class:`~gp_control.gp.SparseOnlineGP` (σ²_0 as in :meth:`VarianceShrink.for_gp`).
+
+        Parameters
+        ----------
+        gp : gp_control.gp.SparseOnlineGP
+            The regressor whose latent prior variance σ_f² y_s² per output gives σ²_0.
+        fraction : float, optional
+            The share γ of the prior variance, in (0, 1).
+
+        Returns
+        -------
+        VarianceGate
+            The rule.
+        """
         return cls(_latent_prior_var(gp), fraction)
 
     def __call__(self, mean: np.ndarray, var: np.ndarray, out: np.ndarray) -> np.ndarray:
@@ -109,16 +146,23 @@ class VarianceGate:
 
 
 class LearnedComputedTorque:
-    """τ = M̂(q̂)(u + ε(q̂, q̂̇, u)) + n̂(q̂, q̂̇) (see the module docstring).
+    """Computed torque with a learned correction τ = M̂(q̂)(u + ε(q̂, q̂̇, u)) + n̂(q̂, q̂̇) (see the module docstring).
 
     Parameters
     ----------
-    model : :class:`robots.NominalModel` (the wrong model).
-    kp, kd : outer-loop gains per joint [1/s², 1/s] (> 0).
-    regressor : object with ``n_inputs == 3 n``, ``n_outputs == n`` and ``predict(x, mean_out, var_out)``.
-    rule : variance rule (:class:`MeanOnly`, :class:`VarianceShrink`, :class:`VarianceGate` or any callable
+    model : robots.NominalModel
+        The wrong model.
+    kp : float or array_like
+        Outer-loop stiffness K_P per joint [1/s²], > 0.
+    kd : float or array_like
+        Outer-loop damping K_D per joint [1/s], > 0.
+    regressor : object
+        Object with ``n_inputs == 3 n``, ``n_outputs == n`` and ``predict(x, mean_out, var_out)``.
+    rule : callable, optional
+        Variance rule (:class:`MeanOnly`, :class:`VarianceShrink`, :class:`VarianceGate` or any callable
         ``rule(mean, var, out)``); default :class:`MeanOnly`.
-    enabled : ``False`` applies ε = 0 while still evaluating and recording μ, σ² (the nominal baseline with
+    enabled : bool, optional
+        ``False`` applies ε = 0 while still evaluating and recording μ, σ² (the nominal baseline with
         the same outputs).
     """
 
@@ -151,10 +195,29 @@ class LearnedComputedTorque:
         self._h = np.zeros(n)
 
     def reset(self) -> None:
+        """Clear per-run working memory (integrators, filters, recorded outputs); learned memory survives."""
         for a in (self.x, self.eps, self.eps_mean, self.eps_var):
             a.fill(0.0)
 
     def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
+        """Write the torque command for time ``t`` into ``out`` and return it (:class:`~gp_control.types.Controller`).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        state : JointState
+            Estimated joint state (q̂, q̂̇).
+        ref : Reference
+            Desired q_d, q̇_d, q̈_d at ``t``.
+        out : numpy.ndarray
+            Output buffer of shape ``(n,)``, written in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``, the torque command [N·m].
+        """
         check_state_ref(self.n, state, ref)
         u = self._xu
         pd_feedback(self.kp, self.kd, state, ref, u, self._e, self._w)   # u = K_P e + K_D ė

@@ -29,18 +29,40 @@ __all__ = ["PassivityBased", "lyapunov_passivity"]
 
 
 def lyapunov_passivity(M: np.ndarray, kp: np.ndarray, e: np.ndarray, de: np.ndarray) -> float:
-    """V = ½ ėᵀ M ė + ½ eᵀ K_P e (the storage function the law makes non-increasing)."""
+    """Storage function V = ½ ėᵀ M ė + ½ eᵀ K_P e (the law makes it non-increasing).
+
+    Parameters
+    ----------
+    M : numpy.ndarray
+        Mass matrix, shape ``(n, n)`` [kg·m²].
+    kp : numpy.ndarray
+        K_P per joint [N·m/rad].
+    e : numpy.ndarray
+        Position error q_d − q [rad].
+    de : numpy.ndarray
+        Velocity error q̇_d − q̇ [rad/s].
+
+    Returns
+    -------
+    float
+        V [J].
+    """
     return 0.5 * float(de @ M @ de) + 0.5 * float(e @ (kp * e))
 
 
 class PassivityBased:
-    """τ = M̂(q)q̈_d + Ŝ(q, q̇)q̇_d + ĝ(q) + F̂_V q̇_d + K_P e + K_D ė.
+    """Passivity-based control τ = M̂(q)q̈_d + Ŝ(q, q̇)q̇_d + ĝ(q) + F̂_V q̇_d + K_P e + K_D ė.
 
     Parameters
     ----------
-    model : :class:`robots.NominalModel`.
-    kp, kd : torque gains per joint (> 0) [N·m/rad, N·m·s/rad].
-    fv : nominal viscous friction per joint (>= 0) [N·m·s/rad]; default 0.
+    model : robots.NominalModel
+        The nominal (wrong) model the law evaluates.
+    kp : float or array_like
+        Stiffness K_P per joint [N·m/rad], > 0.
+    kd : float or array_like
+        Damping K_D per joint [N·m·s/rad], > 0.
+    fv : float or array_like, optional
+        Nominal viscous friction F̂_V per joint (>= 0) [N·m·s/rad]; default 0.
     """
 
     def __init__(self, model, kp, kd, fv=0.0):
@@ -57,9 +79,28 @@ class PassivityBased:
         self.outputs = {}
 
     def reset(self) -> None:
+        """Clear per-run working memory (integrators, filters, recorded outputs); learned memory survives."""
         pass  # stateless
 
     def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
+        """Write the torque command for time ``t`` into ``out`` and return it (:class:`~gp_control.types.Controller`).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        state : JointState
+            Estimated joint state (q̂, q̂̇).
+        ref : Reference
+            Desired q_d, q̇_d, q̈_d at ``t``.
+        out : numpy.ndarray
+            Output buffer of shape ``(n,)``, written in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``, the torque command [N·m].
+        """
         check_state_ref(self.n, state, ref)
         M, S, g, e, w = self._M, self._S, self._g, self._e, self._w
         self.model.mass_matrix(state.q, M)

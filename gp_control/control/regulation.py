@@ -23,7 +23,17 @@ __all__ = ["PDGravity"]
 
 
 class PDGravity:
-    """τ = K_P e + K_D ė + ĝ(q) (torque gains per joint, > 0)."""
+    """PD with gravity compensation τ = K_P e + K_D ė + ĝ(q) (torque gains per joint, > 0).
+
+    Parameters
+    ----------
+    model : robots.NominalModel
+        The nominal (wrong) model the law evaluates.
+    kp : float or array_like
+        Stiffness K_P per joint [N·m/rad], > 0.
+    kd : float or array_like
+        Damping K_D per joint [N·m·s/rad], > 0.
+    """
 
     def __init__(self, model, kp, kd):
         self.n = n = check_model(model)
@@ -35,9 +45,28 @@ class PDGravity:
         self.outputs = {}
 
     def reset(self) -> None:
+        """Clear per-run working memory (integrators, filters, recorded outputs); learned memory survives."""
         pass  # stateless
 
     def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
+        """Write the torque command for time ``t`` into ``out`` and return it (:class:`~gp_control.types.Controller`).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        state : JointState
+            Estimated joint state (q̂, q̂̇).
+        ref : Reference
+            Desired q_d, q̇_d, q̈_d at ``t``.
+        out : numpy.ndarray
+            Output buffer of shape ``(n,)``, written in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``, the torque command [N·m].
+        """
         check_state_ref(self.n, state, ref)
         self.model.gravity(state.q, out)        # τ = ĝ(q)
         return pd_feedback(self.kp, self.kd, state, ref, out, self._e, self._w, accumulate=True)  # + K_P e + K_D ė

@@ -93,19 +93,30 @@ class _Wrapper:
 
 
 class JointLimitAvoidance(_Wrapper):
-    """τ = τ_c + spring-damper beyond the thresholds (see module docstring).
-
-    Parameters
-    ----------
-    controller : any :class:`gp_control.types.Controller`.
-    lower, upper : thresholds q_t per joint [rad] (lower < upper); ±inf disables a side.
-    kp, kd : spring [N·m/rad] (> 0) and damper [N·m·s/rad] (>= 0) per joint.
-    q_min, q_max, a_brake, k_brake : hard limits [rad], braking deceleration [rad/s²] (> 0) and velocity-loop
-        gain [N·m·s/rad] (> 0) of the approach-speed barrier; all four or none (None: thesis band only).
-    stop_margin : distance before the hard limit at which the barrier aims to stop [rad] (default 0).
+    """Joint-limit avoidance τ = τ_c + spring-damper beyond the thresholds (see module docstring).
 
     Attributes ``active`` / ``braking`` (bool per joint) tell where the band spring-damper / the barrier acted
     in the last compute and ``tau_avoid`` the torque the layer added.
+
+    Parameters
+    ----------
+    controller : gp_control.types.Controller
+        The inner law this layer wraps.
+    lower, upper : array_like
+        Thresholds q_t per joint [rad] (lower < upper); ±inf disables a side.
+    kp : float or array_like
+        Spring per joint [N·m/rad], > 0.
+    kd : float or array_like
+        Damper per joint [N·m·s/rad], >= 0.
+    q_min, q_max : array_like, optional
+        Hard limits [rad] of the approach-speed barrier.
+    a_brake : float or array_like, optional
+        Braking deceleration of the barrier [rad/s²], > 0.
+    k_brake : float or array_like, optional
+        Velocity-loop gain of the barrier [N·m·s/rad], > 0. Give ``q_min``, ``q_max``, ``a_brake`` and
+        ``k_brake`` all four or none (none: the thesis band only).
+    stop_margin : float or array_like, optional
+        Distance before the hard limit at which the barrier aims to stop [rad] (default 0).
     """
 
     def __init__(self, controller, lower, upper, kp, kd, q_min=None, q_max=None, a_brake=None, k_brake=None,
@@ -143,7 +154,20 @@ class JointLimitAvoidance(_Wrapper):
 
     @staticmethod
     def thresholds(q_min, q_max, band: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
-        """q_t = limits moved inward by ``band`` × range (infinite limits stay infinite)."""
+        """Thresholds q_t: the limits moved inward by ``band`` × range (infinite limits stay infinite).
+
+        Parameters
+        ----------
+        q_min, q_max : array_like
+            Joint limits [rad].
+        band : float, optional
+            Share of the range, in [0, 0.5).
+
+        Returns
+        -------
+        lower, upper : numpy.ndarray
+            The thresholds [rad].
+        """
         if not (math.isfinite(band) and 0.0 < band < 0.5):
             raise ValueError(f"band must be a fraction of the joint range in (0, 0.5); got {band!r}")
         lo, hi = np.asarray(q_min, float), np.asarray(q_max, float)
@@ -153,8 +177,33 @@ class JointLimitAvoidance(_Wrapper):
     @classmethod
     def for_robot(cls, controller, robot, model=None, band: float = 0.05, kp=None, kd=None,
                   brake: bool = True):
-        """The layer for a shipped robot: the thesis band preset on ``wam4``, the documented rule otherwise,
-        plus the approach-speed barrier unless ``brake=False`` (the thesis law alone)."""
+        """The layer for a shipped robot: the thesis band preset on ``wam4``, the documented rule otherwise.
+
+        The approach-speed barrier is added unless ``brake=False`` (the thesis law alone).
+
+        Parameters
+        ----------
+        controller : gp_control.types.Controller
+            The inner law this layer wraps.
+        robot : robots.Robot
+            Gives the limits, torque bounds and centre posture.
+        model : robots.NominalModel, optional
+            Gives the diagonal m̂_ii of the mass matrix at the centre posture (default: the robot's unperturbed
+            model).
+        band : float, optional
+            Threshold band as a share of each joint's range.
+        kp : float or array_like, optional
+            Spring per joint (default k_p = 4 τ_max / band width).
+        kd : float or array_like, optional
+            Damper per joint (default k_d = 2 ζ √(k_p m̂_ii), ζ = 0.3).
+        brake : bool, optional
+            Whether to add the approach-speed barrier.
+
+        Returns
+        -------
+        JointLimitAvoidance
+            The configured layer.
+        """
         if model is None:
             import robots
 
@@ -180,6 +229,24 @@ class JointLimitAvoidance(_Wrapper):
                    stop_margin=0.5 * width)
 
     def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
+        """Write the torque command for time ``t`` into ``out`` and return it (:class:`~gp_control.types.Controller`).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        state : JointState
+            Estimated joint state (q̂, q̂̇).
+        ref : Reference
+            Desired q_d, q̇_d, q̈_d at ``t``.
+        out : numpy.ndarray
+            Output buffer of shape ``(n,)``, written in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``, the torque command [N·m].
+        """
         self.inner.compute(t, state, ref, out)
         check_vector("state.q", state.q, self.n)
         check_vector("state.v", state.v, self.n)
@@ -220,10 +287,16 @@ class JointLimitAvoidance(_Wrapper):
 
 
 class TorqueSaturation(_Wrapper):
-    """τ = clip(τ_c, −τ_max, τ_max); raises ``FloatingPointError`` on a non-finite command.
+    """Torque saturation τ = clip(τ_c, −τ_max, τ_max); raises ``FloatingPointError`` on a non-finite command.
 
-    ``tau_max`` per joint (>= 0; 0 for a passive joint, inf for unlimited). ``saturated`` (bool per joint)
-    tells which entries were clipped in the last compute.
+    ``saturated`` (bool per joint) tells which entries were clipped in the last compute.
+
+    Parameters
+    ----------
+    controller : gp_control.types.Controller
+        The inner law this layer wraps.
+    tau_max : float or array_like
+        Bound per joint [N·m], >= 0 (0 for a passive joint, inf for unlimited).
     """
 
     def __init__(self, controller, tau_max):
@@ -238,9 +311,41 @@ class TorqueSaturation(_Wrapper):
 
     @classmethod
     def for_robot(cls, controller, robot):
+        """The layer with the robot's torque limits (0 on passive joints).
+
+        Parameters
+        ----------
+        controller : gp_control.types.Controller
+            The inner law this layer wraps.
+        robot : robots.Robot
+            Gives ``tau_max`` and ``actuated``.
+
+        Returns
+        -------
+        TorqueSaturation
+            The configured layer.
+        """
         return cls(controller, np.where(robot.actuated, robot.tau_max, 0.0))
 
     def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
+        """Write the torque command for time ``t`` into ``out`` and return it (:class:`~gp_control.types.Controller`).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        state : JointState
+            Estimated joint state (q̂, q̂̇).
+        ref : Reference
+            Desired q_d, q̇_d, q̈_d at ``t``.
+        out : numpy.ndarray
+            Output buffer of shape ``(n,)``, written in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``, the torque command [N·m].
+        """
         self.inner.compute(t, state, ref, self._raw)
         if not math.isfinite(float(np.add.reduce(self._raw))):
             raise FloatingPointError(f"controller {type(self.inner).__name__} produced a non-finite torque "

@@ -37,16 +37,20 @@ WAM_SMC_GAIN = (15.0, 40.0, 8.0, 15.0)
 
 
 class SlidingMode:
-    """τ = Ĥ q̈_r + Ĉ q̇_r + ĝ − K sat(s/φ) with s = (q̇ − q̇_d) + Λ(q − q_d).
+    """Sliding-mode control τ = Ĥ q̈_r + Ĉ q̇_r + ĝ − K sat(s/φ) with s = (q̇ − q̇_d) + Λ(q − q_d).
+
+    ``outputs["s"]`` (also attribute ``s``) holds the sliding variable of the last compute [rad/s].
 
     Parameters
     ----------
-    model : :class:`robots.NominalModel`.
-    lam : Λ per joint (> 0) [1/s], the bandwidth of the sliding surface.
-    k : switching gain K per joint (> 0) [N·m].
-    phi : boundary-layer half-width φ per joint (> 0) [rad/s].
-
-    ``outputs["s"]`` (also attribute ``s``) holds the sliding variable of the last compute [rad/s].
+    model : robots.NominalModel
+        The nominal (wrong) model the law evaluates.
+    lam : float or array_like
+        Λ per joint (> 0) [1/s], the bandwidth of the sliding surface.
+    k : float or array_like
+        Switching gain K per joint (> 0) [N·m].
+    phi : float or array_like
+        Boundary-layer half-width φ per joint (> 0) [rad/s].
     """
 
     def __init__(self, model, lam, k, phi):
@@ -64,9 +68,28 @@ class SlidingMode:
         self._C = np.zeros((n, n))
 
     def reset(self) -> None:
+        """Clear per-run working memory (integrators, filters, recorded outputs); learned memory survives."""
         self.s[:] = 0.0
 
     def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
+        """Write the torque command for time ``t`` into ``out`` and return it (:class:`~gp_control.types.Controller`).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        state : JointState
+            Estimated joint state (q̂, q̂̇).
+        ref : Reference
+            Desired q_d, q̇_d, q̈_d at ``t``.
+        out : numpy.ndarray
+            Output buffer of shape ``(n,)``, written in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``, the torque command [N·m].
+        """
         check_state_ref(self.n, state, ref)
         s, vr, ar, w, H, C = self.s, self._vr, self._ar, self._w, self._H, self._C
         np.subtract(state.q, ref.q, out=w)      # q − q_d
