@@ -37,7 +37,22 @@ __all__ = [
 
 
 def finite_difference(q: np.ndarray, dt: float, v0=None) -> tuple[np.ndarray, np.ndarray]:
-    """Offline backward differences of ``q`` (N, n): returns q̇, q̈ (N, n); the first sample uses ``v0`` (default 0)."""
+    """Offline backward differences of ``q``; the first sample uses ``v0`` (default 0).
+
+    Parameters
+    ----------
+    q : numpy.ndarray
+        Encoder readings, shape ``(N, n)`` [rad].
+    dt : float
+        Sample period [s].
+    v0 : array_like, optional
+        Velocity before the first sample [rad/s].
+
+    Returns
+    -------
+    v, a : numpy.ndarray
+        The estimates q̇ [rad/s] and q̈ [rad/s²], shape ``(N, n)`` each.
+    """
     q = np.asarray(q, dtype=float)
     v = np.zeros_like(q)
     v[1:] = np.diff(q, axis=0) / dt  # q̇_k = (q_k − q_{k−1}) / dt
@@ -49,7 +64,20 @@ def finite_difference(q: np.ndarray, dt: float, v0=None) -> tuple[np.ndarray, np
 
 
 def butterworth(cutoff_hz: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """2nd-order Butterworth low-pass ``(b, a)`` at ``cutoff_hz`` for sample period ``dt``."""
+    """2nd-order Butterworth low-pass ``(b, a)`` at ``cutoff_hz`` for sample period ``dt``.
+
+    Parameters
+    ----------
+    cutoff_hz : float
+        Cutoff frequency [Hz], below the Nyquist frequency ``1 / (2 dt)``.
+    dt : float
+        Sample period [s].
+
+    Returns
+    -------
+    b, a : numpy.ndarray
+        Numerator and denominator coefficients, shape ``(3,)`` each.
+    """
     from scipy.signal import butter
 
     check_positive("cutoff_hz", cutoff_hz)
@@ -64,7 +92,25 @@ def fd_butterworth(q: np.ndarray, dt: float, fc_v, fc_a, cascade: bool = False,
                    v0=None) -> tuple[np.ndarray, np.ndarray]:
     """Offline reference of :class:`ButterworthDifferentiator` (``scipy.signal.lfilter``, zero initial state).
 
-    ``fc_v``, ``fc_a``: cutoffs [Hz], scalars or one per joint.
+    Parameters
+    ----------
+    q : numpy.ndarray
+        Encoder readings, shape ``(N, n)`` [rad].
+    dt : float
+        Sample period [s].
+    fc_v : float or array_like
+        Velocity cutoff [Hz], scalar or one per joint.
+    fc_a : float or array_like
+        Acceleration cutoff [Hz], scalar or one per joint.
+    cascade : bool, optional
+        As for :class:`ButterworthDifferentiator`.
+    v0 : array_like, optional
+        Velocity before the first sample [rad/s] (default 0).
+
+    Returns
+    -------
+    v, a : numpy.ndarray
+        Estimated q̇ [rad/s] and q̈ [rad/s²], shape ``(N, n)`` each.
     """
     from scipy.signal import lfilter
 
@@ -93,7 +139,26 @@ def fd_butterworth(q: np.ndarray, dt: float, fc_v, fc_a, cascade: bool = False,
 
 
 def savitzky_golay(q: np.ndarray, dt: float, window_v, window_a, polyorder: int = 3):
-    """Offline Savitzky–Golay q̇, q̈ (centred windows of odd length, scalars or one per joint, in samples)."""
+    """Offline Savitzky–Golay q̇, q̈ (centred windows of odd length, scalars or one per joint, in samples).
+
+    Parameters
+    ----------
+    q : numpy.ndarray
+        Encoder readings, shape ``(N, n)`` [rad].
+    dt : float
+        Sample period [s].
+    window_v : int or array_like
+        Window length for q̇ [samples], odd, > ``polyorder``.
+    window_a : int or array_like
+        Window length for q̈ [samples], odd, > ``polyorder``.
+    polyorder : int, optional
+        Degree of the local polynomial.
+
+    Returns
+    -------
+    v, a : numpy.ndarray
+        The estimates q̇ [rad/s] and q̈ [rad/s²], shape ``(N, n)`` each (non-causal: a centred window).
+    """
     from scipy.signal import savgol_filter
 
     q = np.asarray(q, dtype=float)
@@ -117,11 +182,17 @@ def _check_joints(n) -> int:
 
 
 class FiniteDifference:
-    """Online backward differences (estimator protocol); a dropout holds q̇, q̈ and extrapolates q, and the next
-    measurement is differenced over the whole gap, q̇ = (q_k − q_last) / (h dt) with h the steps since the last
-    measurement.
+    """Online backward differences (estimator protocol).
 
-    ``tau`` is accepted for the protocol and ignored.
+    A dropout holds q̇, q̈ and extrapolates q, and the next measurement is differenced over the whole gap,
+    q̇ = (q_k − q_last) / (h dt) with h the steps since the last measurement.
+
+    Parameters
+    ----------
+    n : int
+        Number of joints.
+    dt : float
+        Sample period [s].
     """
 
     def __init__(self, n: int, dt: float):
@@ -135,7 +206,15 @@ class FiniteDifference:
         self._gap = 1                         # steps since the last measurement
 
     def reset(self, q0, v0=None) -> None:
-        """Start at ``q0`` with velocity ``v0`` (default 0); both are checked before anything is written."""
+        """Start at ``q0`` with velocity ``v0`` (default 0); both are checked before anything is written.
+
+        Parameters
+        ----------
+        q0 : array_like
+            Initial joint positions, shape ``(n,)`` [rad].
+        v0 : array_like, optional
+            Initial joint velocities [rad/s].
+        """
         q0 = as_vector("q0", q0, self.n)
         v0 = np.zeros(self.n) if v0 is None else as_vector("v0", v0, self.n)
         np.copyto(self.state.q, q0)
@@ -146,6 +225,20 @@ class FiniteDifference:
         self._gap = 1
 
     def update(self, q_meas, tau=None) -> JointState:
+        """One step of backward differences q̇_k = (q_k − q_{k−1}) / dt, q̈_k = (q̇_k − q̇_{k−1}) / dt.
+
+        Parameters
+        ----------
+        q_meas : array_like or None
+            Encoder reading of this step, shape ``(n,)`` [rad]; ``None`` marks a dropout (prediction only).
+        tau : array_like, optional
+            Torque applied over the last interval [N·m]; ``tau`` is accepted for the protocol and ignored.
+
+        Returns
+        -------
+        JointState
+            The estimate (q̂, q̂̇, q̂̈) of this step; its arrays are overwritten by the next update.
+        """
         s = self.state
         if q_meas is None:
             np.multiply(s.v, self.dt, out=self._step)
@@ -200,7 +293,18 @@ class _Biquad:
 class ButterworthDifferentiator:
     """Online finite differences + 2nd-order Butterworth on q̇ and q̈ (see module docstring).
 
-    ``fc_v``, ``fc_a``: cutoffs [Hz], scalars or one per joint. ``tau`` is accepted for the protocol and ignored.
+    Parameters
+    ----------
+    n : int
+        Number of joints.
+    dt : float
+        Sample period [s].
+    fc_v : float or array_like
+        Velocity-filter cutoff [Hz], scalar or one per joint.
+    fc_a : float or array_like
+        Acceleration-filter cutoff [Hz], scalar or one per joint.
+    cascade : bool, optional
+        ``True`` differentiates the filtered velocity for q̈; ``False`` filters the second difference of q.
     """
 
     def __init__(self, n: int, dt: float, fc_v, fc_a, cascade: bool = False):
@@ -220,7 +324,15 @@ class ButterworthDifferentiator:
         self._x = np.zeros(self.n)
 
     def reset(self, q0, v0=None) -> None:
-        """Start at ``q0`` with empty filters (``v0`` seeds the differences only; checked before any write)."""
+        """Start at ``q0`` with empty filters (``v0`` seeds the differences only; checked before any write).
+
+        Parameters
+        ----------
+        q0 : array_like
+            Initial joint positions, shape ``(n,)`` [rad].
+        v0 : array_like, optional
+            Initial joint velocities [rad/s] (default 0).
+        """
         self.fd.reset(q0, v0)
         self._lv.reset()
         self._la.reset()
@@ -230,6 +342,20 @@ class ButterworthDifferentiator:
         self._vprev[:] = 0.0
 
     def update(self, q_meas, tau=None) -> JointState:
+        """One step: difference the reading and filter q̇ and q̈.
+
+        Parameters
+        ----------
+        q_meas : array_like or None
+            Encoder reading of this step, shape ``(n,)`` [rad]; ``None`` marks a dropout (prediction only).
+        tau : array_like, optional
+            Torque applied over the last interval [N·m]; ``tau`` is accepted for the protocol and ignored.
+
+        Returns
+        -------
+        JointState
+            The estimate (q̂, q̂̇, q̂̈) of this step; its arrays are overwritten by the next update.
+        """
         if q_meas is None:
             s = self.state
             np.multiply(s.v, self.dt, out=self._x)
@@ -251,7 +377,22 @@ class ButterworthDifferentiator:
 
 
 def rmse(est: np.ndarray, truth: np.ndarray, skip: int = 0) -> float:
-    """Root mean square error over samples ``skip:`` and all joints."""
+    """Root mean square error over samples ``skip:`` and all joints.
+
+    Parameters
+    ----------
+    est : numpy.ndarray
+        Estimate, shape ``(N,)`` or ``(N, n)``.
+    truth : numpy.ndarray
+        Reference of the same shape.
+    skip : int, optional
+        Leading samples left out (the transient).
+
+    Returns
+    -------
+    float
+        The RMSE sqrt(mean((est − truth)²)) in the unit of the signals.
+    """
     e = np.asarray(est)[skip:] - np.asarray(truth)[skip:]
     return float(np.sqrt(np.mean(e * e)))
 
@@ -259,8 +400,26 @@ def rmse(est: np.ndarray, truth: np.ndarray, skip: int = 0) -> float:
 def xcorr_delay(est: np.ndarray, truth: np.ndarray, dt: float, max_delay: float = 0.1, skip: int = 0) -> float:
     """Delay [s] of ``est`` behind ``truth`` at the peak of their cross-correlation (> 0: the estimate lags).
 
-    Signals ``(N,)`` or ``(N, n)``; each joint is mean-removed and normalized, the correlations are summed over
-    joints, and the peak within ±``max_delay`` is refined by a parabola through its neighbours.
+    Each joint is mean-removed and normalized, the correlations are summed over joints, and the peak within
+    ±``max_delay`` is refined by a parabola through its neighbours.
+
+    Parameters
+    ----------
+    est : numpy.ndarray
+        Estimate, shape ``(N,)`` or ``(N, n)``.
+    truth : numpy.ndarray
+        Reference of the same shape.
+    dt : float
+        Sample period [s].
+    max_delay : float, optional
+        Largest delay searched, either sign [s].
+    skip : int, optional
+        Leading samples left out.
+
+    Returns
+    -------
+    float
+        The delay [s], with sub-sample resolution.
     """
     from scipy.signal import correlate
 

@@ -99,7 +99,18 @@ __all__ = [
 
 
 def quantization_variance(counts_per_rev) -> np.ndarray:
-    r"""Variance of uniform quantization, :math:`\Delta^2/12` with :math:`\Delta = 2\pi/\text{counts}` [rad²]."""
+    r"""Variance of uniform quantization, :math:`\Delta^2/12` with :math:`\Delta = 2\pi/\text{counts}` [rad²].
+
+    Parameters
+    ----------
+    counts_per_rev : float or array_like
+        Encoder counts per revolution.
+
+    Returns
+    -------
+    numpy.ndarray
+        Δ²/12 per entry [rad²].
+    """
     c = np.asarray(counts_per_rev, dtype=float)
     check_positive("counts_per_rev", c)
     delta = 2.0 * math.pi / c  # Δ = 2π / counts
@@ -107,7 +118,20 @@ def quantization_variance(counts_per_rev) -> np.ndarray:
 
 
 def kinematic_transition(order: int, dt: float) -> np.ndarray:
-    r"""Transition :math:`F = e^{A dt}` of an ``order``-state chain of integrators, :math:`F_{ij} = dt^{j-i}/(j-i)!`."""
+    """Transition :math:`F = e^{A dt}` of an ``order``-state chain of integrators, :math:`F_{ij} = dt^{j-i}/(j-i)!`.
+
+    Parameters
+    ----------
+    order : int
+        Number of states m.
+    dt : float
+        Sample period [s].
+
+    Returns
+    -------
+    numpy.ndarray
+        F, upper triangular, shape ``(m, m)``.
+    """
     F = np.zeros((order, order))
     for i in range(order):
         for j in range(i, order):
@@ -120,6 +144,20 @@ def white_noise_covariance(order: int, dt: float, spectral_density: float) -> np
 
     :math:`Q_{ij} = q_c\, dt^{p_i+p_j+1} / ((p_i+p_j+1)\, p_i!\, p_j!)` with :math:`p_i = m-1-i`
     (identical to filterpy's ``Q_continuous_white_noise(order, dt, q_c)``, which the tests check).
+
+    Parameters
+    ----------
+    order : int
+        Number of states m.
+    dt : float
+        Sample period [s].
+    spectral_density : float
+        Density q_c of the driving white noise.
+
+    Returns
+    -------
+    numpy.ndarray
+        Q, shape ``(m, m)``.
     """
     Q = np.empty((order, order))
     for i in range(order):
@@ -135,6 +173,22 @@ def steady_state_covariance(F: np.ndarray, Q: np.ndarray, R: float, dt: float) -
 
     Solved in scaled coordinates ``x̃ = D x / sqrt(R)`` with ``D = diag(dt^i)`` so that every entry of the
     scaled problem is O(1) (at dt = 1 ms the raw ``Q`` spans ~15 decades).
+
+    Parameters
+    ----------
+    F : numpy.ndarray
+        Transition matrix, shape ``(m, m)``.
+    Q : numpy.ndarray
+        Process noise covariance, shape ``(m, m)``.
+    R : float
+        Measurement variance [rad²].
+    dt : float
+        Sample period [s] (sets the scaling).
+
+    Returns
+    -------
+    numpy.ndarray
+        The stationary prior covariance P⁻, shape ``(m, m)``.
     """
     m = F.shape[0]
     d = dt ** np.arange(m)  # D = diag(1, dt, dt², ...)
@@ -152,26 +206,30 @@ def steady_state_covariance(F: np.ndarray, Q: np.ndarray, R: float, dt: float) -
 class KinematicDesign:
     """Frozen per-joint kinematic filter design (structure; the filter holds the working memory).
 
-    Attributes
+    Parameters
     ----------
-    n, order, dt
-        Joints, states per joint (3: [q, q̇, q̈]; 4: [q, q̇, q̈, q⃛]), sample period [s].
-    F : (m, m)
-        Shared transition matrix.
-    B : (m,)
-        Input column for a known acceleration ``u`` (model-based prediction).
-    Q : (n, m, m)
-        Process noise covariance per joint.
-    R : (n,)
-        Measurement variance per joint [rad²], ``Δ²/12 + σ²``.
-    P_prior, P_post : (n, m, m)
-        Steady-state prior and posterior covariances.
-    K : (m, n)
-        Steady-state gain, one column per joint (the layout of the state array).
-    S : (n,)
-        Steady-state innovation variance ``H P⁻ H' + R``.
-    spectral_density, counts_per_rev, noise_std : (n,)
-        The parameters the design was built from.
+    n : int
+        Number of joints.
+    order : int
+        States per joint m (3: [q, q̇, q̈]; 4: [q, q̇, q̈, q⃛]).
+    dt : float
+        Sample period [s].
+    F : numpy.ndarray
+        Shared transition matrix, shape ``(m, m)``.
+    B : numpy.ndarray
+        Input column for a known acceleration ``u`` (model-based prediction), shape ``(m,)``.
+    Q : numpy.ndarray
+        Process noise covariance per joint, shape ``(n, m, m)``.
+    R : numpy.ndarray
+        Measurement variance per joint [rad²], ``Δ²/12 + σ²``, shape ``(n,)``.
+    P_prior, P_post : numpy.ndarray
+        Steady-state prior and posterior covariances, shape ``(n, m, m)``.
+    K : numpy.ndarray
+        Steady-state gain, one column per joint (the layout of the state array), shape ``(m, n)``.
+    S : numpy.ndarray
+        Steady-state innovation variance ``H P⁻ H' + R``, shape ``(n,)``.
+    spectral_density, counts_per_rev, noise_std : numpy.ndarray
+        The parameters the design was built from, shape ``(n,)``.
     """
 
     n: int
@@ -191,6 +249,7 @@ class KinematicDesign:
 
     @property
     def m(self) -> int:
+        """States per joint (the order)."""
         return self.order
 
 
@@ -223,6 +282,7 @@ def design_kinematic(n: int, dt: float, spectral_density, counts_per_rev=None, n
     Returns
     -------
     KinematicDesign
+        The frozen design: transition, noise covariances and the steady-state gain and covariances.
     """
     if not isinstance(n, (int, np.integer)) or n < 1:
         raise ValueError(f"n must be a positive int; got {n!r}")
@@ -312,6 +372,9 @@ class EncoderKalmanFilter:
     P0 : (n, m, m) or (m, m), optional
         Initial posterior covariance for ``gain="riccati"`` (default: the steady-state posterior, so both
         modes coincide until a dropout).
+    model, friction : None
+        Not accepted (``TypeError``): they name the known-input prediction, which is
+        :class:`ModelBasedKalmanFilter`'s.
 
     Notes
     -----
@@ -378,9 +441,16 @@ class EncoderKalmanFilter:
 
     # ------------------------------------------------------------------ public API
     def reset(self, q0, v0=None, a0=None) -> None:
-        """Start at rest (or at ``v0``, ``a0``) at ``q0``; the covariance returns to ``P0``.
+        """Start at ``q0`` at rest, or at ``v0``, ``a0``; every argument is checked before any state is written.
 
-        Every argument is checked before any state is written.
+        Parameters
+        ----------
+        q0 : array_like
+            Initial joint positions, shape ``(n,)`` [rad].
+        v0 : array_like, optional
+            Initial joint velocities [rad/s] (default 0).
+        a0 : array_like, optional
+            Initial joint accelerations [rad/s²] (default 0).
         """
         n = self.n
         q0 = as_vector("q0", q0, n)
@@ -397,6 +467,18 @@ class EncoderKalmanFilter:
         """One filter step from the encoder reading ``q_meas`` (``None``: dropout, prediction only).
 
         Raises ``ValueError``/``TypeError`` naming the bad input before any state is touched.
+
+        Parameters
+        ----------
+        q_meas : array_like or None
+            Encoder reading of this step, shape ``(n,)`` [rad]; ``None`` marks a dropout (prediction only).
+        tau : array_like, optional
+            Torque applied over the last interval [N·m]; ``tau`` is accepted for the protocol and ignored.
+
+        Returns
+        -------
+        JointState
+            The estimate (q̂, q̂̇, q̂̈) of this step; its arrays are overwritten by the next update.
         """
         if q_meas is not None:
             check_vector("q_meas", q_meas, self.n)
@@ -465,7 +547,9 @@ class ModelBasedKalmanFilter(EncoderKalmanFilter):
         Its spectral density is that of the model error ``d``'s derivative (much smaller than the motion's jerk).
     model : NominalModel
         Provides ``forward_dynamics(q, v, tau, out)`` (e.g. :class:`robots.NominalModel`).
-    gain, P0
+    gain : {"steady", "riccati"}, optional
+        As for :class:`EncoderKalmanFilter`.
+    P0 : (n, m, m) or (m, m), optional
         As for :class:`EncoderKalmanFilter`.
     friction : callable, optional
         Nominal joint friction ``friction(v, out) -> τ_f`` (e.g. ``robots.FrictionKernel`` of data-sheet
@@ -510,6 +594,18 @@ class ModelBasedKalmanFilter(EncoderKalmanFilter):
 
         Raises ``ValueError``/``TypeError`` naming the bad input (or ``FloatingPointError`` for a non-finite
         model acceleration) before any state is touched.
+
+        Parameters
+        ----------
+        q_meas : array_like or None
+            Encoder reading of this step, shape ``(n,)`` [rad]; ``None`` marks a dropout (prediction only).
+        tau : array_like, optional
+            Torque applied over the last interval [N·m]; required: it drives the model-based prediction.
+
+        Returns
+        -------
+        JointState
+            The estimate (q̂, q̂̇, q̂̈) of this step; its arrays are overwritten by the next update.
         """
         if q_meas is not None:
             check_vector("q_meas", q_meas, self.n)
@@ -559,6 +655,20 @@ def kalman_for_plant(plant, spectral_density=DEFAULT_JERK_DENSITY, order: int = 
     """The steady-state encoder-only filter matched to a plant's encoder (period, resolution, noise).
 
     Only data-sheet facts of the sensor are used (counts per revolution, noise level); nothing of the dynamics.
+
+    Parameters
+    ----------
+    plant : robots.Plant
+        Gives ``n``, ``dt``, ``counts_per_rev`` and ``encoder_noise``.
+    spectral_density : float or array_like, optional
+        Density of the white noise on the highest state (see :func:`design_kinematic`).
+    order : {3, 4}, optional
+        States per joint.
+
+    Returns
+    -------
+    EncoderKalmanFilter
+        The filter with a stationary gain.
     """
     design = design_kinematic(plant.n, plant.dt, spectral_density, counts_per_rev=plant.counts_per_rev,
                               noise_std=plant.encoder_noise, order=order)

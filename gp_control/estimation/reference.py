@@ -24,11 +24,12 @@ __all__ = ["FilterpyKalmanFilter"]
 
 
 class FilterpyKalmanFilter:
-    """filterpy ``KalmanFilter`` on the block-diagonal system of ``design`` (Estimator protocol).
+    """The filterpy ``KalmanFilter`` on the block-diagonal system of ``design`` (Estimator protocol).
 
     Parameters
     ----------
     design : KinematicDesign
+        The design whose block-diagonal F, Q, R filterpy runs.
     P0 : (n, m, m) or (m, m), optional
         Initial posterior covariance (default: the steady-state posterior).
     model : object with ``forward_dynamics(q, v, tau, out)``, optional
@@ -92,7 +93,17 @@ class FilterpyKalmanFilter:
         self.reset(np.zeros(n))
 
     def reset(self, q0, v0=None, a0=None) -> None:
-        """Start at ``q0`` (and ``v0``, ``a0``; model-based: ``u = a0``, model error 0), covariance ``P0``."""
+        """Start at ``q0`` (and ``v0``, ``a0``; model-based: ``u = a0``, model error 0), covariance ``P0``.
+
+        Parameters
+        ----------
+        q0 : array_like
+            Initial joint positions [rad].
+        v0 : array_like, optional
+            Initial joint velocities [rad/s].
+        a0 : array_like, optional
+            Initial joint accelerations [rad/s²].
+        """
         n, m = self.n, self.m
         q0 = as_vector("q0", q0, n)
         v0 = np.zeros(n) if v0 is None else as_vector("v0", v0, n)
@@ -107,7 +118,20 @@ class FilterpyKalmanFilter:
         self._publish()
 
     def update(self, q_meas, tau=None) -> JointState:
-        """One predict/update of the filterpy object (``q_meas=None``: prediction only)."""
+        """One predict/update of the filterpy object (``q_meas=None``: prediction only).
+
+        Parameters
+        ----------
+        q_meas : array_like or None
+            Encoder reading of this step, shape ``(n,)`` [rad]; ``None`` marks a dropout (prediction only).
+        tau : array_like, optional
+            Torque applied over the last interval [N·m]; required for the model-based variant, ignored otherwise.
+
+        Returns
+        -------
+        JointState
+            The estimate (q̂, q̂̇, q̂̈) of this step; its arrays are overwritten by the next update.
+        """
         if q_meas is not None:
             check_vector("q_meas", q_meas, self.n)
         u = None
@@ -133,14 +157,36 @@ class FilterpyKalmanFilter:
         return self.state
 
     def blocks(self, x=None) -> np.ndarray:
-        """Block state ``(..., m·n[, 1])`` (default: the current one) as our layout ``(..., m, n)``."""
+        """Block state ``(..., m·n[, 1])`` (default: the current one) as our layout ``(..., m, n)``.
+
+        Parameters
+        ----------
+        x : numpy.ndarray, optional
+            A filterpy state or a stack of them (default: ``kf.x``).
+
+        Returns
+        -------
+        numpy.ndarray
+            The same numbers, shape ``(..., m, n)``.
+        """
         x = self.kf.x if x is None else np.asarray(x)
         if x.shape[-1] == 1 and x.shape[-2] == self.m * self.n:
             x = x[..., 0]
         return np.swapaxes(x.reshape(x.shape[:-1] + (self.n, self.m)), -1, -2)
 
     def covariance_blocks(self, P=None) -> np.ndarray:
-        """Per-joint diagonal blocks ``(..., n, m, m)`` of a block covariance (default: the current one)."""
+        """Per-joint diagonal blocks ``(..., n, m, m)`` of a block covariance (default: the current one).
+
+        Parameters
+        ----------
+        P : numpy.ndarray, optional
+            A covariance ``(..., m·n, m·n)`` (default: ``kf.P``).
+
+        Returns
+        -------
+        numpy.ndarray
+            The diagonal blocks, shape ``(..., n, m, m)``.
+        """
         P = self.kf.P if P is None else np.asarray(P)
         m = self.m
         return np.stack([P[..., j * m:(j + 1) * m, j * m:(j + 1) * m] for j in range(self.n)], axis=-3)

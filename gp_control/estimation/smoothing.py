@@ -50,7 +50,20 @@ __all__ = ["fixed_lag_gains", "FixedLagSmoother", "SmoothedTrial", "rts_smooth",
 
 
 def fixed_lag_gains(design: KinematicDesign, lag: int) -> np.ndarray:
-    r"""Smoothing gains :math:`G_i = P (\Phi^\top)^i H^\top / s`, :math:`i = 0..L`, shape ``(L+1, m, n)``."""
+    r"""Smoothing gains :math:`G_i = P (\Phi^\top)^i H^\top / s`, :math:`i = 0..L`.
+
+    Parameters
+    ----------
+    design : KinematicDesign
+        The filter design (:func:`~gp_control.estimation.design_kinematic`).
+    lag : int
+        L >= 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        The gains, shape ``(L+1, m, n)``.
+    """
     if not isinstance(lag, (int, np.integer)) or lag < 0:
         raise ValueError(f"lag must be an int >= 0 (steps); got {lag!r}")
     n, m = design.n, design.m
@@ -150,7 +163,17 @@ class FixedLagSmoother:
         return self._count - self.lag if self._count > self.lag else None
 
     def reset(self, q0, v0=None, a0=None) -> None:
-        """Reset the filter (see :meth:`EncoderKalmanFilter.reset`) and empty the pending estimates."""
+        """Reset the filter (see :meth:`EncoderKalmanFilter.reset`) and empty the pending estimates.
+
+        Parameters
+        ----------
+        q0 : array_like
+            Initial joint positions [rad].
+        v0 : array_like, optional
+            Initial joint velocities [rad/s].
+        a0 : array_like, optional
+            Initial joint accelerations [rad/s²].
+        """
         self.filter.reset(q0, v0, a0)
         self._ring.fill(0.0)
         self._uring.fill(0.0)
@@ -161,7 +184,20 @@ class FixedLagSmoother:
         self._count = 0
 
     def update(self, q_meas, tau=None) -> JointState:
-        """Filter step ``k``; returns the causal state of step ``k`` and refreshes ``smoothed`` (step ``k − L``)."""
+        """Filter step ``k``; returns the causal state of step ``k`` and refreshes ``smoothed`` (step ``k − L``).
+
+        Parameters
+        ----------
+        q_meas : array_like or None
+            Encoder reading of this step, shape ``(n,)`` [rad]; ``None`` marks a dropout (prediction only).
+        tau : array_like, optional
+            Torque applied over the last interval [N·m]; passed to the wrapped filter.
+
+        Returns
+        -------
+        JointState
+            The estimate (q̂, q̂̇, q̂̈) of this step; its arrays are overwritten by the next update.
+        """
         f = self.filter
         f.update(q_meas, tau)  # validates before touching anything
         L1 = self.lag + 1
@@ -188,7 +224,25 @@ class FixedLagSmoother:
 
 
 class SmoothedTrial(NamedTuple):
-    """Result of :func:`rts_smooth` (``N`` samples, ``n`` joints, ``m`` states per joint)."""
+    """Result of :func:`rts_smooth` (``N`` samples, ``n`` joints, ``m`` states per joint).
+
+    Parameters
+    ----------
+    q : numpy.ndarray
+        Smoothed positions, shape ``(N, n)`` [rad].
+    v : numpy.ndarray
+        Smoothed velocities, shape ``(N, n)`` [rad/s].
+    a : numpy.ndarray
+        Smoothed accelerations (u + d for a known input), shape ``(N, n)`` [rad/s²].
+    x : numpy.ndarray
+        Smoothed states, shape ``(N, m, n)``.
+    P : numpy.ndarray
+        Smoothed covariances, shape ``(N, n, m, m)``.
+    x_filtered : numpy.ndarray
+        Causal (filtered) states, shape ``(N, m, n)``.
+    P_filtered : numpy.ndarray
+        Filtered covariances, shape ``(N, n, m, m)``.
+    """
 
     q: np.ndarray  # (N, n) smoothed positions
     v: np.ndarray  # (N, n) smoothed velocities
@@ -205,19 +259,21 @@ def rts_smooth(design: KinematicDesign, q_meas, u=None, x0=None, P0=None) -> Smo
     Parameters
     ----------
     design : KinematicDesign
-    q_meas : (N, n)
+        The filter design the forward pass runs.
+    q_meas : (N, n) array_like
         Encoder readings; a row of NaN marks a dropout (prediction only).
-    u : (N, n), optional
+    u : (N, n) array_like, optional
         Known acceleration input; ``u[k]`` drives the prediction from ``k`` to ``k+1`` and the reported
         acceleration is ``u[k-1] + d_k`` (model-based variant; ``u[-1]`` unused for prediction).
-    x0 : (m, n), optional
+    x0 : (m, n) array_like, optional
         Initial posterior state (default: at rest at ``q_meas[0]``).
-    P0 : (n, m, m) or (m, m), optional
+    P0 : (n, m, m) or (m, m) array_like, optional
         Initial posterior covariance (default: the steady-state posterior).
 
     Returns
     -------
     SmoothedTrial
+        Smoothed and filtered states, covariances and the q, q̇, q̈ read from them.
     """
     n, m = design.n, design.m
     Z = np.array(q_meas, dtype=float)
@@ -280,9 +336,24 @@ def rts_smooth(design: KinematicDesign, q_meas, u=None, x0=None, P0=None) -> Smo
 def fixed_lag_batch(design: KinematicDesign, x_prior: np.ndarray, innovation: np.ndarray, lag: int) -> np.ndarray:
     r"""Offline form of :class:`FixedLagSmoother` from a recorded steady-filter run.
 
-    :math:`\hat x_{k|k+L} = \hat x^-_k + \sum_{i=0}^{L} G_i \nu_{k+i}` for every ``k`` at once; ``x_prior``
-    ``(N, m, n)`` and ``innovation`` ``(N, n)`` are the filter's ``x_prior`` and ``innovation`` after each
-    update. The last ``L`` samples use the innovations that exist (the smoother would emit them later).
+    :math:`\hat x_{k|k+L} = \hat x^-_k + \sum_{i=0}^{L} G_i \nu_{k+i}` for every ``k`` at once. The last
+    ``L`` samples use the innovations that exist (the smoother would emit them later).
+
+    Parameters
+    ----------
+    design : KinematicDesign
+        The filter design (:func:`~gp_control.estimation.design_kinematic`).
+    x_prior : numpy.ndarray
+        The filter's ``x_prior`` after each update, shape ``(N, m, n)``.
+    innovation : numpy.ndarray
+        The filter's ``innovation`` after each update, shape ``(N, n)``.
+    lag : int
+        L, the samples of look-ahead.
+
+    Returns
+    -------
+    numpy.ndarray
+        Smoothed states, shape ``(N, m, n)``.
     """
     G = fixed_lag_gains(design, lag)
     xs = np.array(x_prior, dtype=float, copy=True)
@@ -297,7 +368,21 @@ def steady_rts(design: KinematicDesign, x_post: np.ndarray, x_prior: np.ndarray)
     r"""RTS backward pass with the stationary gain :math:`C = P F^\top (P^-)^{-1}` (filter run in steady state).
 
     Equals :func:`rts_smooth` when the forward filter started from the steady posterior covariance (then
-    every ``P_k``, ``P^-_k`` is the Riccati fixed point); ``x_post``, ``x_prior`` are ``(N, m, n)``.
+    every ``P_k``, ``P^-_k`` is the Riccati fixed point).
+
+    Parameters
+    ----------
+    design : KinematicDesign
+        The filter design (:func:`~gp_control.estimation.design_kinematic`).
+    x_post : numpy.ndarray
+        Filtered (posterior) states, shape ``(N, m, n)``.
+    x_prior : numpy.ndarray
+        Predicted (prior) states, shape ``(N, m, n)``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Smoothed states, shape ``(N, m, n)``.
     """
     P, Pp, F = design.P_post, design.P_prior, design.F
     C = np.transpose(np.linalg.solve(Pp, F @ P), (0, 2, 1))  # C = P F' (P⁻)⁻¹, (n, m, m)
