@@ -111,22 +111,44 @@ class GPHyperparameters:
 
     @property
     def n_inputs(self) -> int:
+        """Number of inputs d."""
         return self.lengthscale.shape[1]
 
     @property
     def shareable(self) -> bool:
-        """True when all outputs have the same lengthscales and noise ratio ``σ_n²/σ_f²`` (one shared dictionary
-        and posterior covariance can then serve every output exactly)."""
+        """Whether all outputs have the same lengthscales and noise ratio ``σ_n²/σ_f²``.
+
+        One shared dictionary and posterior covariance can then serve every output exactly.
+        """
         ratio = self.noise_var / self.signal_var
         return bool(np.allclose(self.lengthscale, self.lengthscale[0], rtol=1e-12, atol=0)
                     and np.allclose(ratio, ratio[0], rtol=1e-12, atol=0))
 
     def to_dict(self) -> dict[str, np.ndarray]:
+        """The seven arrays that define the hyperparameters, by field name (copies; for saving).
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            ``lengthscale``, ``signal_var``, ``noise_var``, ``x_offset``, ``x_scale``, ``y_offset``, ``y_scale``.
+        """
         return {name: np.array(getattr(self, name)) for name in
                 ("lengthscale", "signal_var", "noise_var", "x_offset", "x_scale", "y_offset", "y_scale")}
 
     @classmethod
     def from_dict(cls, d) -> "GPHyperparameters":
+        """Rebuild hyperparameters from :meth:`to_dict`'s arrays (e.g. an ``.npz`` file's).
+
+        Parameters
+        ----------
+        d : mapping
+            Holds at least the seven keys of :meth:`to_dict`.
+
+        Returns
+        -------
+        GPHyperparameters
+            The validated hyperparameters.
+        """
         return cls(**{k: np.asarray(d[k]) for k in
                       ("lengthscale", "signal_var", "noise_var", "x_offset", "x_scale", "y_offset", "y_scale")})
 
@@ -136,8 +158,22 @@ class GPHyperparameters:
         return 1.0 / (self.x_scale * self.lengthscale)
 
     def kernel(self, j: int, A, B=None) -> np.ndarray:
-        """Kernel matrix ``k_j(x_a, x_b) = σ_f² φ(-½‖(x̃_a - x̃_b)/ℓ_j‖²)`` (allocating) between raw inputs A (n, d)
-        and B (m, d); with ``B=None`` the (exactly symmetric) Gram matrix of A."""
+        """Kernel matrix ``k_j(x_a, x_b) = σ_f² φ(-½‖(x̃_a - x̃_b)/ℓ_j‖²)`` (allocating) between raw inputs.
+
+        Parameters
+        ----------
+        j : int
+            Output index.
+        A : array_like
+            Raw inputs, shape ``(n, d)``.
+        B : array_like, optional
+            Raw inputs, shape ``(m, d)``; ``None`` gives the (exactly symmetric) Gram matrix of ``A``.
+
+        Returns
+        -------
+        numpy.ndarray
+            The kernel matrix, shape ``(n, m)`` (or ``(n, n)``), in normalized output units.
+        """
         w = self.input_gain[j]
         u, hu = kernels.scaled(A, self.x_offset, w, "A")
         if B is None:
@@ -154,7 +190,20 @@ class GPHyperparameters:
 
 
 def normalization_from_data(X, Y):
-    """Offsets and scales (mean, standard deviation; a constant column gets scale 1)."""
+    """Offsets and scales (mean, standard deviation; a constant column gets scale 1).
+
+    Parameters
+    ----------
+    X : array_like
+        Inputs, shape ``(N, d)``.
+    Y : array_like
+        Targets, shape ``(N, p)``.
+
+    Returns
+    -------
+    x_offset, x_scale, y_offset, y_scale : numpy.ndarray
+        Column means and standard deviations of ``X`` (d,) and ``Y`` (p,).
+    """
     X = as_matrix("X", X)
     Y = as_matrix("Y", Y)
     xs = X.std(0)
@@ -174,16 +223,34 @@ def fit_hyperparameters(X, Y, *, shared: bool = False, iterations: int = 150, lr
 
     Parameters
     ----------
-    X : array (N, d)
-    Y : array (N, p)
-    shared : bool
+    X : array_like
+        Inputs, shape ``(N, d)``.
+    Y : array_like
+        Targets, shape ``(N, p)``.
+    shared : bool, optional
         One set of ``ℓ, σ_f², σ_n²`` for all outputs (their log likelihoods summed); the result is then
         :attr:`GPHyperparameters.shareable`, which lets :class:`SparseOnlineGP` share one dictionary.
-    iterations, lr : Adam steps and step size on the raw (softplus) parameters.
-    normalize : use data mean/std for input and output normalization (else identity).
-    init_lengthscale : initial lengthscale in normalized units (default ``sqrt(d)``).
-    min_noise_var : lower bound on ``σ_n²`` (normalized units).
-    max_points : random subset size used for the fit (the exact GP costs O(N³)); None uses all.
+    iterations : int, optional
+        Adam steps on the raw (softplus) parameters.
+    lr : float, optional
+        Adam step size.
+    normalize : bool, optional
+        Use data mean/std for input and output normalization (else identity).
+    init_lengthscale : float, optional
+        Initial lengthscale in normalized units (default ``sqrt(d)``).
+    min_noise_var : float, optional
+        Lower bound on ``σ_n²`` (normalized units).
+    max_points : int or None, optional
+        Random subset size used for the fit (the exact GP costs O(N³)); None uses all.
+    seed : int, optional
+        Seed of the subset draw.
+    verbose : bool, optional
+        Print the negative log likelihood while fitting.
+
+    Returns
+    -------
+    GPHyperparameters
+        The fitted lengthscales, variances and normalization.
     """
     import gpytorch
     import torch

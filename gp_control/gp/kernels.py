@@ -158,11 +158,12 @@ def _mirror_lower(A: np.ndarray, block: int = 512) -> None:
 class StationaryKernel:
     """A stationary ARD kernel ``k = σ_f² φ(t)``, ``t = −½‖u − v‖²`` (frozen; see the module docstring).
 
-    Attributes
+    Parameters
     ----------
     name : str
+        Short name (``"se"`` for the squared exponential).
     profile : callable
-        φ elementwise, called as ``profile(t, out=t)``: overwrites the array t (≤ 0) with φ(t) and returns it,
+        The profile φ elementwise, called as ``profile(t, out=t)``: overwrites the array t (≤ 0) with φ(t) and returns it,
         without allocating; φ(0) = 1. A numpy ufunc qualifies (SE's is ``np.exp``: no Python frame on the step
         path).
     gpytorch_base : callable
@@ -175,24 +176,73 @@ class StationaryKernel:
     gpytorch_base: Callable[..., object]
 
     def evaluate(self, left: np.ndarray, right: np.ndarray, out: np.ndarray) -> np.ndarray:
-        """``out = φ(min(left @ right, 0))`` for augmented layouts (query rows @ basis rowsᵀ, or basis rows @ query
-        columns; batched over leading axes as ``np.matmul``). Allocation-free, no checks: the step-path form."""
+        """Step-path form ``out = φ(min(left @ right, 0))`` for augmented layouts; allocation-free, no checks.
+
+        The layouts are query rows @ basis rowsᵀ, or basis rows @ query columns, batched over leading axes as
+        ``np.matmul``.
+
+        Parameters
+        ----------
+        left : numpy.ndarray
+            Augmented left operand.
+        right : numpy.ndarray
+            Augmented right operand.
+        out : numpy.ndarray
+            Output buffer of the matmul's shape.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``.
+        """
         _matmul(left, right, out=out)  # uᵀv - h_u - h_v = -½‖u - v‖²
         _minimum(out, 0.0, out=out)  # t ≤ 0 (rounding)
         return self.profile(out, out=out)  # k = φ(t)
 
     def cross(self, u: np.ndarray, hu: np.ndarray, v: np.ndarray, hv: np.ndarray,
               out: np.ndarray | None = None) -> np.ndarray:
-        """Unit-signal cross-kernel matrix ``φ(−½‖u_i − v_j‖²)`` (n, m) of scaled rows u (n, d), v (m, d) with
-        half squared norms hu (n,), hv (m,) (:func:`scaled`), into ``out`` (n, m) or a new array."""
+        """Unit-signal cross-kernel matrix ``φ(−½‖u_i − v_j‖²)`` of scaled rows.
+
+        Parameters
+        ----------
+        u : numpy.ndarray
+            Scaled rows, shape ``(n, d)``.
+        hu : numpy.ndarray
+            Their half squared norms, shape ``(n,)`` (:func:`scaled`).
+        v : numpy.ndarray
+            Scaled rows, shape ``(m, d)``.
+        hv : numpy.ndarray
+            Their half squared norms, shape ``(m,)``.
+        out : numpy.ndarray, optional
+            Output buffer, shape ``(n, m)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            The matrix, shape ``(n, m)``.
+        """
         d = _check_rows("u", u, hu)
         _check_rows("v", v, hv, d)
         out = _check_out(out, (u.shape[0], v.shape[0]))
         return self.evaluate(query_rows(u, hu), basis_rows(v, hv).T, out)
 
     def gram(self, u: np.ndarray, hu: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """Unit-signal Gram matrix ``φ(−½‖u_i − u_j‖²)`` (m, m) of the scaled rows u (m, d), exactly symmetric
-        (the lower triangle is mirrored), into ``out`` (m, m) or a new array."""
+        """Unit-signal Gram matrix ``φ(−½‖u_i − u_j‖²)`` of scaled rows, exactly symmetric (lower triangle mirrored).
+
+        Parameters
+        ----------
+        u : numpy.ndarray
+            Scaled rows, shape ``(m, d)``.
+        hu : numpy.ndarray
+            Their half squared norms, shape ``(m,)``.
+        out : numpy.ndarray, optional
+            Output buffer, shape ``(m, m)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            The Gram matrix, shape ``(m, m)``.
+        """
         _check_rows("u", u, hu)
         out = _check_out(out, (u.shape[0], u.shape[0]))
         self.evaluate(query_rows(u, hu), basis_rows(u, hu).T, out)

@@ -115,14 +115,14 @@ class SparseOnlineGP:
     budget : int
         Maximum number M of basis points per output group (default 300).
     novelty_threshold : float
-        ν: a sample joins the basis when its ALD novelty γ = 1 - kᵀQk (unit-signal units, in [0, 1]) exceeds ν.
+        Threshold ν: a sample joins the basis when its ALD novelty γ = 1 - kᵀQk (unit-signal units, in [0, 1]) exceeds ν.
         0 admits every distinct sample (exact GP while the budget lasts).
     forgetting : float
-        λ in (0, 1]; 1 disables forgetting. The effective memory is about 1/(1-λ) samples.
+        Factor λ in (0, 1]; 1 disables forgetting. The effective memory is about 1/(1-λ) samples.
     share_dictionary : bool or None
         One dictionary for all outputs; requires ``hyper.shareable``. None: share when shareable.
     jitter : float
-        ε added to the Gram diagonal (unit-signal units).
+        Jitter ε added to the Gram diagonal (unit-signal units).
     min_novelty : float
         Hard floor on γ for insertion (default 1e-4; keeps ‖Q‖ = ‖(K_ZZ + εI)⁻¹‖ ≲ M/γ_min so that the rounding
         error of kᵀ(C+Q)k, about 1e-16·M·‖Q‖, stays far below the noise floor; duplicates are absorbed).
@@ -347,16 +347,41 @@ class SparseOnlineGP:
         return list(self._m)
 
     def dictionary(self, group: int = 0) -> np.ndarray:
-        """Copy of the raw basis inputs of a group (shape (m, d))."""
+        """Copy of the raw basis inputs of a group.
+
+        Parameters
+        ----------
+        group : int, optional
+            Dictionary group (0 when the dictionary is shared; else the output index).
+
+        Returns
+        -------
+        numpy.ndarray
+            The basis inputs, shape ``(m, d)``.
+        """
         return self._Xd[group, :self._m[group]].copy()
 
     def mean_weights(self, output: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         r"""The posterior mean of one output in closed form, for use outside numpy (e.g. as a CasADi expression).
 
-        Returns copies ``(Z, s, w, y0)``: the raw basis inputs ``Z`` (m, d), the inverse lengthscales in raw input
-        units ``s = 1/(x_s ℓ)`` (d,), the weights in output units ``w = y_s σ_f α`` (m,) and the offset
-        ``y0 = y_o``, such that :math:`\mu(x) = y_0 + \sum_i w_i \exp(-\tfrac12\|(x - z_i)\odot s\|^2)`, equal to
+        The copies satisfy :math:`\mu(x) = y_0 + \sum_i w_i \exp(-\tfrac12\|(x - z_i)\odot s\|^2)`, equal to
         :meth:`predict`'s mean.
+
+        Parameters
+        ----------
+        output : int, optional
+            Output index.
+
+        Returns
+        -------
+        Z : numpy.ndarray
+            The raw basis inputs, shape ``(m, d)``.
+        s : numpy.ndarray
+            The inverse lengthscales in raw input units ``s = 1/(x_s ℓ)``, shape ``(d,)``.
+        w : numpy.ndarray
+            The weights in output units ``w = y_s σ_f α``, shape ``(m,)``.
+        y0 : float
+            The offset ``y_o``.
         """
         if not (isinstance(output, (int, np.integer)) and 0 <= output < self.n_outputs):
             raise ValueError(f"output must be an int in [0, {self.n_outputs}); got {output!r}")
@@ -367,6 +392,18 @@ class SparseOnlineGP:
         return (self._Xd[g, :m].copy(), self._inv_ell[g].copy(), np.array(w), float(self._y_offset[output]))
 
     def group_of_output(self, j: int) -> int:
+        """Dictionary group that serves output ``j`` (0 when the dictionary is shared).
+
+        Parameters
+        ----------
+        j : int
+            Output index.
+
+        Returns
+        -------
+        int
+            The group index.
+        """
         return 0 if self.share_dictionary else j
 
     # ------------------------------------------------------------------ step path
@@ -378,17 +415,26 @@ class SparseOnlineGP:
 
     def predict(self, x: np.ndarray, mean_out: np.ndarray, var_out: np.ndarray | None = None, *,
                 include_noise: bool = False) -> np.ndarray:
-        """Posterior mean (and variance) of every output at ``x``, written into caller buffers.
+        r"""Posterior mean (and variance) of every output at ``x``, written into caller buffers.
 
-        .. math:: \\mu_j = y_{o,j} + y_{s,j}\\sigma_{f,j}\\,k^\\top\\alpha_j, \\qquad
-                  \\sigma_j^2 = y_{s,j}^2\\sigma_{f,j}^2\\,(1 + k^\\top C k)\\;[+\\,y_{s,j}^2\\sigma_{n,j}^2]
+        .. math:: \mu_j = y_{o,j} + y_{s,j}\sigma_{f,j}\,k^\top\alpha_j, \qquad
+                  \sigma_j^2 = y_{s,j}^2\sigma_{f,j}^2\,(1 + k^\top C k)\;[+\,y_{s,j}^2\sigma_{n,j}^2]
 
         Parameters
         ----------
-        x : array (d,) float64
-        mean_out : array (p,) float64, overwritten
-        var_out : array (p,) float64 or None, overwritten with the latent variance (plus noise if
-            ``include_noise``)
+        x : numpy.ndarray
+            Query input, shape ``(d,)``, float64.
+        mean_out : numpy.ndarray
+            Buffer ``(p,)`` float64, overwritten with the posterior means.
+        var_out : numpy.ndarray or None, optional
+            Buffer ``(p,)`` float64, overwritten with the latent variance (plus noise if ``include_noise``).
+        include_noise : bool, optional
+            Add the observation noise variance to ``var_out``.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``mean_out``.
         """
         check_vector("x", x, self.n_inputs)
         p = self.n_outputs
@@ -422,8 +468,10 @@ class SparseOnlineGP:
 
         Parameters
         ----------
-        x : array (d,) float64
-        y : array (p,) float64, one target per output
+        x : numpy.ndarray
+            Input, shape ``(d,)``, float64.
+        y : numpy.ndarray
+            One target per output, shape ``(p,)``, float64.
         """
         check_vector("x", x, self.n_inputs)
         check_vector("y", y, self.n_outputs)
@@ -565,6 +613,11 @@ class SparseOnlineGP:
 
         Called automatically every ``refactor_every`` updates; call it between trials to keep the step path
         free of this cost. Exact arithmetic leaves the posterior unchanged.
+
+        Parameters
+        ----------
+        repair_c : bool, optional
+            Keep C, projected as above; ``False`` resets C to zero (used while the working memory is built).
         """
         for g in range(self.n_groups):
             m = self._m[g]
@@ -601,7 +654,20 @@ class SparseOnlineGP:
         return Al + np.tril(Al, -1).T
 
     def predict_batch(self, X, *, include_noise: bool = False) -> tuple[np.ndarray, np.ndarray]:
-        """Mean and variance at many inputs (N, d) -> two (N, p) arrays (vectorized, allocating)."""
+        """Mean and variance at many inputs (vectorized, allocating).
+
+        Parameters
+        ----------
+        X : array_like
+            Query inputs, shape ``(N, d)``.
+        include_noise : bool, optional
+            Add the observation noise variance to the variances.
+
+        Returns
+        -------
+        mean, var : numpy.ndarray
+            Posterior means and variances, shape ``(N, p)`` each.
+        """
         X = as_matrix("X", X)
         if X.shape[1] != self.n_inputs:
             raise ValueError(f"X must have {self.n_inputs} columns; got shape {X.shape}")
@@ -626,14 +692,28 @@ class SparseOnlineGP:
         return mean, var
 
     def fit_batch(self, X, Y, basis=None) -> "SparseOnlineGP":
-        """Batch posterior (no forgetting) of the data (X, Y) on a basis, replacing the working memory.
+        r"""Batch posterior (no forgetting) of the data (X, Y) on a basis, replacing the working memory.
 
         DTC on the basis Z (default: X itself, the exact GP, if it fits in the budget). With
-        :math:`K_{ZZ}+\\epsilon I = LL^\\top`, :math:`V = L^{-1}K_{ZX}`, :math:`B = I + VV^\\top/\\rho`:
+        :math:`K_{ZZ}+\epsilon I = LL^\top`, :math:`V = L^{-1}K_{ZX}`, :math:`B = I + VV^\top/\rho`:
 
-        .. math:: C = L^{-\\top}(B^{-1} - I)L^{-1},\\qquad \\alpha = L^{-\\top}B^{-1}V\\tilde y/\\rho .
+        .. math:: C = L^{-\top}(B^{-1} - I)L^{-1},\qquad \alpha = L^{-\top}B^{-1}V\tilde y/\rho .
 
         Sequential :meth:`update` calls on the same basis reproduce this (the test suite checks it).
+
+        Parameters
+        ----------
+        X : array_like
+            Inputs, shape ``(N, d)``.
+        Y : array_like
+            Targets, shape ``(N, p)``.
+        basis : array_like, optional
+            The basis Z, shape ``(m, d)`` with m <= budget (default: ``X``).
+
+        Returns
+        -------
+        SparseOnlineGP
+            This regressor (for chaining).
         """
         X = as_matrix("X", X)
         Y = as_matrix("Y", Y)
@@ -673,9 +753,26 @@ class SparseOnlineGP:
         return self
 
     def refitted(self, X, Y, *, fit_kwargs: dict | None = None, **kwargs) -> "SparseOnlineGP":
-        """A new regressor with hyperparameters re-fitted (GPyTorch) on the batch (X, Y) and the same options,
-        whose working memory is rebuilt by streaming (X, Y). For periodic refits outside the control step: build
+        """A new regressor with hyperparameters re-fitted (GPyTorch) on the batch (X, Y) and the same options.
+
+        Its working memory is rebuilt by streaming (X, Y). For periodic refits outside the control step: build
         it in a background or between-trial phase, then swap it in.
+
+        Parameters
+        ----------
+        X : array_like
+            Inputs, shape ``(N, d)``.
+        Y : array_like
+            Targets, shape ``(N, p)``.
+        fit_kwargs : dict, optional
+            Keyword arguments of :func:`~gp_control.gp.fit_hyperparameters`.
+        **kwargs
+            Options of the new regressor that replace this one's (``budget``, ``forgetting``, …).
+
+        Returns
+        -------
+        SparseOnlineGP
+            The new regressor; this one is unchanged.
         """
         from gp_control.gp.hyperparameters import fit_hyperparameters
 
@@ -693,7 +790,13 @@ class SparseOnlineGP:
 
     # ------------------------------------------------------------------ persistence
     def save(self, path) -> None:
-        """Write hyperparameters, options and working memory to an ``.npz`` file."""
+        """Write hyperparameters, options and working memory to an ``.npz`` file.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            Destination file.
+        """
         h = self.hyper.to_dict()
         np.savez(
             path, format_version=_FORMAT_VERSION,
@@ -710,7 +813,18 @@ class SparseOnlineGP:
 
     @classmethod
     def load(cls, path) -> "SparseOnlineGP":
-        """Rebuild a regressor saved with :meth:`save` (predictions are bit-identical)."""
+        """Rebuild a regressor saved with :meth:`save` (predictions are bit-identical).
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The ``.npz`` file.
+
+        Returns
+        -------
+        SparseOnlineGP
+            The regressor with its hyperparameters, options and working memory.
+        """
         with np.load(path, allow_pickle=False) as f:
             if int(f["format_version"]) != _FORMAT_VERSION:
                 raise ValueError(f"{path}: unsupported format_version {int(f['format_version'])}")

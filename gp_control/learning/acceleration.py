@@ -49,7 +49,26 @@ __all__ = ["AccelerationLearner", "pfl_acceleration_targets"]
 
 
 def pfl_acceleration_targets(model, q, v, a, tau) -> np.ndarray:
-    """Targets (y_a, y_p) of the module docstring for rows of q, q̇, q̈ (N, 2) and the active torque τ_a (N,)."""
+    """Targets (y_a, y_p) of the module docstring for rows of q, q̇, q̈ and the active torque τ_a.
+
+    Parameters
+    ----------
+    model : robots.NominalModel
+        The nominal 2-DoF model (one actuated joint).
+    q : numpy.ndarray
+        Joint positions, shape ``(N, 2)`` [rad].
+    v : numpy.ndarray
+        Joint velocities, shape ``(N, 2)`` [rad/s].
+    a : numpy.ndarray
+        Joint accelerations, shape ``(N, 2)`` [rad/s²].
+    tau : numpy.ndarray
+        Active-joint torque τ_a, shape ``(N,)`` [N·m].
+
+    Returns
+    -------
+    numpy.ndarray
+        Columns y_a [rad/s²] and y_p [rad/s²], shape ``(N, 2)``.
+    """
     act = int(np.flatnonzero(np.asarray(model.robot.actuated, bool))[0])
     pas = 1 - act
     M, h = np.zeros((2, 2)), np.zeros(2)
@@ -66,15 +85,33 @@ class AccelerationLearner:
 
     Parameters
     ----------
-    model : the nominal :class:`robots.NominalModel` (2 DoF, one actuated joint).
-    design : :class:`~gp_control.estimation.KinematicDesign` of the offline smoother (the encoder's resolution;
-        no dynamics).
-    tau_max : the motor's torque limit [N·m] (the controller side knows the saturation it commands through).
-    window : seconds of each trial used as data (from t = 0); ``None``: the whole trial.
-    stride : keep every ``stride``-th smoothed sample.
-    budget : basis points of the batch GP (the cost of the planner's GP expressions grows with it).
-    fit_points, fit_iterations : subset size and Adam steps of the hyperparameter fit.
-    online_stride : steps between online updates (0: no online updates).
+    model : robots.NominalModel
+        The nominal model (2 DoF, one actuated joint).
+    design : gp_control.estimation.KinematicDesign
+        Design of the offline smoother (the encoder's resolution; no dynamics).
+    tau_max : float
+        The motor's torque limit [N·m] (the controller side knows the saturation it commands through).
+    window : float or None, optional
+        Seconds of each trial used as data (from t = 0); ``None``: the whole trial.
+    stride : int, optional
+        Keep every ``stride``-th smoothed sample.
+    budget : int, optional
+        Basis points of the batch GP (the cost of the planner's GP expressions grows with it).
+    fit_points : int, optional
+        Subset size of the hyperparameter fit.
+    fit_iterations : int, optional
+        Adam steps of the hyperparameter fit.
+    online_stride : int, optional
+        Steps between online updates (0: no online updates).
+    basis : bool, optional
+        Fit the linear-in-parameters basis correction (:class:`~gp_control.learning.corrections.BasisGPCorrection`)
+        before the GP; ``False``: a GP alone.
+    residual_gp : bool, optional
+        With ``basis``, add a GP on the basis fit's residual.
+    v_eps : float, optional
+        Smoothing velocity of the basis' friction terms [rad/s].
+    seed : int, optional
+        Seed of the hyperparameter fit's subset (advanced by one per trial).
     """
 
     def __init__(self, model, design, tau_max: float, *, window: float | None = None, stride: int = 10,
@@ -120,10 +157,31 @@ class AccelerationLearner:
 
     # -------------------------------------------------------------------------------- Learner protocol
     def begin_trial(self, trial: int) -> None:
+        """Start a trial: clear the previous step's torque.
+
+        Parameters
+        ----------
+        trial : int
+            The learner's run counter, from 0.
+        """
         self._tau_prev.fill(0.0)
 
     def observe(self, k: int, state, ref, u, tau) -> None:
-        """Online update of the active correction from the causal estimate (every ``online_stride`` steps)."""
+        """Online update of the active correction from the causal estimate (every ``online_stride`` steps).
+
+        Parameters
+        ----------
+        k : int
+            Step index within the trial.
+        state : JointState
+            The estimate the controller used at step ``k``.
+        ref : Reference
+            The reference at step ``k``.
+        u : numpy.ndarray or None
+            The law's outer-loop acceleration ``outputs["u"]`` (``None`` for a law without one).
+        tau : numpy.ndarray
+            The torque command sent to the plant at step ``k`` [N·m].
+        """
         gp = self.online
         if gp is not None and self.online_stride and k % self.online_stride == 0 and k > 0:
             a = self.a
@@ -137,7 +195,13 @@ class AccelerationLearner:
         np.copyto(self._tau_prev, tau)
 
     def end_trial(self, recording) -> None:
-        """Smooth the encoder record, form the targets, refit both GPs on all data so far."""
+        """Smooth the encoder record, form the targets, refit both GPs on all data so far.
+
+        Parameters
+        ----------
+        recording : gp_control.experiments.Recording
+            The finished run's record.
+        """
         import time
 
         from gp_control.estimation import rts_smooth
@@ -161,7 +225,18 @@ class AccelerationLearner:
         self.fit_seconds.append(time.perf_counter() - t0)
 
     def executed(self, t) -> np.ndarray | None:
-        """The last trial's smoothed (q, q̇, q̈_a) at times ``t`` (linear interpolation), or ``None`` before any."""
+        """The last trial's smoothed (q, q̇, q̈_a) at times ``t`` (linear interpolation), or ``None`` before any.
+
+        Parameters
+        ----------
+        t : array_like
+            Query times [s].
+
+        Returns
+        -------
+        numpy.ndarray or None
+            Columns q (2), q̇ (2), q̈_a (1), shape ``(len(t), 5)``.
+        """
         if self.last_x is None:
             return None
         t = np.asarray(t, float)

@@ -38,8 +38,19 @@ RULES = ("shrink", "gate", "mean")
 class OnlineLearningFBL:
     """The parts that run together: pass ``controller``, ``estimator`` and ``learner`` to ``simulate``.
 
-    Build with :meth:`build`; ``gp`` is the regressor (its memory survives ``controller.reset()`` and is kept
-    across :func:`~gp_control.experiments.simulate` calls, e.g. for a second run that continues learning).
+    Build with :meth:`build`.
+
+    Parameters
+    ----------
+    controller : gp_control.control.LearnedComputedTorque
+        The learned law.
+    estimator : gp_control.estimation.FixedLagSmoother
+        The encoder-only estimator the learner reads.
+    learner : gp_control.learning.OnlineGPLearner
+        The GP's data feed.
+    gp : gp_control.gp.SparseOnlineGP
+        The regressor (its memory survives ``controller.reset()`` and is kept across
+        :func:`~gp_control.experiments.simulate` calls, e.g. for a second run that continues learning).
     """
 
     controller: object
@@ -56,18 +67,44 @@ class OnlineLearningFBL:
 
         Parameters
         ----------
-        model : the nominal :class:`robots.NominalModel` (M̂, n̂).
-        kp, kd : outer-loop gains [1/s², 1/s].
-        hyper : :class:`~gp_control.gp.GPHyperparameters` (3n inputs, n outputs).
-        design : :class:`~gp_control.estimation.KinematicDesign` of the encoder-only filter.
-        lag : fixed-lag smoother lag [steps].
-        budget, share_dictionary, novelty_threshold, forgetting : the GP (see :class:`SparseOnlineGP`).
-        rule : ``"shrink"``, ``"gate"`` or ``"mean"`` (the variance rule).
-        pairing, every : see :class:`~gp_control.learning.OnlineGPLearner`.
-        enabled : ``False`` = the nominal baseline (ε = 0, no updates) with the same estimator and outputs.
-        learned_prediction : the Kalman prediction uses the learned model (:class:`LearnedForwardDynamics`)
+        model : robots.NominalModel
+            The nominal model (M̂, n̂).
+        kp : float or array_like
+            Outer-loop stiffness [1/s²].
+        kd : float or array_like
+            Outer-loop damping [1/s].
+        hyper : gp_control.gp.GPHyperparameters
+            Hyperparameters of the GP (3n inputs, n outputs).
+        design : gp_control.estimation.KinematicDesign
+            Design of the encoder-only filter.
+        lag : int, optional
+            Fixed-lag smoother lag [steps].
+        budget : int, optional
+            GP basis budget (see :class:`~gp_control.gp.SparseOnlineGP`).
+        share_dictionary : bool or None, optional
+            One GP dictionary for all outputs (None: when the hyperparameters allow it).
+        novelty_threshold : float, optional
+            GP novelty threshold ν.
+        forgetting : float, optional
+            GP forgetting factor λ in (0, 1].
+        rule : {"shrink", "gate", "mean"}, optional
+            The variance rule.
+        pairing : {"command", "inverse"}, optional
+            See :class:`~gp_control.learning.OnlineGPLearner`.
+        every : int, optional
+            See :class:`~gp_control.learning.OnlineGPLearner`.
+        enabled : bool, optional
+            ``False`` = the nominal baseline (ε = 0, no updates) with the same estimator and outputs.
+        learned_prediction : bool, optional
+            The Kalman prediction uses the learned model (:class:`LearnedForwardDynamics`)
             instead of the kinematic (encoder-only) prediction.
-        gp : continue with an existing GP instead of a new one.
+        gp : gp_control.gp.SparseOnlineGP, optional
+            Continue with an existing GP instead of a new one.
+
+        Returns
+        -------
+        OnlineLearningFBL
+            The assembled controller, estimator, learner and GP.
         """
         from gp_control.control import LearnedComputedTorque, MeanOnly, VarianceGate, VarianceShrink
         from gp_control.estimation import EncoderKalmanFilter, FixedLagSmoother, ModelBasedKalmanFilter
@@ -102,6 +139,13 @@ class LearnedForwardDynamics:
     \varepsilon_{k-1}`: the filter is updated at step k (before the law's compute of step k) with the torque of
     step k − 1, and the law's ``outputs["eps"]`` still holds that step's ε. Before learning (ε = 0) it is the
     nominal model.
+
+    Parameters
+    ----------
+    model : robots.NominalModel
+        The nominal model (M̂, n̂).
+    law : gp_control.control.LearnedComputedTorque
+        The learned law whose ``outputs["eps"]`` holds ε.
     """
 
     def __init__(self, model, law):
@@ -109,6 +153,24 @@ class LearnedForwardDynamics:
         self._eps = law.outputs["eps"]      # ε of the last compute = the step whose torque the filter receives
 
     def forward_dynamics(self, q, v, tau, out):
+        """Predicted q̈ = M̂⁻¹(τ − n̂) − ε_{k−1}.
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+        v : numpy.ndarray
+            Joint velocities, shape ``(n,)`` [rad/s].
+        tau : numpy.ndarray
+            Torque applied over the last interval, shape ``(n,)`` [N·m].
+        out : numpy.ndarray
+            Output buffer, shape ``(n,)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``, the predicted acceleration [rad/s²].
+        """
         check_vector("tau", tau, self.n)
         self.model.forward_dynamics(q, v, tau, out)         # a = M̂⁻¹(τ − n̂)
         out -= self._eps                                    # q̈ = a − ε
@@ -123,7 +185,38 @@ def fit_correction_hyperparameters(rec, design, *, pairing: str = "command", sha
     The run's encoder positions are RTS-smoothed with ``design``, the training pairs are formed as online
     (:func:`~gp_control.learning.acceleration_targets`), every ``stride``-th step after ``start_s``, and
     :func:`~gp_control.gp.fit_hyperparameters` (GPyTorch, type-II ML) fits them on ``max_points`` of them.
-    Returns ``(hyper, X, Y)``.
+
+    Parameters
+    ----------
+    rec : gp_control.experiments.Recording
+        The excitation run.
+    design : gp_control.estimation.KinematicDesign
+        Design of the RTS smoother.
+    pairing : {"command", "inverse"}, optional
+        The input pairing.
+    shared : bool, optional
+        One set of hyperparameters for all outputs.
+    start_s : float, optional
+        Start of the data [s] (skips the estimator's start-up).
+    stride : int, optional
+        Row step.
+    max_points : int, optional
+        Subset size of the fit.
+    iterations : int, optional
+        Adam steps.
+    lr : float, optional
+        Adam step size.
+    seed : int, optional
+        Seed of the subset draw.
+
+    Returns
+    -------
+    hyper : gp_control.gp.GPHyperparameters
+        The fitted hyperparameters.
+    X : numpy.ndarray
+        All training inputs formed, shape ``(N, 3n)``.
+    Y : numpy.ndarray
+        Their targets, shape ``(N, n)``.
     """
     from gp_control.estimation import rts_smooth
     from gp_control.gp import fit_hyperparameters

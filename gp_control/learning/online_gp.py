@@ -80,14 +80,22 @@ class OnlineGPLearner:
 
     Parameters
     ----------
-    gp : regressor with ``update(x, y)`` (``n_inputs = 3n``, ``n_outputs = n``), e.g. :class:`SparseOnlineGP`.
-    smoother : the :class:`~gp_control.estimation.FixedLagSmoother` that is also the runner's estimator.
-    law : the controller whose ``outputs`` hold ``"u"`` and (if it applies a correction) ``"eps"``.
-    pairing : ``"command"`` (default) or ``"inverse"`` (see the module docstring).
-    target : ``"applied"`` (correct: a − q̈), ``"raw"`` or ``"negated"`` (wrong, for tests).
-    every : update the GP with every ``every``-th sample (1 = the control rate).
-    skip : samples of the first ``skip`` steps of a trial are not used (estimator start-up; default 50).
-    enabled : ``False`` observes but never updates (the nominal baseline with the same bookkeeping).
+    gp : SparseOnlineGP
+        Regressor with ``update(x, y)`` (``n_inputs = 3n``, ``n_outputs = n``), e.g. :class:`SparseOnlineGP`.
+    smoother : gp_control.estimation.FixedLagSmoother
+        The smoother that is also the runner's estimator.
+    law : gp_control.types.Controller
+        The controller whose ``outputs`` hold ``"u"`` and (if it applies a correction) ``"eps"``.
+    pairing : {"command", "inverse"}, optional
+        Input pairing (see the module docstring).
+    target : {"applied", "raw", "negated"}, optional
+        ``"applied"`` (correct: a − q̈), ``"raw"`` or ``"negated"`` (wrong, for tests).
+    every : int, optional
+        Update the GP with every ``every``-th sample (1 = the control rate).
+    skip : int, optional
+        Samples of the first ``skip`` steps of a trial are not used (estimator start-up).
+    enabled : bool, optional
+        ``False`` observes but never updates (the nominal baseline with the same bookkeeping).
     """
 
     def __init__(self, gp, smoother, law, *, pairing: str = "command", target: str = "applied", every: int = 1,
@@ -132,6 +140,13 @@ class OnlineGPLearner:
 
     # ----------------------------------------------------------------------------------------- Learner
     def begin_trial(self, trial: int) -> None:
+        """Start a trial: clear the lag buffers and the per-trial counters.
+
+        Parameters
+        ----------
+        trial : int
+            The learner's run counter, from 0.
+        """
         self.trial = int(trial)
         self._a_ring.fill(0.0)
         self._u_ring.fill(0.0)
@@ -139,6 +154,21 @@ class OnlineGPLearner:
         self.rejected = 0
 
     def observe(self, k: int, state, ref, u, tau) -> None:
+        """Buffer a_k = u_k + ε_k and update the GP with the smoothed pair of step k − L (non-finite: rejected).
+
+        Parameters
+        ----------
+        k : int
+            Step index within the trial.
+        state : JointState
+            The estimate the controller used at step ``k``.
+        ref : Reference
+            The reference at step ``k``.
+        u : numpy.ndarray or None
+            The law's outer-loop acceleration ``outputs["u"]`` (``None`` for a law without one).
+        tau : numpy.ndarray
+            The torque command sent to the plant at step ``k`` [N·m].
+        """
         slot = k % (self.lag + 1)
         a = self._a_rows[slot]
         np.copyto(self._u_rows[slot], self._u_law)
@@ -168,6 +198,13 @@ class OnlineGPLearner:
         self.updates += 1
 
     def end_trial(self, recording) -> None:
+        """Append the trial's update counts and dictionary sizes to ``history``.
+
+        Parameters
+        ----------
+        recording : gp_control.experiments.Recording
+            The finished run's record.
+        """
         self.history.append({"trial": self.trial, "updates": self.updates, "rejected": self.rejected,
                              "dictionary_size": list(getattr(self.gp, "size", []))})
 
@@ -180,9 +217,28 @@ def acceleration_targets(rec, smoothed, *, pairing: str = "command", start: int 
     """Batch training pairs (X, Y) from a recorded run and its smoothed states (e.g. ``rts_smooth``).
 
     Same pairing and target as :class:`OnlineGPLearner`: ``y = a − q̈`` with ``a = u + ε`` from the recorded
-    outputs, ``x = (q, q̇, q̈)`` (``"inverse"``) or ``(q, q̇, u)`` (``"command"``), ``q, q̇, q̈`` from
-    ``smoothed`` (any object with arrays ``q, v, a`` of shape (N, n)). Rows ``start::stride``; non-finite rows
+    outputs, ``x = (q, q̇, q̈)`` (``"inverse"``) or ``(q, q̇, u)`` (``"command"``). Non-finite rows are
     dropped. For the hyperparameter fit on an excitation run before learning.
+
+    Parameters
+    ----------
+    rec : gp_control.experiments.Recording
+        The run, with the law's ``u`` (and ``eps``) outputs.
+    smoothed : object
+        Any object with arrays ``q, v, a`` of shape ``(N, n)`` (e.g. a ``SmoothedTrial``).
+    pairing : {"command", "inverse"}, optional
+        The input pairing.
+    start : int, optional
+        First row used.
+    stride : int, optional
+        Row step.
+
+    Returns
+    -------
+    X : numpy.ndarray
+        Inputs, shape ``(N', 3n)``.
+    Y : numpy.ndarray
+        Targets, shape ``(N', n)``.
     """
     if pairing not in PAIRINGS:
         raise ValueError(f"pairing must be one of {PAIRINGS}; got {pairing!r}")
