@@ -27,7 +27,15 @@ __all__ = ["PDFeedforward", "ScaledGravity"]
 
 
 class ScaledGravity:
-    """ĝ(q) = c · g_model(q): the residual gravity of an arm whose gravity is balanced to a fraction 1 − c."""
+    """Residual gravity ĝ(q) = c · g_model(q) of an arm whose gravity is balanced to a fraction 1 − c.
+
+    Parameters
+    ----------
+    model : robots.NominalModel
+        Any object with ``gravity(q, out)``.
+    factor : float
+        The residual fraction c.
+    """
 
     def __init__(self, model, factor: float):
         if not callable(getattr(model, "gravity", None)):
@@ -38,6 +46,20 @@ class ScaledGravity:
         self.n = getattr(model, "n", None)
 
     def gravity(self, q: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Write ĝ(q) = c · g_model(q) into ``out``.
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+        out : numpy.ndarray
+            Output buffer, shape ``(n,)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out`` [N·m].
+        """
         self.model.gravity(q, out)
         out *= self.factor                      # ĝ = c g(q)
         return out
@@ -47,13 +69,18 @@ class ScaledGravity:
 
 
 class PDFeedforward:
-    """τ = K_P e + K_D ė + ĝ(q) + v(t) (see the module docstring).
+    """PD plus gravity plus learned feedforward τ = K_P e + K_D ė + ĝ(q) + v(t) (see the module docstring).
 
     Parameters
     ----------
-    kp, kd : per-joint PD gains [N·m/rad], [N·m·s/rad] (> 0); the same as in the ILC design.
-    feedforward : ``source(t, out) -> out`` writing v(t) [N·m] (allocation-free), or ``None`` (v ≡ 0).
-    gravity : object with ``gravity(q, out)``, or ``None`` (no gravity compensation).
+    kp : float or array_like
+        Per-joint stiffness [N·m/rad] (> 0); the same as in the ILC design.
+    kd : float or array_like
+        Per-joint damping [N·m·s/rad] (> 0); the same as in the ILC design.
+    feedforward : callable or None, optional
+        ``source(t, out) -> out`` writing v(t) [N·m] (allocation-free), or ``None`` (v ≡ 0).
+    gravity : object or None, optional
+        Object with ``gravity(q, out)``, or ``None`` (no gravity compensation).
     """
 
     def __init__(self, kp, kd, feedforward=None, gravity=None):
@@ -76,10 +103,29 @@ class PDFeedforward:
         self._w = np.zeros(n)
 
     def reset(self) -> None:
+        """Clear per-run working memory (integrators, filters, recorded outputs); learned memory survives."""
         for a in (self.u_fb, self.v, self.g):
             a.fill(0.0)
 
     def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
+        """Write the torque command for time ``t`` into ``out`` and return it (:class:`~gp_control.types.Controller`).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        state : JointState
+            Estimated joint state (q̂, q̂̇).
+        ref : Reference
+            Desired q_d, q̇_d, q̈_d at ``t``.
+        out : numpy.ndarray
+            Output buffer of shape ``(n,)``, written in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``, the torque command [N·m].
+        """
         check_state_ref(self.n, state, ref)
         pd_feedback(self.kp, self.kd, state, ref, self.u_fb, self._e, self._w)   # u' = K_P e + K_D ė
         if self.feedforward is not None:

@@ -38,13 +38,41 @@ __all__ = ["LearningFilter", "Gain", "ZeroPhaseLowpass", "FrequencyResponseFilte
 
 @runtime_checkable
 class LearningFilter(Protocol):
-    """A linear, time-invariant operator on trials with a known frequency response."""
+    """A linear, time-invariant operator on trials with a known frequency response (a protocol).
+
+    Parameters
+    ----------
+    *args, **kwargs
+        Not used: a protocol is implemented, not instantiated.
+    """
 
     def response(self, omega: np.ndarray) -> np.ndarray:
-        """Complex frequency response at ``omega`` [rad/s] (shape of ``omega``)."""
+        """Complex frequency response at ``omega`` [rad/s].
+
+        Parameters
+        ----------
+        omega : array_like
+            Angular frequencies ω [rad/s].
+
+        Returns
+        -------
+        numpy.ndarray
+            Complex response, shape of ``omega``.
+        """
 
     def apply(self, x: np.ndarray) -> np.ndarray:
-        """The filtered trial (new array, shape of ``x``; time along axis 0)."""
+        """The filtered trial (time along axis 0).
+
+        Parameters
+        ----------
+        x : array_like
+            A trial, shape ``(N,)`` or ``(N, n)``, time along axis 0.
+
+        Returns
+        -------
+        numpy.ndarray
+            The filtered trial (new array, shape of ``x``).
+        """
 
 
 def _check_trial(name: str, x) -> np.ndarray:
@@ -62,7 +90,20 @@ def _check_dt(dt) -> float:
 
 
 def odd_extension(x: np.ndarray, pad: int) -> np.ndarray:
-    """``x`` (time along axis 0) with ``pad`` samples of odd reflection at both ends: 2 x_0 − x_{i}, 2 x_N − x_{N−i}."""
+    """``x`` with ``pad`` samples of odd reflection at both ends: 2 x_0 − x_{i}, 2 x_N − x_{N−i}.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        Trial, time along axis 0.
+    pad : int
+        Samples added at each end.
+
+    Returns
+    -------
+    numpy.ndarray
+        The extended trial, ``N + 2 pad`` samples.
+    """
     pad = int(min(pad, x.shape[0] - 1))
     if pad <= 0:
         return np.array(x, dtype=float)
@@ -76,11 +117,20 @@ def apply_response(x, dt: float, response: Callable[[np.ndarray], np.ndarray], p
 
     Parameters
     ----------
-    x : (N,) or (N, n) trial, time along axis 0.
-    dt : sampling period [s].
-    response : ``response(omega) -> (M,)`` or ``(M, n)`` complex values at ω >= 0 [rad/s] (the negative
+    x : array_like
+        Trial, shape ``(N,)`` or ``(N, n)``, time along axis 0.
+    dt : float
+        Sampling period of the trials [s].
+    response : callable
+        ``response(omega) -> (M,)`` or ``(M, n)`` complex values at ω >= 0 [rad/s] (the negative
         frequencies are their complex conjugates: a real system).
-    pad : odd-reflection samples at each end (default N: the circular wrap-around lands in the extension).
+    pad : int, optional
+        Odd-reflection samples at each end (default N: the circular wrap-around lands in the extension).
+
+    Returns
+    -------
+    numpy.ndarray
+        The filtered trial, real, shape of ``x``.
     """
     omega, filtered = _spectrum(x, dt, pad)
     return filtered(response(omega))
@@ -109,7 +159,13 @@ def _spectrum(x, dt: float, pad: int | None = None):
 
 
 class Gain:
-    """A constant learning filter g (β = 1: full memory; β < 1: forgetting; α = γ: plain gain)."""
+    """A constant learning filter g (β = 1: full memory; β < 1: forgetting; α = γ: plain gain).
+
+    Parameters
+    ----------
+    gain : float
+        The constant g.
+    """
 
     def __init__(self, gain: float):
         if not (isinstance(gain, (int, float, np.floating)) and math.isfinite(gain)):
@@ -117,9 +173,33 @@ class Gain:
         self.gain = float(gain)
 
     def response(self, omega) -> np.ndarray:
+        """The constant response g at every frequency.
+
+        Parameters
+        ----------
+        omega : array_like
+            Angular frequencies ω [rad/s].
+
+        Returns
+        -------
+        numpy.ndarray
+            Complex response, shape of ``omega``.
+        """
         return np.full(np.shape(omega), self.gain, dtype=complex)
 
     def apply(self, x) -> np.ndarray:
+        """The trial times g.
+
+        Parameters
+        ----------
+        x : array_like
+            A trial, shape ``(N,)`` or ``(N, n)``, time along axis 0.
+
+        Returns
+        -------
+        numpy.ndarray
+            The filtered trial (new array, shape of ``x``).
+        """
         x = _check_trial("x", x)
         return self.gain * x
 
@@ -128,15 +208,19 @@ class Gain:
 
 
 class ZeroPhaseLowpass:
-    r"""γ · Butterworth low-pass of ``order`` run forward and backward: α(jω) = γ |H(e^{jωΔt})|².
+    """Zero-phase low-pass: γ · Butterworth of ``order`` run forward and backward, α(jω) = γ |H(e^{jωΔt})|².
 
     Parameters
     ----------
-    cutoff_hz : cutoff of the one-way Butterworth [Hz] (the zero-phase filter has |α| = γ/2 there),
-        below the Nyquist frequency 1/(2 dt).
-    dt : sampling period of the trials [s].
-    order : Butterworth order of one pass (the zero-phase filter rolls off at 2·order·20 dB/decade).
-    gain : γ (> 0).
+    cutoff_hz : float
+        Cutoff of the one-way Butterworth [Hz] (the zero-phase filter has |α| = γ/2 there), below the
+        Nyquist frequency 1/(2 dt).
+    dt : float
+        Sampling period of the trials [s].
+    order : int, optional
+        Butterworth order of one pass (the zero-phase filter rolls off at 2·order·20 dB/decade).
+    gain : float, optional
+        The gain γ (> 0).
     """
 
     def __init__(self, cutoff_hz: float, dt: float, order: int = 2, gain: float = 1.0):
@@ -164,6 +248,18 @@ class ZeroPhaseLowpass:
         return control.tf(self._b, self._a, self.dt)
 
     def response(self, omega) -> np.ndarray:
+        """The response γ |H(e^{jωΔt})|² (zero beyond the Nyquist frequency).
+
+        Parameters
+        ----------
+        omega : array_like
+            Angular frequencies ω [rad/s].
+
+        Returns
+        -------
+        numpy.ndarray
+            Complex response, shape of ``omega``.
+        """
         import control
 
         omega = np.asarray(omega, dtype=float)
@@ -176,6 +272,18 @@ class ZeroPhaseLowpass:
         return (self.gain * np.abs(h) ** 2).astype(complex).reshape(omega.shape)   # α = γ |H|²
 
     def apply(self, x) -> np.ndarray:
+        """Forward-backward filtering (``scipy.signal.sosfiltfilt``, odd padding) times γ.
+
+        Parameters
+        ----------
+        x : array_like
+            A trial, shape ``(N,)`` or ``(N, n)``, time along axis 0.
+
+        Returns
+        -------
+        numpy.ndarray
+            The filtered trial (new array, shape of ``x``).
+        """
         from scipy.signal import sosfiltfilt
 
         x = _check_trial("x", x)
@@ -191,11 +299,13 @@ class FrequencyResponseFilter:
 
     Parameters
     ----------
-    system : a python-control LTI system (continuous; e.g. ``1 / W`` for model inversion, improper allowed)
+    system : control.LTI or callable
+        A python-control LTI system (continuous; e.g. ``1 / W`` for model inversion, improper allowed)
         or a callable ``omega -> complex array``.
-    dt : sampling period of the trials [s].
-    lowpass : optional :class:`ZeroPhaseLowpass` multiplied in (keeps an improper inverse from amplifying
-        noise up to Nyquist).
+    dt : float
+        Sampling period of the trials [s].
+    lowpass : ZeroPhaseLowpass, optional
+        Low-pass multiplied in (keeps an improper inverse from amplifying noise up to Nyquist).
     """
 
     def __init__(self, system, dt: float, lowpass: ZeroPhaseLowpass | None = None):
@@ -216,6 +326,18 @@ class FrequencyResponseFilter:
         self.lowpass = lowpass
 
     def response(self, omega) -> np.ndarray:
+        """The system's response, times the low-pass's if given.
+
+        Parameters
+        ----------
+        omega : array_like
+            Angular frequencies ω [rad/s].
+
+        Returns
+        -------
+        numpy.ndarray
+            Complex response, shape of ``omega``.
+        """
         omega = np.asarray(omega, dtype=float)
         r = np.asarray(self._fn(omega.ravel()), dtype=complex).reshape(omega.shape)
         if self.lowpass is not None:
@@ -223,6 +345,18 @@ class FrequencyResponseFilter:
         return r
 
     def apply(self, x) -> np.ndarray:
+        """The trial filtered by FFT with :meth:`response`.
+
+        Parameters
+        ----------
+        x : array_like
+            A trial, shape ``(N,)`` or ``(N, n)``, time along axis 0.
+
+        Returns
+        -------
+        numpy.ndarray
+            The filtered trial (new array, shape of ``x``).
+        """
         return apply_response(x, self.dt, self.response)
 
     def __repr__(self) -> str:

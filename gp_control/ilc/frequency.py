@@ -99,7 +99,22 @@ class ContractionWarning(UserWarning):
 
 
 def frequency_grid(dt: float, f_min: float = 1e-2, points: int = 2000) -> np.ndarray:
-    """Log-spaced ω [rad/s] from 2π f_min to the Nyquist frequency π/dt (both included)."""
+    """Log-spaced ω [rad/s] from 2π f_min to the Nyquist frequency π/dt (both included).
+
+    Parameters
+    ----------
+    dt : float
+        Sampling period [s].
+    f_min : float, optional
+        Lowest frequency [Hz].
+    points : int, optional
+        Number of frequencies.
+
+    Returns
+    -------
+    numpy.ndarray
+        The frequencies ω [rad/s], shape ``(points,)``.
+    """
     if not (math.isfinite(dt) and dt > 0):
         raise ValueError(f"dt must be a sampling period > 0 s; got {dt!r}")
     w_max = math.pi / dt
@@ -110,14 +125,20 @@ def frequency_grid(dt: float, f_min: float = 1e-2, points: int = 2000) -> np.nda
 
 @dataclass(frozen=True)
 class JointLoop:
-    r"""Linear model of one PD-controlled joint: P = 1/(M s² + F_V s), C = K_D s + K_P, W = PC/(1 + PC).
+    """Linear model of one PD-controlled joint: P = 1/(M s² + F_V s), C = K_D s + K_P, W = PC/(1 + PC).
 
-    Attributes
+    Parameters
     ----------
-    inertia : M̂_i [kg·m²] (> 0).
-    viscous : F̂_V,i [N·m·s/rad] (>= 0).
-    kp, kd : PD gains [N·m/rad], [N·m·s/rad] (> 0).
-    delay : input delay τ [s] (>= 0) — for analysing unmodeled dynamics; 0 in a design.
+    inertia : float
+        M̂_i [kg·m²] (> 0).
+    viscous : float
+        F̂_V,i [N·m·s/rad] (>= 0).
+    kp : float
+        PD stiffness [N·m/rad] (> 0).
+    kd : float
+        PD damping [N·m·s/rad] (> 0).
+    delay : float, optional
+        Input delay τ [s] (>= 0) — for analysing unmodeled dynamics; 0 in a design.
     """
 
     inertia: float
@@ -167,14 +188,37 @@ class JointLoop:
         return p_inv, c
 
     def loop_gain(self, omega) -> np.ndarray:
-        """L(jω) = P(jω) C(jω) e^{−jωτ} (infinite at ω = 0: P has a pole there)."""
+        """L(jω) = P(jω) C(jω) e^{−jωτ} (infinite at ω = 0: P has a pole there).
+
+        Parameters
+        ----------
+        omega : array_like
+            Angular frequencies ω [rad/s].
+
+        Returns
+        -------
+        numpy.ndarray
+            Complex L(jω), shape of ``omega``.
+        """
         p_inv, c = self._terms(omega)
         with np.errstate(divide="ignore", invalid="ignore"):
             return c / p_inv
 
     def response(self, omega) -> np.ndarray:
-        """W(jω) = C e^{−jωτ} / (P⁻¹ + C e^{−jωτ}) = L / (1 + L) (python-control's frequency response of W when
-        τ = 0)."""
+        """W(jω) = C e^{−jωτ} / (P⁻¹ + C e^{−jωτ}) = L / (1 + L).
+
+        It is python-control's frequency response of W when τ = 0.
+
+        Parameters
+        ----------
+        omega : array_like
+            Angular frequencies ω [rad/s].
+
+        Returns
+        -------
+        numpy.ndarray
+            Complex W(jω), shape of ``omega``.
+        """
         import control
 
         omega = np.asarray(omega, dtype=float)
@@ -184,16 +228,45 @@ class JointLoop:
         return c / (p_inv + c)
 
     def error_response(self, omega) -> np.ndarray:
-        """(W/C)(jω) = e^{−jωτ} / (P⁻¹ + C e^{−jωτ}): the map from u_d − v to the error e."""
+        """(W/C)(jω) = e^{−jωτ} / (P⁻¹ + C e^{−jωτ}): the map from u_d − v to the error e.
+
+        Parameters
+        ----------
+        omega : array_like
+            Angular frequencies ω [rad/s].
+
+        Returns
+        -------
+        numpy.ndarray
+            Complex response, shape of ``omega``.
+        """
         omega = np.asarray(omega, dtype=float)
         p_inv, c = self._terms(omega)
         return np.exp(-1j * omega * self.delay) / (p_inv + c)
 
     def with_delay(self, delay: float) -> "JointLoop":
+        """The same loop with input delay τ.
+
+        Parameters
+        ----------
+        delay : float
+            The delay τ [s], >= 0.
+
+        Returns
+        -------
+        JointLoop
+            A new loop.
+        """
         return JointLoop(self.inertia, self.viscous, self.kp, self.kd, float(delay))
 
     def closed_loop_stable(self) -> bool:
-        """Delay-free closed loop stable (all coefficients of M̂ s² + (F̂_V + K_D)s + K_P positive: always)."""
+        """Delay-free closed loop stable (all coefficients of M̂ s² + (F̂_V + K_D)s + K_P positive: always).
+
+        Returns
+        -------
+        bool
+            Whether every closed-loop pole has a negative real part.
+        """
         import control
 
         return bool(np.all(np.real(control.poles(self.W)) < 0))
@@ -201,7 +274,27 @@ class JointLoop:
 
 @dataclass(frozen=True)
 class ContractionReport:
-    """Result of :meth:`ILCDesign.check` (frequencies in Hz)."""
+    """Result of :meth:`ILCDesign.check` (frequencies in Hz).
+
+    Parameters
+    ----------
+    bandwidth_hz : float
+        The band checked [Hz].
+    max_in_band : float
+        Max over joints and ω <= 2π·bandwidth of ρ = |β − αW|.
+    max_in_band_joint : int
+        Joint of that maximum.
+    max_in_band_hz : float
+        Frequency of that maximum [Hz].
+    max_overall : float
+        The same maximum over the whole grid (to Nyquist).
+    max_overall_joint : int
+        Joint of the overall maximum.
+    max_overall_hz : float
+        Frequency of the overall maximum [Hz].
+    per_joint_in_band : tuple, optional
+        Max in band per joint.
+    """
 
     bandwidth_hz: float
     max_in_band: float               # max over joints and ω <= 2π·bandwidth of |β − αW|
@@ -213,6 +306,13 @@ class ContractionReport:
     per_joint_in_band: tuple = field(default=())
 
     def to_dict(self) -> dict:
+        """The report as a JSON-ready dict (for ``metrics.json``).
+
+        Returns
+        -------
+        dict
+            One entry per field.
+        """
         return {"bandwidth_hz": self.bandwidth_hz, "max_in_band": self.max_in_band,
                 "max_in_band_joint": self.max_in_band_joint, "max_in_band_hz": self.max_in_band_hz,
                 "max_overall": self.max_overall, "max_overall_joint": self.max_overall_joint,
@@ -231,14 +331,18 @@ def _as_filters(name: str, f, n: int) -> tuple:
 
 
 class ILCDesign:
-    r"""Per-joint loop models W_i with the learning filters α_i, β_i of the update v_{k+1} = α u'_k + β v_k.
+    """Per-joint loop models W_i with the learning filters α_i, β_i of the update v_{k+1} = α u'_k + β v_k.
 
     Parameters
     ----------
-    loops : one :class:`JointLoop` per joint (the design model: M̂_i, F̂_V,i, K_P,i, K_D,i).
-    alpha, beta : a :class:`~gp_control.ilc.filters.LearningFilter` for all joints or one per joint
-        (default β = 1).
-    dt : sampling period of the trials [s] (the frequency grid reaches its Nyquist frequency).
+    loops : sequence of JointLoop
+        One per joint (the design model: M̂_i, F̂_V,i, K_P,i, K_D,i).
+    alpha : LearningFilter or sequence of LearningFilter
+        The learning filter α, for all joints or one per joint.
+    beta : LearningFilter or sequence of LearningFilter, optional
+        The forgetting filter β (default β = 1).
+    dt : float
+        Sampling period of the trials [s] (the frequency grid reaches its Nyquist frequency).
     """
 
     def __init__(self, loops, alpha, beta=None, *, dt: float):
@@ -259,7 +363,30 @@ class ILCDesign:
 
     @classmethod
     def for_pd(cls, inertia, viscous, kp, kd, alpha, beta=None, *, dt: float) -> "ILCDesign":
-        """Design from per-joint M̂_i, F̂_V,i and PD gains (scalars broadcast to every joint)."""
+        """Design from per-joint M̂_i, F̂_V,i and PD gains (scalars broadcast to every joint).
+
+        Parameters
+        ----------
+        inertia : float or array_like
+            M̂_i [kg·m²].
+        viscous : float or array_like
+            F̂_V,i [N·m·s/rad].
+        kp : float or array_like
+            PD stiffness [N·m/rad].
+        kd : float or array_like
+            PD damping [N·m·s/rad].
+        alpha : LearningFilter or sequence of LearningFilter
+            The learning filter α.
+        beta : LearningFilter or sequence of LearningFilter, optional
+            The forgetting filter β (default 1).
+        dt : float
+            Sampling period [s].
+
+        Returns
+        -------
+        ILCDesign
+            The design.
+        """
         kp = as_vector("kp", kp)
         n = kp.shape[0]
         M = as_vector("inertia", inertia, n)
@@ -269,7 +396,18 @@ class ILCDesign:
                    alpha, beta, dt=dt)
 
     def with_delay(self, delay: float) -> "ILCDesign":
-        """The same filters on loops with an input delay τ (analysis of unmodeled dynamics)."""
+        """The same filters on loops with an input delay τ (analysis of unmodeled dynamics).
+
+        Parameters
+        ----------
+        delay : float
+            The delay τ [s], >= 0.
+
+        Returns
+        -------
+        ILCDesign
+            A new design.
+        """
         return ILCDesign([L.with_delay(delay) for L in self.loops], self.alpha, self.beta, dt=self.dt)
 
     # ------------------------------------------------------------------------------------------ responses
@@ -278,7 +416,18 @@ class ILCDesign:
         return np.stack([np.asarray(fn(i, omega), dtype=complex) for i in range(self.n)], axis=-1)
 
     def W(self, omega) -> np.ndarray:
-        """(len(ω), n) W_i(jω)."""
+        """The loop responses W_i(jω) of every joint.
+
+        Parameters
+        ----------
+        omega : array_like
+            Angular frequencies ω [rad/s].
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(len(omega), n)``.
+        """
         return self._stack(lambda i, w: self.loops[i].response(w), omega)
 
     def _terms(self, omega) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -288,17 +437,51 @@ class ILCDesign:
         return a, b, self.W(omega)
 
     def locus(self, omega) -> np.ndarray:
-        """(len(ω), n) β_i(jω) − α_i(jω) W_i(jω): the learning map's complex gain (inside the unit disc = contraction)."""
+        """The learning map's complex gain β_i(jω) − α_i(jω) W_i(jω) (inside the unit disc = contraction).
+
+        Parameters
+        ----------
+        omega : array_like
+            Angular frequencies ω [rad/s].
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(len(omega), n)``.
+        """
         a, b, W = self._terms(omega)
         return b - a * W
 
     def contraction_factor(self, omega) -> np.ndarray:
-        """(len(ω), n) ρ_i(ω) = |β_i − α_i W_i|."""
+        """Contraction factor ρ_i(ω) = |β_i − α_i W_i| per joint.
+
+        Parameters
+        ----------
+        omega : array_like
+            Angular frequencies ω [rad/s].
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(len(omega), n)``.
+        """
         return np.abs(self.locus(omega))
 
     def fixed_point_gains(self, omega) -> tuple[np.ndarray, np.ndarray]:
-        """(G_v, G_e), each (len(ω), n): v_∞ = G_v u_d = αW/(1 − β + αW) u_d and e_∞ = G_e u_d =
-        (W/C)(1 − β)/(1 − β + αW) u_d."""
+        """Fixed-point gains (G_v, G_e) of the learned feedforward and the error.
+
+        v_∞ = G_v u_d = αW/(1 − β + αW) u_d and e_∞ = G_e u_d = (W/C)(1 − β)/(1 − β + αW) u_d.
+
+        Parameters
+        ----------
+        omega : array_like
+            Angular frequencies ω [rad/s].
+
+        Returns
+        -------
+        G_v, G_e : numpy.ndarray
+            Complex gains, shape ``(len(omega), n)`` each.
+        """
         omega = np.asarray(omega, dtype=float)
         a, b, W = self._terms(omega)
         WC = self._stack(lambda i, w: self.loops[i].error_response(w), omega)
@@ -311,8 +494,23 @@ class ILCDesign:
         """Evaluate ρ on ``omega`` (default :func:`frequency_grid`) before any trial.
 
         Raises :class:`ContractionError` naming the joint, the frequency and ρ if ρ >= 1 at some ω <= 2π
-        ``bandwidth_hz``; warns (:class:`ContractionWarning`) if ρ > 1 above it. ``raise_error=False`` /
-        ``warn=False`` only report (analysis of a loop the design did not model).
+        ``bandwidth_hz``; warns (:class:`ContractionWarning`) if ρ > 1 above it.
+
+        Parameters
+        ----------
+        bandwidth_hz : float
+            The band [Hz] where contraction is required (e.g. :func:`trajectory_bandwidth`).
+        omega : array_like, optional
+            Frequency grid [rad/s].
+        raise_error : bool, optional
+            ``False`` only reports (analysis of a loop the design did not model).
+        warn : bool, optional
+            ``False`` does not warn above the band.
+
+        Returns
+        -------
+        ContractionReport
+            Maxima of ρ in the band and overall.
         """
         if not (isinstance(bandwidth_hz, (int, float)) and math.isfinite(bandwidth_hz) and bandwidth_hz > 0):
             raise ValueError(f"bandwidth_hz must be > 0 Hz; got {bandwidth_hz!r}")
@@ -345,7 +543,20 @@ class ILCDesign:
 
     # ------------------------------------------------------------------------------------------ trials
     def update(self, u_fb, v) -> np.ndarray:
-        """v_{k+1} = α u'_k + β v_k on trial arrays (N, n) (non-causal filters act along time)."""
+        """The ILC update v_{k+1} = α u'_k + β v_k on trial arrays (non-causal filters act along time).
+
+        Parameters
+        ----------
+        u_fb : array_like
+            This trial's feedback command u'_k, shape ``(N, n)`` [N·m].
+        v : array_like
+            This trial's feedforward v_k, shape ``(N, n)`` [N·m].
+
+        Returns
+        -------
+        numpy.ndarray
+            The next feedforward v_{k+1}, shape ``(N, n)`` [N·m].
+        """
         u_fb = np.asarray(u_fb, dtype=float)
         v = np.asarray(v, dtype=float)
         if u_fb.ndim != 2 or u_fb.shape[1] != self.n or v.shape != u_fb.shape:
@@ -364,10 +575,23 @@ class ILCDesign:
         return seen.values()
 
     def predict_from_first_trial(self, e1, iterations: int) -> tuple[np.ndarray, np.ndarray]:
-        r"""Predicted errors of trials 1..``iterations`` and e_∞ from the first trial's error (v_1 = 0):
+        r"""Predicted errors of trials 1..``iterations`` and e_∞ from the first trial's error (v_1 = 0).
+
         :math:`e_\infty = (1-\beta)/(1-\beta+\alpha W)\,e_1`, :math:`e_k = e_\infty + (\beta-\alpha W)^{k-1}(e_1 - e_\infty)`.
 
-        Returns ``(E, e_inf)``: E of shape (iterations, N, n) (E[0] = e1), e_inf (N, n).
+        Parameters
+        ----------
+        e1 : array_like
+            First trial's error, shape ``(N, n)`` [rad].
+        iterations : int
+            Number of trials predicted.
+
+        Returns
+        -------
+        E : numpy.ndarray
+            Predicted errors, shape ``(iterations, N, n)`` (``E[0] = e1``).
+        e_inf : numpy.ndarray
+            The fixed point, shape ``(N, n)``.
         """
         e1 = np.asarray(e1, dtype=float)
         if e1.ndim != 2 or e1.shape[1] != self.n:
@@ -396,6 +620,22 @@ def trajectory_bandwidth(trajectory, dt: float, duration: float | None = None, f
     The velocity of a rest-to-rest motion has finite energy; its spectrum (FFT of q̇_d sampled every ``dt`` over
     [0, ``duration``], default the trajectory's duration) is accumulated from 0 Hz. Joints that do not move are
     ignored. This is the band the learning must cover: ρ < 1 is required there.
+
+    Parameters
+    ----------
+    trajectory : gp_control.types.Trajectory
+        The reference.
+    dt : float
+        Sampling period [s].
+    duration : float, optional
+        Span sampled [s] (default: the trajectory's duration).
+    fraction : float, optional
+        Energy share, in (0, 1).
+
+    Returns
+    -------
+    float
+        The bandwidth [Hz].
     """
     from gp_control.trajectories import sample_grid
 

@@ -39,15 +39,21 @@ class ILCLearner:
 
     Parameters
     ----------
-    design : :class:`~gp_control.ilc.frequency.ILCDesign` (gains, W_i, α, β, dt).
-    smoother : :class:`~gp_control.estimation.KinematicDesign` for the RTS smoother of the encoder readings
+    design : gp_control.ilc.frequency.ILCDesign
+        Gains, W_i, α, β, dt.
+    smoother : gp_control.estimation.KinematicDesign
+        Design of the RTS smoother of the encoder readings
         (e.g. ``design_kinematic(n, dt, spectral_density, counts_per_rev=plant.counts_per_rev)``).
-    steps : samples per trial (the runner's ``round(seconds / dt)``).
-    bandwidth_hz : the trajectory's bandwidth (:func:`~gp_control.ilc.frequency.trajectory_bandwidth`); the
+    steps : int
+        Samples per trial (the runner's ``round(seconds / dt)``).
+    bandwidth_hz : float
+        The trajectory's bandwidth (:func:`~gp_control.ilc.frequency.trajectory_bandwidth`); the
         contraction check runs against it here, before any trial.
-    v1 : initial feedforward (steps, n) [N·m]; default 0 (the first trial is the plain PD + gravity law), or
+    v1 : array_like, optional
+        Initial feedforward (steps, n) [N·m]; default 0 (the first trial is the plain PD + gravity law), or
         the model-based feedforward (:func:`model_feedforward`).
-    keep_history : keep u'_k and v_k of every trial (:attr:`history`) for plots.
+    keep_history : bool, optional
+        Keep u'_k and v_k of every trial (:attr:`history`) for plots.
     """
 
     def __init__(self, design: ILCDesign, smoother, steps: int, bandwidth_hz: float, *, v1=None,
@@ -77,14 +83,46 @@ class ILCLearner:
         return self._table(t, out)
 
     def begin_trial(self, trial: int) -> None:
+        """Start a trial (the feedforward of this trial is already in place).
+
+        Parameters
+        ----------
+        trial : int
+            The learner's run counter, from 0.
+        """
         self._trial = int(trial)
 
     def observe(self, k, state, ref, u, tau) -> None:
-        """Nothing per step: the update is offline (:meth:`end_trial`)."""
+        """Nothing per step: the update is offline (:meth:`end_trial`).
+
+        Parameters
+        ----------
+        k : int
+            Step index within the trial.
+        state : JointState
+            The estimate the controller used at step ``k``.
+        ref : Reference
+            The reference at step ``k``.
+        u : numpy.ndarray or None
+            The law's outer-loop acceleration ``outputs["u"]`` (``None`` for a law without one).
+        tau : numpy.ndarray
+            The torque command sent to the plant at step ``k`` [N·m].
+        """
 
     # ------------------------------------------------------------------------------------------ between trials
     def feedback_command(self, recording) -> np.ndarray:
-        """u'_k on RTS-smoothed states of the recorded encoder positions, shape (steps, n)."""
+        """The feedback command u'_k on RTS-smoothed states of the recorded encoder positions.
+
+        Parameters
+        ----------
+        recording : gp_control.experiments.Recording
+            The trial's record.
+
+        Returns
+        -------
+        numpy.ndarray
+            The command u'_k, shape ``(steps, n)`` [N·m].
+        """
         from gp_control.estimation import rts_smooth
 
         for name in ("q_meas", "q_d", "v_d"):
@@ -99,7 +137,13 @@ class ILCLearner:
         return u
 
     def end_trial(self, recording) -> None:
-        """v_{k+1} = α u'_k + β v_k from this trial's recording; a non-finite result is refused (memory kept)."""
+        """Apply v_{k+1} = α u'_k + β v_k from this trial's recording; a non-finite result is refused (memory kept).
+
+        Parameters
+        ----------
+        recording : gp_control.experiments.Recording
+            The finished run's record.
+        """
         u_fb = self.feedback_command(recording)
         v_next = self.design.update(u_fb, self.v)
         if not np.isfinite(v_next).all():
@@ -116,8 +160,28 @@ class ILCLearner:
 
 
 def model_feedforward(model, trajectory, dt: float, steps: int, gravity_in_law: bool = True) -> np.ndarray:
-    """Model-based v_1 on the trial grid: û_d = M̂(q_d) q̈_d + n̂(q_d, q̇_d), minus ĝ(q_d) when the law already adds
-    ĝ(q) (so gravity is not counted twice). Shape (steps, n) [N·m]."""
+    """Model-based v_1 on the trial grid: û_d = M̂(q_d) q̈_d + n̂(q_d, q̇_d).
+
+    ĝ(q_d) is subtracted when the law already adds ĝ(q), so gravity is not counted twice.
+
+    Parameters
+    ----------
+    model : robots.NominalModel
+        The nominal model.
+    trajectory : gp_control.types.Trajectory
+        The reference.
+    dt : float
+        Sampling period [s].
+    steps : int
+        Samples per trial.
+    gravity_in_law : bool, optional
+        Whether the law adds ĝ(q).
+
+    Returns
+    -------
+    numpy.ndarray
+        The feedforward v_1, shape ``(steps, n)`` [N·m].
+    """
     from gp_control.types import Reference
 
     n = model.n
