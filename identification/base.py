@@ -49,8 +49,21 @@ _BODY_PREFERENCE = (4, 5, 7, 8, 9, 1, 2, 6, 3, 0)
 
 
 def preference_order(observation) -> np.ndarray:
-    """Column order of the selection: bodies from base to tip (a distal parameter regroups into proximal ones),
-    inside a body :data:`_BODY_PREFERENCE`, then armature and friction (armature j merges into ZZ_j)."""
+    """Column order of the selection: bodies from base to tip, inside a body :data:`_BODY_PREFERENCE`.
+
+    A distal parameter regroups into proximal ones; armature and friction come last (armature j merges
+    into ZZ_j).
+
+    Parameters
+    ----------
+    observation : identification.ObservationModel
+        The regressor whose columns are analysed.
+
+    Returns
+    -------
+    numpy.ndarray
+        A permutation of ``range(p)``.
+    """
     n = observation.n
     inertial = [10 * j + k for j in range(n) for k in _BODY_PREFERENCE]
     return np.array(inertial + list(range(10 * n, observation.p)))
@@ -59,12 +72,22 @@ def preference_order(observation) -> np.ndarray:
 class BaseParameters:
     """The base-parameter structure of an :class:`~identification.ObservationModel` (frozen after construction).
 
-    Attributes
+    Found by a column-pivoted (rank-revealing) QR of the equilibrated observation matrix of random samples.
+    Attributes: ``independent`` (r,) sorted indices of the base columns in θ; ``dependent`` indices of the
+    standard parameters absorbed by the base columns (or unidentifiable); ``K`` (r, p) regrouping matrix,
+    β = K θ; ``rank``, ``names`` (r,), ``expressions`` (r,) human-readable regroupings, ``R_diag`` (pivoted
+    |R_ii| / |R_11|), ``gap``.
+
+    Parameters
     ----------
-    independent : (r,) sorted indices of the base columns in θ.
-    dependent : indices of the standard parameters absorbed by the base columns (or unidentifiable).
-    K : (r, p) regrouping matrix, β = K θ.
-    rank, names (r,), expressions (r,) human-readable regroupings, R_diag (pivoted |R_ii| / |R_11|), gap.
+    observation : identification.ObservationModel
+        The regressor whose columns are analysed.
+    samples : int, optional
+        Random (q, q̇, q̈) samples of the structural analysis (default max(60, 3p/n + 10)).
+    seed : int, optional
+        Seed of the samples.
+    tol : float, optional
+        Relative threshold on the pivoted |R_ii| that sets the numerical rank.
     """
 
     def __init__(self, observation, samples: int | None = None, seed: int = 0, tol: float = 1e-8):
@@ -118,17 +141,52 @@ class BaseParameters:
 
     # ------------------------------------------------------------------------------------------ maps
     def from_standard(self, theta) -> np.ndarray:
-        """β = K θ."""
+        """Base parameters β = K θ of standard parameters θ.
+
+        Parameters
+        ----------
+        theta : array_like
+            Standard parameters, shape ``(p,)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            The base parameters β, shape ``(r,)``.
+        """
         return self.K @ as_vector("theta", theta, self.p)
 
     def columns(self, W: np.ndarray) -> np.ndarray:
-        """The base observation matrix W_1 = W[:, independent] (W θ = W_1 K θ)."""
+        """The base observation matrix W_1 = W[:, independent] (W θ = W_1 K θ).
+
+        Parameters
+        ----------
+        W : numpy.ndarray
+            Standard observation matrix, shape ``(m, p)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            W_1, shape ``(m, r)``.
+        """
         if W.ndim != 2 or W.shape[1] != self.p:
             raise ValueError(f"W must have shape (rows, {self.p}); got {W.shape}")
         return W[:, self.independent]
 
     def to_standard(self, beta, prior=None) -> np.ndarray:
-        """θ nearest to ``prior`` (default 0) with K θ = β: θ = θ₀ + K⁺ (β − K θ₀)."""
+        """Standard parameters θ nearest to ``prior`` (default 0) with K θ = β: θ = θ₀ + K⁺ (β − K θ₀).
+
+        Parameters
+        ----------
+        beta : array_like
+            Base parameters, shape ``(r,)``.
+        prior : array_like, optional
+            The standard parameters θ₀, shape ``(p,)``, that fix the non-identifiable directions.
+
+        Returns
+        -------
+        numpy.ndarray
+            The standard parameters θ, shape ``(p,)``.
+        """
         beta = as_vector("beta", beta, self.rank)
         th0 = np.zeros(self.p) if prior is None else as_vector("prior", prior, self.p)
         return th0 + self._pinvK @ (beta - self.K @ th0)

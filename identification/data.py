@@ -35,7 +35,21 @@ __all__ = ["Processing", "Equations", "equations", "smoothed_states"]
 
 @dataclass(frozen=True)
 class Processing:
-    """Encoder smoothing and parallel filtering settings (units: rad²/s⁵, Hz, Hz, s)."""
+    """Encoder smoothing and parallel filtering settings (see the module docstring).
+
+    Parameters
+    ----------
+    jerk_density : float, optional
+        Jerk density q_c of the RTS smoother [rad²/s⁵].
+    cutoff_hz : float, optional
+        Cutoff of the zero-phase parallel filter [Hz].
+    rate_hz : float, optional
+        Rate after decimation [Hz].
+    order : int, optional
+        Butterworth order of the parallel filter.
+    trim_s : float, optional
+        Seconds dropped at both ends (filter and smoother edges).
+    """
 
     jerk_density: float = 1e4
     cutoff_hz: float = 5.0
@@ -54,7 +68,19 @@ class Processing:
 
 @dataclass(frozen=True)
 class Equations:
-    """Stacked equations y = W θ: W (m, p) rows sample-major, y (m,), sample times t (m / n,), n joints."""
+    """Stacked equations y = W θ, rows sample-major.
+
+    Parameters
+    ----------
+    W : numpy.ndarray
+        Observation matrix, shape ``(m, p)``.
+    y : numpy.ndarray
+        Torques, shape ``(m,)`` [N·m].
+    t : numpy.ndarray
+        Sample times, shape ``(m / n,)`` [s].
+    n : int
+        Number of joints.
+    """
 
     W: np.ndarray
     y: np.ndarray
@@ -63,7 +89,26 @@ class Equations:
 
 
 def smoothed_states(q_meas, dt: float, jerk_density: float, counts_per_rev, noise_std: float = 0.0):
-    """RTS-smoothed (q, q̇, q̈) of encoder readings (N, n)."""
+    """RTS-smoothed (q, q̇, q̈) of encoder readings.
+
+    Parameters
+    ----------
+    q_meas : numpy.ndarray
+        Encoder readings, shape ``(N, n)`` [rad].
+    dt : float
+        Sample period [s].
+    jerk_density : float
+        Jerk density q_c of the kinematic model [rad²/s⁵].
+    counts_per_rev : int or array_like
+        Encoder resolution.
+    noise_std : float, optional
+        Additional encoder noise [rad].
+
+    Returns
+    -------
+    q, v, a : numpy.ndarray
+        Smoothed positions, velocities and accelerations, shape ``(N, n)`` each.
+    """
     from gp_control.estimation import design_kinematic, rts_smooth
 
     q_meas = np.asarray(q_meas, dtype=float)
@@ -77,12 +122,31 @@ def equations(observation, rec, processing: Processing | None = None, *, source:
               counts_per_rev=None, noise_std: float = 0.0, states=None) -> Equations:
     """The identification equations of a :class:`~gp_control.experiments.Recording`.
 
-    source : ``"encoder"`` — RTS-smoothed encoder readings and commanded torques, parallel filtered and
-        decimated (see the module docstring; ``counts_per_rev`` of the encoders is required); ``"truth"`` — the
-        plant's true (q, q̇, q̈) with the applied torques, no filtering, decimated (noise-free: for tests).
-    states : ``"encoder"`` only: (q, q̇, q̈) of :func:`smoothed_states` of this record at ``processing``'s jerk
+    Parameters
+    ----------
+    observation : identification.ObservationModel
+        The regressor.
+    rec : gp_control.experiments.Recording
+        The run (encoder readings, commanded torques; truth for ``source="truth"``).
+    processing : Processing, optional
+        Smoothing and filtering settings (default ``Processing()``).
+    source : {"encoder", "truth"}, optional
+        ``"encoder"`` — RTS-smoothed encoder readings and commanded torques, parallel filtered and decimated
+        (``counts_per_rev`` of the encoders is required); ``"truth"`` — the plant's true (q, q̇, q̈) with the
+        applied torques, no filtering, decimated (noise-free: for tests).
+    counts_per_rev : int or array_like, optional
+        Encoder resolution (``source="encoder"``).
+    noise_std : float, optional
+        Additional encoder noise [rad] assumed by the smoother.
+    states : tuple of numpy.ndarray, optional
+        ``"encoder"`` only: (q, q̇, q̈) of :func:`smoothed_states` of this record at ``processing``'s jerk
         density, already computed (several observation models on one record smooth it once); then
         ``counts_per_rev`` and ``noise_std`` are not used.
+
+    Returns
+    -------
+    Equations
+        The stacked equations.
     """
     p = processing or Processing()
     n = observation.n

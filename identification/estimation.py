@@ -74,10 +74,22 @@ STAGE2_FREE_TOL = 1e-9
 class Estimate:
     """An estimate of the base parameters with its uncertainty.
 
-    beta : (r,) base parameters; cov : (r, r) covariance; std : (r,) standard deviations;
-    rel_std : (r,) 100 σ_β / |β| [%]; sigma : (n,) residual std per joint [N·m] (the WLS weights);
-    residual_rms : (n,) RMS of y − Wβ per joint [N·m]; method : "ols" | "wls" | "consistent";
-    theta : (p,) standard parameters (the consistent estimate; None for LS); info : solver details.
+    Parameters
+    ----------
+    beta : numpy.ndarray
+        Base parameters, shape ``(r,)``.
+    cov : numpy.ndarray
+        Their covariance, shape ``(r, r)``.
+    sigma : numpy.ndarray
+        Residual standard deviation per joint [N·m] (the WLS weights), shape ``(n,)``.
+    residual_rms : numpy.ndarray
+        RMS of y − Wβ per joint [N·m], shape ``(n,)``.
+    method : {"ols", "wls", "consistent"}
+        The estimator.
+    theta : numpy.ndarray or None, optional
+        Standard parameters, shape ``(p,)`` (the consistent estimate; None for LS).
+    info : dict, optional
+        Solver details.
     """
 
     beta: np.ndarray
@@ -90,6 +102,7 @@ class Estimate:
 
     @property
     def std(self) -> np.ndarray:
+        """Standard deviations σ_β of the base parameters, shape ``(r,)``."""
         return np.sqrt(np.maximum(np.diag(self.cov), 0.0))
 
     @property
@@ -148,7 +161,22 @@ def _weighted_variance(res, g, r):
 
 
 def ols(W, y, n: int) -> Estimate:
-    """Ordinary least squares on base columns ``W`` (rows sample-major, ``n`` joints)."""
+    """Ordinary least squares on base columns ``W`` (rows sample-major, ``n`` joints).
+
+    Parameters
+    ----------
+    W : numpy.ndarray
+        Base observation matrix, shape ``(m, r)``, rows sample-major.
+    y : numpy.ndarray
+        Torques, shape ``(m,)`` [N·m].
+    n : int
+        Number of joints.
+
+    Returns
+    -------
+    Estimate
+        The base parameters β, their covariance and the residual statistics.
+    """
     W, y, n = _check(W, y, n)
     m, r = W.shape
     beta, WtWi = _lstsq(W, y)
@@ -165,6 +193,24 @@ def wls(W, y, n: int, sigma=None, iterations: int = 2) -> Estimate:
     ``iterations − 1`` times re-estimated from the last weighted fit's residuals: with joints of very different
     noise levels the OLS residual of a quiet joint also carries the noisy joints' estimation error (σ of a
     joint with 10× less noise came out ~40 % high in the tests' Monte Carlo), one re-weighting removes most of it.
+
+    Parameters
+    ----------
+    W : numpy.ndarray
+        Base observation matrix, shape ``(m, r)``, rows sample-major.
+    y : numpy.ndarray
+        Torques, shape ``(m,)`` [N·m].
+    n : int
+        Number of joints.
+    sigma : array_like, optional
+        Residual standard deviation per joint [N·m].
+    iterations : int, optional
+        Weighted fits when ``sigma`` is estimated.
+
+    Returns
+    -------
+    Estimate
+        The base parameters β, their covariance and the residual statistics.
     """
     W, y, n = _check(W, y, n)
     m, r = W.shape
@@ -187,7 +233,18 @@ def wls(W, y, n: int, sigma=None, iterations: int = 2) -> Estimate:
 
 # ----------------------------------------------------------------------------------------------- consistency
 def pseudo_inertia(pi) -> np.ndarray:
-    """J(π) (4 × 4) of one body's 10 parameters (m, h, Ī about the frame origin; numeric)."""
+    """Pseudo-inertia J(π) of one body's 10 parameters (m, h, Ī about the frame origin; numeric).
+
+    Parameters
+    ----------
+    pi : array_like
+        (m, h_x, h_y, h_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz).
+
+    Returns
+    -------
+    numpy.ndarray
+        J, shape ``(4, 4)``; positive definite iff the body is physically consistent.
+    """
     m, hx, hy, hz, ixx, ixy, iyy, ixz, iyz, izz = as_vector("pi", pi, 10)
     Ib = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
     J = np.zeros((4, 4))
@@ -198,7 +255,20 @@ def pseudo_inertia(pi) -> np.ndarray:
 
 
 def lmi_margins(observation, theta) -> dict:
-    """Smallest eigenvalue of every body's pseudo-inertia and the smallest armature/friction parameter."""
+    """Smallest eigenvalue of every body's pseudo-inertia and the smallest armature/friction parameter.
+
+    Parameters
+    ----------
+    observation : identification.ObservationModel
+        Gives the layout of θ.
+    theta : array_like
+        Standard parameters, shape ``(p,)``.
+
+    Returns
+    -------
+    dict
+        ``pseudo_inertia_min_eig`` (one per body) and ``<block>_min`` per non-inertial block.
+    """
     theta = as_vector("theta", theta, observation.p)
     n = observation.n
     out = {"pseudo_inertia_min_eig": [float(np.linalg.eigvalsh(pseudo_inertia(theta[10 * j:10 * j + 10]))[0])

@@ -55,8 +55,22 @@ __all__ = ["ExcitationLimits", "FourierDesign", "ExcitationResult", "ExcitationF
 
 @dataclass(frozen=True)
 class ExcitationLimits:
-    """Limits an excitation must respect (per joint): q_lo ≤ q ≤ q_hi [rad], |q̇| ≤ v_max [rad/s],
-    |q̈| ≤ a_max [rad/s²]. Construction validates them and names the first infeasible joint."""
+    """Limits an excitation must respect (per joint).
+
+    q_lo ≤ q ≤ q_hi [rad], |q̇| ≤ v_max [rad/s], |q̈| ≤ a_max [rad/s²]. Construction validates them and names
+    the first infeasible joint.
+
+    Parameters
+    ----------
+    q_lo, q_hi : numpy.ndarray
+        Position box [rad], shape ``(n,)``.
+    v_max : numpy.ndarray
+        Speed limits [rad/s], shape ``(n,)``.
+    a_max : numpy.ndarray
+        Acceleration limits [rad/s²], shape ``(n,)``.
+    names : tuple of str, optional
+        Joint names for messages.
+    """
 
     q_lo: np.ndarray
     q_hi: np.ndarray
@@ -85,25 +99,64 @@ class ExcitationLimits:
 
     @property
     def n(self) -> int:
+        """Number of joints."""
         return self.q_lo.shape[0]
 
     @classmethod
     def for_robot(cls, robot, a_max, *, band: float = 0.05, margin: float = 0.02,
                   v_fraction: float = 0.9) -> "ExcitationLimits":
-        """Positions inside the joint-limit-avoidance thresholds (``band`` of the range inside the hard limits)
-        less ``margin`` of the range, so the avoidance layer never acts on the excitation; velocities within
-        ``v_fraction`` of the data-sheet limits; accelerations ``a_max`` (scalar or per joint)."""
+        """Limits for a robot, inside its joint-limit-avoidance thresholds.
+
+        Positions inside the thresholds (``band`` of the range inside the hard limits) less ``margin`` of the
+        range, so the avoidance layer never acts on the excitation; velocities within ``v_fraction`` of the
+        data-sheet limits; accelerations ``a_max``.
+
+        Parameters
+        ----------
+        robot : robots.Robot
+            Gives the limits.
+        a_max : float or array_like
+            Acceleration limits [rad/s²], scalar or per joint.
+        band : float, optional
+            Avoidance band as a share of the range.
+        margin : float, optional
+            Further share of the range kept free.
+        v_fraction : float, optional
+            Share of the data-sheet speed limits.
+
+        Returns
+        -------
+        ExcitationLimits
+            The limits.
+        """
         rng = robot.q_max - robot.q_min
         inset = (band + margin) * rng
         return cls(robot.q_min + inset, robot.q_max - inset, v_fraction * np.asarray(robot.v_max),
                    np.broadcast_to(np.asarray(a_max, dtype=float), (robot.n,)).copy(), tuple(robot.joint_names))
 
     def as_limits(self) -> Limits:
+        """The same limits as a :class:`gp_control.trajectories.Limits` (for the trajectory checks).
+
+        Returns
+        -------
+        gp_control.trajectories.Limits
+            The limits.
+        """
         return Limits(self.q_lo, self.q_hi, self.v_max, self.a_max, self.names)
 
 
 class FourierDesign:
-    """Layout of the decision vector x = [q0 (n), a (N n), b (N n)] and the linear maps to q, q̇, q̈."""
+    """Layout of the decision vector x = [q0 (n), a (N n), b (N n)] and the linear maps to q, q̇, q̈.
+
+    Parameters
+    ----------
+    n : int
+        Number of joints.
+    N : int
+        Harmonics per joint.
+    omega_f : float
+        Fundamental frequency [rad/s].
+    """
 
     def __init__(self, n: int, N: int, omega_f: float):
         if not isinstance(N, (int, np.integer)) or N < 1:
@@ -115,19 +168,76 @@ class FourierDesign:
         self.dim = self.n * (1 + 2 * self.N)
 
     def unpack(self, x):
+        """Split a decision vector.
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            Decision vector, shape ``(n + 2 N n,)``.
+
+        Returns
+        -------
+        q0 : numpy.ndarray
+            Offsets, shape ``(n,)``.
+        a : numpy.ndarray
+            Sine coefficients, shape ``(N, n)``.
+        b : numpy.ndarray
+            Cosine coefficients, shape ``(N, n)``.
+        """
         n, N = self.n, self.N
         return x[:n], x[n:n + N * n].reshape(N, n), x[n + N * n:].reshape(N, n)
 
     def pack(self, q0, a, b) -> np.ndarray:
+        """Join offsets and coefficients into a decision vector (inverse of :meth:`unpack`).
+
+        Parameters
+        ----------
+        q0 : array_like
+            Offsets, shape ``(n,)``.
+        a : array_like
+            Sine coefficients, shape ``(N, n)``.
+        b : array_like
+            Cosine coefficients, shape ``(N, n)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            The decision vector x, shape ``(n + 2 N n,)``.
+        """
         return np.concatenate([np.asarray(q0, float).ravel(), np.asarray(a, float).ravel(),
                                np.asarray(b, float).ravel()])
 
     def series(self, x, duration: float = math.inf) -> FourierSeries:
+        """The trajectory of a decision vector.
+
+        Parameters
+        ----------
+        x : array_like
+            Decision vector.
+        duration : float, optional
+            Duration of the trajectory [s] (default endless).
+
+        Returns
+        -------
+        gp_control.trajectories.FourierSeries
+            The series.
+        """
         q0, a, b = self.unpack(np.asarray(x, float))
         return FourierSeries(q0, a, b, self.omega_f, duration)
 
     def basis(self, t):
-        """Per time: rows mapping [a_1..a_N, b_1..b_N] of one joint to q − q0, q̇, q̈ (each (len(t), 2N))."""
+        """Per time: rows mapping [a_1..a_N, b_1..b_N] of one joint to q − q0, q̇, q̈.
+
+        Parameters
+        ----------
+        t : array_like
+            Times [s].
+
+        Returns
+        -------
+        Bq, Bv, Ba : numpy.ndarray
+            Shape ``(len(t), 2N)`` each.
+        """
         t = np.asarray(t, float)[:, None]
         wl = self.omega_f * np.arange(1, self.N + 1)[None, :]
         s, c = np.sin(wl * t), np.cos(wl * t)
@@ -137,14 +247,40 @@ class FourierDesign:
         return Bq, Bv, Ba
 
     def sample(self, x, t):
-        """(Q, V, A) arrays (len(t), n) of the series x at times t."""
+        """Positions, velocities and accelerations of the series x.
+
+        Parameters
+        ----------
+        x : array_like
+            Decision vector.
+        t : array_like
+            Times [s].
+
+        Returns
+        -------
+        Q, V, A : numpy.ndarray
+            Shape ``(len(t), n)`` each.
+        """
         q0, a, b = self.unpack(np.asarray(x, float))
         Bq, Bv, Ba = self.basis(t)
         ab = np.vstack([a, b])                              # (2N, n)
         return q0 + Bq @ ab, Bv @ ab, Ba @ ab
 
     def linear_limits(self, limits: ExcitationLimits, t):
-        """(G, h, E): G x ≤ h encodes the limits on the grid t, E x = 0 the rest condition q̇(0) = 0."""
+        """Linear constraints of the limits on a time grid.
+
+        Parameters
+        ----------
+        limits : ExcitationLimits
+            The limits.
+        t : array_like
+            Times [s] where they are imposed.
+
+        Returns
+        -------
+        G, h, E : numpy.ndarray
+            G x ≤ h encodes the limits on the grid t, E x = 0 the rest condition q̇(0) = 0.
+        """
         n, N = self.n, self.N
         Bq, Bv, Ba = self.basis(t)
         blocks, rhs = [], []
@@ -168,7 +304,18 @@ class FourierDesign:
 
 
 def scaled_condition(W) -> float:
-    """cond(W D⁻¹), D = diag(column norms) (inf for a zero column or a rank-deficient matrix)."""
+    """Condition number cond(W D⁻¹), D = diag(column norms) (inf for a zero column or a rank-deficient matrix).
+
+    Parameters
+    ----------
+    W : numpy.ndarray
+        Observation matrix, shape ``(m, r)``.
+
+    Returns
+    -------
+    float
+        The scaled condition number.
+    """
     W = np.asarray(W, float)
     d = np.linalg.norm(W, axis=0)
     if np.any(d == 0):
@@ -177,9 +324,28 @@ def scaled_condition(W) -> float:
 
 
 def condition_numbers(observation, base, trajectory, t) -> dict:
-    """cond of the full (standard-parameter) observation matrix along ``trajectory`` at times ``t`` (inf:
-    it has exactly zero columns; ``full_nonzero_columns``: without them, the thesis' kind of number — finite
-    only through round-off), and of the base one, unscaled and column-scaled (the criterion)."""
+    """Condition numbers of the observation matrices along ``trajectory`` at times ``t``.
+
+    ``full``: the standard-parameter matrix (inf: it has exactly zero columns); ``full_nonzero_columns``:
+    without them, the thesis' kind of number — finite only through round-off; ``base`` and ``base_scaled``:
+    the base one, unscaled and column-scaled (the criterion).
+
+    Parameters
+    ----------
+    observation : identification.ObservationModel
+        The regressor.
+    base : identification.BaseParameters
+        Its base parameters.
+    trajectory : gp_control.types.Trajectory
+        The excitation.
+    t : array_like
+        Sample times [s].
+
+    Returns
+    -------
+    dict
+        The four condition numbers and the ranks and column counts behind them.
+    """
     from gp_control.trajectories import sample_grid
 
     Q, V, A = sample_grid(trajectory, np.asarray(t, float))
@@ -202,9 +368,35 @@ class ExcitationFailed(RuntimeError):
 
 @dataclass
 class ExcitationResult:
-    """Outcome of :func:`optimize_fourier`: the series (one period long), its vector, the start, the scaled
-    condition numbers of start and result, the optimizer's report, the amplitude factor of the final
-    feasibility check and ``history``, the criterion after each iteration (log κ for ``"cond"``)."""
+    """Outcome of :func:`optimize_fourier`.
+
+    Parameters
+    ----------
+    series : gp_control.trajectories.FourierSeries
+        The series (one period long).
+    design : FourierDesign
+        Its layout.
+    x : numpy.ndarray
+        Its decision vector.
+    x0 : numpy.ndarray
+        The start.
+    cond_initial : float
+        Scaled condition number of the start.
+    cond_optimized : float
+        Scaled condition number of the result.
+    success : bool
+        The optimizer's report.
+    message : str
+        The optimizer's message.
+    iterations : int
+        Optimizer iterations.
+    evaluations : int
+        Criterion evaluations.
+    shrink : float
+        Amplitude factor of the final feasibility check.
+    history : list, optional
+        The criterion after each iteration (log κ for ``"cond"``).
+    """
 
     series: FourierSeries
     design: FourierDesign
@@ -228,18 +420,42 @@ def optimize_fourier(observation, base, limits: ExcitationLimits, N: int, omega_
 
     Parameters
     ----------
-    observation, base : the observation model and its base parameters.
-    limits : :class:`ExcitationLimits` (for the robot: ``ExcitationLimits.for_robot``).
-    N, omega_f : harmonics and fundamental frequency [rad/s].
-    samples : points per period for the criterion (default 20 (2N + 1), at least 60).
-    check_samples : points per period for the linear limit constraints (default 40 N + 40).
-    x0 : starting vector (default: seeded random coefficients with q̇(0) = 0, scaled to ``start_fraction`` of
+    observation : identification.ObservationModel
+        The regressor.
+    base : identification.BaseParameters
+        Its base parameters.
+    limits : ExcitationLimits
+        For the robot: ``ExcitationLimits.for_robot``.
+    N : int
+        Harmonics.
+    omega_f : float
+        Fundamental frequency [rad/s].
+    samples : int, optional
+        Points per period for the criterion (default 20 (2N + 1), at least 60).
+    check_samples : int, optional
+        Points per period for the linear limit constraints (default 40 N + 40).
+    x0 : array_like, optional
+        Starting vector (default: seeded random coefficients with q̇(0) = 0, scaled to ``start_fraction`` of
         the feasible amplitude, centred in the position box).
-    criterion : ``"cond"`` (log of the scaled condition number) or ``"d_optimal"``.
-    torque_model, tau_max : optional torque limit |τ̂(q, q̇, q̈)| ≤ tau_max on the criterion grid, with τ̂ the
-        inverse dynamics of ``torque_model`` (the CAD model: the only one known before identification; give
-        ``tau_max`` with a margin for its error and the unmodelled friction). A nonlinear constraint
+    seed : int, optional
+        Seed of the default start.
+    criterion : {"cond", "d_optimal"}, optional
+        Log of the scaled condition number, or the D-optimal criterion.
+    maxiter : int, optional
+        Optimizer iterations.
+    start_fraction : float, optional
+        Share of the feasible amplitude of the default start.
+    torque_model : robots.NominalModel, optional
+        Optional torque limit |τ̂(q, q̇, q̈)| ≤ tau_max on the criterion grid, with τ̂ the inverse dynamics of
+        ``torque_model`` (the CAD model: the only one known before identification). A nonlinear constraint
         (finite-difference Jacobian); the final check enforces it on the 1 ms grid too.
+    tau_max : float or array_like, optional
+        The torque bound [N·m]; give it with a margin for the model's error and the unmodelled friction.
+
+    Returns
+    -------
+    ExcitationResult
+        The optimized series and the optimizer's report.
     """
     if criterion not in ("cond", "d_optimal"):
         raise ValueError(f"criterion must be 'cond' or 'd_optimal'; got {criterion!r}")

@@ -22,14 +22,16 @@ __all__ = ["IdentifiedModel"]
 class IdentifiedModel:
     """Rigid-body model + friction (see the module docstring).
 
-    Parameters
-    ----------
-    rigid : a :class:`robots.NominalModel` (the identified inertials, or any other, e.g. the CAD model).
-    friction : a :class:`robots.FrictionParams` (the identified friction).
-
     :meth:`from_theta` builds it from standard parameters θ of an :class:`ObservationModel`; θ must be
     physically consistent (the consistent estimate is): ``NominalModel.with_parameters`` refuses inconsistent
     inertias and ``FrictionParams`` negative friction.
+
+    Parameters
+    ----------
+    rigid : robots.NominalModel
+        The identified inertials, or any other (e.g. the CAD model).
+    friction : robots.FrictionParams
+        The identified friction.
     """
 
     def __init__(self, rigid, friction):
@@ -49,8 +51,22 @@ class IdentifiedModel:
 
     @classmethod
     def from_theta(cls, observation, theta) -> "IdentifiedModel":
-        """From standard parameters θ (layout of ``observation``): inertials + armature, viscous, Coulomb
-        (, Stribeck excess), with the observation model's v_ε (and v_s)."""
+        """From standard parameters θ (layout of ``observation``).
+
+        Inertials + armature, viscous, Coulomb (, Stribeck excess), with the observation model's v_ε (and v_s).
+
+        Parameters
+        ----------
+        observation : identification.ObservationModel
+            Gives the layout of θ and the smoothing velocities.
+        theta : array_like
+            Standard parameters, shape ``(p,)``.
+
+        Returns
+        -------
+        IdentifiedModel
+            The model.
+        """
         import robots
 
         theta = as_vector("theta", theta, observation.p)
@@ -68,16 +84,73 @@ class IdentifiedModel:
 
     # the rigid-body matrices
     def mass_matrix(self, q, out=None):
+        """Rigid-body M̂(q) (armature included).
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, shape ``(n,)`` [rad].
+        out : numpy.ndarray, optional
+            Output buffer, shape ``(n, n)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            M̂(q) [kg·m²].
+        """
         return self.rigid.mass_matrix(q, out)
 
     def gravity(self, q, out=None):
+        """Rigid-body gravity ĝ(q).
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, shape ``(n,)`` [rad].
+        out : numpy.ndarray, optional
+            Output buffer, shape ``(n,)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            The gravity torque ĝ(q) [N·m].
+        """
         return self.rigid.gravity(q, out)
 
     def coriolis(self, q, v, out=None):
+        """Rigid-body Coriolis matrix Ĉ(q, q̇).
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, shape ``(n,)`` [rad].
+        v : array_like
+            Joint velocities, shape ``(n,)`` [rad/s].
+        out : numpy.ndarray, optional
+            Output buffer, shape ``(n, n)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            Ĉ(q, q̇).
+        """
         return self.rigid.coriolis(q, v, out)
 
     def friction_torque(self, v, out=None) -> np.ndarray:
-        """τ̂_f(q̇): the torque that compensates the identified friction (= −plant-convention friction)."""
+        """Friction compensation τ̂_f(q̇): the torque that compensates the identified friction (= −plant-convention friction).
+
+        Parameters
+        ----------
+        v : array_like
+            Joint velocities, shape ``(n,)`` [rad/s].
+        out : numpy.ndarray, optional
+            Output buffer, shape ``(n,)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            The compensation τ̂_f [N·m].
+        """
         v = as_vector("v", v, self.n)
         out = np.empty(self.n) if out is None else out
         self._kernel(v, out)
@@ -85,20 +158,66 @@ class IdentifiedModel:
         return out
 
     def bias(self, q, v, out=None):
-        """n̂(q, q̇) + τ̂_f(q̇)."""
+        """Bias with friction n̂(q, q̇) + τ̂_f(q̇).
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, shape ``(n,)`` [rad].
+        v : array_like
+            Joint velocities, shape ``(n,)`` [rad/s].
+        out : numpy.ndarray, optional
+            Output buffer, shape ``(n,)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            The bias torque [N·m].
+        """
         out = self.rigid.bias(q, v, out)
         self._kernel(v, self._f)
         out -= self._f                              # + τ̂_f (the kernel returns −τ̂_f)
         return out
 
     def inverse_dynamics(self, q, v, a, out=None):
-        """M̂ q̈ + n̂ + τ̂_f."""
+        """Inverse dynamics with friction M̂ q̈ + n̂ + τ̂_f.
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, shape ``(n,)`` [rad].
+        v : array_like
+            Joint velocities, shape ``(n,)`` [rad/s].
+        a : array_like
+            Joint accelerations, shape ``(n,)`` [rad/s²].
+        out : numpy.ndarray, optional
+            Output buffer, shape ``(n,)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            Joint torques [N·m].
+        """
         out = self.rigid.inverse_dynamics(q, v, a, out)
         self._kernel(v, self._f)
         out -= self._f
         return out
 
     def ee_position(self, q, out=None):
+        """End-effector position of the rigid model.
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, shape ``(n,)`` [rad].
+        out : numpy.ndarray, optional
+            Output buffer, shape ``(3,)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            Position in the world frame [m].
+        """
         return self.rigid.ee_position(q, out)
 
     def __repr__(self) -> str:

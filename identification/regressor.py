@@ -50,14 +50,17 @@ INERTIAL_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz
 class ObservationModel:
     """Regressor of a robot's rigid-body model plus armature and friction columns (see module docstring).
 
+    Attributes: ``n`` joints, ``p`` parameters, ``names`` (p,), ``blocks`` name -> slice of θ.
+
     Parameters
     ----------
-    model : :class:`robots.NominalModel` — only its kinematics enter the regressor (any perturbed copy gives
-        the same Y); its robot supplies v_ε (and v_s with ``stribeck=True``).
-    stribeck : add the Stribeck column (v_s = ``robot.friction.v_stribeck``).
-    v_smooth : override v_ε of the Coulomb column [rad/s] (default: the robot's).
-
-    Attributes: ``n`` joints, ``p`` parameters, ``names`` (p,), ``blocks`` name -> slice of θ.
+    model : robots.NominalModel
+        Only its kinematics enter the regressor (any perturbed copy gives the same Y); its robot supplies
+        v_ε (and v_s with ``stribeck=True``).
+    stribeck : bool, optional
+        Add the Stribeck column (v_s = ``robot.friction.v_stribeck``).
+    v_smooth : float or array_like, optional
+        Override v_ε of the Coulomb column [rad/s] (default: the robot's).
     """
 
     def __init__(self, model, *, stribeck: bool = False, v_smooth=None):
@@ -89,10 +92,22 @@ class ObservationModel:
 
     # ------------------------------------------------------------------------------------------- parameters
     def parameters(self, model=None, friction=None) -> np.ndarray:
-        """θ of a nominal model (inertials + armature) and a :class:`robots.FrictionParams` (zero if None).
+        """Standard parameters θ of a nominal model (inertials + armature) and a :class:`robots.FrictionParams`.
 
         With ``model`` None the exact description (``robots.NominalModel(robot)``: the plant's inertials and
         armature) and ``friction`` None the robot's (the plant's) friction: the true θ of the default plant.
+
+        Parameters
+        ----------
+        model : robots.NominalModel, optional
+            Gives the inertials and armature.
+        friction : robots.FrictionParams, optional
+            Gives the friction columns' parameters.
+
+        Returns
+        -------
+        numpy.ndarray
+            The standard parameters θ, shape ``(p,)``.
         """
         import robots
 
@@ -107,7 +122,24 @@ class ObservationModel:
 
     # ------------------------------------------------------------------------------------------- rows
     def rows(self, q, v, a, out: np.ndarray | None = None) -> np.ndarray:
-        """(n, p) observation rows of one sample; τ = rows θ."""
+        """Observation rows of one sample; τ = rows θ.
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, shape ``(n,)`` [rad].
+        v : array_like
+            Joint velocities, shape ``(n,)`` [rad/s].
+        a : array_like
+            Joint accelerations, shape ``(n,)`` [rad/s²].
+        out : numpy.ndarray, optional
+            Output buffer, shape ``(n, p)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            The rows, shape ``(n, p)``.
+        """
         q = as_vector("q", q, self.n)
         v = as_vector("v", v, self.n)
         a = as_vector("a", a, self.n)
@@ -131,7 +163,22 @@ class ObservationModel:
             out[:, idx, 13 * n + idx] = np.exp(-(V / self.v_stribeck) ** 2) * S   # (f_s − f_c) e^{−(q̇/v_s)²} tanh
 
     def matrix(self, Q, V, A) -> np.ndarray:
-        """Stacked observation matrix (K n, p) of K samples (rows sample-major, see module docstring)."""
+        """Stacked observation matrix of K samples (rows sample-major, see module docstring).
+
+        Parameters
+        ----------
+        Q : numpy.ndarray
+            Positions, shape ``(K, n)`` [rad].
+        V : numpy.ndarray
+            Velocities, shape ``(K, n)`` [rad/s].
+        A : numpy.ndarray
+            Accelerations, shape ``(K, n)`` [rad/s²].
+
+        Returns
+        -------
+        numpy.ndarray
+            W, shape ``(K n, p)``.
+        """
         Q = as_matrix("Q", Q)
         K = Q.shape[0]
         if Q.shape[1] != self.n:
@@ -143,13 +190,45 @@ class ObservationModel:
         return W
 
     def torque(self, theta, Q, V, A) -> np.ndarray:
-        """τ = W θ as (K, n)."""
+        """Torques τ = W θ of K samples.
+
+        Parameters
+        ----------
+        theta : array_like
+            Standard parameters, shape ``(p,)``.
+        Q : numpy.ndarray
+            Positions, shape ``(K, n)`` [rad].
+        V : numpy.ndarray
+            Velocities, shape ``(K, n)`` [rad/s].
+        A : numpy.ndarray
+            Accelerations, shape ``(K, n)`` [rad/s²].
+
+        Returns
+        -------
+        numpy.ndarray
+            The torques τ, shape ``(K, n)`` [N·m].
+        """
         theta = as_vector("theta", theta, self.p)
         Q = as_matrix("Q", Q)
         return (self.matrix(Q, V, A) @ theta).reshape(Q.shape[0], self.n)
 
     def random_samples(self, count: int, seed: int = 0, margin: float = 0.05):
-        """``count`` random (q, q̇, q̈) inside the joint limits (q̇, q̈ standard normal): for structural analysis."""
+        """``count`` random (q, q̇, q̈) inside the joint limits (q̇, q̈ standard normal): for structural analysis.
+
+        Parameters
+        ----------
+        count : int
+            Number of samples.
+        seed : int, optional
+            Seed of the draws.
+        margin : float, optional
+            Share of each joint's range kept free at both ends.
+
+        Returns
+        -------
+        Q, V, A : numpy.ndarray
+            Shape ``(count, n)`` each.
+        """
         if not isinstance(count, (int, np.integer)) or count < 1:
             raise ValueError(f"count must be a positive int; got {count!r}")
         rng = np.random.default_rng(seed)
