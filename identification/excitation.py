@@ -180,9 +180,9 @@ class FourierDesign:
         q0 : numpy.ndarray
             Offsets, shape ``(n,)``.
         a : numpy.ndarray
-            Sine coefficients, shape ``(N, n)``.
+            Coefficients a_l of the sine terms of q, shape ``(N, n)``.
         b : numpy.ndarray
-            Cosine coefficients, shape ``(N, n)``.
+            Coefficients b_l of the (negative) cosine terms of q, shape ``(N, n)``.
         """
         n, N = self.n, self.N
         return x[:n], x[n:n + N * n].reshape(N, n), x[n + N * n:].reshape(N, n)
@@ -195,9 +195,9 @@ class FourierDesign:
         q0 : array_like
             Offsets, shape ``(n,)``.
         a : array_like
-            Sine coefficients, shape ``(N, n)``.
+            Coefficients a_l of the sine terms of q, shape ``(N, n)``.
         b : array_like
-            Cosine coefficients, shape ``(N, n)``.
+            Coefficients b_l of the (negative) cosine terms of q, shape ``(N, n)``.
 
         Returns
         -------
