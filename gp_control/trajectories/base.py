@@ -9,7 +9,19 @@ __all__ = ["Limits", "validate_trajectory", "sample_grid"]
 
 
 class Limits:
-    """Position / velocity / acceleration limits (per joint; ±inf where unlimited)."""
+    """Position / velocity / acceleration limits (per joint; ±inf where unlimited).
+
+    Parameters
+    ----------
+    q_min, q_max : array_like
+        Position limits [rad], shape ``(n,)``.
+    v_max : float or array_like, optional
+        Speed limits [rad/s] (default unlimited).
+    a_max : float or array_like, optional
+        Acceleration limits [rad/s²] (default unlimited).
+    names : sequence of str, optional
+        Joint names for messages (default ``"joint 1"``, …).
+    """
 
     def __init__(self, q_min, q_max, v_max=None, a_max=None, names=None):
         self.q_min = np.asarray(q_min, dtype=float)
@@ -21,7 +33,20 @@ class Limits:
 
     @staticmethod
     def of(limits, a_max=None) -> "Limits":
-        """Accept a :class:`Limits` or a :class:`robots.Robot`."""
+        """Accept a :class:`Limits` or a :class:`robots.Robot`.
+
+        Parameters
+        ----------
+        limits : Limits or robots.Robot
+            The limits, or a robot whose position and speed limits are used.
+        a_max : float or array_like, optional
+            Acceleration limits for a robot [rad/s²].
+
+        Returns
+        -------
+        Limits
+            ``limits`` itself, or the robot's limits.
+        """
         if isinstance(limits, Limits):
             return limits
         if hasattr(limits, "q_min") and hasattr(limits, "joint_names"):
@@ -30,7 +55,20 @@ class Limits:
 
 
 def sample_grid(traj, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Sample a trajectory on a time grid: arrays (len(t), n) of q_d, q̇_d, q̈_d."""
+    """Sample a trajectory on a time grid.
+
+    Parameters
+    ----------
+    traj : gp_control.types.Trajectory
+        The trajectory.
+    t : numpy.ndarray
+        Times [s].
+
+    Returns
+    -------
+    Q, V, A : numpy.ndarray
+        The samples q_d, q̇_d, q̈_d, shape ``(len(t), n)`` each.
+    """
     ref = Reference(traj.n)
     Q, V, A = (np.zeros((len(t), traj.n)) for _ in range(3))
     for k, tk in enumerate(t):
@@ -44,6 +82,19 @@ def validate_trajectory(traj, limits, dt: float = 1e-3, a_max=None, horizon: flo
 
     The trajectory is sampled every ``dt`` over [0, ``horizon``] (default: its duration). An endless trajectory
     (``duration = inf``) needs an explicit finite ``horizon``.
+
+    Parameters
+    ----------
+    traj : gp_control.types.Trajectory
+        The trajectory.
+    limits : Limits or robots.Robot
+        The limits to respect.
+    dt : float, optional
+        Sampling step [s].
+    a_max : float or array_like, optional
+        Acceleration limits [rad/s²] (for a robot, which carries none).
+    horizon : float, optional
+        End of the checked span [s].
     """
     lim = Limits.of(limits, a_max)
     if lim.q_min.shape[0] != traj.n:

@@ -41,7 +41,25 @@ WAM_COSINE_CENTER = (0.0, 0.0, 0.0, 1.15)
 
 
 class CosineExcitation:
-    """q_i = q0_i + A_i cos(2π f0 c_i t + ψ sin(Ω t)) with analytic derivatives."""
+    """Frequency-modulated cosine q_i = q0_i + A_i cos(2π f0 c_i t + ψ sin(Ω t)) with analytic derivatives.
+
+    Parameters
+    ----------
+    q0 : array_like
+        Centres [rad], shape ``(n,)``.
+    amplitude : array_like
+        Amplitudes A [rad], shape ``(n,)``.
+    c : array_like
+        Frequency multipliers c_i, shape ``(n,)``.
+    psi : float, optional
+        Modulation depth ψ [rad].
+    f0 : float, optional
+        Base frequency [Hz].
+    modulation : float, optional
+        Modulation frequency Ω [rad/s].
+    duration : float, optional
+        Duration [s] (default endless).
+    """
 
     def __init__(self, q0, amplitude, c, psi: float = 1.0, f0: float = 0.05, modulation: float = 0.5 * math.pi,
                  duration: float = math.inf):
@@ -73,6 +91,20 @@ class CosineExcitation:
         return self.amplitude * (self._w + abs(self.psi) * self.modulation)
 
     def sample(self, t: float, out: Reference) -> Reference:
+        """Write q_d(t), q̇_d(t), q̈_d(t) into ``out`` and return it (:class:`~gp_control.types.Trajectory`).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        out : Reference
+            Written in place.
+
+        Returns
+        -------
+        Reference
+            ``out``.
+        """
         W = self.modulation
         sm, cm = math.sin(W * t), math.cos(W * t)
         th, dth, s, c = self._th, self._dth, self._s, self._cs
@@ -96,9 +128,23 @@ class CosineExcitation:
         return out
 
     def validate(self, limits, dt: float = 1e-3, a_max=None, horizon: float | None = None) -> None:
-        """Sampled check over [0, ``horizon``] (default: the duration); for an endless trajectory without a
-        horizon, the analytic envelope instead (|q − q0| ≤ A, |q̇| ≤ A(2π f0 c + |ψ|Ω): sufficient, and tight
-        for the positions)."""
+        """Sampled check over [0, ``horizon``] (default: the duration).
+
+        For an endless trajectory without a horizon, the analytic envelope instead (|q − q0| ≤ A,
+        |q̇| ≤ A(2π f0 c + |ψ|Ω): sufficient, and tight for the positions). Raises ``ValueError`` naming the
+        joint of the first violation.
+
+        Parameters
+        ----------
+        limits : gp_control.trajectories.Limits or robots.Robot
+            The limits to respect.
+        dt : float, optional
+            Sampling step of the check [s].
+        a_max : float or array_like, optional
+            Acceleration limits [rad/s²].
+        horizon : float, optional
+            End of the checked span [s].
+        """
         if horizon is not None or math.isfinite(self.duration):
             validate_trajectory(self, limits, dt, a_max, horizon)
             return
@@ -115,7 +161,29 @@ class CosineExcitation:
     @classmethod
     def thesis_class(cls, k: int, robot=None, psi: float = 1.0, duration: float = math.inf,
                      speed_margin: float = 0.9) -> "CosineExcitation":
-        """Class ``k`` ∈ {0, 1, 2, 3}: the thesis' WAM values when ``robot`` is None or the WAM, else adapted."""
+        """Class ``k`` ∈ {0, 1, 2, 3}: the thesis' WAM values when ``robot`` is None or the WAM, else adapted.
+
+        Adapted: centred on ``robot.q_center`` with amplitude a sixth of each range (inside the limits), capped so
+        that the peak speed stays below ``speed_margin`` of the data-sheet limit; passive joints do not move.
+
+        Parameters
+        ----------
+        k : int
+            The class (its frequency multipliers c).
+        robot : robots.Robot, optional
+            The robot to adapt to.
+        psi : float, optional
+            Modulation depth ψ [rad].
+        duration : float, optional
+            Duration [s] (default endless).
+        speed_margin : float, optional
+            Share of the speed limits the peak speed may reach.
+
+        Returns
+        -------
+        CosineExcitation
+            The excitation.
+        """
         if k not in (0, 1, 2, 3):
             raise ValueError(f"cosine class must be 0, 1, 2 or 3; got {k!r}")
         if robot is None:

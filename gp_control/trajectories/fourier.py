@@ -40,7 +40,21 @@ SWEVERS_WAM = {
 
 
 class FourierSeries:
-    """q = q0 + Σ_l a_l/(ω_f l) sin(ω_f l t) − b_l/(ω_f l) cos(ω_f l t); ``a``, ``b`` of shape (N, n)."""
+    """Finite Fourier series q = q0 + Σ_l a_l/(ω_f l) sin(ω_f l t) − b_l/(ω_f l) cos(ω_f l t).
+
+    Parameters
+    ----------
+    q0 : array_like
+        Offsets [rad], shape ``(n,)``.
+    a : array_like
+        Coefficients a_l [rad/s], shape ``(N, n)``.
+    b : array_like
+        Coefficients b_l [rad/s], shape ``(N, n)``.
+    omega_f : float
+        Fundamental frequency ω_f [rad/s].
+    duration : float, optional
+        Duration [s] (default endless).
+    """
 
     def __init__(self, q0, a, b, omega_f: float, duration: float = math.inf):
         self.q0 = as_vector("q0", q0)
@@ -67,6 +81,20 @@ class FourierSeries:
         self._tmp = np.zeros(n)
 
     def sample(self, t: float, out: Reference) -> Reference:
+        """Write q_d(t), q̇_d(t), q̈_d(t) into ``out`` and return it (:class:`~gp_control.types.Trajectory`).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        out : Reference
+            Written in place.
+
+        Returns
+        -------
+        Reference
+            ``out``.
+        """
         np.multiply(self._wl, t, out=self._arg)
         np.sin(self._arg, out=self._s)
         np.cos(self._arg, out=self._c)
@@ -84,13 +112,38 @@ class FourierSeries:
         return out
 
     def validate(self, limits, dt: float = 1e-3, a_max=None, horizon: float | None = None) -> None:
-        """Sampled check over [0, ``horizon``] (default: the duration), at most one period (exact: the series
-        is periodic)."""
+        """Sampled check over [0, ``horizon``] (default: the duration), at most one period (exact: the series is periodic).
+
+        Raises ``ValueError`` naming the joint, the time and the value of the first limit violation.
+
+        Parameters
+        ----------
+        limits : gp_control.trajectories.Limits or robots.Robot
+            The limits to respect.
+        dt : float, optional
+            Sampling step of the check [s].
+        a_max : float or array_like, optional
+            Acceleration limits [rad/s²] (when ``limits`` is a robot, which carries none).
+        horizon : float, optional
+            End of the checked span [s] (default: the duration).
+        """
         T = self.duration if horizon is None else float(horizon)
         validate_trajectory(self, limits, dt, a_max, min(T, self.period))
 
     @classmethod
     def swevers_wam(cls, duration: float = math.inf) -> "FourierSeries":
+        """The published WAM excitation of Swevers et al. (the shipped coefficients ``SWEVERS_WAM``).
+
+        Parameters
+        ----------
+        duration : float, optional
+            Duration [s] (default endless).
+
+        Returns
+        -------
+        FourierSeries
+            The series.
+        """
         p = SWEVERS_WAM
         return cls(p["q0"], p["a"], p["b"], p["omega_f"], duration)
 

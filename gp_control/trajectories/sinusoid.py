@@ -17,7 +17,21 @@ __all__ = ["JointSinusoid"]
 
 
 class JointSinusoid:
-    """q_d = q0 + Σ_k A_k sin(2π f_k t + φ_k), per joint; ``amplitude``/``frequency``/``phase`` are (n,) or (K, n)."""
+    """Sum of sines q_d = q0 + Σ_k A_k sin(2π f_k t + φ_k), per joint.
+
+    Parameters
+    ----------
+    q0 : array_like
+        Centres [rad], shape ``(n,)``.
+    amplitude : array_like
+        Amplitudes A [rad], shape ``(n,)`` or ``(K, n)``.
+    frequency : array_like
+        Frequencies f [Hz], shape of ``amplitude``.
+    phase : float or array_like, optional
+        Phases φ [rad], shape of ``amplitude``.
+    duration : float, optional
+        Duration [s] (default endless).
+    """
 
     def __init__(self, q0, amplitude, frequency, phase=0.0, duration: float = np.inf):
         self.q0 = as_vector("q0", q0)
@@ -52,6 +66,20 @@ class JointSinusoid:
         self._Aw2 = A * self.omega ** 2
 
     def sample(self, t: float, out: Reference) -> Reference:
+        """Write q_d(t), q̇_d(t), q̈_d(t) into ``out`` and return it (:class:`~gp_control.types.Trajectory`).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        out : Reference
+            Written in place.
+
+        Returns
+        -------
+        Reference
+            ``out``.
+        """
         np.multiply(self.omega, t, out=self._arg)
         self._arg += self.phase                           # θ = ω t + φ
         np.sin(self._arg, out=self._s)
@@ -64,14 +92,50 @@ class JointSinusoid:
         return out
 
     def validate(self, limits, dt: float = 1e-3, a_max=None, horizon: float | None = None) -> None:
+        """Sampled check over [0, ``horizon``] (default: the duration; an endless motion needs a horizon).
+
+        Raises ``ValueError`` naming the joint, the time and the value of the first limit violation.
+
+        Parameters
+        ----------
+        limits : gp_control.trajectories.Limits or robots.Robot
+            The limits to respect.
+        dt : float, optional
+            Sampling step of the check [s].
+        a_max : float or array_like, optional
+            Acceleration limits [rad/s²] (when ``limits`` is a robot, which carries none).
+        horizon : float, optional
+            End of the checked span [s] (default: the duration).
+        """
         validate_trajectory(self, limits, dt, a_max, horizon)
 
     @staticmethod
     def default_for(robot, amplitude_fraction: float = 0.15, base_frequency: float = 0.25,
                     duration: float = np.inf, center=None) -> "JointSinusoid":
-        """A smooth test motion for a robot: each joint swings ±``amplitude_fraction`` of its range (capped at
-        0.6 rad, and inside the limits) about ``center`` (default: the home posture) at a distinct frequency
-        in [f, 2f] Hz, with zero phase: q_d(0) = center, q̇_d(0) = A ω (start the plant on the reference)."""
+        """A smooth test motion for a robot.
+
+        Each joint swings ±``amplitude_fraction`` of its range (capped at 0.6 rad, and inside the limits) about
+        ``center`` (default: the home posture) at a distinct frequency in [f, 2f] Hz, with zero phase:
+        q_d(0) = center, q̇_d(0) = A ω (start the plant on the reference).
+
+        Parameters
+        ----------
+        robot : robots.Robot
+            Gives the ranges and the home posture.
+        amplitude_fraction : float, optional
+            Share of each joint's range.
+        base_frequency : float, optional
+            The lowest frequency f [Hz].
+        duration : float, optional
+            Duration [s] (default endless).
+        center : array_like, optional
+            Centre posture [rad].
+
+        Returns
+        -------
+        JointSinusoid
+            The motion.
+        """
         center = np.array(robot.q_home if center is None else center, dtype=float)
         rng = np.where(np.isfinite(robot.q_range), robot.q_range, 2 * np.pi)
         A = np.minimum(amplitude_fraction * rng, 0.6)

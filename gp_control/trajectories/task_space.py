@@ -48,7 +48,17 @@ class _PlanarPath:
 
 
 class CartesianCircle(_PlanarPath):
-    """x_d = p0 + r (0, sin ωt, cos ωt − 1) (world Y–Z plane, through p0 at t = 0)."""
+    """Circle x_d = p0 + r (0, sin ωt, cos ωt − 1) (world Y–Z plane, through p0 at t = 0).
+
+    Parameters
+    ----------
+    p0 : array_like
+        Start point [m], shape ``(3,)``.
+    radius : float, optional
+        Size r [m].
+    omega : float, optional
+        Angular rate ω [rad/s].
+    """
 
     def __call__(self, t: float, p: np.ndarray, v: np.ndarray, a: np.ndarray) -> None:
         r, w = self.radius, self.omega
@@ -61,7 +71,17 @@ class CartesianCircle(_PlanarPath):
 
 
 class CartesianFigureEight(_PlanarPath):
-    """x_d = p0 + r (0, sin ωt, ½ sin 2ωt) (a lemniscate of Gerono in the world Y–Z plane)."""
+    """Figure eight x_d = p0 + r (0, sin ωt, ½ sin 2ωt) (a lemniscate of Gerono in the world Y–Z plane).
+
+    Parameters
+    ----------
+    p0 : array_like
+        Start point [m], shape ``(3,)``.
+    radius : float, optional
+        Size r [m].
+    omega : float, optional
+        Angular rate ω [rad/s].
+    """
 
     def __call__(self, t: float, p: np.ndarray, v: np.ndarray, a: np.ndarray) -> None:
         r, w = self.radius, self.omega
@@ -79,13 +99,26 @@ class TaskSpaceTrajectory:
 
     Parameters
     ----------
-    model : :class:`robots.NominalModel` (only its kinematics are used).
-    path : callable ``path(t, p, v, a)`` writing x_d, ẋ_d, ẍ_d (e.g. :class:`CartesianCircle`).
-    q_start : initial joint posture; the path should start at FK(q_start).
-    duration : length of the precomputed reference [s] (finite).
-    h : integration / interpolation grid step [s].
-    kp, kd : Cartesian drift-correction gains [1/s², 1/s]; k_null, d_null : null-space posture gains.
-    min_singular_value : refuse postures where σ_min(J) falls below it (near a singularity J⁺ blows up).
+    model : robots.NominalModel
+        Only its kinematics are used.
+    path : callable
+        ``path(t, p, v, a)`` writing x_d, ẋ_d, ẍ_d (e.g. :class:`CartesianCircle`).
+    q_start : array_like
+        Initial joint posture; the path should start at FK(q_start).
+    duration : float
+        Length of the precomputed reference [s] (finite).
+    h : float, optional
+        Integration / interpolation grid step [s].
+    kp : float, optional
+        Cartesian drift-correction stiffness [1/s²].
+    kd : float, optional
+        Cartesian drift-correction damping [1/s].
+    k_null : float, optional
+        Null-space posture stiffness [1/s²].
+    d_null : float, optional
+        Null-space posture damping [1/s].
+    min_singular_value : float, optional
+        Refuse postures where σ_min(J) falls below it (near a singularity J⁺ blows up).
     """
 
     def __init__(self, model, path, q_start, duration: float, h: float = 2e-3, kp: float = 100.0,
@@ -163,7 +196,20 @@ class TaskSpaceTrajectory:
 
     # --------------------------------------------------------------------------------------------- step path
     def sample(self, t: float, out: Reference) -> Reference:
-        """q_d, q̇_d, q̈_d at t ∈ [0, duration] from the quintic Hermite interpolant (allocation-free)."""
+        """Reference q_d, q̇_d, q̈_d at t ∈ [0, duration] from the quintic Hermite interpolant (allocation-free).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        out : Reference
+            Written in place.
+
+        Returns
+        -------
+        Reference
+            ``out``.
+        """
         if not (-1e-9 <= t <= self.duration + 1e-9):
             raise ValueError(f"t = {t!r} s is outside the precomputed task-space reference [0, {self.duration}] s")
         x = max(t, 0.0) / self.h
@@ -197,11 +243,37 @@ class TaskSpaceTrajectory:
         return out
 
     def cartesian(self, t: float, p: np.ndarray, v: np.ndarray, a: np.ndarray) -> None:
-        """The Cartesian reference x_d, ẋ_d, ẍ_d at t."""
+        """The Cartesian reference x_d, ẋ_d, ẍ_d at t.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        p : numpy.ndarray
+            Buffer ``(3,)`` for x_d [m].
+        v : numpy.ndarray
+            Buffer ``(3,)`` for ẋ_d [m/s].
+        a : numpy.ndarray
+            Buffer ``(3,)`` for ẍ_d [m/s²].
+        """
         self.path(t, p, v, a)
 
     def validate(self, limits, dt: float = 1e-3, a_max=None, horizon: float | None = None) -> None:
-        """Sampled check over [0, ``horizon``] (default: the precomputed duration, which bounds the horizon)."""
+        """Sampled check over [0, ``horizon``] (default: the precomputed duration, which bounds the horizon).
+
+        Raises ``ValueError`` naming the joint, the time and the value of the first limit violation.
+
+        Parameters
+        ----------
+        limits : gp_control.trajectories.Limits or robots.Robot
+            The limits to respect.
+        dt : float, optional
+            Sampling step of the check [s].
+        a_max : float or array_like, optional
+            Acceleration limits [rad/s²] (when ``limits`` is a robot, which carries none).
+        horizon : float, optional
+            End of the checked span [s] (default: the duration).
+        """
         if horizon is not None and float(horizon) > self.duration + 1e-9:
             raise ValueError(f"horizon {horizon!r} s exceeds the precomputed task-space reference "
                              f"({self.duration} s); build it with duration >= the horizon")
@@ -211,7 +283,30 @@ class TaskSpaceTrajectory:
     @classmethod
     def figure(cls, model, shape: str = "circle", q_start=None, radius: float = 0.1, omega: float = 2.0,
                duration: float = 10.0, **kwargs) -> "TaskSpaceTrajectory":
-        """``shape`` ∈ {"circle", "figure8"} starting at FK(q_start) (default: the robot's home posture)."""
+        """A circle or figure eight starting at FK(q_start) (default: the robot's home posture).
+
+        Parameters
+        ----------
+        model : robots.NominalModel
+            The nominal model.
+        shape : {"circle", "figure8"}, optional
+            The path.
+        q_start : array_like, optional
+            Start posture [rad].
+        radius : float, optional
+            Size [m].
+        omega : float, optional
+            Angular rate [rad/s].
+        duration : float, optional
+            Length [s].
+        **kwargs
+            Further arguments of :class:`TaskSpaceTrajectory`.
+
+        Returns
+        -------
+        TaskSpaceTrajectory
+            The reference.
+        """
         q0 = np.array(model.robot.q_home if q_start is None else q_start, dtype=float)
         p0 = model.ee_position(q0)
         if shape == "circle":

@@ -46,10 +46,18 @@ class SmoothTrapezoid:
 
     Parameters
     ----------
-    waypoints : (K, n) joint positions [rad], K >= 2 (consecutive equal rows make a pause).
-    v_max : cruise speed of the slowest joint per segment [rad/s] (scalar or per joint, > 0).
-    t_blend : acceleration (and deceleration) time T_b [s] (> 0).
-    t_start, dwell, t_end : rests before the first segment, between segments and after the last [s] (>= 0).
+    waypoints : array_like
+        Joint positions [rad], shape ``(K, n)``, K >= 2 (consecutive equal rows make a pause).
+    v_max : float or array_like
+        Cruise speed of the slowest joint per segment [rad/s] (scalar or per joint, > 0).
+    t_blend : float
+        Acceleration (and deceleration) time T_b [s] (> 0).
+    t_start : float, optional
+        Rest before the first segment [s] (>= 0).
+    dwell : float, optional
+        Rest between segments [s] (>= 0).
+    t_end : float, optional
+        Rest after the last segment [s] (>= 0).
     """
 
     def __init__(self, waypoints, v_max, t_blend: float, *, t_start: float = 0.0, dwell: float = 0.0,
@@ -82,6 +90,20 @@ class SmoothTrapezoid:
         return self._scale.copy()
 
     def sample(self, t: float, out: Reference) -> Reference:
+        """Write q_d(t), q̇_d(t), q̈_d(t) into ``out`` and return it (:class:`~gp_control.types.Trajectory`).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        out : Reference
+            Written in place.
+
+        Returns
+        -------
+        Reference
+            ``out``.
+        """
         starts, T, tb = self.segment_starts, self.segment_durations, self.t_blend
         j = int(np.searchsorted(starts, t, side="right")) - 1
         if j < 0:                                                  # before the first segment: at rest
@@ -111,6 +133,21 @@ class SmoothTrapezoid:
         return out
 
     def validate(self, limits, dt: float = 1e-3, a_max=None, horizon: float | None = None) -> None:
+        """Sampled check over [0, ``horizon``] (default: the duration).
+
+        Raises ``ValueError`` naming the joint, the time and the value of the first limit violation.
+
+        Parameters
+        ----------
+        limits : gp_control.trajectories.Limits or robots.Robot
+            The limits to respect.
+        dt : float, optional
+            Sampling step of the check [s].
+        a_max : float or array_like, optional
+            Acceleration limits [rad/s²] (when ``limits`` is a robot, which carries none).
+        horizon : float, optional
+            End of the checked span [s] (default: the duration).
+        """
         validate_trajectory(self, limits, dt, a_max, horizon)
 
     def __repr__(self) -> str:
