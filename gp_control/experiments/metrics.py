@@ -59,11 +59,24 @@ def rms_norm(e) -> float:
 
 
 def tracking_metrics(rec, skip: float = 0.0, stop: float | None = None) -> dict:
-    """Per-joint RMS and peak tracking error [rad], RMS over time of ‖q_d − q‖, peak torque, chattering, and the
-    peaks over all joints (``max_error_overall``, ``peak_torque_overall``).
+    """Per-joint RMS and peak tracking error, RMS over time of ‖q_d − q‖, peak torque and chattering.
 
-    Steps with ``skip <= t < stop`` are scored (``stop=None``: to the end). Chattering = mean |τ_k − τ_{k−1}| per
-    joint of the applied torque.
+    Also the peaks over all joints (``max_error_overall``, ``peak_torque_overall``). Chattering = mean
+    |τ_k − τ_{k−1}| per joint of the applied torque.
+
+    Parameters
+    ----------
+    rec : Recording
+        The run.
+    skip : float, optional
+        Start of the scored span [s].
+    stop : float, optional
+        End of the scored span [s] (``None``: to the end); steps with ``skip <= t < stop`` are scored.
+
+    Returns
+    -------
+    dict
+        The metrics (errors [rad], torques [N·m]; units in :data:`UNITS`).
     """
     dt = rec.meta.get("dt", rec.t[1] - rec.t[0] if len(rec.t) > 1 else 1.0)
     k0 = int(round(skip / dt))

@@ -34,15 +34,24 @@ __all__ = ["Results", "prepare_output", "write_results", "read_metrics", "jsonab
 class Results:
     """The return value of every experiment's ``run(config)``.
 
-    metrics : JSON-able dict (numbers, strings, lists, dicts; numpy values are converted; NaN/Inf become null).
-    units : key -> unit of the metrics (shared ones: :data:`gp_control.experiments.metrics.UNITS`).
-    keys : top-level key -> one-line description (the schema a reader needs).
-    figures : file name -> ``fn() -> matplotlib Figure`` (rendered by the writer, not by ``run``).
-    data : a :class:`Recording` or a dict of arrays, written as ``data.npz``.
-    recordings : further recordings, written as ``<name>.npz``.
-    failures : sub-problems that failed while the run went on (a solver that found no solution for one
-        estimate, say): one dict each, with at least ``what`` (which result is missing) and ``reason``.
-        Recorded as ``failures`` in ``metrics.json``; the CLI prints a one-line warning.
+    Parameters
+    ----------
+    metrics : dict
+        JSON-able dict (numbers, strings, lists, dicts; numpy values are converted; NaN/Inf become null).
+    units : dict, optional
+        Key -> unit of the metrics (shared ones: :data:`gp_control.experiments.metrics.UNITS`).
+    keys : dict, optional
+        Top-level key -> one-line description (the schema a reader needs).
+    figures : dict, optional
+        File name -> ``fn() -> matplotlib Figure`` (rendered by the writer, not by ``run``).
+    data : Recording or dict, optional
+        A :class:`Recording` or a dict of arrays, written as ``data.npz``.
+    recordings : dict, optional
+        Further recordings, written as ``<name>.npz``.
+    failures : list of dict, optional
+        Sub-problems that failed while the run went on (a solver that found no solution for one estimate,
+        say): one dict each, with at least ``what`` (which result is missing) and ``reason``. Recorded as
+        ``failures`` in ``metrics.json``; the CLI prints a one-line warning.
     """
 
     metrics: dict
@@ -219,7 +228,18 @@ def _save_data(data, path: Path) -> None:
 
 
 def read_metrics(out_dir) -> dict:
-    """Load ``metrics.json`` of a results folder; refuses a folder that is not complete."""
+    """Load ``metrics.json`` of a results folder; refuses a folder that is not complete.
+
+    Parameters
+    ----------
+    out_dir : str or pathlib.Path
+        The results folder.
+
+    Returns
+    -------
+    dict
+        The metrics.
+    """
     p = Path(out_dir) / "metrics.json"
     m = json.loads(p.read_text())
     if m.get("complete") is False or (Path(out_dir) / "INCOMPLETE").exists():

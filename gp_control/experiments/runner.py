@@ -34,7 +34,13 @@ __all__ = ["simulate", "Recording", "TruthState"]
 
 
 class TruthState:
-    """'Exact state' source: reads the plant's true q, q̇ (for the nominal-case experiments and tests)."""
+    """'Exact state' source: reads the plant's true q, q̇ (for the nominal-case experiments and tests).
+
+    Parameters
+    ----------
+    plant : robots.Plant
+        The plant whose truth is read.
+    """
 
     def __init__(self, plant):
         self.plant = plant
@@ -42,16 +48,61 @@ class TruthState:
         self.state = JointState(plant.n)
 
     def reset(self, q0, v0=None) -> None:
+        """Read the plant's current true state (the arguments are accepted for the protocol and ignored).
+
+        Parameters
+        ----------
+        q0 : array_like
+            Ignored: the plant's state is read instead.
+        v0 : array_like, optional
+            Ignored.
+        """
         self.plant.truth_into(self.state.q, self.state.v)
 
     def update(self, q_meas, tau=None) -> JointState:
+        """The plant's true q, q̇ (``q_meas`` is ignored; q̈ is left at zero).
+
+        Parameters
+        ----------
+        q_meas : array_like or None
+            Encoder reading of this step, shape ``(n,)`` [rad]; ``None`` marks a dropout (prediction only).
+        tau : array_like, optional
+            Torque applied over the last interval [N·m]; ``tau`` is accepted for the protocol and ignored.
+
+        Returns
+        -------
+        JointState
+            The estimate (q̂, q̂̇, q̂̈) of this step; its arrays are overwritten by the next update.
+        """
         self.plant.truth_into(self.state.q, self.state.v)
         return self.state
 
 
 @dataclass
 class Recording:
-    """Arrays of one closed-loop run, shape (steps, n) unless noted. Truth columns are for metrics only."""
+    """Arrays of one closed-loop run, shape (steps, n) unless noted. Truth columns are for metrics only.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Times, shape ``(steps,)`` [s].
+    q, v, a : numpy.ndarray
+        True positions, velocities and accelerations (at the start of each period).
+    q_meas : numpy.ndarray
+        Encoder readings [rad].
+    q_hat, v_hat, a_hat : numpy.ndarray
+        What the controller saw.
+    q_d, v_d, a_d : numpy.ndarray
+        The reference.
+    tau : numpy.ndarray
+        Commanded torques [N·m].
+    tau_applied : numpy.ndarray
+        Torques after saturation [N·m].
+    outputs : dict, optional
+        The controller's named outputs, name -> ``(steps, n)``.
+    meta : dict, optional
+        Run metadata (``dt``, ``trial``, robot, …).
+    """
 
     t: np.ndarray
     q: np.ndarray            # true positions
@@ -85,10 +136,22 @@ class Recording:
 
     @property
     def steps(self) -> int:
+        """Number of recorded steps."""
         return self.t.shape[0]
 
     def save(self, path) -> Path:
-        """Write to ``path`` (``.npz``, compressed); :meth:`load` restores it exactly."""
+        """Write to ``path`` (``.npz``, compressed); :meth:`load` restores it exactly.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            Destination file.
+
+        Returns
+        -------
+        pathlib.Path
+            The file written.
+        """
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         np.savez_compressed(path, meta=json.dumps(self.meta, default=_jsonable),
@@ -98,6 +161,18 @@ class Recording:
 
     @staticmethod
     def load(path) -> "Recording":
+        """Read a recording written by :meth:`save`.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The ``.npz`` file.
+
+        Returns
+        -------
+        Recording
+            The recording.
+        """
         with np.load(path, allow_pickle=False) as z:
             outputs = {k[len(_OUT):]: z[k] for k in z.files if k.startswith(_OUT)}
             if "u" in z.files and "u" not in outputs:  # files written before named outputs existed
@@ -106,7 +181,20 @@ class Recording:
                              meta=json.loads(str(z["meta"])))
 
     def slice(self, start: int = 0, stop: int | None = None) -> "Recording":
-        """Rows ``start:stop`` (views, no copy) with the same meta."""
+        """Rows ``start:stop`` (views, no copy) with the same meta.
+
+        Parameters
+        ----------
+        start : int, optional
+            First row.
+        stop : int, optional
+            End row (exclusive; default: the last).
+
+        Returns
+        -------
+        Recording
+            The slice.
+        """
         sl = slice(start, stop)
         return Recording(**{k: getattr(self, k)[sl] for k in self.ARRAYS},
                          outputs={k: v[sl] for k, v in self.outputs.items()}, meta=dict(self.meta))
@@ -152,18 +240,34 @@ def simulate(plant, controller, trajectory, seconds: float, *, estimator=None, l
 
     Parameters
     ----------
-    estimator : state source: ``None``/``"encoder"`` = backward differences of the encoder
+    plant : robots.Plant
+        The true plant.
+    controller : gp_control.types.Controller
+        The law; ``reset()`` is called at the start.
+    trajectory : gp_control.types.Trajectory
+        The reference.
+    seconds : float
+        Duration of the run [s].
+    estimator : str or gp_control.types.Estimator, optional
+        State source: ``None``/``"encoder"`` = backward differences of the encoder
         (:class:`~gp_control.estimation.FiniteDifference`), ``"kalman"`` = the steady-state encoder-only Kalman
         filter matched to the plant's encoder (:func:`~gp_control.estimation.kalman_for_plant`), ``"truth"`` = the
         plant's exact state, or any :class:`gp_control.types.Estimator` (``update(q_meas, tau_prev)``). It is
         reset at the first encoder reading with velocity q̇_d(0) (the reference is known to the controller).
-    learner : a :class:`gp_control.types.Learner`: ``begin_trial(trial)`` before the first step,
-        ``observe(k, state, ref, u, tau)`` every step after the torque is computed, ``end_trial(recording)``
-        after the last step. Its memory survives ``controller.reset()`` (called at the start of every run).
-    trial : index passed to ``learner.begin_trial`` and stored in ``meta["trial"]``.
-    q0, v0 : initial plant state (default: on the reference, q_d(0), q̇_d(0)).
-    events : ``(time, fn)`` pairs; ``fn(plant)`` runs once at the first step with t >= time (e.g. a payload).
-    progress : show a tqdm bar (``True`` or a description string).
+    learner : gp_control.types.Learner, optional
+        ``begin_trial(trial)`` before the first step, ``observe(k, state, ref, u, tau)`` every step after the
+        torque is computed, ``end_trial(recording)`` after the last step. Its memory survives
+        ``controller.reset()`` (called at the start of every run).
+    trial : int, optional
+        Index passed to ``learner.begin_trial`` and stored in ``meta["trial"]``.
+    q0 : array_like, optional
+        Initial plant positions (default: on the reference, q_d(0)).
+    v0 : array_like, optional
+        Initial plant velocities (default: q̇_d(0)).
+    events : iterable of (float, callable), optional
+        ``(time, fn)`` pairs; ``fn(plant)`` runs once at the first step with t >= time (e.g. a payload).
+    progress : bool or str, optional
+        Show a tqdm bar (``True`` or a description).
 
     Returns
     -------

@@ -56,7 +56,25 @@ __all__ = ["PlanarTwoLink", "gp_mean_expression", "AccelerationModel"]
 
 @dataclass(frozen=True)
 class PlanarTwoLink:
-    """Parameters of a planar 2-link arm read from a :class:`robots.NominalModel` (both joints about +y)."""
+    """Parameters of a planar 2-link arm read from a :class:`robots.NominalModel` (both joints about +y).
+
+    Parameters
+    ----------
+    mass : tuple of float
+        Link masses [kg].
+    com : tuple of tuple of float
+        (x, z) of each COM in its joint frame [m].
+    inertia_yy : tuple of float
+        Inertias about the COM about y [kg·m²].
+    joint2 : tuple of float
+        (x, z) of joint 2 in link 1's frame [m].
+    armature : tuple of float
+        Reflected rotor inertias [kg·m²].
+    gravity : tuple of float
+        (x, z) of the gravity vector [m/s²].
+    actuated : int
+        Index of the actuated joint (0 or 1).
+    """
 
     mass: tuple[float, float]
     com: tuple[tuple[float, float], tuple[float, float]]    # (x, z) of each COM in its joint frame [m]
@@ -68,7 +86,18 @@ class PlanarTwoLink:
 
     @classmethod
     def from_model(cls, model) -> "PlanarTwoLink":
-        """Read the parameters of ``model`` (a :class:`robots.NominalModel` of a planar 2-DoF robot)."""
+        """Read the parameters of a planar 2-DoF robot's model.
+
+        Parameters
+        ----------
+        model : robots.NominalModel
+            Both joints revolute about parallel +y axes (``ValueError`` otherwise).
+
+        Returns
+        -------
+        PlanarTwoLink
+            The parameters.
+        """
         pm = model.model
         if pm.nq != 2 or pm.njoints != 3:
             raise ValueError(f"{model.robot.name}: expected a 2-joint robot; got nq = {pm.nq}")
@@ -95,10 +124,26 @@ class PlanarTwoLink:
 
     @property
     def passive(self) -> int:
+        """Index of the passive joint."""
         return 1 - self.actuated
 
     def mass_and_bias(self, q, v):
-        r"""Symbolic M(q) (2×2) and n(q, q̇) (2,) for CasADi ``q``, ``v`` (SX or MX of length 2)."""
+        """Symbolic M(q) and n(q, q̇) for CasADi ``q``, ``v``.
+
+        Parameters
+        ----------
+        q : casadi.SX or casadi.MX
+            Joint positions, length 2.
+        v : casadi.SX or casadi.MX
+            Joint velocities, length 2.
+
+        Returns
+        -------
+        M : casadi.SX or casadi.MX
+            Mass matrix, 2×2.
+        n : casadi.SX or casadi.MX
+            Bias, length 2.
+        """
         qs, vs = ca.SX.sym("q", 2), ca.SX.sym("v", 2)
         T, V = self._energies(qs, vs)
         M = ca.hessian(T, vs)[0]                                       # M = ∂²T/∂q̇²
@@ -125,10 +170,24 @@ class PlanarTwoLink:
 
 
 def gp_mean_expression(gp, output: int, xi):
-    r"""The posterior mean of output ``output`` of a :class:`~gp_control.gp.SparseOnlineGP` as a CasADi
-    expression of ``xi`` (length ``gp.n_inputs``): :math:`y_o + \sum_i w_i \exp(-\frac12\|(\xi - z_i)\odot s\|^2)`.
+    r"""The posterior mean of one output of a :class:`~gp_control.gp.SparseOnlineGP` as a CasADi expression.
 
-    ``None`` for ``gp`` gives 0 (no correction)."""
+    :math:`y_o + \sum_i w_i \exp(-\frac12\|(\xi - z_i)\odot s\|^2)`; ``None`` for ``gp`` gives 0 (no correction).
+
+    Parameters
+    ----------
+    gp : gp_control.gp.SparseOnlineGP or None
+        The regressor.
+    output : int
+        Output index.
+    xi : casadi.SX or casadi.MX
+        The input, length ``gp.n_inputs``.
+
+    Returns
+    -------
+    casadi.SX or casadi.MX
+        The mean expression.
+    """
     if gp is None:
         return ca.DM(0.0) if not isinstance(xi, ca.SX) else ca.SX(0.0)
     Z, s, w, y0 = gp.mean_weights(output)
@@ -141,18 +200,20 @@ def gp_mean_expression(gp, output: int, xi):
 
 
 class AccelerationModel:
-    r"""Nominal PFL model plus learned corrections as CasADi functions of ``(x, w)`` (see the module docstring).
+    """Nominal PFL model plus learned corrections as CasADi functions of ``(x, w)`` (see the module docstring).
 
-    ``x = (q_1, q_2, q̇_1, q̇_2)``, ``w`` the active joint's acceleration. ``correction`` is ``None`` (the nominal
-    model), an object with ``casadi_means(xi, Mbar) -> (μ_a, μ_p)`` (:mod:`gp_control.learning.corrections`), or a
-    2-output :class:`~gp_control.gp.SparseOnlineGP` on inputs ``(q, q̇, w)`` with output 0 = μ_a, 1 = μ_p.
+    ``x = (q_1, q_2, q̇_1, q̇_2)``, ``w`` the active joint's acceleration. Functions (CasADi ``Function``, SX
+    inside): ``ode(x, w) -> ẋ``, ``torque(x, w) -> τ_a``, ``accel(x, w) -> (q̈_1, q̈_2)``,
+    ``mu(x, w) -> (μ_a, μ_p)`` and ``ode_given(x, w, μ_p) -> ẋ`` (the passive correction as an input).
 
-    Functions (CasADi ``Function``, SX inside):
-
-    * ``ode(x, w) -> ẋ``,
-    * ``torque(x, w) -> τ_a``,
-    * ``accel(x, w) -> (q̈_1, q̈_2)``,
-    * ``mu(x, w) -> (μ_a, μ_p)`` and ``ode_given(x, w, μ_p) -> ẋ`` (the passive correction as an input).
+    Parameters
+    ----------
+    params : PlanarTwoLink
+        The nominal planar parameters.
+    correction : object, optional
+        ``None`` (the nominal model), an object with ``casadi_means(xi, Mbar) -> (μ_a, μ_p)``
+        (:mod:`gp_control.learning.corrections`), or a 2-output :class:`~gp_control.gp.SparseOnlineGP` on
+        inputs ``(q, q̇, w)`` with output 0 = μ_a, 1 = μ_p.
     """
 
     def __init__(self, params: PlanarTwoLink, correction=None):
@@ -193,10 +254,26 @@ class AccelerationModel:
         self.mass_bias = ca.Function("mass_bias", [x], [M, nb], ["x"], ["M", "n"])
 
     def locked_linearization(self, x0, w0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-        r"""(A, B) at (x0, w0) of the arm with the passive joint *stuck* (static friction) under the PFL torque
-        :math:`\tau_a = \bar M w + \bar n` (nominal rigid body, no correction): the links turn as one body,
-        :math:`\ddot q_a = (\bar M w + \bar n(q, \dot q) - n_a(q, \dot q_a e_a)) / M_{aa}`, :math:`\dot q_p = 0`.
-        A is 4×4 on x (the passive rows zero), B (4, 1)."""
+        r"""Linearization at (x0, w0) of the arm with the passive joint *stuck* (static friction).
+
+        Under the PFL torque :math:`\tau_a = \bar M w + \bar n` (nominal rigid body, no correction) the links turn
+        as one body, :math:`\ddot q_a = (\bar M w + \bar n(q, \dot q) - n_a(q, \dot q_a e_a)) / M_{aa}`,
+        :math:`\dot q_p = 0`.
+
+        Parameters
+        ----------
+        x0 : array_like
+            State (q_1, q_2, q̇_1, q̇_2).
+        w0 : float, optional
+            Active joint's acceleration [rad/s²].
+
+        Returns
+        -------
+        A : numpy.ndarray
+            Shape ``(4, 4)`` on x (the passive rows zero).
+        B : numpy.ndarray
+            Shape ``(4, 1)``.
+        """
         a, p = self.params.actuated, self.params.passive
         x, w = ca.SX.sym("x", 4), ca.SX.sym("w")
         q = x[:2]
@@ -215,7 +292,22 @@ class AccelerationModel:
         return np.array(A), np.array(B)
 
     def linearize(self, x0, w0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-        """(A, B) of ẋ = f(x, w) at (x0, w0): A = ∂f/∂x (4×4), B = ∂f/∂w (4×1)."""
+        """Linearization of ẋ = f(x, w) at (x0, w0).
+
+        Parameters
+        ----------
+        x0 : array_like
+            State (q_1, q_2, q̇_1, q̇_2).
+        w0 : float, optional
+            Active joint's acceleration [rad/s²].
+
+        Returns
+        -------
+        A : numpy.ndarray
+            ∂f/∂x, shape ``(4, 4)``.
+        B : numpy.ndarray
+            ∂f/∂w, shape ``(4, 1)``.
+        """
         x = ca.SX.sym("x", 4)
         w = ca.SX.sym("w")
         f = self.ode(x, w)

@@ -55,20 +55,64 @@ class PlanningInfeasible(PlanningFailed):
 
 
 def wrap_angle(a):
-    """Angle(s) wrapped to [−π, π)."""
+    """Angle(s) wrapped to [−π, π).
+
+    Parameters
+    ----------
+    a : float or array_like
+        Angles [rad].
+
+    Returns
+    -------
+    float or numpy.ndarray
+        The wrapped angles.
+    """
     return (np.asarray(a, dtype=float) + np.pi) % (2 * np.pi) - np.pi
 
 
 def goal_state(maneuver: str) -> np.ndarray:
-    """x_goal = (q1, q2, 0, 0) of a maneuver name."""
+    """The goal state x_goal = (q1, q2, 0, 0) of a maneuver name.
+
+    Parameters
+    ----------
+    maneuver : {"up-up", "down-up"}
+        The maneuver.
+
+    Returns
+    -------
+    numpy.ndarray
+        The goal state, shape ``(4,)``.
+    """
     if maneuver not in MANEUVERS:
         raise ValueError(f"maneuver must be one of {', '.join(MANEUVERS)}; got {maneuver!r}")
     return np.array([*MANEUVERS[maneuver], 0.0, 0.0])
 
 
 class Plan:
-    """A planned swing-up: knots ``t`` (N+1), states ``x`` (N+1, 4), the active joint's acceleration ``w`` (N+1) at the
-    knots (linear in between), the planned torque ``tau`` (N) at the knots. Implements :class:`gp_control.types.Trajectory` (after ``duration`` it holds the goal at rest).
+    """A planned swing-up; implements :class:`gp_control.types.Trajectory` (after ``duration`` it holds the goal at rest).
+
+    Parameters
+    ----------
+    t : array_like
+        Knot times, shape ``(N+1,)`` [s].
+    x : array_like
+        States at the knots, shape ``(N+1, 4)``.
+    w : array_like
+        The active joint's acceleration at the knots (linear in between), shape ``(N+1,)`` [rad/s²].
+    tau : array_like
+        The planned torque at the knots, shape ``(N,)`` [N·m].
+    maneuver : str
+        The maneuver's name.
+    actuated : int
+        Index of the actuated joint.
+    cost : float
+        Objective value.
+    iterations : int
+        IPOPT iterations.
+    solve_time : float
+        Solver time [s].
+    status : str
+        IPOPT's return status.
     """
 
     def __init__(self, t, x, w, tau, *, maneuver: str, actuated: int, cost: float, iterations: int,
@@ -86,7 +130,20 @@ class Plan:
         self._N = self.w.shape[0] - 1
 
     def sample(self, t: float, out: Reference) -> Reference:
-        """q_d, q̇_d, q̈_d at ``t``: active joint exact (piecewise quadratic), passive joint cubic Hermite."""
+        """Reference q_d, q̇_d, q̈_d at ``t``: active joint exact (piecewise quadratic), passive joint cubic Hermite.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        out : Reference
+            Written in place.
+
+        Returns
+        -------
+        Reference
+            ``out``.
+        """
         a, p = self.actuated, 1 - self.actuated
         if t >= self.duration:
             x = self.x[-1]
@@ -112,7 +169,18 @@ class Plan:
         return out
 
     def states(self, t) -> np.ndarray:
-        """Planned x(t) = (q_d, q̇_d) at many times (M, 4)."""
+        """Planned x(t) = (q_d, q̇_d) at many times.
+
+        Parameters
+        ----------
+        t : array_like
+            Times [s], shape ``(M,)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            States, shape ``(M, 4)``.
+        """
         ref = Reference(2)
         out = np.empty((len(t), 4))
         for i, ti in enumerate(np.asarray(t, float)):
@@ -121,7 +189,21 @@ class Plan:
         return out
 
     def validate(self, limits, dt: float = 1e-3, a_max=None, horizon: float | None = None) -> None:
-        """Check the knots against a robot's position and velocity limits (``ValueError`` naming the first)."""
+        """Check the knots against a robot's position and velocity limits.
+
+        Raises ``ValueError`` naming the joint, the time and the value of the first limit violation.
+
+        Parameters
+        ----------
+        limits : gp_control.trajectories.Limits or robots.Robot
+            The limits to respect.
+        dt : float, optional
+            Sampling step of the check [s].
+        a_max : float or array_like, optional
+            Acceleration limits [rad/s²] (when ``limits`` is a robot, which carries none).
+        horizon : float, optional
+            End of the checked span [s] (default: the duration).
+        """
         q_min, q_max = np.asarray(limits.q_min), np.asarray(limits.q_max)
         v_max = np.asarray(limits.v_max)
         for j in range(2):
@@ -146,17 +228,32 @@ class _Limits:
 
 
 class SwingUpPlanner:
-    r"""Multiple-shooting swing-up planner (see the module docstring).
+    """Multiple-shooting swing-up planner (see the module docstring).
 
     Parameters
     ----------
-    params : :class:`PlanarTwoLink` of the nominal model.
-    maneuver : ``"up-up"`` or ``"down-up"`` (:data:`MANEUVERS`); the start is down-down at rest.
-    horizon : T [s]; ``intervals`` N; ``substeps`` RK4 steps per interval.
-    tau_max : torque limit of the plan on the active joint [N·m] (leave room for feedback below the motor's).
-    v_max : velocity limit [rad/s] of both joints; ``q_min``, ``q_max`` position limits [rad].
-    effort_weight : λ of the acceleration term.
-    max_iter : IPOPT iteration limit; ``tol`` its tolerance.
+    params : PlanarTwoLink
+        Parameters of the nominal model.
+    maneuver : {"up-up", "down-up"}
+        The goal (:data:`MANEUVERS`); the start is down-down at rest.
+    horizon : float
+        T [s].
+    tau_max : float
+        Torque limit of the plan on the active joint [N·m] (leave room for feedback below the motor's).
+    v_max : float, optional
+        Velocity limit of both joints [rad/s].
+    q_min, q_max : tuple of float, optional
+        Position limits [rad].
+    intervals : int, optional
+        Shooting intervals N.
+    substeps : int, optional
+        RK4 steps per interval.
+    effort_weight : float, optional
+        Weight λ of the acceleration term.
+    max_iter : int, optional
+        IPOPT iteration limit.
+    tol : float, optional
+        IPOPT tolerance.
     """
 
     def __init__(self, params: PlanarTwoLink, maneuver: str, horizon: float, *, tau_max: float, v_max: float = 20.0,
@@ -187,7 +284,15 @@ class SwingUpPlanner:
         self.start = np.zeros(4)
 
     def initial_guess(self) -> tuple[np.ndarray, np.ndarray]:
-        """Straight line in joint space from start to goal, w = 0 (the cold start of iteration 0)."""
+        """Straight line in joint space from start to goal, w = 0 (the cold start of iteration 0).
+
+        Returns
+        -------
+        X : numpy.ndarray
+            States at the knots, shape ``(N+1, 4)``.
+        W : numpy.ndarray
+            Accelerations at the knots (zero), shape ``(N+1,)``.
+        """
         s = np.linspace(0.0, 1.0, self.N + 1)[:, None]
         X = (1 - s) * self.start + s * self.goal
         X[:, 2:] = (self.goal[:2] - self.start[:2]) / self.horizon
@@ -195,13 +300,28 @@ class SwingUpPlanner:
         return X, np.zeros(self.N + 1)
 
     def plan(self, correction=None, warm: Plan | None = None, anchor=None, anchor_weight: float = 0.0) -> Plan:
-        """Solve the swing-up on the nominal model plus ``correction`` (a 2-output GP or ``None``); warm start
-        from ``warm`` (a previous :class:`Plan` of the same size).
+        """Solve the swing-up on the nominal model plus ``correction``, optionally warm-started.
 
-        ``anchor`` (N+1, 5): (x, w) at the knot times to stay near (the last executed motion, where the learned
-        correction has its data: the GP inputs ξ) with the cost
-        ``anchor_weight · h Σ_k ‖((x_k, w_k) − (x̄_k, w̄_k)) ⊙ (1, 1, 0.1, 0.1, 0.01)‖²``
-        (a soft trust region: the GP mean is only trustworthy near its data)."""
+        ``anchor`` adds the cost ``anchor_weight · h Σ_k ‖((x_k, w_k) − (x̄_k, w̄_k)) ⊙ (1, 1, 0.1, 0.1, 0.01)‖²``
+        (a soft trust region: the GP mean is only trustworthy near its data).
+
+        Parameters
+        ----------
+        correction : object, optional
+            A 2-output GP or correction object (see :class:`AccelerationModel`), or ``None``.
+        warm : Plan, optional
+            A previous plan of the same size to start from.
+        anchor : array_like, optional
+            (x, w) at the knot times to stay near, shape ``(N+1, 5)`` (the last executed motion, where the
+            learned correction has its data: the GP inputs ξ).
+        anchor_weight : float, optional
+            Weight of the anchor cost (0: none).
+
+        Returns
+        -------
+        Plan
+            The solution; :class:`PlanningInfeasible` is raised when IPOPT fails.
+        """
         import time
 
         t0 = time.perf_counter()

@@ -41,7 +41,26 @@ __all__ = ["plan_jacobians", "tvlqr_gains"]
 
 
 def plan_jacobians(model: AccelerationModel, plan, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(t (N+1,), A (N+1, 4, 4), B (N+1, 4)) of the planning model along ``plan`` sampled every ``dt``."""
+    """Jacobians of the planning model along ``plan`` sampled every ``dt``.
+
+    Parameters
+    ----------
+    model : AccelerationModel
+        The planning model.
+    plan : Plan
+        The planned motion.
+    dt : float
+        Sampling period [s].
+
+    Returns
+    -------
+    t : numpy.ndarray
+        Times, shape ``(N+1,)``.
+    A : numpy.ndarray
+        ∂f/∂x, shape ``(N+1, 4, 4)``.
+    B : numpy.ndarray
+        ∂f/∂w, shape ``(N+1, 4)``.
+    """
     if not isinstance(model, AccelerationModel):
         raise TypeError(f"model must be an AccelerationModel; got {type(model).__name__}")
     if not (math.isfinite(dt) and dt > 0):
@@ -67,9 +86,33 @@ def plan_jacobians(model: AccelerationModel, plan, dt: float) -> tuple[np.ndarra
 
 def tvlqr_gains(model: AccelerationModel, plan, dt: float, Q, R: float, *, P_final=None
                 ) -> tuple[np.ndarray, np.ndarray]:
-    r"""Gains :math:`K_k` (N+1, 4) and cost-to-go matrices :math:`P_k` (N+1, 4, 4) of the time-varying LQR along
-    ``plan`` at the control period ``dt`` (module docstring). ``P_final`` (4, 4): the terminal :math:`P_N`
-    (default: the stationary discrete solution at the plan's last point); ``K[k]`` applies at ``t = k dt``."""
+    """Gains and cost-to-go matrices of the time-varying LQR along ``plan`` at the control period ``dt``.
+
+    See the module docstring; ``K[k]`` applies at ``t = k dt``.
+
+    Parameters
+    ----------
+    model : AccelerationModel
+        The planning model.
+    plan : Plan
+        The planned motion.
+    dt : float
+        Control period [s].
+    Q : array_like
+        State weight, shape ``(4, 4)``.
+    R : float
+        Input weight.
+    P_final : array_like, optional
+        The terminal :math:`P_N`, shape ``(4, 4)`` (default: the stationary discrete solution at the plan's
+        last point).
+
+    Returns
+    -------
+    K : numpy.ndarray
+        Gains :math:`K_k`, shape ``(N+1, 4)``.
+    P : numpy.ndarray
+        Cost-to-go matrices :math:`P_k`, shape ``(N+1, 4, 4)``.
+    """
     Q = as_matrix("Q", Q, (4, 4))
     if not (math.isfinite(R) and R > 0):
         raise ValueError(f"R must be a weight > 0; got {R!r}")

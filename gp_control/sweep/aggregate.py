@@ -26,7 +26,18 @@ __all__ = ["group_points", "summarize_points", "scalar_metrics", "stats", "meets
 
 
 def stats(values) -> dict:
-    """mean, std (ddof = 1; None below two values), min, max, count of the finite values."""
+    """Statistics of the finite values: mean, std (ddof = 1; None below two values), min, max, count.
+
+    Parameters
+    ----------
+    values : iterable of float
+        The values (None and non-finite entries are ignored).
+
+    Returns
+    -------
+    dict
+        ``mean``, ``std``, ``min``, ``max`` (None when there are no finite values) and ``count``.
+    """
     x = np.asarray([float(v) for v in values if v is not None and math.isfinite(float(v))], dtype=float)
     m = int(x.size)
     if m == 0:
@@ -98,7 +109,20 @@ def group_points(grid) -> list[dict]:
 
 
 def summarize_points(grid, records: dict) -> list[dict]:
-    """One entry per grid point: overrides, label, seeds, cell counts, success fraction, metric statistics."""
+    """One entry per grid point: overrides, label, seeds, cell counts, success fraction, metric statistics.
+
+    Parameters
+    ----------
+    grid : gp_control.sweep.Grid
+        The expanded grid.
+    records : dict
+        Cell name -> record of the finished cells.
+
+    Returns
+    -------
+    list of dict
+        One summary per grid point (cells that differ only in their seed).
+    """
     out = []
     for p in group_points(grid):
         recs = [records.get(c.name) for c in p["cells"]]

@@ -39,9 +39,21 @@ class BackendError(RuntimeError):
 def run_cell(module_name: str, overrides: dict) -> dict:
     """Run one cell; never raises for an error of the experiment (it is recorded with type and message).
 
-    Returns a JSON-able record: ``status`` ("ok" | "failed"), ``overrides``, ``config`` (resolved), ``metrics``
-    and ``units`` (ok) or ``error`` {type, message, traceback} (failed), ``wall_time_s``, ``cpu_time_s`` (CPU
-    time of the worker process during the cell), ``worker`` (host:pid), ``version``. ``KeyboardInterrupt``/``SystemExit`` propagate (an interrupted cell is not a result).
+    ``KeyboardInterrupt``/``SystemExit`` propagate (an interrupted cell is not a result).
+
+    Parameters
+    ----------
+    module_name : str
+        Dotted path of the experiment module.
+    overrides : dict
+        The cell's config overrides.
+
+    Returns
+    -------
+    dict
+        A JSON-able record: ``status`` ("ok" | "failed"), ``overrides``, ``config`` (resolved), ``metrics``
+        and ``units`` (ok) or ``error`` {type, message, traceback} (failed), ``wall_time_s``, ``cpu_time_s``
+        (CPU time of the worker process during the cell), ``worker`` (host:pid), ``version``.
     """
     import importlib
 
@@ -209,7 +221,22 @@ class RayBackend:
 
 
 def make_backend(name: str, workers: int | None = None, address: str | None = None):
-    """A backend by name (``serial``, ``process``, ``ray``); use it as a context manager."""
+    """A backend by name (``serial``, ``process``, ``ray``); use it as a context manager.
+
+    Parameters
+    ----------
+    name : {"serial", "process", "ray"}
+        The backend.
+    workers : int, optional
+        Parallel workers (>= 1; default: the backend's).
+    address : str, optional
+        Ray cluster address (``ray`` only; default: a local cluster).
+
+    Returns
+    -------
+    object
+        The backend; :class:`BackendError` names a bad name or worker count.
+    """
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise BackendError(f"--workers must be an integer >= 1; got {workers!r}")
     classes = {"serial": SerialBackend, "process": ProcessBackend, "ray": RayBackend}

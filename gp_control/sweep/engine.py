@@ -20,8 +20,23 @@ __all__ = ["run_sweep", "resolve_experiment", "SweepOutcome", "summarize"]
 
 
 def resolve_experiment(name):
-    """(name, module) of an experiment: a command of ``gpc`` (``sim``, ``controllers``, …), the dotted path of any
-    module of the experiment shape, or such a module itself. Raises ``ValueError`` naming the choices."""
+    """Name and module of an experiment.
+
+    A command of ``gpc`` (``sim``, ``controllers``, …), the dotted path of any module of the experiment shape,
+    or such a module itself. Raises ``ValueError`` naming the choices.
+
+    Parameters
+    ----------
+    name : str or module
+        The experiment.
+
+    Returns
+    -------
+    name : str
+        Its name.
+    module : module
+        Its module.
+    """
     from gp_control.cli import COMMANDS
 
     if not isinstance(name, str):
@@ -54,6 +69,19 @@ def _is_experiment(module) -> bool:
 
 @dataclass
 class SweepOutcome:
+    """What :func:`run_sweep` did.
+
+    Parameters
+    ----------
+    summary : dict
+        The content of ``summary.json``.
+    ran : int
+        Cells run by this call.
+    skipped : int
+        Cells found finished.
+    out : pathlib.Path
+        The sweep folder.
+    """
     summary: dict
     ran: int          # cells run by this call
     skipped: int      # cells found finished
@@ -61,7 +89,26 @@ class SweepOutcome:
 
 
 def summarize(grid, store, module, experiment: str) -> tuple[dict, dict]:
-    """(summary dict, figures) of the cells of ``grid`` found in ``store``."""
+    """Summary and figures of the cells of ``grid`` found in ``store``.
+
+    Parameters
+    ----------
+    grid : gp_control.sweep.Grid
+        The expanded grid.
+    store : gp_control.sweep.store.CellStore
+        The sweep folder's records.
+    module : module
+        The experiment module.
+    experiment : str
+        The experiment's name.
+
+    Returns
+    -------
+    summary : dict
+        The content of ``summary.json``.
+    figures : dict
+        File name -> figure function.
+    """
     from gp_control.sweep.aggregate import summarize_points
     from gp_control.sweep.robustness import robustness_scores
     from gp_control.sweep.summary import build_summary, make_figures
@@ -84,9 +131,36 @@ def summarize(grid, store, module, experiment: str) -> tuple[dict, dict]:
 def run_sweep(experiment, grid, out, *, backend: str = "process", workers: int | None = None,
               address: str | None = None, retry_failed: bool = False, progress: bool = True,
               command: list[str] | None = None) -> SweepOutcome:
-    """Run the cells of ``grid`` (a :class:`~gp_control.sweep.grid.Grid`, a YAML path or a dict) of ``experiment``
-    (a name, module path or module: :func:`resolve_experiment`) not yet finished in ``out``, then write ``summary.json`` and the plots. ``KeyboardInterrupt`` propagates after the backend has
-    stopped; every cell finished before it is on disk."""
+    """Run the cells of ``grid`` not yet finished in ``out``, then write ``summary.json`` and the plots.
+
+    ``KeyboardInterrupt`` propagates after the backend has stopped; every cell finished before it is on disk.
+
+    Parameters
+    ----------
+    experiment : str or module
+        A name, module path or module (:func:`resolve_experiment`).
+    grid : Grid or str or dict
+        A :class:`~gp_control.sweep.grid.Grid`, a YAML path or a dict.
+    out : str or pathlib.Path
+        The sweep folder (created; a second sweep into it at the same time is refused).
+    backend : {"serial", "process", "ray"}, optional
+        Where the cells run.
+    workers : int, optional
+        Parallel workers.
+    address : str, optional
+        Ray cluster address.
+    retry_failed : bool, optional
+        Run failed cells again.
+    progress : bool, optional
+        Show a progress bar.
+    command : list of str, optional
+        The command line, stored in the summary.
+
+    Returns
+    -------
+    SweepOutcome
+        The summary and the counts of run and skipped cells.
+    """
     from gp_control.sweep.backends import make_backend
     from gp_control.sweep.grid import Grid
     from gp_control.sweep.store import CellStore

@@ -60,19 +60,50 @@ class GridError(ValueError):
 
 @dataclass(frozen=True)
 class Cell:
-    """One run of the experiment: ``overrides`` (canonical, keys sorted) -> ``Config.from_dict(overrides)``."""
+    """One run of the experiment: ``overrides`` (canonical, keys sorted) -> ``Config.from_dict(overrides)``.
+
+    Parameters
+    ----------
+    overrides : dict
+        The cell's config overrides (base included).
+    name : str
+        ``<slug>-<hash>`` (see the module docstring).
+    """
 
     overrides: dict
     name: str
 
     @property
     def hash(self) -> str:
+        """The 10-hex-digit hash that identifies the cell (the end of its name)."""
         return self.name.rsplit("-", 1)[1]
 
 
 @dataclass(frozen=True)
 class Grid:
-    """An expanded grid (see the module docstring). ``cells`` are unique, in expansion order."""
+    """An expanded grid (see the module docstring). ``cells`` are unique, in expansion order.
+
+    Parameters
+    ----------
+    source : str
+        Where the grid came from (a path, or ``"<dict>"``).
+    experiment : str or None
+        The experiment it is meant for.
+    description : str
+        One line for ``summary.json``.
+    base : dict
+        Overrides of every cell.
+    cells : tuple of Cell
+        The cells.
+    method : tuple of str, optional
+        Key(s) naming the method.
+    faults : dict, optional
+        Fault axis -> the config keys that define it.
+    success : dict or None, optional
+        The success criterion (``metric`` and ``max``, ``min`` or ``equals``).
+    metrics : tuple of str, optional
+        Metrics of the table and plots.
+    """
 
     source: str
     experiment: str | None
@@ -85,6 +116,13 @@ class Grid:
     metrics: tuple = ()
 
     def to_dict(self) -> dict:
+        """The grid's definition for ``summary.json`` (the cells as their count).
+
+        Returns
+        -------
+        dict
+            JSON-able fields.
+        """
         return {"source": self.source, "experiment": self.experiment, "description": self.description,
                 "base": self.base, "method": list(self.method), "faults": {k: list(v) for k, v in self.faults.items()},
                 "success": self.success, "metrics": list(self.metrics), "n_cells": len(self.cells)}
@@ -118,8 +156,22 @@ def cell_slug(overrides: dict) -> str:
 def load_grid(source, config_cls, *, experiment: str | None = None) -> Grid:
     """Read a grid (a YAML file path, or an already parsed dict) and expand its cells against ``config_cls``.
 
-    ``experiment`` (the name on the command line) must match the grid's ``experiment`` entry when both are
-    given. Raises :class:`GridError` for anything unusable (unreadable file, unknown entries, invalid values)."""
+    Raises :class:`GridError` for anything unusable (unreadable file, unknown entries, invalid values).
+
+    Parameters
+    ----------
+    source : str or pathlib.Path or dict
+        The grid.
+    config_cls : type
+        The experiment's ``Config``; every cell is validated with its ``from_dict``.
+    experiment : str, optional
+        The name on the command line; must match the grid's ``experiment`` entry when both are given.
+
+    Returns
+    -------
+    Grid
+        The expanded grid.
+    """
     if isinstance(source, dict):
         raw, where = source, "<grid>"
     else:

@@ -35,10 +35,25 @@ def fault_axes_of(resolved: dict, nominal: dict, faults: dict) -> tuple:
 
 
 def robustness_scores(grid, records: dict, resolved: dict, nominal: dict) -> dict | None:
-    """``{method: {"axes": {axis: {score, cells, met, failed, missing}}, "nominal": {...}, "score": S_m}}``.
+    """Robustness score per method and fault axis (see the module docstring).
 
-    records : cell name -> record (finished cells); resolved : cell name -> resolved config dict;
-    nominal : the resolved config of the grid's base. ``None`` when the grid has no success criterion."""
+    Parameters
+    ----------
+    grid : gp_control.sweep.Grid
+        The expanded grid (its ``method``, ``faults`` and ``success``).
+    records : dict
+        Cell name -> record (finished cells).
+    resolved : dict
+        Cell name -> resolved config dict.
+    nominal : dict
+        The resolved config of the grid's base.
+
+    Returns
+    -------
+    dict or None
+        ``{method: {"axes": {axis: {score, cells, met, failed, missing}}, "nominal": {...}, "score": S_m}}``;
+        ``None`` when the grid has no success criterion.
+    """
     if not grid.success:
         return None
     keys = label_keys(grid)

@@ -40,7 +40,15 @@ def write_json_atomic(path: Path, obj) -> None:
 
 
 class CellStore:
-    """Cell records of one sweep folder (see the module docstring)."""
+    """Cell records of one sweep folder (see the module docstring).
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        The sweep folder.
+    experiment : str
+        The experiment's name (stored in every record).
+    """
 
     def __init__(self, out, experiment: str):
         out = Path(out).expanduser()
@@ -68,9 +76,11 @@ class CellStore:
             stale.unlink(missing_ok=True)
 
     def lock(self) -> None:
-        """Hold ``DIR/.lock`` (``flock``) for the life of this process: a second sweep into the same folder at the
-        same time is refused (it would run the same cells twice). The kernel drops the lock when the process
-        ends, however it ends, so a killed sweep never blocks its resume."""
+        """Hold ``DIR/.lock`` (``flock``) for the life of this process.
+
+        A second sweep into the same folder at the same time is refused (it would run the same cells twice). The
+        kernel drops the lock when the process ends, however it ends, so a killed sweep never blocks its resume.
+        """
         import fcntl
 
         f = open(self.out / ".lock", "a+")
@@ -89,16 +99,40 @@ class CellStore:
         self._lock_file = f
 
     def unlock(self) -> None:
+        """Release the lock of :meth:`lock` (no-op when not held)."""
         f = getattr(self, "_lock_file", None)
         if f is not None:
             f.close()                      # closing the descriptor releases the flock
             self._lock_file = None
 
     def path(self, cell) -> Path:
+        """Path of a cell's record.
+
+        Parameters
+        ----------
+        cell : gp_control.sweep.Cell
+            The cell.
+
+        Returns
+        -------
+        pathlib.Path
+            ``cells/<name>.json`` in the folder.
+        """
         return self.cells_dir / f"{cell.name}.json"
 
     def read(self, cell) -> dict | None:
-        """The cell's record, or ``None`` if it has not finished (a record for other overrides is refused)."""
+        """The cell's record, or ``None`` if it has not finished (a record for other overrides is refused).
+
+        Parameters
+        ----------
+        cell : gp_control.sweep.Cell
+            The cell.
+
+        Returns
+        -------
+        dict or None
+            The record.
+        """
         p = self.path(cell)
         try:
             rec = json.loads(p.read_text())
@@ -112,12 +146,39 @@ class CellStore:
         return rec
 
     def write(self, cell, record: dict) -> Path:
+        """Write a cell's record atomically.
+
+        Parameters
+        ----------
+        cell : gp_control.sweep.Cell
+            The cell.
+        record : dict
+            The record of :func:`~gp_control.sweep.backends.run_cell`.
+
+        Returns
+        -------
+        pathlib.Path
+            The record's path.
+        """
         body = {"cell": cell.name, "experiment": self.experiment, **record}
         write_json_atomic(self.path(cell), body)
         return self.path(cell)
 
     def pending(self, cells, retry_failed: bool = False) -> list:
-        """Cells without a record (and, with ``retry_failed``, those whose record says failed)."""
+        """Cells without a record (and, with ``retry_failed``, those whose record says failed).
+
+        Parameters
+        ----------
+        cells : iterable of Cell
+            The grid's cells.
+        retry_failed : bool, optional
+            Count failed cells as pending.
+
+        Returns
+        -------
+        list of Cell
+            The cells to run, in order.
+        """
         todo = []
         for c in cells:
             rec = self.read(c)
@@ -126,7 +187,18 @@ class CellStore:
         return todo
 
     def records(self, cells) -> dict:
-        """name -> record of the finished cells among ``cells``."""
+        """Records of the finished cells among ``cells``.
+
+        Parameters
+        ----------
+        cells : iterable of Cell
+            The grid's cells.
+
+        Returns
+        -------
+        dict
+            Cell name -> record.
+        """
         out = {}
         for c in cells:
             rec = self.read(c)
