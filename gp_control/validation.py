@@ -24,7 +24,15 @@ def _describe(x) -> str:
 
 
 def check_finite(name: str, x) -> None:
-    """Raise ``ValueError`` if ``x`` holds NaN or Inf (names the entries)."""
+    """Raise ``ValueError`` if ``x`` holds NaN or Inf (names the entries).
+
+    Parameters
+    ----------
+    name : str
+        The value's name in the error message.
+    x : array_like
+        The value.
+    """
     a = np.asarray(x)
     if a.dtype.kind in "fc":
         ok = np.isfinite(a)
@@ -37,6 +45,15 @@ def check_vector(name: str, x, n: int) -> None:
     """Fast check for the step path: ``x`` is a finite float array of shape ``(n,)``.
 
     Raises ``ValueError`` (wrong shape or non-finite) or ``TypeError`` (not an array).
+
+    Parameters
+    ----------
+    name : str
+        The value's name in the error message.
+    x : numpy.ndarray
+        The value.
+    n : int
+        Expected length.
     """
     if not isinstance(x, np.ndarray):
         raise TypeError(f"{name} must be a numpy array of shape ({n},); got {type(x).__name__}")
@@ -51,7 +68,24 @@ def check_vector(name: str, x, n: int) -> None:
 
 
 def as_vector(name: str, x, n: int | None = None, *, finite: bool = True) -> np.ndarray:
-    """Convert to a new 1-D float64 array, checking length ``n`` and finiteness."""
+    """Convert to a new 1-D float64 array, checking length ``n`` and finiteness.
+
+    Parameters
+    ----------
+    name : str
+        The value's name in the error message.
+    x : float or array_like
+        The value; a scalar is broadcast to length ``n`` when ``n`` is given.
+    n : int, optional
+        Expected length.
+    finite : bool, optional
+        Refuse NaN/Inf.
+
+    Returns
+    -------
+    numpy.ndarray
+        The vector (a new array).
+    """
     try:
         a = np.array(x, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -68,7 +102,24 @@ def as_vector(name: str, x, n: int | None = None, *, finite: bool = True) -> np.
 
 
 def as_matrix(name: str, x, shape: tuple[int, int] | None = None, *, finite: bool = True) -> np.ndarray:
-    """Convert to a new 2-D float64 array, checking shape and finiteness."""
+    """Convert to a new 2-D float64 array, checking shape and finiteness.
+
+    Parameters
+    ----------
+    name : str
+        The value's name in the error message.
+    x : array_like
+        The value.
+    shape : tuple of int, optional
+        Expected shape.
+    finite : bool, optional
+        Refuse NaN/Inf.
+
+    Returns
+    -------
+    numpy.ndarray
+        The matrix (a new array).
+    """
     a = np.array(x, dtype=float)
     if a.ndim != 2 or (shape is not None and a.shape != tuple(shape)):
         raise ValueError(f"{name} must have shape {shape if shape else '(rows, cols)'}; got shape {a.shape}")
@@ -78,7 +129,17 @@ def as_matrix(name: str, x, shape: tuple[int, int] | None = None, *, finite: boo
 
 
 def check_positive(name: str, x, *, strict: bool = True) -> None:
-    """Raise ``ValueError`` unless every entry is > 0 (or >= 0 with ``strict=False``)."""
+    """Raise ``ValueError`` unless every entry is > 0 (or >= 0 with ``strict=False``).
+
+    Parameters
+    ----------
+    name : str
+        The value's name in the error message.
+    x : float or array_like
+        The value.
+    strict : bool, optional
+        Require > 0 (``False``: >= 0).
+    """
     a = np.asarray(x, dtype=float)
     check_finite(name, a)
     bad = a <= 0 if strict else a < 0
@@ -88,7 +149,24 @@ def check_positive(name: str, x, *, strict: bool = True) -> None:
 
 
 def check_gain(name: str, x, n: int, *, strict: bool = True) -> np.ndarray:
-    """A per-joint gain: scalar or length-n vector of positive numbers -> float64 vector (n,)."""
+    """A per-joint gain: scalar or length-n vector of positive numbers -> float64 vector (n,).
+
+    Parameters
+    ----------
+    name : str
+        The value's name in the error message.
+    x : float or array_like
+        The gain.
+    n : int
+        Number of joints.
+    strict : bool, optional
+        Require > 0 (``False``: >= 0).
+
+    Returns
+    -------
+    numpy.ndarray
+        The gain vector, shape ``(n,)``.
+    """
     a = as_vector(name, x, n)
     check_positive(name, a, strict=strict)
     return a
