@@ -18,6 +18,18 @@ __all__ = ["consistency_violations", "is_physically_consistent", "skew"]
 
 
 def skew(c: np.ndarray) -> np.ndarray:
+    """Skew-symmetric matrix [c]× with [c]× x = c × x.
+
+    Parameters
+    ----------
+    c : numpy.ndarray
+        Vector, shape ``(3,)``.
+
+    Returns
+    -------
+    numpy.ndarray
+        [c]×, shape ``(3, 3)``.
+    """
     return np.array([[0.0, -c[2], c[1]], [c[2], 0.0, -c[0]], [-c[1], c[0], 0.0]])
 
 

@@ -35,7 +35,18 @@ _AXIAL = 1e-4  # moment about the link's own axis [kg m²] (does not enter plana
 
 
 def load_params(path) -> dict:
-    """Read and validate a parameter file (errors name the file and the field)."""
+    """Read and validate a parameter file (errors name the file and the field).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The parameter file.
+
+    Returns
+    -------
+    dict
+        The validated parameters.
+    """
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"Pendubot parameter file {str(path)!r} does not exist")
@@ -69,7 +80,18 @@ def load_params(path) -> dict:
 
 
 def pendubot_urdf(p: dict) -> str:
-    """URDF text of a validated parameter set (:func:`load_params`)."""
+    """URDF text of a validated parameter set (:func:`load_params`).
+
+    Parameters
+    ----------
+    p : dict
+        The parameters.
+
+    Returns
+    -------
+    str
+        The URDF text.
+    """
     links = []
     for i in range(2):
         m, r, I = p["m"][i], p["r"][i], p["I"][i]
@@ -109,7 +131,18 @@ def pendubot_urdf(p: dict) -> str:
 
 
 def from_params(path) -> Robot:
-    """The :class:`~robots.Robot` of a Pendubot parameter file (URDF written to a per-content cache file)."""
+    """The :class:`~robots.Robot` of a Pendubot parameter file (URDF written to a per-content cache file).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The parameter file.
+
+    Returns
+    -------
+    Robot
+        The robot.
+    """
     p = load_params(path)
     text = pendubot_urdf(p)
     digest = hashlib.sha1(text.encode()).hexdigest()[:12]

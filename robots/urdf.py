@@ -56,7 +56,25 @@ class DescriptionNotice(UserWarning):
 
 @dataclass(frozen=True)
 class CleanURDF:
-    """Result of :func:`clean_urdf`: the cleaned text and what the main chain is."""
+    """Result of :func:`clean_urdf`: the cleaned text and what the main chain is.
+
+    Parameters
+    ----------
+    xml : str
+        The cleaned URDF text.
+    joints : tuple of xml.etree.ElementTree.Element
+        Moving joints of the main chain, root to end effector (cleaned elements).
+    limits : dict
+        ``q_min``, ``q_max``, ``v_max``, ``tau_max`` of the main chain.
+    ee_frame : str
+        The end-effector link.
+    locked : dict
+        Locked joint name -> value [rad or m].
+    damping : numpy.ndarray
+        ``<dynamics damping>`` per main-chain joint [N·m·s/rad].
+    friction : numpy.ndarray
+        ``<dynamics friction>`` per main-chain joint [N·m].
+    """
 
     xml: str
     joints: tuple[ET.Element, ...]   # moving joints of the main chain, root to end effector (cleaned elements)
@@ -297,7 +315,24 @@ def _fix(joint: ET.Element, q: float, what: str) -> None:
 
 
 def clean_urdf(path: Path, *, ee_frame: str | None = None, lock=None, name: str | None = None) -> CleanURDF:
-    """Read ``path`` and return the cleaned description (see the module docstring); warns what it changed."""
+    """Read ``path`` and return the cleaned description (see the module docstring); warns what it changed.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The URDF file.
+    ee_frame : str, optional
+        End-effector link (default: the end of the longest chain of moving joints).
+    lock : dict, optional
+        ``{joint: value}`` for locked joints.
+    name : str, optional
+        The robot's name in messages.
+
+    Returns
+    -------
+    CleanURDF
+        The cleaned text and the main chain.
+    """
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as exc:

@@ -24,7 +24,16 @@ class GravityBalancedPlant(Plant):
     """A :class:`robots.Plant` with a fraction ``balance`` ∈ [0, 1] of every gravity torque counterbalanced.
 
     The MuJoCo model's gravity vector is scaled by (1 − balance) once at construction (:meth:`Plant.reset`
-    keeps it); every other argument is :class:`robots.Plant`'s.
+    keeps it).
+
+    Parameters
+    ----------
+    robot : robots.Robot
+        The robot description.
+    balance : float
+        Counterbalanced fraction of gravity, in [0, 1].
+    **kwargs
+        Every other argument of :class:`robots.Plant`.
     """
 
     def __init__(self, robot, *, balance: float, **kwargs):
