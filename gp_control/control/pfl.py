@@ -61,7 +61,30 @@ __all__ = ["CollocatedPFL", "TrackActive", "TrackPlanLQR", "StickSlipBalance", "
 
 
 def pfl_terms(model, q: np.ndarray, v: np.ndarray, a: int, M: np.ndarray, h: np.ndarray) -> tuple[float, float]:
-    """(M̄, n̄) of the collocated PFL at (q, q̇) with caller-owned buffers ``M`` (2, 2), ``h`` (2,)."""
+    """Terms (M̄, n̄) of the collocated PFL at (q, q̇) with caller-owned buffers.
+
+    Parameters
+    ----------
+    model : robots.NominalModel
+        The 2-DoF nominal model.
+    q : numpy.ndarray
+        Joint positions, shape ``(2,)`` [rad].
+    v : numpy.ndarray
+        Joint velocities, shape ``(2,)`` [rad/s].
+    a : int
+        Index of the actuated joint.
+    M : numpy.ndarray
+        Buffer ``(2, 2)`` for the mass matrix.
+    h : numpy.ndarray
+        Buffer ``(2,)`` for the bias.
+
+    Returns
+    -------
+    Mbar : float
+        The reduced inertia M̄ = M_aa − M_ap M_pa / M_pp.
+    nbar : float
+        The reduced bias n̄ = n_a − M_ap n_p / M_pp.
+    """
     p = 1 - a
     model.mass_matrix(q, M)
     model.bias(q, v, h)
@@ -70,7 +93,26 @@ def pfl_terms(model, q: np.ndarray, v: np.ndarray, a: int, M: np.ndarray, h: np.
 
 
 def lqr(A, B, Q, R) -> tuple[np.ndarray, np.ndarray]:
-    """Continuous-time LQR: (K, P) with K = R⁻¹BᵀP and AᵀP + PA − PBR⁻¹BᵀP + Q = 0."""
+    """Continuous-time LQR: K = R⁻¹BᵀP with AᵀP + PA − PBR⁻¹BᵀP + Q = 0.
+
+    Parameters
+    ----------
+    A : array_like
+        State matrix, shape ``(m, m)``.
+    B : array_like
+        Input matrix, shape ``(m, k)``.
+    Q : array_like
+        State weight, shape ``(m, m)``.
+    R : array_like
+        Input weight, shape ``(k, k)`` or a scalar for one input.
+
+    Returns
+    -------
+    K : numpy.ndarray
+        Gain, shape ``(k, m)``.
+    P : numpy.ndarray
+        Riccati solution, shape ``(m, m)``.
+    """
     A = as_matrix("A", A)
     n = A.shape[0]
     B = as_matrix("B", B)
@@ -84,10 +126,28 @@ def lqr(A, B, Q, R) -> tuple[np.ndarray, np.ndarray]:
 
 
 def stuck_mode_poles(A_locked, B_locked, K, actuated: int = 0) -> np.ndarray:
-    r"""Poles of the active joint's closed loop :math:`(q_a, \dot q_a)` under :math:`w = -K\tilde x` while the passive
-    joint is stuck (``A_locked``, ``B_locked`` from
-    :meth:`gp_control.planning.AccelerationModel.locked_linearization`); the stuck joint's offset is a constant input
-    there, so these two poles decide whether the law holds the arm while the joint sticks."""
+    r"""Poles of the active joint's closed loop :math:`(q_a, \dot q_a)` under :math:`w = -K\tilde x` while the passive joint is stuck.
+
+    The stuck joint's offset is a constant input there, so these two poles decide whether the law holds the
+    arm while the joint sticks.
+
+    Parameters
+    ----------
+    A_locked : numpy.ndarray
+        Locked linearization, shape ``(4, 4)``
+        (:meth:`gp_control.planning.AccelerationModel.locked_linearization`).
+    B_locked : numpy.ndarray
+        Its input column, shape ``(4, 1)``.
+    K : array_like
+        The gain, shape ``(1, 4)`` or ``(4,)``.
+    actuated : int, optional
+        Index of the actuated joint.
+
+    Returns
+    -------
+    numpy.ndarray
+        The two complex poles [1/s].
+    """
     A, B = as_matrix("A_locked", A_locked, (4, 4)), np.asarray(B_locked, float).reshape(4, 1)
     K = np.asarray(K, float).reshape(1, 4)
     idx = [actuated, 2 + actuated]
@@ -95,12 +155,28 @@ def stuck_mode_poles(A_locked, B_locked, K, actuated: int = 0) -> np.ndarray:
 
 
 def with_passive_damping(A, M, k: float, actuated: int = 0) -> np.ndarray:
-    r"""The PFL linearization ``A`` (4×4, :math:`x = (q, \dot q)`) of a plant whose passive joint has a viscous
-    damping ``k`` [N·m·s/rad] that the PFL does not model; ``M`` the mass matrix (2×2) at the linearization point.
+    r"""The PFL linearization ``A`` of a plant whose passive joint has a viscous damping ``k`` the PFL does not model.
 
     With :math:`M_{pa}\ddot q_a + M_{pp}\ddot q_p + n_p = -k\dot q_p` and :math:`\tau_a = \bar M w + \bar n`, the
-    active joint accelerates at :math:`\ddot q_a = w + c\,\dot q_p`, :math:`c = M_{ap}k/(M_{pp}\bar M)`, and the passive
-    one at :math:`\ddot q_p = \ldots - (M_{pa}c + k)\,\dot q_p / M_{pp}`: the damping enters both rows."""
+    active joint accelerates at :math:`\ddot q_a = w + c\,\dot q_p`, :math:`c = M_{ap}k/(M_{pp}\bar M)`, and the
+    passive one at :math:`\ddot q_p = \ldots - (M_{pa}c + k)\,\dot q_p / M_{pp}`: the damping enters both rows.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        Linearization ∂ẋ/∂x of the PFL model, shape ``(4, 4)``, x = (q, q̇).
+    M : numpy.ndarray
+        Mass matrix at the linearization point, shape ``(2, 2)``.
+    k : float
+        Passive viscous damping [N·m·s/rad].
+    actuated : int, optional
+        Index of the actuated joint.
+
+    Returns
+    -------
+    numpy.ndarray
+        The modified A, shape ``(4, 4)``.
+    """
     A = as_matrix("A", A, (4, 4)).copy()
     M = as_matrix("M", M, (2, 2))
     if not (math.isfinite(k) and k >= 0):
@@ -114,12 +190,32 @@ def with_passive_damping(A, M, k: float, actuated: int = 0) -> np.ndarray:
 
 
 def critical_passive_damping(A, B, M, actuated: int = 0, k_max: float = 10.0) -> float | None:
-    r"""The smallest passive damping :math:`k^\*` in (0, ``k_max``] at which the linearization
-    :func:`with_passive_damping` (A, B) loses controllability (its controllability matrix is singular), or
-    ``None``. At the Pendubot's up-up goal it exists (C.1: 0.14 N·m·s/rad): a gain designed below :math:`k^\*`
-    changes sign above it, so no one linear law holds for every damping in a range that contains it — and dry
-    friction sweeps its describing-function damping :math:`4F_c/(\pi a)` through every value as the amplitude
-    :math:`a` of the passive joint's velocity shrinks, up to :math:`\infty` (stuck)."""
+    r"""The smallest passive damping :math:`k^\*` in (0, ``k_max``] at which controllability is lost, or ``None``.
+
+    The linearization :func:`with_passive_damping` (A, B) loses controllability there (its controllability
+    matrix is singular). At the Pendubot's up-up goal it exists (C.1: 0.14 N·m·s/rad): a gain designed below
+    :math:`k^\*` changes sign above it, so no one linear law holds for every damping in a range that contains
+    it — and dry friction sweeps its describing-function damping :math:`4F_c/(\pi a)` through every value as
+    the amplitude :math:`a` of the passive joint's velocity shrinks, up to :math:`\infty` (stuck).
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        Linearization ∂ẋ/∂x of the PFL model, shape ``(4, 4)``, x = (q, q̇).
+    B : numpy.ndarray
+        Input column ∂ẋ/∂w, shape ``(4, 1)``.
+    M : numpy.ndarray
+        Mass matrix at the linearization point, shape ``(2, 2)``.
+    actuated : int, optional
+        Index of the actuated joint.
+    k_max : float, optional
+        Upper end of the search [N·m·s/rad].
+
+    Returns
+    -------
+    float or None
+        :math:`k^\*` [N·m·s/rad], or ``None`` when the pair stays controllable on (0, ``k_max``].
+    """
     B = np.asarray(B, float).reshape(4, 1)
 
     def det(k):
@@ -141,12 +237,34 @@ def dither_design(M, frequency: float, velocity: float, viscous: float = 0.0, co
 
     A dither :math:`w_d = A\sin\omega t` (:math:`\omega = 2\pi f`) moves a slipping passive joint at
     :math:`\ddot q_p = -(M_{pa}/M_{pp})\,w_d`, a relative velocity of amplitude
-    :math:`v_d = |M_{pa}/M_{pp}|\,A/\omega`; ``velocity`` is that :math:`v_d`, so
-    :math:`A = v_d\,\omega\,M_{pp}/|M_{pa}|`. Averaged over a period, Coulomb friction :math:`F_c\,\mathrm{sign}(v +
-    v_d\sin\omega t)` on a slow velocity :math:`|v| < v_d` is :math:`F_c\,\tfrac{2}{\pi}\arcsin(v/v_d) \approx
-    (2F_c/\pi v_d)\,v`: the joint never sticks and presents the damping
-    :math:`k_{\mathrm{eff}} = b + 2F_c/(\pi v_d)` (returned), for which the balancing LQR is designed
-    (:func:`with_passive_damping`). ``viscous`` b, ``coulomb`` F_c: the passive joint's friction as known (learned)."""
+    :math:`v_d = |M_{pa}/M_{pp}|\,A/\omega`, so :math:`A = v_d\,\omega\,M_{pp}/|M_{pa}|`. Averaged over a
+    period, Coulomb friction :math:`F_c\,\mathrm{sign}(v + v_d\sin\omega t)` on a slow velocity
+    :math:`|v| < v_d` is :math:`F_c\,\tfrac{2}{\pi}\arcsin(v/v_d) \approx (2F_c/\pi v_d)\,v`: the joint never
+    sticks and presents the damping :math:`k_{\mathrm{eff}} = b + 2F_c/(\pi v_d)`, for which the balancing
+    LQR is designed (:func:`with_passive_damping`).
+
+    Parameters
+    ----------
+    M : numpy.ndarray
+        Mass matrix at the linearization point, shape ``(2, 2)``.
+    frequency : float
+        Dither frequency f [Hz].
+    velocity : float
+        Relative velocity amplitude v_d of the passive joint [rad/s].
+    viscous : float, optional
+        The passive joint's viscous friction b as known (learned) [N·m·s/rad].
+    coulomb : float, optional
+        Its Coulomb friction F_c as known (learned) [N·m].
+    actuated : int, optional
+        Index of the actuated joint.
+
+    Returns
+    -------
+    amplitude : float
+        A [rad/s²].
+    k_eff : float
+        The effective passive damping [N·m·s/rad].
+    """
     M = as_matrix("M", M, (2, 2))
     for name, v in (("frequency", frequency), ("velocity", velocity)):
         if not (math.isfinite(v) and v > 0):
@@ -160,7 +278,22 @@ def dither_design(M, frequency: float, velocity: float, viscous: float = 0.0, co
 
 
 def switching_level(K, P, w_limit: float) -> float:
-    r"""ρ = w_lim² / (K P⁻¹ Kᵀ): on {x̃ᵀPx̃ ≤ ρ} the law w = −K x̃ stays within |w| ≤ w_lim."""
+    """Level ρ = w_lim² / (K P⁻¹ Kᵀ): on {x̃ᵀPx̃ ≤ ρ} the law w = −K x̃ stays within |w| ≤ w_lim.
+
+    Parameters
+    ----------
+    K : array_like
+        The gain, shape ``(1, 4)`` or ``(4,)``.
+    P : array_like
+        Cost-to-go matrix, shape ``(4, 4)``.
+    w_limit : float
+        Acceleration bound w_lim [rad/s²].
+
+    Returns
+    -------
+    float
+        The level ρ.
+    """
     K = np.atleast_2d(np.asarray(K, float))
     if not (math.isfinite(w_limit) and w_limit > 0):
         raise ValueError(f"w_limit must be > 0 rad/s²; got {w_limit!r}")
@@ -168,7 +301,15 @@ def switching_level(K, P, w_limit: float) -> float:
 
 
 class TrackActive:
-    """Outer loop w = q̈_a,d + k_P (q_a,d − q̂_a) + k_D (q̇_a,d − q̂̇_a) on the active joint."""
+    """Outer loop w = q̈_a,d + k_P (q_a,d − q̂_a) + k_D (q̇_a,d − q̂̇_a) on the active joint.
+
+    Parameters
+    ----------
+    kp : float
+        Stiffness k_P [1/s²], > 0.
+    kd : float
+        Damping k_D [1/s], > 0.
+    """
 
     def __init__(self, kp: float, kd: float):
         self.kp = float(check_gain("kp", kp, 1)[0])
@@ -178,6 +319,7 @@ class TrackActive:
         return ref.a[a] + self.kp * (ref.q[a] - state.q[a]) + self.kd * (ref.v[a] - state.v[a])
 
     def reset(self) -> None:
+        """Clear the outer loop's per-run state."""
         pass
 
 
@@ -192,8 +334,15 @@ def _wrapped_error(q: np.ndarray, q_ref: np.ndarray, v: np.ndarray, v_ref: np.nd
 
 
 class TrackPlanLQR:
-    """Outer loop w = q̈_a,d(t) + K(t) (x_d(t) − x̂) (module docstring); ``K`` (N+1, 4): the gain at t = k ``dt``
-    (held after the last row)."""
+    """Outer loop w = q̈_a,d(t) + K(t) (x_d(t) − x̂) (module docstring).
+
+    Parameters
+    ----------
+    K : array_like
+        Gains, shape ``(N+1, 4)``: the gain at t = k ``dt`` (held after the last row).
+    dt : float
+        Gain period [s].
+    """
 
     def __init__(self, K, dt: float):
         K = as_matrix("K", K)
@@ -212,6 +361,7 @@ class TrackPlanLQR:
         return ref.a[a] + float(self.K[k] @ e)                              # w = q̈_a,d + K(t)(x_d − x̂)
 
     def reset(self) -> None:
+        """Clear the outer loop's per-run state."""
         self.e.fill(0.0)
 
 
@@ -237,7 +387,22 @@ class StickSlipBalance:
     the moving passive joint destabilizes it (for the C.1 Pendubot at up-up the stuck closed loop has a pole at
     +88 1/s); a virtual passive damping in the design stabilizes the stuck mode but makes the slip mode unstable
     (+8 1/s at 2 N·m·s/rad), and a search over static gains found none that makes both stable at up-up. Each mode
-    here has its own law, stable in that mode. ``model`` is the nominal model (the locked body's M₁₁, n₁).
+    here has its own law, stable in that mode.
+
+    Parameters
+    ----------
+    K : array_like
+        Slip-mode LQR gain, shape ``(1, 4)`` or ``(4,)``.
+    q_goal : array_like
+        Goal posture [rad], shape ``(2,)``.
+    model : robots.NominalModel
+        The nominal model (the locked body's M₁₁, n₁).
+    omega : float, optional
+        Bandwidth ω of the stuck-mode law [rad/s].
+    v_stick : float, optional
+        Passive speed below which the joint counts as stuck [rad/s].
+    v_slip : float, optional
+        Passive speed above which it slips again [rad/s].
     """
 
     def __init__(self, K, q_goal, model, *, omega: float = 5.0, v_stick: float = 0.05, v_slip: float = 0.2):
@@ -278,6 +443,7 @@ class StickSlipBalance:
         return (tau - nbar) / Mbar                                       # w = (τ − n̄)/M̄
 
     def reset(self) -> None:
+        """Clear the LQR's state and return to the slip mode."""
         self.lqr.reset()
         self.stuck = False
         self.apply_correction = True
@@ -295,6 +461,19 @@ class DitheredBalance:
     (:func:`with_passive_damping`). The price is a small oscillation of both joints at f (amplitude
     :math:`\approx A/\omega^2` on the active one). Dither against friction: B. Armstrong-Hélouvry, P. Dupont, C. Canudas
     de Wit, Automatica 30(7), 1994, §5.2.
+
+    Parameters
+    ----------
+    K : array_like
+        LQR gain designed for the dither's effective damping, shape ``(1, 4)`` or ``(4,)``.
+    q_goal : array_like
+        Goal posture [rad], shape ``(2,)``.
+    amplitude : float
+        Dither amplitude A [rad/s²] (:func:`dither_design`).
+    frequency : float
+        Dither frequency f [Hz].
+    ramp_periods : float, optional
+        Periods of the smoothstep ramp of the amplitude (see :meth:`dither`).
     """
 
     def __init__(self, K, q_goal, amplitude: float, frequency: float, ramp_periods: float = 1.0):
@@ -308,12 +487,25 @@ class DitheredBalance:
         self._t0: float | None = None
 
     def dither(self, t: float) -> float:
-        r"""The dither at ``t``: :math:`A\,s(\tau)\sin\omega\tau`, :math:`\tau = t - t_0`, with the smoothstep envelope
-        :math:`s` rising from 0 to 1 over ``ramp_periods`` periods. Switched on at full amplitude, the first half
-        period alone would leave the active joint a mean velocity :math:`A/\omega` (0.9 rad/s for the C.1 up-up
-        default, A = 56 rad/s² at 10 Hz); the ramp makes that drift :math:`\lesssim A/(\omega^2 T_r)`. A long ramp
-        is worse: with ten periods, up-up was caught in 0–1 of 5 seeds of the full experiment against 5 of 5 with
-        one (measured; likely the passive joint sticks while the dither is still weak)."""
+        r"""The dither at ``t``: :math:`A\,s(\tau)\sin\omega\tau`, :math:`\tau = t - t_0`.
+
+        The smoothstep envelope :math:`s` rises from 0 to 1 over ``ramp_periods`` periods. Switched on at full
+        amplitude, the first half period alone would leave the active joint a mean velocity :math:`A/\omega` (0.9
+        rad/s for the C.1 up-up default, A = 56 rad/s² at 10 Hz); the ramp makes that drift
+        :math:`\lesssim A/(\omega^2 T_r)`. A long ramp is worse: with ten periods, up-up was caught in 0–1 of 5
+        seeds of the full experiment against 5 of 5 with one (measured; likely the passive joint sticks while the
+        dither is still weak).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+
+        Returns
+        -------
+        float
+            The dither acceleration [rad/s²].
+        """
         if self._t0 is None:
             self._t0 = t
         tau = t - self._t0
@@ -324,12 +516,21 @@ class DitheredBalance:
         return self.lqr(t, a, state, ref) + self.dither(t)
 
     def reset(self) -> None:
+        """Clear the LQR's state and the dither's start time."""
         self.lqr.reset()
         self._t0 = None
 
 
 class LQRBalance:
-    """Outer loop w = −K x̃ at the goal (x̃ with wrapped angles); ``K`` (1, 4) or (4,), ``q_goal`` (2,)."""
+    """Outer loop w = −K x̃ at the goal (x̃ with wrapped angles).
+
+    Parameters
+    ----------
+    K : array_like
+        LQR gain, shape ``(1, 4)`` or ``(4,)``, on x̃ = (wrap(q − q*), q̇).
+    q_goal : array_like
+        Goal posture q* [rad], shape ``(2,)``.
+    """
 
     def __init__(self, K, q_goal):
         self.K = as_vector("K", np.ravel(K), 4)
@@ -338,30 +539,48 @@ class LQRBalance:
         self._zero = np.zeros(2)
 
     def error(self, state: JointState, out: np.ndarray) -> np.ndarray:
-        """x̃ = (wrap(q − q*), q̇) into ``out`` (4,)."""
+        """The error x̃ = (wrap(q − q*), q̇) into ``out``.
+
+        Parameters
+        ----------
+        state : JointState
+            The estimate.
+        out : numpy.ndarray
+            Buffer, shape ``(4,)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``.
+        """
         return _wrapped_error(state.q, self.q_goal, state.v, self._zero, out)
 
     def __call__(self, t: float, a: int, state: JointState, ref: Reference) -> float:
         return -float(self.K @ self.error(state, self.x))   # w = −K x̃
 
     def reset(self) -> None:
+        """Clear the outer loop's per-run state."""
         self.x.fill(0.0)
 
 
 class CollocatedPFL:
-    """τ_a = M̄(q̂)(w + ε) + n̄(q̂, q̂̇), τ_p = 0 (module docstring).
+    """Collocated partial feedback linearization τ_a = M̄(q̂)(w + ε) + n̄(q̂, q̂̇), τ_p = 0 (module docstring).
+
+    ``outputs``: ``u`` (w in the active joint's slot), ``eps``, ``eps_var`` (active slot), all of shape (2,).
 
     Parameters
     ----------
-    model : :class:`robots.NominalModel` of a 2-DoF arm with one actuated joint.
-    outer : the outer loop ``outer(t, a, state, ref) -> w`` (:class:`TrackActive`, :class:`TrackPlanLQR`,
+    model : robots.NominalModel
+        Nominal model of a 2-DoF arm with one actuated joint.
+    outer : callable
+        The outer loop ``outer(t, a, state, ref) -> w`` (:class:`TrackActive`, :class:`TrackPlanLQR`,
         :class:`LQRBalance`).
-    regressor : optional, ``n_inputs == 5`` (q, q̇, w), ``n_outputs == 1``: the active joint's acceleration
-        correction; ``rule`` its variance rule (default :class:`~gp_control.control.MeanOnly`). An outer loop whose
-        ``apply_correction`` attribute is ``False`` at a step gets no correction at that step (its command is not
-        a PFL acceleration then: :class:`StickSlipBalance` while the passive joint sticks).
-
-    ``outputs``: ``u`` (w in the active joint's slot), ``eps``, ``eps_var`` (active slot), all of shape (2,).
+    regressor : object, optional
+        ``n_inputs == 5`` (q, q̇, w), ``n_outputs == 1``: the active joint's acceleration correction. An outer
+        loop whose ``apply_correction`` attribute is ``False`` at a step gets no correction at that step (its
+        command is not a PFL acceleration then: :class:`StickSlipBalance` while the passive joint sticks).
+    rule : callable, optional
+        Variance rule of the correction (default :class:`~gp_control.control.MeanOnly`).
     """
 
     def __init__(self, model, outer, regressor=None, rule=None):
@@ -395,11 +614,30 @@ class CollocatedPFL:
         self._h = np.zeros(n)
 
     def reset(self) -> None:
+        """Clear per-run working memory (integrators, filters, recorded outputs); learned memory survives."""
         for arr in (self.xi, self.u, self.eps, self.eps_var):
             arr.fill(0.0)
         getattr(self.outer, "reset", lambda: None)()
 
     def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
+        """Write the torque command for time ``t`` into ``out`` and return it (:class:`~gp_control.types.Controller`).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        state : JointState
+            Estimated joint state (q̂, q̂̇).
+        ref : Reference
+            Desired q_d, q̇_d, q̈_d at ``t``.
+        out : numpy.ndarray
+            Output buffer of shape ``(n,)``, written in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``, the torque command [N·m].
+        """
         check_state_ref(self.n, state, ref)
         a = self.a
         w = self.outer(t, a, state, ref)
@@ -427,12 +665,28 @@ class CollocatedPFL:
 
 
 class CostToGoSwitch:
-    """Run ``swing`` until x̃ᵀ P x̃ ≤ ρ at a time t ≥ ``not_before``, then ``balance`` until ``reset()`` (latched;
-    module docstring). ``not_before``: e.g. the plan's duration when the swing law itself stabilizes the plan's
-    approach to the goal (:class:`TrackPlanLQR`), so the hand-over happens at rest, not on a pass near the goal.
+    """Run ``swing`` until x̃ᵀ P x̃ ≤ ρ at a time t ≥ ``not_before``, then ``balance`` until ``reset()`` (latched).
 
-    ``outputs``: the active law's outputs copied in (``u``, ``eps``, ``eps_var``), plus ``mode`` (0 swing,
-    1 balance, 2 balance with the passive joint stuck (:class:`StickSlipBalance`)) and ``cost_to_go`` (V of the current state), each of shape (2,) (the value in both slots).
+    See the module docstring. ``outputs``: the active law's outputs copied in (``u``, ``eps``, ``eps_var``),
+    plus ``mode`` (0 swing, 1 balance, 2 balance with the passive joint stuck (:class:`StickSlipBalance`)) and
+    ``cost_to_go`` (V of the current state), each of shape (2,) (the value in both slots).
+
+    Parameters
+    ----------
+    swing : gp_control.types.Controller
+        The swing-up law.
+    balance : CollocatedPFL
+        The balancing law.
+    P : array_like
+        Cost-to-go matrix of the balancing LQR, shape ``(4, 4)``.
+    rho : float
+        Level ρ of the switching set (e.g. :func:`switching_level`).
+    q_goal : array_like
+        Goal posture [rad], shape ``(2,)``.
+    not_before : float, optional
+        Earliest switching time [s]: e.g. the plan's duration when the swing law itself stabilizes the plan's
+        approach to the goal (:class:`TrackPlanLQR`), so the hand-over happens at rest, not on a pass near the
+        goal.
     """
 
     def __init__(self, swing, balance: CollocatedPFL, P, rho: float, q_goal, not_before: float = 0.0):
@@ -459,6 +713,7 @@ class CostToGoSwitch:
                         "cost_to_go": self.cost_to_go}
 
     def reset(self) -> None:
+        """Clear per-run working memory (integrators, filters, recorded outputs); learned memory survives."""
         self.swing.reset()
         self.balance.reset()
         self.switched_at = None
@@ -466,6 +721,24 @@ class CostToGoSwitch:
             arr.fill(0.0)
 
     def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
+        """Write the torque command for time ``t`` into ``out`` and return it (:class:`~gp_control.types.Controller`).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        state : JointState
+            Estimated joint state (q̂, q̂̇).
+        ref : Reference
+            Desired q_d, q̇_d, q̈_d at ``t``.
+        out : numpy.ndarray
+            Output buffer of shape ``(n,)``, written in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``, the torque command [N·m].
+        """
         self._err.error(state, self._x)
         np.dot(self.P, self._x, out=self._Px)
         V = float(self._x @ self._Px)                       # V = x̃ᵀ P x̃
