@@ -44,7 +44,22 @@ __all__ = ["GridChoice", "PairChoice", "KalmanGrid", "rmse_per_joint", "tune_per
 
 
 def rmse_per_joint(estimate, truth, scored: slice = slice(None)) -> np.ndarray:
-    """RMSE of each column over the rows ``scored``: ``sqrt(mean_k (x̂_kj − x_kj)²)``, shape ``(n,)``."""
+    """RMSE of each column over the rows ``scored``: ``sqrt(mean_k (x̂_kj − x_kj)²)``.
+
+    Parameters
+    ----------
+    estimate : numpy.ndarray
+        Estimate, shape ``(N, n)``.
+    truth : numpy.ndarray
+        Reference, shape ``(N, n)``.
+    scored : slice, optional
+        Samples that count (e.g. skip start-up transients).
+
+    Returns
+    -------
+    numpy.ndarray
+        RMSE per joint, shape ``(n,)``.
+    """
     x, y = np.asarray(estimate), np.asarray(truth)
     if x.shape != y.shape or x.ndim != 2:
         raise ValueError(f"estimate and truth must be arrays (N, n) of the same shape; got {x.shape} and {y.shape}")
@@ -56,7 +71,15 @@ def rmse_per_joint(estimate, truth, scored: slice = slice(None)) -> np.ndarray:
 
 @dataclass(frozen=True)
 class GridChoice:
-    """The outcome of a per-joint grid search: grid ``(G,)``, errors ``(G, n)``, and per joint the choice."""
+    """The outcome of a per-joint grid search, and per joint the choice (``index``, ``value``, ``error``).
+
+    Parameters
+    ----------
+    grid : numpy.ndarray
+        The candidate values, shape ``(G,)``.
+    errors : numpy.ndarray
+        RMSE of every value for every joint, shape ``(G, n)``.
+    """
 
     grid: np.ndarray
     errors: np.ndarray
@@ -84,7 +107,17 @@ class GridChoice:
 
 
 class PairChoice(NamedTuple):
-    """Per-joint best pair of two parameters searched on a 2-D grid (:func:`tune_pair_per_joint`)."""
+    """Per-joint best pair of two parameters searched on a 2-D grid (:func:`tune_pair_per_joint`).
+
+    Parameters
+    ----------
+    first : numpy.ndarray
+        Best value of the first parameter per joint, shape ``(n,)``.
+    second : numpy.ndarray
+        Best value of the second parameter per joint, shape ``(n,)``.
+    error : numpy.ndarray
+        The RMSE of the pair per joint, shape ``(n,)``.
+    """
 
     first: np.ndarray
     second: np.ndarray
@@ -120,7 +153,8 @@ def tune_per_joint(grid, estimates, truth, scored: slice = slice(None)):
 
     Returns
     -------
-    GridChoice, or a tuple of GridChoice (one per signal) when ``estimates`` returns a tuple.
+    GridChoice or tuple of GridChoice
+        The choice; a tuple (one per signal) when ``estimates`` returns a tuple.
     """
     values = _check_grid(grid)
     errors, several = [], False
@@ -142,6 +176,24 @@ def tune_pair_per_joint(grid_first, grid_second, estimate: Callable, truth, scor
     """Per joint, the best pair on the product grid: ``estimate(a, b) -> (N, n)`` scored against ``truth``.
 
     The grids are searched in order (``a`` outer, ``b`` inner); on ties the first pair wins.
+
+    Parameters
+    ----------
+    grid_first : array_like
+        Values of the first parameter.
+    grid_second : array_like
+        Values of the second parameter.
+    estimate : callable
+        ``estimate(a, b)`` returning the estimate ``(N, n)``.
+    truth : numpy.ndarray
+        Reference, shape ``(N, n)``.
+    scored : slice, optional
+        Samples that count (e.g. skip start-up transients).
+
+    Returns
+    -------
+    PairChoice
+        The best pair and its error per joint.
     """
     ga, gb = _check_grid(grid_first), _check_grid(grid_second)
     n = np.shape(truth)[1]
@@ -158,9 +210,24 @@ def tune_pair_per_joint(grid_first, grid_second, estimate: Callable, truth, scor
 class KalmanGrid:
     """A recorded run of the steady kinematic filter for every (grid value, joint) column (:func:`kalman_grid`).
 
-    Columns are ordered value-major: column ``g·n + j`` is joint ``j`` with ``grid[g]``. ``x_post`` is
-    ``(N, m, n·G)`` (only the rows ``components`` when the priors were not recorded), ``x_prior`` ``(N, m, n·G)``
-    and ``innovation`` ``(N, n·G)`` (``None`` when not recorded).
+    Columns are ordered value-major: column ``g·n + j`` is joint ``j`` with ``grid[g]``.
+
+    Parameters
+    ----------
+    design : gp_control.estimation.KinematicDesign
+        The design of all columns (one joint per column).
+    grid : numpy.ndarray
+        Spectral densities, shape ``(G,)``.
+    n : int
+        Number of joints.
+    x_post : numpy.ndarray
+        Posterior states, ``(N, m, n·G)`` (only the rows ``components`` when the priors were not recorded).
+    x_prior : numpy.ndarray or None
+        Prior states, ``(N, m, n·G)``, or ``None`` when not recorded.
+    innovation : numpy.ndarray or None
+        Innovations, ``(N, n·G)``, or ``None`` when not recorded.
+    components : tuple of int
+        State rows held in ``x_post``.
     """
 
     design: object
@@ -172,13 +239,35 @@ class KalmanGrid:
     components: tuple[int, ...]
 
     def split(self, X) -> np.ndarray:
-        """A per-column array ``(N, n·G)`` as ``(G, N, n)`` (one ``(N, n)`` estimate per grid value)."""
+        """A per-column array ``(N, n·G)`` as ``(G, N, n)`` (one ``(N, n)`` estimate per grid value).
+
+        Parameters
+        ----------
+        X : numpy.ndarray
+            Shape ``(N, n·G)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(G, N, n)``.
+        """
         X = np.asarray(X)
         G = len(self.grid)
         return np.transpose(X.reshape(X.shape[0], G, self.n), (1, 0, 2))
 
     def estimates(self, component: int) -> np.ndarray:
-        """Posterior of state row ``component`` (0 = q, 1 = q̇, 2 = q̈, …) per grid value, ``(G, N, n)``."""
+        """Posterior of state row ``component`` (0 = q, 1 = q̇, 2 = q̈, …) per grid value.
+
+        Parameters
+        ----------
+        component : int
+            The state row.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(G, N, n)``.
+        """
         if component not in self.components:
             raise ValueError(f"component {component} was not recorded (recorded: {self.components})")
         return self.split(self.x_post[:, self.components.index(component)])
@@ -186,12 +275,33 @@ class KalmanGrid:
 
 def kalman_grid(q_meas, dt: float, grid, counts_per_rev=None, noise_std=0.0, order: int = 3,
                 smoother_inputs: bool = True) -> KalmanGrid:
-    """Run the steady kinematic Kalman filter over ``q_meas`` (N, n) for every grid value of the spectral density.
+    """Run the steady kinematic Kalman filter over ``q_meas`` for every grid value of the spectral density.
 
     ``smoother_inputs=True`` records the whole posterior, the priors and the innovations (what
     :func:`~gp_control.estimation.fixed_lag_batch` and :func:`~gp_control.estimation.steady_rts` take);
-    ``False`` records only the q̇ and q̈ rows of the posterior (less memory). See
-    :func:`~gp_control.estimation.design_kinematic` for the other arguments.
+    ``False`` records only the q̇ and q̈ rows of the posterior (less memory).
+
+    Parameters
+    ----------
+    q_meas : numpy.ndarray
+        Encoder readings, shape ``(N, n)`` [rad].
+    dt : float
+        Sample period [s].
+    grid : array_like
+        Spectral densities q_c (see :func:`~gp_control.estimation.design_kinematic`).
+    counts_per_rev : int or array_like, optional
+        Encoder resolution.
+    noise_std : float or array_like, optional
+        Additional encoder noise [rad].
+    order : {3, 4}, optional
+        States per joint.
+    smoother_inputs : bool, optional
+        Record what the smoothers need.
+
+    Returns
+    -------
+    KalmanGrid
+        The recorded run.
     """
     from gp_control.estimation.kalman import EncoderKalmanFilter, design_kinematic
 
@@ -223,10 +333,23 @@ def kalman_grid(q_meas, dt: float, grid, counts_per_rev=None, noise_std=0.0, ord
 def replay(estimator, q_meas, tau=None, *, lagged: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Run an estimator over a record: ``reset(q_0)``, then ``update(q_k[, tau_{k-1}])`` for k ≥ 1.
 
-    Returns q̇, q̈ ``(N, n)`` aligned with the samples: the state each update returns (row 0, the reset sample,
-    is zero), or with ``lagged=True`` the lagged estimates of a
-    :class:`~gp_control.estimation.FixedLagSmoother` (``smoothed``, placed at ``smoothed_step``; the first row and
-    the last ``lag`` rows, which it has not emitted, are zero).
+    Parameters
+    ----------
+    estimator : gp_control.types.Estimator
+        The estimator.
+    q_meas : numpy.ndarray
+        Encoder readings, shape ``(N, n)`` [rad].
+    tau : numpy.ndarray, optional
+        Applied torques, shape ``(N, n)`` [N·m] (model-based estimators).
+    lagged : bool, optional
+        Return the lagged estimates of a :class:`~gp_control.estimation.FixedLagSmoother` (``smoothed``, placed
+        at ``smoothed_step``; the first row and the last ``lag`` rows, which it has not emitted, are zero).
+
+    Returns
+    -------
+    v, a : numpy.ndarray
+        The estimates q̇ and q̈, shape ``(N, n)`` each, aligned with the samples (row 0, the reset
+        sample, is zero).
     """
     Z = np.asarray(q_meas)
     N, n = Z.shape
@@ -245,5 +368,20 @@ def replay(estimator, q_meas, tau=None, *, lagged: bool = False) -> tuple[np.nda
 
 
 def replay_smoothed(smoother, q_meas, tau=None) -> tuple[np.ndarray, np.ndarray]:
-    """The lagged estimates of a fixed-lag smoother over a record: ``replay(smoother, q_meas, tau, lagged=True)``."""
+    """The lagged estimates of a fixed-lag smoother over a record: ``replay(smoother, q_meas, tau, lagged=True)``.
+
+    Parameters
+    ----------
+    smoother : gp_control.estimation.FixedLagSmoother
+        The smoother.
+    q_meas : numpy.ndarray
+        Encoder readings, shape ``(N, n)`` [rad].
+    tau : numpy.ndarray, optional
+        Applied torques, shape ``(N, n)`` [N·m].
+
+    Returns
+    -------
+    v, a : numpy.ndarray
+        Lagged q̇ and q̈, shape ``(N, n)`` each.
+    """
     return replay(smoother, q_meas, tau, lagged=True)

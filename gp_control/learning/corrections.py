@@ -56,14 +56,44 @@ def _terms(xi, lib):
 
 
 def passive_basis(xi, v_eps: float, lib=np):
-    """h_p(ξ) (module docstring): (N, 8) for a numpy (N, 5) array, a CasADi column for a CasADi ξ."""
+    """Passive basis h_p(ξ) (module docstring).
+
+    Parameters
+    ----------
+    xi : numpy.ndarray or casadi.SX
+        Inputs (q_1, q_2, q̇_1, q̇_2, w): a numpy array ``(N, 5)`` or a CasADi column.
+    v_eps : float
+        Smoothing velocity of the tanh Coulomb terms [rad/s].
+    lib : module, optional
+        ``numpy`` or ``casadi`` (the functions used).
+
+    Returns
+    -------
+    numpy.ndarray or casadi.SX
+        ``(N, 8)`` for a numpy array, a CasADi column for a CasADi ξ.
+    """
     q1, q2, v1, v2, w, c2, s2, s12 = _terms(xi, lib)
     cols = [w, c2 * w, s2 * w, s2 * v1 ** 2, c2 * v1 ** 2, s12, v2, lib.tanh(v2 / v_eps)]
     return np.column_stack(cols) if lib is np else ca.vertcat(*cols)
 
 
 def active_basis(xi, v_eps: float, lib=np):
-    r"""h_a(ξ): the terms of the PFL row τ_a = M̄(q₂)w + n̄(q, q̇) + friction of a planar 2-link arm (19 columns)."""
+    """Active basis h_a(ξ): the terms of the PFL row τ_a = M̄(q₂)w + n̄(q, q̇) + friction of a planar 2-link arm.
+
+    Parameters
+    ----------
+    xi : numpy.ndarray or casadi.SX
+        Inputs (q_1, q_2, q̇_1, q̇_2, w): a numpy array ``(N, 5)`` or a CasADi column.
+    v_eps : float
+        Smoothing velocity of the tanh Coulomb terms [rad/s].
+    lib : module, optional
+        ``numpy`` or ``casadi`` (the functions used).
+
+    Returns
+    -------
+    numpy.ndarray or casadi.SX
+        ``(N, 19)`` for a numpy array, a CasADi column for a CasADi ξ.
+    """
     q1, q2, v1, v2, w, c2, s2, s12 = _terms(xi, lib)
     V = (v1 + v2) ** 2
     t1, t2 = lib.tanh(v1 / v_eps), lib.tanh(v2 / v_eps)
@@ -75,7 +105,15 @@ def active_basis(xi, v_eps: float, lib=np):
 
 
 class GPCorrection:
-    """μ_a, μ_p as the posterior means of a 2-output GP (no explicit basis)."""
+    """Corrections μ_a, μ_p as the posterior means of a 2-output GP (no explicit basis).
+
+    Parameters
+    ----------
+    gp : gp_control.gp.SparseOnlineGP
+        A 5-input, 2-output GP.
+    active_gp : gp_control.gp.SparseOnlineGP, optional
+        The 1-output copy of the active output for the controller (updated online).
+    """
 
     def __init__(self, gp, active_gp=None):
         if gp.n_inputs != 5 or gp.n_outputs != 2:
@@ -84,20 +122,71 @@ class GPCorrection:
         self.active_gp = active_gp
 
     def predict_batch(self, X) -> np.ndarray:
+        """Means of both corrections at many inputs.
+
+        Parameters
+        ----------
+        X : numpy.ndarray
+            Inputs ξ, shape ``(N, 5)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            Columns μ_a, μ_p, shape ``(N, 2)``.
+        """
         return self.gp.predict_batch(X)[0]
 
     def casadi_means(self, xi, Mbar):
+        """Both corrections as CasADi expressions (the planner differentiates through them).
+
+        Parameters
+        ----------
+        xi : casadi.SX
+            The input ξ, length 5.
+        Mbar : casadi.SX
+            The nominal reduced inertia M̄̂(q) as an expression.
+
+        Returns
+        -------
+        mu_a, mu_p : casadi.SX
+            The active and passive corrections.
+        """
         return gp_mean_expression(self.gp, 0, xi), gp_mean_expression(self.gp, 1, xi)
 
     def active_regressor(self, model):
+        """The active part as a 5 → 1 regressor for the PFL controller.
+
+        Parameters
+        ----------
+        model : robots.NominalModel
+            The nominal model (for M̄̂).
+
+        Returns
+        -------
+        ActiveRegressor or None
+            ``None`` without an online copy of the active part.
+        """
         return None if self.active_gp is None else ActiveRegressor(model, self.active_gp, None, 1.0)
 
 
 class BasisGPCorrection:
-    """μ = hᵀβ (+ ÷ M̄̂ for the active output) + residual GP mean (module docstring).
+    """Correction μ = hᵀβ (÷ M̄̂ for the active output) + residual GP mean (module docstring).
 
-    ``beta_a`` (19,), ``beta_p`` (8,), ``gp`` a 2-output residual GP, ``active_gp`` the 1-output copy of its
-    active part for the controller (updated online), ``model`` the nominal model (for M̄̂ in numpy)."""
+    Parameters
+    ----------
+    model : robots.NominalModel
+        The nominal model (for M̄̂ in numpy).
+    beta_a : array_like
+        Active-basis weights, shape ``(19,)``.
+    beta_p : array_like
+        Passive-basis weights, shape ``(8,)``.
+    gp : gp_control.gp.SparseOnlineGP or None
+        The 2-output residual GP (``None``: basis only).
+    active_gp : gp_control.gp.SparseOnlineGP, optional
+        The 1-output copy of its active part for the controller (updated online).
+    v_eps : float, optional
+        Smoothing velocity of the Coulomb terms [rad/s].
+    """
 
     def __init__(self, model, beta_a, beta_p, gp, active_gp=None, v_eps: float = 0.05):
         self.model = model
@@ -110,7 +199,30 @@ class BasisGPCorrection:
 
     @staticmethod
     def fit_basis(model, X, Y, v_eps: float = 0.05, ridge: float = 1e-6):
-        """(β_a, β_p, residuals (N, 2)) by ridge least squares on standardized columns."""
+        """Basis weights by ridge least squares on standardized columns (friction terms sign-bounded).
+
+        Parameters
+        ----------
+        model : robots.NominalModel
+            The nominal model (for M̄̂).
+        X : numpy.ndarray
+            Inputs ξ, shape ``(N, 5)``.
+        Y : numpy.ndarray
+            Targets (y_a, y_p), shape ``(N, 2)``.
+        v_eps : float, optional
+            Smoothing velocity of the Coulomb terms [rad/s].
+        ridge : float, optional
+            Ridge weight λ.
+
+        Returns
+        -------
+        beta_a : numpy.ndarray
+            Active weights, shape ``(19,)``.
+        beta_p : numpy.ndarray
+            Passive weights, shape ``(8,)``.
+        residuals : numpy.ndarray
+            Y minus the basis fit, shape ``(N, 2)`` (the residual GP's targets).
+        """
         a = int(np.flatnonzero(np.asarray(model.robot.actuated, bool))[0])
         Mbar = _mbar(model, X, a)
         Hp = passive_basis(X, v_eps)
@@ -128,16 +240,54 @@ class BasisGPCorrection:
         return beta_a, beta_p, R
 
     def linear_part(self, X) -> np.ndarray:
+        """The basis part of both corrections (without the residual GP).
+
+        Parameters
+        ----------
+        X : numpy.ndarray
+            Inputs ξ, shape ``(N, 5)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(N, 2)``.
+        """
         X = np.atleast_2d(np.asarray(X, float))
         Mbar = _mbar(self.model, X, self.a)
         return np.column_stack([active_basis(X, self.v_eps) @ self.beta_a / Mbar,
                                 passive_basis(X, self.v_eps) @ self.beta_p])
 
     def predict_batch(self, X) -> np.ndarray:
+        """Means of both corrections at many inputs (basis part plus residual GP mean).
+
+        Parameters
+        ----------
+        X : numpy.ndarray
+            Inputs ξ, shape ``(N, 5)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            Columns μ_a, μ_p, shape ``(N, 2)``.
+        """
         lin = self.linear_part(X)
         return lin if self.gp is None else lin + self.gp.predict_batch(X)[0]
 
     def casadi_means(self, xi, Mbar):
+        """Both corrections as CasADi expressions (the planner differentiates through them).
+
+        Parameters
+        ----------
+        xi : casadi.SX
+            The input ξ, length 5.
+        Mbar : casadi.SX
+            The nominal reduced inertia M̄̂(q) as an expression.
+
+        Returns
+        -------
+        mu_a, mu_p : casadi.SX
+            The active and passive corrections.
+        """
         ha = active_basis(xi, self.v_eps, ca)
         hp = passive_basis(xi, self.v_eps, ca)
         mu_a = ca.dot(ca.DM(self.beta_a), ha) / Mbar + gp_mean_expression(self.gp, 0, xi)
@@ -145,12 +295,34 @@ class BasisGPCorrection:
         return mu_a, mu_p
 
     def active_regressor(self, model):
+        """The active part as a 5 → 1 regressor for the PFL controller.
+
+        Parameters
+        ----------
+        model : robots.NominalModel
+            The nominal model (for M̄̂).
+
+        Returns
+        -------
+        ActiveRegressor or None
+            ``None`` without an online copy of the active part.
+        """
         return None if self.active_gp is None else ActiveRegressor(model, self.active_gp, self.beta_a, self.v_eps)
 
     def basis_only(self, coulomb: bool = True) -> "BasisGPCorrection":
-        """The same correction without the residual GP (the structured part, e.g. for a linearization);
-        ``coulomb=False`` also drops the Coulomb (tanh) terms, whose slope at zero velocity is a stiff damping
-        that a stuck joint does not have (for the LQR at a goal at rest)."""
+        """The same correction without the residual GP (the structured part, e.g. for a linearization).
+
+        Parameters
+        ----------
+        coulomb : bool, optional
+            ``False`` also drops the Coulomb (tanh) terms, whose slope at zero velocity is a stiff damping that a
+            stuck joint does not have (for the LQR at a goal at rest).
+
+        Returns
+        -------
+        BasisGPCorrection
+            A new correction.
+        """
         beta_a, beta_p = self.beta_a.copy(), self.beta_p.copy()
         if not coulomb:
             beta_a[ACTIVE_COULOMB] = 0.0
@@ -159,9 +331,22 @@ class BasisGPCorrection:
 
 
 class ActiveRegressor:
-    r"""The active correction as a 5 → 1 regressor for :class:`~gp_control.control.pfl.CollocatedPFL`:
-    ``predict(ξ) = h_a(ξ)ᵀβ_a / M̄̂(q) + μ_GP(ξ)`` (``beta_a=None``: the GP alone); ``update(ξ, y)`` feeds the residual
-    to the GP. Allocation-light step path (one Pinocchio CRBA/RNEA for M̄̂)."""
+    """The active correction as a 5 → 1 regressor for :class:`~gp_control.control.pfl.CollocatedPFL`.
+
+    ``predict(ξ) = h_a(ξ)ᵀβ_a / M̄̂(q) + μ_GP(ξ)``; ``update(ξ, y)`` feeds the residual to the GP.
+    Allocation-light step path (one Pinocchio CRBA/RNEA for M̄̂).
+
+    Parameters
+    ----------
+    model : robots.NominalModel
+        The nominal model (for M̄̂).
+    gp : gp_control.gp.SparseOnlineGP
+        The 1-output GP of the active residual.
+    beta_a : array_like or None
+        Active-basis weights, shape ``(19,)`` (``None``: the GP alone).
+    v_eps : float
+        Smoothing velocity of the Coulomb terms [rad/s].
+    """
 
     n_inputs, n_outputs = 5, 1
 
@@ -183,11 +368,36 @@ class ActiveRegressor:
         return float(active_basis(self._row, self.v_eps)[0] @ self.beta_a) / Mbar
 
     def predict(self, x, mean_out, var_out=None):
+        """Correction mean (and GP variance) at ξ into caller buffers.
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            The input ξ, shape ``(5,)``.
+        mean_out : numpy.ndarray
+            Buffer ``(1,)`` for the mean.
+        var_out : numpy.ndarray, optional
+            Buffer ``(1,)`` for the GP's variance.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``mean_out``.
+        """
         self.gp.predict(x, mean_out, var_out)
         mean_out[0] += self._linear(x)
         return mean_out
 
     def update(self, x, y) -> None:
+        """Feed the residual y − h_a(ξ)ᵀβ_a / M̄̂(q) to the GP.
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            The input ξ, shape ``(5,)``.
+        y : numpy.ndarray
+            Target y_a, shape ``(1,)``.
+        """
         self._y[0] = y[0] - self._linear(x)
         self.gp.update(x, self._y)
 
