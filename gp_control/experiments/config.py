@@ -27,7 +27,15 @@ _NOT_SET = object()
 
 
 class ConfigError(ValueError):
-    """An invalid configuration value. ``field`` is the config key (the CLI names its flag instead)."""
+    """An invalid configuration value. ``field`` is the config key (the CLI names its flag instead).
+
+    Parameters
+    ----------
+    field_name : str
+        The config key.
+    message : str
+        What is wrong and what was expected.
+    """
 
     def __init__(self, field_name: str, message: str):
         super().__init__(f"{field_name} {message}")
@@ -36,6 +44,18 @@ class ConfigError(ValueError):
 
 
 def flag_name(field_name: str) -> str:
+    """The command-line flag of a field (``--`` plus the name with dashes).
+
+    Parameters
+    ----------
+    field_name : str
+        The field.
+
+    Returns
+    -------
+    str
+        The flag, e.g. ``--model-error``.
+    """
     return "--" + field_name.replace("_", "-")
 
 
@@ -46,14 +66,31 @@ def param(default, help: str, *, unit: str | None = None, lo=None, hi=None, lo_o
 
     Parameters
     ----------
-    default : value of a full run.
-    help, unit : shown by ``--help`` and written into the ``units`` map of the results.
-    lo, hi, lo_open, hi_open : numeric bounds (closed unless ``*_open``); for tuples, per element.
-    choices : allowed values (per element for tuples).
-    quick : default of a ``--quick`` run (the field is then resolved at construction).
-    nullable : ``None`` is a valid value (e.g. "no limit").
-    cli : expose as a command-line option.
-    check : extra ``check(value) -> str | None`` (a message when invalid).
+    default : object
+        Value of a full run.
+    help : str
+        Shown by ``--help``.
+    unit : str, optional
+        Shown by ``--help`` and written into the ``units`` map of the results.
+    lo, hi : float, optional
+        Numeric bounds (closed unless ``*_open``); for tuples, per element.
+    lo_open, hi_open : bool, optional
+        Open bounds.
+    choices : sequence, optional
+        Allowed values (per element for tuples).
+    quick : object, optional
+        Default of a ``--quick`` run (the field is then resolved at construction).
+    nullable : bool, optional
+        ``None`` is a valid value (e.g. "no limit").
+    cli : bool, optional
+        Expose as a command-line option.
+    check : callable, optional
+        Extra ``check(value) -> str | None`` (a message when invalid).
+
+    Returns
+    -------
+    dataclasses.Field
+        The field, with its checks in its metadata.
     """
     meta = {"help": help, "unit": unit, "lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open,
             "choices": tuple(choices) if choices is not None else None, "nullable": nullable, "cli": cli,
@@ -139,7 +176,15 @@ def _check_scalar(name, v, m):
 
 @dataclass(frozen=True)
 class ExperimentConfig:
-    """Fields every experiment has. Subclasses add theirs with :func:`param` (all with defaults)."""
+    """Fields every experiment has. Subclasses add theirs with :func:`param` (all with defaults).
+
+    Parameters
+    ----------
+    quick : bool, optional
+        A CI smoke run: every field not given takes its quick default, and the outputs say so.
+    seed : int, optional
+        Seed of every random draw of the run.
+    """
 
     quick: bool = param(False, "smoke-test sizes for CI; goal numbers come from the full run")
     seed: int = param(0, "seed of the model perturbation, encoder noise and random choices", lo=0)
@@ -179,13 +224,33 @@ class ExperimentConfig:
 
     # --------------------------------------------------------------------------------------- conversions
     def to_dict(self) -> dict:
+        """The config as a JSON-ready dict (tuples as lists).
+
+        Returns
+        -------
+        dict
+            Field name -> value.
+        """
         return {f.name: (list(v) if isinstance(v := getattr(self, f.name), tuple) else v) for f in fields(self)}
 
     @classmethod
     def from_dict(cls, d: dict | None = None, **overrides):
         """A config from overrides (a sweep cell, a YAML grid): unknown keys are an error naming them.
 
-        With ``quick=True`` the quick defaults apply to every field not given."""
+        With ``quick=True`` the quick defaults apply to every field not given.
+
+        Parameters
+        ----------
+        d : dict, optional
+            Field name -> value.
+        **overrides
+            More field values (they win over ``d``).
+
+        Returns
+        -------
+        ExperimentConfig
+            The validated config (of the subclass it is called on).
+        """
         d = {**(d or {}), **overrides}
         names = {f.name for f in fields(cls)}
         unknown = sorted(set(d) - names)
@@ -195,12 +260,27 @@ class ExperimentConfig:
 
     @classmethod
     def units(cls) -> dict:
+        """Units of the fields that declare one.
+
+        Returns
+        -------
+        dict
+            Field name -> unit.
+        """
         return {f.name: f.metadata["unit"] for f in fields(cls) if f.metadata.get("unit")}
 
 
 # ------------------------------------------------------------------------------------------- argparse
 def add_arguments(parser: argparse.ArgumentParser, cls) -> None:
-    """One option per CLI field of the config class (defaults shown; quick defaults named)."""
+    """One option per CLI field of the config class (defaults shown; quick defaults named).
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The parser to extend.
+    cls : type
+        An :class:`ExperimentConfig` subclass.
+    """
     hints = typing.get_type_hints(cls)
     for f in fields(cls):
         m = f.metadata
@@ -242,7 +322,21 @@ def _fmt(v) -> str:
 
 
 def from_args(cls, args: argparse.Namespace):
-    """The config from parsed options; only options the user gave override the defaults (so ``--quick`` can
-    choose the quick defaults of the others)."""
+    """The config from parsed options; only options the user gave override the defaults.
+
+    So ``--quick`` can choose the quick defaults of the others.
+
+    ``cls`` is the :class:`ExperimentConfig` subclass whose fields the options are.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options.
+
+    Returns
+    -------
+    ExperimentConfig
+        The validated config.
+    """
     given = {f.name: getattr(args, f.name) for f in fields(cls) if hasattr(args, f.name)}
     return cls(**given)

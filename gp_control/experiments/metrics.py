@@ -47,13 +47,37 @@ UNITS = {
 
 
 def rms(x, axis=None) -> np.ndarray | float:
-    """Root mean square along ``axis``."""
+    """Root mean square along ``axis``.
+
+    Parameters
+    ----------
+    x : array_like
+        The values.
+    axis : int, optional
+        Axis (default: all entries).
+
+    Returns
+    -------
+    numpy.ndarray or float
+        The RMS sqrt(mean(x²)).
+    """
     x = np.asarray(x, dtype=float)
     return np.sqrt(np.mean(x * x, axis=axis))
 
 
 def rms_norm(e) -> float:
-    """sqrt(mean_t ‖e_t‖²) of an array (steps, n)."""
+    """RMS norm sqrt(mean_t ‖e_t‖²) of an array (steps, n).
+
+    Parameters
+    ----------
+    e : array_like
+        Errors, shape ``(steps, n)``.
+
+    Returns
+    -------
+    float
+        The RMS of the row norms.
+    """
     e = np.asarray(e, dtype=float)
     return float(np.sqrt(np.mean(np.sum(e * e, axis=1)))) if e.size else math.nan
 
@@ -98,14 +122,45 @@ def tracking_metrics(rec, skip: float = 0.0, stop: float | None = None) -> dict:
 
 
 def nmse(pred, target) -> np.ndarray:
-    """Normalized MSE per output: mean((pred − y)²) / Var(y) (columns)."""
+    """Normalized MSE per output: mean((pred − y)²) / Var(y) (columns).
+
+    Parameters
+    ----------
+    pred : array_like
+        Predictions, shape ``(N, p)`` or ``(N,)``.
+    target : array_like
+        Targets y of the same shape.
+
+    Returns
+    -------
+    numpy.ndarray
+        NMSE per column.
+    """
     pred, target = np.asarray(pred, float), np.asarray(target, float)
     return np.mean((pred - target) ** 2, 0) / np.var(target, 0)
 
 
 def cartesian_rms_error(rec, model, desired=None, stride: int = 1, skip_steps: int = 0) -> float:
-    """RMS over time of ‖x_d − FK(q)‖ [m] of the end effector; ``desired(t, p, v, a)`` gives x_d (default
-    FK(q_d))."""
+    """RMS over time of ‖x_d − FK(q)‖ [m] of the end effector.
+
+    Parameters
+    ----------
+    rec : Recording
+        The run.
+    model : robots.NominalModel
+        Gives FK (use the exact model: the error is a truth metric).
+    desired : callable, optional
+        ``desired(t, p, v, a)`` writing x_d (default FK(q_d)).
+    stride : int, optional
+        Use every ``stride``-th step.
+    skip_steps : int, optional
+        Leading steps left out.
+
+    Returns
+    -------
+    float
+        The RMS Cartesian error [m].
+    """
     p, pd, v, a = np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)
     err = []
     for k in range(skip_steps, rec.q.shape[0], max(1, int(stride))):
@@ -119,8 +174,28 @@ def cartesian_rms_error(rec, model, desired=None, stride: int = 1, skip_steps: i
 
 
 def recovery_time(t, signal, t_event: float, threshold: float, hold: float = 0.0) -> float | None:
-    """Time after ``t_event`` until ``signal`` falls below ``threshold`` and stays there (for ``hold`` s, or to the
-    end when ``hold = 0``); ``None`` if it never does. 0 if it never left."""
+    """Time after ``t_event`` until ``signal`` falls below ``threshold`` and stays there.
+
+    Staying means for ``hold`` s, or to the end when ``hold = 0``.
+
+    Parameters
+    ----------
+    t : array_like
+        Times [s].
+    signal : array_like
+        The signal, shape of ``t``.
+    t_event : float
+        Time of the event [s].
+    threshold : float
+        Level in the signal's unit.
+    hold : float, optional
+        How long it must stay below [s].
+
+    Returns
+    -------
+    float or None
+        The recovery time [s]; 0 if it never left, ``None`` if it never recovers.
+    """
     t = np.asarray(t, float)
     s = np.asarray(signal, float)
     after = t >= t_event
@@ -150,7 +225,22 @@ def recovery_time(t, signal, t_event: float, threshold: float, hold: float = 0.0
 
 
 def period_slice(t, period: float, count: int = 1) -> slice:
-    """Index slice of the last ``count`` periods of a uniformly sampled time vector."""
+    """Index slice of the last ``count`` periods of a uniformly sampled time vector.
+
+    Parameters
+    ----------
+    t : array_like
+        Times [s].
+    period : float
+        Period [s].
+    count : int, optional
+        Number of periods.
+
+    Returns
+    -------
+    slice
+        The rows of those periods.
+    """
     t = np.asarray(t, float)
     if not (math.isfinite(period) and period > 0):
         raise ValueError(f"period must be > 0 s; got {period!r}")

@@ -18,7 +18,20 @@ _UNIT = re.compile(r"\[[^\]]+\]")
 
 
 def figure(*args, **kwargs):
-    """``plt.subplots`` on the non-interactive Agg backend."""
+    """``plt.subplots`` on the non-interactive Agg backend.
+
+    Parameters
+    ----------
+    *args, **kwargs
+        Arguments of ``matplotlib.pyplot.subplots``.
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+        The figure.
+    ax : matplotlib.axes.Axes or numpy.ndarray
+        The axes.
+    """
     import matplotlib
 
     matplotlib.use("Agg", force=True)
@@ -29,19 +42,61 @@ def figure(*args, **kwargs):
 
 
 def joint_labels(robot) -> list[str]:
-    """Joint names for legends, passive joints marked "(passive)"."""
+    """Joint names for legends, passive joints marked "(passive)".
+
+    Parameters
+    ----------
+    robot : robots.Robot
+        The robot.
+
+    Returns
+    -------
+    list of str
+        One label per joint.
+    """
     act = np.asarray(getattr(robot, "actuated", np.ones(robot.n, bool)), bool)
     return [f"{name}{'' if act[i] else ' (passive)'}" for i, name in enumerate(robot.joint_names)]
 
 
 def legend_outside(ax, **kw):
-    """A legend to the right of the axes (does not hide curves)."""
+    """A legend to the right of the axes (does not hide curves).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The axes.
+    **kw
+        Arguments of ``Axes.legend``.
+
+    Returns
+    -------
+    matplotlib.legend.Legend
+        The legend.
+    """
     kw.setdefault("fontsize", 8)
     return ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, **kw)
 
 
 def plot_joint_errors(ax, t, e, labels, *, unit: str = "deg", absolute: bool = False, lw: float = 1.0):
-    """Per-joint tracking error over time (one curve per joint)."""
+    """Per-joint tracking error over time (one curve per joint).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The axes.
+    t : array_like
+        Times [s].
+    e : array_like
+        Errors, shape ``(steps, n)`` [rad].
+    labels : sequence of str
+        One legend label per joint.
+    unit : {"deg", "rad"}, optional
+        Unit of the plot.
+    absolute : bool, optional
+        Plot |e|.
+    lw : float, optional
+        Line width.
+    """
     y = np.degrees(e) if unit == "deg" else np.asarray(e)
     if absolute:
         y = np.abs(y)
@@ -53,7 +108,23 @@ def plot_joint_errors(ax, t, e, labels, *, unit: str = "deg", absolute: bool = F
 
 
 def plot_error_norm(ax, t, e, *, unit: str = "deg", label=None, **kw):
-    """‖e(t)‖ over time."""
+    """Plot ‖e(t)‖ over time.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The axes.
+    t : array_like
+        Times [s].
+    e : array_like
+        Errors, shape ``(steps, n)`` [rad].
+    unit : {"deg", "rad"}, optional
+        Unit of the plot.
+    label : str, optional
+        Legend label.
+    **kw
+        Arguments of ``Axes.plot``.
+    """
     n = np.linalg.norm(e, axis=1)
     ax.plot(t, np.degrees(n) if unit == "deg" else n, label=label, **kw)
     ax.set_xlabel("t [s]")
@@ -65,7 +136,18 @@ def unlabeled_axes(fig) -> list[str]:
     """Titles (or indices) of axes with data whose x or y label is missing or has no ``[unit]``.
 
     An axis shared with a sibling that carries a unit label (``sharex``/``sharey`` panels labelled once) counts
-    as labelled."""
+    as labelled.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+
+    Returns
+    -------
+    list of str
+        The offending axes.
+    """
     bad = []
     for i, ax in enumerate(fig.axes):
         if not (ax.lines or ax.collections or ax.patches or ax.images) or not ax.get_visible():
@@ -98,8 +180,27 @@ def label_points(ax, x, y, labels, *, fontsize: float = 7.0, marker_pt: float = 
     label's box overlaps no other label, no marker (a box of ``marker_pt`` around each point) and stays inside
     the axes. Labels away from their point get a thin leader line; if no place is free, the one with the least
     overlap is taken. Call it after the axes' limits, scales and the figure's legends are final: the figure is
-    drawn to fix its layout (pass the ``renderer`` of a figure already drawn to label several axes after one
-    draw; the labels are kept out of the layout, so it does not change). Returns the annotations.
+    drawn to fix its layout (the labels are kept out of the layout, so it does not change).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The axes.
+    x, y : array_like
+        Point coordinates (data units).
+    labels : sequence of str
+        One label per point.
+    fontsize : float, optional
+        Label font size [pt].
+    marker_pt : float, optional
+        Half-size of the box kept free around each marker [pt].
+    renderer : object, optional
+        The renderer of a figure already drawn (to label several axes after one draw).
+
+    Returns
+    -------
+    list of matplotlib.text.Annotation
+        The annotations.
     """
     from matplotlib.transforms import Bbox
 
@@ -153,7 +254,20 @@ def label_points(ax, x, y, labels, *, fontsize: float = 7.0, marker_pt: float = 
 
 
 def overlapping_texts(texts, renderer=None) -> list[tuple[str, str]]:
-    """Pairs of texts (annotations) whose text boxes overlap on the drawn figure (leader lines not counted)."""
+    """Pairs of texts (annotations) whose text boxes overlap on the drawn figure (leader lines not counted).
+
+    Parameters
+    ----------
+    texts : sequence of matplotlib.text.Text
+        The texts.
+    renderer : object, optional
+        Renderer of the drawn figure (default: draw it).
+
+    Returns
+    -------
+    list of tuple of str
+        The overlapping pairs, by their strings.
+    """
     from matplotlib.text import Text
 
     texts = list(texts)

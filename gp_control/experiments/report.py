@@ -5,7 +5,22 @@ __all__ = ["format_table"]
 
 
 def format_table(rows: list[dict], columns: list[str], formats: dict | None = None) -> str:
-    """A plain-text table of ``rows`` (dicts) with the given columns."""
+    """A plain-text table of ``rows`` (dicts) with the given columns.
+
+    Parameters
+    ----------
+    rows : list of dict
+        One dict per row.
+    columns : list of str
+        Keys shown, in order.
+    formats : dict, optional
+        Column -> format spec (e.g. ``".3g"``).
+
+    Returns
+    -------
+    str
+        The table.
+    """
     formats = formats or {}
 
     def fmt(c, v):

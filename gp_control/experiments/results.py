@@ -69,7 +69,18 @@ def failure(what: str, exc: BaseException, **details) -> dict:
 
 
 def jsonable(x):
-    """A JSON-safe copy: numpy -> Python, tuples -> lists, NaN/Inf -> None (never a silent bogus number)."""
+    """A JSON-safe copy: numpy -> Python, tuples -> lists, NaN/Inf -> None (never a silent bogus number).
+
+    Parameters
+    ----------
+    x : object
+        Nested dicts, lists, tuples, numbers, strings and numpy values.
+
+    Returns
+    -------
+    object
+        The copy.
+    """
     if isinstance(x, dict):
         return {str(k): jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
@@ -93,8 +104,21 @@ class OutputError(ValueError):
 
 
 def prepare_output(out) -> Path:
-    """Check that ``out`` can receive results *before* any work: not an existing file, its parent creatable and
-    writable. Creates the parent folders; does not touch an existing ``out``. Raises :class:`OutputError`."""
+    """Check that ``out`` can receive results *before* any work.
+
+    Not an existing file, its parent creatable and writable. Creates the parent folders; does not touch an
+    existing ``out``. Raises :class:`OutputError`.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        The results folder.
+
+    Returns
+    -------
+    pathlib.Path
+        ``out`` as a path.
+    """
     if out is None or str(out).strip() == "":
         raise OutputError("--out must name a folder; got an empty path")
     p = Path(out).expanduser()
@@ -119,7 +143,30 @@ def prepare_output(out) -> Path:
 
 def write_results(out, results: Results, *, experiment: str, config=None, command: list[str] | None = None,
                   wall_time_s: float | None = None, started: float | None = None) -> Path:
-    """Write ``results`` into ``out`` atomically (see the module docstring); returns the folder."""
+    """Write ``results`` into ``out`` atomically (see the module docstring).
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        The results folder.
+    results : Results
+        What ``run`` returned.
+    experiment : str
+        The experiment's name.
+    config : ExperimentConfig, optional
+        The run's config (written next to the metrics).
+    command : list of str, optional
+        The command line.
+    wall_time_s : float, optional
+        Wall time of the run [s].
+    started : float, optional
+        Start time (UNIX seconds).
+
+    Returns
+    -------
+    pathlib.Path
+        The folder.
+    """
     from gp_control import __version__
     from gp_control.experiments.provenance import provenance
 
@@ -170,7 +217,20 @@ def write_results(out, results: Results, *, experiment: str, config=None, comman
 
 
 def units_of(results: Results, config=None) -> dict:
-    """The ``units`` map of a results record: shared units of the metrics present, the config's, the results'."""
+    """The ``units`` map of a results record: shared units of the metrics present, the config's, the results'.
+
+    Parameters
+    ----------
+    results : Results
+        The results.
+    config : ExperimentConfig, optional
+        The run's config.
+
+    Returns
+    -------
+    dict
+        Key -> unit.
+    """
     from gp_control.experiments.metrics import UNITS
 
     return {**{k: v for k, v in UNITS.items() if _mentions(results.metrics, k)},

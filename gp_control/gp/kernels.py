@@ -71,13 +71,20 @@ def scale(X: np.ndarray, offset: np.ndarray, gain: np.ndarray, u_out: np.ndarray
 
     Parameters
     ----------
-    X : array (..., d) raw inputs
-    offset : array (d,) x_o
-    gain : array (..., d) w = 1/(x_s ℓ)
-    u_out : array (..., d), overwritten with u (may be a strided view, e.g. the first d columns of a layout)
-    h_out : array (...), overwritten with h
-    diff : array of X's shape, scratch for x − x_o
-    sq : array of u_out's shape, scratch for u²; may be ``diff`` itself when the shapes agree
+    X : numpy.ndarray
+        Raw inputs, shape ``(..., d)``.
+    offset : numpy.ndarray
+        Input offset x_o, shape ``(d,)``.
+    gain : numpy.ndarray
+        Gains w = 1/(x_s ℓ), shape ``(..., d)``.
+    u_out : numpy.ndarray
+        Overwritten with u, shape ``(..., d)`` (may be a strided view, e.g. the first d columns of a layout).
+    h_out : numpy.ndarray
+        Overwritten with h, shape ``(...)``.
+    diff : numpy.ndarray
+        Scratch for x − x_o, of X's shape.
+    sq : numpy.ndarray
+        Scratch for u², of u_out's shape; may be ``diff`` itself when the shapes agree.
     """
     np.subtract(X, offset, out=diff)  # x - x_o
     np.multiply(diff, gain, out=u_out)  # u = x̃/ℓ
@@ -87,8 +94,26 @@ def scale(X: np.ndarray, offset: np.ndarray, gain: np.ndarray, u_out: np.ndarray
 
 
 def scaled(X, offset: np.ndarray, gain: np.ndarray, name: str = "X") -> tuple[np.ndarray, np.ndarray]:
-    """Allocating :func:`scale`: ``(u, h)`` of the rows of X (N, d) for one gain vector (d,); X is checked
-    (shape, finite; errors call it ``name``)."""
+    """Allocating :func:`scale`: ``(u, h)`` of the rows of X for one gain vector; X is checked (shape, finite).
+
+    Parameters
+    ----------
+    X : array_like
+        Raw inputs, shape ``(N, d)``.
+    offset : numpy.ndarray
+        Input offset, shape ``(d,)``.
+    gain : numpy.ndarray
+        Gains, shape ``(d,)``.
+    name : str, optional
+        X's name in error messages.
+
+    Returns
+    -------
+    u : numpy.ndarray
+        Scaled rows, shape ``(N, d)``.
+    h : numpy.ndarray
+        Half squared norms, shape ``(N,)``.
+    """
     X = np.asarray(X, dtype=float)
     if X.ndim != 2 or X.shape[1] != np.shape(gain)[-1]:
         raise ValueError(f"{name} must have shape (N, {np.shape(gain)[-1]}); got shape {X.shape}")
@@ -101,7 +126,22 @@ def scaled(X, offset: np.ndarray, gain: np.ndarray, name: str = "X") -> tuple[np
 
 
 def query_rows(u: np.ndarray, h: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """Query layout ``[u, h, 1]`` of the rows u (..., d), h (...) -> (..., d + 2)."""
+    """Query layout ``[u, h, 1]`` of the rows.
+
+    Parameters
+    ----------
+    u : numpy.ndarray
+        Scaled rows, shape ``(..., d)``.
+    h : numpy.ndarray
+        Their half squared norms, shape ``(...)``.
+    out : numpy.ndarray, optional
+        Output buffer, shape ``(..., d + 2)``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(..., d + 2)``.
+    """
     d = u.shape[-1]
     if out is None:
         out = np.empty(u.shape[:-1] + (d + 2,))
@@ -112,7 +152,22 @@ def query_rows(u: np.ndarray, h: np.ndarray, out: np.ndarray | None = None) -> n
 
 
 def basis_rows(u: np.ndarray, h: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """Basis layout ``[u, −1, −h]`` of the rows u (..., d), h (...) -> (..., d + 2)."""
+    """Basis layout ``[u, −1, −h]`` of the rows.
+
+    Parameters
+    ----------
+    u : numpy.ndarray
+        Scaled rows, shape ``(..., d)``.
+    h : numpy.ndarray
+        Their half squared norms, shape ``(...)``.
+    out : numpy.ndarray, optional
+        Output buffer, shape ``(..., d + 2)``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(..., d + 2)``.
+    """
     d = u.shape[-1]
     if out is None:
         out = np.empty(u.shape[:-1] + (d + 2,))

@@ -48,7 +48,10 @@ def exact_gp(train_x, train_y, *, batch_shape=(), kernel_batch_shape=None, noise
 
     Parameters
     ----------
-    train_x, train_y : torch tensors (..., N, d) and (..., N), normalized units
+    train_x : torch.Tensor
+        Inputs, shape ``(..., N, d)``, normalized units.
+    train_y : torch.Tensor
+        Targets, shape ``(..., N)``, normalized units.
     batch_shape : tuple
         Batch of independent GPs, e.g. ``(p,)`` for one per output (train_x (p, N, d), train_y (p, N)).
     kernel_batch_shape : tuple or None
@@ -63,7 +66,10 @@ def exact_gp(train_x, train_y, *, batch_shape=(), kernel_batch_shape=None, noise
 
     Returns
     -------
-    model, likelihood : in train mode, hyperparameters at GPyTorch's defaults (see :func:`load_hyperparameters`)
+    model : gpytorch.models.ExactGP
+        In train mode, hyperparameters at GPyTorch's defaults (see :func:`load_hyperparameters`).
+    likelihood : gpytorch.likelihoods.GaussianLikelihood
+        Its likelihood.
     """
     import gpytorch
     import torch
@@ -83,10 +89,20 @@ def exact_gp(train_x, train_y, *, batch_shape=(), kernel_batch_shape=None, noise
 
 
 def load_hyperparameters(model, likelihood, hyper, output: int | None = None) -> None:
-    """Set lengthscales, output scale and noise of an :func:`exact_gp` model from ``hyper`` (float64, after
-    ``.double()``: values set on a float32 module would be rounded to float32).
+    """Set lengthscales, output scale and noise of an :func:`exact_gp` model from ``hyper``.
 
-    ``output=j``: a single-output model gets output j's values; None: a batch model (batch shape (p,)) gets all.
+    Float64, after ``.double()``: values set on a float32 module would be rounded to float32.
+
+    Parameters
+    ----------
+    model : gpytorch.models.ExactGP
+        From :func:`exact_gp`.
+    likelihood : gpytorch.likelihoods.GaussianLikelihood
+        Its likelihood.
+    hyper : gp_control.gp.GPHyperparameters
+        The values.
+    output : int or None, optional
+        ``j``: a single-output model gets output j's values; None: a batch model (batch shape (p,)) gets all.
     """
     import gpytorch
     import torch
@@ -113,11 +129,34 @@ def _normalized(h, X, Y=None):
 
 
 def gpytorch_posterior(h, X, Y, Xt, inducing=None, *, variance: bool = True, noise_lower_bound: float = 1e-12):
-    """Latent posterior mean and variance per output (Nt, p) from GPyTorch, float64, one output at a time.
+    """Latent posterior mean and variance per output from GPyTorch, float64, one output at a time.
 
     ``inducing=None``: ``ExactGP``; else SGPR (``InducingPointKernel`` with these fixed inducing inputs, raw units)
     with the diagonal correction switched off so that the predictive mean is the DTC/SoR mean.
-    ``variance=False`` skips the variances (returns None for them).
+
+    Parameters
+    ----------
+    h : gp_control.gp.GPHyperparameters
+        The hyperparameters.
+    X : numpy.ndarray
+        Training inputs, shape ``(N, d)`` (raw units).
+    Y : numpy.ndarray
+        Training targets, shape ``(N, p)``.
+    Xt : numpy.ndarray
+        Test inputs, shape ``(Nt, d)``.
+    inducing : numpy.ndarray, optional
+        Inducing inputs, shape ``(M, d)`` (raw units).
+    variance : bool, optional
+        ``False`` skips the variances (returns None for them).
+    noise_lower_bound : float, optional
+        Noise constraint of the GPyTorch model.
+
+    Returns
+    -------
+    mean : numpy.ndarray
+        Shape ``(Nt, p)``, output units.
+    var : numpy.ndarray or None
+        Latent variances, shape ``(Nt, p)``.
     """
     import gpytorch
     import torch
@@ -146,9 +185,29 @@ def gpytorch_posterior(h, X, Y, Xt, inducing=None, *, variance: bool = True, noi
 
 
 def numpy_dtc(h, X, Y, Xt, Z):
-    """DTC posterior (Quiñonero-Candela & Rasmussen 2005, eq. 20) in plain numpy, per output (Nt, p).
+    """DTC posterior (Quiñonero-Candela & Rasmussen 2005, eq. 20) in plain numpy, per output.
 
     μ = σ⁻² K_*u Σ K_uf y,  var = k_** − K_*u K_uu⁻¹ K_u* + K_*u Σ K_u*,  Σ = (K_uu + σ⁻² K_uf K_fu)⁻¹.
+
+    Parameters
+    ----------
+    h : gp_control.gp.GPHyperparameters
+        The hyperparameters.
+    X : numpy.ndarray
+        Training inputs, shape ``(N, d)`` (raw units).
+    Y : numpy.ndarray
+        Training targets, shape ``(N, p)``.
+    Xt : numpy.ndarray
+        Test inputs, shape ``(Nt, d)``.
+    Z : numpy.ndarray
+        Inducing inputs, shape ``(M, d)``.
+
+    Returns
+    -------
+    mean : numpy.ndarray
+        Shape ``(Nt, p)``, output units.
+    var : numpy.ndarray
+        Latent variances, shape ``(Nt, p)``.
     """
     Xn, Yn = _normalized(h, X, Y)
     mean = np.empty((len(Xt), h.n_outputs))
