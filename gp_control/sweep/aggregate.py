@@ -47,8 +47,22 @@ def stats(values) -> dict:
 
 
 def scalar_metrics(metrics: dict, prefix: str = "") -> dict:
-    """The scalar entries of a metrics dict (numbers, booleans as 0/1, None for NaN); nested dicts are flattened
-    with dotted keys (``learned.last_period_rms_error_norm``), lists are left out."""
+    """The scalar entries of a metrics dict (numbers, booleans as 0/1, None for NaN).
+
+    Nested dicts are flattened with dotted keys (``learned.last_period_rms_error_norm``), lists are left out.
+
+    Parameters
+    ----------
+    metrics : dict
+        A cell's metrics.
+    prefix : str, optional
+        Prefix of the keys (used in the recursion).
+
+    Returns
+    -------
+    dict
+        Dotted key -> number or None.
+    """
     out = {}
     for k, v in metrics.items():
         key = f"{prefix}{k}"
@@ -62,8 +76,22 @@ def scalar_metrics(metrics: dict, prefix: str = "") -> dict:
 
 
 def meets(record: dict, success: dict) -> bool:
-    """Whether a cell record meets the criterion ``{"metric": m, "max"|"min"|"equals": x}`` (a failed cell, a
-    missing or NaN metric do not)."""
+    """Whether a cell record meets the criterion ``{"metric": m, "max"|"min"|"equals": x}``.
+
+    A failed cell, a missing or NaN metric do not.
+
+    Parameters
+    ----------
+    record : dict
+        The cell's record.
+    success : dict
+        The criterion.
+
+    Returns
+    -------
+    bool
+        Whether the criterion holds.
+    """
     if record.get("status") != "ok":
         return False
     m = record.get("metrics", {})
@@ -76,7 +104,18 @@ def meets(record: dict, success: dict) -> bool:
 
 
 def label_keys(grid) -> tuple:
-    """The settings that name a line in plots and scores: ``method`` + other varied non-fault, non-seed keys."""
+    """The settings that name a line in plots and scores: ``method`` + other varied non-fault, non-seed keys.
+
+    Parameters
+    ----------
+    grid : gp_control.sweep.Grid
+        The expanded grid.
+
+    Returns
+    -------
+    tuple of str
+        The keys.
+    """
     fault_keys = {k for keys in grid.faults.values() for k in keys}
     varied = _varied(c.overrides for c in grid.cells)
     extra = sorted(k for k in varied if k not in fault_keys and k != SEED and k not in grid.method)
@@ -92,13 +131,38 @@ def _varied(overrides_iter) -> set:
 
 
 def label_of(overrides: dict, keys) -> str:
+    """The label of a cell: the values of ``keys`` in its overrides joined by ``/`` (``"all"`` without keys).
+
+    Parameters
+    ----------
+    overrides : dict
+        The cell's overrides.
+    keys : sequence of str
+        From :func:`label_keys`.
+
+    Returns
+    -------
+    str
+        The label.
+    """
     from gp_control.sweep.grid import _fmt
 
     return "/".join(_fmt(overrides.get(k)) for k in keys) if keys else "all"
 
 
 def group_points(grid) -> list[dict]:
-    """The grid points in order of first appearance: ``{"overrides", "label", "cells": [Cell, ...]}``."""
+    """The grid points in order of first appearance: ``{"overrides", "label", "cells": [Cell, ...]}``.
+
+    Parameters
+    ----------
+    grid : gp_control.sweep.Grid
+        The expanded grid.
+
+    Returns
+    -------
+    list of dict
+        One entry per point (the cells that differ only in their seed).
+    """
     keys = label_keys(grid)
     points: dict = {}
     for c in grid.cells:

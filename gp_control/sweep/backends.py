@@ -81,6 +81,15 @@ def run_cell(module_name: str, overrides: dict) -> dict:
 
 
 class SerialBackend:
+    """Run the cells one after the other in this process (a context manager).
+
+    Parameters
+    ----------
+    workers : int, optional
+        Ignored (one cell at a time).
+    address : str, optional
+        Not accepted (the ray backend's).
+    """
     name = "serial"
 
     def __init__(self, workers: int | None = None, address: str | None = None):
@@ -94,6 +103,22 @@ class SerialBackend:
         return False
 
     def run(self, module_name: str, cells):
+        """Run the cells; yield each with its record as it finishes.
+
+        Parameters
+        ----------
+        module_name : str
+            Dotted path of the experiment module.
+        cells : iterable of gp_control.sweep.Cell
+            The cells to run.
+
+        Yields
+        ------
+        cell : gp_control.sweep.Cell
+            A finished cell.
+        record : dict
+            Its record (:func:`run_cell`).
+        """
         for cell in cells:
             yield cell, run_cell(module_name, cell.overrides)
 
@@ -111,6 +136,15 @@ def _init_worker() -> None:
 
 
 class ProcessBackend:
+    """Run the cells in a pool of spawned worker processes (a context manager).
+
+    Parameters
+    ----------
+    workers : int, optional
+        Pool size (default: the CPU count).
+    address : str, optional
+        Not accepted (the ray backend's).
+    """
     name = "process"
 
     def __init__(self, workers: int | None = None, address: str | None = None):
@@ -129,6 +163,22 @@ class ProcessBackend:
         return self
 
     def run(self, module_name: str, cells):
+        """Run the cells; yield each with its record as it finishes.
+
+        Parameters
+        ----------
+        module_name : str
+            Dotted path of the experiment module.
+        cells : iterable of gp_control.sweep.Cell
+            The cells to run.
+
+        Yields
+        ------
+        cell : gp_control.sweep.Cell
+            A finished cell.
+        record : dict
+            Its record (:func:`run_cell`).
+        """
         from concurrent.futures import as_completed
         from concurrent.futures.process import BrokenProcessPool
 
@@ -161,6 +211,15 @@ class ProcessBackend:
 
 
 class RayBackend:
+    """Run the cells as Ray tasks, one CPU each, locally or on a cluster (a context manager).
+
+    Parameters
+    ----------
+    workers : int, optional
+        CPUs of a local Ray instance (default: the CPU count).
+    address : str, optional
+        Address of a running Ray cluster (default: start a local one).
+    """
     name = "ray"
 
     def __init__(self, workers: int | None = None, address: str | None = None):
@@ -192,6 +251,22 @@ class RayBackend:
         return self
 
     def run(self, module_name: str, cells):
+        """Run the cells; yield each with its record as it finishes.
+
+        Parameters
+        ----------
+        module_name : str
+            Dotted path of the experiment module.
+        cells : iterable of gp_control.sweep.Cell
+            The cells to run.
+
+        Yields
+        ------
+        cell : gp_control.sweep.Cell
+            A finished cell.
+        record : dict
+            Its record (:func:`run_cell`).
+        """
         import ray
 
         task = ray.remote(num_cpus=1, max_retries=0)(run_cell)

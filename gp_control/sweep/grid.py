@@ -129,10 +129,34 @@ class Grid:
 
 
 def canonical_json(d: dict) -> str:
+    """Canonical JSON of a dict (keys sorted, no spaces, no NaN): the text the cell hash is taken of.
+
+    Parameters
+    ----------
+    d : dict
+        The dict.
+
+    Returns
+    -------
+    str
+        The JSON text.
+    """
     return json.dumps(d, sort_keys=True, separators=(",", ":"), ensure_ascii=False, allow_nan=False)
 
 
 def cell_hash(overrides: dict) -> str:
+    """First 10 hex digits of the SHA-256 of :func:`canonical_json` of the overrides.
+
+    Parameters
+    ----------
+    overrides : dict
+        A cell's overrides.
+
+    Returns
+    -------
+    str
+        The hash.
+    """
     return hashlib.sha256(canonical_json(overrides).encode()).hexdigest()[:HASH_LEN]
 
 
@@ -147,6 +171,18 @@ def _fmt(v) -> str:
 
 
 def cell_slug(overrides: dict) -> str:
+    """Readable part of a cell name: its ``key=value`` pairs joined by ``,``, cut at 120 characters.
+
+    Parameters
+    ----------
+    overrides : dict
+        A cell's overrides.
+
+    Returns
+    -------
+    str
+        The slug (``"base"`` for no overrides).
+    """
     text = ",".join(f"{k}={_fmt(v)}" for k, v in sorted(overrides.items())) or "base"
     text = re.sub(r"[^A-Za-z0-9._=+,-]", "_", text)
     return text[:SLUG_MAX].rstrip(",")

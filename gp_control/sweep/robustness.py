@@ -30,7 +30,22 @@ __all__ = ["fault_axes_of", "robustness_scores"]
 
 
 def fault_axes_of(resolved: dict, nominal: dict, faults: dict) -> tuple:
-    """The fault axes on which a cell (its resolved config) differs from the nominal values."""
+    """The fault axes on which a cell (its resolved config) differs from the nominal values.
+
+    Parameters
+    ----------
+    resolved : dict
+        The cell's resolved config.
+    nominal : dict
+        The resolved config of the grid's base.
+    faults : dict
+        Fault axis -> the config keys that define it.
+
+    Returns
+    -------
+    tuple of str
+        The axes.
+    """
     return tuple(a for a, keys in faults.items() if any(resolved.get(k) != nominal.get(k) for k in keys))
 
 

@@ -28,7 +28,15 @@ class StoreError(ValueError):
 
 
 def write_json_atomic(path: Path, obj) -> None:
-    """``json.dump`` to a temporary sibling, fsync, then ``os.replace`` onto ``path``."""
+    """``json.dump`` to a temporary sibling, fsync, then ``os.replace`` onto ``path``.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        Destination file.
+    obj : object
+        JSON-able content (made so by :func:`~gp_control.experiments.results.jsonable`).
+    """
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     text = json.dumps(jsonable(obj), indent=1, allow_nan=False, ensure_ascii=False) + "\n"

@@ -25,6 +25,28 @@ __all__ = ["build_summary", "summary_text", "make_figures"]
 
 
 def build_summary(grid, records: dict, points: list, robustness, units: dict, experiment: str) -> dict:
+    """The content of ``summary.json``: the grid, cell counts, per-point statistics, failures and robustness.
+
+    Parameters
+    ----------
+    grid : gp_control.sweep.Grid
+        The expanded grid.
+    records : dict
+        Cell name -> record of the finished cells.
+    points : list of dict
+        From :func:`~gp_control.sweep.aggregate.summarize_points`.
+    robustness : dict or None
+        From :func:`~gp_control.sweep.robustness.robustness_scores`.
+    units : dict
+        Key -> unit.
+    experiment : str
+        The experiment's name.
+
+    Returns
+    -------
+    dict
+        The summary.
+    """
     n_ok = sum(r.get("status") == "ok" for r in records.values())
     n_failed = len(records) - n_ok
     failed = [{"cell": name, "overrides": r["overrides"], "error": {k: r["error"][k] for k in ("type", "message")}}
@@ -49,6 +71,18 @@ def _pm(s: dict) -> str | None:
 
 
 def summary_text(summary: dict) -> str:
+    """The terminal table of a sweep summary.
+
+    Parameters
+    ----------
+    summary : dict
+        From :func:`build_summary`.
+
+    Returns
+    -------
+    str
+        The text.
+    """
     from gp_control.experiments.report import format_table
 
     grid = summary["grid"]
@@ -98,7 +132,28 @@ def summary_text(summary: dict) -> str:
 
 
 def make_figures(grid, summary: dict, point_configs: list, nominal: dict, setting_units: dict) -> dict:
-    """file name -> ``make() -> Figure`` (rendered by :func:`gp_control.experiments.results._render`)."""
+    """The sweep's figures: file name -> ``make() -> Figure``.
+
+    Rendered by :func:`gp_control.experiments.results._render`.
+
+    Parameters
+    ----------
+    grid : gp_control.sweep.Grid
+        The expanded grid.
+    summary : dict
+        From :func:`build_summary`.
+    point_configs : list of dict
+        The resolved config of every point.
+    nominal : dict
+        The resolved config of the grid's base.
+    setting_units : dict
+        Setting -> unit (axis labels).
+
+    Returns
+    -------
+    dict
+        File name -> figure function.
+    """
     figs = {}
     metric = grid.metrics[0] if grid.metrics else None
     panels = _fault_panels(grid, summary["points"], point_configs, nominal)
