@@ -88,6 +88,13 @@ def _add_module_command(subparsers, name: str, module_name: str):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``gpc`` argument parser: one sub-command per experiment, its options built from the experiment's ``Config``.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The parser.
+    """
     parser = _Parser(
         prog="gpc",
         description="gp-control: learning control experiments on simulated manipulators "
@@ -110,7 +117,22 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def run_experiment(module, args, command: list[str] | None = None) -> int:
-    """Config from the options -> check --out -> run -> write atomically -> print the report."""
+    """Config from the options -> check --out -> run -> write atomically -> print the report.
+
+    Parameters
+    ----------
+    module : module
+        The experiment module (:class:`~gp_control.types.Experiment`).
+    args : argparse.Namespace
+        The parsed options.
+    command : list of str, optional
+        The command line, written into the results.
+
+    Returns
+    -------
+    int
+        The exit status (0 on success).
+    """
     from gp_control.experiments.config import ConfigError, flag_name, from_args
     from gp_control.experiments.results import OutputError, prepare_output, write_results
 
@@ -147,6 +169,18 @@ def _one_line_warnings(message, category, filename, lineno, file=None, line=None
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``gpc``.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit status: 0, 1 (an error of the run), 2 (bad usage) or 130 (interrupted).
+    """
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv or os.environ.get("GPC_DEBUG", "") not in ("", "0")
     if not debug:

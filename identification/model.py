@@ -137,7 +137,7 @@ class IdentifiedModel:
         return self.rigid.coriolis(q, v, out)
 
     def friction_torque(self, v, out=None) -> np.ndarray:
-        """Friction compensation τ̂_f(q̇): the torque that compensates the identified friction (= −plant-convention friction).
+        """Friction compensation τ̂_f(q̇): the torque that cancels the identified friction (−plant-convention friction).
 
         Parameters
         ----------

@@ -229,7 +229,7 @@ class Robot:
 
     @property
     def q_center(self) -> np.ndarray:
-        """Centre of the workspace [rad]: the sidecar's ``q_center`` if given, otherwise the middle of the joint range."""
+        """Centre of the workspace [rad]: the sidecar's ``q_center`` if given, else the middle of the joint range."""
         c = self.extras.get("q_center")
         return _frozen(c) if c is not None else _frozen(0.5 * (self.q_min + self.q_max))
 

@@ -27,7 +27,7 @@ import pkgutil
 
 import pytest
 
-numpydoc_validate = pytest.importorskip("numpydoc.validate")
+import numpydoc.validate as numpydoc_validate  # noqa: E402  (in the test extra: a missing numpydoc fails, never skips)
 
 ROOTS = ("robots", "gp_control", "identification")
 EXCLUDED_CHECKS = frozenset({"GL01", "ES01", "EX01", "SA01", "SS05", "SS06", "RT02"})

@@ -126,7 +126,7 @@ def lqr(A, B, Q, R) -> tuple[np.ndarray, np.ndarray]:
 
 
 def stuck_mode_poles(A_locked, B_locked, K, actuated: int = 0) -> np.ndarray:
-    r"""Poles of the active joint's closed loop :math:`(q_a, \dot q_a)` under :math:`w = -K\tilde x` while the passive joint is stuck.
+    r"""Poles of the active joint's loop :math:`(q_a, \dot q_a)` under :math:`w = -K\tilde x`, passive joint stuck.
 
     The stuck joint's offset is a constant input there, so these two poles decide whether the law holds the
     arm while the joint sticks.

@@ -65,6 +65,45 @@ PRESETS = {
 
 @dataclass(frozen=True)
 class Config(ExperimentConfig):
+    """Options of ``gpc run identification``: one ``--flag`` per field, validated at construction.
+
+    Each field's description is its ``--help`` text (:func:`~gp_control.experiments.config.param`).
+
+    Parameters
+    ----------
+    quick : bool, optional
+        A CI smoke run: every field not given takes its quick default, and the outputs say so.
+    seed : int, optional
+        Seed of the model perturbation, encoder noise and random choices.
+    robots : tuple of str, optional
+        Robots.
+    excitation_seconds : float, optional
+        Length of each exploration run (identification data) [s]. Full run: ``30.0``; quick run: ``4.0``.
+    test_seconds : float, optional
+        Length of each feedforward + PD evaluation run [s]. Full run: ``20.0``; quick run: ``2.0``.
+    heldout_seconds : float, optional
+        Length of the held-out exploration run (cosine class 1) [s]. Full run: ``20.0``; quick run: ``3.0``.
+    maxiter : int, optional
+        SLSQP iterations of the excitation design. Full run: ``150``; quick run: ``4``.
+    torque_fraction : float, optional
+        Torque limit of the excitation design as a fraction of τ_max (CAD model).
+    jerk_density : float, optional
+        Jerk density of the RTS smoother of the encoder data [rad²/s⁵].
+    cutoff_hz : float, optional
+        Cut-off of the parallel (zero-phase Butterworth) filter [Hz].
+    rate_hz : float, optional
+        Rate of the identification data after decimation [Hz].
+    model_error : float, optional
+        Relative perturbation of the CAD model.
+    omega : float, optional
+        Bandwidth of the evaluation PD (K_P = ω² m̂_ii, K_D = 2ω m̂_ii) [rad/s].
+    smoother_sweep : bool, optional
+        Sweep the smoother's jerk density (held-out nMSE, truth errors). Full run: ``True``; quick run: ``False``.
+    excitations : tuple of str, optional
+        Excitations to identify from.
+    tests : tuple of str, optional
+        Test trajectories of the feedforward + PD evaluation.
+    """
     robots: tuple[str, ...] = param(ROBOTS, "robots", choices=ROBOTS)
     # lo = 2 s: more than the 0.5 s trimmed at both ends plus the start-up
     excitation_seconds: float = param(30.0, "length of each exploration run (identification data)", unit="s",
@@ -92,6 +131,7 @@ class Config(ExperimentConfig):
     tests: tuple[str, ...] = param(TESTS, "test trajectories of the feedforward + PD evaluation", choices=TESTS)
 
     def validate(self) -> None:
+        """Cross-field checks of the options (raise :class:`~gp_control.experiments.config.ConfigError`)."""
         from gp_control.experiments.config import ConfigError
 
         if "fourier_opt" not in self.excitations:
@@ -454,6 +494,22 @@ def _run_robot(rn: str, c: Config, progress: bool, failures: list) -> tuple[dict
 
 
 def run(config: Config, progress: bool = False):
+    """Excite, record, identify and validate every robot of the config.
+
+    Pure: no printing, no files written.
+
+    Parameters
+    ----------
+    config : Config
+        The validated options.
+    progress : bool, optional
+        Show progress bars.
+
+    Returns
+    -------
+    gp_control.experiments.Results
+        Metrics, figures and data; the CLI writes them to ``--out``.
+    """
     from threadpoolctl import threadpool_limits
 
     import identification as ident
@@ -522,6 +578,18 @@ def run(config: Config, progress: bool = False):
 
 # ------------------------------------------------------------------------------------------------- report
 def report(results) -> str:
+    """The terminal report of a run: the measured table and where the figures are.
+
+    Parameters
+    ----------
+    results : gp_control.experiments.Results
+        What :func:`run` returned.
+
+    Returns
+    -------
+    str
+        The text ``gpc`` prints.
+    """
     from gp_control.experiments.report import format_table
 
     lines = []

@@ -72,6 +72,39 @@ IIWA_STROKE = (0.8, 0.6, -0.8, 0.8, 0.8, -0.8, 0.8)
 
 @dataclass(frozen=True)
 class Config(ExperimentConfig):
+    """Options of ``gpc run ilc``: one ``--flag`` per field, validated at construction.
+
+    Each field's description is its ``--help`` text (:func:`~gp_control.experiments.config.param`).
+
+    Parameters
+    ----------
+    quick : bool, optional
+        A CI smoke run: every field not given takes its quick default, and the outputs say so.
+    seed : int, optional
+        Seed of the model perturbation, encoder noise and random choices.
+    iterations : int, optional
+        Trials per case (k = 1 … iterations). Full run: ``15``; quick run: ``3``.
+    cases : tuple of str, optional
+        Cases to run.
+    omega : float, optional
+        PD bandwidth: K_P = ω² M̂_ii, K_D = 2ω M̂_ii [rad/s].
+    alpha_cutoff_hz : float, optional
+        Cutoff of the zero-phase Butterworth learning filter α [Hz].
+    beta_robust : float, optional
+        Β of the robust case (constant forgetting factor).
+    delay_ms : int, optional
+        Unmodeled input delay of the delay cases [ms].
+    stroke_deg : float, optional
+        Two-joint case: motion of each joint [deg]. Full run: ``160.0``; quick run: ``40.0``.
+    speed_deg_s : float, optional
+        Two-joint case: cruise speed [deg/s].
+    balance : float, optional
+        Two-joint case: share of gravity counterbalanced.
+    dry_friction_scale : float, optional
+        Two-joint case: plant Coulomb and static friction / data sheet.
+    iiwa_scale : float, optional
+        7-DoF cases: scale of the out-and-back displacement IIWA_STROKE. Full run: ``1.0``; quick run: ``0.4``.
+    """
     iterations: int = param(15, "trials per case (k = 1 … iterations)", lo=2, hi=200, quick=3)
     cases: tuple[str, ...] = param(CASES, "cases to run", choices=CASES)
     omega: float = param(20.0, "PD bandwidth: K_P = ω² M̂_ii, K_D = 2ω M̂_ii", unit="rad/s", lo=1.0, hi=200.0)
@@ -137,7 +170,26 @@ def _plant(spec: dict, c: Config, robot, dt: float):
 
 
 def run_case(name: str, c: Config, robot, model, progress: bool = False) -> dict:
-    """All trials of one case -> metrics, decimated series of the shown iterations, the last recording."""
+    """All trials of one case -> metrics, decimated series of the shown iterations, the last recording.
+
+    Parameters
+    ----------
+    name : str
+        The case (one of ``c.cases``).
+    c : Config
+        The experiment's options.
+    robot : robots.Robot
+        The robot of the case.
+    model : robots.NominalModel
+        The design model.
+    progress : bool, optional
+        Show a progress bar.
+
+    Returns
+    -------
+    dict
+        The case's metrics and plot series.
+    """
     from gp_control.estimation import design_kinematic
     from gp_control.experiments.metrics import rms, rms_norm
     from gp_control.experiments.runner import simulate
@@ -226,6 +278,22 @@ def run_case(name: str, c: Config, robot, model, progress: bool = False) -> dict
 
 
 def run(config: Config, progress: bool = False):
+    """Every ILC case of the config.
+
+    Pure: no printing, no files written.
+
+    Parameters
+    ----------
+    config : Config
+        The validated options.
+    progress : bool, optional
+        Show progress bars.
+
+    Returns
+    -------
+    gp_control.experiments.Results
+        Metrics, figures and data; the CLI writes them to ``--out``.
+    """
     import robots
     from threadpoolctl import threadpool_limits
 
@@ -296,6 +364,18 @@ def _label(name: str, c: Config) -> str:
 
 
 def report(results) -> str:
+    """The terminal report of a run: the measured table and where the figures are.
+
+    Parameters
+    ----------
+    results : gp_control.experiments.Results
+        What :func:`run` returned.
+
+    Returns
+    -------
+    str
+        The text ``gpc`` prints.
+    """
     from gp_control.experiments.report import format_table
 
     m = results.metrics

@@ -39,6 +39,23 @@ HELP = "benchmark: the online-learning FBL step (latency and period at M = 100, 
 
 @dataclass(frozen=True)
 class Config(ExperimentConfig):
+    """Options of ``gpc bench loop``: one ``--flag`` per field, validated at construction.
+
+    Each field's description is its ``--help`` text (:func:`~gp_control.experiments.config.param`).
+
+    Parameters
+    ----------
+    quick : bool, optional
+        A CI smoke run: every field not given takes its quick default, and the outputs say so.
+    seed : int, optional
+        Seed of the model perturbation, encoder noise and random choices.
+    steps : int, optional
+        Recorded steps replayed through the controller (1 ms each). Full run: ``12000``; quick run: ``2000``.
+    budgets : tuple of int, optional
+        Dictionary budgets M.
+    seconds : float, optional
+        Simulated time of the real-time-factor run [s]. Full run: ``16.0``; quick run: ``4.0``.
+    """
     steps: int = param(12000, "recorded steps replayed through the controller (1 ms each)", lo=1000, hi=10 ** 6,
                        quick=2000)
     budgets: tuple[int, ...] = param((100, 300), "dictionary budgets M", lo=10, hi=5000)
@@ -83,6 +100,22 @@ def _replay(stack, data, t):
 
 
 def run(config: Config, progress: bool = False):
+    """Time the control loop's parts.
+
+    Pure: no printing, no files written.
+
+    Parameters
+    ----------
+    config : Config
+        The validated options.
+    progress : bool, optional
+        Show progress bars.
+
+    Returns
+    -------
+    gp_control.experiments.Results
+        Metrics, figures and data; the CLI writes them to ``--out``.
+    """
     from threadpoolctl import threadpool_limits
 
     from gp_control.experiments import online_fbl as fbl
@@ -148,6 +181,18 @@ def _loadavg():
 
 
 def report(results) -> str:
+    """The terminal report of a run: the measured table and where the figures are.
+
+    Parameters
+    ----------
+    results : gp_control.experiments.Results
+        What :func:`run` returned.
+
+    Returns
+    -------
+    str
+        The text ``gpc`` prints.
+    """
     from gp_control.experiments.report import format_table
 
     m = results.metrics

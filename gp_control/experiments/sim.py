@@ -45,6 +45,50 @@ def _robot_spec(v: str) -> str | None:
 
 @dataclass(frozen=True)
 class Config(ExperimentConfig):
+    """Options of ``gpc sim``: one ``--flag`` per field, validated at construction.
+
+    Each field's description is its ``--help`` text (:func:`~gp_control.experiments.config.param`).
+
+    Parameters
+    ----------
+    quick : bool, optional
+        A CI smoke run: every field not given takes its quick default, and the outputs say so.
+    seed : int, optional
+        Seed of the model perturbation, encoder noise and random choices.
+    robot : str, optional
+        Shipped robot name or path to a URDF/MJCF file.
+    seconds : float, optional
+        Simulated time [s].
+    model_error : float, optional
+        Relative perturbation of every inertial parameter of the nominal model (0.2 = ±20 %; 0 = exact).
+    omega : float, optional
+        Closed-loop bandwidth: K_P = ω², K_D = 2ω [rad/s].
+    state : {"kalman", "encoder", "truth"}, optional
+        What the controller sees: encoder positions through the Kalman filter, encoder positions + backward
+        differences, or the exact state.
+    friction : bool, optional
+        Plant friction (--no-friction: frictionless plant).
+    dt : float, optional
+        Control period [s].
+    controller : str, optional
+        Control law (the laws and gains of gpc run controllers). One of ``feedforward_pd``,
+        ``feedforward_variable_pd``, ``computed_torque``, ``fl_pid``, ``passivity``, ``pd_gravity``, ``sliding_mode``.
+    safety : bool, optional
+        Wrap the law in the safety stack of gpc run controllers (joint-limit avoidance, then torque saturation).
+    counts_per_rev : int or None, optional
+        Encoder resolution (default: the robot's) [counts/rev].
+    encoder_noise : float, optional
+        Standard deviation of additive Gaussian encoder noise [rad].
+    torque_noise : float, optional
+        Standard deviation of additive Gaussian noise on every joint's torque command, before saturation (seeded)
+        [N·m].
+    delay : int, optional
+        Control delay: the torque computed at step k is applied at step k + delay [steps].
+    payload : float, optional
+        Point mass attached at the end effector at --payload-time [kg].
+    payload_time : float, optional
+        When the payload is attached [s].
+    """
     robot: str = param("iiwa7", "shipped robot name or path to a URDF/MJCF file", check=_robot_spec)
     seconds: float = param(5.0, "simulated time", unit="s", lo=0.0, lo_open=True, hi=3600.0)
     model_error: float = param(0.2, "relative perturbation of every inertial parameter of the nominal model "
@@ -73,6 +117,7 @@ class Config(ExperimentConfig):
     payload_time: float = param(0.0, "when the payload is attached", unit="s", lo=0.0)
 
     def validate(self) -> None:
+        """Cross-field checks of the options (raise :class:`~gp_control.experiments.config.ConfigError`)."""
         from gp_control.experiments.config import ConfigError
 
         if self.seconds < self.dt:
@@ -83,7 +128,20 @@ class Config(ExperimentConfig):
 
 
 def make_plant(robot, c: Config):
-    """The MuJoCo plant with the config's encoder, wrapped in the actuator faults it asks for (none by default)."""
+    """The MuJoCo plant with the config's encoder, wrapped in the actuator faults it asks for (none by default).
+
+    Parameters
+    ----------
+    robot : robots.Robot
+        The robot.
+    c : Config
+        The experiment's options.
+
+    Returns
+    -------
+    robots.Plant or robots.faults.PlantWrapper
+        The plant, inside ``TorqueNoise`` and ``ControlDelay`` when asked.
+    """
     import robots
     from robots.faults import ControlDelay, TorqueNoise
 
@@ -97,6 +155,22 @@ def make_plant(robot, c: Config):
 
 
 def run(config: Config, progress: bool = False):
+    """One closed-loop run of the chosen law.
+
+    Pure: no printing, no files written.
+
+    Parameters
+    ----------
+    config : Config
+        The validated options.
+    progress : bool, optional
+        Show progress bars.
+
+    Returns
+    -------
+    gp_control.experiments.Results
+        Metrics, figures and data; the CLI writes them to ``--out``.
+    """
     import robots
     from gp_control.control import critically_damped_gains
     from gp_control.experiments.controllers import make_controller
@@ -150,6 +224,18 @@ def run(config: Config, progress: bool = False):
 
 
 def report(results) -> str:
+    """The terminal report of a run: the measured table and where the figures are.
+
+    Parameters
+    ----------
+    results : gp_control.experiments.Results
+        What :func:`run` returned.
+
+    Returns
+    -------
+    str
+        The text ``gpc`` prints.
+    """
     from gp_control.experiments.report import format_table
 
     m = results.metrics

@@ -218,7 +218,8 @@ class StationaryKernel:
     name : str
         Short name (``"se"`` for the squared exponential).
     profile : callable
-        The profile φ elementwise, called as ``profile(t, out=t)``: overwrites the array t (≤ 0) with φ(t) and returns it,
+        The profile φ elementwise, called as ``profile(t, out=t)``: overwrites the array t (≤ 0) with φ(t) and
+        returns it,
         without allocating; φ(0) = 1. A numpy ufunc qualifies (SE's is ``np.exp``: no Python frame on the step
         path).
     gpytorch_base : callable

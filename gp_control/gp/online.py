@@ -115,7 +115,8 @@ class SparseOnlineGP:
     budget : int
         Maximum number M of basis points per output group (default 300).
     novelty_threshold : float
-        Threshold ν: a sample joins the basis when its ALD novelty γ = 1 - kᵀQk (unit-signal units, in [0, 1]) exceeds ν.
+        Threshold ν: a sample joins the basis when its ALD novelty γ = 1 - kᵀQk (unit-signal units, in [0, 1])
+        exceeds ν.
         0 admits every distinct sample (exact GP while the budget lasts).
     forgetting : float
         Factor λ in (0, 1]; 1 disables forgetting. The effective memory is about 1/(1-λ) samples.

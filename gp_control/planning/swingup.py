@@ -89,7 +89,7 @@ def goal_state(maneuver: str) -> np.ndarray:
 
 
 class Plan:
-    """A planned swing-up; implements :class:`gp_control.types.Trajectory` (after ``duration`` it holds the goal at rest).
+    """A planned swing-up, a :class:`gp_control.types.Trajectory` (after ``duration`` it holds the goal at rest).
 
     Parameters
     ----------

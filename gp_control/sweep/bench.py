@@ -32,6 +32,25 @@ GOAL_SPEEDUP = 1.8
 
 @dataclass(frozen=True)
 class Config(ExperimentConfig):
+    """Options of ``gpc bench sweep``: one ``--flag`` per field, validated at construction.
+
+    Each field's description is its ``--help`` text (:func:`~gp_control.experiments.config.param`).
+
+    Parameters
+    ----------
+    quick : bool, optional
+        A CI smoke run: every field not given takes its quick default, and the outputs say so.
+    seed : int, optional
+        Seed of the model perturbation, encoder noise and random choices.
+    cells : int, optional
+        Cells of the grid. Full run: ``100``; quick run: ``4``.
+    seconds : float, optional
+        Simulated time of each cell [s]. Full run: ``10.0``; quick run: ``0.3``.
+    workers : int, optional
+        Worker processes of the parallel run.
+    robot : {"iiwa7", "wam4", "pendubot"}, optional
+        Robot of the cells.
+    """
     cells: int = param(100, "cells of the grid", lo=2, hi=100_000, quick=4)
     seconds: float = param(10.0, "simulated time of each cell", unit="s", lo=0.0, lo_open=True, hi=600.0,
                            quick=0.3)
@@ -40,6 +59,18 @@ class Config(ExperimentConfig):
 
 
 def bench_grid(c: Config):
+    """The benchmark's grid: ``cells`` cells of ``gpc sim`` (seeds × controllers, safety on) on one robot.
+
+    Parameters
+    ----------
+    c : Config
+        The experiment's options.
+
+    Returns
+    -------
+    gp_control.sweep.Grid
+        The expanded grid, cut to ``c.cells`` cells.
+    """
     from gp_control.experiments import sim
     from gp_control.experiments.controllers import CONTROLLERS
     from gp_control.sweep.grid import load_grid
@@ -56,6 +87,22 @@ def bench_grid(c: Config):
 
 
 def run(config: Config, progress: bool = False):
+    """Run the grid serially and with the worker processes in this process; the speedup.
+
+    Pure: no printing, no files written.
+
+    Parameters
+    ----------
+    config : Config
+        The validated options.
+    progress : bool, optional
+        Show progress bars.
+
+    Returns
+    -------
+    gp_control.experiments.Results
+        Metrics, figures and data; the CLI writes them to ``--out``.
+    """
     import numpy as np
 
     from gp_control.experiments.results import Results
@@ -122,6 +169,18 @@ def _autogroup():
 
 
 def report(results) -> str:
+    """The terminal report of a run: the measured table and where the figures are.
+
+    Parameters
+    ----------
+    results : gp_control.experiments.Results
+        What :func:`run` returned.
+
+    Returns
+    -------
+    str
+        The text ``gpc`` prints.
+    """
     m = results.metrics
     la = m["loadavg_1min"]
     return (f"{m['cells']} cells of {m['seconds_per_cell']:g} s ({m['robot']}): serial {m['serial_s']:.1f} s, "

@@ -25,6 +25,13 @@ HELP = "run an experiment over a grid of settings (methods x faults x seeds): re
 
 
 def add_arguments(p) -> None:
+    """The options of ``gpc sweep``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The sub-command's parser.
+    """
     from gp_control.sweep.backends import BACKENDS
 
     p.add_argument("experiment", metavar="EXPERIMENT",
@@ -45,6 +52,13 @@ def add_arguments(p) -> None:
 
 
 def shipped_grids() -> list[str]:
+    """Names of the grid files shipped in ``gp_control/sweep/grids``.
+
+    Returns
+    -------
+    list of str
+        The names, sorted (without ``.yaml``).
+    """
     from importlib.resources import files
 
     return sorted(p.name[:-5] for p in files("gp_control.sweep").joinpath("grids").iterdir()
@@ -52,7 +66,18 @@ def shipped_grids() -> list[str]:
 
 
 def find_grid(spec: str) -> Path:
-    """A grid file path, or a shipped grid by name."""
+    """A grid file path, or a shipped grid by name.
+
+    Parameters
+    ----------
+    spec : str
+        A path, or the name of a shipped grid.
+
+    Returns
+    -------
+    pathlib.Path
+        The file (a missing file is reported by the loader).
+    """
     p = Path(spec).expanduser()
     if p.exists() or p.suffix in (".yaml", ".yml") or "/" in spec:
         return p
@@ -63,6 +88,18 @@ def find_grid(spec: str) -> Path:
 
 
 def main(args) -> int:
+    """Run ``gpc sweep`` from parsed options.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
     from gp_control.cli import EXIT_INTERRUPTED, UsageError
     from gp_control.sweep.backends import BackendError, make_backend
     from gp_control.sweep.engine import resolve_experiment, run_sweep

@@ -112,7 +112,7 @@ class FourierSeries:
         return out
 
     def validate(self, limits, dt: float = 1e-3, a_max=None, horizon: float | None = None) -> None:
-        """Sampled check over [0, ``horizon``] (default: the duration), at most one period (exact: the series is periodic).
+        """Sampled check over [0, ``horizon``] (default: the duration), at most one period (the series is periodic).
 
         Raises ``ValueError`` naming the joint, the time and the value of the first limit violation.
 
