@@ -63,6 +63,23 @@ START = {"iiwa7": {"joint_sinusoid": None, "task_circle": None},
 
 @dataclass(frozen=True)
 class Config(ExperimentConfig):
+    """Options of ``gpc run controllers``: one ``--flag`` per field, validated at construction.
+
+    Each field's description is its ``--help`` text (:func:`~gp_control.experiments.config.param`).
+
+    Parameters
+    ----------
+    quick : bool, optional
+        A CI smoke run: every field not given takes its quick default, and the outputs say so.
+    seed : int, optional
+        Seed of the model perturbation, encoder noise and random choices.
+    seconds : float, optional
+        Simulated time per run [s]. Full run: ``10.0``; quick run: ``2.0``.
+    robots : tuple of str, optional
+        Robots.
+    controllers : tuple of str, optional
+        Controllers.
+    """
     seconds: float = param(10.0, "simulated time per run", unit="s", lo=SKIP + 0.1, lo_open=True, hi=600.0,
                            quick=2.0)
     robots: tuple[str, ...] = param(ROBOTS, "robots", choices=ROBOTS)
@@ -97,8 +114,31 @@ class _Timed:
 
 
 def make_controller(name: str, model, robot, q_ref0, omega: float = OMEGA, safety: bool = True):
-    """One law of the comparison with the documented gains, wrapped in the safety stack (``safety=False``: the
-    bare law)."""
+    """One law of the comparison with the documented gains, wrapped in the safety stack.
+
+    Gains: K_P = ω², K_D = 2ω (critically damped), scaled by the nominal M̂_ii at ``q_ref0`` for the
+    torque-gain laws.
+
+    Parameters
+    ----------
+    name : str
+        The law (one of ``CONTROLLERS``).
+    model : robots.NominalModel
+        The nominal model the law uses.
+    robot : robots.Robot
+        The robot.
+    q_ref0 : array_like
+        Posture where M̂_ii is evaluated (the reference's start).
+    omega : float, optional
+        Closed-loop bandwidth ω [rad/s].
+    safety : bool, optional
+        Wrap in joint-limit avoidance and torque saturation (``False``: the bare law).
+
+    Returns
+    -------
+    gp_control.types.Controller
+        The law, or the safety stack around it.
+    """
     from gp_control import control as C
 
     n = robot.n
@@ -144,7 +184,41 @@ def _trajectory(robot, name, seconds, model_exact):
 
 def run_one(robot, traj_name, traj, condition, ctrl_name, seconds, seed, model_exact, model_pert, dt=1e-3,
             label=None):
-    """One closed-loop run -> (metrics row, decimated series for the plots)."""
+    """One closed-loop run -> (metrics row, decimated series for the plots).
+
+    Parameters
+    ----------
+    robot : robots.Robot
+        The robot.
+    traj_name : str
+        Name of the reference motion.
+    traj : gp_control.types.Trajectory
+        The reference.
+    condition : str
+        Which errors are on (one of ``PARTS``: ``exact``, ``mismatch``, ``model_only``, ``friction_only``,
+        ``estimation_only``).
+    ctrl_name : str
+        The law (:func:`make_controller`).
+    seconds : float
+        Duration [s].
+    seed : int
+        Seed of the plant's encoder noise.
+    model_exact : robots.NominalModel
+        The exact model (and the Cartesian metric's kinematics).
+    model_pert : robots.NominalModel
+        The perturbed model.
+    dt : float, optional
+        Control period [s].
+    label : str, optional
+        Name of the row (default ``ctrl_name``).
+
+    Returns
+    -------
+    row : dict
+        The metrics (``diverged`` when the law blew up).
+    series : dict or None
+        Decimated error and torque norms for the plots (``None`` after a divergence).
+    """
     import robots
     from gp_control.experiments.metrics import cartesian_rms_error, tracking_metrics
     from gp_control.experiments.runner import simulate
@@ -197,8 +271,25 @@ def run_one(robot, traj_name, traj, condition, ctrl_name, seconds, seed, model_e
 
 
 def smc_cost(robot, model, repeats: int = 2000) -> dict:
-    """Median µs of one :class:`SlidingMode` compute (CRBA + Coriolis matrix + gravity) against its peer in the
-    same process, six sequential inverse-dynamics (RNEA) calls — the thesis' implementation, limited to 150 Hz."""
+    """Median µs of one :class:`SlidingMode` compute against its peer in the same process.
+
+    The compute is CRBA + Coriolis matrix + gravity; the peer is six sequential inverse-dynamics (RNEA)
+    calls — the thesis' implementation, limited to 150 Hz.
+
+    Parameters
+    ----------
+    robot : robots.Robot
+        The robot.
+    model : robots.NominalModel
+        The model both evaluate.
+    repeats : int, optional
+        Timed calls of each.
+
+    Returns
+    -------
+    dict
+        ``sliding_mode_us``, ``six_rnea_us`` and their ratio ``ratio_six_rnea_over_smc``.
+    """
     from gp_control import control as C
     from gp_control.types import JointState, Reference
 
@@ -228,6 +319,22 @@ def smc_cost(robot, model, repeats: int = 2000) -> dict:
 
 
 def run(config: Config, progress: bool = False):
+    """Every law on every robot, trajectory and error condition, plus the sampling-time sweep.
+
+    Pure: no printing, no files written.
+
+    Parameters
+    ----------
+    config : Config
+        The validated options.
+    progress : bool, optional
+        Show progress bars.
+
+    Returns
+    -------
+    gp_control.experiments.Results
+        Metrics, figures and data; the CLI writes them to ``--out``.
+    """
     import robots
     from tqdm import tqdm
 
@@ -287,6 +394,18 @@ def run(config: Config, progress: bool = False):
 
 
 def report(results) -> str:
+    """The terminal report of a run: the measured table and where the figures are.
+
+    Parameters
+    ----------
+    results : gp_control.experiments.Results
+        What :func:`run` returned.
+
+    Returns
+    -------
+    str
+        The text ``gpc`` prints.
+    """
     from gp_control.experiments.report import format_table
 
     m = results.metrics

@@ -80,6 +80,31 @@ def _has_reference_counts(counts) -> str | None:
 
 @dataclass(frozen=True)
 class Config(ExperimentConfig):
+    """Options of ``gpc run estimator``: one ``--flag`` per field, validated at construction.
+
+    Each field's description is its ``--help`` text (:func:`~gp_control.experiments.config.param`).
+
+    Parameters
+    ----------
+    quick : bool, optional
+        A CI smoke run: every field not given takes its quick default, and the outputs say so.
+    seed : int, optional
+        Seed of the model perturbation, encoder noise and random choices.
+    seconds : float, optional
+        Signal length (the first 0.5 s are not scored) [s]. Full run: ``20.0``; quick run: ``3.0``.
+    counts : tuple of int, optional
+        Encoder resolutions, each run without and with noise [counts/rev]. Full run: ``(16384, 262144, 1048576)``;
+        quick run: ``(262144,)``.
+    noise : float, optional
+        Encoder noise standard deviation of the noisy runs [rad].
+    robots : tuple of str, optional
+        Robots.
+    frictionless : bool, optional
+        Also the iiwa7 motion without plant friction at 2^18 (diagnostic). Full run: ``True``; quick run: ``False``.
+    tuning_grid : {"fine", "coarse"}, optional
+        Tuning grids of cutoffs, windows and spectral densities (coarse: about half the points). Full run: ``'fine'``;
+        quick run: ``'coarse'``.
+    """
     seconds: float = param(20.0, "signal length (the first 0.5 s are not scored)", unit="s", lo=SKIP_S + 1.0,
                            hi=600.0, quick=3.0)
     counts: tuple[int, ...] = param((2**14, 2**18, 2**20), "encoder resolutions, each run without and with noise",
@@ -95,7 +120,18 @@ class Config(ExperimentConfig):
 
 
 def tuning_grids(coarse: bool) -> dict[str, np.ndarray]:
-    """The log grids every tunable parameter is chosen on (per joint)."""
+    """The log grids every tunable parameter is chosen on (per joint).
+
+    Parameters
+    ----------
+    coarse : bool
+        About half the points (the quick default).
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        Parameter name -> candidate values (cutoffs, windows, spectral densities).
+    """
     return {
         "fd_butter_cutoff_hz": np.geomspace(2.0, 450.0, 12 if coarse else 28),
         "fd_butter_cascade_cutoff_hz": np.geomspace(2.0, 450.0, 8 if coarse else 16),
@@ -108,7 +144,34 @@ def tuning_grids(coarse: bool) -> dict[str, np.ndarray]:
 
 # ------------------------------------------------------------------------------------------------ signals
 def record_signal(robot_name: str, counts: int, noise: float, seconds: float, seed: int, friction: bool = True):
-    """Simulate the benchmark motion; returns the runner's Recording (q_meas from the plant's encoders)."""
+    """Simulate the benchmark motion (q_meas from the plant's encoders, truth recorded for scoring).
+
+    A multi-sine under computed torque on a 10 %-perturbed model; the Pendubot swings under energy pumping.
+
+    Parameters
+    ----------
+    robot_name : str
+        A shipped robot.
+    counts : int
+        Encoder counts per revolution.
+    noise : float
+        Encoder noise standard deviation [rad].
+    seconds : float
+        Duration [s].
+    seed : int
+        Seed of the model perturbation and the encoder noise.
+    friction : bool, optional
+        Plant friction.
+
+    Returns
+    -------
+    rec : gp_control.experiments.Recording
+        The run.
+    robot : robots.Robot
+        The robot.
+    model : robots.NominalModel
+        The perturbed model the model-based filters use.
+    """
     import robots
     from gp_control.control import ComputedTorque, EnergyPumping, critically_damped_gains
     from gp_control.experiments.runner import simulate
@@ -138,8 +201,25 @@ def record_signal(robot_name: str, counts: int, noise: float, seconds: float, se
 
 
 def nominal_friction(robot, factor: float = 0.8, v_smooth: float = 0.02):
-    """A deliberately wrong 'data-sheet' friction model: viscous + Coulomb at ``factor`` of the plant's, no
-    Stribeck peak, a wider tanh (the plant: static = 1.3 x Coulomb, v_eps = 0.01 rad/s)."""
+    """A deliberately wrong 'data-sheet' friction model for the model-based filters.
+
+    Viscous + Coulomb at ``factor`` of the plant's, no Stribeck peak, a wider tanh (the plant: static =
+    1.3 x Coulomb, v_eps = 0.01 rad/s).
+
+    Parameters
+    ----------
+    robot : robots.Robot
+        Gives the plant's friction.
+    factor : float, optional
+        Share of the plant's levels.
+    v_smooth : float, optional
+        Smoothing velocity of the tanh [rad/s].
+
+    Returns
+    -------
+    robots.FrictionKernel
+        ``friction(v, out)``.
+    """
     import robots
 
     f = robot.friction
@@ -197,10 +277,36 @@ class _Scorer:
 
 
 def evaluate_signal(rec, robot, model, counts, noise, grids, keep_traces: bool = False, label=None):
-    """All methods on one recorded signal; returns (rows, traces of every method or None).
+    """All methods on one recorded signal.
 
     Every tunable parameter is chosen per joint on its grid of ``grids`` (:func:`tuning_grids`) by
     :func:`gp_control.estimation.tuning.tune_per_joint` against the plant's truth.
+
+    Parameters
+    ----------
+    rec : gp_control.experiments.Recording
+        The signal (:func:`record_signal`).
+    robot : robots.Robot
+        The robot.
+    model : robots.NominalModel
+        The model of the model-based filters.
+    counts : int
+        Encoder counts per revolution.
+    noise : float
+        Encoder noise standard deviation [rad].
+    grids : dict
+        From :func:`tuning_grids`.
+    keep_traces : bool, optional
+        Also return every method's estimates (for the figures).
+    label : str, optional
+        Name of the signal in the rows (default: the robot's).
+
+    Returns
+    -------
+    rows : list of dict
+        One metrics row per method.
+    traces : dict or None
+        Method -> (q̇, q̈) estimates, when ``keep_traces``.
     """
     from gp_control.estimation import (
         ButterworthDifferentiator,
@@ -352,7 +458,19 @@ def _model_based(out, rec, robot, model, counts, noise, grid):
 
 
 def goals(rows) -> list[dict]:
-    """The issue's goals at 2^18 counts/rev, per robot and noise setting."""
+    """The issue's goals at 2^18 counts/rev, per robot and noise setting.
+
+    Parameters
+    ----------
+    rows : list of dict
+        The metrics rows of every signal.
+
+    Returns
+    -------
+    list of dict
+        Per robot and noise: the best baseline, causal, kinematic and smoothed methods, their ratios to the
+        baseline and whether each goal is met.
+    """
     out = []
     keys = sorted({(r["robot"], r["noise"]) for r in rows if r["counts_per_rev"] == REF_COUNTS})
     for robot, noise in keys:
@@ -433,6 +551,22 @@ KEYS = {
 
 # ------------------------------------------------------------------------------------------------ experiment
 def run(config: Config, progress: bool = False):
+    """Every estimator on every recorded signal, tuned per joint against the truth.
+
+    Pure: no printing, no files written.
+
+    Parameters
+    ----------
+    config : Config
+        The validated options.
+    progress : bool, optional
+        Show progress bars.
+
+    Returns
+    -------
+    gp_control.experiments.Results
+        Metrics, figures and data; the CLI writes them to ``--out``.
+    """
     from threadpoolctl import threadpool_limits
     from tqdm import tqdm
 
@@ -473,6 +607,18 @@ def run(config: Config, progress: bool = False):
 
 
 def report(results) -> str:
+    """The terminal report of a run: the measured table and where the figures are.
+
+    Parameters
+    ----------
+    results : gp_control.experiments.Results
+        What :func:`run` returned.
+
+    Returns
+    -------
+    str
+        The text ``gpc`` prints.
+    """
     from gp_control.experiments.report import format_table
 
     m = results.metrics

@@ -44,6 +44,45 @@ DELAY = 20                  # samples of the delayed-update stream (a 20 ms fixe
 
 @dataclass(frozen=True)
 class Config(ExperimentConfig):
+    """Options of ``gpc bench gp``: one ``--flag`` per field, validated at construction.
+
+    Each field's description is its ``--help`` text (:func:`~gp_control.experiments.config.param`).
+
+    Parameters
+    ----------
+    quick : bool, optional
+        A CI smoke run: every field not given takes its quick default, and the outputs say so.
+    seed : int, optional
+        Seed of the model perturbation, encoder noise and random choices.
+    n_train : int, optional
+        Training points (the stream fed to the online GPs; the held-out blocks of a small set may take a few of them:
+        metrics.json records the real sizes) [samples]. Full run: ``12000``; quick run: ``1500``.
+    n_test : int, optional
+        Test points (blocks held out in time) [samples]. Full run: ``3000``; quick run: ``500``.
+    budgets : tuple of int, optional
+        Dictionary budgets M of the online GP: small, reference, large (the reference one also runs with a shared
+        dictionary, a delayed update and 2 threads) [basis points]. Full run: ``(100, 300, 1000)``; quick run: ``(50,
+        100, 200)``.
+    novelty : float, optional
+        Novelty threshold ν of the online GP.
+    novelty_large : float, optional
+        Ν for the largest budget: with the default ν the dictionary stays below 300 points on this data, so M = 1000
+        would repeat M = 300.
+    fit_points : int, optional
+        Random training subset for the GPyTorch hyperparameter fit [samples]. Full run: ``400``; quick run: ``200``.
+    fit_iterations : int, optional
+        Adam iterations of the hyperparameter fit. Full run: ``50``; quick run: ``20``.
+    sgpr_inducing : int, optional
+        Inducing points of GPyTorch SGPR [basis points]. Full run: ``300``; quick run: ``100``.
+    sgpr_iterations : int, optional
+        Adam iterations of SGPR. Full run: ``20``; quick run: ``15``.
+    exact_gpytorch_points : int, optional
+        Training subset on which GPyTorch ExactGP itself runs (cross-check of the exact GP) [samples].
+    latency_reps : int, optional
+        Timed GPyTorch predict and fantasy-update calls (after 2 warm-up calls). Full run: ``15``; quick run: ``5``.
+    threads : int, optional
+        BLAS threads of the timed online loop.
+    """
     n_train: int = param(12000, "training points (the stream fed to the online GPs; the held-out blocks of a small "
                                 "set may take a few of them: metrics.json records the real sizes)", unit="samples",
                          lo=100,
@@ -70,6 +109,7 @@ class Config(ExperimentConfig):
     threads: int = param(1, "BLAS threads of the timed online loop", lo=1, hi=64)
 
     def validate(self) -> None:
+        """Cross-field checks of the options (raise :class:`~gp_control.experiments.config.ConfigError`)."""
         b = self.budgets
         if len(b) != 3 or not b[0] < b[1] < b[2]:
             raise ConfigError("budgets", "must be three increasing budgets (small, reference, large); "
@@ -81,7 +121,26 @@ class Config(ExperimentConfig):
 
 
 def make_data(n_train: int, n_test: int, seed: int = 0, stride: int = 2, progress: bool = True):
-    """Closed-loop iiwa7 data: X = (q, q̇, u), Y = q̈ − u (truth), sampled every ``stride`` steps of 1 ms."""
+    """Closed-loop iiwa7 data: X = (q, q̇, u), Y = q̈ − u (truth), sampled every ``stride`` steps of 1 ms.
+
+    Parameters
+    ----------
+    n_train : int
+        Training samples.
+    n_test : int
+        Test samples.
+    seed : int, optional
+        Seed of the model perturbation and of the split.
+    stride : int, optional
+        Steps between samples.
+    progress : bool, optional
+        Show a progress bar.
+
+    Returns
+    -------
+    X_train, Y_train, X_test, Y_test : numpy.ndarray
+        Inputs ``(·, 21)`` and targets ``(·, 7)``.
+    """
     import robots
     from gp_control.control import ComputedTorque, critically_damped_gains
     from gp_control.experiments.runner import simulate
@@ -119,6 +178,42 @@ def run_online(hyper, X, Y, Xt, budget, novelty, threads, share=False, progress=
 
     ``delay = 0`` updates at the point just predicted (its kernel vector and C k are reused); ``delay = L``
     updates with sample i − L instead, as a learning loop fed by a fixed-lag smoother does (no reuse).
+
+    Parameters
+    ----------
+    hyper : gp_control.gp.GPHyperparameters
+        The fitted hyperparameters (shared by every method).
+    X : numpy.ndarray
+        Training inputs, shape ``(N, d)``.
+    Y : numpy.ndarray
+        Training targets, shape ``(N, p)``.
+    Xt : numpy.ndarray
+        Test inputs, shape ``(Nt, d)``.
+    budget : int
+        Basis budget M.
+    novelty : float
+        Novelty threshold ν.
+    threads : int
+        BLAS threads (``threadpoolctl``).
+    share : bool, optional
+        One dictionary for all outputs.
+    progress : bool, optional
+        Show a progress bar.
+    delay : int, optional
+        L, the lag of the updates [samples].
+
+    Returns
+    -------
+    gp : gp_control.gp.SparseOnlineGP
+        The regressor after the stream.
+    pred : numpy.ndarray
+        Its posterior means at ``Xt``.
+    predict_us : float
+        Median predict time [µs] once the budget is full.
+    update_us : float
+        Median update time [µs] once the budget is full.
+    step_p90_us : float
+        90th percentile of predict + update [µs].
     """
     from threadpoolctl import threadpool_limits
     from tqdm import tqdm
@@ -153,7 +248,24 @@ def run_online(hyper, X, Y, Xt, budget, novelty, threads, share=False, progress=
 
 
 def gpytorch_exact(hyper, X, Y, Xt):
-    """GPyTorch ExactGP posterior mean on all training points, one joint at a time (Cholesky, float64)."""
+    """GPyTorch ExactGP posterior mean on all training points, one joint at a time (Cholesky, float64).
+
+    Parameters
+    ----------
+    hyper : gp_control.gp.GPHyperparameters
+        The fitted hyperparameters (shared by every method).
+    X : numpy.ndarray
+        Training inputs, shape ``(N, d)``.
+    Y : numpy.ndarray
+        Training targets, shape ``(N, p)``.
+    Xt : numpy.ndarray
+        Test inputs, shape ``(Nt, d)``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Posterior means at ``Xt``, shape ``(Nt, p)``, output units.
+    """
     from gp_control.gp.reference import gpytorch_posterior
 
     return gpytorch_posterior(hyper, X, Y, Xt, variance=False, noise_lower_bound=1e-8)[0]
@@ -165,6 +277,24 @@ def exact_cholesky(hyper, X, Y, Xt, progress=True):
     ``μ_* = y_o + y_s K_*X (K_XX + σ_n² I)⁻¹ ỹ``: the same posterior as GPyTorch's ExactGP with these
     hyperparameters (tests/gp checks the equality at rtol 1e-6; the bench re-checks it on a subset), computed this
     way because GPyTorch needs minutes per joint at N = 12,000 on this machine.
+
+    Parameters
+    ----------
+    hyper : gp_control.gp.GPHyperparameters
+        The fitted hyperparameters (shared by every method).
+    X : numpy.ndarray
+        Training inputs, shape ``(N, d)``.
+    Y : numpy.ndarray
+        Training targets, shape ``(N, p)``.
+    Xt : numpy.ndarray
+        Test inputs, shape ``(Nt, d)``.
+    progress : bool, optional
+        Show a progress bar.
+
+    Returns
+    -------
+    numpy.ndarray
+        Posterior means at ``Xt``, shape ``(Nt, p)``, output units.
     """
     import scipy.linalg
     from tqdm import tqdm
@@ -185,7 +315,32 @@ def exact_cholesky(hyper, X, Y, Xt, progress=True):
 
 
 def gpytorch_sgpr(hyper, X, Y, Xt, m_inducing, iterations, seed, progress=True):
-    """GPyTorch SGPR (Titsias VFE, InducingPointKernel), inducing inputs and hyperparameters trained with Adam."""
+    """GPyTorch SGPR (Titsias VFE, InducingPointKernel), inducing inputs and hyperparameters trained with Adam.
+
+    Parameters
+    ----------
+    hyper : gp_control.gp.GPHyperparameters
+        The fitted hyperparameters (shared by every method).
+    X : numpy.ndarray
+        Training inputs, shape ``(N, d)``.
+    Y : numpy.ndarray
+        Training targets, shape ``(N, p)``.
+    Xt : numpy.ndarray
+        Test inputs, shape ``(Nt, d)``.
+    m_inducing : int
+        Inducing points M (a random subset of X to start).
+    iterations : int
+        Adam steps.
+    seed : int
+        Seed of the inducing-point draw.
+    progress : bool, optional
+        Show a progress bar.
+
+    Returns
+    -------
+    numpy.ndarray
+        Posterior means at ``Xt``, shape ``(Nt, p)``, output units.
+    """
     import gpytorch
     import torch
     from tqdm import tqdm
@@ -222,7 +377,30 @@ def gpytorch_sgpr(hyper, X, Y, Xt, m_inducing, iterations, seed, progress=True):
 
 
 def gpytorch_latency(hyper, X, Y, n_points=500, reps=15):
-    """Median µs of ExactGP (batch of 7 joints, N points) single-point predict and one get_fantasy_model update."""
+    """Median µs of ExactGP (batch of 7 joints, N points) single-point predict and one get_fantasy_model update.
+
+    Parameters
+    ----------
+    hyper : gp_control.gp.GPHyperparameters
+        The fitted hyperparameters (shared by every method).
+    X : numpy.ndarray
+        Training inputs, shape ``(N, d)``.
+    Y : numpy.ndarray
+        Training targets, shape ``(N, p)``.
+    n_points : int, optional
+        Training points N of the ExactGP.
+    reps : int, optional
+        Timed repetitions (after two warm-up calls).
+
+    Returns
+    -------
+    predict_us : float
+        Exact-variance predict [µs].
+    fantasy_us : float
+        ``get_fantasy_model`` update [µs].
+    love_predict_us : float
+        Predict with LOVE variances (``fast_pred_var``) [µs].
+    """
     import gpytorch
     import torch
 
@@ -267,6 +445,22 @@ def gpytorch_latency(hyper, X, Y, n_points=500, reps=15):
 
 
 def run(config: Config, progress: bool = False):
+    """The online GP against GPyTorch's exact GP and SGPR on closed-loop data: accuracy and latency.
+
+    Pure: no printing, no files written.
+
+    Parameters
+    ----------
+    config : Config
+        The validated options.
+    progress : bool, optional
+        Show progress bars.
+
+    Returns
+    -------
+    gp_control.experiments.Results
+        Metrics, figures and data; the CLI writes them to ``--out``.
+    """
     import torch
 
     prev = torch.get_default_dtype()
@@ -404,6 +598,18 @@ def _run(c: Config, progress: bool):
 
 
 def report(results) -> str:
+    """The terminal report of a run: the measured table and where the figures are.
+
+    Parameters
+    ----------
+    results : gp_control.experiments.Results
+        What :func:`run` returned.
+
+    Returns
+    -------
+    str
+        The text ``gpc`` prints.
+    """
     from gp_control.experiments.report import format_table
 
     m = results.metrics
