@@ -15,9 +15,6 @@ Public names, enumerated from the imported packages (nothing is listed by hand):
 Checks: all of numpydoc's except the style-only ones the docs build also leaves out (``GL01``, ``ES01``,
 ``EX01``, ``SA01``, ``SS05``, ``SS06``, ``RT02``): every parameter documented with a type and a description,
 a ``Returns`` section for a function that returns, a one-line capitalized summary, no unknown parameters, ...
-
-The experiment modules whose public names are not yet validated are listed in ``NOT_YET_VALIDATED`` (a module
-there must still exist and still have a failure, so the list cannot go stale unnoticed).
 """
 from __future__ import annotations
 
@@ -25,21 +22,12 @@ import importlib
 import inspect
 import pkgutil
 
+import numpydoc.validate as numpydoc_validate  # in the test extra: a missing numpydoc fails here, never skips
 import pytest
-
-import numpydoc.validate as numpydoc_validate  # noqa: E402  (in the test extra: a missing numpydoc fails, never skips)
 
 ROOTS = ("robots", "gp_control", "identification")
 EXCLUDED_CHECKS = frozenset({"GL01", "ES01", "EX01", "SA01", "SS05", "SS06", "RT02"})
 CHECKS = frozenset(numpydoc_validate.ERROR_MSGS) - EXCLUDED_CHECKS
-
-#: public modules without ``__all__`` whose names are not validated yet (see the module docstring)
-NOT_YET_VALIDATED: frozenset[str] = frozenset({
-    "gp_control.cli", "gp_control.sweep.bench", "gp_control.sweep.command",
-    "gp_control.experiments.controllers", "gp_control.experiments.estimator", "gp_control.experiments.gp_bench",
-    "gp_control.experiments.identification", "gp_control.experiments.ilc", "gp_control.experiments.loop_bench",
-    "gp_control.experiments.online_fbl", "gp_control.experiments.pendubot_ilc", "gp_control.experiments.sim",
-})
 
 
 def public_modules():
@@ -76,8 +64,6 @@ def public_names() -> list[str]:
     """Import paths of every public class, function and method (sorted, unique)."""
     names = set()
     for mod in public_modules():
-        if mod.__name__ in NOT_YET_VALIDATED:
-            continue
         for obj in _module_objects(mod):
             qual = f"{obj.__module__}.{obj.__qualname__}"
             names.add(qual)
@@ -112,18 +98,7 @@ def test_enumeration_finds_the_public_api():
         "identification.regressor.ObservationModel.matrix", "identification.estimation.consistent",
     }
     assert expected <= names, sorted(expected - names)
-    assert len(names) > 500, len(names)
-
-
-def test_not_yet_validated_modules_are_real_and_still_failing():
-    """A module leaves ``NOT_YET_VALIDATED`` as soon as its names pass (and the list names only real modules)."""
-    mods = {m.__name__: m for m in public_modules()}
-    for name in sorted(NOT_YET_VALIDATED):
-        assert name in mods, f"{name} is not a public module"
-        objs = _module_objects(mods[name])
-        quals = [f"{o.__module__}.{o.__qualname__}" for o in objs]
-        quals += [f"{q}.{m}" for q, o in zip(quals, objs) if inspect.isclass(o) for m in _methods(o)]
-        assert any(numpydoc_errors(q) for q in quals), f"{name} passes now: remove it from NOT_YET_VALIDATED"
+    assert len(names) > 600, len(names)
 
 
 def _undocumented_parameter(x, y):

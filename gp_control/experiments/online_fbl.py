@@ -51,6 +51,59 @@ RECOVERY_WINDOW = 0.2
 
 @dataclass(frozen=True)
 class Config(ExperimentConfig):
+    """Options of ``gpc run online-fbl``: one ``--flag`` per field, validated at construction.
+
+    Each field's description is its ``--help`` text (:func:`~gp_control.experiments.config.param`).
+
+    Parameters
+    ----------
+    quick : bool, optional
+        A CI smoke run: every field not given takes its quick default, and the outputs say so.
+    seed : int, optional
+        Seed of the model perturbation, encoder noise and random choices.
+    seconds : float, optional
+        Simulated time of each run (the trajectory period is 4 s) [s]. Full run: ``16.0``; quick run: ``4.0``.
+    variant : {"six", "all"}, optional
+        Trajectory: 'six' = joints 1-6 move, joint 7 at rest (paper); 'all' = every joint moves (lecture).
+    model_error : float, optional
+        Relative perturbation of the nominal model's inertial parameters.
+    omega : float, optional
+        Closed-loop bandwidth: K_P = ω², K_D = 2ω [rad/s].
+    budget : int, optional
+        GP dictionary budget M per dictionary.
+    share_dictionary : bool, optional
+        One dictionary and shared lengthscales for all joints (else ARD per joint).
+    novelty : float, optional
+        Novelty (ALD) threshold of the GP.
+    forgetting : float, optional
+        GP forgetting factor per sample (1 = none; 0.9999 = 10 s memory, which lets a payload be re-learned).
+    rule : {"shrink", "gate", "mean"}, optional
+        Variance rule for the correction.
+    pairing : {"command", "inverse"}, optional
+        Training pairs: x = (q, q̇, u) ('command') or (q, q̇, q̈) ('inverse').
+    every : int, optional
+        Update the GP with every m-th sample.
+    lag : int, optional
+        Fixed-lag smoother lag of the learning targets [steps].
+    jerk_density : float, optional
+        Jerk spectral density of the encoder-only Kalman filter [rad²/s⁵].
+    counts_per_rev : int, optional
+        Encoder resolution of the main runs [counts/rev].
+    encoder_noise : float, optional
+        Encoder noise of the noisy robustness runs [rad].
+    hyper : {"excitation", "defaults"}, optional
+        GP hyperparameters: GPyTorch fit on an excitation run, or defaults from the robot's limits.
+    excitation_seconds : float, optional
+        Length of the excitation run [s]. Full run: ``5.0``; quick run: ``2.0``.
+    fit_iterations : int, optional
+        Adam iterations of the hyperparameter fit. Full run: ``60``; quick run: ``20``.
+    robustness : bool, optional
+        Payload, encoder, seed, hyperparameter and variance-rule studies.
+    seeds : int, optional
+        Seeds of the model error in the robustness study. Full run: ``5``; quick run: ``2``.
+    payload_kg : float, optional
+        Payload attached at the flange at mid-run [kg].
+    """
     seconds: float = param(16.0, "simulated time of each run (the trajectory period is 4 s)", unit="s", lo=4.0,
                            hi=600.0, quick=4.0)
     variant: str = param("six", "trajectory: 'six' = joints 1-6 move, joint 7 at rest (paper); 'all' = every "
@@ -83,6 +136,7 @@ class Config(ExperimentConfig):
     payload_kg: float = param(2.0, "payload attached at the flange at mid-run", unit="kg", lo=0.0, hi=20.0)
 
     def validate(self) -> None:
+        """Cross-field checks of the options (raise :class:`~gp_control.experiments.config.ConfigError`)."""
         if self.seconds < 2 * PERIOD and self.robustness and not self.quick:
             raise ConfigError("seconds", f"must cover at least two trajectory periods ({2 * PERIOD:g} s) for the "
                                          f"payload study; got {self.seconds!r}")
@@ -90,7 +144,24 @@ class Config(ExperimentConfig):
 
 # ------------------------------------------------------------------------------------------------ setup
 def trajectory(robot, variant: str, seconds: float, center=None):
-    """The periodic test motion (module docstring); validated against the robot's limits."""
+    """The periodic test motion (module docstring); validated against the robot's limits.
+
+    Parameters
+    ----------
+    robot : robots.Robot
+        The robot.
+    variant : {"six", "all"}
+        ``"six"``: joints 1–6 move, joint 7 at rest (the paper's task); ``"all"``: every joint moves.
+    seconds : float
+        Duration [s].
+    center : array_like, optional
+        Centre posture [rad] (default: the home posture).
+
+    Returns
+    -------
+    gp_control.trajectories.JointSinusoid
+        The motion.
+    """
     from gp_control.trajectories import JointSinusoid
 
     A = np.array(AMPLITUDE, dtype=float)
@@ -103,7 +174,20 @@ def trajectory(robot, variant: str, seconds: float, center=None):
 
 
 def excitation_trajectory(robot, seconds: float):
-    """A two-tone multi-sine unlike the test motion (other frequencies, phases and amplitudes)."""
+    """A two-tone multi-sine unlike the test motion (other frequencies, phases and amplitudes).
+
+    Parameters
+    ----------
+    robot : robots.Robot
+        The robot.
+    seconds : float
+        Duration [s].
+
+    Returns
+    -------
+    gp_control.trajectories.JointSinusoid
+        The excitation (validated against the robot's limits).
+    """
     from gp_control.trajectories import JointSinusoid
 
     A = np.array(AMPLITUDE)
@@ -116,10 +200,25 @@ def excitation_trajectory(robot, seconds: float):
 
 
 def default_hyperparameters(robot, model):
-    """Hyperparameters without data, from the robot's limits: inputs normalized by half their range (q by half
-    the joint range, q̇ by the velocity limit, u by the acceleration the torque limit gives the nominal inertia
-    at home), unit lengthscales; outputs scaled by a tenth of that acceleration, unit signal variance,
-    noise variance 1e-3 (a correction of ~10 % of the capability, learned to ~3 %)."""
+    """Hyperparameters without data, from the robot's limits.
+
+    Inputs normalized by half their range (q by half the joint range, q̇ by the velocity limit, u by the
+    acceleration the torque limit gives the nominal inertia at home), unit lengthscales; outputs scaled by a
+    tenth of that acceleration, unit signal variance, noise variance 1e-3 (a correction of ~10 % of the
+    capability, learned to ~3 %).
+
+    Parameters
+    ----------
+    robot : robots.Robot
+        The robot.
+    model : robots.NominalModel
+        The nominal model (its inertia at home).
+
+    Returns
+    -------
+    gp_control.gp.GPHyperparameters
+        3n inputs, n outputs.
+    """
     from gp_control.gp import GPHyperparameters
 
     n = robot.n
@@ -132,6 +231,22 @@ def default_hyperparameters(robot, model):
 
 
 def scaled_hyperparameters(h, lengthscale: float = 1.0, noise: float = 1.0):
+    """The same hyperparameters with the lengthscales and the noise variances scaled.
+
+    Parameters
+    ----------
+    h : gp_control.gp.GPHyperparameters
+        The hyperparameters.
+    lengthscale : float, optional
+        Factor on every lengthscale.
+    noise : float, optional
+        Factor on every noise variance.
+
+    Returns
+    -------
+    gp_control.gp.GPHyperparameters
+        A new set.
+    """
     from gp_control.gp import GPHyperparameters
 
     return GPHyperparameters(h.lengthscale * lengthscale, h.signal_var, h.noise_var * noise, h.x_offset,
@@ -204,7 +319,42 @@ class _Setup:
 
 def run_learning(setup: _Setup, traj, *, kind: str, seed: int, counts=None, noise=0.0, events=(), hyper=None,
                  seconds=None, progress=False, **stack_opts):
-    """One run: ``kind`` ∈ nominal / learned / oracle. Returns (recording, stack or None, wall seconds)."""
+    """One run: ``kind`` ∈ nominal / learned / oracle.
+
+    Parameters
+    ----------
+    setup : _Setup
+        The experiment's shared setup (robot, exact model, gains, per-seed models and fits).
+    traj : gp_control.types.Trajectory
+        The reference.
+    kind : {"nominal", "learned", "oracle"}
+        The nominal law (learning off), the learned law, or the exact model with exact friction compensation.
+    seed : int
+        Model-error and noise seed.
+    counts : int, optional
+        Encoder counts per revolution (default: the config's).
+    noise : float, optional
+        Encoder noise [rad].
+    events : sequence of (float, callable), optional
+        Runner events (e.g. the payload).
+    hyper : gp_control.gp.GPHyperparameters, optional
+        Hyperparameters instead of the seed's fitted ones.
+    seconds : float, optional
+        Duration [s] (default: the config's).
+    progress : bool, optional
+        Show a progress bar.
+    **stack_opts
+        Options of :meth:`~gp_control.learning.OnlineLearningFBL.build`.
+
+    Returns
+    -------
+    rec : gp_control.experiments.Recording
+        The run.
+    stack : gp_control.learning.OnlineLearningFBL or None
+        The learning stack (``None`` for the oracle).
+    wall_s : float
+        Wall time of the run [s].
+    """
     from gp_control.control import ComputedTorque, FrictionCompensation
     from gp_control.experiments.runner import simulate
     import robots
@@ -237,7 +387,18 @@ def _last_period_norm(rec) -> float:
 
 
 def run_metrics(rec) -> dict:
-    """Whole-run and last-period tracking metrics (true state)."""
+    """Whole-run and last-period tracking metrics (true state).
+
+    Parameters
+    ----------
+    rec : gp_control.experiments.Recording
+        The run.
+
+    Returns
+    -------
+    dict
+        RMS error norms and per-joint RMS and peak errors [rad].
+    """
     from gp_control.experiments.metrics import period_slice, rms, rms_norm
 
     e = rec.e
@@ -253,7 +414,20 @@ def run_metrics(rec) -> dict:
 
 
 def windowed_error(rec, window: float = RECOVERY_WINDOW) -> np.ndarray:
-    """Trailing RMS of ‖e‖ over ``window`` seconds at every step [rad] (NaN before a full window)."""
+    """Trailing RMS of ‖e‖ over ``window`` seconds at every step [rad] (NaN before a full window).
+
+    Parameters
+    ----------
+    rec : gp_control.experiments.Recording
+        The run.
+    window : float, optional
+        Window [s].
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(steps,)``.
+    """
     dt = rec.meta["dt"]
     w = max(1, int(round(window / dt)))
     s2 = np.concatenate([[0.0], np.cumsum(np.sum(rec.e ** 2, axis=1))])
@@ -263,9 +437,29 @@ def windowed_error(rec, window: float = RECOVERY_WINDOW) -> np.ndarray:
 
 
 def payload_recovery(rec, t_event: float, factor: float = 1.5, window: float = RECOVERY_WINDOW):
-    """Seconds after ``t_event`` until the trailing-window (``window`` s) RMS error norm is back within ``factor``
-    × its maximum over the trajectory period before the event and stays there to the end (0 if it never left;
-    ``None`` if it never comes back). Returns (recovery, pre-event maximum)."""
+    """Seconds after ``t_event`` until the trailing-window RMS error norm is back within ``factor`` × its maximum.
+
+    The maximum is taken over the trajectory period before the event, and the error must stay within the
+    bound to the end.
+
+    Parameters
+    ----------
+    rec : gp_control.experiments.Recording
+        The run.
+    t_event : float
+        Time the payload was attached [s].
+    factor : float, optional
+        Tolerance on the pre-event maximum.
+    window : float, optional
+        Window of the trailing RMS [s].
+
+    Returns
+    -------
+    recovery : float or None
+        Recovery time [s] (0 if it never left; ``None`` if it never comes back).
+    pre_max : float
+        The pre-event maximum [rad].
+    """
     from gp_control.experiments.metrics import recovery_time
 
     we = windowed_error(rec, window)
@@ -276,6 +470,22 @@ def payload_recovery(rec, t_event: float, factor: float = 1.5, window: float = R
 
 # ------------------------------------------------------------------------------------------------ run
 def run(config: Config, progress: bool = False):
+    """Nominal, learned and oracle runs of the online-learning FBL over the seeds, and the robustness study.
+
+    Pure: no printing, no files written.
+
+    Parameters
+    ----------
+    config : Config
+        The validated options.
+    progress : bool, optional
+        Show progress bars.
+
+    Returns
+    -------
+    gp_control.experiments.Results
+        Metrics, figures and data; the CLI writes them to ``--out``.
+    """
     from threadpoolctl import threadpool_limits
 
     from gp_control.experiments.results import Results
@@ -510,6 +720,18 @@ def _far_from_data(c, setup, stack) -> dict:
 
 # ------------------------------------------------------------------------------------------------ report
 def report(results) -> str:
+    """The terminal report of a run: the measured table and where the figures are.
+
+    Parameters
+    ----------
+    results : gp_control.experiments.Results
+        What :func:`run` returned.
+
+    Returns
+    -------
+    str
+        The text ``gpc`` prints.
+    """
     from gp_control.experiments.report import format_table
 
     m = results.metrics

@@ -75,6 +75,102 @@ def _params_file(v: str) -> str | None:
 
 @dataclass(frozen=True)
 class Config(ExperimentConfig):
+    """Options of ``gpc run pendubot-ilc``: one ``--flag`` per field, validated at construction.
+
+    Each field's description is its ``--help`` text (:func:`~gp_control.experiments.config.param`).
+
+    Parameters
+    ----------
+    quick : bool, optional
+        A CI smoke run: every field not given takes its quick default, and the outputs say so.
+    seed : int, optional
+        Seed of the model perturbation, encoder noise and random choices.
+    robot_params : str, optional
+        Pendubot parameter file (JSON, see robots/pendubot.py).
+    seeds : int, optional
+        Number of model-error seeds (seed, seed+1, ...). Full run: ``5``; quick run: ``1``.
+    iterations : int, optional
+        Learning iterations K after iteration 0 (the nominal plan). Full run: ``3``; quick run: ``1``.
+    maneuvers : tuple of str, optional
+        Maneuvers from down-down.
+    model_error : float, optional
+        Relative perturbation of masses, COMs and inertias of the nominal model.
+    horizon : float, optional
+        Planning horizon T [s].
+    intervals : int, optional
+        Shooting intervals of the plan.
+    substeps : int, optional
+        RK4 steps per shooting interval.
+    hold : float, optional
+        Time the LQR must hold the goal after the catch [s]. Full run: ``5.0``; quick run: ``2.0``.
+    catch_window : float, optional
+        Latest catch after T [s].
+    hold_tolerance : float, optional
+        Max |wrapped angle error| of both joints while held [rad].
+    tau_margin : float, optional
+        Share of the motor torque limit the plan may use.
+    tracking : {"tvlqr", "pd"}, optional
+        Swing law: 'tvlqr' = PFL + time-varying LQR along the plan (both joints' states), 'pd' = PFL + PD on the
+        active joint only (passive joint open loop).
+    lqr_q_angle : float, optional
+        LQR and TVLQR state weight of both angles [1/rad²].
+    lqr_q_rate : float, optional
+        LQR and TVLQR state weight of both velocities [s²/rad²].
+    lqr_r : float, optional
+        LQR and TVLQR weight of the active acceleration [s⁴/rad²].
+    omega : float, optional
+        Active-joint PD bandwidth: k_P = ω², k_D = 2ω [rad/s].
+    balance : {"dither", "stick-slip", "lqr"}, optional
+        Balancing law: 'dither' = LQR designed for the damping of a dithered passive joint plus the dither; 'stick-
+        slip' = LQR while the passive joint moves, locked-body law while it sticks (where a stuck joint would fall:
+        up-up), else the LQR; 'lqr' = the LQR alone.
+    dither_frequency : float, optional
+        Frequency of the balancing law's dither [Hz].
+    dither_velocity_up_up : float, optional
+        Passive-joint velocity amplitude the up-up dither asks for (frictionless, open loop) [rad/s].
+    dither_velocity_down_up : float, optional
+        The same at down-up (where the passive joint couples weakly to the active one: M_pa/M_pp = 0.37 on C.1, 1.6 at
+        up-up) [rad/s].
+    dither_ramp : float, optional
+        Periods over which the dither's amplitude rises after the catch.
+    balance_r : float, optional
+        Weight of the active acceleration in the balancing LQR with dither [s⁴/rad²].
+    stuck_omega : float, optional
+        Bandwidth of the locked-body law while the passive joint sticks [rad/s].
+    stick_velocity : float, optional
+        |passive velocity| below which the balancing law treats the passive joint as stuck [rad/s].
+    slip_velocity : float, optional
+        |passive velocity| above which it counts as slipping again (> stick_velocity) [rad/s].
+    switch_fraction : float, optional
+        Switching level: LQR command within this share of τ_max / M̄(goal).
+    trust_weight : float, optional
+        Weight of the plan's distance to the last executed motion (soft trust region of the learned model) [1/s].
+    basis : bool, optional
+        GP with explicit basis functions of the rigid-body + friction error (--no-basis: plain SE-ARD GPs).
+    residual_gp : bool, optional
+        The planner's model also includes the 2-output GP of the basis residual (default: the basis part only,
+        measured better for up-up; GPyTorch still fits the hyperparameters, and the active joint's residual GP still
+        corrects the controller, updated online).
+    online_stride : int, optional
+        Control steps between online updates of the active GP (0: prediction only).
+    lqr_damping_up_up : float, optional
+        Virtual passive-joint damping in the up-up LQR design (passive Coulomb friction; see the module docstring)
+        [N·m·s/rad].
+    lqr_damping_down_up : float, optional
+        Virtual passive-joint damping in the down-up LQR design [N·m·s/rad].
+    online_gp : bool, optional
+        Online GP correction of the active joint during the trial (--no-online-gp: off).
+    budget : int, optional
+        Basis points of the batch GPs (cost of the planner's GP expressions).
+    filter_density : float, optional
+        Jerk spectral density of the online Kalman filter [rad²/s⁵].
+    smoother_density : float, optional
+        Jerk spectral density of the offline RTS smoother [rad²/s⁵].
+    encoder_noise : float, optional
+        Additive encoder noise (on top of the quantization) [rad].
+    dt : float, optional
+        Control period [s].
+    """
     robot_params: str = param(str(Path(__file__).resolve().parents[2] / "robots" / "descriptions" / "pendubot_c1.json"),
                               "Pendubot parameter file (JSON, see robots/pendubot.py)", check=_params_file)
     seeds: int = param(5, "number of model-error seeds (seed, seed+1, ...)", lo=1, hi=100, quick=1)
@@ -150,6 +246,7 @@ class Config(ExperimentConfig):
     dt: float = param(1e-3, "control period", unit="s", lo=0.0, lo_open=True, hi=0.01)
 
     def validate(self) -> None:
+        """Cross-field checks of the options (raise :class:`~gp_control.experiments.config.ConfigError`)."""
         if self.slip_velocity <= self.stick_velocity:
             raise ConfigError("slip_velocity", f"must exceed stick_velocity = {self.stick_velocity:g} rad/s; "
                                                f"got {self.slip_velocity:g}")
@@ -166,7 +263,34 @@ def build_controller(model, params, correction, online, maneuver, c, tau_max, pl
     for the dithered joint's damping plus the dither, ``"stick-slip"`` = where a stuck passive joint would fall, the
     LQR while the passive joint moves and the locked-body law while it sticks, ``"lqr"`` = the LQR alone. The
     balancing LQR is designed on the nominal model plus the structured part of ``correction`` without its Coulomb
-    terms (the basis, not the residual GP: near the goal the GP has little data)."""
+    terms (the basis, not the residual GP: near the goal the GP has little data).
+
+    Parameters
+    ----------
+    model : robots.NominalModel
+        The nominal model.
+    params : gp_control.planning.PlanarTwoLink
+        Its planar parameters.
+    correction : object or None
+        The learned correction (None at iteration 0).
+    online : object or None
+        The learner's 5 → 1 online active correction (``AccelerationLearner.online``), applied when ``c.online_gp``.
+    maneuver : {"up-up", "down-up"}
+        The goal.
+    c : Config
+        The experiment's options.
+    tau_max : float
+        The motor's torque limit [N·m].
+    plan : gp_control.planning.Plan, optional
+        The plan the TVLQR tracks (required for ``c.tracking == "tvlqr"``).
+
+    Returns
+    -------
+    controller : gp_control.control.pfl.CostToGoSwitch
+        The law.
+    info : dict
+        ``rho``, ``balance_law`` and the dither design (if any).
+    """
     from gp_control.control.pfl import (CollocatedPFL, CostToGoSwitch, DitheredBalance, LQRBalance, StickSlipBalance,
                                         TrackActive, TrackPlanLQR, dither_design, lqr, stuck_mode_poles,
                                         switching_level)
@@ -218,8 +342,23 @@ def build_controller(model, params, correction, online, maneuver, c, tau_max, pl
 
 
 def passive_coulomb(correction, m_pp: float) -> float:
-    """The passive joint's Coulomb friction [N·m] as the learned basis has it (``-β_p`` of the tanh column times
-    the nominal M_pp: the passive row is in acceleration units), 0 without a learned basis (iteration 0)."""
+    """The passive joint's Coulomb friction [N·m] as the learned basis has it.
+
+    ``-β_p`` of the tanh column times the nominal M_pp (the passive row is in acceleration units); 0 without
+    a learned basis (iteration 0).
+
+    Parameters
+    ----------
+    correction : object or None
+        The learned correction.
+    m_pp : float
+        Nominal M_pp [kg·m²].
+
+    Returns
+    -------
+    float
+        F_c >= 0 [N·m].
+    """
     from gp_control.learning.corrections import PASSIVE_COULOMB
 
     beta = getattr(correction, "beta_p", None)
@@ -251,15 +390,52 @@ def _score(rec, plan, ctrl, maneuver, c):
 
 
 def make_plant(robot, c: Config, seed: int):
-    """The MuJoCo plant of the experiment: friction and torque limit of ``robot``, encoders, and no joint stops —
-    a Pendubot's joints are continuous (the URDF's ±2π range bounds the planner, not the hardware)."""
+    """The MuJoCo plant of the experiment: friction and torque limit of ``robot``, encoders, and no joint stops.
+
+    A Pendubot's joints are continuous (the URDF's ±2π range bounds the planner, not the hardware).
+
+    Parameters
+    ----------
+    robot : robots.Robot
+        The Pendubot.
+    c : Config
+        The experiment's options.
+    seed : int
+        Seed of the encoder noise.
+
+    Returns
+    -------
+    robots.Plant
+        The plant.
+    """
     import robots
 
     return robots.Plant(robot, dt=c.dt, encoder_noise=c.encoder_noise, joint_limits=False, seed=seed)
 
 
 def run_maneuver(robot, model, maneuver: str, c: Config, seed: int, progress=False) -> dict:
-    """Iterations 0..K of one maneuver on one model-error seed; returns the per-iteration records and plans."""
+    """Iterations 0..K of one maneuver on one model-error seed.
+
+    Parameters
+    ----------
+    robot : robots.Robot
+        The Pendubot.
+    model : robots.NominalModel
+        The perturbed nominal model of this seed.
+    maneuver : {"up-up", "down-up"}
+        The goal.
+    c : Config
+        The experiment's options.
+    seed : int
+        The model-error and noise seed.
+    progress : bool, optional
+        Show progress bars.
+
+    Returns
+    -------
+    dict
+        ``iterations`` (per-iteration records), ``first_success_iteration``, ``recordings`` and ``plans``.
+    """
     from gp_control.estimation import design_kinematic, kalman_for_plant
     from gp_control.experiments.runner import simulate
     from gp_control.learning import AccelerationLearner
@@ -309,8 +485,23 @@ def run_maneuver(robot, model, maneuver: str, c: Config, seed: int, progress=Fal
 
 # --------------------------------------------------------------------------------------------- experiment
 def run(config: Config, progress: bool = False):
-    """All seeds and maneuvers (pure: no printing, no files). One BLAS/torch thread: the step path's level-2 BLAS
-    and the small exact GPs of the hyperparameter fit only lose from threads on shared cores (measured 10-60x)."""
+    """All seeds and maneuvers (pure: no printing, no files).
+
+    One BLAS/torch thread: the step path's level-2 BLAS and the small exact GPs of the hyperparameter fit only
+    lose from threads on shared cores (measured 10-60x).
+
+    Parameters
+    ----------
+    config : Config
+        The validated options.
+    progress : bool, optional
+        Show progress bars.
+
+    Returns
+    -------
+    gp_control.experiments.Results
+        Metrics, figures and data; the CLI writes them to ``--out``.
+    """
     import scipy.linalg  # noqa: F401  - load the BLAS libraries (numpy's, scipy's, torch's) before limiting them
     import torch  # noqa: F401
     from threadpoolctl import threadpool_limits
@@ -400,6 +591,18 @@ def _run(config: Config, progress: bool = False):
 
 
 def report(results) -> str:
+    """The terminal report of a run: the measured table and where the figures are.
+
+    Parameters
+    ----------
+    results : gp_control.experiments.Results
+        What :func:`run` returned.
+
+    Returns
+    -------
+    str
+        The text ``gpc`` prints.
+    """
     from gp_control.experiments.report import format_table
 
     m = results.metrics
