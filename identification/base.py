@@ -76,7 +76,7 @@ class BaseParameters:
     Attributes: ``independent`` (r,) sorted indices of the base columns in θ; ``dependent`` indices of the
     standard parameters absorbed by the base columns (or unidentifiable); ``K`` (r, p) regrouping matrix,
     β = K θ; ``rank``, ``names`` (r,), ``expressions`` (r,) human-readable regroupings, ``R_diag`` (pivoted
-    |R_ii| / |R_11|), ``gap``.
+    ``|R_ii| / |R_11|``), ``gap``.
 
     Parameters
     ----------
@@ -87,7 +87,7 @@ class BaseParameters:
     seed : int, optional
         Seed of the samples.
     tol : float, optional
-        Relative threshold on the pivoted |R_ii| that sets the numerical rank.
+        Relative threshold on the pivoted ``|R_ii|`` that sets the numerical rank.
     """
 
     def __init__(self, observation, samples: int | None = None, seed: int = 0, tol: float = 1e-8):

@@ -107,7 +107,7 @@ class Estimate:
 
     @property
     def rel_std(self) -> np.ndarray:
-        """100 σ_β / |β| [%] (inf where β = 0)."""
+        """100 σ_β / ``|β|`` [%] (inf where β = 0)."""
         with np.errstate(divide="ignore"):
             return 100.0 * self.std / np.abs(self.beta)
 

@@ -57,7 +57,7 @@ __all__ = ["ExcitationLimits", "FourierDesign", "ExcitationResult", "ExcitationF
 class ExcitationLimits:
     """Limits an excitation must respect (per joint).
 
-    q_lo ≤ q ≤ q_hi [rad], |q̇| ≤ v_max [rad/s], |q̈| ≤ a_max [rad/s²]. Construction validates them and names
+    q_lo ≤ q ≤ q_hi [rad], ``|q̇| ≤ v_max`` [rad/s], ``|q̈| ≤ a_max`` [rad/s²]. Construction validates them and names
     the first infeasible joint.
 
     Parameters
@@ -446,7 +446,7 @@ def optimize_fourier(observation, base, limits: ExcitationLimits, N: int, omega_
     start_fraction : float, optional
         Share of the feasible amplitude of the default start.
     torque_model : robots.NominalModel, optional
-        Optional torque limit |τ̂(q, q̇, q̈)| ≤ tau_max on the criterion grid, with τ̂ the inverse dynamics of
+        Optional torque limit ``|τ̂(q, q̇, q̈)| ≤ tau_max`` on the criterion grid, with τ̂ the inverse dynamics of
         ``torque_model`` (the CAD model: the only one known before identification). A nonlinear constraint
         (finite-difference Jacobian); the final check enforces it on the 1 ms grid too.
     tau_max : float or array_like, optional

@@ -63,7 +63,7 @@ class ComputedTorquePID:
     ki : float or array_like
         Integral gain K_I per joint [1/s³], with 0 < K_I < K_P K_D (Routh; see :func:`routh_pid_margin`).
     integral_limit : float or array_like, optional
-        Anti-windup clamp of |∫e| per joint [rad·s], > 0 (default: unlimited).
+        Anti-windup clamp of ``|∫e|`` per joint [rad·s], > 0 (default: unlimited).
     """
 
     def __init__(self, model, kp, kd, ki, integral_limit=None):

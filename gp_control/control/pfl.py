@@ -278,7 +278,7 @@ def dither_design(M, frequency: float, velocity: float, viscous: float = 0.0, co
 
 
 def switching_level(K, P, w_limit: float) -> float:
-    """Level ρ = w_lim² / (K P⁻¹ Kᵀ): on {x̃ᵀPx̃ ≤ ρ} the law w = −K x̃ stays within |w| ≤ w_lim.
+    """Level ρ = w_lim² / (K P⁻¹ Kᵀ): on {x̃ᵀPx̃ ≤ ρ} the law w = −K x̃ keeps ``|w| ≤ w_lim``.
 
     Parameters
     ----------

@@ -86,7 +86,7 @@ def tracking_metrics(rec, skip: float = 0.0, stop: float | None = None) -> dict:
     """Per-joint RMS and peak tracking error, RMS over time of ‖q_d − q‖, peak torque and chattering.
 
     Also the peaks over all joints (``max_error_overall``, ``peak_torque_overall``). Chattering = mean
-    |τ_k − τ_{k−1}| per joint of the applied torque.
+    ``|τ_k − τ_{k−1}|`` per joint of the applied torque.
 
     Parameters
     ----------

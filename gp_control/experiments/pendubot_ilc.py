@@ -106,7 +106,7 @@ class Config(ExperimentConfig):
     catch_window : float, optional
         Latest catch after T [s].
     hold_tolerance : float, optional
-        Max |wrapped angle error| of both joints while held [rad].
+        Max ``|wrapped angle error|`` of both joints while held [rad].
     tau_margin : float, optional
         Share of the motor torque limit the plan may use.
     tracking : {"tvlqr", "pd"}, optional
@@ -138,9 +138,9 @@ class Config(ExperimentConfig):
     stuck_omega : float, optional
         Bandwidth of the locked-body law while the passive joint sticks [rad/s].
     stick_velocity : float, optional
-        |passive velocity| below which the balancing law treats the passive joint as stuck [rad/s].
+        The ``|passive velocity|`` below which the balancing law treats the passive joint as stuck [rad/s].
     slip_velocity : float, optional
-        |passive velocity| above which it counts as slipping again (> stick_velocity) [rad/s].
+        The ``|passive velocity|`` above which it counts as slipping again (> stick_velocity) [rad/s].
     switch_fraction : float, optional
         Switching level: LQR command within this share of τ_max / M̄(goal).
     trust_weight : float, optional

@@ -93,7 +93,7 @@ def plot_joint_errors(ax, t, e, labels, *, unit: str = "deg", absolute: bool = F
     unit : {"deg", "rad"}, optional
         Unit of the plot.
     absolute : bool, optional
-        Plot |e|.
+        Plot ``|e|``.
     lw : float, optional
         Line width.
     """

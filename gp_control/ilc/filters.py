@@ -208,12 +208,12 @@ class Gain:
 
 
 class ZeroPhaseLowpass:
-    """Zero-phase low-pass: γ · Butterworth of ``order`` run forward and backward, α(jω) = γ |H(e^{jωΔt})|².
+    """Zero-phase low-pass: γ · Butterworth of ``order`` run forward and backward, α(jω) = γ ``|H(e^{jωΔt})|²``.
 
     Parameters
     ----------
     cutoff_hz : float
-        Cutoff of the one-way Butterworth [Hz] (the zero-phase filter has |α| = γ/2 there), below the
+        Cutoff of the one-way Butterworth [Hz] (the zero-phase filter has ``|α| = γ/2`` there), below the
         Nyquist frequency 1/(2 dt).
     dt : float
         Sampling period of the trials [s].
@@ -248,7 +248,7 @@ class ZeroPhaseLowpass:
         return control.tf(self._b, self._a, self.dt)
 
     def response(self, omega) -> np.ndarray:
-        """The response γ |H(e^{jωΔt})|² (zero beyond the Nyquist frequency).
+        """The response γ ``|H(e^{jωΔt})|²`` (zero beyond the Nyquist frequency).
 
         Parameters
         ----------

@@ -91,7 +91,7 @@ _RHO_TOL = 1e-9
 
 
 class ContractionError(ValueError):
-    """The contraction factor |β − αW| reaches 1 inside the trajectory's bandwidth: learning would not converge."""
+    """The contraction factor ``|β − αW|`` reaches 1 inside the trajectory's bandwidth: learning would not converge."""
 
 
 class ContractionWarning(UserWarning):
@@ -281,7 +281,7 @@ class ContractionReport:
     bandwidth_hz : float
         The band checked [Hz].
     max_in_band : float
-        Max over joints and ω <= 2π·bandwidth of ρ = |β − αW|.
+        Max over joints and ω <= 2π·bandwidth of ρ = ``|β − αW|``.
     max_in_band_joint : int
         Joint of that maximum.
     max_in_band_hz : float
@@ -453,7 +453,7 @@ class ILCDesign:
         return b - a * W
 
     def contraction_factor(self, omega) -> np.ndarray:
-        """Contraction factor ρ_i(ω) = |β_i − α_i W_i| per joint.
+        """Contraction factor ρ_i(ω) = ``|β_i − α_i W_i|`` per joint.
 
         Parameters
         ----------

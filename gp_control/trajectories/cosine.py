@@ -87,7 +87,7 @@ class CosineExcitation:
 
     @property
     def peak_speed(self) -> np.ndarray:
-        """Upper bound on |q̇_i|: A_i (2π f0 c_i + |ψ| Ω)."""
+        """Upper bound on ``|q̇_i|``: A_i (2π f0 c_i + ``|ψ|`` Ω)."""
         return self.amplitude * (self._w + abs(self.psi) * self.modulation)
 
     def sample(self, t: float, out: Reference) -> Reference:
@@ -130,8 +130,8 @@ class CosineExcitation:
     def validate(self, limits, dt: float = 1e-3, a_max=None, horizon: float | None = None) -> None:
         """Sampled check over [0, ``horizon``] (default: the duration).
 
-        For an endless trajectory without a horizon, the analytic envelope instead (|q − q0| ≤ A,
-        |q̇| ≤ A(2π f0 c + |ψ|Ω): sufficient, and tight for the positions). Raises ``ValueError`` naming the
+        For an endless trajectory without a horizon, the analytic envelope instead (``|q − q0| ≤ A``,
+        ``|q̇| ≤ A(2π f0 c + |ψ|Ω)``: sufficient, and tight for the positions). Raises ``ValueError`` naming the
         joint of the first violation.
 
         Parameters
