@@ -301,7 +301,7 @@ SOLVER_OPTIONS = {"SCS": {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iters": 200_000
 class SolverFailed(RuntimeError):
     """Every solver of the chain failed on one stage of :func:`consistent`.
 
-    Attributes
+    Parameters
     ----------
     stage : int
         The stage that failed (1: the consistent fit).
@@ -367,7 +367,7 @@ def consistent(observation, base, W, y, prior, *, sigma=None, eps: float | None 
     eps : float, optional
         Margin of J ≽ ε·1 per body (default 1e-6 × the prior's tr J, at least 1e-9).
     solvers : sequence of str, optional
-        cvxpy solver names tried in turn on each stage (default :data:`SOLVERS`).
+        The cvxpy solver names tried in turn on each stage (default :data:`SOLVERS`).
 
     Returns
     -------

@@ -19,7 +19,13 @@ PACKAGES = ("numpy", "scipy", "mujoco", "pin", "torch", "gpytorch", "cvxpy", "cl
 
 
 def cpu_model() -> str:
-    """The CPU's model name (``/proc/cpuinfo`` on Linux, ``platform.processor()`` elsewhere)."""
+    """The CPU's model name (``/proc/cpuinfo`` on Linux, ``platform.processor()`` elsewhere).
+
+    Returns
+    -------
+    str
+        The model name (``"unknown"`` when nothing reports one).
+    """
     try:
         with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as fh:
             for line in fh:

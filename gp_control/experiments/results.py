@@ -64,7 +64,22 @@ class Results:
 
 
 def failure(what: str, exc: BaseException, **details) -> dict:
-    """A failure record (see :attr:`Results.failures`) from the exception that caused it."""
+    """A failure record (see :attr:`Results.failures`) from the exception that caused it.
+
+    Parameters
+    ----------
+    what : str
+        Which result is missing.
+    exc : BaseException
+        The exception; its type and message become ``reason``.
+    **details
+        Further JSON-able entries of the record (e.g. the seed or the robot).
+
+    Returns
+    -------
+    dict
+        ``{"what", "reason", **details}``.
+    """
     return {"what": what, "reason": f"{type(exc).__name__}: {exc}", **details}
 
 
