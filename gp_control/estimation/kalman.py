@@ -441,7 +441,9 @@ class EncoderKalmanFilter:
 
     # ------------------------------------------------------------------ public API
     def reset(self, q0, v0=None, a0=None) -> None:
-        """Start at ``q0`` at rest, or at ``v0``, ``a0``; every argument is checked before any state is written.
+        """Start at ``q0`` at rest, or at ``v0``, ``a0``; the covariance returns to ``P0``.
+
+        Every argument is checked before any state is written.
 
         Parameters
         ----------
