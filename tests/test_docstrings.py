@@ -19,12 +19,15 @@ a ``Returns`` section for a function that returns, a one-line capitalized summar
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import inspect
 import pkgutil
+from pathlib import Path
 
 import numpydoc.validate as numpydoc_validate  # in the test extra: a missing numpydoc fails here, never skips
 import pytest
 
+ROOT = Path(__file__).resolve().parents[1]
 ROOTS = ("robots", "gp_control", "identification")
 EXCLUDED_CHECKS = frozenset({"GL01", "ES01", "EX01", "SA01", "SS05", "SS06", "RT02"})
 CHECKS = frozenset(numpydoc_validate.ERROR_MSGS) - EXCLUDED_CHECKS
@@ -121,3 +124,25 @@ def test_the_validator_catches_an_undocumented_parameter():
     """The check has teeth: a docstring that omits ``y`` is reported (PR01), with the check set used above."""
     errs = numpydoc_errors(f"{__name__}._undocumented_parameter")
     assert [c for c, _ in errs] == ["PR01"] and "y" in errs[0][1], errs
+
+
+def _config_docstring_tool():
+    spec = importlib.util.spec_from_file_location("config_docstring", ROOT / "scripts" / "config_docstring.py")
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    return tool
+
+
+def test_config_docstrings_are_their_fields_help_text():
+    """An experiment's ``Config`` docstring lists its fields exactly as ``param(help=..., unit=...)`` declares them.
+
+    The options are declared once; ``scripts/config_docstring.py`` writes the docstring from them, and this test
+    catches a field added, renamed or re-worded without regenerating it.
+    """
+    tool = _config_docstring_tool()
+    modules = [m for m in public_modules() if isinstance(getattr(m, "Config", None), type)
+               and m.Config.__module__ == m.__name__ and hasattr(m, "NAME")]
+    assert len(modules) >= 10, [m.__name__ for m in modules]
+    stale = [m.__name__ for m in modules
+             if inspect.cleandoc(m.Config.__doc__) + "\n" != tool.config_docstring(m.__name__)]
+    assert not stale, f"regenerate with python scripts/config_docstring.py MODULE: {stale}"

@@ -138,9 +138,9 @@ class Config(ExperimentConfig):
     stuck_omega : float, optional
         Bandwidth of the locked-body law while the passive joint sticks [rad/s].
     stick_velocity : float, optional
-        The ``|passive velocity|`` below which the balancing law treats the passive joint as stuck [rad/s].
+        ``|passive velocity|`` below which the balancing law treats the passive joint as stuck [rad/s].
     slip_velocity : float, optional
-        The ``|passive velocity|`` above which it counts as slipping again (> stick_velocity) [rad/s].
+        ``|passive velocity|`` above which it counts as slipping again (> stick_velocity) [rad/s].
     switch_fraction : float, optional
         Switching level: LQR command within this share of τ_max / M̄(goal).
     trust_weight : float, optional
