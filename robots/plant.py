@@ -6,6 +6,13 @@ torque command is zero-order held over the period and saturated at the robot's l
 Friction (:mod:`robots.friction`) is written as a generalized force with known parameters, re-evaluated at every
 substep from the current velocity — MuJoCo's ``frictionloss`` constraint is not used: its implicit, solver-made
 forces interact badly with exact friction compensation in closed loop and keep the truth hidden from tests.
+Explicit friction is stable only while h·k/m (k = b + f_s/v_ε the law's steepest slope, m the joint's apparent
+inertia at home, h the substep) stays inside RK4's stability region; a joint above
+:data:`~robots.implicit_friction.STIFFNESS_BOUND` (a light wrist of a vendor URDF with 1 N·m of Coulomb
+friction) gets its dissipative friction by a backward-Euler impulse after every substep instead
+(:mod:`robots.implicit_friction`; ``friction_integration="auto"``). ``friction_stiffness`` and
+``friction_implicit`` say which joints and why; on every shipped robot no joint qualifies and the step is the
+explicit one, bit for bit.
 Reflected rotor inertia enters as MuJoCo ``armature`` (added to the diagonal of M). MuJoCo loads the robot's
 cleaned URDF text (``Robot.urdf``, the one the nominal model loads too; see :mod:`robots.urdf`), or an MJCF file.
 
@@ -30,9 +37,12 @@ import numpy as np
 
 from gp_control.validation import as_vector, check_vector
 from robots.friction import FrictionKernel
+from robots.implicit_friction import STIFFNESS_BOUND, ImplicitFriction, friction_stiffness
 from robots.robot import FrictionParams, Robot
 
 __all__ = ["Plant"]
+
+_BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
 
 _INTEGRATORS = {"RK4": mujoco.mjtIntegrator.mjINT_RK4, "Euler": mujoco.mjtIntegrator.mjINT_EULER,
                 "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
@@ -51,12 +61,16 @@ class Plant:
     counts_per_rev : encoder resolution (default: the robot's); ``None``/``0`` with ``quantize=False`` reads exact.
     encoder_noise : standard deviation of additive Gaussian encoder noise [rad].
     integrator : ``"RK4"`` (default), ``"Euler"`` (semi-implicit) or ``"implicitfast"``.
+    friction_integration : ``"auto"`` (default: implicit on the joints whose h·k/m exceeds
+        :data:`~robots.implicit_friction.STIFFNESS_BOUND`, explicit elsewhere), ``"explicit"`` (every joint, the
+        earlier plant) or ``"implicit"`` (every joint with friction).
     seed : seed of the encoder-noise generator; :meth:`reset` restores it, so runs are reproducible.
     """
 
     def __init__(self, robot: Robot, dt: float = 1e-3, substeps: int = 4, *, friction="default",
                  armature="default", counts_per_rev: int | None = None, encoder_noise: float = 0.0,
-                 quantize: bool = True, integrator: str = "RK4", joint_limits: bool = True, seed: int = 0):
+                 quantize: bool = True, integrator: str = "RK4", joint_limits: bool = True, seed: int = 0,
+                 friction_integration: str = "auto"):
         if not isinstance(robot, Robot):
             raise TypeError(f"robot must be a robots.Robot; got {type(robot).__name__}")
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and 0 < dt <= 0.1):
@@ -65,6 +79,9 @@ class Plant:
             raise ValueError(f"substeps must be an integer >= 1; got {substeps!r}")
         if integrator not in _INTEGRATORS:
             raise ValueError(f"integrator must be one of {sorted(_INTEGRATORS)}; got {integrator!r}")
+        if friction_integration not in ("auto", "explicit", "implicit"):
+            raise ValueError("friction_integration must be 'auto', 'explicit' or 'implicit'; "
+                             f"got {friction_integration!r}")
         if not (math.isfinite(encoder_noise) and encoder_noise >= 0):
             raise ValueError(f"encoder_noise must be a standard deviation >= 0 [rad]; got {encoder_noise!r}")
         self.robot = robot
@@ -105,7 +122,29 @@ class Plant:
         self._tau_hi = np.array(robot.tau_max)
         self._payload_mass = 0.0
         self._rng = np.random.default_rng(self.seed)
+        self._implicit = None
         self.reset()
+        self._setup_friction_integration(friction_integration)
+
+    def _setup_friction_integration(self, mode: str) -> None:
+        """Pick the joints whose friction is integrated implicitly (at the home posture's apparent inertia)."""
+        h, f = self.dt / self.substeps, self.friction
+        self.friction_stiffness = friction_stiffness(f, self.mass_matrix_true(), h)   # h·k/m per joint
+        has = (f.viscous > 0) | (f.static > 0)
+        mask = {"explicit": np.zeros(self.n, bool), "implicit": has,
+                "auto": has & (self.friction_stiffness > STIFFNESS_BOUND)}[mode]
+        self.friction_implicit = mask
+        mask.setflags(write=False)
+        if not mask.any():
+            return
+        keep = (~mask).astype(float)
+        self._friction = FrictionKernel(FrictionParams.create(self.n, f.viscous * keep, f.coulomb * keep,
+                                                              f.static * keep, f.v_stribeck, f.v_smooth))
+        self._friction_full = FrictionKernel(f)
+        self._implicit = ImplicitFriction(f, mask, h)
+        self._tau_fe = np.zeros(self.n)                # explicit part (other joints + Stribeck remainder)
+        self._tau_fr = np.zeros(self.n)
+        self._tau_fi = np.zeros(self.n)                # implicit part
 
     @staticmethod
     def _build(robot, armature, timestep, integrator, joint_limits):
@@ -191,6 +230,9 @@ class Plant:
 
     def advance(self) -> None:
         """Integrate one control period."""
+        if self._implicit is not None:
+            self._advance_split()
+            return
         m, d = self.model, self.data
         applied = d.qfrc_applied
         if self._has_friction:
@@ -205,6 +247,37 @@ class Plant:
                 self._friction(d.qvel, self._tau_f)
                 np.add(self._tau_cmd, self._tau_f, out=applied)
             mujoco.mj_step(m, d)
+        self._check_finite()
+
+    def _advance_split(self) -> None:
+        """One period with implicit friction on ``friction_implicit`` joints: each substep solves the
+        backward-Euler friction τ_I(u) (:meth:`robots.implicit_friction.ImplicitFriction.solve`) and holds it,
+        with the command and the explicit friction, over the MuJoCo step. ``a_true`` uses the whole law at the
+        period's start, as on the explicit path; ``tau_friction`` is the explicit part plus τ_I(u)."""
+        m, d, imp, applied = self.model, self.data, self._implicit, self.data.qfrc_applied
+        self._friction_full(d.qvel, self._tau_f)
+        np.add(self._tau_cmd, self._tau_f, out=applied)
+        mujoco.mj_forward(m, d)
+        np.copyto(self._a, d.qacc)
+        for _ in range(self.substeps):
+            self._friction(d.qvel, self._tau_fe)
+            imp.stribeck_remainder(d.qvel, self._tau_fr)
+            np.add(self._tau_fe, self._tau_fr, out=self._tau_fe)
+            np.add(self._tau_cmd, self._tau_fe, out=applied)
+            mujoco.mj_forward(m, d)                       # a₀ and M under every force but the implicit one
+            imp.solve(m, d, self._tau_fi)
+            np.add(applied, self._tau_fi, out=applied)    # held over the step, as the command is
+            mujoco.mj_step(m, d)
+            np.add(self._tau_fe, self._tau_fi, out=self._tau_f)
+        self._check_finite()
+
+    def _check_finite(self) -> None:
+        """Raise ``FloatingPointError`` on a non-finite state, or when MuJoCo met a non-finite or huge q̈ in this
+        period (it then resets the state to the model's q0 and goes on as if nothing happened)."""
+        d = self.data
+        if d.warning[_BADQACC].number:
+            raise FloatingPointError(f"simulation diverged: MuJoCo met a non-finite or huge acceleration at dof "
+                                     f"{d.warning[_BADQACC].lastinfo} and reset the state; reduce dt or the gains")
         if not (math.isfinite(d.qpos.sum()) and math.isfinite(d.qvel.sum())):
             raise FloatingPointError(f"simulation diverged (q={d.qpos}, v={d.qvel}); reduce dt or the gains")
 
@@ -287,5 +360,6 @@ class Plant:
         return d.qfrc_inverse.copy()
 
     def __repr__(self) -> str:
+        implicit = f", implicit friction on {int(self.friction_implicit.sum())}" if self._implicit else ""
         return (f"Plant({self.robot.name}, dt={self.dt}, substeps={self.substeps}, "
-                f"counts_per_rev={self.counts_per_rev}, friction={'off' if self.friction.is_zero else 'on'})")
+                f"counts_per_rev={self.counts_per_rev}, friction={'off' if self.friction.is_zero else 'on'}{implicit})")

@@ -114,6 +114,12 @@ class Robot:
     extras: dict = field(default_factory=dict, compare=False)
     urdf: str | None = field(default=None, repr=False, compare=False)   # cleaned URDF both engines load
     locked: MappingProxyType = field(default_factory=lambda: MappingProxyType({}))  # joint -> locked value
+    a_max: np.ndarray | None = field(default=None, compare=False)   # acceleration limits [rad/s²]; None: none
+
+    @property
+    def accel_max(self) -> np.ndarray:
+        """Per-joint acceleration limit [rad/s² or m/s²] (+inf where the description gives none)."""
+        return _frozen(np.full(self.n, np.inf) if self.a_max is None else self.a_max)
 
     @property
     def n(self) -> int:
@@ -134,7 +140,7 @@ class Robot:
 
 def from_description(path, *, name: str | None = None, ee_frame: str | None = None, lock: dict | None = None,
                      armature=0.0, friction: FrictionParams | dict | None = None, counts_per_rev: int = 2 ** 18,
-                     q_home=None, extras: dict | None = None) -> Robot:
+                     q_home=None, a_max=None, extras: dict | None = None) -> Robot:
     """Build a :class:`Robot` from a fixed-base URDF with inertials (a user's own robot, a vendor's URDF).
 
     A URDF is cleaned first (:mod:`robots.urdf`): geometry and non-dynamics blocks dropped, moving joints off the
@@ -153,7 +159,11 @@ def from_description(path, *, name: str | None = None, ee_frame: str | None = No
     friction : the plant's friction. Default: viscous = ``<dynamics damping>``, Coulomb = static =
         ``<dynamics friction>`` (0 where absent). A dict overrides those entries (the others keep the URDF's
         values); a :class:`FrictionParams` replaces them all.
-    armature, counts_per_rev, q_home : plant-side defaults (the URDF cannot carry them).
+    armature, counts_per_rev, q_home : plant-side defaults (the URDF cannot carry them). The default q_home is 0
+        on every joint where 0 lies at least 10 % of the range inside the limits, else the middle of the range
+        (a vendor's joint whose range starts at 0 — Z1's elbow, Kinova's shoulder — would otherwise rest on its
+        stop, where no motion about it fits inside the limits).
+    a_max : acceleration limits [rad/s²] (a URDF has none; default +inf), respected by the default motions.
     """
     path = Path(path)
     if not path.is_file():
@@ -187,18 +197,30 @@ def from_description(path, *, name: str | None = None, ee_frame: str | None = No
     check_positive("armature", arm, strict=False)
     if int(counts_per_rev) < 2:
         raise ValueError(f"counts_per_rev must be an integer >= 2; got {counts_per_rev!r}")
-    qh = np.clip(np.zeros(n), lim["q_min"], lim["q_max"]) if q_home is None else as_vector("q_home", q_home, n)
+    qh = _default_home(lim["q_min"], lim["q_max"]) if q_home is None else as_vector("q_home", q_home, n)
+    am = None if a_max is None else _frozen(as_vector("a_max", a_max, n))
+    if am is not None:
+        check_positive("a_max", am)
     robot = Robot(
         name=name or path.stem, description_path=path, joint_names=joint_names,
         q_min=_frozen(lim["q_min"]), q_max=_frozen(lim["q_max"]), v_max=_frozen(lim["v_max"]),
         tau_max=_frozen(lim["tau_max"]), actuated=_frozen(actuated).astype(bool), ee_frame=ee,
         q_home=_frozen(qh), armature=_frozen(arm), friction=fr, counts_per_rev=int(counts_per_rev),
-        extras=dict(extras or {}), urdf=urdf, locked=MappingProxyType(dict(locked)),
+        extras=dict(extras or {}), urdf=urdf, locked=MappingProxyType(dict(locked)), a_max=am,
     )
     robot.actuated.setflags(write=False)
     if np.any(robot.q_home < robot.q_min) or np.any(robot.q_home > robot.q_max):
         raise ValueError(f"{robot.name}: q_home {robot.q_home} lies outside the joint limits")
     return robot
+
+
+def _default_home(q_min: np.ndarray, q_max: np.ndarray) -> np.ndarray:
+    """0 where it is at least 10 % of the range inside the limits, else mid-range (0 clipped if unbounded)."""
+    rng = q_max - q_min
+    with np.errstate(invalid="ignore"):   # ±inf limits: nan here, replaced below
+        inside = (q_min + 0.1 * rng <= 0.0) & (0.0 <= q_max - 0.1 * rng)
+        mid = np.where(np.isfinite(rng), 0.5 * (q_min + q_max), np.clip(0.0, q_min, q_max))
+    return np.where(inside | ~np.isfinite(rng), np.clip(0.0, q_min, q_max), mid)
 
 
 def _from_mjcf(path: Path, ee_frame):
@@ -230,6 +252,8 @@ def load(spec: str | Path, **kwargs) -> Robot:
     if isinstance(spec, str) and spec in SHIPPED:
         side = json.loads((DESCRIPTIONS / f"{spec}.json").read_text())
         extras = {k: side[k] for k in ("q_center",) if k in side}
+        if "a_max" in side:
+            kwargs = {"a_max": side["a_max"], **kwargs}
         extras["notes"] = side.get("notes", {})
         return from_description(DESCRIPTIONS / side["urdf"], **{
             "name": spec, "ee_frame": side["ee_frame"], "armature": side["armature"], "friction": side["friction"],

@@ -24,8 +24,14 @@ blocks. :func:`clean_urdf` reads such a file and returns one cleaned URDF text t
   ``Robot`` limits stay ±inf;
 * every moved link (child of a main-chain joint, or rigidly attached to one, locked branches included) is
   checked for physical consistency (:func:`robots.inertia.consistency_violations`): mass > 0, inertia positive
-  definite, triangle inequalities. A rigidly attached link may be a massless frame (no ``<inertial>``, or
-  mass 0 with a zero tensor). Links fixed to the world do not enter the dynamics and are not checked.
+  definite, triangle inequalities. A rigidly attached link may be a massless frame: no ``<inertial>``, or a
+  zero tensor with a mass of at most :data:`MASSLESS` (the 1e-9 kg placeholders ROS exporters write for tool
+  frames); a real mass with a zero tensor is refused (an inertia left out). Links fixed to the world do not
+  enter the dynamics and are not checked;
+* an end-of-chain gripper: when ``ee_frame`` is not given, the last moving joints of the main chain whose names
+  say gripper, finger or jaw (``jointGripper``, ``gripper``, ``finger_joint``) are locked like the branches —
+  they open a hand, they do not move the arm — unless every moving joint of the chain is so named (a finger
+  robot). The notice names them; ``ee_frame=`` a link beyond them keeps them moving.
 
 What was dropped and what was locked is said once per load, each as one :class:`DescriptionNotice` (a
 ``UserWarning``: filter it with ``warnings.filterwarnings("ignore", category=robots.DescriptionNotice)``).
@@ -34,6 +40,7 @@ The cleaned text lives in memory only (``Robot.urdf``); nothing is written next 
 from __future__ import annotations
 
 import math
+import re
 import warnings
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
@@ -46,6 +53,9 @@ from robots.inertia import consistency_violations, skew
 __all__ = ["DescriptionNotice", "CleanURDF", "clean_urdf"]
 
 MOVING = ("revolute", "prismatic", "continuous")
+_GRIPPER = re.compile(r"gripper|finger|jaw", re.IGNORECASE)
+MASSLESS = 1e-6
+"""[kg] A rigidly attached link with a zero inertia tensor and at most this mass is a massless frame."""
 _JOINT_KEEP = ("parent", "child", "origin", "axis", "limit")
 _UNBOUNDED = 1e10   # limits written for a continuous joint turned revolute [rad]; never reached
 
@@ -212,7 +222,9 @@ def _check_consistency(tree: _Tree, main: list[ET.Element]) -> None:
             raise ValueError(
                 f"{path}: link {link!r} (moved by joint {mover.get('name')!r}) has no <inertial> with mass > 0 "
                 "and an <inertia> tensor; dynamics need inertials on every moving link")
-        if info is not None and (info[0] != 0.0 or np.any(info[1])):
+        point_frame = (info is not None and not moved_directly and not np.any(info[1])
+                       and 0.0 <= info[0] <= MASSLESS)
+        if info is not None and (info[0] != 0.0 or np.any(info[1])) and not point_frame:
             why = consistency_violations(*info)
             if why:
                 how = (f"moved by joint {mover.get('name')!r}" if moved_directly
@@ -296,6 +308,14 @@ def _fix(joint: ET.Element, q: float, what: str) -> None:
     ET.SubElement(joint, "origin", xyz=_fmt(xyz), rpy=_fmt(rpy))
 
 
+def _end_grippers(main: list[ET.Element]) -> list[ET.Element]:
+    """The trailing joints of the main chain named like a gripper's, unless the whole chain is so named."""
+    k = len(main)
+    while k > 0 and _GRIPPER.search(main[k - 1].get("name") or ""):
+        k -= 1
+    return main[k:] if k > 0 else []
+
+
 def clean_urdf(path: Path, *, ee_frame: str | None = None, lock=None, name: str | None = None) -> CleanURDF:
     """Read ``path`` and return the cleaned description (see the module docstring); warns what it changed."""
     try:
@@ -327,7 +347,9 @@ def clean_urdf(path: Path, *, ee_frame: str | None = None, lock=None, name: str 
         raise ValueError(f"ee_frame {ee_frame!r} is not a link of {path}; links are {', '.join(tree.links)}")
     on_chain = {id(j) for j in tree.path_to(ee)}
     main = [j for j in tree.path_to(ee) if j.get("type") in MOVING and j.get("name") not in lock]
-    to_lock = [j for j in moving.values() if id(j) not in on_chain or j.get("name") in lock]
+    grippers = _end_grippers(main) if ee_frame is None else []
+    main = main[:len(main) - len(grippers)]
+    to_lock = [j for j in moving.values() if id(j) not in on_chain or j.get("name") in lock or j in grippers]
     locked = _lock_values(tree, to_lock, lock)
 
     limits = _limits(path, main)
@@ -360,8 +382,14 @@ def clean_urdf(path: Path, *, ee_frame: str | None = None, lock=None, name: str 
     if dropped:
         warnings.warn(f"{who}: dropped what rigid-body dynamics does not need: {', '.join(dropped)}",
                       DescriptionNotice, stacklevel=3)
-    if locked:
-        warnings.warn(f"{who}: locked {len(locked)} joints (off the main chain to {ee!r}, or named in lock=): "
-                      + ", ".join(f"{jn}={q:.6g}" for jn, q in locked.items()), DescriptionNotice, stacklevel=3)
+    if grippers:
+        names = ", ".join(f"{j.get('name')}={locked[j.get('name')]:.6g}" for j in grippers)
+        warnings.warn(f"{who}: {names}: end-of-chain gripper joint(s), locked (they open the hand, they do not "
+                      f"move the arm); pass ee_frame={grippers[-1].find('child').get('link')!r} to keep them "
+                      "moving, lock= to choose the value", DescriptionNotice, stacklevel=3)
+    branches = {jn: q for jn, q in locked.items() if all(jn != g.get("name") for g in grippers)}
+    if branches:
+        warnings.warn(f"{who}: locked {len(branches)} joints (off the main chain to {ee!r}, or named in lock=): "
+                      + ", ".join(f"{jn}={q:.6g}" for jn, q in branches.items()), DescriptionNotice, stacklevel=3)
     return CleanURDF(xml=ET.tostring(root, encoding="unicode"), joints=tuple(main), limits=limits, ee_frame=ee,
                      locked=locked, damping=damping, friction=friction)

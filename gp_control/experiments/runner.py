@@ -17,6 +17,11 @@ last. A trial-to-trial experiment (ILC, learning across runs) calls :func:`simul
 same learner; the controller is ``reset()`` at the start of every run, the learner's memory is not.
 
 The recording stores the plant's truth (for metrics only) beside what the controller saw.
+
+A run that leaves physical bounds (:class:`PhysicalBounds`: a non-finite state, a joint faster than
+``velocity_factor`` × its v_max, optionally a tracking error beyond ``error``) stops with
+:class:`SimulationDiverged`, whose message is one line naming the time, the joint and the bound; the CLI prints
+it and exits 1 before any results are written, so a diverged run never reports ``complete: true``.
 """
 from __future__ import annotations
 
@@ -30,7 +35,69 @@ import numpy as np
 
 from gp_control.types import JointState, Reference
 
-__all__ = ["simulate", "Recording", "TruthState"]
+__all__ = ["simulate", "Recording", "TruthState", "PhysicalBounds", "SimulationDiverged"]
+
+
+class SimulationDiverged(RuntimeError):
+    """The closed loop left physical bounds at time ``t`` [s]; the message is one line naming joint and bound."""
+
+    def __init__(self, t: float, reason: str):
+        super().__init__(f"simulation diverged at t = {t:.3f} s: {reason} (no results written)")
+        self.t = float(t)
+        self.reason = reason
+
+
+@dataclass(frozen=True)
+class PhysicalBounds:
+    """What a closed-loop run may not leave; checked every step on the plant's true state.
+
+    Attributes
+    ----------
+    velocity_factor : |q̇_i| may not exceed ``velocity_factor`` · v_max,i (far beyond what the joint's data
+        sheet allows: a run there has lost the arm, whatever its metrics would say).
+    velocity_abs : the bound [rad/s or m/s] on a joint whose description gives no v_max.
+    error : |q_d,i − q_i| bound [rad or m] on actuated joints, ``None`` (default) for no bound; passive joints
+        are never bounded (nothing tracks them).
+    """
+
+    velocity_factor: float = 10.0
+    velocity_abs: float = 100.0
+    error: float | None = None
+
+    def __post_init__(self):
+        for name in ("velocity_factor", "velocity_abs") + (("error",) if self.error is not None else ()):
+            x = getattr(self, name)
+            if not (isinstance(x, (int, float)) and math.isfinite(x) and x > 0):
+                raise ValueError(f"PhysicalBounds.{name} must be a finite number > 0; got {x!r}")
+
+    def velocity_limits(self, robot) -> np.ndarray:
+        v = np.asarray(robot.v_max, dtype=float)
+        return np.where(np.isfinite(v), self.velocity_factor * v, self.velocity_abs)
+
+
+class _Guard:
+    """Allocation-free per-step check of :class:`PhysicalBounds` (one velocity, one error comparison)."""
+
+    def __init__(self, bounds: PhysicalBounds, robot):
+        self.bounds, self.names = bounds, robot.joint_names
+        self.v_lim = bounds.velocity_limits(robot)
+        self.e_lim = np.where(np.asarray(robot.actuated, bool), bounds.error or np.inf, np.inf)
+        self._x = np.zeros(robot.n)
+        self._bad = np.zeros(robot.n, dtype=bool)
+
+    def check(self, t: float, q: np.ndarray, v: np.ndarray, q_d: np.ndarray) -> None:
+        np.abs(v, out=self._x)
+        if np.greater(self._x, self.v_lim, out=self._bad).any():
+            j = int(np.argmax(self._bad))
+            raise SimulationDiverged(t, f"joint {self.names[j]!r} moves at |q̇| = {self._x[j]:.3g} rad/s, beyond "
+                                        f"{self.bounds.velocity_factor:g} × v_max = {self.v_lim[j]:.3g} rad/s")
+        if self.bounds.error is not None:
+            np.subtract(q_d, q, out=self._x)
+            np.abs(self._x, out=self._x)
+            if np.greater(self._x, self.e_lim, out=self._bad).any():
+                j = int(np.argmax(self._bad))
+                raise SimulationDiverged(t, f"joint {self.names[j]!r} is {self._x[j]:.3g} rad off its reference, "
+                                            f"beyond the bound {self.e_lim[j]:.3g} rad")
 
 
 class TruthState:
@@ -147,7 +214,7 @@ def _check_learner(learner) -> None:
 
 def simulate(plant, controller, trajectory, seconds: float, *, estimator=None, learner=None, trial: int = 0,
              q0=None, v0=None, events: Iterable[tuple[float, Callable]] = (),
-             progress: bool | str = False) -> Recording:
+             progress: bool | str = False, bounds: PhysicalBounds | None = PhysicalBounds()) -> Recording:
     """Run ``controller`` on ``plant`` tracking ``trajectory`` for ``seconds`` (one trial).
 
     Parameters
@@ -164,6 +231,13 @@ def simulate(plant, controller, trajectory, seconds: float, *, estimator=None, l
     q0, v0 : initial plant state (default: on the reference, q_d(0), q̇_d(0)).
     events : ``(time, fn)`` pairs; ``fn(plant)`` runs once at the first step with t >= time (e.g. a payload).
     progress : show a tqdm bar (``True`` or a description string).
+    bounds : :class:`PhysicalBounds` checked every step on the true state (default: non-finite state or
+        |q̇| > 10 v_max); ``None`` checks only finiteness.
+
+    Raises
+    ------
+    SimulationDiverged
+        When the plant's state becomes non-finite or leaves ``bounds``.
 
     Returns
     -------
@@ -183,6 +257,9 @@ def simulate(plant, controller, trajectory, seconds: float, *, estimator=None, l
                         "(gp_control.types.Controller); use {} for a law without named outputs")
     if learner is not None:
         _check_learner(learner)
+    if bounds is not None and not isinstance(bounds, PhysicalBounds):
+        raise TypeError(f"bounds must be a PhysicalBounds or None; got {type(bounds).__name__}")
+    guard = None if bounds is None else _Guard(bounds, plant.robot)
     est = _make_estimator(estimator, plant)
     steps = int(round(seconds / dt))
     ref = Reference(n)
@@ -230,7 +307,12 @@ def simulate(plant, controller, trajectory, seconds: float, *, estimator=None, l
         rec.tau[k] = tau
         for src, dst in out_pairs:
             dst[k] = src
-        plant.advance()
+        if guard is not None:
+            guard.check(t, rec.q[k], rec.v[k], rec.q_d[k])
+        try:
+            plant.advance()
+        except FloatingPointError:
+            raise SimulationDiverged(t + dt, "the plant's state is no longer finite") from None
         plant.truth_into(a=rec.a[k])
         np.copyto(tau_prev, rec.tau_applied[k])
     if learner is not None:

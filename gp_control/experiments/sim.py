@@ -13,12 +13,20 @@ every command before the plant's saturation) and ``--delay`` (the command of ste
 plant-side, :mod:`robots.faults`), ``--payload`` (kg at the end effector, attached at ``--payload-time``).
 With the defaults the run is exactly the earlier ``gpc sim`` (bare computed torque, no fault).
 
+A URDF loads as :func:`robots.from_description` cleans it; ``--lock JOINT=VALUE[,JOINT=VALUE...]`` locks joints (an
+end-of-chain gripper joint is locked without it, and the notice says so), ``--ee-frame LINK`` picks the chain's end.
+
+A run that leaves physical bounds — a non-finite state, a joint faster than 10 × its v_max (100 rad/s where the
+description gives none), or an actuated joint more than π rad off its reference (:data:`BOUNDS`) — ends as
+diverged: one line naming the time, the joint and the bound, exit status 1, and no results folder.
+
 Metrics (``metrics.json``): per-joint ``rms_error``, ``max_error``, ``peak_torque``, ``chattering`` (lists over
 joints), ``rms_error_norm`` and the scalar summaries ``max_error_overall``, ``peak_torque_overall``;
 ``data.npz`` is the whole :class:`~gp_control.experiments.Recording`.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,10 +34,27 @@ import numpy as np
 
 from gp_control.experiments.config import ExperimentConfig, param
 from gp_control.experiments.controllers import CONTROLLERS
+from gp_control.experiments.runner import PhysicalBounds
 
 NAME = "sim"
 HELP = ("one control law (default computed torque) on a joint sinusoid for a robot (shipped name or URDF/MJCF "
         "path): perturbed model vs plant, optional encoder/torque-noise/delay/payload faults")
+
+
+#: what a ``gpc sim`` run may not leave (see the module docstring)
+BOUNDS = PhysicalBounds(velocity_factor=10.0, velocity_abs=100.0, error=math.pi)
+
+
+def _lock_spec(v: tuple | None) -> str | None:
+    for item in v or ():
+        name, sep, value = str(item).partition("=")
+        try:
+            ok = bool(sep and name) and math.isfinite(float(value))
+        except ValueError:
+            ok = False
+        if not ok:
+            return f"each entry must be JOINT=VALUE with a finite value [rad or m]; got {item!r}"
+    return None
 
 
 def _robot_spec(v: str) -> str | None:
@@ -46,6 +71,11 @@ def _robot_spec(v: str) -> str | None:
 @dataclass(frozen=True)
 class Config(ExperimentConfig):
     robot: str = param("iiwa7", "shipped robot name or path to a URDF/MJCF file", check=_robot_spec)
+    lock: tuple[str, ...] | None = param(None, "joints of a URDF to lock, JOINT=VALUE each (end-of-chain "
+                                               "gripper joints are locked at 0 without it)", check=_lock_spec,
+                                         nullable=True)
+    ee_frame: str | None = param(None, "end-effector link of a URDF (default: the end of its longest chain)",
+                                 nullable=True)
     seconds: float = param(5.0, "simulated time", unit="s", lo=0.0, lo_open=True, hi=3600.0)
     model_error: float = param(0.2, "relative perturbation of every inertial parameter of the nominal model "
                                     "(0.2 = ±20 %; 0 = exact)", unit="1", lo=0.0, hi=1.0, hi_open=True)
@@ -96,6 +126,18 @@ def make_plant(robot, c: Config):
     return plant
 
 
+def load_robot(c: Config):
+    """The robot of ``--robot``, with ``--lock`` and ``--ee-frame`` applied when given."""
+    import robots
+
+    kwargs = {}
+    if c.lock:
+        kwargs["lock"] = {name: float(value) for name, _, value in (item.partition("=") for item in c.lock)}
+    if c.ee_frame is not None:
+        kwargs["ee_frame"] = c.ee_frame
+    return robots.load(c.robot, **kwargs)
+
+
 def run(config: Config, progress: bool = False):
     import robots
     from gp_control.control import critically_damped_gains
@@ -107,7 +149,7 @@ def run(config: Config, progress: bool = False):
     from gp_control.types import Reference
 
     c = config
-    robot = robots.load(c.robot)
+    robot = load_robot(c)
     plant = make_plant(robot, c)
     model = robots.NominalModel(robot)
     if c.model_error > 0:
@@ -119,7 +161,7 @@ def run(config: Config, progress: bool = False):
     traj.sample(0.0, ref0)
     ctrl = make_controller(c.controller, model, robot, ref0.q, c.omega, safety=c.safety)
     events = [(c.payload_time, lambda p: p.set_payload(c.payload))] if c.payload > 0 else []
-    rec = simulate(plant, ctrl, traj, c.seconds, estimator=c.state, events=events,
+    rec = simulate(plant, ctrl, traj, c.seconds, estimator=c.state, events=events, bounds=BOUNDS,
                    progress=f"{robot.name} sim" if progress else False)
     m = tracking_metrics(rec)
     rec.meta.update({"model_error": c.model_error, "seed": c.seed})

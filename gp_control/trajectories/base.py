@@ -25,6 +25,8 @@ class Limits:
         if isinstance(limits, Limits):
             return limits
         if hasattr(limits, "q_min") and hasattr(limits, "joint_names"):
+            if a_max is None:
+                a_max = getattr(limits, "accel_max", None)   # the robot's own acceleration limits, if any
             return Limits(limits.q_min, limits.q_max, limits.v_max, a_max, limits.joint_names)
         raise TypeError(f"limits must be a Limits or a robots.Robot; got {type(limits).__name__}")
 

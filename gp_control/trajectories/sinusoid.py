@@ -68,15 +68,32 @@ class JointSinusoid:
 
     @staticmethod
     def default_for(robot, amplitude_fraction: float = 0.15, base_frequency: float = 0.25,
-                    duration: float = np.inf, center=None) -> "JointSinusoid":
-        """A smooth test motion for a robot: each joint swings ±``amplitude_fraction`` of its range (capped at
-        0.6 rad, and inside the limits) about ``center`` (default: the home posture) at a distinct frequency
-        in [f, 2f] Hz, with zero phase: q_d(0) = center, q̇_d(0) = A ω (start the plant on the reference)."""
+                    duration: float = np.inf, center=None, margin: float = 0.9) -> "JointSinusoid":
+        r"""A smooth test motion for a robot that respects its position, velocity and acceleration limits.
+
+        Joint i swings at a distinct frequency :math:`f_i \in [f, 2f]` Hz (:math:`\omega_i = 2\pi f_i`) about
+        ``center`` (default: the home posture), with zero phase (q_d(0) = center, q̇_d(0) = A ω: start the plant
+        on the reference), and amplitude
+
+        .. math:: A_i = \min\big(\alpha\,r_i,\ 0.6,\ 0.95\,d_i,\ \mu\,v_{max,i}/\omega_i,\
+                  \mu\,a_{max,i}/\omega_i^2\big)
+
+        (:math:`\alpha` = ``amplitude_fraction`` of the range :math:`r_i` (2π if unbounded), :math:`d_i` the
+        distance from the center to the nearer limit, :math:`\mu` = ``margin``), so that
+        :math:`|q̇_d| \le \mu v_{max}` and :math:`|q̈_d| \le \mu a_{max}` (``robot.accel_max``) everywhere.
+        A passive joint gets a constant reference.
+        """
+        if not 0 < margin <= 1:
+            raise ValueError(f"margin must be in (0, 1]; got {margin!r}")
         center = np.array(robot.q_home if center is None else center, dtype=float)
         rng = np.where(np.isfinite(robot.q_range), robot.q_range, 2 * np.pi)
+        f = base_frequency * (1.0 + np.arange(robot.n) / max(robot.n - 1, 1))
+        w = 2 * np.pi * f
+        a_max = np.asarray(getattr(robot, "accel_max", np.full(robot.n, np.inf)), dtype=float)
         A = np.minimum(amplitude_fraction * rng, 0.6)
         # keep the swing inside the limits
         A = np.minimum(A, 0.95 * np.minimum(center - robot.q_min, robot.q_max - center))
+        A = np.minimum(A, margin * np.asarray(robot.v_max, dtype=float) / w)   # |q̇_d| <= μ v_max
+        A = np.minimum(A, margin * a_max / w ** 2)                             # |q̈_d| <= μ a_max
         A = np.where(robot.actuated, A, 0.0)  # a passive joint gets a constant reference
-        f = base_frequency * (1.0 + np.arange(robot.n) / max(robot.n - 1, 1))
         return JointSinusoid(center, A, f, 0.0, duration)
