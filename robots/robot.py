@@ -198,9 +198,9 @@ def from_description(path, *, name: str | None = None, ee_frame: str | None = No
     if int(counts_per_rev) < 2:
         raise ValueError(f"counts_per_rev must be an integer >= 2; got {counts_per_rev!r}")
     qh = _default_home(lim["q_min"], lim["q_max"]) if q_home is None else as_vector("q_home", q_home, n)
-    am = None if a_max is None else _frozen(as_vector("a_max", a_max, n))
-    if am is not None:
-        check_positive("a_max", am)
+    am = None if a_max is None else _frozen(as_vector("a_max", a_max, n, finite=False))
+    if am is not None and not np.all(am > 0):   # +inf (no limit on that joint) is fine; nan, 0, < 0 are not
+        raise ValueError(f"a_max must be > 0 [rad/s²] per joint (inf: no limit); got {am}")
     robot = Robot(
         name=name or path.stem, description_path=path, joint_names=joint_names,
         q_min=_frozen(lim["q_min"]), q_max=_frozen(lim["q_max"]), v_max=_frozen(lim["v_max"]),

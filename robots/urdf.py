@@ -146,6 +146,9 @@ class _Tree:
                                  f"({self.parent_joint[child].get('name')!r}, {name!r}); a URDF is a tree")
             self.parent_joint[child] = j
             self.child_joints[parent].append(j)
+        if not self.links:
+            raise ValueError(f"{path}: the URDF defines no <link> (an empty <robot>, as a xacro file expanded "
+                             "without calling its macro is)")
         roots = [name for name in self.links if name not in self.parent_joint]
         if len(roots) != 1:
             raise ValueError(f"{path}: expected one root link; found {roots}")
@@ -226,6 +229,9 @@ def _check_consistency(tree: _Tree, main: list[ET.Element]) -> None:
                        and 0.0 <= info[0] <= MASSLESS)
         if info is not None and (info[0] != 0.0 or np.any(info[1])) and not point_frame:
             why = consistency_violations(*info)
+            if not np.any(info[1]) and info[0] > 0:   # a real mass, no tensor: say what is missing
+                why = [f"mass {info[0]:g} kg with a zero inertia tensor (its rotational inertia is missing; only a "
+                       f"massless frame, mass <= {MASSLESS:g} kg, may have none)"]
             if why:
                 how = (f"moved by joint {mover.get('name')!r}" if moved_directly
                        else f"rigidly attached to a link moved by joint {mover.get('name')!r}")
@@ -248,6 +254,11 @@ def _limits(path: Path, joints: list[ET.Element]) -> dict[str, np.ndarray]:
         tau_max[i] = _attr(lim, "effort", np.inf, what)
         if not q_min[i] < q_max[i]:
             raise ValueError(f"{path}: joint {j.get('name')!r} has lower limit {q_min[i]} >= upper {q_max[i]}")
+        if v_max[i] <= 0:
+            if tau_max[i] > 0:
+                raise ValueError(f"{path}: joint {j.get('name')!r} is actuated (effort {tau_max[i]:g}) but its "
+                                 f"<limit velocity> is {v_max[i]:g}: it could not move")
+            v_max[i] = np.inf   # a passive joint's velocity="0": no limit given (ROS writes 0 for "unset")
     return {"q_min": q_min, "q_max": q_max, "v_max": v_max, "tau_max": tau_max}
 
 

@@ -22,21 +22,29 @@ __all__ = ["FrictionCompensation"]
 class FrictionCompensation(_Wrapper):
     """τ = τ_c − τ̂_f(q̂̇) around ``controller``; ``friction(v, out)`` writes τ̂_f (e.g. ``robots.FrictionKernel``).
 
+    ``velocity="reference"`` evaluates it at the reference velocity instead, τ = τ_c − τ̂_f(q̇_d): the
+    feedforward form, which needs no velocity estimate and is the one that works on a joint whose friction time
+    constant m/k is below the control period (the joint's velocity then settles within the period where friction
+    balances the held torque; compensating the measured velocity only keeps it where it was).
     ``outputs["tau_friction"]`` is the compensation −τ̂_f of the last compute [N·m].
     """
 
-    def __init__(self, controller, friction):
+    def __init__(self, controller, friction, velocity: str = "state"):
         super().__init__(controller)
         if not callable(friction):
             raise TypeError(f"friction must be callable friction(v, out); got {type(friction).__name__}")
+        if velocity not in ("state", "reference"):
+            raise ValueError(f"velocity must be 'state' or 'reference'; got {velocity!r}")
         self.friction = friction
+        self.use_reference = velocity == "reference"
         self.tau_friction = self._add_output("tau_friction", np.zeros(self.n))
         self._f = np.zeros(self.n)
 
     def compute(self, t: float, state: JointState, ref: Reference, out: np.ndarray) -> np.ndarray:
         self.inner.compute(t, state, ref, out)
-        check_vector("state.v", state.v, self.n)
-        self.friction(state.v, self._f)                 # τ̂_f(q̂̇), opposes motion
+        v = ref.v if self.use_reference else state.v
+        check_vector("ref.v" if self.use_reference else "state.v", v, self.n)
+        self.friction(v, self._f)                       # τ̂_f(q̂̇) or τ̂_f(q̇_d), opposes motion
         np.negative(self._f, out=self.tau_friction)
         out += self.tau_friction                        # τ = τ_c − τ̂_f
         return out

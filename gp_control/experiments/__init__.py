@@ -8,6 +8,7 @@ experiment configs that become CLI options), :mod:`.plotting` (shared figure hel
 """
 from gp_control.experiments.metrics import tracking_metrics
 from gp_control.experiments.results import Results, read_metrics
-from gp_control.experiments.runner import Recording, TruthState, simulate
+from gp_control.experiments.runner import PhysicalBounds, Recording, SimulationDiverged, TruthState, simulate
 
-__all__ = ["simulate", "Recording", "tracking_metrics", "TruthState", "Results", "read_metrics"]
+__all__ = ["simulate", "Recording", "tracking_metrics", "TruthState", "Results", "read_metrics", "PhysicalBounds",
+           "SimulationDiverged"]

@@ -8,7 +8,9 @@ the encoder-only Kalman filter (``--state encoder``: backward differences; ``--s
 ``--controller`` picks any law of ``gpc run controllers`` with its documented gains (default: computed torque,
 K_P = ω², K_D = 2ω); ``--safety`` wraps it in that experiment's safety stack (joint-limit avoidance, then
 torque saturation). Faults, one cell of a robustness sweep each (``gpc sweep sim --grid ...``):
-``--counts-per-rev`` and ``--encoder-noise`` (the encoder), ``--torque-noise`` (Gaussian, seeded, added to
+``--friction-feedforward`` adds the description's friction law at the reference velocity (what a light joint
+with a vendor's friction needs: bare computed torque cannot break it loose). ``--counts-per-rev`` and
+``--encoder-noise`` (the encoder), ``--torque-noise`` (Gaussian, seeded, added to
 every command before the plant's saturation) and ``--delay`` (the command of step k applied at step k + d; both
 plant-side, :mod:`robots.faults`), ``--payload`` (kg at the end effector, attached at ``--payload-time``).
 With the defaults the run is exactly the earlier ``gpc sim`` (bare computed torque, no fault).
@@ -88,6 +90,9 @@ class Config(ExperimentConfig):
     dt: float = param(1e-3, "control period", unit="s", lo=0.0, lo_open=True, hi=0.1)
     controller: str = param("computed_torque", "control law (the laws and gains of gpc run controllers)",
                             choices=CONTROLLERS)
+    friction_feedforward: bool = param(False, "add the description's friction law at the reference velocity, "
+                                              "−τ_f(q̇_d) (data-sheet feedforward with the values the plant "
+                                              "uses too: an exact friction model)")
     safety: bool = param(False, "wrap the law in the safety stack of gpc run controllers (joint-limit avoidance, "
                                 "then torque saturation)")
     counts_per_rev: int | None = param(None, "encoder resolution (default: the robot's)", unit="counts/rev", lo=2,
@@ -138,6 +143,23 @@ def load_robot(c: Config):
     return robots.load(c.robot, **kwargs)
 
 
+def stuck_joints(robot, model, traj, omega: float) -> list[str]:
+    r"""Actuated joints that friction holds under a stiffness-ω² law: :math:`f_{s,i} > m_{ii}\,\omega^2 A_i`.
+
+    :math:`m_{ii}` is the nominal M(q_d(0)) diagonal plus armature, :math:`A_i` the reference's swing; a PD of
+    stiffness :math:`m_{ii}\omega^2` must be an error :math:`f_s / (m_{ii}\omega^2)` behind to break the joint
+    loose, more than the whole swing here (a vendor's light wrist with 1 N·m of Coulomb friction).
+    """
+    from gp_control.types import Reference
+
+    ref = Reference(robot.n)
+    traj.sample(0.0, ref)
+    m_ii = np.diag(model.mass_matrix(ref.q))
+    swing = np.abs(np.asarray(getattr(traj, "amplitude", np.zeros((1, robot.n))))).sum(axis=0)
+    held = robot.actuated & (swing > 0) & (np.asarray(robot.friction.static) > m_ii * omega ** 2 * swing)
+    return [robot.joint_names[i] for i in np.flatnonzero(held)]
+
+
 def run(config: Config, progress: bool = False):
     import robots
     from gp_control.control import critically_damped_gains
@@ -150,6 +172,9 @@ def run(config: Config, progress: bool = False):
 
     c = config
     robot = load_robot(c)
+    if not robot.actuated.any():
+        raise ValueError(f"robot {robot.name!r} has no actuated joint (every <limit effort> is 0): a control law "
+                         "has nothing to act on")
     plant = make_plant(robot, c)
     model = robots.NominalModel(robot)
     if c.model_error > 0:
@@ -160,16 +185,23 @@ def run(config: Config, progress: bool = False):
     ref0 = Reference(robot.n)
     traj.sample(0.0, ref0)
     ctrl = make_controller(c.controller, model, robot, ref0.q, c.omega, safety=c.safety)
+    if c.friction_feedforward:
+        from gp_control.control import FrictionCompensation
+
+        ctrl = FrictionCompensation(ctrl, robots.FrictionKernel(robot.friction), velocity="reference")
     events = [(c.payload_time, lambda p: p.set_payload(c.payload))] if c.payload > 0 else []
+    stuck = [] if c.friction_feedforward or not c.friction else stuck_joints(robot, model, traj, c.omega)
     rec = simulate(plant, ctrl, traj, c.seconds, estimator=c.state, events=events, bounds=BOUNDS,
                    progress=f"{robot.name} sim" if progress else False)
     m = tracking_metrics(rec)
     rec.meta.update({"model_error": c.model_error, "seed": c.seed})
     metrics = {
         "robot": robot.name, "n_joints": robot.n, "joint_names": list(robot.joint_names),
-        "controller": c.controller, "trajectory": "joint_sinusoid", "estimator": rec.meta["estimator"],
+        "controller": c.controller + (" + friction feedforward" if c.friction_feedforward else ""),
+        "trajectory": "joint_sinusoid", "estimator": rec.meta["estimator"],
         "kp": kp, "kd": kd, **m,
         "passive_joints": [robot.joint_names[i] for i in np.flatnonzero(~robot.actuated)],
+        "friction_stuck_joints": stuck,
     }
     faults = [f"{k} {v:g}{u}" for k, v, u in (("torque noise", c.torque_noise, " N m"), ("delay", c.delay, " steps"),
                                              ("payload", c.payload, " kg")) if v]
@@ -185,7 +217,9 @@ def run(config: Config, progress: bool = False):
               "peak_torque": "max |τ_applied| per joint",
               "max_error_overall": "max over joints of max_error", "peak_torque_overall": "max over joints of peak_torque",
               "chattering": "mean |τ_k − τ_{k−1}| per joint",
-              "passive_joints": "joints without an actuator (their torque is 0)"},
+              "passive_joints": "joints without an actuator (their torque is 0)",
+              "friction_stuck_joints": "joints whose breakaway friction f_s exceeds m_ii ω² A_i, what the law "
+                                       "asks of the joint at an error as large as its swing A_i (see stuck_joints)"},
         figures={"tracking_error.png": lambda: _plot(rec, robot, title)},
         data=rec,
     )
@@ -199,6 +233,9 @@ def report(results) -> str:
              "max [deg]": np.degrees(m["max_error"][i]), "peak |tau| [Nm]": m["peak_torque"][i]}
             for i in range(m["n_joints"])]
     lines = [format_table(rows, list(rows[0])), f"RMS ||q_d - q|| = {m['rms_error_norm']:.4g} rad"]
+    lines += [f"note: {name}'s friction holds it: its breakaway torque exceeds what the law asks at an error as "
+              "large as its swing; --friction-feedforward compensates the description's friction"
+              for name in m.get("friction_stuck_joints", [])]
     lines += [f"note: {name} is passive; {m['controller'].replace('_', ' ')} cannot act on it (its torque is saturated "
               "to 0)"
               for name in m["passive_joints"]]

@@ -173,3 +173,22 @@ def test_implicit_step_path_does_not_allocate(light_arm):
 def test_bad_friction_integration_is_refused(light_arm):
     with pytest.raises(ValueError, match="friction_integration must be 'auto', 'explicit' or 'implicit'; got 'rk'"):
         robots.Plant(light_arm, friction_integration="rk")
+
+
+@pytest.mark.slow
+def test_gpc_sim_moves_the_light_wrist_only_with_friction_feedforward(light_arm, tmp_path):
+    """Bare computed torque (exact model and state) asks the wrist for m (K_P e + K_D ė) = 0.014 N·m per rad of
+    error against 1 N·m of Coulomb friction: it stays stuck (error = the reference's swing about its start).
+    With ``--friction-feedforward`` it follows to the zero-order-hold bound of the test above."""
+    from gp_control.experiments import sim
+
+    path = tmp_path / "light_arm.urdf"
+    path.write_text(LIGHT_ARM)
+    runs = {ff: sim.run(sim.Config(robot=str(path), seconds=1.0, model_error=0.0, state="truth",
+                                   friction_feedforward=ff)) for ff in (False, True)}
+    stuck, moving = runs[False].data, runs[True].data
+    drift = stuck.q[:, 1] - stuck.q[0, 1]
+    assert np.abs(drift).max() < 0.05 * np.abs(stuck.q_d[:, 1] - stuck.q_d[0, 1]).max()
+    swing = moving.v_d.max(axis=0) - moving.v_d.min(axis=0)
+    assert np.all(np.abs(moving.e).max(axis=0) <= moving.meta["dt"] * swing)
+    assert runs[True].metrics["controller"] == "computed_torque + friction feedforward"

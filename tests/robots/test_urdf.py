@@ -179,7 +179,7 @@ def test_friction_argument_overrides_the_tags():
 @pytest.mark.parametrize("name, message", [
     ("bad_negative_mass.urdf", r"link 'l1' \(moved by joint 'j1'\) is not physically consistent: mass -1.2 must be > 0"),
     ("bad_zero_inertia.urdf", r"link 'tool' \(rigidly attached to a link moved by joint 'j2'\) is not physically "
-                              r"consistent: inertia not positive definite"),
+                              r"consistent: mass 0.2 kg with a zero inertia tensor \(its rotational inertia is missing"),
     ("bad_not_pd.urdf", r"link 'l1' \(moved by joint 'j1'\) is not physically consistent: inertia not positive "
                         r"definite"),
     ("bad_triangle.urdf", r"link 'l1' \(moved by joint 'j1'\) is not physically consistent: triangle inequality "
