@@ -25,8 +25,9 @@ which is the stationarity condition of the strictly convex function
 The force :math:`\tau_I(u)` is then applied, constant, during the MuJoCo (RK4) step, so the step ends at
 :math:`\dot q \approx u` and moves :math:`q` under forces that balance (a force-then-friction split would move
 q by ½h²τ/m under the unbalanced torque, a millimetre per substep on a light wrist). :math:`\Phi` is minimized
-by Newton's method with Armijo backtracking (Hessian :math:`M + h\,\mathrm{diag}(b + f_s/v_\epsilon\,
-\mathrm{sech}^2(u/v_\epsilon))`, Cholesky-factored), which converges from any start. The step is unconditionally
+by Newton's method (Hessian :math:`M + h\,\mathrm{diag}(b + f_s/v_\epsilon\,\mathrm{sech}^2(u/v_\epsilon))`,
+Cholesky-factored) where its step decreases :math:`\Phi` enough (Armijo), else by a majorize–minimize (IRLS)
+step, which always decreases it; so it converges from any start. The step is unconditionally
 stable and dissipative (:math:`u^\top M u \le v^{*\top} M v^*`): a joint stops and sticks instead of ringing. The
 remainder of the law, the Stribeck excess :math:`(f_s - f_c)(1 - e^{-(\dot q/v_s)^2})\tanh(\dot q/v_\epsilon)`
 (zero when :math:`f_s = f_c`, slope at most about :math:`(f_s - f_c)/v_s`), stays explicit with the other joints.

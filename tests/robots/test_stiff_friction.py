@@ -57,10 +57,11 @@ def test_only_stiff_joints_go_implicit_and_no_shipped_joint_does(light_arm):
         assert not p.friction_implicit.any() and p.friction_stiffness.max() < 0.5 * STIFFNESS_BOUND
 
 
-def test_viscous_decay_is_backward_euler_and_stops_where_the_ode_does(tmp_path):
+def test_viscous_decay_is_backward_euler_and_stops_where_the_ode_does(tmp_path, monkeypatch):
     """dt·b/I = 3.6 per substep: RK4 alone is unstable there (its amplification is 3.1). Backward-Euler force
     held over each exact step: v_k = v0 rᵏ, r = 1/(1 + h b/I), q moves h (v_k + v_{k+1})/2 per substep, so the
     distance is h v0 (1 + r) / (2 (1 − r)) = v0 I/b + h v0/2: the ODE's stopping distance plus half a substep."""
+    monkeypatch.chdir(tmp_path)   # MuJoCo logs the explicit plant's instability to ./MUJOCO_LOG.TXT
     I, b = 1.4e-4, 2.0
     plant = robots.Plant(_disc(tmp_path, I, b, 0.0), quantize=False)
     assert plant.friction_implicit.tolist() == [True]
@@ -139,13 +140,14 @@ class _FrictionFeedforward:
         return out
 
 
-def test_stiff_light_link_tracks_where_the_explicit_plant_blows_up(light_arm):
+def test_stiff_light_link_tracks_where_the_explicit_plant_blows_up(light_arm, tmp_path, monkeypatch):
     """The wrist's friction time constant m/k = 1.4 µs is far below the 1 ms period, so within a period its
     velocity settles where friction balances the held torque: computed torque (exact model and state) plus the
     friction law at the reference velocity holds q̇ = q̇_d(t_k) over each period, and that zero-order hold
     leaves e(t) ≈ dt (q̇_d(t) − q̇_d(0)) / 2 (the PD term has no authority left against the friction slope):
     asserted |e| ≤ dt · (max q̇_d − min q̇_d), measured 2.3e-3 of 3.8e-3 rad on the wrist. The same loop on the
     explicit plant diverges in its first period."""
+    monkeypatch.chdir(tmp_path)   # MuJoCo logs the explicit plant's instability to ./MUJOCO_LOG.TXT
     model = robots.NominalModel(light_arm)
     traj = JointSinusoid.default_for(light_arm, duration=1.0)
     ctrl = _FrictionFeedforward(ComputedTorque(model, *critically_damped_gains(10.0, light_arm.n)), light_arm.friction)
