@@ -47,7 +47,7 @@ __all__ = ["ImplicitFriction", "STIFFNESS_BOUND", "friction_stiffness"]
 
 STIFFNESS_BOUND = 1.0
 """Joints with h·k/m above this integrate their friction implicitly (RK4's real-axis limit is 2.785; the margin
-covers the apparent inertia's change with the configuration)."""
+covers postures the plant's check did not sample and the coupling between joints)."""
 
 _LOG2 = math.log(2.0)
 

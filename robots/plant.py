@@ -7,9 +7,9 @@ Friction (:mod:`robots.friction`) is written as a generalized force with known p
 substep from the current velocity — MuJoCo's ``frictionloss`` constraint is not used: its implicit, solver-made
 forces interact badly with exact friction compensation in closed loop and keep the truth hidden from tests.
 Explicit friction is stable only while h·k/m (k = b + f_s/v_ε the law's steepest slope, m the joint's apparent
-inertia at home, h the substep) stays inside RK4's stability region; a joint above
-:data:`~robots.implicit_friction.STIFFNESS_BOUND` (a light wrist of a vendor URDF with 1 N·m of Coulomb
-friction) gets its dissipative friction by a backward-Euler impulse after every substep instead
+inertia, smallest over home and 64 sampled postures, h the substep) stays inside RK4's stability region; a joint
+above :data:`~robots.implicit_friction.STIFFNESS_BOUND` (a light wrist of a vendor URDF with 1 N·m of Coulomb
+friction) gets its dissipative friction as a backward-Euler force held over each substep instead
 (:mod:`robots.implicit_friction`; ``friction_integration="auto"``). ``friction_stiffness`` and
 ``friction_implicit`` say which joints and why; on every shipped robot no joint qualifies and the step is the
 explicit one, bit for bit.
@@ -43,6 +43,7 @@ from robots.robot import FrictionParams, Robot
 __all__ = ["Plant"]
 
 _BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
+_POSTURES = 64   # sampled postures of the friction-stiffness check (besides home)
 
 _INTEGRATORS = {"RK4": mujoco.mjtIntegrator.mjINT_RK4, "Euler": mujoco.mjtIntegrator.mjINT_EULER,
                 "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
@@ -127,9 +128,21 @@ class Plant:
         self._setup_friction_integration(friction_integration)
 
     def _setup_friction_integration(self, mode: str) -> None:
-        """Pick the joints whose friction is integrated implicitly (at the home posture's apparent inertia)."""
+        """Pick the joints whose friction is integrated implicitly: h·k/m at its largest over the home posture and
+        ``_POSTURES`` postures drawn uniformly inside the limits (fixed seed; ±π where a joint is unbounded) —
+        the apparent inertia of a wrist changes several-fold with the arm's configuration."""
         h, f = self.dt / self.substeps, self.friction
-        self.friction_stiffness = friction_stiffness(f, self.mass_matrix_true(), h)   # h·k/m per joint
+        stiff = friction_stiffness(f, self.mass_matrix_true(), h)
+        if not f.is_zero:
+            d, M = mujoco.MjData(self.model), np.zeros((self.n, self.n))
+            lo = np.where(np.isfinite(self.robot.q_min), self.robot.q_min, -math.pi)
+            hi = np.where(np.isfinite(self.robot.q_max), self.robot.q_max, math.pi)
+            for q in np.random.default_rng(0).uniform(lo, hi, size=(_POSTURES, self.n)):
+                d.qpos[:] = q
+                mujoco.mj_forward(self.model, d)
+                mujoco.mj_fullM(self.model, d, M)
+                np.maximum(stiff, friction_stiffness(f, M, h), out=stiff)
+        self.friction_stiffness = stiff                    # h·k/m per joint, worst posture
         has = (f.viscous > 0) | (f.static > 0)
         mask = {"explicit": np.zeros(self.n, bool), "implicit": has,
                 "auto": has & (self.friction_stiffness > STIFFNESS_BOUND)}[mode]
