@@ -70,20 +70,24 @@ class PhysicalBounds:
             if not (isinstance(x, (int, float)) and math.isfinite(x) and x > 0):
                 raise ValueError(f"PhysicalBounds.{name} must be a finite number > 0; got {x!r}")
 
-    def velocity_limits(self, robot) -> np.ndarray:
-        v = np.asarray(robot.v_max, dtype=float)
+    def velocity_limits(self, v_max) -> np.ndarray:
+        v = np.asarray(v_max, dtype=float)
         return np.where(np.isfinite(v), self.velocity_factor * v, self.velocity_abs)
 
 
 class _Guard:
-    """Allocation-free per-step check of :class:`PhysicalBounds` (one velocity, one error comparison)."""
+    """Allocation-free per-step check of :class:`PhysicalBounds` (one velocity, one error comparison). A plant
+    whose ``robot`` lacks names, v_max or the actuated mask (a test's duck-typed plant) gets defaults for them."""
 
-    def __init__(self, bounds: PhysicalBounds, robot):
-        self.bounds, self.names = bounds, robot.joint_names
-        self.v_lim = bounds.velocity_limits(robot)
-        self.e_lim = np.where(np.asarray(robot.actuated, bool), bounds.error or np.inf, np.inf)
-        self._x = np.zeros(robot.n)
-        self._bad = np.zeros(robot.n, dtype=bool)
+    def __init__(self, bounds: PhysicalBounds, plant):
+        n, robot = plant.n, getattr(plant, "robot", None)
+        self.bounds = bounds
+        self.names = tuple(getattr(robot, "joint_names", ())) or tuple(f"joint {i + 1}" for i in range(n))
+        self.v_lim = bounds.velocity_limits(getattr(robot, "v_max", np.full(n, np.inf)))
+        actuated = np.asarray(getattr(robot, "actuated", np.ones(n, bool)), bool)
+        self.e_lim = np.where(actuated, bounds.error or np.inf, np.inf)
+        self._x = np.zeros(n)
+        self._bad = np.zeros(n, dtype=bool)
 
     def check(self, t: float, q: np.ndarray, v: np.ndarray, q_d: np.ndarray) -> None:
         np.abs(v, out=self._x)
@@ -259,7 +263,7 @@ def simulate(plant, controller, trajectory, seconds: float, *, estimator=None, l
         _check_learner(learner)
     if bounds is not None and not isinstance(bounds, PhysicalBounds):
         raise TypeError(f"bounds must be a PhysicalBounds or None; got {type(bounds).__name__}")
-    guard = None if bounds is None else _Guard(bounds, plant.robot)
+    guard = None if bounds is None else _Guard(bounds, plant)
     est = _make_estimator(estimator, plant)
     steps = int(round(seconds / dt))
     ref = Reference(n)
