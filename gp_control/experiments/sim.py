@@ -8,10 +8,19 @@ the encoder-only Kalman filter (``--state encoder``: backward differences; ``--s
 ``--controller`` picks any law of ``gpc run controllers`` with its documented gains (default: computed torque,
 K_P = ω², K_D = 2ω); ``--safety`` wraps it in that experiment's safety stack (joint-limit avoidance, then
 torque saturation). Faults, one cell of a robustness sweep each (``gpc sweep sim --grid ...``):
-``--counts-per-rev`` and ``--encoder-noise`` (the encoder), ``--torque-noise`` (Gaussian, seeded, added to
+``--friction-feedforward`` adds the description's friction law at the reference velocity (what a light joint
+with a vendor's friction needs: bare computed torque cannot break it loose). ``--counts-per-rev`` and
+``--encoder-noise`` (the encoder), ``--torque-noise`` (Gaussian, seeded, added to
 every command before the plant's saturation) and ``--delay`` (the command of step k applied at step k + d; both
 plant-side, :mod:`robots.faults`), ``--payload`` (kg at the end effector, attached at ``--payload-time``).
 With the defaults the run is exactly the earlier ``gpc sim`` (bare computed torque, no fault).
+
+A URDF loads as :func:`robots.from_description` cleans it; ``--lock JOINT=VALUE[,JOINT=VALUE...]`` locks joints (an
+end-of-chain gripper joint is locked without it, and the notice says so), ``--ee-frame LINK`` picks the chain's end.
+
+A run that leaves physical bounds — a non-finite state, a joint faster than 10 × its v_max (100 rad/s where the
+description gives none), or an actuated joint more than π rad off its reference (:data:`BOUNDS`) — ends as
+diverged: one line naming the time, the joint and the bound, exit status 1, and no results folder.
 
 Metrics (``metrics.json``): per-joint ``rms_error``, ``max_error``, ``peak_torque``, ``chattering`` (lists over
 joints), ``rms_error_norm`` and the scalar summaries ``max_error_overall``, ``peak_torque_overall``;
@@ -19,6 +28,7 @@ joints), ``rms_error_norm`` and the scalar summaries ``max_error_overall``, ``pe
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,10 +36,27 @@ import numpy as np
 
 from gp_control.experiments.config import ExperimentConfig, param
 from gp_control.experiments.controllers import CONTROLLERS
+from gp_control.experiments.runner import PhysicalBounds
 
 NAME = "sim"
 HELP = ("one control law (default computed torque) on a joint sinusoid for a robot (shipped name or URDF/MJCF "
         "path): perturbed model vs plant, optional encoder/torque-noise/delay/payload faults")
+
+
+#: what a ``gpc sim`` run may not leave (see the module docstring)
+BOUNDS = PhysicalBounds(velocity_factor=10.0, velocity_abs=100.0, error=math.pi)
+
+
+def _lock_spec(v: tuple | None) -> str | None:
+    for item in v or ():
+        name, sep, value = str(item).partition("=")
+        try:
+            ok = bool(sep and name) and math.isfinite(float(value))
+        except ValueError:
+            ok = False
+        if not ok:
+            return f"each entry must be JOINT=VALUE with a finite value [rad or m]; got {item!r}"
+    return None
 
 
 def _robot_spec(v: str) -> str | None:
@@ -90,6 +117,11 @@ class Config(ExperimentConfig):
         When the payload is attached [s].
     """
     robot: str = param("iiwa7", "shipped robot name or path to a URDF/MJCF file", check=_robot_spec)
+    lock: tuple[str, ...] | None = param(None, "joints of a URDF to lock, JOINT=VALUE each (end-of-chain "
+                                               "gripper joints are locked at 0 without it)", check=_lock_spec,
+                                         nullable=True)
+    ee_frame: str | None = param(None, "end-effector link of a URDF (default: the end of its longest chain)",
+                                 nullable=True)
     seconds: float = param(5.0, "simulated time", unit="s", lo=0.0, lo_open=True, hi=3600.0)
     model_error: float = param(0.2, "relative perturbation of every inertial parameter of the nominal model "
                                     "(0.2 = ±20 %; 0 = exact)", unit="1", lo=0.0, hi=1.0, hi_open=True)
@@ -102,6 +134,9 @@ class Config(ExperimentConfig):
     dt: float = param(1e-3, "control period", unit="s", lo=0.0, lo_open=True, hi=0.1)
     controller: str = param("computed_torque", "control law (the laws and gains of gpc run controllers)",
                             choices=CONTROLLERS)
+    friction_feedforward: bool = param(False, "add the description's friction law at the reference velocity, "
+                                              "−τ_f(q̇_d) (data-sheet feedforward with the values the plant "
+                                              "uses too: an exact friction model)")
     safety: bool = param(False, "wrap the law in the safety stack of gpc run controllers (joint-limit avoidance, "
                                 "then torque saturation)")
     counts_per_rev: int | None = param(None, "encoder resolution (default: the robot's)", unit="counts/rev", lo=2,
@@ -154,6 +189,35 @@ def make_plant(robot, c: Config):
     return plant
 
 
+def load_robot(c: Config):
+    """The robot of ``--robot``, with ``--lock`` and ``--ee-frame`` applied when given."""
+    import robots
+
+    kwargs = {}
+    if c.lock:
+        kwargs["lock"] = {name: float(value) for name, _, value in (item.partition("=") for item in c.lock)}
+    if c.ee_frame is not None:
+        kwargs["ee_frame"] = c.ee_frame
+    return robots.load(c.robot, **kwargs)
+
+
+def stuck_joints(robot, model, traj, omega: float) -> list[str]:
+    r"""Actuated joints that friction holds under a stiffness-ω² law: :math:`f_{s,i} > m_{ii}\,\omega^2 A_i`.
+
+    :math:`m_{ii}` is the nominal M(q_d(0)) diagonal plus armature, :math:`A_i` the reference's swing; a PD of
+    stiffness :math:`m_{ii}\omega^2` must be an error :math:`f_s / (m_{ii}\omega^2)` behind to break the joint
+    loose, more than the whole swing here (a vendor's light wrist with 1 N·m of Coulomb friction).
+    """
+    from gp_control.types import Reference
+
+    ref = Reference(robot.n)
+    traj.sample(0.0, ref)
+    m_ii = np.diag(model.mass_matrix(ref.q))
+    swing = np.abs(np.asarray(getattr(traj, "amplitude", np.zeros((1, robot.n))))).sum(axis=0)
+    held = robot.actuated & (swing > 0) & (np.asarray(robot.friction.static) > m_ii * omega ** 2 * swing)
+    return [robot.joint_names[i] for i in np.flatnonzero(held)]
+
+
 def run(config: Config, progress: bool = False):
     """One closed-loop run of the chosen law.
 
@@ -181,7 +245,10 @@ def run(config: Config, progress: bool = False):
     from gp_control.types import Reference
 
     c = config
-    robot = robots.load(c.robot)
+    robot = load_robot(c)
+    if not robot.actuated.any():
+        raise ValueError(f"robot {robot.name!r} has no actuated joint (every <limit effort> is 0): a control law "
+                         "has nothing to act on")
     plant = make_plant(robot, c)
     model = robots.NominalModel(robot)
     if c.model_error > 0:
@@ -192,16 +259,23 @@ def run(config: Config, progress: bool = False):
     ref0 = Reference(robot.n)
     traj.sample(0.0, ref0)
     ctrl = make_controller(c.controller, model, robot, ref0.q, c.omega, safety=c.safety)
+    if c.friction_feedforward:
+        from gp_control.control import FrictionCompensation
+
+        ctrl = FrictionCompensation(ctrl, robots.FrictionKernel(robot.friction), velocity="reference")
     events = [(c.payload_time, lambda p: p.set_payload(c.payload))] if c.payload > 0 else []
-    rec = simulate(plant, ctrl, traj, c.seconds, estimator=c.state, events=events,
+    stuck = [] if c.friction_feedforward or not c.friction else stuck_joints(robot, model, traj, c.omega)
+    rec = simulate(plant, ctrl, traj, c.seconds, estimator=c.state, events=events, bounds=BOUNDS,
                    progress=f"{robot.name} sim" if progress else False)
     m = tracking_metrics(rec)
     rec.meta.update({"model_error": c.model_error, "seed": c.seed})
     metrics = {
         "robot": robot.name, "n_joints": robot.n, "joint_names": list(robot.joint_names),
-        "controller": c.controller, "trajectory": "joint_sinusoid", "estimator": rec.meta["estimator"],
+        "controller": c.controller + (" + friction feedforward" if c.friction_feedforward else ""),
+        "trajectory": "joint_sinusoid", "estimator": rec.meta["estimator"],
         "kp": kp, "kd": kd, **m,
         "passive_joints": [robot.joint_names[i] for i in np.flatnonzero(~robot.actuated)],
+        "friction_stuck_joints": stuck,
     }
     faults = [f"{k} {v:g}{u}" for k, v, u in (("torque noise", c.torque_noise, " N m"), ("delay", c.delay, " steps"),
                                              ("payload", c.payload, " kg")) if v]
@@ -217,7 +291,9 @@ def run(config: Config, progress: bool = False):
               "peak_torque": "max |τ_applied| per joint",
               "max_error_overall": "max over joints of max_error", "peak_torque_overall": "max over joints of peak_torque",
               "chattering": "mean |τ_k − τ_{k−1}| per joint",
-              "passive_joints": "joints without an actuator (their torque is 0)"},
+              "passive_joints": "joints without an actuator (their torque is 0)",
+              "friction_stuck_joints": "joints whose breakaway friction f_s exceeds m_ii ω² A_i, what the law "
+                                       "asks of the joint at an error as large as its swing A_i (see stuck_joints)"},
         figures={"tracking_error.png": lambda: _plot(rec, robot, title)},
         data=rec,
     )
@@ -243,6 +319,9 @@ def report(results) -> str:
              "max [deg]": np.degrees(m["max_error"][i]), "peak |tau| [Nm]": m["peak_torque"][i]}
             for i in range(m["n_joints"])]
     lines = [format_table(rows, list(rows[0])), f"RMS ||q_d - q|| = {m['rms_error_norm']:.4g} rad"]
+    lines += [f"note: {name}'s friction holds it: its breakaway torque exceeds what the law asks at an error as "
+              "large as its swing; --friction-feedforward compensates the description's friction"
+              for name in m.get("friction_stuck_joints", [])]
     lines += [f"note: {name} is passive; {m['controller'].replace('_', ' ')} cannot act on it (its torque is saturated "
               "to 0)"
               for name in m["passive_joints"]]
