@@ -53,7 +53,22 @@ _LOG2 = math.log(2.0)
 
 
 def friction_stiffness(params, M: np.ndarray, h: float) -> np.ndarray:
-    r"""Per-joint :math:`h\,k_i/m_i`: :math:`k_i = b_i + f_{s,i}/v_{\epsilon,i}`, :math:`m_i = 1/(M^{-1})_{ii}`."""
+    r"""Per-joint :math:`h\,k_i/m_i`: :math:`k_i = b_i + f_{s,i}/v_{\epsilon,i}`, :math:`m_i = 1/(M^{-1})_{ii}`.
+
+    Parameters
+    ----------
+    params : robots.FrictionParams
+        The friction law.
+    M : numpy.ndarray, shape (n, n)
+        A mass matrix (armature included).
+    h : float
+        The integration step [s].
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+        The stiffness ratio of each joint (explicit RK4 is stable below ~2.8).
+    """
     k = np.asarray(params.viscous) + np.asarray(params.static) / np.asarray(params.v_smooth)
     return h * k * np.diag(np.linalg.inv(M))
 
@@ -63,10 +78,16 @@ class ImplicitFriction:
 
     Parameters
     ----------
-    params : the plant's :class:`~robots.FrictionParams`.
-    mask : boolean (n,), the joints integrated implicitly.
-    h : the MuJoCo step [s].
-    tol : the solve stops when every velocity correction is below ``tol`` · v_ε + 1e-12 |u| [rad/s].
+    params : robots.FrictionParams
+        The plant's friction law.
+    mask : numpy.ndarray of bool, shape (n,)
+        The joints integrated implicitly.
+    h : float
+        The MuJoCo step [s].
+    tol : float, optional
+        The solve stops when every velocity correction is below ``tol`` · v_ε + 1e-12 · abs(u) [rad/s].
+    max_iter : int, optional
+        Most Newton / IRLS iterations per solve.
     """
 
     def __init__(self, params, mask: np.ndarray, h: float, tol: float = 1e-8, max_iter: int = 50):
@@ -93,7 +114,20 @@ class ImplicitFriction:
 
     # ---------------------------------------------------------------------------------------- law pieces
     def implicit_torque(self, v: np.ndarray, out: np.ndarray) -> np.ndarray:
-        """τ_I(v) = −(b v + f_s tanh(v/v_ε)) on S, 0 elsewhere."""
+        """The implicit part of the law, τ_I(v) = −(b v + f_s tanh(v/v_ε)) on S, 0 elsewhere.
+
+        Parameters
+        ----------
+        v : numpy.ndarray, shape (n,)
+            Joint velocities [rad/s].
+        out : numpy.ndarray, shape (n,)
+            Written in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``.
+        """
         np.divide(v, self.ve, out=self._s1)
         np.tanh(self._s1, out=self._s1)
         np.multiply(self.fs, self._s1, out=out)
@@ -102,7 +136,20 @@ class ImplicitFriction:
         return np.negative(out, out=out)
 
     def stribeck_remainder(self, v: np.ndarray, out: np.ndarray) -> np.ndarray:
-        """(f_s − f_c)(1 − exp(−(v/v_s)²)) tanh(v/v_ε) on S, 0 elsewhere: the part of the law left explicit."""
+        """The part of the law left explicit, (f_s − f_c)(1 − exp(−(v/v_s)²)) tanh(v/v_ε) on S, 0 elsewhere.
+
+        Parameters
+        ----------
+        v : numpy.ndarray, shape (n,)
+            Joint velocities [rad/s].
+        out : numpy.ndarray, shape (n,)
+            Written in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``.
+        """
         np.divide(v, self.vs, out=self._s2)
         np.multiply(self._s2, self._s2, out=self._s2)
         np.negative(self._s2, out=self._s2)
@@ -171,6 +218,20 @@ class ImplicitFriction:
         else one majorize–minimize (IRLS) step, which always does: minimizing ½(u − v*)ᵀM(u − v*) +
         h Σ ½ w_i u_i² with the secant weights w gives (M + h W) u = M v*. The start is v* moved by the previous
         friction impulse (a sticking joint's solution barely changes).
+
+        Parameters
+        ----------
+        model : mujoco.MjModel
+            The plant's model.
+        data : mujoco.MjData
+            Its data, after ``mj_forward`` at the substep's start.
+        tau_out : numpy.ndarray, shape (n,)
+            Written in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``tau_out``.
         """
         mujoco.mj_fullM(model, data, self._M)
         np.multiply(data.qacc, self.h, out=self._v0)

@@ -198,6 +198,8 @@ class Robot:
         The cleaned URDF text both engines load; ``None`` for MJCF, which they load from the file.
     locked : types.MappingProxyType, optional
         The joints locked off the main chain and their values.
+    a_max : numpy.ndarray or None, optional
+        Acceleration limits [rad/s²] (``None``: none; :attr:`accel_max` reads them as inf).
     """
 
     name: str

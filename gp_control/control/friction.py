@@ -34,6 +34,8 @@ class FrictionCompensation(_Wrapper):
         The inner law this layer wraps.
     friction : callable
         ``friction(v, out)`` writes the estimated friction force τ̂_f(v) (e.g. a ``robots.FrictionKernel``).
+    velocity : {"state", "reference"}, optional
+        Where τ̂_f is evaluated: the estimated velocity (default) or the reference q̇_d.
     """
 
     def __init__(self, controller, friction, velocity: str = "state"):

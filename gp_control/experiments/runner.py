@@ -39,7 +39,15 @@ __all__ = ["simulate", "Recording", "TruthState", "PhysicalBounds", "SimulationD
 
 
 class SimulationDiverged(RuntimeError):
-    """The closed loop left physical bounds at time ``t`` [s]; the message is one line naming joint and bound."""
+    """The closed loop left physical bounds at time ``t`` [s]; the message is one line naming joint and bound.
+
+    Parameters
+    ----------
+    t : float
+        Simulated time of the step that left the bounds [s].
+    reason : str
+        Which joint left which bound, with the values.
+    """
 
     def __init__(self, t: float, reason: str):
         super().__init__(f"simulation diverged at t = {t:.3f} s: {reason} (no results written)")
@@ -51,13 +59,16 @@ class SimulationDiverged(RuntimeError):
 class PhysicalBounds:
     """What a closed-loop run may not leave; checked every step on the plant's true state.
 
-    Attributes
+    Parameters
     ----------
-    velocity_factor : |q̇_i| may not exceed ``velocity_factor`` · v_max,i (far beyond what the joint's data
-        sheet allows: a run there has lost the arm, whatever its metrics would say).
-    velocity_abs : the bound [rad/s or m/s] on a joint whose description gives no v_max.
-    error : |q_d,i − q_i| bound [rad or m] on actuated joints, ``None`` (default) for no bound; passive joints
-        are never bounded (nothing tracks them).
+    velocity_factor : float, optional
+        A joint's speed may not exceed ``velocity_factor`` · v_max,i (far beyond what the joint's data sheet
+        allows: a run there has lost the arm, whatever its metrics would say).
+    velocity_abs : float, optional
+        The bound [rad/s or m/s] on a joint whose description gives no v_max.
+    error : float or None, optional
+        Bound [rad or m] on the tracking error :math:`|q_{d,i} - q_i|` of actuated joints, ``None`` (default)
+        for no bound; passive joints are never bounded (nothing tracks them).
     """
 
     velocity_factor: float = 10.0
@@ -71,6 +82,18 @@ class PhysicalBounds:
                 raise ValueError(f"PhysicalBounds.{name} must be a finite number > 0; got {x!r}")
 
     def velocity_limits(self, v_max) -> np.ndarray:
+        """The per-joint speed bound.
+
+        Parameters
+        ----------
+        v_max : array_like
+            The joints' velocity limits (inf where none is given).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``velocity_factor`` · v_max where finite, ``velocity_abs`` elsewhere.
+        """
         v = np.asarray(v_max, dtype=float)
         return np.where(np.isfinite(v), self.velocity_factor * v, self.velocity_abs)
 
@@ -343,16 +366,16 @@ def simulate(plant, controller, trajectory, seconds: float, *, estimator=None, l
         Checked every step on the true state (default: non-finite state or |q̇| > 10 v_max); ``None`` checks
         only finiteness.
 
-    Raises
-    ------
-    SimulationDiverged
-        When the plant's state becomes non-finite or leaves ``bounds``.
-
     Returns
     -------
     Recording
         Truth, what the controller saw, the reference, torques and every named output of the controller
         (``controller.outputs``, recorded each step after ``compute``).
+
+    Raises
+    ------
+    SimulationDiverged
+        When the plant's state becomes non-finite or leaves ``bounds``.
     """
     if not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and seconds > 0):
         raise ValueError(f"seconds must be a duration > 0; got {seconds!r}")

@@ -84,6 +84,10 @@ class Config(ExperimentConfig):
         Seed of the model perturbation, encoder noise and random choices.
     robot : str, optional
         Shipped robot name or path to a URDF/MJCF file.
+    lock : tuple of str or None, optional
+        Joints of a URDF to lock, JOINT=VALUE each (end-of-chain gripper joints are locked at 0 without it).
+    ee_frame : str or None, optional
+        End-effector link of a URDF (default: the end of its longest chain).
     seconds : float, optional
         Simulated time [s].
     model_error : float, optional
@@ -100,6 +104,9 @@ class Config(ExperimentConfig):
     controller : str, optional
         Control law (the laws and gains of gpc run controllers). One of ``feedforward_pd``,
         ``feedforward_variable_pd``, ``computed_torque``, ``fl_pid``, ``passivity``, ``pd_gravity``, ``sliding_mode``.
+    friction_feedforward : bool, optional
+        Add the description's friction law at the reference velocity, −τ_f(q̇_d) (data-sheet feedforward with the
+        values the plant uses too: an exact friction model).
     safety : bool, optional
         Wrap the law in the safety stack of gpc run controllers (joint-limit avoidance, then torque saturation).
     counts_per_rev : int or None, optional
@@ -190,7 +197,18 @@ def make_plant(robot, c: Config):
 
 
 def load_robot(c: Config):
-    """The robot of ``--robot``, with ``--lock`` and ``--ee-frame`` applied when given."""
+    """The robot of ``--robot``, with ``--lock`` and ``--ee-frame`` applied when given.
+
+    Parameters
+    ----------
+    c : Config
+        The run's configuration.
+
+    Returns
+    -------
+    robots.Robot
+        The loaded description.
+    """
     import robots
 
     kwargs = {}
@@ -207,6 +225,22 @@ def stuck_joints(robot, model, traj, omega: float) -> list[str]:
     :math:`m_{ii}` is the nominal M(q_d(0)) diagonal plus armature, :math:`A_i` the reference's swing; a PD of
     stiffness :math:`m_{ii}\omega^2` must be an error :math:`f_s / (m_{ii}\omega^2)` behind to break the joint
     loose, more than the whole swing here (a vendor's light wrist with 1 N·m of Coulomb friction).
+
+    Parameters
+    ----------
+    robot : robots.Robot
+        The robot (actuated mask, joint names).
+    model : robots.NominalModel
+        The controller's model (its mass matrix at q_d(0)).
+    traj : gp_control.types.Trajectory
+        The reference; its ``amplitude`` (when it has one) is the swing.
+    omega : float
+        Bandwidth ω of the law [rad/s].
+
+    Returns
+    -------
+    list of str
+        Names of the joints that friction holds.
     """
     from gp_control.types import Reference
 
