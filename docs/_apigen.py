@@ -89,7 +89,7 @@ def write_api_pages(folder: Path) -> list[str]:
         head = [f"``{title}``", "=" * (len(title) + 4), ""]
         if title in {p for t, ps in SECTIONS if t == title for p in ps}:
             head += [f".. automodule:: {title}", "   :no-members:", ""]
-        _write_if_changed(folder / f"{title}.rst", "\n".join(head) + "\n".join(sections))
+        _write_if_changed(folder / f"{title}.rst", "\n".join(head) + "\n" + "\n".join(sections))
     index = ["API reference", "=============", "",
              "Every public name of the three packages, from its numpydoc docstring (generated from ``__all__``).",
              "", ".. toctree::", "   :maxdepth: 1", ""] + [f"   {t}" for t in pages] + [""]

@@ -20,7 +20,9 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import shutil
 import sys
+import textwrap
 import time
 import traceback
 import warnings
@@ -46,6 +48,7 @@ GROUP_HELP = {
 }
 
 EXIT_USAGE, EXIT_ERROR, EXIT_INTERRUPTED = 2, 1, 130
+DESCRIPTION_WIDTH = 100  # the paragraph of ``gpc <command> --help``
 
 
 class UsageError(Exception):
@@ -67,11 +70,31 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="show the full traceback on errors (also: environment variable GPC_DEBUG=1)")
 
 
+class _HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """One screen: the description as written (already wrapped), options one per line where the terminal allows."""
+
+    def __init__(self, prog):
+        width = min(shutil.get_terminal_size((120, 24)).columns, 120)
+        super().__init__(prog, max_help_position=30, width=width)
+
+
+def command_description(module) -> str:
+    """What ``gpc <command> --help`` says above the options: the one-line ``HELP``, the module's plain-text
+    ``DESCRIPTION`` paragraph (wrapped) and where its documentation page is (``DOCS``, a page under ``docs/``)."""
+    parts = [module.HELP.strip()]
+    if getattr(module, "DESCRIPTION", ""):
+        parts.append(textwrap.fill(" ".join(module.DESCRIPTION.split()), width=DESCRIPTION_WIDTH))
+    if getattr(module, "DOCS", ""):
+        parts.append(f"Documentation: docs/{module.DOCS}.md (the site: make docs, then "
+                     f"docs/_build/html/{module.DOCS}.html).")
+    return "\n\n".join(parts)
+
+
 def _add_module_command(subparsers, name: str, module_name: str):
     module = importlib.import_module(module_name)
-    doc = (module.__doc__ or module.HELP).strip()
-    p = subparsers.add_parser(name, help=module.HELP.replace("%", "%%"), description=doc,
-                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = subparsers.add_parser(name, help=module.HELP.replace("%", "%%"),
+                              description=command_description(module).replace("%", "%%"),
+                              usage=getattr(module, "USAGE", "%(prog)s [options]"), formatter_class=_HelpFormatter)
     _common(p)
     if hasattr(module, "Config"):
         from gp_control.experiments.config import add_arguments

@@ -40,6 +40,11 @@ from gp_control.experiments.config import ExperimentConfig, param
 
 NAME = "controllers"
 HELP = "every tracking controller on the iiwa and the WAM (exact model vs ±20 % mismatch) + sampling-time sweep"
+DESCRIPTION = ("Every tracking law (computed torque, PID, feedforward PD, passivity-based, PD + gravity, sliding "
+               "mode, in the safety stack) on the iiwa and the WAM, on a joint sinusoid and a task-space circle, "
+               "with the exact model and with the default mismatch. Also a computed-torque sampling-time sweep and a "
+               "breakdown of the mismatch into model, friction and estimation parts.")
+DOCS = "experiments/controllers"  # its page of the documentation: docs/<DOCS>.md
 
 ROBOTS = ("iiwa7", "wam4")
 TRAJECTORIES = ("joint_sinusoid", "task_circle")

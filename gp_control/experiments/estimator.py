@@ -59,6 +59,11 @@ from gp_control.experiments.config import ExperimentConfig, param
 NAME = "estimator"
 HELP = ("encoder-only q̇/q̈ estimation benchmark: Kalman filters, fixed-lag/RTS smoothers vs finite "
         "differences, Butterworth, Savitzky-Golay (iiwa7 multi-sine, pendubot swing-up)")
+DESCRIPTION = ("Encoder-only velocity and acceleration estimation: the kinematic and model-based Kalman filters, the "
+               "fixed-lag and RTS smoothers, finite differences, Butterworth and Savitzky-Golay differentiators, "
+               "each tuned per joint against the truth, on the iiwa (multi-sine) and the Pendubot (swing-up), for "
+               "several encoder resolutions with and without noise.")
+DOCS = "experiments/estimator"  # its page of the documentation: docs/<DOCS>.md
 
 DT = 1e-3
 SKIP_S = 0.5

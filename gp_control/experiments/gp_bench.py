@@ -37,6 +37,10 @@ from gp_control.experiments.config import ConfigError, ExperimentConfig, param
 
 NAME = "bench/gp"
 HELP = "benchmark: sparse online GP vs GPyTorch ExactGP/SGPR on the iiwa acceleration perturbation (nMSE, latency)"
+DESCRIPTION = ("The GP regression benchmark on iiwa data under the default mismatch: the sparse online GP at several "
+               "budgets, the exact GP, GPyTorch SGPR and zero correction, scored by nMSE per joint on held-out "
+               "points, and the time of a predict plus update against GPyTorch in the same process.")
+DOCS = "experiments/gp_bench"  # its page of the documentation: docs/<DOCS>.md
 
 LATENCY_POINTS = 500        # training points of the GPyTorch latency model
 DELAY = 20                  # samples of the delayed-update stream (a 20 ms fixed-lag smoother at 1 kHz)

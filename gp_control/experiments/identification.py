@@ -48,6 +48,12 @@ from gp_control.experiments.config import ExperimentConfig, param
 NAME = "identification"
 HELP = ("dynamic identification from safe (sliding-mode) exploration: optimized excitation, LS/WLS/LMI "
         "estimates, feedforward + PD tracking per excitation vs the ±20 % CAD model")
+DESCRIPTION = ("Dynamic identification from safe exploration: an optimized Fourier excitation, sliding mode on the "
+               "CAD model inside the safety layers, least squares, weighted least squares and the physically "
+               "consistent (LMI) estimate from encoder data, then feedforward + PD tracking with the identified "
+               "model against the CAD model, held-out torque prediction and the error of the base parameters, on the "
+               "iiwa and the WAM.")
+DOCS = "experiments/identification"  # its page of the documentation: docs/<DOCS>.md
 
 ROBOTS = ("iiwa7", "wam4")
 EXCITATIONS = ("circle", "figure8", "cosine0", "fourier_opt", "fourier_half_freq", "fourier_half_amp",

@@ -58,6 +58,12 @@ from gp_control.experiments.config import ExperimentConfig, param
 NAME = "ilc"
 HELP = ("frequency-domain iterative learning control on the iiwa: the lecture's two-joint experiment and the "
         "7-DoF arm (beta = 1, and beta < 1 with an unmodeled delay)")
+DESCRIPTION = ("Frequency-domain iterative learning control (a PD with gravity plus a feedforward refined between "
+               "trials): the lecture's two-joint experiment on the iiwa with most of gravity counterbalanced and "
+               "strong dry friction, and the 7-DoF iiwa under the default mismatch with and without a gravity model "
+               "and with an unmodeled delay. The contraction factor is checked before any trial; the measured errors "
+               "per iteration are compared with the linear theory.")
+DOCS = "experiments/ilc"  # its page of the documentation: docs/<DOCS>.md
 
 CASES = ("two_joint_lecture", "iiwa7_no_model_beta1", "iiwa7_gravity_beta1", "iiwa7_delay_beta1",
          "iiwa7_delay_robust")

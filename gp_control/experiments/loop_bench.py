@@ -35,6 +35,11 @@ from gp_control.experiments.config import ExperimentConfig, param
 NAME = "loop"
 FILL_NOVELTY = 1e-4
 HELP = "benchmark: the online-learning FBL step (latency and period at M = 100, 300) and the real-time factor"
+DESCRIPTION = ("Times the online-learning controller step outside the simulator over recorded steps (latency from "
+               "the encoder reading to the torque, and the whole period with the GP update and the smoother), with "
+               "the shared dictionary and with per-joint ARD dictionaries, against the nominal loop measured in the "
+               "same process, and the real-time factor of the whole learning experiment.")
+DOCS = "experiments/loop_bench"  # its page of the documentation: docs/<DOCS>.md
 
 
 @dataclass(frozen=True)

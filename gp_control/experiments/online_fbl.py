@@ -40,6 +40,12 @@ from gp_control.experiments.config import ConfigError, ExperimentConfig, param
 
 NAME = "online-fbl"
 HELP = "online-learning approximate FBL on the iiwa from encoder positions (nominal vs learned vs oracle)"
+DESCRIPTION = ("The headline experiment: the iiwa's controller knows its dynamics only to the model error and "
+               "nothing of its friction, sees only encoder positions, and learns the feedback-linearization error "
+               "while it runs with sparse online GPs. Three runs on the same periodic motion: nominal, learned and "
+               "the oracle. Robustness studies: a payload, encoder resolutions and noise, seeds of the model error, "
+               "the variance rule, design choices and the learned model in the Kalman prediction.")
+DOCS = "experiments/online_fbl"  # its page of the documentation: docs/<DOCS>.md
 
 PERIOD = 4.0
 AMPLITUDE = (0.9, 0.7, 0.45, 0.8, 0.65, 0.8, 0.8)

@@ -65,6 +65,12 @@ from gp_control.experiments.config import ConfigError, ExperimentConfig, param
 
 NAME = "pendubot-ilc"
 HELP = "Pendubot swing-up by iterative learning: CasADi planner + PFL + LQR catch, GP corrections refitted per trial"
+DESCRIPTION = ("Pendubot swing-up by iterative learning: per model-error seed and maneuver (down-down to up-up and "
+               "to down-up), plan the swing-up with CasADi and IPOPT on the nominal model plus the learned "
+               "corrections, run one trial (partial feedback linearization tracking the plan, then the balancing law "
+               "at the goal, state from the encoders), and refit the GPs of the acceleration error on all data so "
+               "far.")
+DOCS = "experiments/pendubot_ilc"  # its page of the documentation: docs/<DOCS>.md
 
 _MANEUVERS = ("up-up", "down-up")
 

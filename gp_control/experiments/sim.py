@@ -30,6 +30,12 @@ from gp_control.experiments.controllers import CONTROLLERS
 NAME = "sim"
 HELP = ("one control law (default computed torque) on a joint sinusoid for a robot (shipped name or URDF/MJCF "
         "path): perturbed model vs plant, optional encoder/torque-noise/delay/payload faults")
+DESCRIPTION = ("One control law (computed torque by default, or any law of gpc run controllers, optionally inside "
+               "the safety layers) tracks the robot's default joint sinusoid on the MuJoCo plant while it knows only "
+               "the perturbed Pinocchio model. The state comes from the encoders (Kalman filter by default). Faults "
+               "can be added one by one: torque noise, an input delay, a payload picked up mid-run. Writes the "
+               "tracking metrics, the tracking-error figure and the recording.")
+DOCS = "experiments/sim"  # its page of the documentation: docs/<DOCS>.md
 
 
 def _robot_spec(v: str) -> str | None:

@@ -27,6 +27,10 @@ from gp_control.experiments.config import ExperimentConfig, param
 
 NAME = "sweep_bench"
 HELP = "a 100-cell sweep of gpc sim cells serially and with 2 worker processes in one process: speedup"
+DESCRIPTION = ("Runs the same grid of gpc sim cells twice through the sweep machinery, serially and with worker "
+               "processes, in one process, and reports the speedup, whether every cell's metrics are identical, and "
+               "the machine's load average before, between and after.")
+DOCS = "experiments/sweep_bench"  # its page of the documentation: docs/<DOCS>.md
 GOAL_SPEEDUP = 1.8
 
 

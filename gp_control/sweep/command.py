@@ -22,6 +22,12 @@ from pathlib import Path
 
 NAME = "sweep"
 HELP = "run an experiment over a grid of settings (methods x faults x seeds): resumable, local or on Ray"
+DESCRIPTION = ("Runs every cell of a grid file (methods x fault settings x seeds, YAML) through the experiment's run "
+               "function, serially, on local worker processes or on Ray. Each finished cell is written at once; a "
+               "re-run of the same command resumes. At the end: summary.json (mean, std, min, max over seeds per "
+               "grid point, robustness score per method), the tables and the plots.")
+USAGE = "%(prog)s EXPERIMENT --grid FILE.yaml --out DIR [options]"
+DOCS = "user_guide/sweeps"  # its page of the documentation: docs/<DOCS>.md
 
 
 def add_arguments(p) -> None:
