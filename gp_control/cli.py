@@ -93,7 +93,7 @@ def command_description(module) -> str:
 def _add_module_command(subparsers, name: str, module_name: str):
     module = importlib.import_module(module_name)
     p = subparsers.add_parser(name, help=module.HELP.replace("%", "%%"),
-                              description=command_description(module).replace("%", "%%"),
+                              description=command_description(module),
                               usage=getattr(module, "USAGE", "%(prog)s [options]"), formatter_class=_HelpFormatter)
     _common(p)
     if hasattr(module, "Config"):

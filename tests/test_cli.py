@@ -96,3 +96,25 @@ def test_ctrl_c_ends_with_one_line_and_status_130(tmp_path):
     assert p.returncode == 130, err
     assert "Traceback" not in err and "interrupted" in err
     assert not out.exists()        # nothing half-written
+
+
+@pytest.mark.parametrize("argv", [a for a in _argvs() if len(a) == 2 or a in (["sim"], ["sweep"])],
+                         ids=lambda a: " ".join(a))
+def test_command_help_is_one_plain_screen_pointing_at_an_existing_docs_page(argv, capsys):
+    """``--help`` above the options: HELP, one plain DESCRIPTION paragraph (no reST), a docs page that exists."""
+    import importlib
+    from pathlib import Path
+
+    group, name = (argv[0], argv[1]) if len(argv) == 2 else (None, argv[0])
+    module = importlib.import_module(COMMANDS[(group, name)])
+    for markup in ("``", ":class:", ":func:", ":mod:", ":math:", ":data:", ".. "):
+        assert markup not in module.DESCRIPTION, (name, markup)
+    page = Path(__file__).resolve().parents[1] / "docs" / f"{module.DOCS}.md"
+    assert page.is_file(), page
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(argv + ["--help"])
+    text = capsys.readouterr().out
+    head = text.split("\noptions:")[0].split("\npositional arguments:")[0]
+    assert module.HELP in head and f"docs/{module.DOCS}.md" in head
+    assert " ".join(module.DESCRIPTION.split()) == " ".join(head.split("\n\n")[2].split())
+    assert len(head.splitlines()) <= 15, head

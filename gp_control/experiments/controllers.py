@@ -1,32 +1,9 @@
 """``gpc run controllers``: every tracking controller on the iiwa and the WAM, exact model vs default mismatch.
 
-Grid: robot ∈ {iiwa7, wam4} × trajectory ∈ {joint_sinusoid, task_circle} × condition ∈ {exact, mismatch} ×
-controller (feedforward + PD, feedforward + variable PD, computed torque, FL + PID, passivity-based, PD + gravity,
-sliding mode), each wrapped in the safety stack (joint-limit avoidance, then torque saturation), plus a
-sampling-time sweep of computed torque (Tc ∈ {0.5, 1, 2, 5, 10} ms, joint sinusoid, both conditions).
+The set-up, the studies, the measured numbers and the figures are on the documentation page
+``docs/experiments/controllers.md``; :data:`DESCRIPTION` is the paragraph its ``--help`` prints.
 
-Conditions
-----------
-exact : nominal model = the plant's parameters, frictionless plant, controller reads the plant's true state.
-mismatch : nominal model perturbed ±20 % (``NominalModel.perturbed(0.2, seed)``), plant friction on, quantized
-    encoders; state from :class:`gp_control.estimation.EncoderKalmanFilter` (steady-state kinematic filter,
-    jerk density :data:`gp_control.estimation.kalman.DEFAULT_JERK_DENSITY`) on the encoder positions.
-
-Gains (one bandwidth ω = 10 rad/s for all, so the laws are comparable): acceleration-level laws (computed
-torque, FL + PID, variable PD) K_P = ω², K_D = 2ω, K_I = ω³/4 (Routh margin K_P K_D / K_I = 8); torque-level laws
-(feedforward + PD, passivity-based, PD + gravity) the same scaled by the nominal inertia diagonal at the start
-posture; sliding mode Λ = ω, K = thesis' diag(15, 40, 8, 15) on the WAM and 0.2 τ_max on the iiwa, boundary
-layer φ = K / (20 ω m̂_ii) (switching slope K/φ = 20 ω m̂_ii, i.e. a 200 rad/s velocity loop).
-
-Metrics (after ``SKIP`` s of start-up, in which the estimator converges), per row: rms_error_norm = RMS over
-time of ‖q_d − q‖ [rad]; per joint (lists, as in ``gpc sim``) rms_error, max_error [rad], peak_torque [N·m],
-chattering [N·m per step]; their scalar summaries max_error_overall (max over joints), peak_torque_overall,
-chattering_mean (mean over joints); rms_cartesian_error = RMS of ‖x_d − FK(q)‖ [m] (x_d = FK(q_d) for joint
-trajectories); us_per_step = median wall time of the controller stack's ``compute`` [µs] measured inside the
-loop; diverged (bool, with diverged_reason); saturated_fraction and limit_layer_active_fraction tell how often the
-safety stack changed the law's command (ideally never on these in-limit references). ``mismatch_breakdown``
-repeats computed torque on the sinusoid with one ingredient of the mismatch at a time (model only, friction
-only, encoder + Kalman estimation only) to show which one dominates.
+Sources: the trajectory-control lecture (De Luca, Robotics 2); the WAM robust-exploration thesis §3.3-§3.4.
 """
 from __future__ import annotations
 

@@ -1,50 +1,7 @@
 r"""``gpc run estimator``: q̇ and q̈ from quantized encoder positions — Kalman filters and smoothers vs baselines.
 
-Signals (MuJoCo plant with the robot's friction; the controller sees the *true* state so every encoder setting
-records the same motion, and only :meth:`robots.Plant.read` — quantization ``Δ round(q/Δ)`` plus Gaussian
-noise — differs):
-
-* **iiwa7** tracking a three-tone multi-sine per joint with computed torque on a ±10 % nominal model;
-* **iiwa7-frictionless** (``--frictionless``, off in quick runs; 2^18): the same motion without plant friction, a
-  diagnostic that separates the estimators' noise/lag trade-off from the friction transients at velocity
-  reversals;
-* **pendubot** swung up by energy pumping on the shoulder (:class:`gp_control.control.EnergyPumping`,
-  |τ₁| ≤ 6 N·m): both links reach several rad/s and the elbow tumbles — a benchmark signal, not a swing-up controller.
-
-Encoders ``--counts`` (default 2^14, 2^18, 2^20 counts/rev; quick 2^18 only), each without and with white noise
-(``--noise`` rad, default 1e-5). The goals and figures are scored at 2^18.
-
-Methods (rows of ``metrics.json``; ``causal`` = the estimate of step k uses data up to k only):
-
-==================  ======  =====================================================================
-method              causal  what
-==================  ======  =====================================================================
-fd                  yes     backward differences
-fd_butter           yes     FD + 2nd-order Butterworth, cutoffs for q̇ and q̈ tuned separately
-fd_butter_cascade   yes     q̈ = LP(Δ LP(q̇)), both cutoffs tuned for q̈
-filterpy_kf         yes     filterpy ``KalmanFilter`` (block-diagonal 3n state), same model as kf_ca
-kf_ca               yes     ours, Wiener-acceleration model, steady gain (the control-step path)
-kf_cj               yes     ours, Wiener-jerk model (4 states per joint)
-kf_model            yes     ours, model-based prediction through the (±10 %) nominal model and τ
-kf_model_friction   yes     kf_model plus a wrong-by-design nominal friction (0.8x, no Stribeck)
-fls_5/10/20ms       no      steady-state fixed-lag smoother, estimate of step k emitted at k + L
-fls_model_5/10/20ms no      the same smoother around kf_model_friction
-savgol              no      Savitzky–Golay (offline, centred), windows tuned for q̇ and q̈
-rts                 no      RTS smoother over the whole trial
-==================  ======  =====================================================================
-
-Every tunable parameter (cutoffs, windows, spectral densities) is chosen per joint on a log grid by that
-joint's q̈ RMSE against the plant's truth on the evaluated signal itself (q̇ cutoff / window by the q̇ RMSE):
-"best tuned", oracle-style, for baselines and Kalman filters alike (:mod:`gp_control.estimation.tuning`;
-``--tuning-grid coarse``, the quick default, uses about half the grid points; ``tuning_grids`` in metrics.json lists the
-grids used). Metrics skip the first 0.5 s (start-up transients)
-and the last 25 samples (which a 20 ms fixed-lag smoother has not emitted yet):
-
-* ``rmse_qd``, ``rmse_qdd``: over all joints and samples [rad/s, rad/s²];
-* ``lag_ms``: delay of the q̈ estimate behind the truth at the peak of their cross-correlation, the estimate
-  placed at the step it refers to (``lag_qd_ms`` the same for q̇);
-* ``latency_ms``: how long after its sample an estimate is available (0 causal, L fixed-lag, null offline);
-* ``us_per_step``: median wall time of one online update (3 repeats) — offline methods: batch time / N.
+The set-up, the studies, the measured numbers and the figures are on the documentation page
+``docs/experiments/estimator.md``; :data:`DESCRIPTION` is the paragraph its ``--help`` prints.
 """
 from __future__ import annotations
 

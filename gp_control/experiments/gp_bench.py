@@ -1,29 +1,10 @@
 """``gpc bench gp``: the sparse online GP against GPyTorch on the iiwa's acceleration perturbation.
 
-Protocol (Nguyen-Tuong & Peters, AISTATS 2010; ../shared/reference/experiments.md §2): the iiwa7 tracks joint
-sinusoids with computed torque on the ±20 % perturbed nominal model (MuJoCo plant with friction). Inputs
-x = (q, q̇, u) ∈ R²¹ (u = outer-loop acceleration of computed torque), targets y = q̈_true − u per joint (the
-acceleration perturbation the GP must learn). Samples at 500 Hz; ``--n-train`` points form the training stream,
-``--n-test`` points (blocks held out in time) the test set. Metric nMSE = MSE / Var(y_test) per joint.
+The set-up, the studies, the measured numbers and the figures are on the documentation page
+``docs/experiments/gp_bench.md``; :data:`DESCRIPTION` is the paragraph its ``--help`` prints.
 
-Methods: online sparse GP fed sample by sample (predict, then update, as in a control loop) at the three
-``--budgets`` M (default 100, 300, 1000; quick 50, 100, 200) with ARD per joint (``online_M<M>``, named by the
-real budget; ν = ``--novelty``, and ``--novelty-large`` for the largest budget so that it is actually used) and,
-at the middle (reference) budget, with one shared dictionary and shared hyperparameters (``online_shared_M<M>``);
-the exact GP on all training points (``exact``: dense float64 Cholesky with the same hyperparameters, because
-GPyTorch's ExactGP needs several minutes per joint at N = 12,000 on this machine; GPyTorch's ExactGP itself runs
-on a ``--exact-gpytorch-points`` subset, ``exact_gpytorch_N<n>``, and the two implementations are compared on
-that subset, ``exact_gpytorch_vs_cholesky_max_rel_diff``); GPyTorch SGPR with ``--sgpr-inducing`` inducing
-points (``sgpr_M<m>``; inducing inputs and hyperparameters trained by Adam); the zero correction.
-Hyperparameters of the online GPs and the exact GP: type-II ML with GPyTorch on a random ``--fit-points``
-subset of the training stream.
-
-Latency (µs per sample, all 7 joints, on ``--threads`` BLAS threads, over the second half of the stream):
-median of online predict (mean + variance) and update, and the 90th percentile of predict + update
-(``*_step_p90``); GPyTorch ExactGP (N = 500, batch of 7 joints) single-point predict with exact and with LOVE
-variances (``gpytorch_exact_predict`` is the faster of the two) and one ``get_fantasy_model`` update, in the
-same process. ``speedup_vs_gpytorch`` = (GPyTorch predict + fantasy update) / (online reference-budget predict
-+ update).
+Source: D. Nguyen-Tuong, J. Peters, "Local Gaussian process regression for real-time model-based robot control" (the
+protocol).
 """
 from __future__ import annotations
 

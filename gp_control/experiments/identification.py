@@ -1,40 +1,9 @@
 """``gpc run identification``: safe exploration, dynamic identification and which excitation gives the model
-that tracks best (the WAM robust-exploration thesis, §4: Fig. 4.6/4.7), on the iiwa and the WAM 4-DoF.
 
-Protocol, per robot
--------------------
-1. Excitation design (:func:`identification.optimize_fourier`): a rest-to-rest Fourier series (PRESETS: N, ω_f,
-   acceleration limit) minimizing cond of the column-scaled base observation matrix under the position limits
-   (inside the joint-limit-avoidance band), 90 % of the velocity limits, the acceleration limit and a torque
-   limit of ``torque_fraction`` τ_max evaluated with the CAD model (the model known before identification).
-   Reported: ``cond_initial`` (the optimizer's seeded start) and ``cond_optimized``; ``cond`` also holds the
-   full standard-parameter matrix's cond (rank deficient: inf with its zero columns, ~1e16–1e18 without them,
-   the thesis' 5.154e16 kind) and, on the WAM, the thesis' published series on our model.
-2. Safe exploration: sliding mode on the CAD model (±``model_error``, gains of ``gpc run controllers``:
-   Λ = 10 rad/s, K = thesis diag(15, 40, 8, 15) N·m on the WAM / 0.2 τ_max on the iiwa, boundary layer) inside
-   joint-limit avoidance and torque saturation, encoder-only Kalman state, drives the plant (friction,
-   armature, 18-bit encoders) along each excitation for ``excitation_seconds``: task-space circle and figure-8
-   (r = 0.1 m, one cycle per π s), cosine class 0, the optimized series and its thesis variants (half
-   frequency: same path at half speed; half amplitude; N = 1: optimized with one harmonic), plus the thesis
-   series on the WAM.
-3. Identification from each run: encoder positions → RTS smoother (jerk density ``jerk_density``) → regressor,
-   commanded torques; both parallel low-passed (``cutoff_hz``) and decimated to ``rate_hz`` (200 Hz, as the
-   thesis); OLS, WLS and the LMI-consistent estimate (the CAD values fix the non-identifiable directions);
-   the consistent one becomes the identified model (rigid body + viscous/Coulomb friction).
-4. Evaluation: feedforward + PD (τ = û(q_d, q̇_d, q̈_d) + K_P e + K_D ė, K_P = ω² m̂_ii, K_D = 2ω m̂_ii with
-   ω = ``omega`` and m̂_ii of the CAD model at the start posture — the same gains for every model, so only the
-   feedforward differs), safety layers, Kalman state, for ``test_seconds`` on each of the four test
-   trajectories (circle, figure-8, cosine class 0, optimized series); per-joint MSE of q_d − q (true state)
-   after ``SKIP`` s. Rows: every identified model, the CAD model (no friction, ±20 %) and the optimized-series
-   model without its friction feedforward.
-5. Held-out torque prediction: a further exploration run on cosine class 1 (never used for identification),
-   processed like the training data; nMSE per joint of the predicted vs the commanded (filtered) torque.
-6. Parameter error against the plant's true base parameters β = K θ (θ: the exact description's inertials
-   and armature, the plant's viscous and Coulomb friction; the plant's Stribeck excess has no column in the
-   default model, see ``friction``).
+The set-up, the studies, the measured numbers and the figures are on the documentation page
+``docs/experiments/identification.md``; :data:`DESCRIPTION` is the paragraph its ``--help`` prints.
 
-``smoother_sweep`` justifies the jerk density: for each q_c the held-out torque nMSE of the optimized-series
-WLS model (no truth needed) next to the smoothed q̇, q̈ errors against the plant's truth.
+Source: the WAM robust-exploration thesis, §4 (identification protocol, Fig. 4.6/4.7).
 """
 from __future__ import annotations
 

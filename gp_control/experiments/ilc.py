@@ -1,49 +1,10 @@
 r"""``gpc run ilc``: frequency-domain iterative learning control on the iiwa (De Luca, Paesano, Ulivi 1992).
 
-Every case repeats one rest-to-rest motion from the same initial state (``simulate`` once per trial with the
-same :class:`~gp_control.ilc.ILCLearner`), with the trial law τ = K_P e + K_D ė [+ ĝ(q)] + v_k(t)
-(:class:`~gp_control.ilc.PDFeedforward`), v_1 = 0, the state from the encoder-only Kalman filter, and between
-trials v_{k+1} = α u'_k + β v_k on RTS-smoothed encoder data. Gains per joint: K_P = ω² M̂_ii, K_D = 2ω M̂_ii
-with M̂_ii the ±20 % model's inertia diagonal at the middle of the motion (the design model W_i of every
-joint uses the same M̂_ii, F̂_V = 0: the nominal model has no friction). α is a zero-phase Butterworth
-(``alpha_cutoff_hz``, order 2, forward-backward: α = |H|²). The contraction factor |β − αW| is checked against
-the trajectory's bandwidth (99.9 % of the energy of q̇_d) before the first trial.
+The set-up, the studies, the measured numbers and the figures are on the documentation page
+``docs/experiments/ilc.md``; :data:`DESCRIPTION` is the paragraph its ``--help`` prints.
 
-Cases
------
-two_joint_lecture
-    The lecture's experiment re-created: joints 2 and 4 of the iiwa (shoulder and elbow pitch) move
-    ``stroke_deg`` (160°) in opposite directions at ``speed_deg_s`` (50°/s); the other joints are held at the
-    home posture by the same law. Gravity balanced to ``balance`` (90 %) by an ideal counterbalance
-    (:class:`robots.variants.GravityBalancedPlant`), dry friction ``dry_friction_scale`` (6×) the data-sheet
-    Coulomb and static values; the law compensates the residual gravity ĝ = (1 − balance) ĝ_model. β = 1.
-    Scored on the two moving joints.
-iiwa7_no_model_beta1
-    The full 7-DoF iiwa with the default mismatch (±20 % model, plant friction, 2^18 encoders) on an
-    out-and-back motion of all joints; the law has **no dynamic model** (no ĝ, v_1 = 0); β = 1. (The goal.)
-iiwa7_gravity_beta1
-    The same with the lecture's initial law PD + ĝ(q) (ĝ from the ±20 % model); β = 1.
-iiwa7_delay_beta1
-    The same as iiwa7_gravity_beta1 with an unmodeled input delay of ``delay_ms`` (:class:`robots.faults.ControlDelay`):
-    with the delay, |1 − αW| exceeds 1 above the bandwidth (reported, and warned about before trial 1, by the
-    analysis that knows the delay); content there grows slowly.
-iiwa7_delay_beta<β>
-    The same with β = ``beta_robust`` (< 1): |β − αW| < 1 at every frequency with the delay, and the error
-    converges to the bounded residual e_∞ = (1 − β)/(1 − β + αW) e_1 the theory predicts from the first trial
-    (with W including the delay; ``predicted_residual_rms`` vs ``measured_residual_rms``).
-
-Metrics (``metrics.json``): ``cases`` maps a case to ``error_rms_per_iteration`` (RMS over time of ‖q_d − q‖
-over the scored joints, true state, k = 1 … iterations) [rad], ``monotone`` (strict decrease at every
-iteration), ``final_over_first``, ``over_first_at_k12`` (e_12 / e_1), ``max_contraction_factor`` (max of
-|β − αW| over the trajectory's bandwidth, design model), ``max_contraction_factor_overall`` (up to Nyquist),
-``max_contraction_factor_with_delay`` (analysis with the delay, delay cases), the linear theory's prediction
-from trial 1 (``predicted_error_rms_per_iteration``, ``predicted_residual_rms``), per-joint first/last RMS
-errors and the warnings of the contraction check.
-
-Source: A. De Luca, G. Paesano, G. Ulivi, "A frequency-domain approach to learning control: implementation for
-a robot manipulator", IEEE Trans. Industrial Electronics 39(1), 1992; the Robotics 2 lecture "Iterative
-learning control" (its experiment: joints 2 and 3 of a 6R arm, ≈ 90 % gravity balanced, high friction,
-160° at 50°/s, errors at k = 1, 3, 6, 12).
+Source: A. De Luca, G. Paesano, G. Ulivi, "A frequency-domain approach to learning control: implementation for a
+robot manipulator", IEEE Trans. Industrial Electronics 39(1), 1992.
 """
 from __future__ import annotations
 

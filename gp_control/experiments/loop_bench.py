@@ -1,27 +1,7 @@
 """``gpc bench loop``: the online-learning FBL controller's step, timed outside the simulator.
 
-Data: one learning run of the iiwa (``gpc run online-fbl``'s plant, model, trajectory and hyperparameters) is
-recorded — encoder positions, the reference, the applied torques — and replayed step by step through a fresh
-controller stack (:class:`gp_control.learning.OnlineLearningFBL`) on one BLAS thread, at dictionary budgets
-M = 100 and 300, with one shared dictionary (what ``gpc run online-fbl`` uses) and with ARD per joint.
-
-Before the timed pass, one untimed pass over the same data fills the dictionary to its budget (novelty
-threshold ``FILL_NOVELTY`` = 1e-4, the GP's floor, for this fill, so that the budget rather than the data sets
-the size, and the timed pass runs with replacement at every insertion; the sizes reached are in
-``metrics.json``). The replay is open loop — the recorded accelerations do not respond to the correction — so the
-correction is computed at every step (GP mean and variance) but not applied (``enabled = False``): otherwise the
-learner's targets y = u + ε − q̈ would contain the GP's own output and the GP would chase itself. Per step k:
-
-* ``latency_us`` — from the encoder reading to the torque command: the estimator update (Kalman filter inside
-  the fixed-lag smoother), the GP predict (mean and variance, for the variance rule) and the feedback
-  linearization (M̂, n̂ by Pinocchio): what must happen before the torque is sent;
-* ``period_us`` — everything the loop does in one period: the above plus the learner's step (the pair of step
-  k − L from the smoother, the GP update with it).
-
-Medians and 99th percentiles over ``steps`` steps. The peer, measured in the same process, is the nominal loop
-(the same estimator and feedback linearization, no GP): ``latency_over_nominal``. ``realtime_factor`` is the
-whole learning experiment — MuJoCo plant, estimator, controller, GP and learner — simulated seconds per wall
-second (the learned run of ``gpc run online-fbl`` with its defaults).
+The set-up, the studies, the measured numbers and the figures are on the documentation page
+``docs/experiments/loop_bench.md``; :data:`DESCRIPTION` is the paragraph its ``--help`` prints.
 """
 from __future__ import annotations
 

@@ -1,32 +1,9 @@
 r"""``gpc run online-fbl``: online-learning approximate feedback linearization on the iiwa, from encoders only.
 
-The headline experiment (the lecture's "On-line learning scheme"; Capotondi et al., CoRL 2019; setup in
-``../shared/reference/experiments.md`` §1): the controller knows the iiwa's dynamics only to ±``model_error``
-and nothing of its friction, sees only 2^18-count encoder positions, and learns the feedback-linearization
-error while it runs (:class:`gp_control.learning.OnlineLearningFBL`).
+The set-up, the studies, the measured numbers and the figures are on the documentation page
+``docs/experiments/online_fbl.md``; :data:`DESCRIPTION` is the paragraph its ``--help`` prints.
 
-Plant: MuJoCo iiwa7 with viscous + Coulomb + Stribeck friction and armature (plant only), encoders, 1 ms control.
-Trajectory (``variant``): ``six`` — joints 1–6 on sinusoids about the home posture, joint 7 at rest (the paper's
-task); ``all`` — every joint moving (the lecture's variant). Amplitudes (0.9, 0.7, 0.45, 0.8, 0.65, 0.8, 0.8)
-rad and frequencies (0.25, 0.25, 0.5, 0.25, 0.5, 0.5, 0.5) Hz: every joint reaches 55–84 % of its velocity
-limit, joints 1, 2, 4 swing over 30–45 % of their range, and the motion is periodic with period
-:data:`PERIOD` = 4 s ("last period" = the last 4 s of a run).
-
-Three runs on the same plant and trajectory: ``nominal`` (approximate FBL on the wrong model, no learning,
-encoder-only Kalman state), ``learned`` (the same + the online GP), ``oracle`` (exact model, exact friction
-compensation, true state: the floor). Gains K_P = ω², K_D = 2ω (ω = 10 rad/s by default).
-
-Hyperparameters (``hyper``): ``excitation`` (default) — a ``excitation_seconds`` run of the nominal law on a
-different two-tone multi-sine before learning, RTS-smoothed, type-II ML with GPyTorch on 600 of its samples
-(:func:`~gp_control.learning.fit_correction_hyperparameters`); ``defaults`` — derived from the robot's limits
-(:func:`default_hyperparameters`). The sensitivity study scales the fitted lengthscales by ½ and 2 and the
-noise by 10.
-
-Robustness (``robustness``): a +``payload_kg`` point mass at the flange attached at mid-run (recovery time to
-within 1.5× the pre-payload error, :func:`payload_recovery`); encoders 2^14 / 2^18 / 2^20 without and with
-``encoder_noise``; ``seeds`` seeds of the model error (a new excitation fit for each); the variance rule (the
-first second of learning with and without it, and a motion far from the data with the learned GP frozen); the
-learned model in the Kalman prediction (:class:`~gp_control.learning.LearnedForwardDynamics`).
+Sources: the lecture "On-line learning scheme"; Capotondi, Turrisi, Gaz, Modugno, Oriolo, De Luca, CoRL 2019.
 """
 from __future__ import annotations
 

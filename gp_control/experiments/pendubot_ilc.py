@@ -1,56 +1,7 @@
 """``gpc run pendubot-ilc``: Pendubot swing-up by iterative learning with GP regressors.
 
-Per model-error seed and maneuver (down-down → up-up, down-down → down-up), iterations 0..K: plan the swing-up
-(CasADi + IPOPT, :mod:`gp_control.planning`) on the nominal model (iteration 0) or the nominal model plus the
-learned acceleration corrections, warm-started from the last plan; run one trial on the MuJoCo plant from rest at
-down-down — collocated PFL of the active joint tracking the plan (PD + the online GP's correction), LQR balancing at
-the goal once the LQR cost-to-go falls below the switching level (:mod:`gp_control.control.pfl`), states from the
-encoder positions through the Kalman filter; then refit the GPs of the passive and active joints' acceleration
-perturbations on all data so far (RTS-smoothed encoder record, GPyTorch hyperparameters;
-:class:`gp_control.learning.AccelerationLearner`).
-
-The plant's parameters come from a parameter file (``--robot-params FILE``, default the benchmark set C.1,
-:mod:`robots.pendubot`); the nominal model is off by ±``model_error`` (masses, COMs, inertias; seeded) and has no
-friction; the plant has viscous + Coulomb friction on both joints and the torque limit.
-
-The planner's learned model (``--residual-gp``): by default the explicit-basis part of the learned correction
-(rigid-body and friction terms, :mod:`gp_control.learning.corrections`); ``--residual-gp`` adds the 2-output GP of
-the basis residual. Measured on the C.1 set, 5 seeds, iterations 0..3, with the dithered balance: caught and held
-by iteration 2 in 5 of 5 seeds for both maneuvers with the basis part; with the residual GP, up-up in 1 of 5 (its
-iteration-2 plans missed the goal by ‖x(T) − x*‖ = 0.26–2.05) and down-up in 3 of 5.
-
-Swing law (``--tracking``): by default PFL + a time-varying LQR along the plan (gains from the planning model —
-nominal plus the learned corrections, GP means included — linearized along the plan; :mod:`gp_control.planning.tracking`),
-so the passive joint is steered back to its planned motion through the coupling; ``pd`` = PFL + PD on the active
-joint only (the passive joint open loop). With the TVLQR the hand-over to the balancing law happens at the plan's
-end T (the TVLQR's terminal cost is the balancing LQR's).
-
-Balancing (``--balance``): the LQR is designed on the linearization at the goal of the nominal PFL model plus the
-*structured* part of the learned correction without its Coulomb terms (explicit basis, not the residual GP: near the
-goal the GP has little data; the Coulomb slope at zero velocity is a stiff damping a stuck joint does not have).
-The passive joint's dry friction (Coulomb 0.06, static 0.08 N·m on the C.1 set, inside the documented 0.03–0.09
-N·m) makes the up-up balance hard: on the exact model, from four pushes of ≤ 0.05 rad and ≤ 0.3 rad/s at the top,
-the LQR alone held 4 of 4 with friction on joint 1 only and 0 of 4 with the passive joint's friction. The reason
-(:func:`gp_control.control.pfl.critical_passive_damping`): the up-up linearization with a passive damping k loses
-controllability at k* = 0.14 N·m·s/rad (C.1), the LQR gain changes sign across it, and dry friction's
-describing-function damping 4F_c/(πa) passes through k* (up to ∞, stuck) as the passive velocity amplitude a shrinks.
-``dither`` (default) keeps the passive joint slipping with a 10 Hz dither on the active joint's acceleration
-(:class:`gp_control.control.pfl.DitheredBalance`, ``--dither-frequency``, ``--dither-velocity-up-up`` = the passive
-velocity amplitude it asks for, 1.5 rad/s, ramped in over one period): averaged over a period its Coulomb friction
-is the damping 2F̂_c/(πv_d), well below k*, for which the LQR is designed (weight ``--balance-r``); F̂_c is the
-learned basis' passive Coulomb term (0 at iteration 0). On the exact model it holds the pushes the LQR alone loses
-(tests/control/test_pfl.py). At down-up the LQR is stable for every passive damping, but its slowest pole goes to 0
-as the damping grows (−3.2 1/s at 0, −0.19 at 1 N·m·s/rad): a stuck joint leaves the arm at an offset it leaves
-only by creeping (seed 3 of the full run sat 0.30 rad off for seconds). A weak dither
-(``--dither-velocity-down-up`` 0.3 rad/s; the coupling is weak there, M_pa/M_pp = 0.37, so more would saturate the
-motor) unsticks it. ``stick-slip`` switches to a locked-body law while the passive joint sticks
-(:class:`gp_control.control.pfl.StickSlipBalance`): it holds link 2 upright, but at the offset at which the joint
-stuck. A virtual passive damping d in the LQR design (``--lqr-damping-up-up``) stabilizes the stuck mode but
-destabilizes the slipping one; default 0.
-
-Metrics (``metrics.json``): ``maneuvers`` (the first seed) and ``seeds`` (every seed) map ``up-up`` / ``down-up`` to
-``{"iterations": [{"final_state_error", "tracking_rms", "peak_torque", "caught", ...}], "first_success_iteration"}``;
-``summary`` has per maneuver the first success iteration of every seed and the wall time per iteration.
+The set-up, the studies, the measured numbers and the figures are on the documentation page
+``docs/experiments/pendubot_ilc.md``; :data:`DESCRIPTION` is the paragraph its ``--help`` prints.
 """
 from __future__ import annotations
 

@@ -1,21 +1,7 @@
 """``gpc sim``: one control law on a joint sinusoid for any robot, under model mismatch and plant faults.
 
-The plant is MuJoCo with the robot's friction, armature and encoders; the controller uses the Pinocchio nominal
-model perturbed by ``--model-error`` (0 = exact parameters) and, by default, only sees encoder positions through
-the encoder-only Kalman filter (``--state encoder``: backward differences; ``--state truth``: the exact state).
-``--robot`` takes a shipped name (iiwa7, pendubot, wam4) or the path of a URDF/MJCF file with inertials.
-
-``--controller`` picks any law of ``gpc run controllers`` with its documented gains (default: computed torque,
-K_P = ω², K_D = 2ω); ``--safety`` wraps it in that experiment's safety stack (joint-limit avoidance, then
-torque saturation). Faults, one cell of a robustness sweep each (``gpc sweep sim --grid ...``):
-``--counts-per-rev`` and ``--encoder-noise`` (the encoder), ``--torque-noise`` (Gaussian, seeded, added to
-every command before the plant's saturation) and ``--delay`` (the command of step k applied at step k + d; both
-plant-side, :mod:`robots.faults`), ``--payload`` (kg at the end effector, attached at ``--payload-time``).
-With the defaults the run is exactly the earlier ``gpc sim`` (bare computed torque, no fault).
-
-Metrics (``metrics.json``): per-joint ``rms_error``, ``max_error``, ``peak_torque``, ``chattering`` (lists over
-joints), ``rms_error_norm`` and the scalar summaries ``max_error_overall``, ``peak_torque_overall``;
-``data.npz`` is the whole :class:`~gp_control.experiments.Recording`.
+The set-up, the studies, the measured numbers and the figures are on the documentation page
+``docs/experiments/sim.md``; :data:`DESCRIPTION` is the paragraph its ``--help`` prints.
 """
 from __future__ import annotations
 

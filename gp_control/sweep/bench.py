@@ -1,18 +1,7 @@
 """``gpc bench sweep``: the same grid serially and with N worker processes, in one process; the speedup.
 
-The grid: ``cells`` cells of ``gpc sim`` on the iiwa (every law of ``gpc run controllers`` in its safety stack,
-seeds 0, 1, …; ``seconds`` of simulated time each — the size of one ``gpc run controllers`` run), taken in
-order from controller × seed. It is run twice through :func:`gp_control.sweep.run_sweep` — the whole machinery:
-grid expansion, cell records written atomically, aggregation and plots — once with the serial backend and once
-with the process backend and ``workers`` workers, each into a fresh temporary folder (deleted afterwards: the
-benchmark writes only its own results). The start-up of the workers (spawned interpreters importing MuJoCo and
-Pinocchio) is part of the parallel time.
-
-Metrics: ``serial_s``, ``parallel_s`` (wall times), ``speedup`` = serial_s / parallel_s against ``goal_speedup``
-(1.8 on 2 cores), ``identical`` (every cell's metrics equal bit for bit between the two runs), the median wall
-and CPU time of a cell in each run, the CPU share the cells got, and the 1-minute load average of the machine
-before, between and after (the speedup on a shared machine says little without them: with the kernel's
-``sched_autogroup`` on, a saturated machine gives one session — the sweep and all its workers — one fair part).
+The set-up, the studies, the measured numbers and the figures are on the documentation page
+``docs/experiments/sweep_bench.md``; :data:`DESCRIPTION` is the paragraph its ``--help`` prints.
 """
 from __future__ import annotations
 

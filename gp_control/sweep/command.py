@@ -1,19 +1,7 @@
 """``gpc sweep EXPERIMENT --grid FILE.yaml --out DIR``: an experiment over a grid of config overrides.
 
-Runs every cell of the grid (see ``gp_control/sweep/grid.py`` for the file format; ``--grid controllers`` names a
-shipped grid in ``gp_control/sweep/grids/``) through the experiment's ``run(config)``, on ``--backend serial``,
-``process`` (default: local worker processes, one BLAS thread each) or ``ray`` (a local Ray instance, or the
-cluster at ``--address``). Each finished cell is written at once, atomically, to ``DIR/cells/<name>.json``; a
-re-run of the same command skips them (resume after a crash, a kill or Ctrl-C). A failing cell records its error
-and the sweep goes on; failed cells are not retried on a re-run unless ``--retry-failed``. At the end:
-``DIR/summary.json`` (mean ± std, min, max, count over seeds per grid point; robustness score per method),
-the tables printed here, and the plots ``error_vs_fault.png``, ``robustness.png``.
-
-The sweep keeps each cell's metrics, not its figures or recorded data: rerun one cell with the experiment's
-own command (its settings are the cell record's ``config``) to get those.
-
-Errors: a bad option or grid value ends with one line and exit status 2; Ctrl-C with one line and status 130,
-leaving the finished cells in place.
+The set-up, the studies, the measured numbers and the figures are on the documentation page
+``docs/user_guide/sweeps.md``; :data:`DESCRIPTION` is the paragraph its ``--help`` prints.
 """
 from __future__ import annotations
 
