@@ -33,3 +33,27 @@ bench: $(STAMP)
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache
+
+# ---- documentation: `make docs` builds the site (warnings are errors, the gallery runs); `make docs-check`
+# builds it from a clean tree and checks it in headless Chromium (installs the Debian chromium when missing).
+DOCS_STAMP := $(VENV)/.docs-installed
+DOCS_HTML  := docs/_build/html
+
+$(DOCS_STAMP): $(STAMP) pyproject.toml
+	$(PY) -m pip install --quiet -e '.[docs]'
+	touch $(DOCS_STAMP)
+
+.PHONY: docs docs-clean docs-check docs-figures
+docs: $(DOCS_STAMP)
+	MPLBACKEND=agg $(PY) -m sphinx -b html -W --keep-going docs $(DOCS_HTML)
+
+docs-clean:
+	rm -rf docs/_build docs/gallery docs/api/generated docs/api/*.rst docs/sg_execution_times.rst
+
+docs-check: docs-clean $(DOCS_STAMP)
+	command -v chromium >/dev/null || (apt-get update -qq && apt-get install -y -qq chromium)
+	MPLBACKEND=agg $(PY) -m sphinx -b html -W --keep-going docs $(DOCS_HTML)
+	$(PY) scripts/docs_browser_check.py $(DOCS_HTML) --screenshots docs/_build/screenshots
+
+docs-figures: $(STAMP)   # re-run the experiments (--quick) whose figures the experiment pages show
+	MPLBACKEND=agg $(PY) scripts/docs_experiment_figures.py
