@@ -36,7 +36,7 @@ def _submodules(package: str) -> list[str]:
     return sorted(f"{package}.{m.name}" for m in pkgutil.iter_modules(mod.__path__) if not m.name.startswith("_"))
 
 
-def public_names(seen: dict[int, str] | None = None) -> list[tuple[str, str, list[str]]]:
+def public_names(seen: dict | None = None) -> list[tuple[str, str, list[str]]]:
     """``(title, module, names)`` for every API page section, each object once."""
     seen = {} if seen is None else seen
     out = []
@@ -49,7 +49,7 @@ def public_names(seen: dict[int, str] | None = None) -> list[tuple[str, str, lis
                     obj = getattr(mod, name)
                     if inspect.ismodule(obj):
                         continue
-                    key = id(obj) if (inspect.isclass(obj) or inspect.isroutine(obj)) else id((module, name))
+                    key = id(obj) if (inspect.isclass(obj) or inspect.isroutine(obj)) else (name, id(obj))
                     if key in seen:
                         continue
                     seen[key] = f"{module}.{name}"
