@@ -40,7 +40,8 @@ estimates["consistent (LMI)"] = ident.consistent(obs, base, Wb, eq.y, prior, sig
 for name, est in estimates.items():
     err = np.linalg.norm(est.beta - beta_true) / np.linalg.norm(beta_true)
     print(f"{name:17s} ||β̂ − β|| / ||β|| = {err:.2%}, residual RMS per joint {est.residual_rms.round(3)} N·m")
-print("CAD model (no friction) error:", f"{np.linalg.norm(base.from_standard(prior) - beta_true) / np.linalg.norm(beta_true):.1%}")
+cad_error = np.linalg.norm(base.from_standard(prior) - beta_true) / np.linalg.norm(beta_true)
+print(f"CAD model (no friction) ||β_CAD − β|| / ||β|| = {cad_error:.1%}")
 
 model = ident.IdentifiedModel.from_theta(obs, estimates["consistent (LMI)"].theta)   # rigid body + friction
 k = np.arange(0, rec.steps, 20)

@@ -32,7 +32,7 @@ planner = SwingUpPlanner(PlanarTwoLink.from_model(model), maneuver, c.horizon, t
 design = design_kinematic(2, c.dt, c.smoother_density, counts_per_rev=plant.counts_per_rev)
 learner = AccelerationLearner(model, design, tau_max, window=c.horizon + c.catch_window + 0.5, budget=c.budget,
                               basis=c.basis, online_stride=c.online_stride, seed=0)
-seconds, goal, plan = c.horizon + c.catch_window + 2.0, goal_state(maneuver), None
+seconds, goal, plan = c.horizon + c.catch_window + 1.0, goal_state(maneuver), None
 fig, ax = plt.subplots(figsize=(7, 3.4))
 with threadpool_limits(1):                         # small matrices: threads only cost on shared cores
     for it in range(3):

@@ -3,7 +3,7 @@ A sweep over seeds and faults, local and on Ray
 ===============================================
 
 :func:`gp_control.sweep.run_sweep` runs any experiment over a grid of config overrides: here ``gpc sim`` on the
-WAM, two control laws × three model-error seeds × one-at-a-time faults (torque noise, an input delay) around the
+WAM, two control laws × two model-error seeds × one-at-a-time faults (torque noise, an input delay) around the
 nominal point. Each finished cell is written to disk at once (a re-run skips it), the summary aggregates over seeds,
 and the robustness score of a method is the mean over fault axes of the share of cells meeting the success bound.
 The same grid runs on a local process pool and on Ray (a local instance here; ``address=`` names a cluster) and
@@ -19,8 +19,8 @@ from gp_control.sweep import run_sweep
 grid = {
     "experiment": "sim",
     "base": {"robot": "wam4", "seconds": 1.0},
-    "product": {"controller": ["computed_torque", "sliding_mode"], "seed": [0, 1, 2]},
-    "cells": [{}, {"torque_noise": [0.5, 2.0]}, {"delay": [3, 10]}],
+    "product": {"controller": ["computed_torque", "sliding_mode"], "seed": [0, 1]},
+    "cells": [{}, {"torque_noise": [2.0]}, {"delay": [10]}],
     "method": "controller",
     "faults": {"torque_noise": ["torque_noise"], "delay": ["delay"]},
     "success": {"metric": "rms_error_norm", "max": 0.02},
@@ -45,7 +45,8 @@ def main():
     for p in local.summary["points"]:
         m = p["metrics"]["rms_error_norm"]
         fault = ", ".join(f"{k} {p['overrides'][k]}" for k in ("torque_noise", "delay") if k in p["overrides"])
-        print(f"{p['label']:16s} {fault or 'nominal':17s} RMS ||e|| over seeds {p['seeds']}: {m['mean']:.3f} ± {m['std']:.3f} rad")
+        print(f"{p['label']:16s} {fault or 'nominal':17s} RMS ||e|| over seeds {p['seeds']}: "
+              f"{m['mean']:.3f} ± {m['std']:.3f} rad")
     for method, row in local.summary["robustness"]["methods"].items():
         axes = {a: r["score"] for a, r in row["axes"].items()}
         print(f"{method:16s} robustness score {row['score']:.2f}, per fault axis {axes}")

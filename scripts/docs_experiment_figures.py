@@ -2,8 +2,8 @@
 
 The experiment pages of the documentation show the figures an experiment itself wrote, never an edited copy. This
 script runs each experiment through the real ``gpc`` command (``--quick`` by default: smoke-test sizes; ``--full``
-for the goal runs), copies the PNG figures its results folder holds and the report it printed (``report.txt``), and writes
-``run.json`` beside them (the
+for the goal runs), copies the PNG figures its results folder holds and the report it printed (``report.txt``),
+and writes ``run.json`` beside them (the
 command, the package version, the git commit, the wall time and whether it was quick), which the page quotes under
 the figures. The Sphinx build only reads these files; it does not run experiments (``make docs`` must stay under
 10 minutes, a full run of every experiment takes hours).

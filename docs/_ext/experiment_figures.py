@@ -53,7 +53,8 @@ class ExperimentFigures(SphinxDirective):
         kind = "the quick form (smoke-test sizes, not the goal numbers)" if run.get("quick") else "the full run"
         commit = (run.get("git_commit") or "unknown")[:10]
         note = nodes.paragraph()
-        note += nodes.emphasis(text=(f"Report and figures written by `{run['command']}`, {kind}, in {run['wall_time_s']} s on "
+        note += nodes.emphasis(text=(f"Report and figures written by `{run['command']}`, {kind}, in "
+                                     f"{run['wall_time_s']} s on "
                                      f"{run['written']} (gp-control {run.get('version')}, commit {commit}); "
                                      f"regenerate with scripts/docs_experiment_figures.py."))
         out.append(note)
