@@ -73,8 +73,6 @@ def _section(module: str, names: list[str]) -> str:
             continue
         text += [f".. rubric:: {label}", "", ".. autosummary::", "   :toctree: generated",
                  "   :nosignatures:", ""]
-        if kind == "class":
-            text.insert(len(text) - 1, "   :template: class.rst")
         text += [f"   {n}" for n in group] + [""]
     return "\n".join(text)
 

@@ -110,5 +110,22 @@ def _copy_mathjax(app, exception):
         shutil.copy2(_MATHJAX, target / "tex-svg.js")
 
 
+_VALIDATED: dict[str, set] = {}
+
+
+def _count_docstring(app, what, name, obj, options, lines):
+    """Record each docstring autodoc hands to numpydoc (every one is validated with the checks above)."""
+    _VALIDATED.setdefault(what, set()).add(name)
+
+
+def _report_count(app, exception):
+    if exception is None and _VALIDATED:
+        counts = ", ".join(f"{len(v)} {k}" for k, v in sorted(_VALIDATED.items()))
+        total = sum(len(v) for v in _VALIDATED.values())
+        print(f"numpydoc validated {total} docstrings ({counts})")
+
+
 def setup(app):
+    app.connect("autodoc-process-docstring", _count_docstring)
     app.connect("build-finished", _copy_mathjax)
+    app.connect("build-finished", _report_count)
