@@ -36,6 +36,7 @@ EXPERIMENTS = {
     "pendubot_ilc": ["run", "pendubot-ilc"],
     "gp_bench": ["bench", "gp"],
     "loop_bench": ["bench", "loop"],
+    "sim": ["sim"],
 }
 
 
