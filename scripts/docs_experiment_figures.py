@@ -54,8 +54,10 @@ def run_one(name: str, full: bool) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / name
         t0 = time.perf_counter()
-        proc = subprocess.run([sys.executable, "-m", "gp_control", *command, "--out", str(out)], check=True,
-                              cwd=ROOT, capture_output=True, text=True)
+        proc = subprocess.run([sys.executable, "-m", "gp_control", *command, "--out", str(out)], cwd=ROOT,
+                              capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"gpc {' '.join(command)} failed (exit {proc.returncode}): {proc.stderr.strip()[-800:]}")
         wall = time.perf_counter() - t0
         report = "\n".join(line for line in proc.stdout.splitlines() if not line.startswith("wrote "))
         metrics = json.loads((out / "metrics.json").read_text())
@@ -82,10 +84,16 @@ def main(argv: list[str] | None = None) -> int:
                         help=f"experiments to run (default all: {', '.join(EXPERIMENTS)})")
     parser.add_argument("--full", action="store_true", help="the full runs (the goal numbers) instead of --quick")
     args = parser.parse_args(argv)
+    failed = []
     for name in args.names or list(EXPERIMENTS):
-        m = run_one(name, args.full)
+        try:
+            m = run_one(name, args.full)
+        except RuntimeError as exc:       # the others still run; the docs build then names the missing page
+            print(f"{name}: {exc}", file=sys.stderr, flush=True)
+            failed.append(name)
+            continue
         print(f"{name}: {len(m['figures'])} figures in {m['wall_time_s']} s ({m['command']})", flush=True)
-    return 0
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":
