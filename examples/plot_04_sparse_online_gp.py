@@ -10,10 +10,14 @@ point the posteriors agree to rounding; with a small budget the sparse GP is com
 """
 import matplotlib.pyplot as plt
 import numpy as np
+import torch
+from threadpoolctl import threadpool_limits
 
 from gp_control.gp import SparseOnlineGP, fit_hyperparameters
 from gp_control.gp.reference import gpytorch_posterior
 
+torch.set_num_threads(1)      # small matrices: threads only cost, most of all on shared cores
+threadpool_limits(1)          # the same for numpy's BLAS
 rng = np.random.default_rng(0)
 
 
@@ -28,9 +32,8 @@ hyper = fit_hyperparameters(X, Y, iterations=60)           # GPyTorch, exact mar
 print("lengthscales", hyper.lengthscale.round(3), "noise var", hyper.noise_var)
 
 # %%
-# Budget >= N and every point admitted: the online GP is the exact GP, sample by sample. (With many more
-# points than this a smooth kernel's Gram matrix is so ill-conditioned that a new point adds no numerical
-# novelty; the GP then projects it onto the dictionary instead of admitting it.)
+# Budget >= N and every point admitted: the online GP is the exact GP, sample by sample. (With many more points
+# a smooth kernel's Gram matrix is so ill-conditioned that a point adds no numerical novelty and is projected.)
 full = SparseOnlineGP(hyper, budget=400, novelty_threshold=0.0, min_novelty=1e-12)  # admit every point
 for x, y in zip(X[:60], Y[:60]):
     full.update(x, y)

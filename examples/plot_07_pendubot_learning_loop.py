@@ -11,6 +11,7 @@ the GPs of the acceleration error on all data (RTS-smoothed encoder record). Thi
 """
 import matplotlib.pyplot as plt
 import numpy as np
+import torch
 from threadpoolctl import threadpool_limits
 
 import robots
@@ -34,6 +35,7 @@ learner = AccelerationLearner(model, design, tau_max, window=c.horizon + c.catch
                               basis=c.basis, online_stride=c.online_stride, seed=0)
 seconds, goal, plan = c.horizon + c.catch_window + 1.0, goal_state(maneuver), None
 fig, ax = plt.subplots(figsize=(7, 3.4))
+torch.set_num_threads(1)                           # the GP fits between trials: small matrices, one thread
 with threadpool_limits(1):                         # small matrices: threads only cost on shared cores
     for it in range(3):
         anchor = None if plan is None else learner.executed(plan.t)
