@@ -11,7 +11,7 @@ PY     := $(VENV)/bin/python
 GPC    := $(VENV)/bin/gpc
 STAMP  := $(VENV)/.installed
 LOCK   := requirements.lock
-EXTRAS := test
+EXTRAS := test docs
 OUT    ?= results
 UV     := uv==0.13.8
 # pip finds the CPU torch wheel through this folder (also set by the machine's pip configuration)
@@ -66,3 +66,23 @@ test-latest:
 
 clean:
 	rm -rf $(VENV) .venv-latest .venv-lock $(OUT) .pytest_cache
+
+# ---- documentation: `make docs` builds the site (warnings are errors, the gallery runs); `make docs-check`
+# builds it from a clean tree and checks it in headless Chromium (installs the Debian chromium when missing).
+# The docs extra is in requirements.lock, so the one locked venv builds the site too.
+DOCS_HTML  := docs/_build/html
+
+.PHONY: docs docs-clean docs-check docs-figures
+docs: $(STAMP)
+	MPLBACKEND=agg $(PY) -m sphinx -b html -W --keep-going docs $(DOCS_HTML)
+
+docs-clean:
+	rm -rf docs/_build docs/gallery docs/api/generated docs/api/*.rst docs/sg_execution_times.rst
+
+docs-check: docs-clean $(STAMP)
+	command -v chromium >/dev/null || (apt-get update -qq && apt-get install -y -qq chromium)
+	MPLBACKEND=agg $(PY) -m sphinx -b html -W --keep-going docs $(DOCS_HTML)
+	$(PY) scripts/docs_browser_check.py $(DOCS_HTML) --screenshots docs/_build/screenshots
+
+docs-figures: $(STAMP)   # re-run the experiments (--quick) whose figures the experiment pages show
+	MPLBACKEND=agg $(PY) scripts/docs_experiment_figures.py

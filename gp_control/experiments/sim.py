@@ -1,30 +1,7 @@
 """``gpc sim``: one control law on a joint sinusoid for any robot, under model mismatch and plant faults.
 
-The plant is MuJoCo with the robot's friction, armature and encoders; the controller uses the Pinocchio nominal
-model perturbed by ``--model-error`` (0 = exact parameters) and, by default, only sees encoder positions through
-the encoder-only Kalman filter (``--state encoder``: backward differences; ``--state truth``: the exact state).
-``--robot`` takes a shipped name (iiwa7, pendubot, wam4) or the path of a URDF/MJCF file with inertials.
-
-``--controller`` picks any law of ``gpc run controllers`` with its documented gains (default: computed torque,
-K_P = ω², K_D = 2ω); ``--safety`` wraps it in that experiment's safety stack (joint-limit avoidance, then
-torque saturation). Faults, one cell of a robustness sweep each (``gpc sweep sim --grid ...``):
-``--friction-feedforward`` adds the description's friction law at the reference velocity (what a light joint
-with a vendor's friction needs: bare computed torque cannot break it loose). ``--counts-per-rev`` and
-``--encoder-noise`` (the encoder), ``--torque-noise`` (Gaussian, seeded, added to
-every command before the plant's saturation) and ``--delay`` (the command of step k applied at step k + d; both
-plant-side, :mod:`robots.faults`), ``--payload`` (kg at the end effector, attached at ``--payload-time``).
-With the defaults the run is exactly the earlier ``gpc sim`` (bare computed torque, no fault).
-
-A URDF loads as :func:`robots.from_description` cleans it; ``--lock JOINT=VALUE[,JOINT=VALUE...]`` locks joints (an
-end-of-chain gripper joint is locked without it, and the notice says so), ``--ee-frame LINK`` picks the chain's end.
-
-A run that leaves physical bounds — a non-finite state, a joint faster than 10 × its v_max (100 rad/s where the
-description gives none), or an actuated joint more than π rad off its reference (:data:`BOUNDS`) — ends as
-diverged: one line naming the time, the joint and the bound, exit status 1, and no results folder.
-
-Metrics (``metrics.json``): per-joint ``rms_error``, ``max_error``, ``peak_torque``, ``chattering`` (lists over
-joints), ``rms_error_norm`` and the scalar summaries ``max_error_overall``, ``peak_torque_overall``;
-``data.npz`` is the whole :class:`~gp_control.experiments.Recording`.
+The set-up, the studies, the measured numbers and the figures are on the documentation page
+``docs/experiments/sim.md``; :data:`DESCRIPTION` is the paragraph its ``--help`` prints.
 """
 from __future__ import annotations
 
@@ -41,6 +18,12 @@ from gp_control.experiments.runner import PhysicalBounds
 NAME = "sim"
 HELP = ("one control law (default computed torque) on a joint sinusoid for a robot (shipped name or URDF/MJCF "
         "path): perturbed model vs plant, optional encoder/torque-noise/delay/payload faults")
+DESCRIPTION = ("One control law (computed torque by default, or any law of gpc run controllers, optionally inside "
+               "the safety layers) tracks the robot's default joint sinusoid on the MuJoCo plant while it knows only "
+               "the perturbed Pinocchio model. The state comes from the encoders (Kalman filter by default). Faults "
+               "can be added one by one: torque noise, an input delay, a payload picked up mid-run. Writes the "
+               "tracking metrics, the tracking-error figure and the recording.")
+DOCS = "experiments/sim"  # its page of the documentation: docs/<DOCS>.md
 
 
 #: what a ``gpc sim`` run may not leave (see the module docstring)
