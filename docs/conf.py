@@ -50,6 +50,14 @@ numpydoc_show_class_members = False
 numpydoc_class_members_toctree = False
 numpydoc_xref_param_type = False
 numpydoc_validation_checks = {"all", "GL01", "ES01", "EX01", "SA01", "SS05", "SS06", "RT02"}
+# Not validated: module-level constants (ALL_CAPS: a tuple, dict or kernel instance carries its type's docstring,
+# which no edit can change; they are documented by their ``#:`` comments) and the fields of namedtuples (their
+# docstring is Python's "Alias for field number k"; the class docstring describes them).
+numpydoc_validation_exclude = {
+    r"\.[A-Z][A-Z0-9_]*$",
+    r"^gp_control\.estimation\.SmoothedTrial\.[A-Za-z_]+$",
+    r"^gp_control\.estimation\.tuning\.PairChoice\.[a-z_]+$",
+}
 
 # -- Markdown pages ---------------------------------------------------------------------------------------------------
 myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence", "deflist"]

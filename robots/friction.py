@@ -37,6 +37,20 @@ class FrictionKernel:
         self._s = np.zeros(n)
 
     def __call__(self, v: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """The friction force τ_f(q̇) of the law into ``out`` (allocation-free).
+
+        Parameters
+        ----------
+        v : numpy.ndarray, shape (n,)
+            Joint velocities [rad/s].
+        out : numpy.ndarray, shape (n,)
+            Written in place with the friction force [N·m].
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``.
+        """
         w, s = self._w, self._s
         np.divide(v, self.vs, out=w)        # w = q̇ / v_s
         np.multiply(w, w, out=w)            # w = (q̇ / v_s)²

@@ -56,7 +56,7 @@ def _module_objects(mod):
 
 def _methods(cls):
     for name, member in vars(cls).items():
-        if name.startswith("_"):
+        if name.startswith("_") and name != "__call__":     # a callable object's call is part of its API
             continue
         fn = member.__func__ if isinstance(member, (staticmethod, classmethod)) else member
         if inspect.isfunction(fn) or isinstance(member, property):

@@ -67,7 +67,20 @@ class FeedforwardTable:
         self._tmp = np.zeros(self.n)
 
     def __call__(self, t: float, out: np.ndarray) -> np.ndarray:
-        """û_d(t) into ``out`` (allocation-free)."""
+        """The tabulated feedforward û_d(t) into ``out`` (allocation-free).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        out : numpy.ndarray, shape (n,)
+            Written in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``.
+        """
         x = (t - self.t0) / self.dt
         if not math.isfinite(x):
             raise ValueError(f"t must be finite; got {t!r}")

@@ -48,6 +48,22 @@ class MeanOnly:
     """Variance rule ε = μ (the variance is ignored)."""
 
     def __call__(self, mean: np.ndarray, var: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """The correction ε = μ (the variance is not used).
+
+        Parameters
+        ----------
+        mean : numpy.ndarray, shape (n,)
+            The regressor's posterior mean μ.
+        var : numpy.ndarray, shape (n,)
+            Its posterior variance σ².
+        out : numpy.ndarray, shape (n,)
+            Written in place with ε.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``.
+        """
         np.copyto(out, mean)
         return out
 
@@ -87,6 +103,22 @@ class VarianceShrink:
         return cls(_latent_prior_var(gp))
 
     def __call__(self, mean: np.ndarray, var: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """The correction ε = max(0, 1 − σ²/σ₀²) μ.
+
+        Parameters
+        ----------
+        mean : numpy.ndarray, shape (n,)
+            The regressor's posterior mean μ.
+        var : numpy.ndarray, shape (n,)
+            Its posterior variance σ².
+        out : numpy.ndarray, shape (n,)
+            Written in place with ε.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``.
+        """
         w = self._w
         np.multiply(var, self._inv, out=w)      # σ²/σ²_0
         np.subtract(1.0, w, out=w)
@@ -137,6 +169,22 @@ class VarianceGate:
         return cls(_latent_prior_var(gp), fraction)
 
     def __call__(self, mean: np.ndarray, var: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """The correction ε = μ where σ² ≤ the threshold, 0 elsewhere.
+
+        Parameters
+        ----------
+        mean : numpy.ndarray, shape (n,)
+            The regressor's posterior mean μ.
+        var : numpy.ndarray, shape (n,)
+            Its posterior variance σ².
+        out : numpy.ndarray, shape (n,)
+            Written in place with ε.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``.
+        """
         np.less_equal(var, self._thr, out=self._w)   # 1.0 where confident
         np.multiply(self._w, mean, out=out)
         return out

@@ -316,6 +316,24 @@ class TrackActive:
         self.kd = float(check_gain("kd", kd, 1)[0])
 
     def __call__(self, t: float, a: int, state: JointState, ref: Reference) -> float:
+        """The PD outer loop on the actuated joint: w = q̈_d + k_p (q_d − q̂) + k_d (q̇_d − q̂̇).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        a : int
+            Index of the actuated joint.
+        state : gp_control.types.JointState
+            The estimated state.
+        ref : gp_control.types.Reference
+            The reference at ``t``.
+
+        Returns
+        -------
+        float
+            The outer-loop acceleration w of the actuated joint [rad/s²].
+        """
         return ref.a[a] + self.kp * (ref.q[a] - state.q[a]) + self.kd * (ref.v[a] - state.v[a])
 
     def reset(self) -> None:
@@ -356,6 +374,24 @@ class TrackPlanLQR:
         self.e = np.zeros(4)
 
     def __call__(self, t: float, a: int, state: JointState, ref: Reference) -> float:
+        """The time-varying LQR outer loop along the plan: w = w_plan(t) − K(t) x̃, angles wrapped.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        a : int
+            Index of the actuated joint.
+        state : gp_control.types.JointState
+            The estimated state.
+        ref : gp_control.types.Reference
+            The reference at ``t``.
+
+        Returns
+        -------
+        float
+            The outer-loop acceleration w of the actuated joint [rad/s²].
+        """
         k = min(max(int(t / self.dt + 0.5), 0), self._last)
         e = _wrapped_error(ref.q, state.q, ref.v, state.v, self.e)          # x_d − x̂, angles wrapped
         return ref.a[a] + float(self.K[k] @ e)                              # w = q̈_a,d + K(t)(x_d − x̂)
@@ -424,6 +460,24 @@ class StickSlipBalance:
         self._M, self._h, self._v = np.zeros((2, 2)), np.zeros(2), np.zeros(2)
 
     def __call__(self, t: float, a: int, state: JointState, ref: Reference) -> float:
+        """The balancing LQR with the stuck-mode switch of the passive joint (see the class docstring).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        a : int
+            Index of the actuated joint.
+        state : gp_control.types.JointState
+            The estimated state.
+        ref : gp_control.types.Reference
+            The reference at ``t``.
+
+        Returns
+        -------
+        float
+            The outer-loop acceleration w of the actuated joint [rad/s²].
+        """
         v2 = abs(state.v[1])
         if self.stuck and v2 > self.v_slip:
             self.stuck = False
@@ -513,6 +567,24 @@ class DitheredBalance:
         return self.amplitude * s * s * (3.0 - 2.0 * s) * math.sin(self._omega * tau)
 
     def __call__(self, t: float, a: int, state: JointState, ref: Reference) -> float:
+        """The balancing LQR plus the ramped dither of the class docstring.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        a : int
+            Index of the actuated joint.
+        state : gp_control.types.JointState
+            The estimated state.
+        ref : gp_control.types.Reference
+            The reference at ``t``.
+
+        Returns
+        -------
+        float
+            The outer-loop acceleration w of the actuated joint [rad/s²].
+        """
         return self.lqr(t, a, state, ref) + self.dither(t)
 
     def reset(self) -> None:
@@ -556,6 +628,24 @@ class LQRBalance:
         return _wrapped_error(state.q, self.q_goal, state.v, self._zero, out)
 
     def __call__(self, t: float, a: int, state: JointState, ref: Reference) -> float:
+        """The balancing LQR about the goal: w = −K x̃.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        a : int
+            Index of the actuated joint.
+        state : gp_control.types.JointState
+            The estimated state.
+        ref : gp_control.types.Reference
+            The reference at ``t``.
+
+        Returns
+        -------
+        float
+            The outer-loop acceleration w of the actuated joint [rad/s²].
+        """
         return -float(self.K @ self.error(state, self.x))   # w = −K x̃
 
     def reset(self) -> None:

@@ -363,7 +363,7 @@ def simulate(plant, controller, trajectory, seconds: float, *, estimator=None, l
     progress : bool or str, optional
         Show a tqdm bar (``True`` or a description).
     bounds : PhysicalBounds or None, optional
-        Checked every step on the true state (default: non-finite state or |q̇| > 10 v_max); ``None`` checks
+        Checked every step on the true state (default: a non-finite state, or a joint faster than 10 v_max); ``None`` checks
         only finiteness.
 
     Returns

@@ -79,7 +79,20 @@ class ILCLearner:
 
     # ------------------------------------------------------------------------------------------ step path
     def __call__(self, t: float, out: np.ndarray) -> np.ndarray:
-        """v_k(t) into ``out`` (the controller's feedforward source; allocation-free)."""
+        """The learned feedforward v_k(t) into ``out`` (the controller's feedforward source; allocation-free).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        out : numpy.ndarray, shape (n,)
+            Written in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``.
+        """
         return self._table(t, out)
 
     def begin_trial(self, trial: int) -> None:

@@ -61,6 +61,19 @@ class CartesianCircle(_PlanarPath):
     """
 
     def __call__(self, t: float, p: np.ndarray, v: np.ndarray, a: np.ndarray) -> None:
+        """The circle's point and its first two derivatives at ``t``.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        p : numpy.ndarray, shape (3,)
+            Written with the position [m].
+        v : numpy.ndarray, shape (3,)
+            Written with the velocity [m/s].
+        a : numpy.ndarray, shape (3,)
+            Written with the acceleration [m/s²].
+        """
         r, w = self.radius, self.omega
         s, c = math.sin(w * t), math.cos(w * t)
         np.copyto(p, self.p0)
@@ -84,6 +97,19 @@ class CartesianFigureEight(_PlanarPath):
     """
 
     def __call__(self, t: float, p: np.ndarray, v: np.ndarray, a: np.ndarray) -> None:
+        """The figure-8's point and its first two derivatives at ``t``.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        p : numpy.ndarray, shape (3,)
+            Written with the position [m].
+        v : numpy.ndarray, shape (3,)
+            Written with the velocity [m/s].
+        a : numpy.ndarray, shape (3,)
+            Written with the acceleration [m/s²].
+        """
         r, w = self.radius, self.omega
         s, c = math.sin(w * t), math.cos(w * t)
         s2, c2 = math.sin(2 * w * t), math.cos(2 * w * t)
