@@ -6,11 +6,26 @@
   and :func:`fit_correction_hyperparameters` (GPyTorch on a short excitation run);
 * :class:`AccelerationLearner` – the active and passive joints' acceleration perturbations of an arm with one
   passive joint (Pendubot swing-up by iterative learning): online during a trial, refitted on all data after each
-  trial (:func:`pfl_acceleration_targets` forms its targets).
+  trial (:func:`pfl_acceleration_targets` forms its targets);
+* :class:`DeLaN` (torch; :func:`train_delan`) and :class:`DeLaNModel` (its numpy step path) – Deep Lagrangian
+  Networks, loaded on first use so that importing this package does not import torch.
 """
 from gp_control.learning.acceleration import AccelerationLearner, pfl_acceleration_targets
 from gp_control.learning.online_fbl import LearnedForwardDynamics, OnlineLearningFBL, fit_correction_hyperparameters
 from gp_control.learning.online_gp import OnlineGPLearner, acceleration_targets
 
 __all__ = ["OnlineGPLearner", "OnlineLearningFBL", "LearnedForwardDynamics", "acceleration_targets",
-           "fit_correction_hyperparameters", "AccelerationLearner", "pfl_acceleration_targets"]
+           "fit_correction_hyperparameters", "AccelerationLearner", "pfl_acceleration_targets", "DeLaN",
+           "DeLaNModel", "train_delan"]
+
+_LAZY = {"DeLaN": ("gp_control.learning.delan", "DeLaN"), "train_delan": ("gp_control.learning.delan", "train"),
+         "DeLaNModel": ("gp_control.learning.delan_model", "DeLaNModel")}
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        import importlib
+
+        mod, attr = _LAZY[name]
+        return getattr(importlib.import_module(mod), attr)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,0 +1,393 @@
+r"""Deep Lagrangian Networks (DeLaN): a learned Lagrangian whose Euler–Lagrange equation is the dynamics model.
+
+A network of the joint positions outputs a lower-triangular factor :math:`L(q)` with a positive diagonal and a
+potential :math:`V(q)`; the mass matrix and the Lagrangian are
+
+.. math::
+    M(q) = s_M\,L(q)L(q)^\top + \epsilon I, \qquad
+    \mathcal L(q, \dot q) = \tfrac12 \dot q^\top M(q)\dot q - s_V V(q),
+
+and the Euler–Lagrange equation gives the inverse dynamics with the Coriolis/centrifugal and gravity terms as
+derivatives of the Lagrangian,
+
+.. math::
+    \tau = M(q)\ddot q + \underbrace{\dot M(q)\dot q - \tfrac12\Big(\frac{\partial}{\partial q}\,
+    \dot q^\top M(q)\dot q\Big)^{\!\top}}_{c(q,\dot q)} + \underbrace{s_V\,\frac{\partial V}{\partial q}}_{g(q)}
+    + \tau_f(\dot q), \qquad \dot M = \sum_k \frac{\partial M}{\partial q_k}\dot q_k,
+
+plus an optional friction head :math:`\tau_{f,i} = b_i \dot q_i + f_{c,i}\tanh(\dot q_i/v_\epsilon)` with
+:math:`b_i, f_{c,i} \ge 0` (softplus). The derivatives :math:`\partial L/\partial q`, :math:`\partial V/\partial q`
+are exact: the network's Jacobian is propagated forward through the layers together with its values
+(forward-mode differentiation, as in the paper, §4: :math:`J_{l+1} = \sigma'(z_l) \odot W_l J_l`), so one pass
+gives every term; the test suite checks them against ``torch.autograd`` of :math:`\mathcal L`.
+
+With a ``prior`` (a rigid-body model, e.g. the CAD model) the network learns a *residual* Lagrangian: the mass
+head is then a symmetric matrix :math:`\Delta M(q) = s_M\,S(q)` (not definite: the prior may be too heavy or too
+light), :math:`\tau = \mathrm{ID}_{prior}(q, \dot q, \ddot q) + \Delta M\ddot q + \Delta c + \Delta g + \tau_f`
+with :math:`\Delta c` from :math:`\Delta M` by the same formula (it is linear in M).
+
+Training (:func:`train`): Adam on minibatches of :math:`(q, \dot q, \ddot q, \tau)` with the inverse-dynamics
+loss :math:`\sum_i \overline{(\hat\tau_i - \tau_i)^2} / \sigma_{\tau,i}^2` (per-joint variance normalized), and
+optionally the forward-dynamics loss :math:`\sum_i \overline{(\hat{\ddot q}_i - \ddot q_i)^2}/\sigma_{\ddot q,i}^2`,
+:math:`\hat{\ddot q} = M^{-1}(\tau - c - g - \tau_f)`.
+
+The control step does not run torch: :class:`~gp_control.learning.delan_model.DeLaNModel` evaluates the trained
+weights in numpy float64 on preallocated buffers, with the interface of :class:`robots.NominalModel`.
+
+Reference: M. Lutter, C. Ritter, J. Peters, "Deep Lagrangian Networks: Using Physics as Model Prior for Deep
+Learning", ICLR 2019.
+"""
+from __future__ import annotations
+
+import contextlib
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+__all__ = ["DeLaN", "TrainResult", "train", "data_scales", "fit_to_model", "one_thread"]
+
+
+@contextlib.contextmanager
+def one_thread():
+    """torch on one intra-op thread inside the block (small dense algebra: threads only add contention)."""
+    old = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(old)
+
+
+def _softplus_inv(x: float) -> float:
+    return math.log(math.expm1(x))
+
+
+class DeLaN(nn.Module):
+    """The DeLaN network (float64). See the module docstring for the equations.
+
+    Parameters
+    ----------
+    n : joints.
+    hidden : widths of the hidden layers (softplus activations).
+    q_offset, q_scale : input normalization q̃ = (q − q_o)/q_s (length n).
+    mass_scale, potential_scale : s_M [kg·m²] and s_V [J] (see :func:`data_scales`).
+    friction : with the viscous + Coulomb head.
+    residual : symmetric (indefinite) mass head for a residual on a prior; otherwise M = s_M L Lᵀ + εI.
+    eps : ε [kg·m²], the floor on M's eigenvalues; v_eps : the friction's tanh velocity [rad/s].
+    """
+
+    def __init__(self, n: int, hidden=(64, 64), *, q_offset=None, q_scale=None, mass_scale: float = 1.0,
+                 potential_scale: float = 1.0, friction: bool = True, residual: bool = False,
+                 eps: float = 1e-3, v_eps: float = 0.01, diag_offset: float = 1e-2, seed: int = 0):
+        super().__init__()
+        if not (isinstance(n, int) and n >= 1):
+            raise ValueError(f"n must be a positive int; got {n!r}")
+        hidden = tuple(int(h) for h in hidden)
+        if not hidden or min(hidden) < 1:
+            raise ValueError(f"hidden must be a non-empty tuple of positive widths; got {hidden!r}")
+        for name, v in (("mass_scale", mass_scale), ("potential_scale", potential_scale), ("eps", eps),
+                        ("v_eps", v_eps)):
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a finite number > 0; got {v!r}")
+        qo = np.zeros(n) if q_offset is None else np.asarray(q_offset, float)
+        qs = np.ones(n) if q_scale is None else np.asarray(q_scale, float)
+        if qo.shape != (n,) or qs.shape != (n,) or not np.all(np.isfinite(qo)) or not np.all(qs > 0):
+            raise ValueError(f"q_offset, q_scale must be finite length-{n} vectors (q_scale > 0)")
+        self.n, self.hidden, self.friction, self.residual = n, hidden, bool(friction), bool(residual)
+        self.eps, self.v_eps, self.diag_offset = float(eps), float(v_eps), float(diag_offset)
+        self.mass_scale, self.potential_scale = float(mass_scale), float(potential_scale)
+        self.register_buffer("q_offset", torch.as_tensor(qo, dtype=torch.float64))
+        self.register_buffer("q_inv_scale", torch.as_tensor(1.0 / qs, dtype=torch.float64))
+        # outputs: n diagonal (or symmetric diagonal) + n(n−1)/2 off-diagonal + 1 potential
+        self.n_out = n + n * (n - 1) // 2 + 1
+        g = torch.Generator().manual_seed(int(seed))
+        widths = (n, *hidden)
+        self.layers = nn.ModuleList(nn.Linear(a, b, dtype=torch.float64) for a, b in zip(widths[:-1], widths[1:]))
+        self.out = nn.Linear(widths[-1], self.n_out, dtype=torch.float64)
+        with torch.no_grad():
+            for lin in [*self.layers, self.out]:
+                nn.init.xavier_normal_(lin.weight, generator=g)
+                lin.bias.zero_()
+            self.out.weight.mul_(0.1)
+            if not residual:                          # L starts near √(1/s_M)·I-ish: M ≈ I·s_M/… well scaled
+                self.out.bias[:n] = _softplus_inv(1.0)
+        self.fric_raw = nn.Parameter(torch.full((2, n), _softplus_inv(1e-2), dtype=torch.float64))
+        rows, cols = torch.tril_indices(n, n, -1)
+        self.register_buffer("tril_rows", rows)
+        self.register_buffer("tril_cols", cols)
+
+    # ------------------------------------------------------------------ network with its Jacobian
+    def features(self, q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Outputs o (B, P) and their Jacobian ∂o/∂q (B, P, n), propagated forward layer by layer."""
+        h = (q - self.q_offset) * self.q_inv_scale                       # q̃ = (q − q_o)/q_s
+        J = torch.diag(self.q_inv_scale).expand(q.shape[0], self.n, self.n)
+        for lin in self.layers:
+            z = lin(h)
+            h = nn.functional.softplus(z)                                # h = σ(W h + b)
+            J = torch.sigmoid(z).unsqueeze(-1) * (lin.weight @ J)        # J = σ'(z) ⊙ W J
+        return self.out(h), self.out.weight @ J
+
+    def mass_terms(self, q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """M (B, n, n), ∂M/∂q (B, n, n, n; last index k) and g = s_V ∂V/∂q (B, n)."""
+        n, B = self.n, q.shape[0]
+        o, Jo = self.features(q)
+        d, Jd = o[:, :n], Jo[:, :n]
+        off, Joff = o[:, n:-1], Jo[:, n:-1]
+        g = self.potential_scale * Jo[:, -1]                             # g = s_V ∂V/∂q
+        A = q.new_zeros(B, n, n)
+        dA = q.new_zeros(B, n, n, n)
+        A[:, self.tril_rows, self.tril_cols] = off
+        dA[:, self.tril_rows, self.tril_cols] = Joff
+        idx = torch.arange(n)
+        if self.residual:                                               # ΔM = s_M S, S symmetric
+            A[:, idx, idx] = d
+            dA[:, idx, idx] = Jd
+            M = A + A.transpose(1, 2) - torch.diag_embed(d)
+            dM = dA + dA.transpose(1, 2) - torch.diag_embed(Jd.transpose(1, 2)).permute(0, 2, 3, 1)
+            return self.mass_scale * M, self.mass_scale * dM, g
+        A[:, idx, idx] = nn.functional.softplus(d) + self.diag_offset     # positive diagonal of L
+        dA[:, idx, idx] = torch.sigmoid(d).unsqueeze(-1) * Jd
+        M = self.mass_scale * A @ A.transpose(1, 2) + self.eps * torch.eye(n, dtype=q.dtype)   # M = s_M L Lᵀ + εI
+        LdLt = torch.einsum("bijk,blj->bilk", dA, A)                    # (∂L/∂q_k) Lᵀ
+        dM = self.mass_scale * (LdLt + LdLt.transpose(1, 2))            # ∂M/∂q_k = ∂L Lᵀ + L ∂Lᵀ
+        return M, dM, g
+
+    def friction_torque(self, v: torch.Tensor) -> torch.Tensor:
+        """τ_f = b q̇ + f_c tanh(q̇/v_ε) (zero without the friction head)."""
+        if not self.friction:
+            return torch.zeros_like(v)
+        b, fc = nn.functional.softplus(self.fric_raw)
+        return b * v + fc * torch.tanh(v / self.v_eps)
+
+    def terms(self, q, v):
+        """M, c(q, q̇) = Ṁq̇ − ½ ∂(q̇ᵀMq̇)/∂q, g, τ_f."""
+        M, dM, g = self.mass_terms(q)
+        Mdot_v = torch.einsum("bijk,bj,bk->bi", dM, v, v)               # Ṁ q̇
+        dT = torch.einsum("bjki,bj,bk->bi", dM, v, v)                   # ∂(q̇ᵀMq̇)/∂q
+        return M, Mdot_v - 0.5 * dT, g, self.friction_torque(v)
+
+    def inverse_dynamics(self, q, v, a):
+        """τ = M q̈ + c + g + τ_f (the learned part only: a prior's torque is added by the caller)."""
+        M, c, g, f = self.terms(q, v)
+        return (M @ a.unsqueeze(-1)).squeeze(-1) + c + g + f
+
+    def forward_dynamics(self, q, v, tau):
+        """q̈ = M⁻¹ (τ − c − g − τ_f) (Cholesky solve; not for a residual network)."""
+        if self.residual:
+            raise ValueError("a residual DeLaN has no forward dynamics of its own (add the prior's M first)")
+        M, c, g, f = self.terms(q, v)
+        Lc = torch.linalg.cholesky(M)
+        return torch.cholesky_solve((tau - c - g - f).unsqueeze(-1), Lc).squeeze(-1)
+
+    def forward(self, q, v, a):
+        return self.inverse_dynamics(q, v, a)
+
+    def lagrangian(self, q, v):
+        """ℒ = ½ q̇ᵀMq̇ − s_V V(q) (B,): the reference the autograd test differentiates."""
+        n = self.n
+        h = (q - self.q_offset) * self.q_inv_scale
+        for lin in self.layers:
+            h = nn.functional.softplus(lin(h))
+        o = self.out(h)
+        A = q.new_zeros(q.shape[0], n, n)
+        A[:, self.tril_rows, self.tril_cols] = o[:, n:-1]
+        idx = torch.arange(n)
+        if self.residual:
+            A[:, idx, idx] = o[:, :n]
+            M = self.mass_scale * (A + A.transpose(1, 2) - torch.diag_embed(o[:, :n]))
+        else:
+            A[:, idx, idx] = nn.functional.softplus(o[:, :n]) + self.diag_offset
+            M = self.mass_scale * A @ A.transpose(1, 2) + self.eps * torch.eye(n, dtype=q.dtype)
+        return 0.5 * torch.einsum("bi,bij,bj->b", v, M, v) - self.potential_scale * o[:, -1]
+
+    def parameters_numpy(self) -> dict:
+        """The weights and constants as float64 numpy arrays (for the numpy step path)."""
+        with torch.no_grad():
+            b, fc = nn.functional.softplus(self.fric_raw)
+            return {"W": [lin.weight.numpy().copy() for lin in self.layers], "b": [lin.bias.numpy().copy()
+                                                                                    for lin in self.layers],
+                    "W_out": self.out.weight.numpy().copy(), "b_out": self.out.bias.numpy().copy(),
+                    "q_offset": self.q_offset.numpy().copy(), "q_inv_scale": self.q_inv_scale.numpy().copy(),
+                    "viscous": (b.numpy() if self.friction else np.zeros(self.n)).copy(),
+                    "coulomb": (fc.numpy() if self.friction else np.zeros(self.n)).copy(),
+                    "mass_scale": self.mass_scale, "potential_scale": self.potential_scale, "eps": self.eps,
+                    "v_eps": self.v_eps, "diag_offset": self.diag_offset, "residual": self.residual}
+
+
+def data_scales(q, a, tau) -> dict:
+    """Normalization of a data set: q offset/scale, s_M = σ_τ/σ_q̈ (joint means) [kg·m²], s_V = σ_τ [J/rad·rad]."""
+    q, a, tau = (np.asarray(x, float) for x in (q, a, tau))
+    qs = q.std(0)
+    qs[qs < 1e-6] = 1.0
+    s_tau = float(np.mean(tau.std(0))) or 1.0
+    s_a = float(np.mean(a.std(0))) or 1.0
+    return {"q_offset": q.mean(0), "q_scale": qs, "mass_scale": s_tau / s_a, "potential_scale": s_tau}
+
+
+@dataclass
+class TrainResult:
+    """Loss history (per epoch, normalized units), wall time [s] and epochs run."""
+
+    loss: list
+    seconds: float
+    epochs: int
+
+
+def _tensors(*arrays):
+    out = []
+    for name, x in arrays:
+        x = np.asarray(x, dtype=float)
+        if x.ndim != 2 or not np.all(np.isfinite(x)):
+            raise ValueError(f"{name} must be a finite (N, n) array; got shape {x.shape}"
+                             + ("" if x.ndim != 2 else " with NaN/Inf"))
+        out.append(torch.as_tensor(x, dtype=torch.float64))
+    return out
+
+
+def train(net: DeLaN, q, v, a, tau, *, epochs: int = 200, batch: int = 256, lr: float = 3e-3,
+          weight_decay: float = 1e-6, forward_loss: float = 0.0, seed: int = 0, prior_tau=None,
+          optimizer: str = "lbfgs") -> TrainResult:
+    r"""Fit ``net`` to (q, q̇, q̈, τ) rows (N, n) on the inverse-dynamics loss (+ ``forward_loss`` × the
+    forward-dynamics loss). ``prior_tau`` (N, n): the prior's torque, subtracted from the targets of a residual
+    network.
+
+    optimizer : ``"lbfgs"`` — full-batch L-BFGS (strong Wolfe line search), ``epochs`` iterations (the fastest
+        to a given loss on these data sizes, ≤ 10⁴ rows); ``"adam"`` — minibatches of ``batch`` rows, ``epochs``
+        passes, learning rate ``lr`` with cosine annealing to 5 %.
+    """
+    if optimizer not in ("lbfgs", "adam"):
+        raise ValueError(f"optimizer must be 'lbfgs' or 'adam'; got {optimizer!r}")
+    if not isinstance(net, DeLaN):
+        raise TypeError(f"net must be a DeLaN; got {type(net).__name__}")
+    for name, v_, lo in (("epochs", epochs, 1), ("batch", batch, 1)):
+        if not (isinstance(v_, int) and v_ >= lo):
+            raise ValueError(f"{name} must be an integer >= {lo}; got {v_!r}")
+    if not (forward_loss >= 0 and math.isfinite(forward_loss)):
+        raise ValueError(f"forward_loss must be a finite weight >= 0; got {forward_loss!r}")
+    Q, V, A, T = _tensors(("q", q), ("v", v), ("a", a), ("tau", tau))
+    if not (Q.shape == V.shape == A.shape == T.shape and Q.shape[1] == net.n):
+        raise ValueError(f"q, v, a, tau must all be (N, {net.n}); got {Q.shape}, {V.shape}, {A.shape}, {T.shape}")
+    if prior_tau is not None:
+        (P,) = _tensors(("prior_tau", prior_tau))
+        if P.shape != T.shape:
+            raise ValueError(f"prior_tau must have shape {tuple(T.shape)}; got {tuple(P.shape)}")
+        T = T - P                                                    # residual target τ − τ_prior
+    if forward_loss > 0 and net.residual:
+        raise ValueError("the forward-dynamics loss needs a non-residual network")
+    w_tau = 1.0 / T.var(0).clamp_min(1e-12)
+    w_a = 1.0 / A.var(0).clamp_min(1e-12)
+    hist, t0 = [], time.perf_counter()
+    net.train()
+    with one_thread():
+        if optimizer == "lbfgs":
+            _lbfgs(net, (Q, V, A, T), (w_tau, w_a), epochs, forward_loss, weight_decay, hist)
+        else:
+            opt = torch.optim.Adam(net.parameters(), lr=lr, weight_decay=weight_decay)
+            sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, epochs, eta_min=0.05 * lr)
+            gen = torch.Generator().manual_seed(int(seed))
+            _epochs(net, opt, sched, gen, (Q, V, A, T), (w_tau, w_a), epochs, batch, forward_loss, hist)
+    net.eval()
+    return TrainResult(hist, time.perf_counter() - t0, epochs)
+
+
+def _loss(net, q_, v_, a_, t_, w_tau, w_a, forward_loss):
+    """Σ_i mean((τ̂_i − τ_i)²)/σ²_τi (+ forward_loss · Σ_i mean((q̈̂_i − q̈_i)²)/σ²_q̈i)."""
+    M, c, g, f = net.terms(q_, v_)
+    h = c + g + f
+    loss = (((M @ a_.unsqueeze(-1)).squeeze(-1) + h - t_) ** 2 * w_tau).mean(0).sum()
+    if forward_loss > 0:
+        a_hat = torch.cholesky_solve((t_ - h).unsqueeze(-1), torch.linalg.cholesky(M)).squeeze(-1)
+        loss = loss + forward_loss * (((a_hat - a_) ** 2) * w_a).mean(0).sum()
+    return loss
+
+
+def _lbfgs(net, data, weights, iterations, forward_loss, weight_decay, hist):
+    opt = torch.optim.LBFGS(net.parameters(), lr=1.0, max_iter=iterations, history_size=50,
+                            line_search_fn="strong_wolfe", tolerance_grad=1e-12, tolerance_change=1e-15)
+    params = list(net.parameters())
+
+    def closure():
+        opt.zero_grad(set_to_none=True)
+        loss = _loss(net, *data, *weights, forward_loss)
+        if weight_decay > 0:
+            loss = loss + weight_decay * sum((p * p).sum() for p in params)
+        loss.backward()
+        hist.append(float(loss.detach()) / net.n)
+        return loss
+
+    opt.step(closure)
+
+
+def _epochs(net, opt, sched, gen, data, weights, epochs, batch, forward_loss, hist):
+    Q, V, A, T = data
+    N = Q.shape[0]
+    for _ in range(epochs):
+        perm, total = torch.randperm(N, generator=gen), 0.0
+        for i in range(0, N, batch):
+            idx = perm[i:i + batch]
+            loss = _loss(net, Q[idx], V[idx], A[idx], T[idx], *weights, forward_loss)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            total += float(loss.detach()) * idx.numel()
+        sched.step()
+        hist.append(total / N / net.n)
+
+
+def _model_targets(net: DeLaN, model, Q: np.ndarray, h: float = 1e-6):
+    """Network-output targets o*(q) (B, P) that make ``net`` reproduce ``model``'s M and V, and ∂o*/∂q by
+    central differences (step ``h`` rad)."""
+    n = net.n
+
+    def outputs(q):
+        M = model.mass_matrix(q)
+        o = np.empty(net.n_out)
+        L = np.linalg.cholesky((M - net.eps * np.eye(n)) / net.mass_scale)    # s_M L Lᵀ + εI = M
+        d = np.diag(L) - net.diag_offset
+        if np.any(d <= 0):
+            raise ValueError(f"M(q) at q = {q} is too small for diag_offset = {net.diag_offset}")
+        o[:n] = np.log(np.expm1(d))                                           # softplus⁻¹
+        o[n:-1] = L[np.tril_indices(n, -1)]
+        o[-1] = model.potential_energy(q) / net.potential_scale
+        return o
+
+    O = np.array([outputs(q) for q in Q])
+    J = np.empty((Q.shape[0], net.n_out, n))
+    for k in range(n):
+        e = np.zeros(n)
+        e[k] = h
+        J[:, :, k] = (np.array([outputs(q + e) for q in Q]) - np.array([outputs(q - e) for q in Q])) / (2 * h)
+    return O, J
+
+
+def fit_to_model(net: DeLaN, model, q, *, steps: int = 200) -> list:
+    r"""Initialize ``net`` to a rigid-body model (``mass_matrix``, ``potential_energy``): Sobolev regression
+    of the network outputs and their Jacobians onto the values that give M(q) and V(q) at the rows of ``q``,
+    :math:`\min \overline{\|o - o^*\|^2} + \overline{\|\partial o/\partial q - \partial o^*/\partial q\|^2}`
+    (full batch L-BFGS, ``steps`` iterations). Returns the loss history. Not for a residual network.
+    """
+    if net.residual:
+        raise ValueError("fit_to_model initializes a non-residual DeLaN")
+    (Q,) = _tensors(("q", q))
+    O, J = _model_targets(net, model, Q.numpy())
+    O, J = torch.as_tensor(O), torch.as_tensor(J)
+    params = [p for nm, p in net.named_parameters() if nm != "fric_raw"]
+    opt = torch.optim.LBFGS(params, lr=1.0, max_iter=steps, history_size=50, line_search_fn="strong_wolfe",
+                            tolerance_grad=1e-12, tolerance_change=1e-15)
+    hist = []
+
+    def closure():
+        opt.zero_grad(set_to_none=True)
+        o, Jo = net.features(Q)
+        loss = ((o - O) ** 2).mean() + ((Jo - J) ** 2).mean()
+        loss.backward()
+        hist.append(float(loss.detach()))
+        return loss
+
+    with one_thread():
+        opt.step(closure)
+    return hist
