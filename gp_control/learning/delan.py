@@ -78,11 +78,14 @@ class DeLaN(nn.Module):
     friction : with the viscous + Coulomb head.
     residual : symmetric (indefinite) mass head for a residual on a prior; otherwise M = s_M L Lᵀ + εI.
     eps : ε [kg·m²], the floor on M's eigenvalues; v_eps : the friction's tanh velocity [rad/s].
+    trig : the network sees (sin q, cos q) instead of q̃ (revolute joints: M and V are trigonometric in q,
+        and the model is 2π-periodic by construction); q_offset, q_scale are then not used.
     """
 
     def __init__(self, n: int, hidden=(64, 64), *, q_offset=None, q_scale=None, mass_scale: float = 1.0,
                  potential_scale: float = 1.0, friction: bool = True, residual: bool = False,
-                 eps: float = 1e-3, v_eps: float = 0.01, diag_offset: float = 1e-2, seed: int = 0):
+                 eps: float = 1e-3, v_eps: float = 0.01, diag_offset: float = 1e-2, trig: bool = False,
+                 seed: int = 0):
         super().__init__()
         if not (isinstance(n, int) and n >= 1):
             raise ValueError(f"n must be a positive int; got {n!r}")
@@ -98,6 +101,7 @@ class DeLaN(nn.Module):
         if qo.shape != (n,) or qs.shape != (n,) or not np.all(np.isfinite(qo)) or not np.all(qs > 0):
             raise ValueError(f"q_offset, q_scale must be finite length-{n} vectors (q_scale > 0)")
         self.n, self.hidden, self.friction, self.residual = n, hidden, bool(friction), bool(residual)
+        self.trig = bool(trig)
         self.eps, self.v_eps, self.diag_offset = float(eps), float(v_eps), float(diag_offset)
         self.mass_scale, self.potential_scale = float(mass_scale), float(potential_scale)
         self.register_buffer("q_offset", torch.as_tensor(qo, dtype=torch.float64))
@@ -105,7 +109,7 @@ class DeLaN(nn.Module):
         # outputs: n diagonal (or symmetric diagonal) + n(n−1)/2 off-diagonal + 1 potential
         self.n_out = n + n * (n - 1) // 2 + 1
         g = torch.Generator().manual_seed(int(seed))
-        widths = (n, *hidden)
+        widths = (2 * n if trig else n, *hidden)
         self.layers = nn.ModuleList(nn.Linear(a, b, dtype=torch.float64) for a, b in zip(widths[:-1], widths[1:]))
         self.out = nn.Linear(widths[-1], self.n_out, dtype=torch.float64)
         with torch.no_grad():
@@ -119,42 +123,76 @@ class DeLaN(nn.Module):
         rows, cols = torch.tril_indices(n, n, -1)
         self.register_buffer("tril_rows", rows)
         self.register_buffer("tril_cols", cols)
+        ent_r = torch.cat([torch.arange(n), rows])                        # entry l -> (i, j) of L or S
+        ent_c = torch.cat([torch.arange(n), cols])
+        self.register_buffer("_ent_rows", ent_r)
+        self.register_buffer("_ent_cols", ent_c)
+        self.register_buffer("_ent_weight", torch.cat([torch.ones(n), torch.full((rows.numel(),), 2.0)]).double())
+        tril_map = torch.zeros(n + rows.numel(), n * n, dtype=torch.float64)
+        tril_map[torch.arange(ent_r.numel()), ent_r * n + ent_c] = 1.0
+        sym_map = tril_map.clone()
+        sym_map[torch.arange(ent_r.numel()), ent_c * n + ent_r] = 1.0
+        self.register_buffer("_tril_map", tril_map)
+        self.register_buffer("_sym_map", sym_map)
 
     # ------------------------------------------------------------------ network with its Jacobian
     def features(self, q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Outputs o (B, P) and their Jacobian ∂o/∂q (B, P, n), propagated forward layer by layer."""
-        h = (q - self.q_offset) * self.q_inv_scale                       # q̃ = (q − q_o)/q_s
-        J = torch.diag(self.q_inv_scale).expand(q.shape[0], self.n, self.n)
+        if self.trig:                                                    # h = (sin q, cos q)
+            h = torch.cat([torch.sin(q), torch.cos(q)], 1)
+            J = torch.cat([torch.diag_embed(torch.cos(q)), torch.diag_embed(-torch.sin(q))], 1)
+        else:
+            h = (q - self.q_offset) * self.q_inv_scale                   # q̃ = (q − q_o)/q_s
+            J = torch.diag(self.q_inv_scale).expand(q.shape[0], self.n, self.n)
         for lin in self.layers:
             z = lin(h)
             h = nn.functional.softplus(z)                                # h = σ(W h + b)
             J = torch.sigmoid(z).unsqueeze(-1) * (lin.weight @ J)        # J = σ'(z) ⊙ W J
         return self.out(h), self.out.weight @ J
 
-    def mass_terms(self, q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """M (B, n, n), ∂M/∂q (B, n, n, n; last index k) and g = s_V ∂V/∂q (B, n)."""
-        n, B = self.n, q.shape[0]
+    def factor(self, q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Entries ℓ (B, P_L) of L (or of the symmetric S), ∂ℓ/∂q (B, P_L, n) and g = s_V ∂V/∂q (B, n).
+
+        Layout of ℓ: the n diagonal entries, then the strictly lower ones (``tril_indices`` order)."""
+        n = self.n
         o, Jo = self.features(q)
-        d, Jd = o[:, :n], Jo[:, :n]
-        off, Joff = o[:, n:-1], Jo[:, n:-1]
         g = self.potential_scale * Jo[:, -1]                             # g = s_V ∂V/∂q
-        A = q.new_zeros(B, n, n)
-        dA = q.new_zeros(B, n, n, n)
-        A[:, self.tril_rows, self.tril_cols] = off
-        dA[:, self.tril_rows, self.tril_cols] = Joff
-        idx = torch.arange(n)
-        if self.residual:                                               # ΔM = s_M S, S symmetric
-            A[:, idx, idx] = d
-            dA[:, idx, idx] = Jd
-            M = A + A.transpose(1, 2) - torch.diag_embed(d)
-            dM = dA + dA.transpose(1, 2) - torch.diag_embed(Jd.transpose(1, 2)).permute(0, 2, 3, 1)
-            return self.mass_scale * M, self.mass_scale * dM, g
-        A[:, idx, idx] = nn.functional.softplus(d) + self.diag_offset     # positive diagonal of L
-        dA[:, idx, idx] = torch.sigmoid(d).unsqueeze(-1) * Jd
-        M = self.mass_scale * A @ A.transpose(1, 2) + self.eps * torch.eye(n, dtype=q.dtype)   # M = s_M L Lᵀ + εI
-        LdLt = torch.einsum("bijk,blj->bilk", dA, A)                    # (∂L/∂q_k) Lᵀ
-        dM = self.mass_scale * (LdLt + LdLt.transpose(1, 2))            # ∂M/∂q_k = ∂L Lᵀ + L ∂Lᵀ
-        return M, dM, g
+        ell, Jell = o[:, :-1], Jo[:, :-1]
+        if not self.residual:                                           # L_ii = softplus(d_i) + δ > 0
+            d = o[:, :n]
+            ell = torch.cat([nn.functional.softplus(d) + self.diag_offset, o[:, n:-1]], 1)
+            Jell = torch.cat([torch.sigmoid(d).unsqueeze(-1) * Jo[:, :n], Jo[:, n:-1]], 1)
+        return ell, Jell, g
+
+    def _matrix(self, ell: torch.Tensor) -> torch.Tensor:
+        """L (lower triangular) or S (symmetric) of the entries ℓ (B, P_L) -> (B, n, n)."""
+        n = self.n
+        P = self._sym_map if self.residual else self._tril_map
+        return (ell @ P).view(-1, n, n)
+
+    def terms(self, q, v):
+        r"""M, c(q, q̇) = Ṁq̇ − ½ ∂(q̇ᵀMq̇)/∂q, g, τ_f.
+
+        With w = Lᵀq̇ and L̇ = Σ_k ∂L/∂q_k q̇_k: Ṁq̇ = s_M (L̇ w + L L̇ᵀq̇) and
+        ∂(q̇ᵀMq̇)/∂q_k = 2 s_M Σ_{(i,j)} q̇_i w_j ∂L_ij/∂q_k; for S: Ṁq̇ = s_M Ṡq̇,
+        ∂(q̇ᵀSq̇)/∂q_k = s_M Σ_{(i,j)} (2 − δ_ij) q̇_i q̇_j ∂S_ij/∂q_k. No n³ tensor is formed.
+        """
+        n = self.n
+        ell, Jell, g = self.factor(q)
+        A = self._matrix(ell)
+        Adot = self._matrix((Jell @ v.unsqueeze(-1)).squeeze(-1))       # L̇ (or Ṡ)
+        vi, vj = v[:, self._ent_rows], v[:, self._ent_cols]
+        if self.residual:
+            M = self.mass_scale * A
+            Mdot_v = self.mass_scale * (Adot @ v.unsqueeze(-1)).squeeze(-1)
+            r = self._ent_weight * vi * vj
+        else:
+            w = (A.transpose(1, 2) @ v.unsqueeze(-1))                   # w = Lᵀ q̇
+            M = self.mass_scale * A @ A.transpose(1, 2) + self.eps * torch.eye(n, dtype=q.dtype)
+            Mdot_v = self.mass_scale * (Adot @ w + A @ (Adot.transpose(1, 2) @ v.unsqueeze(-1))).squeeze(-1)
+            r = 2.0 * vi * w.squeeze(-1)[:, self._ent_cols]
+        dT = self.mass_scale * (r.unsqueeze(1) @ Jell).squeeze(1)       # ∂(q̇ᵀMq̇)/∂q
+        return M, Mdot_v - 0.5 * dT, g, self.friction_torque(v)
 
     def friction_torque(self, v: torch.Tensor) -> torch.Tensor:
         """τ_f = b q̇ + f_c tanh(q̇/v_ε) (zero without the friction head)."""
@@ -162,13 +200,6 @@ class DeLaN(nn.Module):
             return torch.zeros_like(v)
         b, fc = nn.functional.softplus(self.fric_raw)
         return b * v + fc * torch.tanh(v / self.v_eps)
-
-    def terms(self, q, v):
-        """M, c(q, q̇) = Ṁq̇ − ½ ∂(q̇ᵀMq̇)/∂q, g, τ_f."""
-        M, dM, g = self.mass_terms(q)
-        Mdot_v = torch.einsum("bijk,bj,bk->bi", dM, v, v)               # Ṁ q̇
-        dT = torch.einsum("bjki,bj,bk->bi", dM, v, v)                   # ∂(q̇ᵀMq̇)/∂q
-        return M, Mdot_v - 0.5 * dT, g, self.friction_torque(v)
 
     def inverse_dynamics(self, q, v, a):
         """τ = M q̈ + c + g + τ_f (the learned part only: a prior's torque is added by the caller)."""
@@ -189,7 +220,7 @@ class DeLaN(nn.Module):
     def lagrangian(self, q, v):
         """ℒ = ½ q̇ᵀMq̇ − s_V V(q) (B,): the reference the autograd test differentiates."""
         n = self.n
-        h = (q - self.q_offset) * self.q_inv_scale
+        h = torch.cat([torch.sin(q), torch.cos(q)], 1) if self.trig else (q - self.q_offset) * self.q_inv_scale
         for lin in self.layers:
             h = nn.functional.softplus(lin(h))
         o = self.out(h)
@@ -215,7 +246,8 @@ class DeLaN(nn.Module):
                     "viscous": (b.numpy() if self.friction else np.zeros(self.n)).copy(),
                     "coulomb": (fc.numpy() if self.friction else np.zeros(self.n)).copy(),
                     "mass_scale": self.mass_scale, "potential_scale": self.potential_scale, "eps": self.eps,
-                    "v_eps": self.v_eps, "diag_offset": self.diag_offset, "residual": self.residual}
+                    "v_eps": self.v_eps, "diag_offset": self.diag_offset, "residual": self.residual,
+                    "trig": self.trig}
 
 
 def data_scales(q, a, tau) -> dict:

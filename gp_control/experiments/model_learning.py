@@ -1,0 +1,568 @@
+r"""``gpc run model-learning``: learned dynamics models side by side on the same exploration data — rigid-body
+identification, a sparse GP on the CAD model's inverse-dynamics residual, a Deep Lagrangian Network, DeLaN on the
+CAD model as prior, and the CAD model itself — and which of the thesis' exploration trajectories each learns best
+from, on the WAM, the iiwa and a 6-DoF vendor arm (the WAM thesis' closing question).
+
+Protocol, per robot and seed (seed s: CAD model error, exploration plant and network initialization)
+-------------------------------------------------------------------------------------------------------
+1. Data (:mod:`gp_control.experiments.identification`'s exploration, reused): sliding mode on the ±``model_error``
+   CAD model inside joint-limit avoidance and torque saturation, encoder-only Kalman state, along each of the
+   thesis' four exploration trajectories (task-space circle and figure-8, cosine class 0, the optimized Fourier
+   series; the series is designed once per robot with the seed-0 CAD model) for ``excitation_seconds``. Encoder
+   positions → RTS smoother → (q, q̇, q̈); (q, q̇, q̈) and the commanded torques are parallel low-passed
+   (``cutoff_hz``) and decimated to ``rate_hz`` exactly as the identification equations are (so the rigid-body
+   estimate is fitted on the same rows); DeLaN and the GP learn from every ``rate_hz/learn_hz``-th row.
+2. Models, trained per trajectory: ``rigid_body`` — the LMI-consistent estimate (OLS and WLS reported beside
+   it); ``gp`` — exact-posterior sparse GP (all rows as basis, within ``gp_budget``) on x = (q, q̇, q̈),
+   y = τ − ID_CAD(x), hyperparameters by GPyTorch marginal likelihood; ``delan`` — DeLaN with friction head;
+   ``delan_prior`` — residual DeLaN on the CAD model; ``cad``.
+3. Held-out torque nMSE: each model on the rows of the *other* three trajectories, nMSE per joint (MSE / variance
+   of the filtered commanded torque), joint mean, mean over the three.
+4. Tracking (models trained on ``tracking_from``): feedforward + PD (the identification experiment's law and
+   gains: K_P = ω² m̂_ii, K_D = 2ω m̂_ii of the CAD model) and computed torque in inverse-dynamics form,
+   τ = ÎD(q, q̇, q̈_d + ω² e + 2ω ė) (= M̂u + n̂ for a Lagrangian model; the GP's residual enters in full), both in
+   the safety layers with the Kalman state, on the identification experiment's four test trajectories for
+   ``test_seconds``; joint-mean MSE of q_d − q (truth) after 0.5 s.
+5. Learning curve (``curve_from``): each learned model trained on the first fraction (``curve_fractions``) of the
+   run; the data needed to reach 2× the best model's full-data held-out nMSE.
+6. Cost: training wall time per model; one-sample inverse-dynamics time (median, one thread) of each model,
+   DeLaN also in torch eager and TorchScript, beside Pinocchio's RNEA in the same process.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from gp_control.experiments.config import ExperimentConfig, param
+
+NAME = "model-learning"
+HELP = ("learned dynamics models side by side (rigid-body identification, sparse GP residual, DeLaN, DeLaN on "
+        "the CAD prior, CAD) on the thesis' exploration data: held-out torque, tracking, data, time")
+
+TRAJECTORIES = ("circle", "figure8", "cosine0", "fourier_opt")
+MODELS = ("cad", "rigid_body", "gp", "delan", "delan_prior")
+LEARNED = ("rigid_body", "gp", "delan", "delan_prior")
+LAWS = ("feedforward_pd", "computed_torque")
+#: the vendor arm of the comparison (example-robot-data's UR5); plant-side values chosen, see :func:`_load_robot`
+VENDOR = {"ur5": {"file": "robots/ur_description/urdf/ur5_robot.urdf",
+                  "q_home": (0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0),
+                  "armature": (0.3, 0.3, 0.3, 0.05, 0.05, 0.05), "friction_fraction": 0.01}}
+
+
+def _robot_spec(v) -> str | None:
+    import robots
+
+    if v in ("wam4", "iiwa7") or v in VENDOR:
+        return None
+    if Path(v).suffix.lower() in (".urdf", ".xml") and Path(v).is_file():
+        return None
+    return f"must be wam4, iiwa7, {', '.join(VENDOR)} (example-robot-data) or an existing .urdf/.xml file; got {v!r}"
+
+
+@dataclass(frozen=True)
+class Config(ExperimentConfig):
+    robots: tuple[str, ...] = param(("wam4", "iiwa7", "ur5"), "robots: wam4, iiwa7, ur5 (needs the "
+                                    "example-robot-data package) or a URDF path", check=None, quick=("wam4",))
+    seeds: int = param(3, "seeds (CAD model error, exploration plant, network initialization)", lo=1, hi=20,
+                       quick=1)
+    excitation_seconds: float = param(15.0, "length of each exploration run", unit="s", lo=3.0, hi=600.0,
+                                      quick=4.0)
+    test_seconds: float = param(3.0, "length of each tracking run", unit="s", lo=1.0, hi=600.0, quick=1.5)
+    maxiter: int = param(20, "SLSQP iterations of the excitation design", lo=1, hi=5000, quick=3)
+    model_error: float = param(0.2, "relative perturbation of the CAD model", unit="1", lo=0.0, hi=1.0,
+                               hi_open=True)
+    cutoff_hz: float = param(5.0, "cut-off of the parallel filter", unit="Hz", lo=0.0, lo_open=True, hi=100.0)
+    rate_hz: float = param(200.0, "rate of the evaluation rows", unit="Hz", lo=1.0, hi=1000.0)
+    learn_hz: float = param(25.0, "rate of the DeLaN and GP training rows", unit="Hz", lo=1.0, hi=1000.0)
+    delan_hidden: tuple[int, ...] = param((64, 64), "DeLaN hidden layer widths", lo=1, hi=1024)
+    delan_iterations: int = param(200, "L-BFGS iterations of DeLaN training", lo=1, hi=100000, quick=15)
+    gp_budget: int = param(600, "GP basis size (rows beyond it: every k-th row is a basis point)", lo=10,
+                           hi=5000)
+    gp_fit_iterations: int = param(40, "Adam steps of the GP hyperparameter fit", lo=1, hi=5000, quick=10)
+    gp_fit_points: int = param(200, "rows of the GP hyperparameter fit (exact GP, O(N³))", lo=10, hi=5000)
+    omega: float = param(10.0, "tracking bandwidth (K_P = ω² m̂_ii, K_D = 2ω m̂_ii; computed torque ω², 2ω)",
+                         unit="rad/s", lo=0.0, lo_open=True, hi=200.0)
+    tests: tuple[str, ...] = param(TRAJECTORIES, "test trajectories of the tracking runs", choices=TRAJECTORIES,
+                                   quick=("fourier_opt",))
+    tracking_from: tuple[str, ...] = param(("fourier_opt",), "training trajectories whose models are tracked",
+                                           choices=TRAJECTORIES)
+    curve_from: tuple[str, ...] = param(("fourier_opt",), "training trajectories of the learning curve",
+                                        choices=TRAJECTORIES)
+    curve_fractions: tuple[float, ...] = param((0.25, 0.5), "fractions of the run for the learning "
+                                               "curve (1 is the full run)", lo=0.01, hi=1.0, quick=(0.5,))
+
+    def validate(self) -> None:
+        from gp_control.experiments.config import ConfigError
+
+        for r in self.robots:
+            why = _robot_spec(r)
+            if why:
+                raise ConfigError("robots", why)
+        if self.learn_hz > self.rate_hz:
+            raise ConfigError("learn_hz", f"must be <= rate_hz = {self.rate_hz:g}; got {self.learn_hz:g}")
+
+
+# ------------------------------------------------------------------------------------------------- setup
+def _vendor_file(rel: str) -> Path:
+    import sys
+
+    for base in (Path(sys.prefix), *map(Path, sys.path)):
+        for p in (base / "share/example-robot-data" / rel, base / "cmeel.prefix/share/example-robot-data" / rel):
+            if p.is_file():
+                return p
+    raise FileNotFoundError(f"{rel} of example-robot-data not found: pip install example-robot-data==6.0.0")
+
+
+def _load_robot(spec: str):
+    """A shipped robot, the vendor arm (plant: friction = ``friction_fraction`` τ_max — Coulomb, viscous per
+    rad/s — static 1.3× Coulomb; armature chosen for harmonic drives, ratio ≈ 100) or a URDF as it is."""
+    import robots
+
+    if spec in ("wam4", "iiwa7"):
+        return robots.load(spec)
+    if spec in VENDOR:
+        v = VENDOR[spec]
+        path = _vendor_file(v["file"])
+        tau = robots.load(path).tau_max
+        f = v["friction_fraction"] * tau
+        return robots.load(path, name=spec, q_home=v["q_home"], armature=v["armature"],
+                           friction={"viscous": f, "coulomb": f, "static": 1.3 * f},
+                           extras={"q_center": v["q_home"]})
+    return robots.load(spec)
+
+
+class _Setup:
+    """What the identification experiment's pieces read (its ``_Setup``), for any robot and seed."""
+
+    def __init__(self, robot, model_error: float, seed: int, c: Config):
+        import identification as ident
+        import robots
+        from gp_control.experiments import identification as IE
+
+        self.robot = robot
+        self.preset = dict(IE.PRESETS.get(robot.name, {**IE.PRESETS["iiwa7"], "task_start": None}))
+        if self.preset["task_start"] is None:
+            self.preset["task_start"] = tuple(robot.q_home)
+        self.exact = robots.NominalModel(robot)
+        self.cad = self.exact.perturbed(model_error, seed) if model_error > 0 else self.exact
+        self.obs = ident.ObservationModel(self.exact)
+        self.base = ident.BaseParameters(self.obs)
+        self.prior = self.obs.parameters(self.cad, robots.FrictionParams.zero(robot.n))
+        self.processing = ident.Processing(jerk_density=1e4, cutoff_hz=c.cutoff_hz, rate_hz=c.rate_hz)
+        self.limits = ident.ExcitationLimits.for_robot(robot, self.preset["a_max"])
+
+
+def _ident_config(c: Config):
+    from gp_control.experiments import identification as IE
+
+    return IE.Config(excitation_seconds=c.excitation_seconds, test_seconds=c.test_seconds,
+                     heldout_seconds=max(2.0, c.test_seconds), maxiter=c.maxiter, model_error=c.model_error,
+                     excitations=("circle", "figure8", "cosine0", "fourier_opt"), seed=c.seed)
+
+
+@dataclass
+class _Data:
+    """One exploration run: identification equations, the RTS states and the filtered torque F(τ) at the control
+    rate, the filter, and the decimated row indices ``keep`` (those of ``ident.equations``)."""
+
+    eq: object
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    tau_f: np.ndarray
+    sos: np.ndarray
+    keep: np.ndarray
+
+    @property
+    def y(self) -> np.ndarray:
+        """F(τ) at the rows (= ``eq.y`` reshaped)."""
+        return self.tau_f[self.keep]
+
+
+def _data(s: _Setup, rec, states) -> _Data:
+    """States and F(τ) of a run, with the rows of ``ident.equations`` (same filter, trim and decimation)."""
+    import identification as ident
+    from scipy import signal
+
+    p = s.processing
+    eq = ident.equations(s.obs, rec, p, states=states)
+    dt = float(rec.meta["dt"])
+    step, k0 = max(1, int(round(1.0 / (p.rate_hz * dt)))), int(round(p.trim_s / dt))
+    keep = np.arange(k0, rec.q.shape[0] - k0, step)
+    sos = signal.butter(p.order, p.cutoff_hz, fs=1.0 / dt, output="sos")
+    tau_f = signal.sosfiltfilt(sos, rec.tau_applied, axis=0)                          # F(τ)
+    return _Data(eq, *(np.ascontiguousarray(x) for x in states), tau_f, sos, keep)
+
+
+# ------------------------------------------------------------------------------------------------- models
+class GPResidualModel:
+    r"""CAD inverse dynamics + a GP of its residual: τ̂ = ID_CAD(q, q̇, q̈) + μ(q, q̇, q̈).
+
+    ``mass_matrix``, ``gravity``, ``coriolis`` are the CAD model's; ``bias`` adds μ(q, q̇, 0). Laws that need the
+    full correction call ``inverse_dynamics`` (feedforward, inverse-dynamics-form computed torque).
+    """
+
+    def __init__(self, cad, gp):
+        self.cad, self.gp, self.n, self.robot = cad, gp, cad.n, cad.robot
+        self._x, self._mu = np.zeros(3 * cad.n), np.zeros(cad.n)
+
+    def mass_matrix(self, q, out=None):
+        return self.cad.mass_matrix(q, out)
+
+    def gravity(self, q, out=None):
+        return self.cad.gravity(q, out)
+
+    def coriolis(self, q, v, out=None):
+        return self.cad.coriolis(q, v, out)
+
+    def _residual(self, q, v, a):
+        n = self.n
+        self._x[:n], self._x[n:2 * n], self._x[2 * n:] = q, v, a
+        self.gp.predict(self._x, self._mu)
+        return self._mu
+
+    def bias(self, q, v, out=None):
+        out = self.cad.bias(q, v, out)
+        out += self._residual(q, v, 0.0)
+        return out
+
+    def inverse_dynamics(self, q, v, a, out=None):
+        out = self.cad.inverse_dynamics(q, v, a, out)
+        out += self._residual(q, v, a)
+        return out
+
+    def predict(self, q, v, a):
+        tau_cad = _predict(self.cad, q, v, a)
+        return tau_cad + self.gp.predict_batch(np.hstack([q, v, a]))[0]
+
+
+class InverseDynamicsComputedTorque:
+    r"""Computed torque through the inverse-dynamics model: τ = ÎD(q, q̇, u), u = q̈_d + K_P e + K_D ė
+    (= M̂(q)u + n̂(q, q̇) for a Lagrangian model; Spong, Hutchinson, Vidyasagar §8.3)."""
+
+    def __init__(self, model, kp, kd):
+        from gp_control.control._common import check_model, joint_gain
+
+        self.n = n = check_model(model)
+        self.model, self.kp, self.kd = model, joint_gain("kp", kp, n), joint_gain("kd", kd, n)
+        self.u = np.zeros(n)
+        self.outputs = {"u": self.u}
+        self._e, self._w = np.zeros(n), np.zeros(n)
+
+    def reset(self) -> None:
+        self.u[:] = 0.0
+
+    def compute(self, t, state, ref, out):
+        from gp_control.control._common import check_state_ref, pd_feedback
+
+        check_state_ref(self.n, state, ref)
+        pd_feedback(self.kp, self.kd, state, ref, self.u, self._e, self._w)   # u = K_P e + K_D ė
+        self.u += ref.a                                                      #   + q̈_d
+        return self.model.inverse_dynamics(state.q, state.v, self.u, out)    # τ = ÎD(q, q̇, u)
+
+
+def _predict(model, q, v, a) -> np.ndarray:
+    if hasattr(model, "predict"):
+        return model.predict(q, v, a)
+    return np.array([model.inverse_dynamics(*x) for x in zip(q, v, a)])
+
+
+def _rows(d: _Data, stride: int, fraction: float = 1.0):
+    """Training rows: RTS states and F(τ) at every ``stride``-th row of the first ``fraction`` of the run."""
+    k = d.keep[: max(2, int(round(fraction * d.keep.size)))][::stride]
+    return d.q[k], d.v[k], d.a[k], d.tau_f[k]
+
+
+# ------------------------------------------------------------------------------------------------- training
+def _fit_rigid(s: _Setup, eq, fraction: float = 1.0):
+    """LMI-consistent estimate (the model) and the OLS/WLS base estimates of the first ``fraction`` rows."""
+    import identification as ident
+    import robots
+
+    n = s.robot.n
+    m = max(2, int(round(fraction * eq.y.size / n))) * n
+    Wb, y = s.base.columns(eq.W[:m]), eq.y[:m]
+    out = {}
+    for name, fn in (("ols", ident.ols), ("wls", ident.wls)):
+        try:
+            out[name] = fn(Wb, y, n)
+        except np.linalg.LinAlgError:
+            out[name] = None
+    sigma = out["wls"].sigma if out["wls"] else None
+    for solver in ("CLARABEL", "SCS"):           # short task-space runs can leave the LMI program ill-posed
+        try:
+            cons = ident.consistent(s.obs, s.base, Wb, y, s.prior, sigma=sigma, solver=solver)
+            out["solver"] = solver
+            return ident.IdentifiedModel.from_theta(s.obs, cons.theta), out
+        except Exception as exc:                 # cvxpy.SolverError, or an inconsistent result refused
+            out.setdefault("failures", []).append(f"{solver}: {type(exc).__name__}")
+    out["solver"] = None                         # no estimate: the CAD model stands in, reported as such
+    return ident.IdentifiedModel(s.cad, robots.FrictionParams.zero(n)), out
+
+
+def _fit_gp(s: _Setup, rows, c: Config, seed: int):
+    from gp_control.gp import SparseOnlineGP, fit_hyperparameters
+
+    q, v, a, tau = rows
+    X = np.hstack([q, v, a])
+    Y = tau - _predict(s.cad, q, v, a)                                           # residual of the CAD model
+    hyper = fit_hyperparameters(X, Y, iterations=c.gp_fit_iterations, max_points=min(c.gp_fit_points, X.shape[0]), seed=seed)
+    basis = X[:: max(1, int(math.ceil(X.shape[0] / c.gp_budget)))]
+    gp = SparseOnlineGP(hyper, budget=max(basis.shape[0], 1)).fit_batch(X, Y, basis=basis)
+    return GPResidualModel(s.cad, gp)
+
+
+def _fit_delan(s: _Setup, rows, c: Config, seed: int, prior: bool):
+    import torch
+
+    from gp_control.learning.delan import DeLaN, data_scales, train
+    from gp_control.learning.delan_model import DeLaNModel
+
+    q, v, a, tau = rows
+    tau_prior = _predict(s.cad, q, v, a) if prior else None
+    sc = data_scales(q, a, tau - tau_prior if prior else tau)
+    torch.manual_seed(seed)
+    net = DeLaN(s.robot.n, c.delan_hidden, friction=True, residual=prior, seed=seed, trig=True,
+                v_eps=float(np.mean(s.obs.v_smooth)), **sc)
+    res = train(net, q, v, a, tau, epochs=c.delan_iterations, prior_tau=tau_prior, seed=seed)
+    return DeLaNModel.from_network(net, prior=s.cad if prior else None, robot=s.robot), net, res
+
+
+def _fit(s: _Setup, name: str, d: _Data, c: Config, seed: int, fraction: float = 1.0):
+    """(model, training seconds, extras) of one learned model on the first ``fraction`` of a run."""
+    import time
+
+    stride = max(1, int(round(c.rate_hz / c.learn_hz)))
+    t0 = time.perf_counter()
+    extra = {}
+    if name == "rigid_body":
+        model, extra["ls"] = _fit_rigid(s, d.eq, fraction)
+    elif name == "gp":
+        model = _fit_gp(s, _rows(d, stride, fraction), c, seed)
+    else:
+        model, extra["net"], res = _fit_delan(s, _rows(d, stride, fraction), c, seed, name == "delan_prior")
+        extra["loss"] = [res.loss[0], res.loss[-1]]
+    return model, time.perf_counter() - t0, extra
+
+
+# ------------------------------------------------------------------------------------------------- studies
+def _nmse_mean(model, d: _Data) -> float:
+    """Parallel filtering of the prediction: F(f(q, q̇, q̈)) at the rows vs F(τ), joint-mean nMSE."""
+    from scipy import signal
+
+    from gp_control.experiments.metrics import nmse
+
+    pred = _predict(model, d.q, d.v, d.a)
+    if not np.all(np.isfinite(pred)):
+        return math.nan
+    return float(np.mean(nmse(signal.sosfiltfilt(d.sos, pred, axis=0)[d.keep], d.y)))
+
+
+def _heldout(model, data: dict, train: str) -> float:
+    """Mean over the other trajectories of the joint-mean held-out nMSE."""
+    return float(np.mean([_nmse_mean(model, d) for k, d in data.items() if k != train]))
+
+
+def _ls_heldout(s: _Setup, est, data: dict, train: str) -> float | None:
+    from gp_control.experiments.metrics import nmse
+
+    if est is None:
+        return None
+    n = s.robot.n
+    return float(np.mean([np.mean(nmse((s.base.columns(d.eq.W) @ est.beta).reshape(-1, n), d.eq.y.reshape(-1, n)))
+                          for k, d in data.items() if k != train]))
+
+
+def _track(s: _Setup, model, law: str, traj, c: Config, seed: int) -> float:
+    """Joint-mean MSE of q_d − q (truth) after 0.5 s; NaN when the run blows up."""
+    import robots
+    from gp_control import control as C
+    from gp_control.experiments import identification as IE
+    from gp_control.experiments.runner import simulate
+    from gp_control.types import Reference
+
+    if law == "feedforward_pd":
+        return float(np.mean(IE._evaluate(s, model, traj, c.test_seconds, c.omega, seed)))
+    robot = s.robot
+    kp, kd = C.critically_damped_gains(c.omega, robot.n)
+    ref = Reference(robot.n)
+    traj.sample(0.0, ref)
+    law_ = InverseDynamicsComputedTorque(model, kp, kd)
+    law_ = C.TorqueSaturation.for_robot(C.JointLimitAvoidance.for_robot(law_, robot, s.cad), robot)
+    try:
+        rec = simulate(robots.Plant(robot, seed=seed), law_, traj, c.test_seconds, estimator="kalman")
+    except (FloatingPointError, np.linalg.LinAlgError):
+        return math.nan
+    e = rec.e[int(round(IE.SKIP / rec.meta["dt"])):]
+    return float(np.mean(e * e)) if np.all(np.isfinite(e)) else math.nan
+
+
+def _timing(s: _Setup, models: dict, net, reps: int = 400) -> dict:
+    """Median one-sample inverse-dynamics time [µs] per model, DeLaN in torch eager and TorchScript, and RNEA."""
+    import time
+
+    import pinocchio as pin
+    import torch
+
+    from gp_control.learning.delan import one_thread
+
+    rng = np.random.default_rng(0)
+    n = s.robot.n
+    q, v, a = s.robot.q_home + 0.1 * rng.normal(size=n), rng.normal(size=n), rng.normal(size=n)
+    out = np.zeros(n)
+
+    def med(fn):
+        fn()
+        ts = []
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            fn()
+            ts.append(time.perf_counter() - t0)
+        return float(np.median(ts) * 1e6)
+
+    res = {"rnea_pinocchio": med(lambda: pin.rnea(s.exact.model, s.exact.data, q, v, a)),
+           "nominal_model_inverse_dynamics": med(lambda: s.exact.inverse_dynamics(q, v, a, out))}
+    for k, m in models.items():
+        res[k] = med(lambda m=m: m.inverse_dynamics(q, v, a, out))
+    tq, tv, ta = (torch.as_tensor(x[None]) for x in (q, v, a))
+    with torch.no_grad(), one_thread():
+        res["delan_torch_eager"] = med(lambda: net.inverse_dynamics(tq, tv, ta))
+        traced = torch.jit.trace(net, (tq, tv, ta), check_trace=False)
+        res["delan_torchscript"] = med(lambda: traced(tq, tv, ta))
+    res["delan_hz"] = 1e6 / res["delan"]
+    res["delan_over_rnea"] = res["delan"] / res["rnea_pinocchio"]
+    return res
+
+
+# ------------------------------------------------------------------------------------------------- one robot
+def _seed_run(robot, trajs, c: Config, k: int, bar) -> dict:
+    """Everything measured with seed c.seed + k: held-out nMSE, training time, tracking, learning curve."""
+    from gp_control.experiments import identification as IE
+
+    sd = c.seed + k
+    s = _Setup(robot, c.model_error, sd, c)
+    data = {}
+    for tr in TRAJECTORIES:
+        rec, _ = IE._explore(s, trajs[tr], c.excitation_seconds, sd)
+        data[tr] = _data(s, rec, IE._states(s, rec, s.processing.jerk_density))
+        bar.update()
+    held = {m: {} for m in MODELS}
+    ls = {"ols": {}, "wls": {}}
+    ttime = {m: {} for m in LEARNED}
+    keep, nets, losses, solvers = {}, {}, {}, {}
+    for tr in TRAJECTORIES:
+        held["cad"][tr] = _heldout(s.cad, data, tr)
+        for name in LEARNED:
+            model, t, extra = _fit(s, name, data[tr], c, sd)
+            held[name][tr], ttime[name][tr] = _heldout(model, data, tr), t
+            if name == "rigid_body":
+                for e in ("ols", "wls"):
+                    ls[e][tr] = _ls_heldout(s, extra["ls"][e], data, tr)
+                solvers[tr] = extra["ls"]["solver"]
+            if "loss" in extra:
+                losses.setdefault(name, {})[tr] = extra["loss"]
+            if tr in c.tracking_from or (tr == c.tracking_from[0] and "net" in extra):
+                keep[(name, tr)] = model
+                if "net" in extra:
+                    nets[(name, tr)] = extra["net"]
+            bar.update()
+    tracking = {tr: {law: {m: {tn: _track(s, s.cad if m == "cad" else keep[(m, tr)], law, trajs[tn], c, sd)
+                               for tn in c.tests} for m in MODELS} for law in LAWS} for tr in c.tracking_from}
+    bar.update()
+    curve = {tr: {name: {f: _heldout(_fit(s, name, data[tr], c, sd, f)[0], data, tr) for f in c.curve_fractions}
+                  for name in LEARNED} for tr in c.curve_from}
+    bar.update()
+    t0 = c.tracking_from[0]
+    timing = _timing(s, {m: keep[(m, t0)] for m in LEARNED} | {"cad": s.cad}, nets[("delan", t0)]) if k == 0 else None
+    return {"heldout": held, "ls_heldout": ls, "train_seconds": ttime, "tracking": tracking, "curve": curve,
+            "timing": timing, "delan_loss": losses, "lmi_solver": solvers, "rows": {tr: int(d.keep.size) for tr, d in data.items()}}
+
+
+def _stats(values) -> dict:
+    x = np.array([np.nan if v is None else v for v in values], float)
+    return {"mean": float(np.nanmean(x)) if np.any(np.isfinite(x)) else None,
+            "std": float(np.nanstd(x)) if np.any(np.isfinite(x)) else None, "per_seed": x.tolist()}
+
+
+def _aggregate(runs: list, c: Config, robot) -> dict:
+    def agg(get):
+        return _stats([get(r) for r in runs])
+
+    held = {m: {tr: agg(lambda r: r["heldout"][m][tr]) for tr in TRAJECTORIES} for m in MODELS}
+    ls = {e: {tr: agg(lambda r: r["ls_heldout"][e][tr]) for tr in TRAJECTORIES} for e in ("ols", "wls")}
+    ttime = {m: {tr: agg(lambda r: r["train_seconds"][m][tr]) for tr in TRAJECTORIES} for m in LEARNED}
+    track = {tr: {law: {m: {tn: agg(lambda r: r["tracking"][tr][law][m][tn]) for tn in c.tests} for m in MODELS}
+                  for law in LAWS} for tr in c.tracking_from}
+    curve = {tr: {m: {str(f): agg(lambda r: r["curve"][tr][m][f]) for f in c.curve_fractions} for m in LEARNED}
+             for tr in c.curve_from}
+    ranking = {m: sorted(TRAJECTORIES, key=lambda tr: held[m][tr]["mean"] if held[m][tr]["mean"] is not None
+                         else math.inf) for m in MODELS}
+    seconds = c.excitation_seconds - 2 * 0.5                                # trimmed run length
+    data_needed = {}
+    for tr in c.curve_from:
+        best = min(held[m][tr]["mean"] for m in LEARNED if held[m][tr]["mean"] is not None)
+        data_needed[tr] = {"best_model": min(LEARNED, key=lambda m: held[m][tr]["mean"] or math.inf),
+                           "target_nmse": 2 * best}
+        for m in LEARNED:
+            pts = sorted([(f, curve[tr][m][str(f)]["mean"]) for f in c.curve_fractions] + [(1.0, held[m][tr]["mean"])])
+            hit = [f for f, v in pts if v is not None and v <= 2 * best]
+            data_needed[tr][m] = hit[0] * seconds if hit else None
+    improvement = {}
+    for tr in c.tracking_from:
+        ff = track[tr]["feedforward_pd"]
+        means = {m: np.nanmean([ff[m][tn]["mean"] for tn in c.tests]) for m in LEARNED}
+        best = min(means, key=lambda m: means[m] if np.isfinite(means[m]) else math.inf)
+        ratios = {tn: ff["cad"][tn]["mean"] / ff[best][tn]["mean"] for tn in c.tests}
+        improvement[tr] = {"best_model": best, "per_test": ratios, "min": float(min(ratios.values()))}
+    return {"n": robot.n, "joint_names": list(robot.joint_names), "heldout_nmse": held, "ls_heldout_nmse": ls,
+            "train_seconds": ttime, "tracking_mse": track, "learning_curve": curve, "ranking": ranking,
+            "fourier_opt_best": {m: ranking[m][0] == "fourier_opt" for m in MODELS},
+            "data_to_2x_best_s": data_needed, "ffpd_improvement_over_cad": improvement,
+            "prediction_us": runs[0]["timing"], "rows": runs[0]["rows"],
+            "delan_loss_first_last": [r["delan_loss"] for r in runs],
+            "lmi_solver": [r["lmi_solver"] for r in runs]}
+
+
+def _run_robot(spec: str, c: Config, progress: bool) -> dict:
+    from tqdm import tqdm
+
+    from gp_control.experiments import identification as IE
+
+    robot = _load_robot(spec)
+    ic = _ident_config(c)
+    s0 = _Setup(robot, c.model_error, c.seed, c)
+    opt, _ = IE._design(s0, ic)
+    trajs, _ = IE._trajectories(s0, ic, opt, None)
+    bar = tqdm(total=c.seeds * ((1 + len(LEARNED)) * len(TRAJECTORIES) + 2), desc=spec,
+               disable=not progress, mininterval=0.5)
+    runs = [_seed_run(robot, trajs, c, k, bar) for k in range(c.seeds)]
+    bar.close()
+    out = _aggregate(runs, c, robot)
+    out["design"] = {"cond_initial": opt.cond_initial, "cond_optimized": opt.cond_optimized,
+                     "iterations": opt.iterations, "N": opt.design.N, "omega_f": opt.design.omega_f}
+    return out
+
+
+def run(config: Config, progress: bool = False):
+    from threadpoolctl import threadpool_limits
+
+    from gp_control.experiments.model_learning_report import figures, goals, keys, units
+    from gp_control.experiments.results import Results
+
+    c = config
+    out = {}
+    with threadpool_limits(1):
+        for spec in c.robots:
+            out[spec] = _run_robot(spec, c, progress)
+    metrics = {"robots": out, "goals": goals(out, c), "quick_run": c.quick, "trajectories": list(TRAJECTORIES),
+               "models": list(MODELS), "tests": list(c.tests), "seeds": c.seeds}
+    return Results(metrics=metrics, units=units(), keys=keys(), figures=figures(out, c))
+
+
+def report(results) -> str:
+    from gp_control.experiments.model_learning_report import text
+
+    return text(results.metrics)

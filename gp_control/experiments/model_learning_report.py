@@ -1,0 +1,163 @@
+"""Goals, report text, units and figures of ``gpc run model-learning`` (:mod:`gp_control.experiments.model_learning`).
+
+The closing table answers the WAM thesis' question: per robot and model, the ranking of the four exploration
+trajectories by held-out torque nMSE, and whether the optimized Fourier series ranks first.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from gp_control.experiments.model_learning import LAWS, LEARNED, MODELS, TRAJECTORIES
+
+
+def goals(out: dict, c) -> dict:
+    g = {}
+    for rn, m in out.items():
+        gg = {"delan_prediction_ge_1kHz": (m["prediction_us"]["delan_hz"] >= 1000.0)
+              if m["prediction_us"] else None}
+        if "fourier_opt" in m["ffpd_improvement_over_cad"]:
+            gg["ffpd_best_learned_ge_5x_cad_every_test"] = m["ffpd_improvement_over_cad"]["fourier_opt"]["min"] >= 5.0
+        h = m["heldout_nmse"]
+        if rn == "wam4":
+            gg["delan_within_2x_rigid_body_fourier_opt"] = (h["delan"]["fourier_opt"]["mean"]
+                                                            <= 2.0 * h["rigid_body"]["fourier_opt"]["mean"])
+        gg["fourier_opt_ranks_first"] = dict(m["fourier_opt_best"])
+        g[rn] = gg
+    return g
+
+
+def units() -> dict:
+    return {"heldout_nmse": "1 (joint mean of MSE / variance of the filtered commanded torque; mean over the "
+                            "other trajectories)", "tracking_mse": "rad² (joint mean of (q_d − q)²)",
+            "train_seconds": "s (wall, one thread, shared machine)", "prediction_us": "µs (median, one sample)",
+            "data_to_2x_best_s": "s of exploration data", "delan_hz": "Hz", "omega_f": "rad/s"}
+
+
+def keys() -> dict:
+    return {
+        "robots": "robot -> metrics; every number is mean/std/per_seed over the seeds unless said otherwise",
+        "heldout_nmse": "model -> training trajectory -> held-out torque nMSE on the other three trajectories",
+        "ls_heldout_nmse": "OLS / WLS base-parameter estimates on the same rows (F(W)β vs F(τ))",
+        "tracking_mse": "training trajectory -> law -> model -> test trajectory -> tracking MSE",
+        "learning_curve": "training trajectory -> model -> fraction of the run -> held-out nMSE",
+        "ranking": "model -> training trajectories from best to worst held-out nMSE (seed means)",
+        "data_to_2x_best_s": "seconds of data each model needs to reach 2x the best model's full-data nMSE "
+                             "(null: not within the run)",
+        "ffpd_improvement_over_cad": "feedforward + PD: CAD MSE / best learned model's MSE per test trajectory",
+        "prediction_us": "one-sample inverse dynamics per model (numpy step path), DeLaN in torch eager and "
+                         "TorchScript, Pinocchio RNEA — seed 0, same process",
+        "goals": "the issue's goals per robot",
+    }
+
+
+def _fmt(x, f="{:.2e}"):
+    return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f.format(x)
+
+
+def _pm(d, f="{:.2e}"):
+    return f"{_fmt(d['mean'], f)} ± {_fmt(d['std'], f)}" if d["mean"] is not None else "-"
+
+
+def text(metrics: dict) -> str:
+    from gp_control.experiments.report import format_table
+
+    lines = ["QUICK RUN (CI smoke sizes; goal numbers come from the full run)"] if metrics.get("quick_run") else []
+    for rn, m in metrics["robots"].items():
+        lines.append(f"== {rn} ({m['n']} joints; {metrics['seeds']} seed(s); optimized series cond "
+                     f"{m['design']['cond_initial']:.3g} -> {m['design']['cond_optimized']:.3g})")
+        rows = [{"model": mn, **{tr: _pm(m["heldout_nmse"][mn][tr]) for tr in TRAJECTORIES}} for mn in MODELS]
+        rows += [{"model": f"rigid {e} (F(W)β)", **{tr: _pm(m["ls_heldout_nmse"][e][tr]) for tr in TRAJECTORIES}}
+                 for e in ("ols", "wls")]
+        lines.append("   held-out torque nMSE (rows: model, columns: training trajectory):")
+        lines.append(_indent(format_table(rows, ["model", *TRAJECTORIES], {})))
+        rows = [{"model": mn, **{tr: _pm(m["train_seconds"][mn][tr], "{:.2f}") for tr in TRAJECTORIES}}
+                for mn in LEARNED]
+        lines.append("   training time [s]:")
+        lines.append(_indent(format_table(rows, ["model", *TRAJECTORIES], {})))
+        for tr, laws in m["tracking_mse"].items():
+            for law in LAWS:
+                tests = list(laws[law]["cad"])
+                rows = [{"model": mn, **{tn: _pm(laws[law][mn][tn]) for tn in tests}} for mn in MODELS]
+                lines.append(f"   tracking MSE [rad²], {law}, models trained on {tr}:")
+                lines.append(_indent(format_table(rows, ["model", *tests], {})))
+            imp = m["ffpd_improvement_over_cad"][tr]
+            lines.append(f"   feedforward + PD, best learned model ({imp['best_model']}) vs CAD: "
+                         + ", ".join(f"{tn} {v:.1f}x" for tn, v in imp["per_test"].items()))
+        for tr, dn in m["data_to_2x_best_s"].items():
+            lines.append(f"   data to reach 2x the best full-data nMSE on {tr} (best {dn['best_model']}, target "
+                         f"{dn['target_nmse']:.2e}): " + ", ".join(f"{mn} {_fmt(dn[mn], '{:.1f}')} s" for mn in LEARNED))
+        t = m["prediction_us"]
+        if t:
+            lines.append("   one-sample prediction [µs, median]: " + ", ".join(
+                f"{k} {v:.1f}" for k, v in t.items() if k not in ("delan_hz", "delan_over_rnea"))
+                + f"; DeLaN {t['delan_hz']:.0f} Hz, {t['delan_over_rnea']:.1f}x RNEA")
+    lines.append("closing table: trajectory ranking by held-out nMSE (best first); * = optimized Fourier first")
+    rows = []
+    for rn, m in metrics["robots"].items():
+        for mn in MODELS:
+            rows.append({"robot": rn, "dof": m["n"], "model": mn,
+                         "ranking": " > ".join(m["ranking"][mn]) + (" *" if m["fourier_opt_best"][mn] else "")})
+    lines.append(_indent(format_table(rows, ["robot", "dof", "model", "ranking"], {})))
+    g = metrics["goals"]
+    lines.append("goals: " + "; ".join(f"{rn}: " + ", ".join(f"{k}={v}" for k, v in gg.items()
+                                                            if k != "fourier_opt_ranks_first") for rn, gg in g.items()))
+    return "\n".join(lines)
+
+
+def _indent(s: str) -> str:
+    return "\n".join("   " + ln for ln in s.splitlines())
+
+
+def figures(out: dict, c) -> dict:
+    figs = {"trajectory_ranking.png": lambda: _plot_ranking(out)}
+    if c.curve_from:
+        figs["learning_curve.png"] = lambda: _plot_curve(out, c)
+    return figs
+
+
+def _plot_ranking(out):
+    from gp_control.experiments.plotting import figure
+
+    fig, axes = figure(1, len(out), figsize=(5.2 * len(out) + 1, 4.2), squeeze=False)
+    w = 0.8 / len(TRAJECTORIES)
+    for r, (rn, m) in enumerate(out.items()):
+        ax = axes[0, r]
+        for i, tr in enumerate(TRAJECTORIES):
+            mu = np.array([m["heldout_nmse"][mn][tr]["mean"] or np.nan for mn in MODELS], float)
+            sd = np.array([m["heldout_nmse"][mn][tr]["std"] or 0.0 for mn in MODELS], float)
+            ax.bar(np.arange(len(MODELS)) + (i - len(TRAJECTORIES) / 2 + 0.5) * w, mu, w, yerr=sd, label=tr,
+                   color=f"C{i}", capsize=2)
+        ax.set_yscale("log")
+        ax.set_xticks(np.arange(len(MODELS)))
+        ax.set_xticklabels(MODELS, fontsize=8, rotation=20)
+        ax.set_xlabel("model [-]", fontsize=8)
+        ax.set_ylabel("held-out torque nMSE [-]", fontsize=8)
+        ax.set_title(f"{rn} ({m['n']} DoF): trained on (colour), tested on the other three", fontsize=9)
+        ax.grid(alpha=0.3, axis="y", which="both")
+    h, lab = axes[0, 0].get_legend_handles_labels()
+    fig.legend(h, lab, loc="outside lower center", ncol=len(lab), fontsize=8, title="exploration trajectory")
+    fig.suptitle("which exploration trajectory each model learns best from (mean ± std over seeds)", fontsize=10)
+    return fig
+
+
+def _plot_curve(out, c):
+    from gp_control.experiments.plotting import figure
+
+    fig, axes = figure(1, len(out), figsize=(5 * len(out) + 1, 4), squeeze=False)
+    seconds = c.excitation_seconds - 1.0
+    for r, (rn, m) in enumerate(out.items()):
+        ax = axes[0, r]
+        for tr, cur in m["learning_curve"].items():
+            for i, mn in enumerate(LEARNED):
+                fr = sorted(float(f) for f in cur[mn]) + [1.0]
+                y = [cur[mn][str(f)]["mean"] for f in fr[:-1]] + [m["heldout_nmse"][mn][tr]["mean"]]
+                ax.loglog(np.array(fr) * seconds, [np.nan if v is None else v for v in y], "o-", color=f"C{i}",
+                          label=f"{mn} ({tr})")
+        ax.set_xlabel("exploration data [s]", fontsize=8)
+        ax.set_ylabel("held-out torque nMSE [-]", fontsize=8)
+        ax.set_title(f"{rn}: learning curve", fontsize=9)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+    return fig
