@@ -9,15 +9,19 @@ Protocol, per robot and seed (seed s: CAD model error, exploration plant and net
    CAD model inside joint-limit avoidance and torque saturation, encoder-only Kalman state, along each of the
    thesis' four exploration trajectories (task-space circle and figure-8, cosine class 0, the optimized Fourier
    series; the series is designed once per robot with the seed-0 CAD model) for ``excitation_seconds``. Encoder
-   positions → RTS smoother → (q, q̇, q̈); (q, q̇, q̈) and the commanded torques are parallel low-passed
-   (``cutoff_hz``) and decimated to ``rate_hz`` exactly as the identification equations are (so the rigid-body
-   estimate is fitted on the same rows); DeLaN and the GP learn from every ``rate_hz/learn_hz``-th row.
-2. Models, trained per trajectory: ``rigid_body`` — the LMI-consistent estimate (OLS and WLS reported beside
-   it); ``gp`` — exact-posterior sparse GP (all rows as basis, within ``gp_budget``) on x = (q, q̇, q̈),
-   y = τ − ID_CAD(x), hyperparameters by GPyTorch marginal likelihood; ``delan`` — DeLaN with friction head;
-   ``delan_prior`` — residual DeLaN on the CAD model; ``cad``.
-3. Held-out torque nMSE: each model on the rows of the *other* three trajectories, nMSE per joint (MSE / variance
-   of the filtered commanded torque), joint mean, mean over the three.
+   positions → RTS smoother → (q, q̇, q̈) at 1 kHz; the commanded torque is low-passed (zero-phase Butterworth,
+   ``cutoff_hz``: the sliding mode's chatter) to F(τ); rows at ``rate_hz`` after a 0.5 s trim — the rows of the
+   identification equations.
+2. Models, trained per trajectory: ``rigid_body`` — the LMI-consistent estimate from the parallel-filtered
+   equations F(τ) = F(W)θ (OLS and WLS reported beside it); ``gp`` — a sparse GP (every row as basis up to
+   ``gp_budget``, DTC beyond) on x = (q, q̇, q̈), y = F(τ) − ID_CAD(x), hyperparameters by GPyTorch marginal
+   likelihood on ``gp_fit_points`` rows; ``delan`` — DeLaN with friction head, (sin q, cos q) inputs, full-batch
+   L-BFGS; ``delan_prior`` — residual DeLaN on the CAD model; ``cad``. DeLaN and the GP learn from the RTS states
+   and F(τ) at ``learn_hz``.
+3. Held-out torque nMSE, the same for every model: the model's prediction on the RTS states at 1 kHz is filtered
+   with the same F (parallel filtering; for the linear-in-θ rigid body this is F(W)θ exactly, and it keeps the
+   filter from turning the friction's tanh(q̇/v_ε) switching into a model error), compared with F(τ) at the rows
+   of each of the *other* three trajectories: nMSE per joint (MSE / variance), joint mean, mean over the three.
 4. Tracking (models trained on ``tracking_from``): feedforward + PD (the identification experiment's law and
    gains: K_P = ω² m̂_ii, K_D = 2ω m̂_ii of the CAD model) and computed torque in inverse-dynamics form,
    τ = ÎD(q, q̇, q̈_d + ω² e + 2ω ė) (= M̂u + n̂ for a Lagrangian model; the GP's residual enters in full), both in
@@ -26,7 +30,15 @@ Protocol, per robot and seed (seed s: CAD model error, exploration plant and net
 5. Learning curve (``curve_from``): each learned model trained on the first fraction (``curve_fractions``) of the
    run; the data needed to reach 2× the best model's full-data held-out nMSE.
 6. Cost: training wall time per model; one-sample inverse-dynamics time (median, one thread) of each model,
-   DeLaN also in torch eager and TorchScript, beside Pinocchio's RNEA in the same process.
+   DeLaN also in torch eager and TorchScript (traced), beside Pinocchio's RNEA in the same process (seed 0).
+
+The vendor arm ``ur5`` is example-robot-data's UR5 URDF (``pip install example-robot-data==6.0.0``; tests do not
+need it) with plant-side values the URDF cannot carry, chosen and stated in :data:`VENDOR`. Any other URDF path
+runs with the values its file gives.
+
+References: M. Lutter, C. Ritter, J. Peters, "Deep Lagrangian Networks", ICLR 2019; A. Giacomuzzo et al.,
+"Embedding the physical structure of robot dynamics in GP regression", IFAC 2023 (DeLaN vs GP with the number of
+joints); Gautier, ICRA 1997 (parallel filtering); the WAM robust-exploration thesis (§4, the excitation classes).
 """
 from __future__ import annotations
 
@@ -37,6 +49,9 @@ from pathlib import Path
 import numpy as np
 
 from gp_control.experiments.config import ExperimentConfig, param
+from gp_control.experiments.learned_models import GPResidualModel, InverseDynamicsComputedTorque, fit, predict
+
+__all__ = ["Config", "run", "report", "GPResidualModel", "InverseDynamicsComputedTorque"]
 
 NAME = "model-learning"
 HELP = ("learned dynamics models side by side (rigid-body identification, sparse GP residual, DeLaN, DeLaN on "
@@ -69,20 +84,21 @@ class Config(ExperimentConfig):
     seeds: int = param(3, "seeds (CAD model error, exploration plant, network initialization)", lo=1, hi=20,
                        quick=1)
     excitation_seconds: float = param(15.0, "length of each exploration run", unit="s", lo=3.0, hi=600.0,
-                                      quick=4.0)
-    test_seconds: float = param(3.0, "length of each tracking run", unit="s", lo=1.0, hi=600.0, quick=1.5)
-    maxiter: int = param(20, "SLSQP iterations of the excitation design", lo=1, hi=5000, quick=3)
+                                      quick=3.0)
+    test_seconds: float = param(3.0, "length of each tracking run", unit="s", lo=1.0, hi=600.0, quick=1.0)
+    maxiter: int = param(20, "SLSQP iterations of the excitation design", lo=1, hi=5000, quick=2)
     model_error: float = param(0.2, "relative perturbation of the CAD model", unit="1", lo=0.0, hi=1.0,
                                hi_open=True)
     cutoff_hz: float = param(5.0, "cut-off of the parallel filter", unit="Hz", lo=0.0, lo_open=True, hi=100.0)
     rate_hz: float = param(200.0, "rate of the evaluation rows", unit="Hz", lo=1.0, hi=1000.0)
     learn_hz: float = param(25.0, "rate of the DeLaN and GP training rows", unit="Hz", lo=1.0, hi=1000.0)
     delan_hidden: tuple[int, ...] = param((64, 64), "DeLaN hidden layer widths", lo=1, hi=1024)
-    delan_iterations: int = param(200, "L-BFGS iterations of DeLaN training", lo=1, hi=100000, quick=15)
+    delan_iterations: int = param(200, "L-BFGS iterations of DeLaN training", lo=1, hi=100000, quick=10)
     gp_budget: int = param(600, "GP basis size (rows beyond it: every k-th row is a basis point)", lo=10,
                            hi=5000)
     gp_fit_iterations: int = param(40, "Adam steps of the GP hyperparameter fit", lo=1, hi=5000, quick=10)
-    gp_fit_points: int = param(200, "rows of the GP hyperparameter fit (exact GP, O(N³))", lo=10, hi=5000)
+    gp_fit_points: int = param(200, "rows of the GP hyperparameter fit (exact GP, O(N³))", lo=10, hi=5000,
+                               quick=50)
     omega: float = param(10.0, "tracking bandwidth (K_P = ω² m̂_ii, K_D = 2ω m̂_ii; computed torque ω², 2ω)",
                          unit="rad/s", lo=0.0, lo_open=True, hi=200.0)
     tests: tuple[str, ...] = param(TRAJECTORIES, "test trajectories of the tracking runs", choices=TRAJECTORIES,
@@ -197,157 +213,6 @@ def _data(s: _Setup, rec, states) -> _Data:
     return _Data(eq, *(np.ascontiguousarray(x) for x in states), tau_f, sos, keep)
 
 
-# ------------------------------------------------------------------------------------------------- models
-class GPResidualModel:
-    r"""CAD inverse dynamics + a GP of its residual: τ̂ = ID_CAD(q, q̇, q̈) + μ(q, q̇, q̈).
-
-    ``mass_matrix``, ``gravity``, ``coriolis`` are the CAD model's; ``bias`` adds μ(q, q̇, 0). Laws that need the
-    full correction call ``inverse_dynamics`` (feedforward, inverse-dynamics-form computed torque).
-    """
-
-    def __init__(self, cad, gp):
-        self.cad, self.gp, self.n, self.robot = cad, gp, cad.n, cad.robot
-        self._x, self._mu = np.zeros(3 * cad.n), np.zeros(cad.n)
-
-    def mass_matrix(self, q, out=None):
-        return self.cad.mass_matrix(q, out)
-
-    def gravity(self, q, out=None):
-        return self.cad.gravity(q, out)
-
-    def coriolis(self, q, v, out=None):
-        return self.cad.coriolis(q, v, out)
-
-    def _residual(self, q, v, a):
-        n = self.n
-        self._x[:n], self._x[n:2 * n], self._x[2 * n:] = q, v, a
-        self.gp.predict(self._x, self._mu)
-        return self._mu
-
-    def bias(self, q, v, out=None):
-        out = self.cad.bias(q, v, out)
-        out += self._residual(q, v, 0.0)
-        return out
-
-    def inverse_dynamics(self, q, v, a, out=None):
-        out = self.cad.inverse_dynamics(q, v, a, out)
-        out += self._residual(q, v, a)
-        return out
-
-    def predict(self, q, v, a):
-        tau_cad = _predict(self.cad, q, v, a)
-        return tau_cad + self.gp.predict_batch(np.hstack([q, v, a]))[0]
-
-
-class InverseDynamicsComputedTorque:
-    r"""Computed torque through the inverse-dynamics model: τ = ÎD(q, q̇, u), u = q̈_d + K_P e + K_D ė
-    (= M̂(q)u + n̂(q, q̇) for a Lagrangian model; Spong, Hutchinson, Vidyasagar §8.3)."""
-
-    def __init__(self, model, kp, kd):
-        from gp_control.control._common import check_model, joint_gain
-
-        self.n = n = check_model(model)
-        self.model, self.kp, self.kd = model, joint_gain("kp", kp, n), joint_gain("kd", kd, n)
-        self.u = np.zeros(n)
-        self.outputs = {"u": self.u}
-        self._e, self._w = np.zeros(n), np.zeros(n)
-
-    def reset(self) -> None:
-        self.u[:] = 0.0
-
-    def compute(self, t, state, ref, out):
-        from gp_control.control._common import check_state_ref, pd_feedback
-
-        check_state_ref(self.n, state, ref)
-        pd_feedback(self.kp, self.kd, state, ref, self.u, self._e, self._w)   # u = K_P e + K_D ė
-        self.u += ref.a                                                      #   + q̈_d
-        return self.model.inverse_dynamics(state.q, state.v, self.u, out)    # τ = ÎD(q, q̇, u)
-
-
-def _predict(model, q, v, a) -> np.ndarray:
-    if hasattr(model, "predict"):
-        return model.predict(q, v, a)
-    return np.array([model.inverse_dynamics(*x) for x in zip(q, v, a)])
-
-
-def _rows(d: _Data, stride: int, fraction: float = 1.0):
-    """Training rows: RTS states and F(τ) at every ``stride``-th row of the first ``fraction`` of the run."""
-    k = d.keep[: max(2, int(round(fraction * d.keep.size)))][::stride]
-    return d.q[k], d.v[k], d.a[k], d.tau_f[k]
-
-
-# ------------------------------------------------------------------------------------------------- training
-def _fit_rigid(s: _Setup, eq, fraction: float = 1.0):
-    """LMI-consistent estimate (the model) and the OLS/WLS base estimates of the first ``fraction`` rows."""
-    import identification as ident
-    import robots
-
-    n = s.robot.n
-    m = max(2, int(round(fraction * eq.y.size / n))) * n
-    Wb, y = s.base.columns(eq.W[:m]), eq.y[:m]
-    out = {}
-    for name, fn in (("ols", ident.ols), ("wls", ident.wls)):
-        try:
-            out[name] = fn(Wb, y, n)
-        except np.linalg.LinAlgError:
-            out[name] = None
-    sigma = out["wls"].sigma if out["wls"] else None
-    for solver in ("CLARABEL", "SCS"):           # short task-space runs can leave the LMI program ill-posed
-        try:
-            cons = ident.consistent(s.obs, s.base, Wb, y, s.prior, sigma=sigma, solver=solver)
-            out["solver"] = solver
-            return ident.IdentifiedModel.from_theta(s.obs, cons.theta), out
-        except Exception as exc:                 # cvxpy.SolverError, or an inconsistent result refused
-            out.setdefault("failures", []).append(f"{solver}: {type(exc).__name__}")
-    out["solver"] = None                         # no estimate: the CAD model stands in, reported as such
-    return ident.IdentifiedModel(s.cad, robots.FrictionParams.zero(n)), out
-
-
-def _fit_gp(s: _Setup, rows, c: Config, seed: int):
-    from gp_control.gp import SparseOnlineGP, fit_hyperparameters
-
-    q, v, a, tau = rows
-    X = np.hstack([q, v, a])
-    Y = tau - _predict(s.cad, q, v, a)                                           # residual of the CAD model
-    hyper = fit_hyperparameters(X, Y, iterations=c.gp_fit_iterations, max_points=min(c.gp_fit_points, X.shape[0]), seed=seed)
-    basis = X[:: max(1, int(math.ceil(X.shape[0] / c.gp_budget)))]
-    gp = SparseOnlineGP(hyper, budget=max(basis.shape[0], 1)).fit_batch(X, Y, basis=basis)
-    return GPResidualModel(s.cad, gp)
-
-
-def _fit_delan(s: _Setup, rows, c: Config, seed: int, prior: bool):
-    import torch
-
-    from gp_control.learning.delan import DeLaN, data_scales, train
-    from gp_control.learning.delan_model import DeLaNModel
-
-    q, v, a, tau = rows
-    tau_prior = _predict(s.cad, q, v, a) if prior else None
-    sc = data_scales(q, a, tau - tau_prior if prior else tau)
-    torch.manual_seed(seed)
-    net = DeLaN(s.robot.n, c.delan_hidden, friction=True, residual=prior, seed=seed, trig=True,
-                v_eps=float(np.mean(s.obs.v_smooth)), **sc)
-    res = train(net, q, v, a, tau, epochs=c.delan_iterations, prior_tau=tau_prior, seed=seed)
-    return DeLaNModel.from_network(net, prior=s.cad if prior else None, robot=s.robot), net, res
-
-
-def _fit(s: _Setup, name: str, d: _Data, c: Config, seed: int, fraction: float = 1.0):
-    """(model, training seconds, extras) of one learned model on the first ``fraction`` of a run."""
-    import time
-
-    stride = max(1, int(round(c.rate_hz / c.learn_hz)))
-    t0 = time.perf_counter()
-    extra = {}
-    if name == "rigid_body":
-        model, extra["ls"] = _fit_rigid(s, d.eq, fraction)
-    elif name == "gp":
-        model = _fit_gp(s, _rows(d, stride, fraction), c, seed)
-    else:
-        model, extra["net"], res = _fit_delan(s, _rows(d, stride, fraction), c, seed, name == "delan_prior")
-        extra["loss"] = [res.loss[0], res.loss[-1]]
-    return model, time.perf_counter() - t0, extra
-
-
 # ------------------------------------------------------------------------------------------------- studies
 def _nmse_mean(model, d: _Data) -> float:
     """Parallel filtering of the prediction: F(f(q, q̇, q̈)) at the rows vs F(τ), joint-mean nMSE."""
@@ -355,7 +220,7 @@ def _nmse_mean(model, d: _Data) -> float:
 
     from gp_control.experiments.metrics import nmse
 
-    pred = _predict(model, d.q, d.v, d.a)
+    pred = predict(model, d.q, d.v, d.a)
     if not np.all(np.isfinite(pred)):
         return math.nan
     return float(np.mean(nmse(signal.sosfiltfilt(d.sos, pred, axis=0)[d.keep], d.y)))
@@ -456,7 +321,7 @@ def _seed_run(robot, trajs, c: Config, k: int, bar) -> dict:
     for tr in TRAJECTORIES:
         held["cad"][tr] = _heldout(s.cad, data, tr)
         for name in LEARNED:
-            model, t, extra = _fit(s, name, data[tr], c, sd)
+            model, t, extra = fit(s, name, data[tr], c, sd)
             held[name][tr], ttime[name][tr] = _heldout(model, data, tr), t
             if name == "rigid_body":
                 for e in ("ols", "wls"):
@@ -472,13 +337,14 @@ def _seed_run(robot, trajs, c: Config, k: int, bar) -> dict:
     tracking = {tr: {law: {m: {tn: _track(s, s.cad if m == "cad" else keep[(m, tr)], law, trajs[tn], c, sd)
                                for tn in c.tests} for m in MODELS} for law in LAWS} for tr in c.tracking_from}
     bar.update()
-    curve = {tr: {name: {f: _heldout(_fit(s, name, data[tr], c, sd, f)[0], data, tr) for f in c.curve_fractions}
+    curve = {tr: {name: {f: _heldout(fit(s, name, data[tr], c, sd, f)[0], data, tr) for f in c.curve_fractions}
                   for name in LEARNED} for tr in c.curve_from}
     bar.update()
     t0 = c.tracking_from[0]
     timing = _timing(s, {m: keep[(m, t0)] for m in LEARNED} | {"cad": s.cad}, nets[("delan", t0)]) if k == 0 else None
     return {"heldout": held, "ls_heldout": ls, "train_seconds": ttime, "tracking": tracking, "curve": curve,
-            "timing": timing, "delan_loss": losses, "lmi_solver": solvers, "rows": {tr: int(d.keep.size) for tr, d in data.items()}}
+            "timing": timing, "delan_loss": losses, "lmi_solver": solvers,
+            "rows": {tr: int(d.keep.size) for tr, d in data.items()}}
 
 
 def _stats(values) -> dict:

@@ -87,7 +87,8 @@ def text(metrics: dict) -> str:
                          + ", ".join(f"{tn} {v:.1f}x" for tn, v in imp["per_test"].items()))
         for tr, dn in m["data_to_2x_best_s"].items():
             lines.append(f"   data to reach 2x the best full-data nMSE on {tr} (best {dn['best_model']}, target "
-                         f"{dn['target_nmse']:.2e}): " + ", ".join(f"{mn} {_fmt(dn[mn], '{:.1f}')} s" for mn in LEARNED))
+                         f"{dn['target_nmse']:.2e}): "
+                         + ", ".join(f"{mn} {_fmt(dn[mn], '{:.1f}')} s" for mn in LEARNED))
         t = m["prediction_us"]
         if t:
             lines.append("   one-sample prediction [µs, median]: " + ", ".join(

@@ -53,7 +53,8 @@ class DeLaNModel:
         self.q_offset, self.q_inv_scale = np.array(params["q_offset"]), np.array(params["q_inv_scale"])
         self.viscous, self.coulomb = np.array(params["viscous"]), np.array(params["coulomb"])
         self.s_M, self.s_V = float(params["mass_scale"]), float(params["potential_scale"])
-        self.eps, self.v_eps, self.diag_offset = float(params["eps"]), float(params["v_eps"]), float(params["diag_offset"])
+        self.eps, self.v_eps = float(params["eps"]), float(params["v_eps"])
+        self.diag_offset = float(params["diag_offset"])
         for name in ("W_out", "b_out", "q_offset", "q_inv_scale", "viscous", "coulomb"):
             if not np.all(np.isfinite(getattr(self, name))):
                 raise ValueError(f"params[{name!r}] holds NaN/Inf")

@@ -1,0 +1,167 @@
+r"""The models of ``gpc run model-learning`` and how each is trained (:mod:`gp_control.experiments.model_learning`).
+
+* :class:`GPResidualModel` — the CAD model's inverse dynamics plus a sparse GP of its residual,
+  τ̂ = ID_CAD(q, q̇, q̈) + μ(q, q̇, q̈), with the NominalModel interface;
+* :class:`InverseDynamicsComputedTorque` — computed torque through any inverse-dynamics model,
+  τ = ÎD(q, q̇, q̈_d + K_P e + K_D ė) (Spong, Hutchinson, Vidyasagar, *Robot Modeling and Control*, §8.3);
+* :func:`fit` — one learned model (rigid-body identification, GP, DeLaN, DeLaN on the CAD prior) from one
+  exploration run, with its training wall time.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["GPResidualModel", "InverseDynamicsComputedTorque", "fit", "predict", "rows"]
+
+
+class GPResidualModel:
+    r"""CAD inverse dynamics + a GP of its residual: τ̂ = ID_CAD(q, q̇, q̈) + μ(q, q̇, q̈).
+
+    ``mass_matrix``, ``gravity``, ``coriolis`` are the CAD model's; ``bias`` adds μ(q, q̇, 0). Laws that need the
+    full correction call ``inverse_dynamics`` (feedforward, inverse-dynamics-form computed torque).
+    """
+
+    def __init__(self, cad, gp):
+        self.cad, self.gp, self.n, self.robot = cad, gp, cad.n, cad.robot
+        self._x, self._mu = np.zeros(3 * cad.n), np.zeros(cad.n)
+
+    def mass_matrix(self, q, out=None):
+        return self.cad.mass_matrix(q, out)
+
+    def gravity(self, q, out=None):
+        return self.cad.gravity(q, out)
+
+    def coriolis(self, q, v, out=None):
+        return self.cad.coriolis(q, v, out)
+
+    def _residual(self, q, v, a):
+        n = self.n
+        self._x[:n], self._x[n:2 * n], self._x[2 * n:] = q, v, a
+        self.gp.predict(self._x, self._mu)
+        return self._mu
+
+    def bias(self, q, v, out=None):
+        out = self.cad.bias(q, v, out)
+        out += self._residual(q, v, 0.0)
+        return out
+
+    def inverse_dynamics(self, q, v, a, out=None):
+        out = self.cad.inverse_dynamics(q, v, a, out)
+        out += self._residual(q, v, a)
+        return out
+
+    def predict(self, q, v, a):
+        tau_cad = predict(self.cad, q, v, a)
+        return tau_cad + self.gp.predict_batch(np.hstack([q, v, a]))[0]
+
+
+class InverseDynamicsComputedTorque:
+    r"""Computed torque through the inverse-dynamics model: τ = ÎD(q, q̇, u), u = q̈_d + K_P e + K_D ė
+    (= M̂(q)u + n̂(q, q̇) for a Lagrangian model; Spong, Hutchinson, Vidyasagar §8.3)."""
+
+    def __init__(self, model, kp, kd):
+        from gp_control.control._common import check_model, joint_gain
+
+        self.n = n = check_model(model)
+        self.model, self.kp, self.kd = model, joint_gain("kp", kp, n), joint_gain("kd", kd, n)
+        self.u = np.zeros(n)
+        self.outputs = {"u": self.u}
+        self._e, self._w = np.zeros(n), np.zeros(n)
+
+    def reset(self) -> None:
+        self.u[:] = 0.0
+
+    def compute(self, t, state, ref, out):
+        from gp_control.control._common import check_state_ref, pd_feedback
+
+        check_state_ref(self.n, state, ref)
+        pd_feedback(self.kp, self.kd, state, ref, self.u, self._e, self._w)   # u = K_P e + K_D ė
+        self.u += ref.a                                                      #   + q̈_d
+        return self.model.inverse_dynamics(state.q, state.v, self.u, out)    # τ = ÎD(q, q̇, u)
+
+
+def predict(model, q, v, a) -> np.ndarray:
+    if hasattr(model, "predict"):
+        return model.predict(q, v, a)
+    return np.array([model.inverse_dynamics(*x) for x in zip(q, v, a)])
+
+
+def rows(d, stride: int, fraction: float = 1.0):
+    """Training rows: RTS states and F(τ) at every ``stride``-th row of the first ``fraction`` of the run."""
+    k = d.keep[: max(2, int(round(fraction * d.keep.size)))][::stride]
+    return d.q[k], d.v[k], d.a[k], d.tau_f[k]
+
+
+# ------------------------------------------------------------------------------------------------- training
+def _fit_rigid(s, eq, fraction: float = 1.0):
+    """LMI-consistent estimate (the model) and the OLS/WLS base estimates of the first ``fraction`` rows."""
+    import identification as ident
+    import robots
+
+    n = s.robot.n
+    m = max(2, int(round(fraction * eq.y.size / n))) * n
+    Wb, y = s.base.columns(eq.W[:m]), eq.y[:m]
+    out = {}
+    for name, fn in (("ols", ident.ols), ("wls", ident.wls)):
+        try:
+            out[name] = fn(Wb, y, n)
+        except np.linalg.LinAlgError:
+            out[name] = None
+    sigma = out["wls"].sigma if out["wls"] else None
+    for solver in ("CLARABEL", "SCS"):           # short task-space runs can leave the LMI program ill-posed
+        try:
+            cons = ident.consistent(s.obs, s.base, Wb, y, s.prior, sigma=sigma, solver=solver)
+            out["solver"] = solver
+            return ident.IdentifiedModel.from_theta(s.obs, cons.theta), out
+        except Exception as exc:                 # cvxpy.SolverError, or an inconsistent result refused
+            out.setdefault("failures", []).append(f"{solver}: {type(exc).__name__}")
+    out["solver"] = None                         # no estimate: the CAD model stands in, reported as such
+    return ident.IdentifiedModel(s.cad, robots.FrictionParams.zero(n)), out
+
+
+def _fit_gp(s, data_rows, c, seed: int):
+    from gp_control.gp import SparseOnlineGP, fit_hyperparameters
+
+    q, v, a, tau = data_rows
+    X = np.hstack([q, v, a])
+    Y = tau - predict(s.cad, q, v, a)                                           # residual of the CAD model
+    hyper = fit_hyperparameters(X, Y, iterations=c.gp_fit_iterations, max_points=min(c.gp_fit_points, X.shape[0]),
+                                seed=seed)
+    basis = X[:: max(1, int(math.ceil(X.shape[0] / c.gp_budget)))]
+    gp = SparseOnlineGP(hyper, budget=max(basis.shape[0], 1)).fit_batch(X, Y, basis=basis)
+    return GPResidualModel(s.cad, gp)
+
+
+def _fit_delan(s, data_rows, c, seed: int, prior: bool):
+    import torch
+
+    from gp_control.learning.delan import DeLaN, data_scales, train
+    from gp_control.learning.delan_model import DeLaNModel
+
+    q, v, a, tau = data_rows
+    tau_prior = predict(s.cad, q, v, a) if prior else None
+    sc = data_scales(q, a, tau - tau_prior if prior else tau)
+    torch.manual_seed(seed)
+    net = DeLaN(s.robot.n, c.delan_hidden, friction=True, residual=prior, seed=seed, trig=True,
+                v_eps=float(np.mean(s.obs.v_smooth)), **sc)
+    res = train(net, q, v, a, tau, epochs=c.delan_iterations, prior_tau=tau_prior, seed=seed)
+    return DeLaNModel.from_network(net, prior=s.cad if prior else None, robot=s.robot), net, res
+
+
+def fit(s, name: str, d, c, seed: int, fraction: float = 1.0):
+    """(model, training seconds, extras) of one learned model on the first ``fraction`` of a run."""
+    import time
+
+    stride = max(1, int(round(c.rate_hz / c.learn_hz)))
+    t0 = time.perf_counter()
+    extra = {}
+    if name == "rigid_body":
+        model, extra["ls"] = _fit_rigid(s, d.eq, fraction)
+    elif name == "gp":
+        model = _fit_gp(s, rows(d, stride, fraction), c, seed)
+    else:
+        model, extra["net"], res = _fit_delan(s, rows(d, stride, fraction), c, seed, name == "delan_prior")
+        extra["loss"] = [res.loss[0], res.loss[-1]]
+    return model, time.perf_counter() - t0, extra
