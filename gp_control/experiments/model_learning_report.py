@@ -99,7 +99,8 @@ def text(metrics: dict) -> str:
     for rn, m in metrics["robots"].items():
         for mn in MODELS:
             rows.append({"robot": rn, "dof": m["n"], "model": mn,
-                         "ranking": " > ".join(m["ranking"][mn]) + (" *" if m["fourier_opt_best"][mn] else "")})
+                         "ranking": " > ".join(m["ranking"][mn]) + (" *" if m["fourier_opt_best"][mn] else "")
+                         + (" (untrained: only the held-out sets differ)" if mn == "cad" else "")})
     lines.append(_indent(format_table(rows, ["robot", "dof", "model", "ranking"], {})))
     g = metrics["goals"]
     lines.append("goals: " + "; ".join(f"{rn}: " + ", ".join(f"{k}={v}" for k, v in gg.items()
