@@ -44,6 +44,7 @@ HEADLINE = {
     ("run", "ilc"): ("cases.*.error_rms_per_iteration",),
     ("run", "identification"): ("robots.*.cond_optimized", "robots.*.torque_nmse_heldout"),
     ("run", "pendubot-ilc"): ("maneuvers.*.iterations.*.tracking_rms",),
+    ("run", "model-learning"): ("robots.*.heldout_nmse.*.*.mean", "robots.*.prediction_us"),
     ("bench", "gp"): ("nmse_mean", "latency_us"),
     ("bench", "loop"): ("latency_us", "period_us", "realtime_factor"),
     ("bench", "sweep"): ("serial_s", "parallel_s", "speedup"),

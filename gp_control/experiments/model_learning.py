@@ -56,6 +56,13 @@ __all__ = ["Config", "run", "report", "GPResidualModel", "InverseDynamicsCompute
 NAME = "model-learning"
 HELP = ("learned dynamics models side by side (rigid-body identification, sparse GP residual, DeLaN, DeLaN on "
         "the CAD prior, CAD) on the thesis' exploration data: held-out torque, tracking, data, time")
+DESCRIPTION = ("Explores each robot with the identification experiment's sliding-mode controller along the thesis' "
+               "four trajectory classes, then learns a dynamics model from each run's encoder data: rigid-body "
+               "identification, a sparse GP on the CAD model's residual, a Deep Lagrangian Network and a DeLaN on "
+               "the CAD prior. Each model is scored on the held-out trajectories (torque nMSE), in feedforward + PD "
+               "and computed-torque tracking, by the data it needs and by its training and prediction time, over "
+               "several seeds.")
+DOCS = "experiments/model_learning"  # its page of the documentation: docs/<DOCS>.md
 
 TRAJECTORIES = ("circle", "figure8", "cosine0", "fourier_opt")
 MODELS = ("cad", "rigid_body", "gp", "delan", "delan_prior")
