@@ -21,6 +21,13 @@ class GPResidualModel:
 
     ``mass_matrix``, ``gravity``, ``coriolis`` are the CAD model's; ``bias`` adds μ(q, q̇, 0). Laws that need the
     full correction call ``inverse_dynamics`` (feedforward, inverse-dynamics-form computed torque).
+
+    Parameters
+    ----------
+    cad : robots.NominalModel
+        The CAD (nominal) model whose inverse dynamics the GP corrects; its ``n`` and ``robot`` are this model's.
+    gp : gp_control.gp.SparseOnlineGP
+        The GP of the residual τ − ID_CAD(q, q̇, q̈): inputs (q, q̇, q̈) stacked, shape ``(3n,)``; ``n`` outputs.
     """
 
     def __init__(self, cad, gp):
@@ -28,12 +35,56 @@ class GPResidualModel:
         self._x, self._mu = np.zeros(3 * cad.n), np.zeros(cad.n)
 
     def mass_matrix(self, q, out=None):
+        """The CAD model's M(q) (the GP corrects the torque, not the matrix).
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+        out : numpy.ndarray, optional
+            Output buffer of shape ``(n, n)``; a new array when omitted.
+
+        Returns
+        -------
+        numpy.ndarray
+            The joint-space inertia matrix, shape ``(n, n)`` [kg·m²].
+        """
         return self.cad.mass_matrix(q, out)
 
     def gravity(self, q, out=None):
+        """The CAD model's gravity torque g(q) (no GP correction).
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+        out : numpy.ndarray, optional
+            Output buffer of shape ``(n,)``; a new array when omitted.
+
+        Returns
+        -------
+        numpy.ndarray
+            The gravity torque, shape ``(n,)`` [N·m].
+        """
         return self.cad.gravity(q, out)
 
     def coriolis(self, q, v, out=None):
+        """The CAD model's Coriolis matrix C(q, q̇) (no GP correction).
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+        v : numpy.ndarray
+            Joint velocities, shape ``(n,)`` [rad/s].
+        out : numpy.ndarray, optional
+            Output buffer of shape ``(n, n)``; a new array when omitted.
+
+        Returns
+        -------
+        numpy.ndarray
+            The Coriolis matrix, shape ``(n, n)``.
+        """
         return self.cad.coriolis(q, v, out)
 
     def _residual(self, q, v, a):
@@ -43,23 +94,85 @@ class GPResidualModel:
         return self._mu
 
     def bias(self, q, v, out=None):
+        """Bias forces n̂(q, q̇) = n_CAD(q, q̇) + μ(q, q̇, 0).
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+        v : numpy.ndarray
+            Joint velocities, shape ``(n,)`` [rad/s].
+        out : numpy.ndarray, optional
+            Output buffer of shape ``(n,)``; a new array when omitted.
+
+        Returns
+        -------
+        numpy.ndarray
+            The CAD bias plus the GP residual at zero acceleration, shape ``(n,)`` [N·m].
+        """
         out = self.cad.bias(q, v, out)
         out += self._residual(q, v, 0.0)
         return out
 
     def inverse_dynamics(self, q, v, a, out=None):
+        """Inverse dynamics τ̂ = ID_CAD(q, q̇, q̈) + μ(q, q̇, q̈) of one sample.
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+        v : numpy.ndarray
+            Joint velocities, shape ``(n,)`` [rad/s].
+        a : numpy.ndarray
+            Joint accelerations, shape ``(n,)`` [rad/s²].
+        out : numpy.ndarray, optional
+            Output buffer of shape ``(n,)``; a new array when omitted.
+
+        Returns
+        -------
+        numpy.ndarray
+            Joint torques τ̂, shape ``(n,)`` [N·m].
+        """
         out = self.cad.inverse_dynamics(q, v, a, out)
         out += self._residual(q, v, a)
         return out
 
     def predict(self, q, v, a):
+        """Inverse dynamics of N samples: the CAD model's torque plus the GP's batch posterior mean.
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(N, n)`` [rad].
+        v : numpy.ndarray
+            Joint velocities, shape ``(N, n)`` [rad/s].
+        a : numpy.ndarray
+            Joint accelerations, shape ``(N, n)`` [rad/s²].
+
+        Returns
+        -------
+        numpy.ndarray
+            Joint torques τ̂, shape ``(N, n)`` [N·m].
+        """
         tau_cad = predict(self.cad, q, v, a)
         return tau_cad + self.gp.predict_batch(np.hstack([q, v, a]))[0]
 
 
 class InverseDynamicsComputedTorque:
     r"""Computed torque through the inverse-dynamics model: τ = ÎD(q, q̇, u), u = q̈_d + K_P e + K_D ė
-    (= M̂(q)u + n̂(q, q̇) for a Lagrangian model; Spong, Hutchinson, Vidyasagar §8.3)."""
+    (= M̂(q)u + n̂(q, q̇) for a Lagrangian model; Spong, Hutchinson, Vidyasagar §8.3).
+
+    ``outputs["u"]`` is the outer-loop acceleration u of the last compute.
+
+    Parameters
+    ----------
+    model : robots.NominalModel
+        Any model with the NominalModel interface; the law calls only its ``inverse_dynamics``.
+    kp : float or array_like
+        Outer-loop stiffness K_P per joint [1/s²], > 0.
+    kd : float or array_like
+        Outer-loop damping K_D per joint [1/s], > 0.
+    """
 
     def __init__(self, model, kp, kd):
         from gp_control.control._common import check_model, joint_gain
@@ -71,9 +184,28 @@ class InverseDynamicsComputedTorque:
         self._e, self._w = np.zeros(n), np.zeros(n)
 
     def reset(self) -> None:
+        """Clear per-run working memory (the recorded outer-loop acceleration)."""
         self.u[:] = 0.0
 
     def compute(self, t, state, ref, out):
+        """Write the torque command for time ``t`` into ``out`` and return it (:class:`~gp_control.types.Controller`).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        state : JointState
+            Estimated joint state (q̂, q̂̇).
+        ref : Reference
+            Desired q_d, q̇_d, q̈_d at ``t``.
+        out : numpy.ndarray
+            Output buffer of shape ``(n,)``, written in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``, the torque command ÎD(q, q̇, u) [N·m].
+        """
         from gp_control.control._common import check_state_ref, pd_feedback
 
         check_state_ref(self.n, state, ref)
@@ -83,13 +215,47 @@ class InverseDynamicsComputedTorque:
 
 
 def predict(model, q, v, a) -> np.ndarray:
+    """Inverse dynamics of N samples by any model: its ``predict`` if it has one, else one sample at a time.
+
+    Parameters
+    ----------
+    model : object
+        A model with ``predict(q, v, a)`` (batch) or ``inverse_dynamics(q, v, a)`` (one sample).
+    q : numpy.ndarray
+        Joint positions, shape ``(N, n)`` [rad].
+    v : numpy.ndarray
+        Joint velocities, shape ``(N, n)`` [rad/s].
+    a : numpy.ndarray
+        Joint accelerations, shape ``(N, n)`` [rad/s²].
+
+    Returns
+    -------
+    numpy.ndarray
+        Joint torques, shape ``(N, n)`` [N·m].
+    """
     if hasattr(model, "predict"):
         return model.predict(q, v, a)
     return np.array([model.inverse_dynamics(*x) for x in zip(q, v, a)])
 
 
 def rows(d, stride: int, fraction: float = 1.0):
-    """Training rows: RTS states and F(τ) at every ``stride``-th row of the first ``fraction`` of the run."""
+    """Training rows: RTS states and F(τ) at every ``stride``-th row of the first ``fraction`` of the run.
+
+    Parameters
+    ----------
+    d : object
+        One exploration run (``model_learning._Data``): smoothed states ``q``, ``v``, ``a``, filtered torque
+        ``tau_f`` and the decimated row indices ``keep``.
+    stride : int
+        Keep every ``stride``-th of the decimated rows.
+    fraction : float, optional
+        Leading fraction of the run's rows to use (at least two rows are kept).
+
+    Returns
+    -------
+    q, v, a, tau : numpy.ndarray
+        Joint positions, velocities, accelerations and filtered torques F(τ) at the selected rows, shape ``(N, n)``.
+    """
     k = d.keep[: max(2, int(round(fraction * d.keep.size)))][::stride]
     return d.q[k], d.v[k], d.a[k], d.tau_f[k]
 
@@ -151,7 +317,34 @@ def _fit_delan(s, data_rows, c, seed: int, prior: bool):
 
 
 def fit(s, name: str, d, c, seed: int, fraction: float = 1.0):
-    """(model, training seconds, extras) of one learned model on the first ``fraction`` of a run."""
+    """(model, training seconds, extras) of one learned model on the first ``fraction`` of a run.
+
+    Parameters
+    ----------
+    s : object
+        The robot's setup (``model_learning._Setup``): CAD model, observation model, base parameters, prior.
+    name : str
+        The model: ``"rigid_body"`` (LMI-consistent identification), ``"gp"`` (GP residual of the CAD model),
+        ``"delan"`` or ``"delan_prior"`` (DeLaN residual on the CAD model).
+    d : object
+        The exploration run (``model_learning._Data``) to train on.
+    c : Config
+        The experiment's options (``rate_hz``, ``learn_hz``, the GP and DeLaN sizes and iterations).
+    seed : int
+        Seed of the GP hyperparameter fit and the network initialization.
+    fraction : float, optional
+        Leading fraction of the run to train on.
+
+    Returns
+    -------
+    model : object
+        The learned model, with the NominalModel interface.
+    seconds : float
+        Training wall time [s].
+    extras : dict
+        ``"ls"``: the OLS/WLS estimates and LMI solver (rigid body); ``"net"`` and ``"loss"`` (first and last
+        training loss): the DeLaN network.
+    """
     import time
 
     stride = max(1, int(round(c.rate_hz / c.learn_hz)))

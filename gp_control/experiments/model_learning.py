@@ -86,6 +86,59 @@ def _robot_spec(v) -> str | None:
 
 @dataclass(frozen=True)
 class Config(ExperimentConfig):
+    """Options of ``gpc run model-learning``: one ``--flag`` per field, validated at construction.
+
+    Each field's description is its ``--help`` text (:func:`~gp_control.experiments.config.param`).
+
+    Parameters
+    ----------
+    quick : bool, optional
+        A CI smoke run: every field not given takes its quick default, and the outputs say so.
+    seed : int, optional
+        Seed of the model perturbation, encoder noise and random choices.
+    robots : tuple of str, optional
+        Robots: wam4, iiwa7, ur5 (needs the example-robot-data package) or a URDF path. Full run: ``('wam4', 'iiwa7',
+        'ur5')``; quick run: ``('wam4',)``.
+    seeds : int, optional
+        Seeds (CAD model error, exploration plant, network initialization). Full run: ``3``; quick run: ``1``.
+    excitation_seconds : float, optional
+        Length of each exploration run [s]. Full run: ``15.0``; quick run: ``3.0``.
+    test_seconds : float, optional
+        Length of each tracking run [s]. Full run: ``3.0``; quick run: ``1.0``.
+    maxiter : int, optional
+        SLSQP iterations of the excitation design. Full run: ``20``; quick run: ``2``.
+    model_error : float, optional
+        Relative perturbation of the CAD model.
+    cutoff_hz : float, optional
+        Cut-off of the parallel filter [Hz].
+    rate_hz : float, optional
+        Rate of the evaluation rows [Hz].
+    learn_hz : float, optional
+        Rate of the DeLaN and GP training rows [Hz].
+    delan_hidden : tuple of int, optional
+        DeLaN hidden layer widths.
+    delan_iterations : int, optional
+        L-BFGS iterations of DeLaN training. Full run: ``200``; quick run: ``10``.
+    gp_budget : int, optional
+        GP basis size (rows beyond it: every k-th row is a basis point).
+    gp_fit_iterations : int, optional
+        Adam steps of the GP hyperparameter fit. Full run: ``40``; quick run: ``10``.
+    gp_fit_points : int, optional
+        Rows of the GP hyperparameter fit (exact GP, O(N³)). Full run: ``200``; quick run: ``50``.
+    omega : float, optional
+        Tracking bandwidth (K_P = ω² m̂_ii, K_D = 2ω m̂_ii; computed torque ω², 2ω) [rad/s].
+    tests : tuple of str, optional
+        Test trajectories of the tracking runs. Full run: ``('circle', 'figure8', 'cosine0', 'fourier_opt')``; quick
+        run: ``('fourier_opt',)``.
+    tracking_from : tuple of str, optional
+        Training trajectories whose models are tracked.
+    curve_from : tuple of str, optional
+        Training trajectories of the learning curve.
+    curve_fractions : tuple of float, optional
+        Fractions of the run for the learning curve (1 is the full run). Full run: ``(0.25, 0.5)``; quick run:
+        ``(0.5,)``.
+    """
+
     robots: tuple[str, ...] = param(("wam4", "iiwa7", "ur5"), "robots: wam4, iiwa7, ur5 (needs the "
                                     "example-robot-data package) or a URDF path", check=None, quick=("wam4",))
     seeds: int = param(3, "seeds (CAD model error, exploration plant, network initialization)", lo=1, hi=20,
@@ -118,6 +171,16 @@ class Config(ExperimentConfig):
                                                "curve (1 is the full run)", lo=0.01, hi=1.0, quick=(0.5,))
 
     def validate(self) -> None:
+        """Cross-field checks of the options (raise :class:`~gp_control.experiments.config.ConfigError`).
+
+        Every robot must be a shipped robot, the vendor arm or an existing URDF/MJCF file, and ``learn_hz`` must not
+        exceed ``rate_hz`` (the training rows are a decimation of the evaluation rows).
+
+        Raises
+        ------
+        gp_control.experiments.config.ConfigError
+            A robot that cannot be loaded, or ``learn_hz`` > ``rate_hz``.
+        """
         from gp_control.experiments.config import ConfigError
 
         for r in self.robots:
@@ -420,6 +483,23 @@ def _run_robot(spec: str, c: Config, progress: bool) -> dict:
 
 
 def run(config: Config, progress: bool = False):
+    """Explore every robot of the config, learn each model from each run and score it over the seeds.
+
+    Pure: no printing, no files written.
+
+    Parameters
+    ----------
+    config : Config
+        The validated options.
+    progress : bool, optional
+        Show a progress bar per robot.
+
+    Returns
+    -------
+    gp_control.experiments.Results
+        Metrics (per robot: held-out nMSE, training time, tracking MSE, learning curve, ranking, prediction time;
+        and the goals), their units and keys, and the figures; the CLI writes them to ``--out``.
+    """
     from threadpoolctl import threadpool_limits
 
     from gp_control.experiments.model_learning_report import figures, goals, keys, units
@@ -436,6 +516,18 @@ def run(config: Config, progress: bool = False):
 
 
 def report(results) -> str:
+    """The terminal report of a run: the tables per robot and the closing trajectory ranking.
+
+    Parameters
+    ----------
+    results : gp_control.experiments.Results
+        What :func:`run` returned.
+
+    Returns
+    -------
+    str
+        The text ``gpc`` prints.
+    """
     from gp_control.experiments.model_learning_report import text
 
     return text(results.metrics)

@@ -13,6 +13,23 @@ from gp_control.experiments.model_learning import LAWS, LEARNED, MODELS, TRAJECT
 
 
 def goals(out: dict, c) -> dict:
+    """The issue's goals per robot, each measured on the aggregated metrics.
+
+    Parameters
+    ----------
+    out : dict
+        Robot name -> its aggregated metrics (the ``robots`` entry of the run's metrics).
+    c : Config
+        The run's options (not read: the goals depend on the metrics only).
+
+    Returns
+    -------
+    dict
+        Robot name -> goal name -> ``True``/``False`` (``None`` when not measured): DeLaN one-sample prediction at
+        1 kHz or faster, the best learned feedforward + PD model at least 5x better than CAD on every test, DeLaN
+        within 2x rigid-body identification on the WAM, and per model whether the optimized Fourier series ranks
+        first.
+    """
     g = {}
     for rn, m in out.items():
         gg = {"delan_prediction_ge_1kHz": (m["prediction_us"]["delan_hz"] >= 1000.0)
@@ -29,6 +46,13 @@ def goals(out: dict, c) -> dict:
 
 
 def units() -> dict:
+    """The units of the metrics.
+
+    Returns
+    -------
+    dict
+        Metric name -> its unit and how it is averaged.
+    """
     return {"heldout_nmse": "1 (joint mean of MSE / variance of the filtered commanded torque; mean over the "
                             "other trajectories)", "tracking_mse": "rad² (joint mean of (q_d − q)²)",
             "train_seconds": "s (wall, one thread, shared machine)", "prediction_us": "µs (median, one sample)",
@@ -36,6 +60,13 @@ def units() -> dict:
 
 
 def keys() -> dict:
+    """What each top-level and per-robot key of the metrics holds.
+
+    Returns
+    -------
+    dict
+        Metric name -> a one-line description of its nesting and meaning.
+    """
     return {
         "robots": "robot -> metrics; every number is mean/std/per_seed over the seeds unless said otherwise",
         "heldout_nmse": "model -> training trajectory -> held-out torque nMSE on the other three trajectories",
@@ -61,6 +92,18 @@ def _pm(d, f="{:.2e}"):
 
 
 def text(metrics: dict) -> str:
+    """The terminal report: per robot the held-out nMSE, training time, tracking, data and timing tables.
+
+    Parameters
+    ----------
+    metrics : dict
+        The run's metrics (``Results.metrics`` of :func:`~gp_control.experiments.model_learning.run`).
+
+    Returns
+    -------
+    str
+        The report text, ending with the trajectory ranking table and the goals.
+    """
     from gp_control.experiments.report import format_table
 
     lines = ["QUICK RUN (CI smoke sizes; goal numbers come from the full run)"] if metrics.get("quick_run") else []
@@ -113,6 +156,21 @@ def _indent(s: str) -> str:
 
 
 def figures(out: dict, c) -> dict:
+    """The run's figures, drawn lazily.
+
+    Parameters
+    ----------
+    out : dict
+        Robot name -> its aggregated metrics.
+    c : Config
+        The run's options (``curve_from`` adds the learning-curve figure; ``excitation_seconds`` scales its axis).
+
+    Returns
+    -------
+    dict
+        File name -> a function of no arguments that draws that figure: ``trajectory_ranking.png`` always,
+        ``learning_curve.png`` when the config has learning-curve trajectories.
+    """
     figs = {"trajectory_ranking.png": lambda: _plot_ranking(out)}
     if c.curve_from:
         figs["learning_curve.png"] = lambda: _plot_curve(out, c)

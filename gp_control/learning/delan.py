@@ -53,7 +53,15 @@ __all__ = ["DeLaN", "TrainResult", "train", "data_scales", "fit_to_model", "one_
 
 @contextlib.contextmanager
 def one_thread():
-    """torch on one intra-op thread inside the block (small dense algebra: threads only add contention)."""
+    """Run torch on one intra-op thread inside the block (small dense algebra: threads only add contention).
+
+    The previous thread count is restored on exit.
+
+    Yields
+    ------
+    None
+        Control inside the ``with`` block.
+    """
     old = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
@@ -71,15 +79,39 @@ class DeLaN(nn.Module):
 
     Parameters
     ----------
-    n : joints.
-    hidden : widths of the hidden layers (softplus activations).
-    q_offset, q_scale : input normalization q̃ = (q − q_o)/q_s (length n).
-    mass_scale, potential_scale : s_M [kg·m²] and s_V [J] (see :func:`data_scales`).
-    friction : with the viscous + Coulomb head.
-    residual : symmetric (indefinite) mass head for a residual on a prior; otherwise M = s_M L Lᵀ + εI.
-    eps : ε [kg·m²], the floor on M's eigenvalues; v_eps : the friction's tanh velocity [rad/s].
-    trig : the network sees (sin q, cos q) instead of q̃ (revolute joints: M and V are trigonometric in q,
-        and the model is 2π-periodic by construction); q_offset, q_scale are then not used.
+    n : int
+        Number of joints, >= 1.
+    hidden : tuple of int, optional
+        Widths of the hidden layers (softplus activations), each >= 1.
+    q_offset : array_like, optional
+        Input offset q_o of the normalization q̃ = (q − q_o)/q_s, length n [rad] (default zeros).
+    q_scale : array_like, optional
+        Input scale q_s of the normalization, length n, > 0 [rad] (default ones).
+    mass_scale : float, optional
+        Mass scale s_M [kg·m²], > 0 (see :func:`data_scales`).
+    potential_scale : float, optional
+        Potential scale s_V [J], > 0 (see :func:`data_scales`).
+    friction : bool, optional
+        With the viscous + Coulomb friction head.
+    residual : bool, optional
+        Symmetric (indefinite) mass head for a residual on a prior; otherwise M = s_M L Lᵀ + εI.
+    eps : float, optional
+        The floor ε [kg·m²] on M's eigenvalues (non-residual network), > 0.
+    v_eps : float, optional
+        The velocity of the friction's tanh [rad/s], > 0.
+    diag_offset : float, optional
+        The offset δ added to the softplus of L's diagonal, so that L_ii > δ (non-residual network).
+    trig : bool, optional
+        The network sees (sin q, cos q) instead of q̃ (revolute joints: M and V are trigonometric in q,
+        and the model is 2π-periodic by construction); ``q_offset``, ``q_scale`` are then not used.
+    seed : int, optional
+        Seed of the weight initialization (Xavier normal).
+
+    Raises
+    ------
+    ValueError
+        A non-positive ``n``, an empty or non-positive ``hidden``, a scale or ε not finite and > 0, or
+        ``q_offset``/``q_scale`` not finite length-n vectors with ``q_scale`` > 0.
     """
 
     def __init__(self, n: int, hidden=(64, 64), *, q_offset=None, q_scale=None, mass_scale: float = 1.0,
@@ -137,7 +169,20 @@ class DeLaN(nn.Module):
 
     # ------------------------------------------------------------------ network with its Jacobian
     def features(self, q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Outputs o (B, P) and their Jacobian ∂o/∂q (B, P, n), propagated forward layer by layer."""
+        """Outputs o (B, P) and their Jacobian ∂o/∂q (B, P, n), propagated forward layer by layer.
+
+        Parameters
+        ----------
+        q : torch.Tensor
+            Joint positions, shape ``(B, n)`` [rad].
+
+        Returns
+        -------
+        o : torch.Tensor
+            The network outputs, shape ``(B, P)``, ``P = n + n(n−1)/2 + 1`` (entries of L or S, then V).
+        J : torch.Tensor
+            Their Jacobian ∂o/∂q, shape ``(B, P, n)``.
+        """
         if self.trig:                                                    # h = (sin q, cos q)
             h = torch.cat([torch.sin(q), torch.cos(q)], 1)
             J = torch.cat([torch.diag_embed(torch.cos(q)), torch.diag_embed(-torch.sin(q))], 1)
@@ -153,7 +198,22 @@ class DeLaN(nn.Module):
     def factor(self, q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Entries ℓ (B, P_L) of L (or of the symmetric S), ∂ℓ/∂q (B, P_L, n) and g = s_V ∂V/∂q (B, n).
 
-        Layout of ℓ: the n diagonal entries, then the strictly lower ones (``tril_indices`` order)."""
+        Layout of ℓ: the n diagonal entries, then the strictly lower ones (``tril_indices`` order).
+
+        Parameters
+        ----------
+        q : torch.Tensor
+            Joint positions, shape ``(B, n)`` [rad].
+
+        Returns
+        -------
+        ell : torch.Tensor
+            The entries ℓ of L (diagonal softplus + δ > 0) or of S, shape ``(B, P_L)``, ``P_L = n(n+1)/2``.
+        J_ell : torch.Tensor
+            Their Jacobian ∂ℓ/∂q, shape ``(B, P_L, n)``.
+        g : torch.Tensor
+            The gravity torque s_V ∂V/∂q, shape ``(B, n)`` [N·m].
+        """
         n = self.n
         o, Jo = self.features(q)
         g = self.potential_scale * Jo[:, -1]                             # g = s_V ∂V/∂q
@@ -176,6 +236,24 @@ class DeLaN(nn.Module):
         With w = Lᵀq̇ and L̇ = Σ_k ∂L/∂q_k q̇_k: Ṁq̇ = s_M (L̇ w + L L̇ᵀq̇) and
         ∂(q̇ᵀMq̇)/∂q_k = 2 s_M Σ_{(i,j)} q̇_i w_j ∂L_ij/∂q_k; for S: Ṁq̇ = s_M Ṡq̇,
         ∂(q̇ᵀSq̇)/∂q_k = s_M Σ_{(i,j)} (2 − δ_ij) q̇_i q̇_j ∂S_ij/∂q_k. No n³ tensor is formed.
+
+        Parameters
+        ----------
+        q : torch.Tensor
+            Joint positions, shape ``(B, n)`` [rad].
+        v : torch.Tensor
+            Joint velocities, shape ``(B, n)`` [rad/s].
+
+        Returns
+        -------
+        M : torch.Tensor
+            The mass matrix (or the residual ΔM), shape ``(B, n, n)`` [kg·m²].
+        c : torch.Tensor
+            The Coriolis/centrifugal torque c(q, q̇), shape ``(B, n)`` [N·m].
+        g : torch.Tensor
+            The gravity torque, shape ``(B, n)`` [N·m].
+        tau_f : torch.Tensor
+            The friction torque, shape ``(B, n)`` [N·m].
         """
         n = self.n
         ell, Jell, g = self.factor(q)
@@ -195,19 +273,65 @@ class DeLaN(nn.Module):
         return M, Mdot_v - 0.5 * dT, g, self.friction_torque(v)
 
     def friction_torque(self, v: torch.Tensor) -> torch.Tensor:
-        """τ_f = b q̇ + f_c tanh(q̇/v_ε) (zero without the friction head)."""
+        """Friction torque τ_f = b q̇ + f_c tanh(q̇/v_ε) (zero without the friction head).
+
+        Parameters
+        ----------
+        v : torch.Tensor
+            Joint velocities, shape ``(B, n)`` [rad/s].
+
+        Returns
+        -------
+        torch.Tensor
+            The friction torque τ_f, shape ``(B, n)`` [N·m].
+        """
         if not self.friction:
             return torch.zeros_like(v)
         b, fc = nn.functional.softplus(self.fric_raw)
         return b * v + fc * torch.tanh(v / self.v_eps)
 
     def inverse_dynamics(self, q, v, a):
-        """τ = M q̈ + c + g + τ_f (the learned part only: a prior's torque is added by the caller)."""
+        """Inverse dynamics τ = M q̈ + c + g + τ_f (the learned part only: a prior's torque is added by the caller).
+
+        Parameters
+        ----------
+        q : torch.Tensor
+            Joint positions, shape ``(B, n)`` [rad].
+        v : torch.Tensor
+            Joint velocities, shape ``(B, n)`` [rad/s].
+        a : torch.Tensor
+            Joint accelerations, shape ``(B, n)`` [rad/s²].
+
+        Returns
+        -------
+        torch.Tensor
+            Joint torques τ, shape ``(B, n)`` [N·m].
+        """
         M, c, g, f = self.terms(q, v)
         return (M @ a.unsqueeze(-1)).squeeze(-1) + c + g + f
 
     def forward_dynamics(self, q, v, tau):
-        """q̈ = M⁻¹ (τ − c − g − τ_f) (Cholesky solve; not for a residual network)."""
+        """Forward dynamics q̈ = M⁻¹ (τ − c − g − τ_f) (Cholesky solve; not for a residual network).
+
+        Parameters
+        ----------
+        q : torch.Tensor
+            Joint positions, shape ``(B, n)`` [rad].
+        v : torch.Tensor
+            Joint velocities, shape ``(B, n)`` [rad/s].
+        tau : torch.Tensor
+            Joint torques, shape ``(B, n)`` [N·m].
+
+        Returns
+        -------
+        torch.Tensor
+            Joint accelerations q̈, shape ``(B, n)`` [rad/s²].
+
+        Raises
+        ------
+        ValueError
+            For a residual network (it has no mass matrix of its own).
+        """
         if self.residual:
             raise ValueError("a residual DeLaN has no forward dynamics of its own (add the prior's M first)")
         M, c, g, f = self.terms(q, v)
@@ -215,10 +339,41 @@ class DeLaN(nn.Module):
         return torch.cholesky_solve((tau - c - g - f).unsqueeze(-1), Lc).squeeze(-1)
 
     def forward(self, q, v, a):
+        """The module's call: :meth:`inverse_dynamics`.
+
+        Parameters
+        ----------
+        q : torch.Tensor
+            Joint positions, shape ``(B, n)`` [rad].
+        v : torch.Tensor
+            Joint velocities, shape ``(B, n)`` [rad/s].
+        a : torch.Tensor
+            Joint accelerations, shape ``(B, n)`` [rad/s²].
+
+        Returns
+        -------
+        torch.Tensor
+            Joint torques τ, shape ``(B, n)`` [N·m].
+        """
         return self.inverse_dynamics(q, v, a)
 
     def lagrangian(self, q, v):
-        """ℒ = ½ q̇ᵀMq̇ − s_V V(q) (B,): the reference the autograd test differentiates."""
+        """ℒ = ½ q̇ᵀMq̇ − s_V V(q) (B,): the reference the autograd test differentiates.
+
+        Computed from the network outputs alone (no forward-propagated Jacobian).
+
+        Parameters
+        ----------
+        q : torch.Tensor
+            Joint positions, shape ``(B, n)`` [rad].
+        v : torch.Tensor
+            Joint velocities, shape ``(B, n)`` [rad/s].
+
+        Returns
+        -------
+        torch.Tensor
+            The Lagrangian ℒ(q, q̇), shape ``(B,)`` [J].
+        """
         n = self.n
         h = torch.cat([torch.sin(q), torch.cos(q)], 1) if self.trig else (q - self.q_offset) * self.q_inv_scale
         for lin in self.layers:
@@ -236,7 +391,16 @@ class DeLaN(nn.Module):
         return 0.5 * torch.einsum("bi,bij,bj->b", v, M, v) - self.potential_scale * o[:, -1]
 
     def parameters_numpy(self) -> dict:
-        """The weights and constants as float64 numpy arrays (for the numpy step path)."""
+        """The weights and constants as float64 numpy arrays (for the numpy step path).
+
+        Returns
+        -------
+        dict
+            ``W``, ``b`` (lists per hidden layer), ``W_out``, ``b_out``, ``q_offset``, ``q_inv_scale``, the friction
+            coefficients ``viscous`` and ``coulomb`` (after softplus; zeros without the friction head) and the
+            constants ``mass_scale``, ``potential_scale``, ``eps``, ``v_eps``, ``diag_offset``, ``residual``,
+            ``trig``: what :class:`~gp_control.learning.delan_model.DeLaNModel` takes.
+        """
         with torch.no_grad():
             b, fc = nn.functional.softplus(self.fric_raw)
             return {"W": [lin.weight.numpy().copy() for lin in self.layers], "b": [lin.bias.numpy().copy()
@@ -251,7 +415,23 @@ class DeLaN(nn.Module):
 
 
 def data_scales(q, a, tau) -> dict:
-    """Normalization of a data set: q offset/scale, s_M = σ_τ/σ_q̈ (joint means) [kg·m²], s_V = σ_τ [J/rad·rad]."""
+    """Normalization of a data set: q offset/scale, s_M = σ_τ/σ_q̈ (joint means) [kg·m²], s_V = σ_τ [J/rad·rad].
+
+    Parameters
+    ----------
+    q : array_like
+        Joint positions, shape ``(N, n)`` [rad].
+    a : array_like
+        Joint accelerations, shape ``(N, n)`` [rad/s²].
+    tau : array_like
+        Joint torques (or the residual targets), shape ``(N, n)`` [N·m].
+
+    Returns
+    -------
+    dict
+        Keyword arguments of :class:`DeLaN`: ``q_offset`` (mean of q), ``q_scale`` (standard deviation of q, 1 where
+        it is below 1e-6), ``mass_scale`` and ``potential_scale``.
+    """
     q, a, tau = (np.asarray(x, float) for x in (q, a, tau))
     qs = q.std(0)
     qs[qs < 1e-6] = 1.0
@@ -262,7 +442,17 @@ def data_scales(q, a, tau) -> dict:
 
 @dataclass
 class TrainResult:
-    """Loss history (per epoch, normalized units), wall time [s] and epochs run."""
+    """Loss history (per epoch, normalized units), wall time [s] and epochs run.
+
+    Parameters
+    ----------
+    loss : list
+        The loss per L-BFGS function evaluation or per Adam epoch, normalized (per joint, variance-weighted).
+    seconds : float
+        Training wall time [s].
+    epochs : int
+        The ``epochs`` training was asked for (L-BFGS iterations or Adam passes).
+    """
 
     loss: list
     seconds: float
@@ -283,13 +473,54 @@ def _tensors(*arrays):
 def train(net: DeLaN, q, v, a, tau, *, epochs: int = 200, batch: int = 256, lr: float = 3e-3,
           weight_decay: float = 1e-6, forward_loss: float = 0.0, seed: int = 0, prior_tau=None,
           optimizer: str = "lbfgs") -> TrainResult:
-    r"""Fit ``net`` to (q, q̇, q̈, τ) rows (N, n) on the inverse-dynamics loss (+ ``forward_loss`` × the
-    forward-dynamics loss). ``prior_tau`` (N, n): the prior's torque, subtracted from the targets of a residual
-    network.
+    r"""Fit ``net`` to (q, q̇, q̈, τ) rows on the inverse-dynamics loss (+ ``forward_loss`` × the forward one).
 
-    optimizer : ``"lbfgs"`` — full-batch L-BFGS (strong Wolfe line search), ``epochs`` iterations (the fastest
-        to a given loss on these data sizes, ≤ 10⁴ rows); ``"adam"`` — minibatches of ``batch`` rows, ``epochs``
-        passes, learning rate ``lr`` with cosine annealing to 5 %.
+    ``prior_tau`` is the prior's torque, subtracted from the targets of a residual network. The network is left in
+    eval mode.
+
+    Parameters
+    ----------
+    net : DeLaN
+        The network, trained in place.
+    q : array_like
+        Joint positions, shape ``(N, n)`` [rad].
+    v : array_like
+        Joint velocities, shape ``(N, n)`` [rad/s].
+    a : array_like
+        Joint accelerations, shape ``(N, n)`` [rad/s²].
+    tau : array_like
+        Joint torques, shape ``(N, n)`` [N·m].
+    epochs : int, optional
+        L-BFGS iterations, or Adam passes over the data, >= 1.
+    batch : int, optional
+        Adam minibatch size [rows], >= 1 (not used by L-BFGS).
+    lr : float, optional
+        Adam's initial learning rate (cosine-annealed to 5 % of it; not used by L-BFGS).
+    weight_decay : float, optional
+        L2 penalty on the parameters (Adam's weight decay; added to the L-BFGS loss).
+    forward_loss : float, optional
+        Weight of the forward-dynamics loss, >= 0 (0: inverse-dynamics loss only; non-residual networks only).
+    seed : int, optional
+        Seed of the Adam minibatch shuffling.
+    prior_tau : array_like, optional
+        The prior's torque at the rows, shape ``(N, n)`` [N·m], subtracted from ``tau`` (residual network).
+    optimizer : {"lbfgs", "adam"}, optional
+        ``"lbfgs"``: full-batch L-BFGS (strong Wolfe line search), ``epochs`` iterations (the fastest to a given
+        loss on these data sizes, ≤ 10⁴ rows); ``"adam"``: minibatches of ``batch`` rows, ``epochs`` passes,
+        learning rate ``lr`` with cosine annealing to 5 %.
+
+    Returns
+    -------
+    TrainResult
+        The loss history, wall time and epochs.
+
+    Raises
+    ------
+    ValueError
+        An unknown optimizer, non-positive ``epochs`` or ``batch``, a negative or non-finite ``forward_loss``,
+        arrays that are not finite ``(N, n)`` of the same shape, or a forward-dynamics loss on a residual network.
+    TypeError
+        If ``net`` is not a :class:`DeLaN`.
     """
     if optimizer not in ("lbfgs", "adam"):
         raise ValueError(f"optimizer must be 'lbfgs' or 'adam'; got {optimizer!r}")
@@ -400,7 +631,28 @@ def fit_to_model(net: DeLaN, model, q, *, steps: int = 200) -> list:
     r"""Initialize ``net`` to a rigid-body model (``mass_matrix``, ``potential_energy``): Sobolev regression
     of the network outputs and their Jacobians onto the values that give M(q) and V(q) at the rows of ``q``,
     :math:`\min \overline{\|o - o^*\|^2} + \overline{\|\partial o/\partial q - \partial o^*/\partial q\|^2}`
-    (full batch L-BFGS, ``steps`` iterations). Returns the loss history. Not for a residual network.
+    (full batch L-BFGS, ``steps`` iterations). Not for a residual network; the friction head is not changed.
+
+    Parameters
+    ----------
+    net : DeLaN
+        A non-residual network, fitted in place.
+    model : robots.NominalModel
+        The rigid-body model to reproduce (its ``mass_matrix`` and ``potential_energy``).
+    q : array_like
+        Joint positions at which the outputs are matched, shape ``(N, n)`` [rad].
+    steps : int, optional
+        L-BFGS iterations.
+
+    Returns
+    -------
+    list of float
+        The loss at every L-BFGS function evaluation.
+
+    Raises
+    ------
+    ValueError
+        For a residual network, or when M(q) is too small for the network's ``diag_offset``.
     """
     if net.residual:
         raise ValueError("fit_to_model initializes a non-residual DeLaN")

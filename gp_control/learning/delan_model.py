@@ -31,10 +31,19 @@ class DeLaNModel:
 
     Parameters
     ----------
-    params : ``DeLaN.parameters_numpy()`` of the trained network.
-    prior : a rigid-body model (``mass_matrix``, ``bias``, ``gravity``, ``coriolis``, ``inverse_dynamics``) the
+    params : dict
+        ``DeLaN.parameters_numpy()`` of the trained network (weights, normalization, friction and constants).
+    prior : robots.NominalModel, optional
+        A rigid-body model (``mass_matrix``, ``bias``, ``gravity``, ``coriolis``, ``inverse_dynamics``) the
         network is a residual of; required when the network is residual, refused otherwise.
-    robot : the :class:`robots.Robot` (optional; kinematics users read it).
+    robot : robots.Robot, optional
+        The robot (kinematics users read it); default: the prior's, if any.
+
+    Raises
+    ------
+    ValueError
+        A prior with a non-residual network (or none with a residual one), a prior of another number of joints,
+        or NaN/Inf in the parameters.
     """
 
     def __init__(self, params: dict, prior=None, robot=None):
@@ -74,6 +83,22 @@ class DeLaNModel:
 
     @classmethod
     def from_network(cls, net, prior=None, robot=None) -> "DeLaNModel":
+        """The numpy model of a trained :class:`~gp_control.learning.delan.DeLaN` (its ``parameters_numpy()``).
+
+        Parameters
+        ----------
+        net : gp_control.learning.delan.DeLaN
+            The trained network.
+        prior : robots.NominalModel, optional
+            The rigid-body model a residual network is a residual of (required for one, refused otherwise).
+        robot : robots.Robot, optional
+            The robot; default: the prior's, if any.
+
+        Returns
+        -------
+        DeLaNModel
+            The model, with the weights copied (later training of ``net`` does not change it).
+        """
         return cls(net.parameters_numpy(), prior=prior, robot=robot)
 
     # ------------------------------------------------------------------ kernels
@@ -142,7 +167,20 @@ class DeLaNModel:
         return self._c
 
     def friction_torque(self, v, out=None) -> np.ndarray:
-        """τ_f = b q̇ + f_c tanh(q̇/v_ε)."""
+        """Friction torque τ_f = b q̇ + f_c tanh(q̇/v_ε) (zero without the friction head).
+
+        Parameters
+        ----------
+        v : numpy.ndarray
+            Joint velocities, shape ``(n,)`` [rad/s].
+        out : numpy.ndarray, optional
+            Output buffer of shape ``(n,)``; a new array when omitted (the step path passes one).
+
+        Returns
+        -------
+        numpy.ndarray
+            The friction torque τ_f, shape ``(n,)`` [N·m].
+        """
         out = np.empty(self.n) if out is None else out
         np.divide(v, self.v_eps, out=out)
         np.tanh(out, out=out)
@@ -152,7 +190,21 @@ class DeLaNModel:
 
     # ------------------------------------------------------------------ NominalModel interface
     def mass_matrix(self, q, out=None) -> np.ndarray:
-        """M(q) (symmetric; positive definite, ≥ εI, for a non-residual network)."""
+        """M(q) (symmetric; positive definite, ≥ εI, for a non-residual network).
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+        out : numpy.ndarray, optional
+            Output buffer of shape ``(n, n)``; a new array when omitted (the step path passes one).
+
+        Returns
+        -------
+        numpy.ndarray
+            The joint-space inertia matrix (the prior's plus the network's for a residual one), shape ``(n, n)``
+            [kg·m²].
+        """
         check_vector("q", q, self.n)
         self._mass(q)
         out = self.prior.mass_matrix(q, out) if self.prior is not None else (
@@ -162,6 +214,20 @@ class DeLaNModel:
         return out
 
     def gravity(self, q, out=None) -> np.ndarray:
+        """Gravity torque g(q) = s_V ∂V/∂q (+ the prior's).
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+        out : numpy.ndarray, optional
+            Output buffer of shape ``(n,)``; a new array when omitted (the step path passes one).
+
+        Returns
+        -------
+        numpy.ndarray
+            The gravity torque, shape ``(n,)`` [N·m].
+        """
         check_vector("q", q, self.n)
         self._mass(q)
         if self.prior is None:
@@ -171,7 +237,22 @@ class DeLaNModel:
         return out
 
     def bias(self, q, v, out=None) -> np.ndarray:
-        """n(q, q̇) = c + g + τ_f (+ the prior's bias)."""
+        """Bias forces n(q, q̇) = c + g + τ_f (+ the prior's bias).
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+        v : numpy.ndarray
+            Joint velocities, shape ``(n,)`` [rad/s].
+        out : numpy.ndarray, optional
+            Output buffer of shape ``(n,)``; a new array when omitted (the step path passes one).
+
+        Returns
+        -------
+        numpy.ndarray
+            The Coriolis, centrifugal, gravity and friction torque, shape ``(n,)`` [N·m].
+        """
         check_vector("q", q, self.n)
         check_vector("v", v, self.n)
         self._mass(q)
@@ -183,7 +264,22 @@ class DeLaNModel:
         return out
 
     def coriolis(self, q, v, out=None) -> np.ndarray:
-        """The Christoffel-symbol C(q, q̇) of the network part (+ the prior's)."""
+        """The Christoffel-symbol C(q, q̇) of the network part (+ the prior's).
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+        v : numpy.ndarray
+            Joint velocities, shape ``(n,)`` [rad/s].
+        out : numpy.ndarray, optional
+            Output buffer of shape ``(n, n)``; a new array when omitted (the step path passes one).
+
+        Returns
+        -------
+        numpy.ndarray
+            The Coriolis matrix, shape ``(n, n)``, with Ṁ − 2C skew-symmetric.
+        """
         check_vector("q", q, self.n)
         check_vector("v", v, self.n)
         self._mass(q)
@@ -194,7 +290,24 @@ class DeLaNModel:
         return C if out is None else _put(out, C)
 
     def inverse_dynamics(self, q, v, a, out=None) -> np.ndarray:
-        """τ = M q̈ + c + g + τ_f (+ the prior's inverse dynamics)."""
+        """Inverse dynamics τ = M q̈ + c + g + τ_f (+ the prior's inverse dynamics).
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+        v : numpy.ndarray
+            Joint velocities, shape ``(n,)`` [rad/s].
+        a : numpy.ndarray
+            Joint accelerations, shape ``(n,)`` [rad/s²].
+        out : numpy.ndarray, optional
+            Output buffer of shape ``(n,)``; a new array when omitted (the step path passes one).
+
+        Returns
+        -------
+        numpy.ndarray
+            Joint torques τ, shape ``(n,)`` [N·m].
+        """
         check_vector("a", a, self.n)
         out = self.bias(q, v, out)
         if self.prior is not None:                                  # bias holds the prior's n̂; add its M̂ q̈
@@ -204,7 +317,24 @@ class DeLaNModel:
         return out
 
     def forward_dynamics(self, q, v, tau, out=None) -> np.ndarray:
-        """q̈ = M⁻¹ (τ − n) (Cholesky solve)."""
+        """Forward dynamics q̈ = M⁻¹ (τ − n) (Cholesky solve).
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+        v : numpy.ndarray
+            Joint velocities, shape ``(n,)`` [rad/s].
+        tau : numpy.ndarray
+            Joint torques, shape ``(n,)`` [N·m].
+        out : numpy.ndarray, optional
+            Output buffer of shape ``(n,)``; a new array when omitted (the step path passes one).
+
+        Returns
+        -------
+        numpy.ndarray
+            Joint accelerations q̈, shape ``(n,)`` [rad/s²].
+        """
         check_vector("tau", tau, self.n)
         M = self.mass_matrix(q)
         r = tau - self.bias(q, v)
@@ -213,7 +343,18 @@ class DeLaNModel:
         return x if out is None else _put(out, x)
 
     def potential_energy(self, q) -> float:
-        """s_V V(q) (+ the prior's) [J]."""
+        """Potential energy s_V V(q) (+ the prior's) [J].
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+
+        Returns
+        -------
+        float
+            The potential energy [J] (up to the network's arbitrary constant).
+        """
         check_vector("q", q, self.n)
         self._mass(q)
         q = np.asarray(q, float)
@@ -224,10 +365,44 @@ class DeLaNModel:
         return e + (self.prior.potential_energy(q) if self.prior is not None else 0.0)
 
     def kinetic_energy(self, q, v) -> float:
+        """Kinetic energy ½ q̇ᵀ M(q) q̇ [J].
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+        v : numpy.ndarray
+            Joint velocities, shape ``(n,)`` [rad/s].
+
+        Returns
+        -------
+        float
+            The kinetic energy [J].
+        """
         return 0.5 * float(v @ self.mass_matrix(q) @ v)
 
     def predict(self, q, v, a) -> np.ndarray:
-        """Inverse dynamics of N samples: (N, n) arrays -> τ (N, n)."""
+        """Inverse dynamics of N samples: (N, n) arrays -> τ (N, n).
+
+        Parameters
+        ----------
+        q : array_like
+            Joint positions, shape ``(N, n)`` (or ``(n,)`` for one sample) [rad].
+        v : array_like
+            Joint velocities, shape ``(N, n)`` [rad/s].
+        a : array_like
+            Joint accelerations, shape ``(N, n)`` [rad/s²].
+
+        Returns
+        -------
+        numpy.ndarray
+            Joint torques τ, shape ``(N, n)`` [N·m].
+
+        Raises
+        ------
+        ValueError
+            If ``q``, ``v``, ``a`` are not all ``(N, n)``.
+        """
         q, v, a = (np.atleast_2d(np.asarray(x, float)) for x in (q, v, a))
         if not (q.shape == v.shape == a.shape and q.shape[1] == self.n):
             raise ValueError(f"q, v, a must all be (N, {self.n}); got {q.shape}, {v.shape}, {a.shape}")
