@@ -229,7 +229,7 @@ def load(spec: str | Path, **kwargs) -> Robot:
     """
     if isinstance(spec, str) and spec in SHIPPED:
         side = json.loads((DESCRIPTIONS / f"{spec}.json").read_text())
-        extras = {k: side[k] for k in ("q_center",) if k in side}
+        extras = {k: side[k] for k in ("q_center", "elastic") if k in side}
         extras["notes"] = side.get("notes", {})
         return from_description(DESCRIPTIONS / side["urdf"], **{
             "name": spec, "ee_frame": side["ee_frame"], "armature": side["armature"], "friction": side["friction"],

@@ -3,7 +3,11 @@ r"""Joint-space (multi-)sinusoids with analytic derivatives.
 .. math::
     q_{d,i}(t) = q_{0,i} + \sum_k A_{k,i}\sin(2\pi f_{k,i} t + \phi_{k,i}),\quad
     \dot q_{d,i} = \sum_k A_{k,i}\,\omega_{k,i}\cos(\cdot),\quad
-    \ddot q_{d,i} = -\sum_k A_{k,i}\,\omega_{k,i}^2\sin(\cdot)
+    \ddot q_{d,i} = -\sum_k A_{k,i}\,\omega_{k,i}^2\sin(\cdot),\quad
+    q_{d,i}^{(r)} = \sum_k A_{k,i}\,\omega_{k,i}^r\sin(\cdot + r\pi/2)
+
+(every derivative is analytic: :meth:`JointSinusoid.sample_derivative` gives the r-th, e.g. the jerk and snap an
+elastic-joint feedback linearization needs.)
 """
 from __future__ import annotations
 
@@ -61,6 +65,21 @@ class JointSinusoid:
         np.einsum("kn,kn->n", self._Aw, self._c, out=out.v)   # q̇ = Σ A ω cos θ
         np.einsum("kn,kn->n", self._Aw2, self._s, out=out.a)
         np.negative(out.a, out=out.a)                     # q̈ = −Σ A ω² sin θ
+        return out
+
+    def sample_derivative(self, t: float, order: int, out: np.ndarray) -> np.ndarray:
+        """The ``order``-th time derivative of q_d at ``t`` into ``out`` (order 0 is q_d itself; any order)."""
+        if not (isinstance(order, (int, np.integer)) and order >= 0):
+            raise ValueError(f"order must be an integer >= 0; got {order!r}")
+        np.multiply(self.omega, t, out=self._arg)
+        self._arg += self.phase
+        self._arg += 0.5 * np.pi * order                  # d^r/dt^r sin θ = ω^r sin(θ + r π/2)
+        np.sin(self._arg, out=self._s)
+        self._s *= self.amplitude
+        self._s *= self.omega ** order if order else 1.0
+        np.sum(self._s, axis=0, out=out)
+        if order == 0:
+            out += self.q0
         return out
 
     def validate(self, limits, dt: float = 1e-3, a_max=None, horizon: float | None = None) -> None:

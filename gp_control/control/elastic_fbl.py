@@ -1,0 +1,413 @@
+r"""Tracking control of robots with elastic joints: the exact fourth-order feedback linearization and two baselines.
+
+Model (the reduced model, :mod:`robots.elastic`), state :math:`x = (q, \theta, \dot q, \dot\theta)`:
+
+.. math:: M(q)\ddot q + n(q, \dot q) = K(\theta - q), \qquad B_m\ddot\theta + K(\theta - q) = \tau
+
+Write :math:`\rho(q, \dot q, \ddot q) = M(q)\ddot q + n(q, \dot q)` (RNEA). Along the motion,
+:math:`\rho = K(\theta - q)`; differentiating twice,
+
+.. math::
+    \ddot q = M^{-1}\big(K(\theta - q) - n\big), \qquad
+    q^{(3)} = M^{-1}\big(K(\dot\theta - \dot q) - \rho_q\dot q - \rho_{\dot q}\ddot q\big), \qquad
+    M q^{(4)} + r(q, \dot q, \ddot q, q^{(3)}) = K(\ddot\theta - \ddot q)
+
+with :math:`\rho_q, \rho_{\dot q}` Pinocchio's RNEA derivatives and :math:`r = \frac{d}{dt}\big(\rho_q\dot q +
+\rho_{\dot q}\ddot q + M q^{(3)}\big)\big|_{q^{(4)} = 0}` (taken by a central difference of step ``h`` along
+the exact Taylor curve of the state, truncation O(h²) ≈ 1e-10 relative at h = 10 µs). The link jerk and snap
+are thus functions of the state, and the law
+
+.. math::
+    \tau = B_m\Big(\ddot q + K^{-1}\big(M(q)\,a + r\big)\Big) + K(\theta - q) \;=\; \alpha(x) + \beta(x)\,a,\qquad
+    a = q_d^{(4)} + k_3 e^{(3)} + k_2\ddot e + k_1\dot e + k_0 e
+
+gives :math:`q^{(4)} = a`, i.e. :math:`e^{(4)} + k_3 e^{(3)} + k_2\ddot e + k_1\dot e + k_0 e = 0` per joint
+(e = q_d − q, its derivatives from the model, not from differentiation); :func:`fourth_order_gains` places the
+poles of :math:`s^4 + k_3 s^3 + k_2 s^2 + k_1 s + k_0`. The reference must provide q_d up to the fourth
+derivative (``sample_derivative(t, order, out)``, e.g. :class:`~gp_control.trajectories.JointSinusoid`).
+
+With a learned correction (:mod:`gp_control.learning.elastic_gp`) the law applies :math:`a + \varepsilon`,
+:math:`\varepsilon = w(\sigma^2)\,\mu(q, \theta, \dot q, \dot\theta, a)`.
+
+Baselines:
+
+* :class:`SingularPerturbationCT` — rigid computed torque on the link state with the rigid model M + B_m, plus a
+  fast PD on the deflection δ = θ − q about the deflection the rigid law needs, δ_d = K⁻¹(M u + n):
+  :math:`\tau = (M + B_m)u + n + k_\delta(\delta_d - \delta) - d_\delta\dot\delta` (the composite control of
+  singular perturbation; the fast subsystem B_m δ̈ + d_δ δ̇ + (K + k_δ)δ is damped to ratio ζ).
+* :class:`RigidCT` — plain computed torque :math:`\tau = (M + B_m)u + n` on the motor encoder, as if θ were the
+  link angle: it ignores the elasticity.
+
+Sources: the trajectory-tracking lecture ("Feedback linearization of robots with elastic joints"); Spong,
+ASME JDSMC 109, 1987 (model, exact linearization, singular perturbation); De Luca & Book, Springer Handbook of
+Robotics, 2008, ch. 13; Carpentier & Mansard, "Analytical derivatives of rigid body dynamics algorithms",
+RSS 2018 (the RNEA derivatives).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from gp_control.control._common import check_model, joint_gain
+from gp_control.types import JointState
+from gp_control.validation import as_vector, check_vector
+
+__all__ = ["ElasticModel", "ElasticState", "ElasticJointFBL", "SingularPerturbationCT", "RigidCT",
+           "fourth_order_gains", "require_derivatives"]
+
+
+class ElasticState(JointState):
+    """Link q, q̇, q̈ (``a``, if known) plus the motor angle ``theta`` and velocity ``dtheta`` (after the gears)."""
+
+    __slots__ = ("theta", "dtheta")
+
+    def __init__(self, n: int):
+        super().__init__(n)
+        self.theta = np.zeros(n)
+        self.dtheta = np.zeros(n)
+
+
+class ElasticModel:
+    """The controller's elastic-joint model: a rigid link model (Pinocchio, zero armature) plus K and B_m.
+
+    Parameters
+    ----------
+    link : :class:`robots.NominalModel` of the links *without* armature (the rotor inertia is ``motor_inertia``).
+    stiffness, motor_inertia : per-joint K [N·m/rad] and B_m [kg·m²], > 0.
+    """
+
+    def __init__(self, link, stiffness, motor_inertia):
+        self.n = n = check_model(link)
+        self.link = link
+        self.stiffness = as_vector("stiffness", stiffness, n).copy()
+        self.motor_inertia = as_vector("motor_inertia", motor_inertia, n).copy()
+        for name, x in (("stiffness", self.stiffness), ("motor_inertia", self.motor_inertia)):
+            if np.any(x <= 0):
+                raise ValueError(f"{name} must be > 0 on every joint; got {x}")
+            x.setflags(write=False)
+        if np.any(np.asarray(link.model.armature) != 0):
+            raise ValueError("the link model must have zero armature (the rotor inertia is motor_inertia)")
+
+    @staticmethod
+    def of(robot, elastic) -> "ElasticModel":
+        """The exact model of ``robots.ElasticPlant(robot, elastic)``."""
+        from robots import NominalModel
+
+        return ElasticModel(NominalModel(robot, armature=np.zeros(robot.n)), elastic.stiffness,
+                            elastic.motor_inertia)
+
+    def perturbed(self, scale: float = 0.2, seed: int = 0) -> "ElasticModel":
+        """Links by :meth:`robots.NominalModel.perturbed` and K, B_m by independent factors U(1 − s, 1 + s)."""
+        rng = np.random.default_rng([int(seed), 25])
+        fk = 1.0 + rng.uniform(-scale, scale, self.n)
+        fb = 1.0 + rng.uniform(-scale, scale, self.n)
+        return ElasticModel(self.link.perturbed(scale, seed), self.stiffness * fk, self.motor_inertia * fb)
+
+
+def fourth_order_gains(poles, n: int | None = None):
+    """Coefficients (k0, k1, k2, k3) of :math:`\\prod_i (s - p_i) = s^4 + k_3 s^3 + k_2 s^2 + k_1 s + k_0`.
+
+    ``poles``: a bandwidth λ > 0 (four poles at −λ) or four poles with negative real parts (complex ones in
+    conjugate pairs). Returns four per-joint vectors if ``n`` is given, else four floats.
+    """
+    if np.ndim(poles) == 0:
+        lam = float(poles)
+        if not (math.isfinite(lam) and lam > 0):
+            raise ValueError(f"bandwidth must be a finite λ > 0 rad/s; got {poles!r}")
+        p = np.full(4, -lam)
+    else:
+        p = np.asarray(poles, dtype=complex)
+        if p.shape != (4,) or not np.all(np.isfinite(p)) or np.any(p.real >= 0):
+            raise ValueError(f"poles must be 4 values with negative real parts; got {poles!r}")
+    c = np.poly(p)
+    if np.max(np.abs(c.imag)) > 1e-9 * np.max(np.abs(c)):
+        raise ValueError(f"complex poles must come in conjugate pairs; got {poles!r}")
+    k3, k2, k1, k0 = c.real[1:]
+    ks = (k0, k1, k2, k3)
+    return ks if n is None else tuple(np.full(n, k) for k in ks)
+
+
+def require_derivatives(trajectory, orders=(3, 4)):
+    """Refuse a reference that cannot give q_d's higher derivatives, naming the first one missing."""
+    names = {3: "third (jerk)", 4: "fourth (snap)"}
+    f = getattr(trajectory, "sample_derivative", None)
+    if not callable(f):
+        raise ValueError(f"{type(trajectory).__name__} provides q_d, q̇_d, q̈_d only; the elastic-joint law needs "
+                         f"its {names[orders[0]]} derivative: give the trajectory sample_derivative(t, order, out)")
+    out = np.zeros(trajectory.n)
+    for k in orders:
+        try:
+            f(0.0, k, out)
+        except (ValueError, NotImplementedError) as exc:
+            raise ValueError(f"{type(trajectory).__name__} cannot give the {names.get(k, k)} derivative of q_d, "
+                             f"which the elastic-joint law needs: {exc}") from exc
+    return f
+
+
+def _check_state(n, state):
+    for name in ("q", "v", "theta", "dtheta"):
+        arr = getattr(state, name, None)
+        if arr is None:
+            raise TypeError(f"the elastic-joint laws need an ElasticState (q, θ, q̇, θ̇); got "
+                            f"{type(state).__name__} without .{name}")
+        check_vector(f"state.{name}", arr, n)
+
+
+class ElasticJointFBL:
+    """Exact feedback linearization of the elastic-joint robot (module docstring): q⁽⁴⁾ = a (+ ε).
+
+    Parameters
+    ----------
+    model : :class:`ElasticModel`.
+    gains : (k0, k1, k2, k3), scalars or per joint (:func:`fourth_order_gains`).
+    reference : the trajectory (its ``sample_derivative`` gives q_d⁽³⁾, q_d⁽⁴⁾ at the step's t).
+    gp, rule : optional learned correction: a regressor with ``predict(x, mean, var)`` on x = (q, θ, q̇, θ̇, a)
+        (5n inputs) and a variance rule ``rule(mean, var, out)`` (:class:`~gp_control.control.VarianceShrink` …).
+    enabled : apply the correction (``False``: the nominal law with the same outputs).
+    h : step of the central difference for r [s].
+    period : the control period [s] of a sampled-data implementation (``None``: the continuous law, exact only
+        in the limit of a vanishing hold). With a period T the torque held over [t, t + T] is corrected by
+        ``iterations`` Newton steps so that the model's link jerk at t + T is q⁽³⁾(t) + T a (the *mean* snap over
+        the period equals a): the model is integrated over T by RK4 (``substeps``), and the step uses
+        ∂q⁽³⁾(t+T)/∂τ ≈ M⁻¹ K B_m⁻¹ diag(sin(ω_i T)/ω_i), ω_i² = K_i(1/B_i + (M⁻¹)_ii) (a two-mass joint's
+        response to a torque step). Without it the hold's error, ≈ ω² q⁽³⁾ T / 2 in the snap (ω the
+        spring's frequency), destabilizes a stiff joint at 1 kHz.
+
+    Outputs: ``u`` (a, the outer-loop snap command), ``eps``, ``eps_var``, ``jerk``, ``deflection`` (θ − q).
+    """
+
+    def __init__(self, model: ElasticModel, gains, reference, *, gp=None, rule=None, enabled: bool = True,
+                 h: float = 1e-5, period: float | None = None, iterations: int = 2, substeps: int = 1):
+        if not isinstance(model, ElasticModel):
+            raise TypeError(f"model must be an ElasticModel; got {type(model).__name__}")
+        self.model, self.n = model, model.n
+        n = self.n
+        if len(gains) != 4:
+            raise ValueError(f"gains must be (k0, k1, k2, k3); got {len(gains)} values")
+        self.k = tuple(joint_gain(f"k{i}", g, n) for i, g in enumerate(gains))
+        self._dq = require_derivatives(reference)
+        if reference.n != n:
+            raise ValueError(f"reference is for {reference.n} joints; the model has {n}")
+        if not (math.isfinite(h) and 0 < h < 1e-2):
+            raise ValueError(f"h must be a time step in (0, 0.01) s; got {h!r}")
+        if gp is not None and (getattr(gp, "n_inputs", None) != 5 * n or getattr(gp, "n_outputs", None) != n):
+            raise ValueError(f"gp must map {5 * n} inputs (q, θ, q̇, θ̇, a) to {n} outputs")
+        if gp is not None and rule is None:
+            raise ValueError("a gp needs a variance rule (e.g. VarianceShrink.for_gp(gp) or MeanOnly())")
+        self.gp, self.rule, self.enabled, self.h = gp, rule, bool(enabled), float(h)
+        if period is not None and not (math.isfinite(period) and 0 < period <= 0.1):
+            raise ValueError(f"period must be None or a control period in (0, 0.1] s; got {period!r}")
+        if not (isinstance(iterations, (int, np.integer)) and iterations >= 0):
+            raise ValueError(f"iterations must be an integer >= 0; got {iterations!r}")
+        if not (isinstance(substeps, (int, np.integer)) and substeps >= 1):
+            raise ValueError(f"substeps must be an integer >= 1; got {substeps!r}")
+        self.period, self.iterations, self.substeps = period, int(iterations), int(substeps)
+        self._x = np.zeros(4 * n)
+        self._k = [np.zeros(4 * n) for _ in range(4)]
+        self.outputs = {k: np.zeros(n) for k in ("u", "eps", "eps_var", "jerk", "deflection")}
+        self.x = np.zeros(5 * n)
+        self._w = {k: np.zeros(n) for k in ("qdd", "jd", "sd", "e", "tj", "phi_p", "phi_m", "r", "qc", "vc",
+                                            "ac", "mean", "tmp")}
+
+    def reset(self) -> None:
+        for v in self.outputs.values():
+            v.fill(0.0)
+
+    def _phi(self, q, v, a, j, out):
+        """ρ_q q̇ + ρ_q̇ q̈ + M q⁽³⁾ = dρ/dt at (q, q̇, q̈) along (q̇, q̈, q⁽³⁾)."""
+        dq, dv, M = pin.computeRNEADerivatives(self.model.link.model, self.model.link.data, q, v, a)
+        np.dot(dq, v, out=out)
+        out += dv @ a
+        out += M @ j
+        return out
+
+    def link_derivatives(self, q, theta, v, dtheta):
+        """(q̈, q⁽³⁾, r, M) from the state through the model (module docstring)."""
+        w, K, lm = self._w, self.model.stiffness, self.model.link
+        qdd, jerk = w["qdd"], self.outputs["jerk"]
+        M = np.array(pin.crba(lm.model, lm.data, q))
+        M = np.triu(M) + np.triu(M, 1).T
+        nle = pin.nonLinearEffects(lm.model, lm.data, q, v)
+        np.subtract(theta, q, out=w["tmp"])
+        w["tmp"] *= K
+        qdd[:] = np.linalg.solve(M, w["tmp"] - nle)               # q̈ = M⁻¹(K(θ − q) − n)
+        dq, dv, _ = pin.computeRNEADerivatives(lm.model, lm.data, q, v, qdd)
+        np.subtract(dtheta, v, out=w["tmp"])
+        w["tmp"] *= K
+        w["tmp"] -= dq @ v
+        w["tmp"] -= dv @ qdd
+        jerk[:] = np.linalg.solve(M, w["tmp"])                    # q⁽³⁾ = M⁻¹(K(θ̇ − q̇) − ρ_q q̇ − ρ_q̇ q̈)
+        h = self.h
+        for sgn, key in ((1.0, "phi_p"), (-1.0, "phi_m")):        # Taylor curve at ±h, snap 0
+            s = sgn * h
+            np.copyto(w["qc"], q)
+            w["qc"] += s * v + (0.5 * s * s) * qdd + (s ** 3 / 6.0) * jerk
+            np.copyto(w["vc"], v)
+            w["vc"] += s * qdd + (0.5 * s * s) * jerk
+            np.copyto(w["ac"], qdd)
+            w["ac"] += s * jerk
+            self._phi(w["qc"], w["vc"], w["ac"], jerk, w[key])
+        np.subtract(w["phi_p"], w["phi_m"], out=w["r"])
+        w["r"] /= 2.0 * h                                          # r = dΦ/dt, central difference
+        return qdd, jerk, w["r"], M
+
+    def compute(self, t: float, state, ref, out: np.ndarray) -> np.ndarray:
+        n, w, o = self.n, self._w, self.outputs
+        _check_state(n, state)
+        q, v, th, dth = state.q, state.v, state.theta, state.dtheta
+        qdd, jerk, r, M = self.link_derivatives(q, th, v, dth)
+        self._dq(t, 3, w["jd"])
+        self._dq(t, 4, w["sd"])
+        k0, k1, k2, k3 = self.k
+        a, e = o["u"], w["e"]
+        np.copyto(a, w["sd"])                                      # a = q_d⁽⁴⁾
+        a += k3 * (w["jd"] - jerk)                                 #   + k3 e⁽³⁾
+        a += k2 * (ref.a - qdd)                                    #   + k2 ë
+        a += k1 * (ref.v - v)                                      #   + k1 ė
+        np.subtract(ref.q, q, out=e)
+        a += k0 * e                                                #   + k0 e
+        np.subtract(th, q, out=o["deflection"])
+        cmd = w["tmp"]
+        np.copyto(cmd, a)
+        if self.gp is not None and self.enabled:
+            x = self.x
+            x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:4 * n], x[4 * n:] = q, th, v, dth, a
+            self.gp.predict(x, w["mean"], o["eps_var"])
+            self.rule(w["mean"], o["eps_var"], o["eps"])
+            cmd += o["eps"]                                        # a + ε
+        K, B = self.model.stiffness, self.model.motor_inertia
+        np.dot(M, cmd, out=out)
+        out += r
+        out /= K
+        out += qdd                                                 # θ̈* = q̈ + K⁻¹(M a + r)
+        out *= B
+        out += K * o["deflection"]                                 # τ = B θ̈* + K(θ − q)
+        if self.period is not None and self.iterations:
+            self._w_M = M
+            self._hold_correction(q, th, v, dth, jerk.copy(), cmd, out)
+        if not np.all(np.isfinite(out)):
+            raise FloatingPointError(f"ElasticJointFBL produced a non-finite torque at t = {t:.4f} s from "
+                                     f"state q={q}, θ={th}")
+        return out
+
+
+    # ----------------------------------------------------------------------------------------- sampled data
+    def _f(self, x, tau, out):
+        """Reduced model ẋ = f(x, τ), x = (q, θ, q̇, θ̇)."""
+        n, K, B, lm = self.n, self.model.stiffness, self.model.motor_inertia, self.model.link
+        q, th, v, dth = x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:]
+        spring = K * (th - q)
+        out[:n], out[n:2 * n] = v, dth
+        out[2 * n:3 * n] = pin.aba(lm.model, lm.data, q, v, spring)  # q̈ = M⁻¹(K(θ − q) − n)
+        out[3 * n:] = (tau - spring) / B
+        return out
+
+    def _integrate(self, tau):
+        """x(t + T) under the held τ: RK4 with ``substeps`` steps; returns the state vector (a work buffer)."""
+        x, (k1, k2, k3, k4) = self._x, self._k
+        hs = self.period / self.substeps
+        for _ in range(self.substeps):
+            self._f(x, tau, k1)
+            self._f(x + 0.5 * hs * k1, tau, k2)
+            self._f(x + 0.5 * hs * k2, tau, k3)
+            self._f(x + hs * k3, tau, k4)
+            x += (hs / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)      # RK4
+        return x
+
+    def _jerk(self, x):
+        n, K, lm = self.n, self.model.stiffness, self.model.link
+        q, th, v, dth = x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:]
+        qdd = np.array(pin.aba(lm.model, lm.data, q, v, K * (th - q)))
+        dq, dv, M = pin.computeRNEADerivatives(lm.model, lm.data, q, v, qdd)
+        return np.linalg.solve(M, K * (dth - v) - dq @ v - dv @ qdd), M
+
+    def _hold_correction(self, q, th, v, dth, jerk, cmd, tau):
+        """Newton steps on τ so that the model's q⁽³⁾(t + T) = q⁽³⁾(t) + T (a + ε) under the held τ."""
+        n, T = self.n, self.period
+        K, B = self.model.stiffness, self.model.motor_inertia
+        target = jerk + T * cmd
+        M = self._w_M
+        Minv_ii = np.diag(np.linalg.inv(M))
+        w = np.sqrt(K * (1.0 / B + Minv_ii))                       # ω_i² = K_i (1/B_i + (M⁻¹)_ii)
+        gain = B * w / (K * np.sin(np.minimum(w * T, 0.5 * np.pi)))  # (∂q⁽³⁾_i(T)/∂τ_i)⁻¹ (M)_i-row
+        for _ in range(self.iterations):
+            x = self._x
+            x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:] = q, th, v, dth
+            j_end, M_end = self._jerk(self._integrate(tau))
+            tau += gain * (M_end @ (target - j_end))              # Δτ = S⁻¹ B K⁻¹ M Δq⁽³⁾
+        return tau
+
+
+class _RigidLaw:
+    """Shared part of the rigid laws: u = q̈_d + K_P e + K_D ė and τ_r = (M + B_m)u + n on (q, q̇)."""
+
+    def __init__(self, model: ElasticModel, kp, kd):
+        if not isinstance(model, ElasticModel):
+            raise TypeError(f"model must be an ElasticModel; got {type(model).__name__}")
+        self.model, self.n = model, model.n
+        self.kp, self.kd = joint_gain("kp", kp, self.n), joint_gain("kd", kd, self.n)
+        self.outputs = {"u": np.zeros(self.n), "deflection": np.zeros(self.n)}
+        self._M = np.zeros((self.n, self.n))
+        self._h = np.zeros(self.n)
+
+    def reset(self) -> None:
+        for v in self.outputs.values():
+            v.fill(0.0)
+
+    def _rigid(self, q, v, ref, out):
+        u = self.outputs["u"]
+        np.subtract(ref.q, q, out=u)
+        u *= self.kp
+        u += self.kd * (ref.v - v)
+        u += ref.a                                                 # u = q̈_d + K_P e + K_D ė
+        lm = self.model.link
+        lm.mass_matrix(q, self._M)
+        lm.bias(q, v, self._h)
+        np.dot(self._M, u, out=out)
+        out += self._h                                             # M u + n (the spring torque needed)
+        return out
+
+
+class RigidCT(_RigidLaw):
+    """Rigid computed torque on the motor encoder: τ = (M(θ) + B_m)u + n(θ, θ̇), u from e = q_d − θ."""
+
+    def compute(self, t: float, state, ref, out: np.ndarray) -> np.ndarray:
+        _check_state(self.n, state)
+        self._rigid(state.theta, state.dtheta, ref, out)
+        out += self.model.motor_inertia * self.outputs["u"]       # + B_m u
+        np.subtract(state.theta, state.q, out=self.outputs["deflection"])
+        return out
+
+
+class SingularPerturbationCT(_RigidLaw):
+    """Composite control: rigid CT on the link state + a fast PD on the deflection (module docstring).
+
+    ``stiffness_gain`` k_δ = ``stiffness_gain`` × K̂ (default 1: doubles the fast stiffness); d_δ gives the
+    fast subsystem damping ratio ``zeta``.
+    """
+
+    def __init__(self, model: ElasticModel, kp, kd, *, stiffness_gain: float = 1.0, zeta: float = 0.7):
+        super().__init__(model, kp, kd)
+        if not (math.isfinite(stiffness_gain) and stiffness_gain >= 0):
+            raise ValueError(f"stiffness_gain must be >= 0 (times K); got {stiffness_gain!r}")
+        if not (math.isfinite(zeta) and zeta > 0):
+            raise ValueError(f"zeta must be a damping ratio > 0; got {zeta!r}")
+        K, B = model.stiffness, model.motor_inertia
+        self.k_delta = stiffness_gain * K
+        self.d_delta = 2.0 * zeta * np.sqrt(B * (K + self.k_delta))
+        self._dd = np.zeros(self.n)
+
+    def compute(self, t: float, state, ref, out: np.ndarray) -> np.ndarray:
+        _check_state(self.n, state)
+        q, v = state.q, state.v
+        self._rigid(q, v, ref, out)
+        K, B = self.model.stiffness, self.model.motor_inertia
+        dd, defl = self._dd, self.outputs["deflection"]
+        np.divide(out, K, out=dd)                                  # δ_d = K⁻¹(M u + n)
+        out += B * self.outputs["u"]                               # τ_r = (M + B_m)u + n
+        np.subtract(state.theta, q, out=defl)
+        out += self.k_delta * (dd - defl)                          # + k_δ(δ_d − δ)
+        out -= self.d_delta * (state.dtheta - v)                   # − d_δ δ̇
+        return out
