@@ -35,6 +35,7 @@ COMMANDS: dict[tuple[str | None, str], str] = {
     ("run", "ilc"): "gp_control.experiments.ilc",
     ("run", "identification"): "gp_control.experiments.identification",
     ("run", "pendubot-ilc"): "gp_control.experiments.pendubot_ilc",
+    ("run", "elastic-fbl"): "gp_control.experiments.elastic_fbl",
     ("bench", "gp"): "gp_control.experiments.gp_bench",
     ("bench", "loop"): "gp_control.experiments.loop_bench",
     ("bench", "sweep"): "gp_control.sweep.bench",

@@ -175,11 +175,12 @@ class ElasticJointFBL:
         response to a torque step). Without it the hold's error, ≈ ω² q⁽³⁾ T / 2 in the snap (ω the
         spring's frequency), destabilizes a stiff joint at 1 kHz.
 
-    Outputs: ``u`` (a, the outer-loop snap command), ``eps``, ``eps_var``, ``jerk``, ``deflection`` (θ − q).
+    Outputs: ``u`` (a, the outer-loop snap command), ``eps``, ``eps_var``, ``jerk``, ``deflection`` (θ − q),
+    ``theta``, ``dtheta`` (the motor state the law used).
     """
 
     def __init__(self, model: ElasticModel, gains, reference, *, gp=None, rule=None, enabled: bool = True,
-                 h: float = 1e-5, period: float | None = None, iterations: int = 2, substeps: int = 1):
+                 h: float = 1e-5, period: float | None = None, iterations: int = 2, substeps: int = 2):
         if not isinstance(model, ElasticModel):
             raise TypeError(f"model must be an ElasticModel; got {type(model).__name__}")
         self.model, self.n = model, model.n
@@ -206,7 +207,7 @@ class ElasticJointFBL:
         self.period, self.iterations, self.substeps = period, int(iterations), int(substeps)
         self._x = np.zeros(4 * n)
         self._k = [np.zeros(4 * n) for _ in range(4)]
-        self.outputs = {k: np.zeros(n) for k in ("u", "eps", "eps_var", "jerk", "deflection")}
+        self.outputs = {k: np.zeros(n) for k in ("u", "eps", "eps_var", "jerk", "deflection", "theta", "dtheta")}
         self.x = np.zeros(5 * n)
         self._w = {k: np.zeros(n) for k in ("qdd", "jd", "sd", "e", "tj", "phi_p", "phi_m", "r", "qc", "vc",
                                             "ac", "mean", "tmp")}
@@ -269,6 +270,8 @@ class ElasticJointFBL:
         np.subtract(ref.q, q, out=e)
         a += k0 * e                                                #   + k0 e
         np.subtract(th, q, out=o["deflection"])
+        np.copyto(o["theta"], th)
+        np.copyto(o["dtheta"], dth)
         cmd = w["tmp"]
         np.copyto(cmd, a)
         if self.gp is not None and self.enabled:

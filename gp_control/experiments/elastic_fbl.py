@@ -1,0 +1,285 @@
+r"""``gpc run elastic-fbl``: tracking on an elastic-joint iiwa — rigid CT, singular perturbation, the exact
+fourth-order feedback linearization, and that linearization with an online-GP correction.
+
+Plant: :class:`robots.elastic.ElasticPlant` — the iiwa's links on springs K (sidecar: 1.5e4, 1.5e4, 1e4, 1e4,
+5e3, 5e3, 5e3 N·m/rad, the order reported for the DLR/KUKA lightweight robots' harmonic drive + torque sensor,
+Albu-Schäffer, Ott & Hirzinger, IJRR 26(1), 2007) driven through motors of inertia B_m (the sidecar's
+armature), gear friction on the motor side, 1 ms control. ``--stiffness soft`` divides K by 1/``soft_factor``
+(default 10: 3–7 times lower joint resonances). Full-state feedback (q, θ, q̇, θ̇) from the plant, as the
+lecture's design assumes (on the iiwa: motor encoders + joint-torque sensors); the learning targets use the
+link acceleration (:mod:`gp_control.learning.elastic_gp`).
+
+Motion: the online-fbl test motion (:func:`gp_control.experiments.online_fbl.trajectory`, period 4 s).
+
+Runs, per stiffness setting, on the exact model: ``rigid`` (computed torque with M + B_m on the motor encoder,
+the elasticity ignored), ``singular_perturbation`` (rigid CT on the link + fast PD on θ − q), ``fbl``
+(:class:`~gp_control.control.ElasticJointFBL`, sampled-data hold correction). On the ±``model_error`` model
+(M, n, K and B_m, ``seeds`` seeds): ``nominal`` (the FBL, no learning) and ``learned`` (+ the online GP,
+hyperparameters by GPyTorch type-II ML on the nominal run's first period). Gains: the FBL's four poles at
+−``bandwidth``; the rigid laws K_P = λ², K_D = 2λ with the same λ.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from gp_control.experiments.config import ExperimentConfig, param
+from gp_control.experiments.online_fbl import PERIOD, trajectory
+
+NAME = "elastic-fbl"
+HELP = "elastic-joint iiwa: rigid CT, singular perturbation, exact 4th-order FBL, and FBL + online GP"
+
+SETTINGS = ("iiwa", "soft")
+EXACT_RUNS = ("rigid", "singular_perturbation", "fbl")
+
+
+@dataclass(frozen=True)
+class Config(ExperimentConfig):
+    robot: str = param("iiwa7", "robot with an 'elastic' block (joint stiffness) in its sidecar")
+    stiffness: str = param("both", "stiffness setting: the sidecar's ('iiwa'), divided by 1/soft_factor "
+                                   "('soft'), or both", choices=("iiwa", "soft", "both"), quick="iiwa")
+    soft_factor: float = param(0.1, "K of the soft setting relative to the sidecar's", unit="1", lo=1e-3, hi=1.0)
+    seconds: float = param(12.0, "simulated time of each run (period 4 s)", unit="s", lo=4.0, hi=600.0,
+                           quick=4.0)
+    bandwidth: float = param(20.0, "closed-loop poles at -λ (FBL: four; rigid laws: K_P = λ², K_D = 2λ)",
+                             unit="rad/s", lo=0.1, hi=200.0)
+    model_error: float = param(0.2, "relative error of M, n, K and B_m in the nominal model", unit="1", lo=0.0,
+                               hi=0.5)
+    seeds: int = param(5, "seeds of the model error", lo=1, hi=50, quick=1)
+    budget: int = param(200, "GP dictionary budget", lo=10, hi=5000)
+    novelty: float = param(0.05, "novelty (ALD) threshold of the GP", unit="1", lo=0.0, hi=1.0, hi_open=True)
+    every: int = param(2, "update the GP with every m-th sample", lo=1, hi=1000)
+    fit_iterations: int = param(60, "Adam iterations of the hyperparameter fit", lo=1, hi=5000, quick=20)
+    spring_ratio: float = param(0.3, "per-joint FBL poles at -max(λ, ρ ω̂_i), ω̂_i the model's joint resonance "
+                                     "(0: all at -λ); ρ ≳ 0.2 keeps a ±20 % model's uncancelled spring terms "
+                                     "(≈ 0.4 ω² in the ë gain) below the designed 6λ²", unit="1", lo=0.0, hi=2.0)
+    hold_iterations: int = param(3, "Newton steps of the FBL's sampled-data hold correction (0: continuous law)",
+                                 lo=0, hi=10)
+    friction: bool = param(False, "unmodelled gear friction on the motor side (the robot's friction parameters; "
+                                  "it enters the snap amplified by K/(B_m M λ⁴))")
+
+
+class ElasticTruthState:
+    """Full-state source (q, θ, q̇, θ̇) read from an :class:`~robots.elastic.ElasticPlant` (an Estimator)."""
+
+    def __init__(self, plant):
+        from gp_control.control.elastic_fbl import ElasticState
+
+        self.plant, self.n = plant, plant.n
+        self.state = ElasticState(plant.n)
+
+    def reset(self, q0, v0=None) -> None:
+        self.update(q0)
+
+    def update(self, q_meas, tau=None):
+        s = self.state
+        self.plant.state_into(s.q, s.theta, s.v, s.dtheta)
+        return s
+
+
+def _elastic(robot, c: Config, setting: str):
+    from robots.elastic import ElasticParams
+
+    e = ElasticParams.of(robot)
+    return e if setting == "iiwa" else e.scaled(stiffness=c.soft_factor)
+
+
+def _plant(robot, elastic, c):
+    from robots.elastic import ElasticPlant
+
+    return ElasticPlant(robot, elastic, friction="default" if c.friction else None)
+
+
+def joint_resonance(model, q) -> np.ndarray:
+    """ω̂_i = sqrt(K_i (1/B_i + (M⁻¹)_ii)) at q: joint i's motor-link resonance with the other joints locked."""
+    Minv = np.linalg.inv(model.link.mass_matrix(np.asarray(q, dtype=float)))
+    return np.sqrt(model.stiffness * (1.0 / model.motor_inertia + np.diag(Minv)))
+
+
+def fbl_poles(model, c, q) -> np.ndarray:
+    """λ_i = max(λ, ρ ω̂_i) (Config.spring_ratio), from the controller's own model."""
+    return np.maximum(c.bandwidth, c.spring_ratio * joint_resonance(model, q))
+
+
+def _fbl(model, c, traj, **kw):
+    from gp_control.control.elastic_fbl import ElasticJointFBL, fourth_order_gains
+
+    lam = fbl_poles(model, c, model.link.robot.q_home)
+    gains = tuple(np.array(k) for k in zip(*(fourth_order_gains(float(x)) for x in lam)))
+    return ElasticJointFBL(model, gains, traj, period=1e-3, iterations=c.hold_iterations, **kw)
+
+
+def _simulate(plant, law, traj, c, learner=None):
+    from gp_control.experiments.runner import simulate
+
+    t0 = time.perf_counter()
+    rec = simulate(plant, law, traj, c.seconds, estimator=ElasticTruthState(plant), learner=learner)
+    rec.meta["wall_s"] = time.perf_counter() - t0
+    return rec
+
+
+def run_metrics(rec) -> dict:
+    """Last-period RMS ‖e‖, per-joint last-period RMS, max |θ − q|, max |τ|, wall time."""
+    k = int(round(PERIOD / rec.meta["dt"]))
+    E = rec.e[-k:]
+    d = rec.outputs.get("deflection")
+    return {"last_period_rms_error_norm": float(np.sqrt(np.mean(np.sum(E * E, axis=1)))),
+            "last_period_rms_error": np.sqrt(np.mean(E * E, axis=0)).tolist(),
+            "max_deflection": None if d is None else np.abs(d).max(axis=0).tolist(),
+            "max_torque": np.abs(rec.tau_applied).max(axis=0).tolist(), "wall_s": rec.meta["wall_s"],
+            "finite": bool(np.all(np.isfinite(rec.q)))}
+
+
+def _hyper(rec, c):
+    from gp_control.gp import fit_hyperparameters
+    from gp_control.learning.elastic_gp import snap_targets
+
+    o = rec.outputs
+    k = int(round(min(PERIOD, c.seconds) / rec.meta["dt"]))
+    states = np.hstack([rec.q_hat, o["theta"], rec.v_hat, o["dtheta"]])
+    X, Y = snap_targets(rec.slice(0, k), states[:k], start=20, stride=5)
+    return fit_hyperparameters(X, Y, shared=True, iterations=c.fit_iterations, lr=0.1, max_points=600, seed=0)
+
+
+def _learned(plant, model, traj, c, hyper):
+    from gp_control.control import VarianceShrink
+    from gp_control.gp import SparseOnlineGP
+    from gp_control.learning.elastic_gp import SnapLearner
+
+    gp = SparseOnlineGP(hyper, budget=c.budget, novelty_threshold=c.novelty, share_dictionary=True)
+    law = _fbl(model, c, traj, gp=gp, rule=VarianceShrink.for_gp(gp))
+    learner = SnapLearner(gp, law, lambda out: plant.truth_into(a=out), plant.dt, every=c.every)
+    return law, learner
+
+
+def study_setting(robot, c: Config, setting: str, traj) -> dict:
+    """The runs of one stiffness setting: exact-model comparison, then nominal vs learned per seed."""
+    from gp_control.control.elastic_fbl import ElasticModel, RigidCT, SingularPerturbationCT
+
+    elastic = _elastic(robot, c, setting)
+    exact = ElasticModel.of(robot, elastic)
+    lam = c.bandwidth
+    laws = {"rigid": lambda: RigidCT(exact, lam * lam, 2 * lam),
+            "singular_perturbation": lambda: SingularPerturbationCT(exact, lam * lam, 2 * lam),
+            "fbl": lambda: _fbl(exact, c, traj)}
+    recs, metrics = {}, {}
+    for name in EXACT_RUNS:
+        try:
+            recs[name] = _simulate(_plant(robot, elastic, c), laws[name](), traj, c)
+            metrics[name] = run_metrics(recs[name])
+        except FloatingPointError as exc:      # a law that destabilizes the plant is a result, not a crash
+            metrics[name] = {"diverged": str(exc)[:200], "last_period_rms_error_norm": None}
+    seeds = []
+    for s in range(c.seeds):
+        model = exact.perturbed(c.model_error, s)
+        nom = _simulate(_plant(robot, elastic, c), _fbl(model, c, traj), traj, c)
+        t0 = time.perf_counter()
+        hyper = _hyper(nom, c)
+        fit_s = time.perf_counter() - t0
+        plant = _plant(robot, elastic, c)
+        law, learner = _learned(plant, model, traj, c, hyper)
+        lrn = _simulate(plant, law, traj, c, learner)
+        mn, ml = run_metrics(nom), run_metrics(lrn)
+        seeds.append({"seed": s, "nominal": mn, "learned": ml, "hyper_fit_s": fit_s,
+                      "gp_updates": learner.updates, "improvement": mn["last_period_rms_error_norm"]
+                      / max(ml["last_period_rms_error_norm"], 1e-300)})
+        if s == 0:
+            recs["nominal"], recs["learned"] = nom, lrn
+    imp = [x["improvement"] for x in seeds]
+    out = {"stiffness": elastic.stiffness.tolist(), "motor_inertia": elastic.motor_inertia.tolist(),
+           **metrics, "seeds": seeds, "improvement_by_seed": imp, "min_improvement": min(imp)}
+    return {"metrics": out, "recs": recs}
+
+
+def run(config: Config, progress: bool = False):
+    import robots
+    from threadpoolctl import threadpool_limits
+
+    from gp_control.experiments.results import Results
+
+    c = config
+    robot = robots.load(c.robot)
+    traj = trajectory(robot, "six", c.seconds)
+    settings = SETTINGS if c.stiffness == "both" else (c.stiffness,)
+    t0 = time.perf_counter()
+    with threadpool_limits(1):
+        studies = {s: study_setting(robot, c, s, traj) for s in settings}
+    wall = time.perf_counter() - t0
+    sim_s = sum(len(st["metrics"]["seeds"]) * 2 + len(EXACT_RUNS) for st in studies.values()) * c.seconds
+    m = {"quick_run": bool(c.quick), "robot": robot.name, "joint_names": list(robot.joint_names), "period_s": PERIOD,
+         "settings": {s: st["metrics"] for s, st in studies.items()},
+         "simulated_s": sim_s, "wall_s": wall, "realtime_factor": sim_s / wall}
+    units = {"last_period_rms_error_norm": "rad", "last_period_rms_error": "rad (per joint)",
+             "max_deflection": "rad (per joint)", "max_torque": "N·m (per joint)", "stiffness": "N·m/rad",
+             "motor_inertia": "kg·m²", "improvement": "1 (nominal / learned last-period RMS)",
+             "realtime_factor": "1 (simulated s / wall s, every run and hyperparameter fit included)",
+             "wall_s": "s", "simulated_s": "s", "period_s": "s", "hyper_fit_s": "s"}
+    keys = {"settings": "per stiffness setting: rigid, singular_perturbation, fbl (exact model), and per seed "
+                        "nominal vs learned elastic FBL on the ±model_error model",
+            "realtime_factor": "simulated seconds of all runs / wall seconds of the whole experiment",
+            "quick_run": "true: a CI smoke run (one period, one seed), not the goal numbers"}
+    figures = {}
+    for s, st in studies.items():
+        figures[f"{s}_link_error.png"] = (lambda st=st, s=s: _plot_series(st["recs"], robot, s, "e"))
+        figures[f"{s}_deflection.png"] = (lambda st=st, s=s: _plot_series(st["recs"], robot, s, "deflection"))
+        figures[f"{s}_torque.png"] = (lambda st=st, s=s: _plot_series(st["recs"], robot, s, "tau_applied"))
+    first = studies[settings[0]]["recs"]
+    data = {f"{k}/{a}": getattr(r, a) for k, r in first.items() for a in ("t", "q", "q_d", "tau_applied")}
+    return Results(metrics=m, units=units, keys=keys, figures=figures, data=data)
+
+
+_STYLE = {"rigid": dict(color="tab:red", lw=0.8), "singular_perturbation": dict(color="tab:orange", lw=0.8),
+          "fbl": dict(color="tab:green", lw=1.0), "nominal": dict(color="tab:gray", lw=0.8),
+          "learned": dict(color="tab:blue", lw=1.0)}
+_WHAT = {"e": ("link error |q_d − q|", "deg"), "deflection": ("deflection θ − q", "deg"),
+         "tau_applied": ("motor torque τ", "N·m")}
+
+
+def _plot_series(recs, robot, setting, what):
+    from gp_control.experiments.plotting import figure
+
+    title, unit = _WHAT[what]
+    fig, axes = figure(4, 2, figsize=(12, 10), sharex=True)
+    for j, ax in enumerate(axes.ravel()[:robot.n]):
+        for name, r in recs.items():
+            y = r.e[:, j] if what == "e" else (r.outputs[what][:, j] if what == "deflection" else r.tau_applied[:, j])
+            y = np.degrees(np.abs(y)) if what == "e" else (np.degrees(y) if unit == "deg" else y)
+            ax.plot(r.t, y, label=name, **_STYLE[name])
+        if what == "e":
+            ax.set_yscale("log")
+        ax.set_title(robot.joint_names[j], fontsize=9)
+        ax.set_ylabel(f"[{unit}]")
+        ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    axes[0, 0].legend(fontsize=7)
+    for ax in axes.ravel()[robot.n:]:
+        ax.set_visible(False)
+    fig.suptitle(f"{robot.name}, {setting} stiffness: {title} (seed 0 for nominal / learned)")
+    return fig
+
+
+def report(results) -> str:
+    from gp_control.experiments.report import format_table
+
+    m = results.metrics
+    rows = []
+    for s, st in m["settings"].items():
+        for name in EXACT_RUNS:
+            rows.append({"setting": s, "run": f"{name} (exact model)",
+                         "last period RMS ||e|| [rad]": st[name]["last_period_rms_error_norm"]})
+        for x in st["seeds"]:
+            for kind in ("nominal", "learned"):
+                rows.append({"setting": s, "run": f"{kind} FBL, seed {x['seed']}",
+                             "last period RMS ||e|| [rad]": x[kind]["last_period_rms_error_norm"]})
+    lines = [format_table(rows, list(rows[0]), {"last period RMS ||e|| [rad]": "{:.3e}"})]
+    for s, st in m["settings"].items():
+        lines.append(f"{s}: improvement of the learned FBL by seed: "
+                     + ", ".join(f"{x:.1f}x" for x in st["improvement_by_seed"]))
+    lines.append(f"real-time factor of the whole experiment: {m['realtime_factor']:.2f} "
+                 f"({m['simulated_s']:.0f} s simulated in {m['wall_s']:.0f} s)"
+                 + (" [quick run: a smoke test, not the goal numbers]" if m["quick_run"] else ""))
+    return "\n".join(lines)
+

@@ -1,0 +1,141 @@
+r"""Online learning of the elastic-joint feedback-linearization error: the relative-degree-4 target.
+
+Setting
+-------
+The true elastic-joint robot (:mod:`robots.elastic`) has, per joint, relative degree 4 from the motor torque to
+the link angle: :math:`q^{(4)} = F(x) + G(x)\,\tau` with :math:`x = (q, \theta, \dot q, \dot\theta)`,
+:math:`G = M^{-1} K B_m^{-1}` (and friction, damping, … in F). The law
+(:class:`gp_control.control.ElasticJointFBL`) inverts the *nominal* model :math:`\hat F, \hat G` for the snap
+command :math:`a = u + \varepsilon`, :math:`u = q_d^{(4)} + k_3 e^{(3)} + k_2\ddot e + k_1\dot e + k_0 e`:
+:math:`\tau = \hat G^{-1}(a - \hat F)`. Substituting,
+
+.. math:: q^{(4)} = A\,a + c, \qquad A = G\hat G^{-1} = M^{-1} K B_m^{-1}\,\hat B_m \hat K^{-1}\hat M,
+          \qquad c = F - A\hat F                                                                   \quad (1)
+
+The correction that makes the closed loop :math:`q^{(4)} = u` (hence the error dynamics
+:math:`e^{(4)} + k_3 e^{(3)} + k_2\ddot e + k_1\dot e + k_0 e = 0`) solves :math:`A(u + \varepsilon^*) + c = u`:
+:math:`\varepsilon^*(x, u) = A^{-1}(u - c) - u`, a fixed function of (x, u).
+
+Target, input pairing, contraction
+----------------------------------
+* target: *applied minus measured snap*, :math:`y_k = a_k - q^{(4)}_k` (ε enters as a = u + ε);
+* input pairing (``"command"``): :math:`x_k = (q_k, \theta_k, \dot q_k, \dot\theta_k, u_k)` — the law queries
+  the GP at the same (state, u) before it adds ε, so the data lie where the law asks;
+* contraction: a sample taken under :math:`\varepsilon_j` teaches
+  :math:`\varepsilon_{j+1}(u) = -(A - I)(u + \varepsilon_j) - c`, a fixed-point iteration with fixed point
+  :math:`\varepsilon^*` that converges iff the spectral radius of :math:`A - I` is below 1, i.e. every
+  eigenvalue of :math:`A = M^{-1}KB_m^{-1}\hat B_m\hat K^{-1}\hat M` lies in (0, 2). For diagonal-dominant M
+  and per-joint factors :math:`\hat M_{ii}/M_{ii}, K_i/\hat K_i, \hat B_i/B_i` each in [0.8, 1.25] (±20 %) the
+  product lies in [0.51, 1.95] ⊂ (0, 2): the ±20 % model contracts, with factor up to 0.95 in the worst case
+  (typically ≈ 0.3); at ±26 % on all three it can fail. With the sampled-data law (the period's mean snap is
+  the controlled quantity) the same holds with the mean snap in place of :math:`q^{(4)}`.
+
+Measuring the snap
+------------------
+:math:`q^{(4)}` is the second difference of the link acceleration at the period starts,
+:math:`q^{(4)}_k \approx (\ddot q_{k+1} - 2\ddot q_k + \ddot q_{k-1}) / T^2` (the mean snap over
+[t_{k−1}, t_{k+1}]): the learner reads it from ``acceleration(out)``, which returns q̈ at the start of the last
+integrated period (the plant's link-side acceleration, e.g. ``plant.truth_into(a=out)``: an ideal link
+accelerometer). From 2^18-count encoders a fourth derivative is not measurable (quantization Δ/T⁴ ≈ 2e7
+rad/s⁴ at 1 kHz); the experiments say which source they use. The sample of step k is complete two steps later
+(lag 2). Non-finite samples are refused and counted.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["SnapLearner", "snap_targets"]
+
+
+class SnapLearner:
+    """Feeds a sparse online GP with (x_k, y_k) of the module docstring (a :class:`~gp_control.types.Learner`).
+
+    Parameters
+    ----------
+    gp : regressor with ``update(x, y)``, ``n_inputs = 5n``, ``n_outputs = n``.
+    law : an :class:`~gp_control.control.ElasticJointFBL` (outputs ``u``, ``eps``).
+    acceleration : callable ``acceleration(out)`` writing the link q̈ at the start of the last period.
+    dt : control period [s].
+    every : update with every ``every``-th sample; skip : ignore the first ``skip`` steps of a trial.
+    enabled : ``False`` observes but never updates.
+    """
+
+    LAG = 2
+
+    def __init__(self, gp, law, acceleration, dt: float, *, every: int = 1, skip: int = 20, enabled: bool = True):
+        n = law.n
+        if getattr(gp, "n_inputs", None) != 5 * n or getattr(gp, "n_outputs", None) != n:
+            raise ValueError(f"gp must map {5 * n} inputs (q, θ, q̇, θ̇, u) to {n} outputs")
+        if not callable(acceleration):
+            raise TypeError("acceleration must be a callable acceleration(out) (the link q̈ of the last period)")
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a control period > 0 s; got {dt!r}")
+        for name, val in (("every", every), ("skip", skip)):
+            if not (isinstance(val, (int, np.integer)) and val >= (1 if name == "every" else 0)):
+                raise ValueError(f"{name} must be an integer >= {1 if name == 'every' else 0}; got {val!r}")
+        self.gp, self.law, self.n, self.dt = gp, law, n, float(dt)
+        self._acc = acceleration
+        self.every, self.skip, self.enabled = int(every), int(skip), bool(enabled)
+        L = self.LAG + 2
+        self._x = np.zeros((L, 5 * n))       # x_k = (q, θ, q̇, θ̇, u)
+        self._a = np.zeros((L, n))           # applied a_k = u_k + ε_k
+        self._qdd = np.zeros((L, n))         # q̈ at the start of period k
+        self.y = np.zeros(n)
+        self.trial, self.updates, self.rejected = -1, 0, 0
+        self.history: list[dict] = []
+
+    def begin_trial(self, trial: int) -> None:
+        self.trial, self.updates, self.rejected = int(trial), 0, 0
+        for arr in (self._x, self._a, self._qdd):
+            arr.fill(0.0)
+
+    def observe(self, k: int, state, ref, u, tau) -> None:
+        n, L = self.n, self.LAG + 2
+        law = self.law
+        s = k % L
+        x = self._x[s]
+        x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:4 * n] = state.q, state.theta, state.v, state.dtheta
+        x[4 * n:] = law.outputs["u"]
+        np.add(law.outputs["u"], law.outputs["eps"], out=self._a[s])          # a_k = u_k + ε_k
+        if k >= 1:
+            self._acc(self._qdd[(k - 1) % L])                                  # q̈ at t_{k−1}
+        j = k - self.LAG                                                      # the step whose snap is known
+        if not self.enabled or j < self.skip or (j - self.skip) % self.every:
+            return
+        y = self.y
+        T2 = self.dt * self.dt
+        np.subtract(self._qdd[(j + 1) % L], 2.0 * self._qdd[j % L], out=y)
+        y += self._qdd[(j - 1) % L]
+        y /= T2                                                               # q⁽⁴⁾_j (second difference)
+        np.subtract(self._a[j % L], y, out=y)                                 # y_j = a_j − q⁽⁴⁾_j
+        xj = self._x[j % L]
+        if not (math.isfinite(float(xj.dot(xj))) and math.isfinite(float(y.dot(y)))):
+            self.rejected += 1
+            return
+        self.gp.update(xj, y)
+        self.updates += 1
+
+    def end_trial(self, recording) -> None:
+        self.history.append({"trial": self.trial, "updates": self.updates, "rejected": self.rejected,
+                             "dictionary_size": list(getattr(self.gp, "size", []))})
+
+
+def snap_targets(rec, state_columns, *, start: int = 2, stride: int = 1):
+    """Batch pairs (X, Y) of a recorded run, the same as :class:`SnapLearner` forms online.
+
+    ``state_columns``: (N, 4n) array of (q, θ, q̇, θ̇) per step; the recording's ``a`` (link q̈ at the period
+    starts), ``outputs["u"]`` and ``outputs["eps"]`` give the rest. For the hyperparameter fit.
+    """
+    A, u = rec.a, rec.outputs["u"]
+    eps = rec.outputs.get("eps", np.zeros_like(u))
+    T = rec.meta["dt"]
+    snap = np.full_like(A, np.nan)
+    snap[1:-1] = (A[2:] - 2.0 * A[1:-1] + A[:-2]) / (T * T)
+    X = np.hstack([state_columns, u])
+    Y = (u + eps) - snap
+    sl = slice(max(start, 1), -1, stride)
+    X, Y = X[sl], Y[sl]
+    ok = np.isfinite(X).all(1) & np.isfinite(Y).all(1)
+    return X[ok], Y[ok]
