@@ -175,12 +175,19 @@ class ElasticJointFBL:
         response to a torque step). Without it the hold's error, ≈ ω² q⁽³⁾ T / 2 in the snap (ω the
         spring's frequency), destabilizes a stiff joint at 1 kHz.
 
-    Outputs: ``u`` (a, the outer-loop snap command), ``eps``, ``eps_var``, ``jerk``, ``deflection`` (θ − q),
-    ``theta``, ``dtheta`` (the motor state the law used).
+    coordinate_gp, coordinate_rule : optional learned correction of the model's linearizing coordinates: a
+        regressor on (q, θ, q̇, θ̇) (4n inputs) for (Δq̈, Δq⁽³⁾) (2n outputs), added to the model's q̈, q⁽³⁾ in the
+        outer loop (:mod:`gp_control.learning.elastic_gp`: with a wrong model the feedback of ë and e⁽³⁾ is
+        biased, which no snap correction removes).
+
+    Outputs: ``u`` (a, the outer-loop snap command), ``eps``, ``eps_var``, ``qdd_model``, ``jerk`` (the model's
+    q̈, q⁽³⁾), ``qdd_hat``, ``jerk_hat`` (those the outer loop used), ``deflection`` (θ − q), ``theta``,
+    ``dtheta`` (the motor state the law used).
     """
 
     def __init__(self, model: ElasticModel, gains, reference, *, gp=None, rule=None, enabled: bool = True,
-                 h: float = 1e-5, period: float | None = None, iterations: int = 2, substeps: int = 2):
+                 h: float = 1e-5, period: float | None = None, iterations: int = 2, substeps: int = 2,
+                 coordinate_gp=None, coordinate_rule=None):
         if not isinstance(model, ElasticModel):
             raise TypeError(f"model must be an ElasticModel; got {type(model).__name__}")
         self.model, self.n = model, model.n
@@ -197,6 +204,13 @@ class ElasticJointFBL:
             raise ValueError(f"gp must map {5 * n} inputs (q, θ, q̇, θ̇, a) to {n} outputs")
         if gp is not None and rule is None:
             raise ValueError("a gp needs a variance rule (e.g. VarianceShrink.for_gp(gp) or MeanOnly())")
+        if coordinate_gp is not None and (getattr(coordinate_gp, "n_inputs", None) != 4 * n
+                                          or getattr(coordinate_gp, "n_outputs", None) != 2 * n
+                                          or coordinate_rule is None):
+            raise ValueError(f"coordinate_gp must map {4 * n} inputs (q, θ, q̇, θ̇) to {2 * n} outputs (Δq̈, Δq⁽³⁾) "
+                             "and come with a coordinate_rule")
+        self.coordinate_gp, self.coordinate_rule = coordinate_gp, coordinate_rule
+        self._c_mean, self._c_var, self._c_out = np.zeros(2 * n), np.zeros(2 * n), np.zeros(2 * n)
         self.gp, self.rule, self.enabled, self.h = gp, rule, bool(enabled), float(h)
         if period is not None and not (math.isfinite(period) and 0 < period <= 0.1):
             raise ValueError(f"period must be None or a control period in (0, 0.1] s; got {period!r}")
@@ -207,7 +221,8 @@ class ElasticJointFBL:
         self.period, self.iterations, self.substeps = period, int(iterations), int(substeps)
         self._x = np.zeros(4 * n)
         self._k = [np.zeros(4 * n) for _ in range(4)]
-        self.outputs = {k: np.zeros(n) for k in ("u", "eps", "eps_var", "jerk", "deflection", "theta", "dtheta")}
+        self.outputs = {k: np.zeros(n) for k in ("u", "eps", "eps_var", "qdd_model", "jerk", "deflection", "theta",
+                                                 "dtheta", "qdd_hat", "jerk_hat")}
         self.x = np.zeros(5 * n)
         self._w = {k: np.zeros(n) for k in ("qdd", "jd", "sd", "e", "tj", "phi_p", "phi_m", "r", "qc", "vc",
                                             "ac", "mean", "tmp")}
@@ -263,9 +278,20 @@ class ElasticJointFBL:
         self._dq(t, 4, w["sd"])
         k0, k1, k2, k3 = self.k
         a, e = o["u"], w["e"]
+        np.copyto(o["qdd_model"], qdd)
+        qdd_hat, jerk_hat = o["qdd_hat"], o["jerk_hat"]
+        np.copyto(qdd_hat, qdd)
+        np.copyto(jerk_hat, jerk)
+        if self.coordinate_gp is not None and self.enabled:          # learned (Δq̈, Δq⁽³⁾) of the model's coordinates
+            xs = self.x[:4 * n]
+            xs[:n], xs[n:2 * n], xs[2 * n:3 * n], xs[3 * n:] = q, th, v, dth
+            self.coordinate_gp.predict(xs, self._c_mean, self._c_var)
+            self.coordinate_rule(self._c_mean, self._c_var, self._c_out)
+            qdd_hat += self._c_out[:n]
+            jerk_hat += self._c_out[n:]
         np.copyto(a, w["sd"])                                      # a = q_d⁽⁴⁾
-        a += k3 * (w["jd"] - jerk)                                 #   + k3 e⁽³⁾
-        a += k2 * (ref.a - qdd)                                    #   + k2 ë
+        a += k3 * (w["jd"] - jerk_hat)                             #   + k3 e⁽³⁾
+        a += k2 * (ref.a - qdd_hat)                                #   + k2 ë
         a += k1 * (ref.v - v)                                      #   + k1 ė
         np.subtract(ref.q, q, out=e)
         a += k0 * e                                                #   + k0 e

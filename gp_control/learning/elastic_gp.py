@@ -30,6 +30,15 @@ Target, input pairing, contraction
   (typically ≈ 0.3); at ±26 % on all three it can fail. With the sampled-data law (the period's mean snap is
   the controlled quantity) the same holds with the mean snap in place of :math:`q^{(4)}`.
 
+The coordinates
+---------------
+The outer loop feeds back :math:`\ddot e = \ddot q_d - \ddot q` and :math:`e^{(3)}` with q̈, q⁽³⁾ computed from
+the state *through the model*; with a wrong model they carry biases :math:`b_2(x), b_3(x)` and the loop settles
+at :math:`e \approx (k_2 b_2 + k_3 b_3)/k_0` even once the snap is exact. An optional second GP
+(``coordinate_gp``, inputs (q, θ, q̇, θ̇), outputs 2n) learns them: targets :math:`\Delta\ddot q_k = \ddot q_k
+- \hat{\ddot q}_k` and :math:`\Delta q^{(3)}_k = (\ddot q_{k+1} - \ddot q_{k-1})/2T - \hat q^{(3)}_k`, functions
+of the state alone (no fixed-point iteration: a plain regression); the law adds them to its coordinates.
+
 Measuring the snap
 ------------------
 :math:`q^{(4)}` is the second difference of the link acceleration at the period starts,
@@ -64,8 +73,12 @@ class SnapLearner:
 
     LAG = 2
 
-    def __init__(self, gp, law, acceleration, dt: float, *, every: int = 1, skip: int = 20, enabled: bool = True):
+    def __init__(self, gp, law, acceleration, dt: float, *, coordinate_gp=None, every: int = 1, skip: int = 20,
+                 enabled: bool = True):
         n = law.n
+        if coordinate_gp is not None and (getattr(coordinate_gp, "n_inputs", None) != 4 * n
+                                          or getattr(coordinate_gp, "n_outputs", None) != 2 * n):
+            raise ValueError(f"coordinate_gp must map {4 * n} inputs to {2 * n} outputs (Δq̈, Δq⁽³⁾)")
         if getattr(gp, "n_inputs", None) != 5 * n or getattr(gp, "n_outputs", None) != n:
             raise ValueError(f"gp must map {5 * n} inputs (q, θ, q̇, θ̇, u) to {n} outputs")
         if not callable(acceleration):
@@ -76,19 +89,22 @@ class SnapLearner:
             if not (isinstance(val, (int, np.integer)) and val >= (1 if name == "every" else 0)):
                 raise ValueError(f"{name} must be an integer >= {1 if name == 'every' else 0}; got {val!r}")
         self.gp, self.law, self.n, self.dt = gp, law, n, float(dt)
+        self.coordinate_gp = coordinate_gp
         self._acc = acceleration
         self.every, self.skip, self.enabled = int(every), int(skip), bool(enabled)
         L = self.LAG + 2
         self._x = np.zeros((L, 5 * n))       # x_k = (q, θ, q̇, θ̇, u)
         self._a = np.zeros((L, n))           # applied a_k = u_k + ε_k
         self._qdd = np.zeros((L, n))         # q̈ at the start of period k
+        self._model = np.zeros((L, 2 * n))   # the model's (q̈, q⁽³⁾) at step k
         self.y = np.zeros(n)
+        self.yc = np.zeros(2 * n)
         self.trial, self.updates, self.rejected = -1, 0, 0
         self.history: list[dict] = []
 
     def begin_trial(self, trial: int) -> None:
         self.trial, self.updates, self.rejected = int(trial), 0, 0
-        for arr in (self._x, self._a, self._qdd):
+        for arr in (self._x, self._a, self._qdd, self._model):
             arr.fill(0.0)
 
     def observe(self, k: int, state, ref, u, tau) -> None:
@@ -99,6 +115,8 @@ class SnapLearner:
         x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:4 * n] = state.q, state.theta, state.v, state.dtheta
         x[4 * n:] = law.outputs["u"]
         np.add(law.outputs["u"], law.outputs["eps"], out=self._a[s])          # a_k = u_k + ε_k
+        self._model[s, :n] = law.outputs["qdd_model"]
+        self._model[s, n:] = law.outputs["jerk"]
         if k >= 1:
             self._acc(self._qdd[(k - 1) % L])                                  # q̈ at t_{k−1}
         j = k - self.LAG                                                      # the step whose snap is known
@@ -116,6 +134,14 @@ class SnapLearner:
             return
         self.gp.update(xj, y)
         self.updates += 1
+        if self.coordinate_gp is not None:
+            yc, mj = self.yc, self._model[j % L]
+            np.subtract(self._qdd[j % L], mj[:n], out=yc[:n])                 # Δq̈_j = q̈_j − q̈̂_j
+            np.subtract(self._qdd[(j + 1) % L], self._qdd[(j - 1) % L], out=yc[n:])
+            yc[n:] /= 2.0 * self.dt
+            yc[n:] -= mj[n:]                                                  # Δq⁽³⁾_j (central difference)
+            if math.isfinite(float(yc.dot(yc))):
+                self.coordinate_gp.update(xj[:4 * n], yc)
 
     def end_trial(self, recording) -> None:
         self.history.append({"trial": self.trial, "updates": self.updates, "rejected": self.rejected,
