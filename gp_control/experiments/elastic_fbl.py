@@ -48,11 +48,13 @@ class Config(ExperimentConfig):
     model_error: float = param(0.2, "relative error of M, n, K and B_m in the nominal model", unit="1", lo=0.0,
                                hi=0.5)
     seeds: int = param(5, "seeds of the model error", lo=1, hi=50, quick=1)
-    budget: int = param(200, "GP dictionary budget", lo=10, hi=5000)
-    novelty: float = param(0.05, "novelty (ALD) threshold of the GP", unit="1", lo=0.0, hi=1.0, hi_open=True)
-    every: int = param(2, "update the GP with every m-th sample", lo=1, hi=1000)
-    fit_iterations: int = param(60, "Adam iterations of the hyperparameter fit", lo=1, hi=5000, quick=20)
-    spring_ratio: float = param(0.3, "per-joint FBL poles at -max(λ, ρ ω̂_i), ω̂_i the model's joint resonance "
+    budget: int = param(100, "GP dictionary budget (each of the two GPs)", lo=10, hi=5000, quick=50)
+    novelty: float = param(0.002, "novelty (ALD) threshold of the GP", unit="1", lo=0.0, hi=1.0, hi_open=True)
+    every: int = param(2, "update the GPs with every m-th sample", lo=1, hi=1000)
+    fit_iterations: int = param(30, "Adam iterations of the hyperparameter fit", lo=1, hi=5000, quick=15)
+    fit_points: int = param(300, "samples of the nominal run in the hyperparameter fit", lo=20, hi=5000,
+                            quick=150)
+    spring_ratio: float = param(0.0, "per-joint FBL poles at -max(λ, ρ ω̂_i), ω̂_i the model's joint resonance "
                                      "(0: all at -λ); ρ ≳ 0.2 keeps a ±20 % model's uncancelled spring terms "
                                      "(≈ 0.4 ω² in the ë gain) below the designed 6λ²", unit="1", lo=0.0, hi=2.0)
     hold_iterations: int = param(3, "Newton steps of the FBL's sampled-data hold correction (0: continuous law)",
@@ -132,15 +134,23 @@ def run_metrics(rec) -> dict:
             "finite": bool(np.all(np.isfinite(rec.q)))}
 
 
-def _hyper(rec, c):
-    from gp_control.gp import fit_hyperparameters
-    from gp_control.learning.elastic_gp import snap_targets
-
+def _states(rec) -> np.ndarray:
     o = rec.outputs
+    return np.hstack([rec.q_hat, o["theta"], rec.v_hat, o["dtheta"]])
+
+
+def _hyper(rec, c):
+    """Hyperparameters of the snap GP and the coordinate GP: GPyTorch type-II ML on the nominal run's first
+    period, the same pairs as online (every 5th step)."""
+    from gp_control.gp import fit_hyperparameters
+    from gp_control.learning.elastic_gp import coordinate_targets, snap_targets
+
     k = int(round(min(PERIOD, c.seconds) / rec.meta["dt"]))
-    states = np.hstack([rec.q_hat, o["theta"], rec.v_hat, o["dtheta"]])
-    X, Y = snap_targets(rec.slice(0, k), states[:k], start=20, stride=5)
-    return fit_hyperparameters(X, Y, shared=True, iterations=c.fit_iterations, lr=0.1, max_points=600, seed=0)
+    head, states = rec.slice(0, k), _states(rec)[:k]
+    fit = dict(shared=True, iterations=c.fit_iterations, lr=0.1, max_points=c.fit_points, seed=0)
+    X, Y = snap_targets(head, states, start=20, stride=5)
+    Xc, Yc = coordinate_targets(head, states, start=20, stride=5)
+    return fit_hyperparameters(X, Y, **fit), fit_hyperparameters(Xc, Yc, **fit)
 
 
 def _learned(plant, model, traj, c, hyper):
@@ -148,9 +158,11 @@ def _learned(plant, model, traj, c, hyper):
     from gp_control.gp import SparseOnlineGP
     from gp_control.learning.elastic_gp import SnapLearner
 
-    gp = SparseOnlineGP(hyper, budget=c.budget, novelty_threshold=c.novelty, share_dictionary=True)
-    law = _fbl(model, c, traj, gp=gp, rule=VarianceShrink.for_gp(gp))
-    learner = SnapLearner(gp, law, lambda out: plant.truth_into(a=out), plant.dt, every=c.every)
+    kw = dict(budget=c.budget, novelty_threshold=c.novelty, share_dictionary=True)
+    gp, gc = SparseOnlineGP(hyper[0], **kw), SparseOnlineGP(hyper[1], **kw)
+    law = _fbl(model, c, traj, gp=gp, rule=VarianceShrink.for_gp(gp), coordinate_gp=gc,
+               coordinate_rule=VarianceShrink.for_gp(gc))
+    learner = SnapLearner(gp, law, lambda out: plant.truth_into(a=out), plant.dt, coordinate_gp=gc, every=c.every)
     return law, learner
 
 
@@ -174,22 +186,35 @@ def study_setting(robot, c: Config, setting: str, traj) -> dict:
     seeds = []
     for s in range(c.seeds):
         model = exact.perturbed(c.model_error, s)
-        nom = _simulate(_plant(robot, elastic, c), _fbl(model, c, traj), traj, c)
+        row = {"seed": s}
+        try:
+            nom = _simulate(_plant(robot, elastic, c), _fbl(model, c, traj), traj, c)
+            row["nominal"] = run_metrics(nom)
+        except FloatingPointError as exc:
+            seeds.append({**row, "nominal": {"diverged": str(exc)[:200]}, "improvement": None})
+            continue
         t0 = time.perf_counter()
         hyper = _hyper(nom, c)
-        fit_s = time.perf_counter() - t0
+        row["hyper_fit_s"] = time.perf_counter() - t0
         plant = _plant(robot, elastic, c)
         law, learner = _learned(plant, model, traj, c, hyper)
-        lrn = _simulate(plant, law, traj, c, learner)
-        mn, ml = run_metrics(nom), run_metrics(lrn)
-        seeds.append({"seed": s, "nominal": mn, "learned": ml, "hyper_fit_s": fit_s,
-                      "gp_updates": learner.updates, "improvement": mn["last_period_rms_error_norm"]
-                      / max(ml["last_period_rms_error_norm"], 1e-300)})
+        try:
+            lrn = _simulate(plant, law, traj, c, learner)
+            row["learned"] = run_metrics(lrn)
+        except FloatingPointError as exc:
+            lrn, row["learned"] = None, {"diverged": str(exc)[:200], "last_period_rms_error_norm": None}
+        row["gp_updates"] = learner.updates
+        ml = row["learned"]["last_period_rms_error_norm"]
+        row["improvement"] = None if ml is None else row["nominal"]["last_period_rms_error_norm"] / max(ml, 1e-300)
+        seeds.append(row)
         if s == 0:
-            recs["nominal"], recs["learned"] = nom, lrn
+            recs["nominal"] = nom
+            if lrn is not None:
+                recs["learned"] = lrn
     imp = [x["improvement"] for x in seeds]
     out = {"stiffness": elastic.stiffness.tolist(), "motor_inertia": elastic.motor_inertia.tolist(),
-           **metrics, "seeds": seeds, "improvement_by_seed": imp, "min_improvement": min(imp)}
+           **metrics, "seeds": seeds, "improvement_by_seed": imp,
+           "min_improvement": None if None in imp else min(imp)}
     return {"metrics": out, "recs": recs}
 
 
@@ -261,6 +286,11 @@ def _plot_series(recs, robot, setting, what):
     return fig
 
 
+def _num(m: dict):
+    """The last-period RMS, or None ("-" in the table) for a run that diverged."""
+    return m.get("last_period_rms_error_norm")
+
+
 def report(results) -> str:
     from gp_control.experiments.report import format_table
 
@@ -269,15 +299,15 @@ def report(results) -> str:
     for s, st in m["settings"].items():
         for name in EXACT_RUNS:
             rows.append({"setting": s, "run": f"{name} (exact model)",
-                         "last period RMS ||e|| [rad]": st[name]["last_period_rms_error_norm"]})
+                         "last period RMS ||e|| [rad]": _num(st[name])})
         for x in st["seeds"]:
             for kind in ("nominal", "learned"):
                 rows.append({"setting": s, "run": f"{kind} FBL, seed {x['seed']}",
-                             "last period RMS ||e|| [rad]": x[kind]["last_period_rms_error_norm"]})
+                             "last period RMS ||e|| [rad]": _num(x.get(kind, {}))})
     lines = [format_table(rows, list(rows[0]), {"last period RMS ||e|| [rad]": "{:.3e}"})]
     for s, st in m["settings"].items():
         lines.append(f"{s}: improvement of the learned FBL by seed: "
-                     + ", ".join(f"{x:.1f}x" for x in st["improvement_by_seed"]))
+                     + ", ".join("diverged" if x is None else f"{x:.1f}x" for x in st["improvement_by_seed"]))
     lines.append(f"real-time factor of the whole experiment: {m['realtime_factor']:.2f} "
                  f"({m['simulated_s']:.0f} s simulated in {m['wall_s']:.0f} s)"
                  + (" [quick run: a smoke test, not the goal numbers]" if m["quick_run"] else ""))

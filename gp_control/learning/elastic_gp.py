@@ -55,7 +55,7 @@ import math
 
 import numpy as np
 
-__all__ = ["SnapLearner", "snap_targets"]
+__all__ = ["SnapLearner", "snap_targets", "coordinate_targets"]
 
 
 class SnapLearner:
@@ -163,5 +163,18 @@ def snap_targets(rec, state_columns, *, start: int = 2, stride: int = 1):
     Y = (u + eps) - snap
     sl = slice(max(start, 1), -1, stride)
     X, Y = X[sl], Y[sl]
+    ok = np.isfinite(X).all(1) & np.isfinite(Y).all(1)
+    return X[ok], Y[ok]
+
+
+def coordinate_targets(rec, state_columns, *, start: int = 2, stride: int = 1):
+    """Batch pairs of the coordinate GP: x = (q, θ, q̇, θ̇), y = (q̈ − q̈̂, (q̈_{k+1} − q̈_{k−1})/2T − q̂⁽³⁾) with the
+    model's q̈̂, q̂⁽³⁾ from ``outputs["qdd_model"]``, ``outputs["jerk"]`` (as :class:`SnapLearner` online)."""
+    A, o, T = rec.a, rec.outputs, rec.meta["dt"]
+    jerk = np.full_like(A, np.nan)
+    jerk[1:-1] = (A[2:] - A[:-2]) / (2.0 * T)
+    Y = np.hstack([A - o["qdd_model"], jerk - o["jerk"]])
+    sl = slice(max(start, 1), -1, stride)
+    X, Y = np.asarray(state_columns)[sl], Y[sl]
     ok = np.isfinite(X).all(1) & np.isfinite(Y).all(1)
     return X[ok], Y[ok]
