@@ -7,8 +7,18 @@ sliding mode with a boundary layer (:mod:`.sliding_mode`), and computed torque w
 evaluated at this step's (q̂, q̂̇, u) (:mod:`.learned`). Safety layers wrap any of them (:mod:`.safety`), and so
 does model-based friction compensation (:mod:`.friction`).
 Swing-up: energy pumping for the pendubot (:mod:`.energy`).
+Elastic joints: the fourth-order exact feedback linearization and the rigid / singular-perturbation baselines
+(:mod:`.elastic_fbl`).
 """
 from gp_control.control.computed_torque import ComputedTorque, critically_damped_gains
+from gp_control.control.elastic_fbl import (
+    ElasticJointFBL,
+    ElasticModel,
+    ElasticState,
+    RigidCT,
+    SingularPerturbationCT,
+    fourth_order_gains,
+)
 from gp_control.control.energy import EnergyPumping
 from gp_control.control.feedforward import (
     FeedforwardPD,
@@ -27,6 +37,9 @@ from gp_control.control.sliding_mode import WAM_SMC_GAIN, SlidingMode
 __all__ = [
     "ComputedTorque",
     "ComputedTorquePID",
+    "ElasticJointFBL",
+    "ElasticModel",
+    "ElasticState",
     "EnergyPumping",
     "FeedforwardPD",
     "FeedforwardTable",
@@ -37,6 +50,8 @@ __all__ = [
     "MeanOnly",
     "PDGravity",
     "PassivityBased",
+    "RigidCT",
+    "SingularPerturbationCT",
     "SlidingMode",
     "TorqueSaturation",
     "VarianceGate",
@@ -44,6 +59,7 @@ __all__ = [
     "WAM_JOINT_LIMIT_PRESET",
     "WAM_SMC_GAIN",
     "critically_damped_gains",
+    "fourth_order_gains",
     "lyapunov_passivity",
     "precompute_feedforward",
     "routh_pid_margin",

@@ -47,7 +47,7 @@ class Config(ExperimentConfig):
                              unit="rad/s", lo=0.1, hi=200.0)
     model_error: float = param(0.2, "relative error of M, n, K and B_m in the nominal model", unit="1", lo=0.0,
                                hi=0.5)
-    seeds: int = param(5, "seeds of the model error", lo=1, hi=50, quick=1)
+    seeds: int = param(5, "seeds of the model error (0: only the exact-model runs)", lo=0, hi=50, quick=1)
     budget: int = param(100, "GP dictionary budget (each of the two GPs)", lo=10, hi=5000, quick=50)
     novelty: float = param(0.002, "novelty (ALD) threshold of the GP", unit="1", lo=0.0, hi=1.0, hi_open=True)
     every: int = param(2, "update the GPs with every m-th sample", lo=1, hi=1000)
@@ -214,7 +214,7 @@ def study_setting(robot, c: Config, setting: str, traj) -> dict:
     imp = [x["improvement"] for x in seeds]
     out = {"stiffness": elastic.stiffness.tolist(), "motor_inertia": elastic.motor_inertia.tolist(),
            **metrics, "seeds": seeds, "improvement_by_seed": imp,
-           "min_improvement": None if None in imp else min(imp)}
+           "min_improvement": None if (None in imp or not imp) else min(imp)}
     return {"metrics": out, "recs": recs}
 
 

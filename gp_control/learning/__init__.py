@@ -6,11 +6,14 @@
   and :func:`fit_correction_hyperparameters` (GPyTorch on a short excitation run);
 * :class:`AccelerationLearner` – the active and passive joints' acceleration perturbations of an arm with one
   passive joint (Pendubot swing-up by iterative learning): online during a trial, refitted on all data after each
-  trial (:func:`pfl_acceleration_targets` forms its targets).
+  trial (:func:`pfl_acceleration_targets` forms its targets);
+* :class:`SnapLearner` – the relative-degree-4 targets of the elastic-joint linearization (snap and coordinates).
 """
 from gp_control.learning.acceleration import AccelerationLearner, pfl_acceleration_targets
+from gp_control.learning.elastic_gp import SnapLearner, coordinate_targets, snap_targets
 from gp_control.learning.online_fbl import LearnedForwardDynamics, OnlineLearningFBL, fit_correction_hyperparameters
 from gp_control.learning.online_gp import OnlineGPLearner, acceleration_targets
 
 __all__ = ["OnlineGPLearner", "OnlineLearningFBL", "LearnedForwardDynamics", "acceleration_targets",
-           "fit_correction_hyperparameters", "AccelerationLearner", "pfl_acceleration_targets"]
+           "fit_correction_hyperparameters", "AccelerationLearner", "pfl_acceleration_targets", "SnapLearner",
+           "snap_targets", "coordinate_targets"]
