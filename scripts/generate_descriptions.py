@@ -130,6 +130,7 @@ def iiwa7():
             "v_smooth": [0.01] * 7,
         },
         "counts_per_rev": 2 ** 18,
+        "elastic": {"stiffness": [15000.0, 15000.0, 10000.0, 10000.0, 5000.0, 5000.0, 5000.0]},
         "notes": {
             "armature": "chosen: reflected rotor inertia of a 160:1 harmonic drive, about 1.5e-5 kg m^2 rotor x 160^2 "
                         "on the base joints, less on the wrist; the nominal model knows it (it is a data-sheet value) "
@@ -137,6 +138,10 @@ def iiwa7():
             "friction": "chosen within the data sheet's 0.5-2 N m Coulomb and 0.5 N m s/rad viscous; static = 1.3 x Coulomb",
             "q_home": "chosen: a bent posture away from singularities and limits",
             "counts_per_rev": "chosen: joint-side absolute encoder of 18 bits",
+            "elastic": "joint stiffness of the harmonic drive + torque sensor in series (robots.ElasticPlant): order "
+                       "1e4 N m/rad on the base joints, a few 1e3 on the wrist, the range reported for the DLR/KUKA "
+                       "lightweight robots (Albu-Schaeffer, Ott, Hirzinger, IJRR 26(1), 2007); KUKA publishes no "
+                       "per-joint values; the motor inertia is the armature above",
         },
     }
     (OUT / "iiwa7.json").write_text(json.dumps(side, indent=2) + "\n")

@@ -13,8 +13,9 @@ Write :math:`\rho(q, \dot q, \ddot q) = M(q)\ddot q + n(q, \dot q)` (RNEA). Alon
     M q^{(4)} + r(q, \dot q, \ddot q, q^{(3)}) = K(\ddot\theta - \ddot q)
 
 with :math:`\rho_q, \rho_{\dot q}` Pinocchio's RNEA derivatives and :math:`r = \frac{d}{dt}\big(\rho_q\dot q +
-\rho_{\dot q}\ddot q + M q^{(3)}\big)\big|_{q^{(4)} = 0}` (taken by a central difference of step ``h`` along
-the exact Taylor curve of the state, truncation O(h²) ≈ 1e-10 relative at h = 10 µs). The link jerk and snap
+\rho_{\dot q}\ddot q + M q^{(3)}\big)\big|_{q^{(4)} = 0}` (a central difference of step ``h`` = 10 µs along the
+exact Taylor curve of the state, truncation O(h²); ``tests/control/test_elastic_fbl.py`` checks the resulting snap
+against MuJoCo's to 1e-3 of |a|, the resolution of that test's own polynomial fit). The link jerk and snap
 are thus functions of the state, and the law
 
 .. math::
