@@ -1,5 +1,6 @@
 """``gpc run elastic-fbl`` on small sizes: the metrics the issue names, figures with units, and the exact-model
-ordering on the soft iiwa (the exact FBL tracks where rigid computed torque does not)."""
+ordering on the soft iiwa (the exact FBL tracks where rigid computed torque does not; 6 s so that the last
+4 s period is past the start-up transient)."""
 from __future__ import annotations
 
 import pytest
@@ -11,9 +12,9 @@ from gp_control.experiments.results import read_metrics, write_results
 
 @pytest.fixture(scope="module")
 def result(tmp_path_factory):
-    res = X.run(X.Config(quick=True, stiffness="soft", seeds=0))
+    res = X.run(X.Config(quick=True, stiffness="soft", seeds=0, seconds=6.0))
     out = tmp_path_factory.mktemp("elastic") / "run"
-    write_results(out, res, experiment=X.NAME, config=X.Config(quick=True, stiffness="soft", seeds=0))
+    write_results(out, res, experiment=X.NAME, config=X.Config(quick=True, stiffness="soft", seeds=0, seconds=6.0))
     return out, res
 
 
