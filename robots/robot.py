@@ -386,7 +386,7 @@ def load(spec: str | Path, **kwargs) -> Robot:
     """
     if isinstance(spec, str) and spec in SHIPPED:
         side = json.loads((DESCRIPTIONS / f"{spec}.json").read_text())
-        extras = {k: side[k] for k in ("q_center",) if k in side}
+        extras = {k: side[k] for k in ("q_center", "elastic") if k in side}
         if "a_max" in side:
             kwargs = {"a_max": side["a_max"], **kwargs}
         extras["notes"] = side.get("notes", {})

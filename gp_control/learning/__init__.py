@@ -9,14 +9,16 @@
   trial (:func:`pfl_acceleration_targets` forms its targets);
 * :class:`DeLaN` (torch; :func:`train_delan`) and :class:`DeLaNModel` (its numpy step path) – Deep Lagrangian
   Networks, loaded on first use so that importing this package does not import torch.
+* :class:`SnapLearner` – the relative-degree-4 targets of the elastic-joint linearization (snap and coordinates).
 """
 from gp_control.learning.acceleration import AccelerationLearner, pfl_acceleration_targets
+from gp_control.learning.elastic_gp import SnapLearner, coordinate_targets, snap_targets
 from gp_control.learning.online_fbl import LearnedForwardDynamics, OnlineLearningFBL, fit_correction_hyperparameters
 from gp_control.learning.online_gp import OnlineGPLearner, acceleration_targets
 
 __all__ = ["OnlineGPLearner", "OnlineLearningFBL", "LearnedForwardDynamics", "acceleration_targets",
            "fit_correction_hyperparameters", "AccelerationLearner", "pfl_acceleration_targets", "DeLaN",
-           "DeLaNModel", "train_delan"]
+           "DeLaNModel", "train_delan", "SnapLearner", "snap_targets", "coordinate_targets"]
 
 _LAZY = {"DeLaN": ("gp_control.learning.delan", "DeLaN"), "train_delan": ("gp_control.learning.delan", "train"),
          "DeLaNModel": ("gp_control.learning.delan_model", "DeLaNModel")}
