@@ -45,6 +45,8 @@ HEADLINE = {
     ("run", "identification"): ("robots.*.cond_optimized", "robots.*.torque_nmse_heldout"),
     ("run", "pendubot-ilc"): ("maneuvers.*.iterations.*.tracking_rms",),
     ("run", "model-learning"): ("robots.*.heldout_nmse.*.*.mean", "robots.*.prediction_us"),
+    ("run", "elastic-fbl"): ("settings.*.rigid.last_period_rms_error_norm", "settings.*.fbl.last_period_rms_error_norm",
+                             "realtime_factor"),
     ("bench", "gp"): ("nmse_mean", "latency_us"),
     ("bench", "loop"): ("latency_us", "period_us", "realtime_factor"),
     ("bench", "sweep"): ("serial_s", "parallel_s", "speedup"),
