@@ -46,12 +46,13 @@ class OnlineLearningFBL:
     estimator: object
     learner: object
     gp: object
+    structure: object = None     # the StructuredLearner when built with ``structure`` (its basis and RLS)
 
     @classmethod
     def build(cls, model, kp, kd, hyper, design, *, lag: int = 20, budget: int = 300, share_dictionary=None,
               novelty_threshold: float = 0.05, forgetting: float = 1.0, rule: str = "shrink",
               pairing: str = "command", every: int = 1, enabled: bool = True, learned_prediction: bool = False,
-              gp=None) -> "OnlineLearningFBL":
+              gp=None, structure: dict | None = None) -> "OnlineLearningFBL":
         """Assemble the stack.
 
         Parameters
@@ -68,6 +69,9 @@ class OnlineLearningFBL:
         learned_prediction : the Kalman prediction uses the learned model (:class:`LearnedForwardDynamics`)
             instead of the kinematic (encoder-only) prediction.
         gp : continue with an existing GP instead of a new one.
+        structure : ``None`` (the GP alone) or the keyword arguments of
+            :func:`~gp_control.learning.friction_features.add_structure` (``tau_max`` and ``v_max`` required):
+            explicit rigid-body and friction features learned by RLS beside the residual GP.
         """
         from gp_control.control import LearnedComputedTorque, MeanOnly, VarianceGate, VarianceShrink
         from gp_control.estimation import EncoderKalmanFilter, FixedLagSmoother, ModelBasedKalmanFilter
@@ -88,7 +92,15 @@ class OnlineLearningFBL:
             kf = EncoderKalmanFilter(design)
         est = FixedLagSmoother(kf, lag)
         learner = OnlineGPLearner(gp, est, law, pairing=pairing, every=every, enabled=enabled)
-        return cls(controller=law, estimator=est, learner=learner, gp=gp)
+        if structure is None:
+            return cls(controller=law, estimator=est, learner=learner, gp=gp)
+        if learned_prediction:
+            raise ValueError("learned_prediction is not available with structure (the Kalman prediction would need "
+                             "the structured torque's acceleration too)")
+        from gp_control.learning.friction_features import add_structure
+
+        law, learner = add_structure(model, law, learner, enabled=enabled, **structure)
+        return cls(controller=law, estimator=est, learner=learner, gp=gp, structure=learner)
 
 
 class LearnedForwardDynamics:

@@ -1,0 +1,393 @@
+r"""Structured online learning: explicit rigid-body and friction features with weights by recursive least squares,
+beside the residual sparse GP (a GP with explicit basis functions, Rasmussen & Williams 2006, §2.7).
+
+Why
+---
+An SE kernel on (q, q̇, u) is smooth; Coulomb friction jumps at q̇ = 0, exactly where the encoder-only velocity is
+least certain. On a friction-dominated arm the GP alone learns the rigid-body error and not the friction. The
+friction law is known in form and linear in its coefficients; so is the rigid-body error (Atkeson, An, Hollerbach
+1986): the true plant obeys
+
+.. math::
+    \tau = Y(q, \dot q, \ddot q)\,\pi + \Phi(\dot q)\,\beta, \qquad
+    \Phi_i(\dot q_i) = \big[\dot q_i,\ \sigma(\dot q_i),\ e^{-(\dot q_i / v_s)^2}\,\sigma(\dot q_i)\big], \quad
+    \sigma(v) = \tanh(v / v_\epsilon)
+
+(per joint: viscous b, Coulomb f_c and the Stribeck excess f_s − f_c, the plant's law in
+:mod:`robots.friction`; Y the joint-torque regressor with the armature columns, :meth:`robots.NominalModel.regressor`).
+
+Target and pairing (compare :mod:`gp_control.learning.online_gp`)
+------------------------------------------------------------------
+The weights θ = (Δπ, β) — Δπ the error of the nominal parameters π̂, β the friction — are learned in *torque*
+space from the *inverse-dynamics* pairing: at step j (the fixed-lag smoother's lagged estimate q̃, ṽ, ã of step
+j, L steps late) the residual of the nominal inverse dynamics
+
+.. math:: r_j = \mathrm{sat}(\tau_j) - \hat M(\tilde q)\,\tilde a - \hat n(\tilde q, \tilde v)
+          = Y(\tilde q, \tilde v, \tilde a)\,\Delta\pi + \Phi(\tilde v)\,\beta + \text{noise}
+
+is regressed on :math:`h_j = [Y(\tilde q, \tilde v, \tilde a),\ \Phi(\tilde v)]`. Unlike the acceleration
+targets of the GP, this target does not depend on the correction that was applied: each sample is a sample of the
+one fixed linear relation, so no fixed-point iteration is needed. ``sat`` clips to ±τ_max (the actuator limit the
+plant applies; without it a saturated step reads as a torque that never acted). Why the rigid-body columns: the
+rigid-body error of a ±20 % model is not orthogonal to the friction features on a real motion; without its
+columns, regressing the residual on Φ alone biases the friction (measured on the WAM: viscous 1.10 for 1.0 on
+joint 2, 0.38 for 0.5 on joint 3); with them both are recovered to ~1 %.
+
+The estimate is Bayesian linear regression, computed recursively (RLS in Kalman form, :class:`RecursiveLeastSquares`):
+prior θ ~ N(0, P₀) (the nominal model, no friction), noise variance per joint, exponential forgetting bounded by
+the prior's trace (no covariance wind-up in unexcited directions).
+
+The law
+-------
+:class:`StructuredTorque` adds the learned structure to the torque of the learned computed torque:
+
+.. math:: \tau = \hat M(\hat q)(u + \varepsilon) + \hat n(\hat q, \hat{\dot q})
+          + Y(\hat q, \hat{\dot q}, u)\,\Delta\hat\pi + \Phi(v_f)\,\hat\beta
+
+(the rigid-body part at the commanded acceleration u, as the command pairing does). The residual GP keeps its own
+target (y = a − q̈ with a = u + ε, :mod:`gp_control.learning.online_gp`): the structured torque is part of the
+plant it sees, so it learns only what the features miss (the Stribeck-velocity mismatch, payload transients,
+estimator artefacts).
+
+Which velocity enters the friction features (``friction_velocity``)
+-------------------------------------------------------------------
+* learning: the *smoothed* velocity ṽ of the step being learned — the physics depends on the real velocity, and the
+  lagged smoothed estimate is the best one there is (its error is ~5·10⁻⁴ rad/s at 2^18 counts);
+* the law: the *reference* q̇_d by default. At a reversal the causal estimate q̂̇ lags and is noisy, so its sign
+  flips late and chatters, while q̇_d is exact and noise-free; once tracking is good q̇ ≈ q̇_d, so the feature
+  evaluated there is the friction the joint feels (reference-velocity friction feed-forward, Armstrong-Hélouvry et
+  al. 1994 §5). ``"estimate"`` uses q̂̇ (measured in ``gpc run online-fbl``).
+
+Smoothing velocity v_ε = 0.01 rad/s (``v_smooth``): 20× the smoothed-velocity error, so the feature is a sign
+where the data lie, and ~1 % of the test motion's peak speeds. v_s = 0.05 rad/s (``v_stribeck``) is the Stribeck
+velocity of the plant's documented law (the shape of the Stribeck term is taken as known; its size is learned).
+
+Sources: Rasmussen & Williams, *Gaussian Processes for Machine Learning*, 2006, §2.7; Atkeson, An, Hollerbach,
+"Estimation of inertial parameters of manipulator loads and links", IJRR 5(3), 1986; Armstrong-Hélouvry, Dupont,
+Canudas de Wit, "A survey of models, analysis tools and compensation methods for the control of machines with
+friction", Automatica 30(7), 1994; Ljung & Söderström, *Theory and Practice of Recursive Identification*, 1983.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from gp_control.validation import as_vector
+
+__all__ = ["StructuredBasis", "RecursiveLeastSquares", "StructuredTorque", "StructuredLearner", "add_structure",
+           "FRICTION_VELOCITIES"]
+
+FRICTION_VELOCITIES = ("reference", "estimate")
+
+
+def _diag_view(block: np.ndarray) -> np.ndarray:
+    """A writable view of the diagonal of a square (n, n) block of a larger array (no copy)."""
+    n = block.shape[0]
+    return np.lib.stride_tricks.as_strided(block, shape=(n,), strides=(block.strides[0] + block.strides[1],))
+
+
+class StructuredBasis:
+    r"""The features h(q, q̇, q̈; v) = [Y(q, q̇, q̈), Φ(v)] (module docstring), written into a preallocated (n, p).
+
+    Parameters
+    ----------
+    model : the nominal :class:`robots.NominalModel` (its kinematics give Y; its parameters π̂ the prior scale).
+    rigid_body : include the rigid-body regressor (11 n columns: 10 per link + armature); ``False`` = friction only.
+    v_smooth : v_ε of the smooth sign tanh(v / v_ε) [rad/s] (> 0).
+    v_stribeck : v_s of the Stribeck term [rad/s] (> 0); ``None`` drops the Stribeck column.
+
+    Columns: ``[Y (10 n) | armature diag (n) |]`` then ``viscous (n) | coulomb (n) | stribeck (n)``, each friction
+    block diagonal (joint i's friction depends on q̇_i only). :attr:`friction_slices` locates them in θ.
+    """
+
+    def __init__(self, model, *, rigid_body: bool = True, v_smooth: float = 0.01, v_stribeck: float | None = 0.05):
+        for name, val in (("v_smooth", v_smooth), ("v_stribeck", 1.0 if v_stribeck is None else v_stribeck)):
+            if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
+                raise ValueError(f"{name} must be a velocity > 0 [rad/s]; got {val!r}")
+        self.model, self.n = model, model.n
+        n = self.n
+        self.rigid_body = bool(rigid_body)
+        self.v_smooth = float(v_smooth)
+        self.v_stribeck = None if v_stribeck is None else float(v_stribeck)
+        self.n_rigid = 11 * n if self.rigid_body else 0
+        k = 3 if self.v_stribeck is not None else 2
+        self.p = self.n_rigid + k * n
+        r0 = self.n_rigid
+        self.friction_slices = {"viscous": slice(r0, r0 + n), "coulomb": slice(r0 + n, r0 + 2 * n)}
+        if self.v_stribeck is not None:
+            self.friction_slices["stribeck"] = slice(r0 + 2 * n, r0 + 3 * n)
+        self._pin_model = model.model
+        self._pin_data = model.model.createData()       # own working memory: the law's M̂, n̂ use model.data
+        self._s = np.zeros(n)
+        self._w = np.zeros(n)
+        self._views: dict = {}
+
+    def new_matrix(self) -> np.ndarray:
+        """A zeroed (n, p) feature matrix for :meth:`fill` (the views of its diagonal blocks are made here, once, so
+        that filling it allocates nothing); its off-diagonal friction entries stay zero."""
+        H = np.zeros((self.n, self.p))
+        views = {name: _diag_view(H[:, sl]) for name, sl in self.friction_slices.items()}
+        if self.rigid_body:
+            views["armature"] = _diag_view(H[:, 10 * self.n:11 * self.n])
+            views["Y"] = H[:, :10 * self.n]
+        self._views[id(H)] = (H, views)
+        return H
+
+    def prior_std(self, tau_max, v_max, rel: float = 0.5, floor: float = 1e-3) -> np.ndarray:
+        """Prior standard deviation of θ: rel·|π̂| + floor for the rigid-body error (the nominal parameters known to
+        ±50 %), 0.1 τ_max / v_max for viscous and 0.1 τ_max for Coulomb and Stribeck (vague: the data decide)."""
+        tau_max, v_max = as_vector("tau_max", tau_max, self.n), as_vector("v_max", v_max, self.n)
+        std = np.empty(self.p)
+        if self.rigid_body:
+            std[:self.n_rigid] = rel * np.abs(self.model.parameters()) + floor
+        for name, sl in self.friction_slices.items():
+            std[sl] = 0.1 * tau_max / (v_max if name == "viscous" else 1.0)
+        return std
+
+    def _views_of(self, H):
+        entry = self._views.get(id(H))
+        if entry is None or entry[0] is not H:
+            raise ValueError("H must be a matrix made by this basis' new_matrix()")
+        return entry[1]
+
+    def friction_into(self, v: np.ndarray, H: np.ndarray) -> None:
+        """Write Φ(v) into the diagonal friction blocks of H (allocation-free)."""
+        views = self._views_of(H)
+        s, w = self._s, self._w
+        np.divide(v, self.v_smooth, out=s)
+        np.tanh(s, out=s)                                    # σ(v) = tanh(v / v_ε)
+        np.copyto(views["viscous"], v)                       # b q̇
+        np.copyto(views["coulomb"], s)                       # f_c σ(q̇)
+        if self.v_stribeck is not None:
+            np.divide(v, self.v_stribeck, out=w)
+            np.multiply(w, w, out=w)
+            np.negative(w, out=w)
+            np.exp(w, out=w)                                 # e^{−(v/v_s)²}
+            np.multiply(w, s, out=w)
+            np.copyto(views["stribeck"], w)                  # (f_s − f_c) e^{−(v/v_s)²} σ(q̇)
+
+    def fill(self, q, v, a, v_friction, H: np.ndarray) -> np.ndarray:
+        """H = [Y(q, v, a) | diag(a) | Φ(v_friction)] (Y from Pinocchio, which returns it as a new array, like every
+        Pinocchio call on the step path; the rest in place)."""
+        if self.rigid_body:
+            views = self._views_of(H)
+            np.copyto(views["Y"], pin.computeJointTorqueRegressor(self._pin_model, self._pin_data, q, v, a))
+            np.copyto(views["armature"], a)                  # armature: τ_i += I_a,i q̈_i
+        self.friction_into(v_friction, H)
+        return H
+
+    def friction_torque(self, theta, v) -> np.ndarray:
+        """Friction torque Φ(v) β of the coefficients in θ for velocities v of shape (N,) per joint → (N, n)
+        (allocating; for reports and figures): column i uses joint i's coefficients."""
+        theta = np.asarray(theta, float)
+        v = np.asarray(v, float)
+        s = np.tanh(v / self.v_smooth)
+        out = theta[self.friction_slices["viscous"]] * v[:, None] + theta[self.friction_slices["coulomb"]] * s[:, None]
+        if self.v_stribeck is not None:
+            out += theta[self.friction_slices["stribeck"]] * (np.exp(-(v / self.v_stribeck) ** 2) * s)[:, None]
+        return out
+
+    def friction_estimates(self, theta) -> dict:
+        """Per-joint viscous, Coulomb and static (f_c + Stribeck excess) coefficients from θ."""
+        theta = np.asarray(theta, float)
+        out = {name: theta[sl].tolist() for name, sl in self.friction_slices.items() if name != "stribeck"}
+        if "stribeck" in self.friction_slices:
+            out["static"] = (theta[self.friction_slices["coulomb"]] + theta[self.friction_slices["stribeck"]]).tolist()
+        return out
+
+
+class RecursiveLeastSquares:
+    r"""Bayesian linear regression r = H θ + e, e ~ N(0, diag(R)), updated one (n, p) observation at a time.
+
+    The n rows of one observation are absorbed as n sequential scalar updates (exact for a diagonal R):
+
+    .. math::
+        s = h^\top P h + R_i,\quad k = P h / s,\quad \theta \leftarrow \theta + k\,(r_i - h^\top\theta),\quad
+        P \leftarrow P - k\,(P h)^\top
+
+    then :math:`P \leftarrow P / \lambda` (forgetting factor λ) while trace(P) < trace(P₀) (bounded forgetting:
+    directions the data do not excite stop growing at the prior).
+
+    Parameters
+    ----------
+    prior_std : (p,) prior standard deviations (θ₀ = 0).
+    noise_std : (n,) standard deviation of the target per row (> 0).
+    forgetting : λ ∈ (0, 1]; 1 = none.
+    """
+
+    def __init__(self, prior_std, noise_std, forgetting: float = 1.0):
+        self.prior_std = as_vector("prior_std", prior_std)
+        self.noise_var = as_vector("noise_std", noise_std) ** 2
+        if np.any(self.prior_std <= 0) or np.any(self.noise_var <= 0):
+            raise ValueError(f"prior_std and noise_std must be > 0; got {self.prior_std} and {np.sqrt(self.noise_var)}")
+        if not (isinstance(forgetting, (int, float)) and 0.0 < forgetting <= 1.0):
+            raise ValueError(f"forgetting must be in (0, 1] (1 = none); got {forgetting!r}")
+        self.forgetting = float(forgetting)
+        self.p, self.n = self.prior_std.shape[0], self.noise_var.shape[0]
+        self.theta = np.zeros(self.p)
+        self.P = np.zeros((self.p, self.p))
+        self._trace0 = float(np.sum(self.prior_std ** 2))
+        self._Ph = np.zeros(self.p)
+        self._k = np.zeros(self.p)
+        self._dk = np.zeros(self.p)
+        self._outer = np.zeros((self.p, self.p))
+        self._Pdiag = _diag_view(self.P)
+        self.updates = 0
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the prior."""
+        self.theta.fill(0.0)
+        self.P.fill(0.0)
+        np.copyto(self._Pdiag, self.prior_std ** 2)
+        self.updates = 0
+
+    def predict(self, H: np.ndarray, out: np.ndarray) -> np.ndarray:
+        return np.dot(H, self.theta, out=out)               # r̂ = H θ
+
+    def update(self, H: np.ndarray, r: np.ndarray) -> None:
+        P, Ph, k, dk, outer, theta = self.P, self._Ph, self._k, self._dk, self._outer, self.theta
+        for i in range(self.n):
+            h = H[i]
+            np.dot(P, h, out=Ph)                             # P h
+            s = float(h.dot(Ph)) + self.noise_var[i]         # s = hᵀ P h + R_i
+            np.divide(Ph, s, out=k)                          # k = P h / s
+            np.multiply(k, float(r[i]) - float(h.dot(theta)), out=dk)
+            theta += dk                                      # θ += k (r_i − hᵀθ)
+            np.multiply(k[:, None], Ph[None, :], out=outer)  # k (P h)ᵀ
+            P -= outer                                       # P −= k (P h)ᵀ
+        if self.forgetting < 1.0 and float(np.add.reduce(self._Pdiag)) < self._trace0:
+            P /= self.forgetting                             # P = P / λ (bounded by trace P₀)
+        self.updates += 1
+
+
+class StructuredTorque:
+    """The learned computed torque plus the learned structure Y(q̂, q̂̇, u)Δπ̂ + Φ(v_f)β̂ (module docstring).
+
+    ``law`` is a :class:`~gp_control.control.LearnedComputedTorque` (or any law with ``outputs["u"]``);
+    ``friction_velocity`` ``"reference"`` (q̇_d) or ``"estimate"`` (q̂̇). ``enabled=False`` adds nothing.
+    Outputs: the law's, plus ``tau_struct`` (the added torque).
+    """
+
+    def __init__(self, law, basis: StructuredBasis, rls: RecursiveLeastSquares, *,
+                 friction_velocity: str = "reference", enabled: bool = True):
+        if friction_velocity not in FRICTION_VELOCITIES:
+            raise ValueError(f"friction_velocity must be one of {FRICTION_VELOCITIES}; got {friction_velocity!r}")
+        if rls.p != basis.p or rls.n != basis.n or law.n != basis.n:
+            raise ValueError(f"law ({law.n} joints), basis ({basis.n}, {basis.p}) and rls ({rls.n}, {rls.p}) "
+                             f"must agree")
+        self.law, self.basis, self.rls, self.n = law, basis, rls, law.n
+        self.friction_velocity, self.enabled = friction_velocity, bool(enabled)
+        self.H = basis.new_matrix()
+        self.tau_struct = np.zeros(self.n)
+        self.outputs = {**law.outputs, "tau_struct": self.tau_struct}
+        self._u = law.outputs["u"]
+
+    @property
+    def model(self):
+        return self.law.model
+
+    def reset(self) -> None:
+        self.law.reset()
+        self.tau_struct.fill(0.0)
+
+    def compute(self, t, state, ref, out):
+        self.law.compute(t, state, ref, out)                 # τ = M̂(u + ε) + n̂
+        if not self.enabled:
+            return out
+        vf = ref.v if self.friction_velocity == "reference" else state.v
+        self.basis.fill(state.q, state.v, self._u, vf, self.H)
+        self.rls.predict(self.H, self.tau_struct)            # Y(q̂, q̂̇, u)Δπ̂ + Φ(v_f)β̂
+        if not math.isfinite(float(self.tau_struct.dot(self.tau_struct))):
+            raise FloatingPointError(f"structured torque is not finite ({self.tau_struct}); refusing to send it")
+        out += self.tau_struct
+        return out
+
+    def __repr__(self) -> str:
+        return f"StructuredTorque({self.law!r}, friction_velocity={self.friction_velocity!r}, enabled={self.enabled})"
+
+
+class StructuredLearner:
+    """The GP learner plus the RLS on the inverse-dynamics torque residual (module docstring), a
+    :class:`~gp_control.types.Learner`.
+
+    Parameters
+    ----------
+    gp_learner : the :class:`~gp_control.learning.OnlineGPLearner` of the residual GP (its smoother is shared).
+    basis, rls : the structure and its estimator.
+    tau_max : (n,) actuator limit the plant saturates at [N·m] (the targets use sat(τ)); ``None`` = no clipping.
+    every : update the RLS with every ``every``-th sample. ``skip`` as the GP learner's.
+    enabled : ``False`` observes but never updates.
+    """
+
+    def __init__(self, gp_learner, basis: StructuredBasis, rls: RecursiveLeastSquares, *, tau_max=None,
+                 every: int = 1, enabled: bool = True):
+        if not (isinstance(every, (int, np.integer)) and every >= 1):
+            raise ValueError(f"every must be an integer >= 1 (update with every m-th sample); got {every!r}")
+        self.gp_learner, self.basis, self.rls = gp_learner, basis, rls
+        self.smoother, self.n, self.lag = gp_learner.smoother, basis.n, gp_learner.lag
+        self.model = basis.model
+        self.tau_max = None if tau_max is None else as_vector("tau_max", tau_max, self.n)
+        self.every, self.enabled, self.skip = int(every), bool(enabled), gp_learner.skip
+        self._tau_ring = np.zeros((self.lag + 1, self.n))
+        self._tau_rows = [self._tau_ring[i] for i in range(self.lag + 1)]
+        self.H = basis.new_matrix()
+        self.r = np.zeros(self.n)
+        self._id = np.zeros(self.n)
+        self.updates = self.rejected = 0
+        self.history: list[dict] = []
+
+    @property
+    def gp(self):
+        return self.gp_learner.gp
+
+    def begin_trial(self, trial: int) -> None:
+        self.gp_learner.begin_trial(trial)
+        self._tau_ring.fill(0.0)
+        self.updates = self.rejected = 0
+
+    def observe(self, k: int, state, ref, u, tau) -> None:
+        self.gp_learner.observe(k, state, ref, u, tau)
+        row = self._tau_rows[k % (self.lag + 1)]
+        np.copyto(row, tau)
+        if self.tau_max is not None:
+            np.clip(row, -self.tau_max, self.tau_max, out=row)   # sat(τ_k)
+        j = k - self.lag
+        if not self.enabled or j < self.skip or not self.smoother.ready or (j - self.skip) % self.every:
+            return
+        s = self.smoother.smoothed
+        self.model.inverse_dynamics(s.q, s.v, s.a, self._id)     # M̂ ã + n̂
+        np.subtract(self._tau_rows[j % (self.lag + 1)], self._id, out=self.r)   # r = sat(τ_j) − ÎD
+        self.basis.fill(s.q, s.v, s.a, s.v, self.H)
+        if not (math.isfinite(float(self.r.dot(self.r))) and math.isfinite(float(np.add.reduce(self.H, None)))):
+            self.rejected += 1
+            return
+        self.rls.update(self.H, self.r)
+        self.updates += 1
+
+    def end_trial(self, recording) -> None:
+        self.gp_learner.end_trial(recording)
+        self.history.append({"trial": self.gp_learner.trial, "rls_updates": self.updates,
+                             "rls_rejected": self.rejected, **self.basis.friction_estimates(self.rls.theta)})
+
+    def __repr__(self) -> str:
+        return f"StructuredLearner({self.gp_learner!r}, p={self.basis.p}, every={self.every})"
+
+
+def add_structure(model, law, gp_learner, *, tau_max, v_max, rigid_body: bool = True, v_smooth: float = 0.01,
+                  v_stribeck: float | None = 0.05, friction_velocity: str = "reference", forgetting: float = 0.9999,
+                  noise_rel: float = 0.005, every: int = 1, enabled: bool = True):
+    """Wrap a learned computed torque and its GP learner with the structured features.
+
+    ``tau_max``, ``v_max``: the robot's limits (the target's saturation and the prior scale); the RLS noise standard
+    deviation is ``noise_rel`` τ_max per joint and its forgetting ``forgetting`` (0.9999 = 10 s memory at 1 kHz,
+    the GP's default). Returns ``(StructuredTorque, StructuredLearner)``.
+    """
+    basis = StructuredBasis(model, rigid_body=rigid_body, v_smooth=v_smooth, v_stribeck=v_stribeck)
+    tau_max = as_vector("tau_max", tau_max, model.n)
+    rls = RecursiveLeastSquares(basis.prior_std(tau_max, v_max), noise_rel * tau_max, forgetting)
+    torque = StructuredTorque(law, basis, rls, friction_velocity=friction_velocity, enabled=enabled)
+    learner = StructuredLearner(gp_learner, basis, rls, tau_max=tau_max, every=every, enabled=enabled)
+    return torque, learner
