@@ -39,7 +39,7 @@ import numpy as np
 from gp_control.experiments.config import ConfigError, ExperimentConfig, param
 
 NAME = "online-fbl"
-HELP = "online-learning approximate FBL on the iiwa from encoder positions (nominal vs learned vs oracle)"
+HELP = "online-learning approximate FBL from encoder positions (nominal vs learned vs oracle), iiwa7 by default"
 
 PERIOD = 4.0
 AMPLITUDE = (0.9, 0.7, 0.45, 0.8, 0.65, 0.8, 0.8)
@@ -47,10 +47,22 @@ FREQUENCY = (0.25, 0.25, 0.5, 0.25, 0.5, 0.5, 0.5)
 RUNS = ("nominal", "learned", "oracle")
 ENCODERS = (2 ** 14, 2 ** 18, 2 ** 20)
 RECOVERY_WINDOW = 0.2
+#: published test motions (amplitudes [rad], frequencies [Hz], about q_home); other robots: :func:`motion`'s rule
+PUBLISHED = {"iiwa7": (AMPLITUDE, FREQUENCY)}
+RULE_RANGE_SHARE, RULE_CAP, RULE_FREQUENCIES = 0.15, 0.6, (0.25, 0.5)
+#: the far-from-data posture offsets of a published task [rad] (others: the rule in :func:`_far_from_data`)
+FAR_OFFSET = {"iiwa7": (1.2, 0.6, -1.0, 0.6, 1.2, -0.8, 0.0)}
+LEARNERS = ("gp", "structured")
 
 
 @dataclass(frozen=True)
 class Config(ExperimentConfig):
+    robot: str = param("iiwa7", "robot: a shipped name (iiwa7, wam4) or a URDF/MJCF path; the test motion is the "
+                                "published one (iiwa7) or follows from the joint limits")
+    learner: str = param("gp", "what learns: the sparse GP alone, or explicit rigid-body and friction features "
+                               "(RLS) plus the residual GP", choices=LEARNERS)
+    friction_velocity: str = param("reference", "velocity in the law's friction features (structured learner): "
+                                                "the reference q̇_d or the estimate", choices=("reference", "estimate"))
     seconds: float = param(16.0, "simulated time of each run (the trajectory period is 4 s)", unit="s", lo=4.0,
                            hi=600.0, quick=4.0)
     variant: str = param("six", "trajectory: 'six' = joints 1-6 move, joint 7 at rest (paper); 'all' = every "
@@ -89,15 +101,38 @@ class Config(ExperimentConfig):
 
 
 # ------------------------------------------------------------------------------------------------ setup
+def motion(robot):
+    """(amplitudes (n,), frequencies (n,), center (n,), published) of the robot's test motion.
+
+    A published task (:data:`PUBLISHED`, about ``q_home``) where there is one; otherwise the rule: about
+    ``q_center``, amplitude min(15 % of the joint range, 0.6 rad), 0.25 Hz on the 1st, 3rd, … joint and 0.5 Hz
+    on the others (period :data:`PERIOD`; on the WAM this is the multi-sine of issue 21).
+    """
+    if robot.name in PUBLISHED:
+        A, f = PUBLISHED[robot.name]
+        return np.array(A, float), np.array(f, float), np.array(robot.q_home, float), True
+    n = robot.n
+    A = np.minimum(RULE_RANGE_SHARE * np.asarray(robot.q_range, float), RULE_CAP)
+    f = np.array([RULE_FREQUENCIES[i % 2] for i in range(n)])
+    return A, f, np.array(robot.q_center, float), False
+
+
+def variants_of(robot) -> tuple:
+    """The trajectory variants that differ on this robot: ``six`` (the last joint at rest) only for a published
+    task; a rule-made motion moves every joint (``all``)."""
+    return ("six", "all") if motion(robot)[3] else ("all",)
+
+
 def trajectory(robot, variant: str, seconds: float, center=None):
-    """The periodic test motion (module docstring); validated against the robot's limits."""
+    """The periodic test motion (:func:`motion`; ``six`` keeps the last joint at rest on a published task);
+    validated against the robot's limits."""
     from gp_control.trajectories import JointSinusoid
 
-    A = np.array(AMPLITUDE, dtype=float)
-    if variant == "six":
-        A[6] = 0.0
-    q0 = np.array(robot.q_home if center is None else center, dtype=float)
-    tr = JointSinusoid(q0, A, np.array(FREQUENCY), 0.0, duration=seconds)
+    A, f, q0, published = motion(robot)
+    if variant == "six" and published:
+        A[-1] = 0.0
+    q0 = q0 if center is None else np.array(center, dtype=float)
+    tr = JointSinusoid(q0, A, f, 0.0, duration=seconds)
     tr.validate(robot, horizon=seconds)
     return tr
 
@@ -106,10 +141,10 @@ def excitation_trajectory(robot, seconds: float):
     """A two-tone multi-sine unlike the test motion (other frequencies, phases and amplitudes)."""
     from gp_control.trajectories import JointSinusoid
 
-    A = np.array(AMPLITUDE)
-    f = np.array(FREQUENCY)
-    tr = JointSinusoid(np.array(robot.q_home, float), np.stack([0.5 * A + 0.1, 0.1 * A + 0.03]),
-                       np.stack([0.7 * f + 0.1, 1.5 * f + 0.3]), np.stack([np.zeros(7), np.ones(7)]),
+    A, f, q0, _ = motion(robot)
+    n = robot.n
+    tr = JointSinusoid(q0, np.stack([0.5 * A + 0.1, 0.1 * A + 0.03]),
+                       np.stack([0.7 * f + 0.1, 1.5 * f + 0.3]), np.stack([np.zeros(n), np.ones(n)]),
                        duration=seconds)
     tr.validate(robot, horizon=seconds)
     return tr
@@ -138,10 +173,10 @@ def scaled_hyperparameters(h, lengthscale: float = 1.0, noise: float = 1.0):
                              h.x_scale, h.y_offset, h.y_scale)
 
 
-def _design(c, counts, noise):
+def _design(c, counts, noise, n: int = 7):
     from gp_control.estimation import design_kinematic
 
-    return design_kinematic(7, 1e-3, c.jerk_density, counts_per_rev=counts, noise_std=noise)
+    return design_kinematic(n, 1e-3, c.jerk_density, counts_per_rev=counts, noise_std=noise)
 
 
 class _Setup:
@@ -151,9 +186,10 @@ class _Setup:
         import robots
 
         self.c = c
-        self.robot = robots.load("iiwa7")
+        self.robot = robots.load(c.robot)
+        self.n = n = self.robot.n
         self.exact = robots.NominalModel(self.robot)
-        self.kp, self.kd = c.omega ** 2 * np.ones(7), 2 * c.omega * np.ones(7)
+        self.kp, self.kd = c.omega ** 2 * np.ones(n), 2 * c.omega * np.ones(n)
         self._seed = {}
         self.fit_wall = {}
 
@@ -179,7 +215,7 @@ class _Setup:
             if c.hyper == "defaults":
                 hyper = default_hyperparameters(self.robot, model)
             else:
-                design = _design(c, c.counts_per_rev, 0.0)
+                design = self.design()
                 from gp_control.estimation import EncoderKalmanFilter
 
                 ex = excitation_trajectory(self.robot, c.excitation_seconds)
@@ -192,12 +228,24 @@ class _Setup:
             self._seed[key] = (model, hyper)
         return self._seed[key]
 
-    def stack(self, model, hyper, design, *, enabled=True, gp=None, **kw):
+    def design(self, counts=None, noise=0.0):
+        return _design(self.c, counts or self.c.counts_per_rev, noise, self.n)
+
+    def structure(self, learner=None, friction_velocity=None):
+        """The ``structure`` options of :meth:`OnlineLearningFBL.build` for ``learner`` (None: the GP alone)."""
+        c = self.c
+        if (learner or c.learner) != "structured":
+            return None
+        return {"tau_max": np.asarray(self.robot.tau_max), "v_max": np.asarray(self.robot.v_max),
+                "friction_velocity": friction_velocity or c.friction_velocity}
+
+    def stack(self, model, hyper, design, *, enabled=True, gp=None, learner=None, friction_velocity=None, **kw):
         from gp_control.learning import OnlineLearningFBL
 
         c = self.c
         opts = dict(lag=c.lag, budget=c.budget, share_dictionary=c.share_dictionary, novelty_threshold=c.novelty,
-                    forgetting=c.forgetting, rule=c.rule, pairing=c.pairing, every=c.every)
+                    forgetting=c.forgetting, rule=c.rule, pairing=c.pairing, every=c.every,
+                    structure=self.structure(learner, friction_velocity))
         opts.update(kw)
         return OnlineLearningFBL.build(model, self.kp, self.kd, hyper, design, enabled=enabled, gp=gp, **opts)
 
@@ -221,7 +269,7 @@ def run_learning(setup: _Setup, traj, *, kind: str, seed: int, counts=None, nois
                                    robots.FrictionKernel(setup.robot.friction))
         rec = simulate(plant, law, traj, T, estimator="truth", events=events, progress=bar)
         return rec, None, time.perf_counter() - t0
-    stack = setup.stack(model, h if hyper is None else hyper, _design(c, counts or c.counts_per_rev, noise),
+    stack = setup.stack(model, h if hyper is None else hyper, setup.design(counts, noise),
                         enabled=(kind == "learned"), **stack_opts)
     rec = simulate(plant, stack.controller, traj, T, estimator=stack.estimator, learner=stack.learner,
                    events=events, progress=bar)
@@ -288,6 +336,8 @@ def run(config: Config, progress: bool = False):
         "error_norm.png": lambda: _plot_error_norm(out),
         "cartesian_path.png": lambda: _plot_cartesian(out),
     }
+    if out["structure"] is not None:
+        figures["learned_friction.png"] = lambda: _plot_friction(out)
     if c.robustness:
         figures["robustness.png"] = lambda: _plot_robustness(out)
         figures["variance_rule.png"] = lambda: _plot_variance_rule(out)
@@ -298,7 +348,8 @@ def run(config: Config, progress: bool = False):
              "last_period_max_error": "rad (per joint)", "wall_s": "s", "first_second_rms_error_norm": "rad",
              "pre_payload_error": "rad (max of the 0.2 s trailing RMS of ‖e‖ over the period before)",
              "rmse_qdd_causal": "rad/s²", "rmse_qdd_smoothed": "rad/s²", "eps_far_norm": "rad/s²",
-             "lag": "steps", "lag_s": "s", "hyper_fit_s": "s"}
+             "lag": "steps", "lag_s": "s", "hyper_fit_s": "s", "viscous": "N·m·s/rad", "coulomb": "N·m",
+             "static": "N·m", "v_smooth": "rad/s", "v_stribeck": "rad/s", "torque_saturated_fraction": "1"}
     keys = {
         "nominal": "approximate FBL on the perturbed model, no learning, encoder-only Kalman state",
         "learned": "the same + online sparse GP correction (the learning controller)",
@@ -316,6 +367,11 @@ def run(config: Config, progress: bool = False):
                           "pairing",
         "realtime_factor": "simulated seconds / wall seconds of the learned run (the whole loop: plant, "
                            "estimator, GP, learner)",
+        "learned_friction": "structured learner: per-joint viscous / Coulomb / static friction learned online "
+                            "(end of the default run) against the plant's documented values",
+        "structure_choices": "structured learner: the law's friction velocity, friction features alone, the GP "
+                             "alone (last-period RMS, default seed)",
+        "torque_saturated_fraction": "share of steps with some commanded torque beyond its limit",
     }
     data = {f"{name}/{k}": getattr(out["recs"][name], k) for name in RUNS for k in ("t", "q", "q_d", "tau_applied")}
     data.update({"learned/eps": out["recs"]["learned"].outputs["eps"],
@@ -328,10 +384,16 @@ def _run(c: Config, progress: bool) -> dict:
     setup = _Setup(c)
     robot = setup.robot
     T = c.seconds
-    variants = (c.variant,) + tuple(v for v in ("six", "all") if v != c.variant)
+    own = variants_of(robot)
+    variant = c.variant if c.variant in own else own[0]
+    variants = (variant,) + tuple(v for v in own if v != variant)
+    A, f, center, published = motion(robot)
     metrics: dict = {"period_s": PERIOD, "lag": c.lag, "lag_s": c.lag * 1e-3, "robot": robot.name,
-                     "joint_names": list(robot.joint_names), "trajectory": {"amplitude": list(AMPLITUDE),
-                     "frequency": list(FREQUENCY), "center": list(robot.q_home)}}
+                     "learner": c.learner, "joint_names": list(robot.joint_names),
+                     "trajectory": {"amplitude": A.tolist(), "frequency": f.tolist(), "center": center.tolist(),
+                                    "variant": variant, "source": "published" if published else "limits rule"}}
+    if c.learner == "structured":
+        metrics["friction_velocity"] = c.friction_velocity
     recs = {}
     trajs = {variant: trajectory(robot, variant, T) for variant in (variants if c.robustness else variants[:1])}
     for vi, (variant, traj) in enumerate(trajs.items()):
@@ -341,7 +403,10 @@ def _run(c: Config, progress: bool) -> dict:
             vm[kind] = {**run_metrics(rec), "wall_s": wall, "realtime_factor": T / wall}
             if kind == "learned":
                 vm[kind]["dictionary_size"] = list(stack.gp.size)
-                vm[kind]["gp_updates"] = stack.learner.updates
+                vm[kind]["gp_updates"] = getattr(stack.learner, "gp_learner", stack.learner).updates
+                vm[kind]["torque_saturated_fraction"] = _saturated(rec, robot)
+                if stack.structure is not None:
+                    vm[kind]["rls_updates"] = stack.structure.updates
             if vi == 0:
                 recs[kind] = rec
                 if kind == "learned":
@@ -354,17 +419,22 @@ def _run(c: Config, progress: bool) -> dict:
                 metrics[kind] = vm[kind]
             metrics["improvement_last_period"] = vm["improvement_last_period"]
     metrics["realtime_factor"] = metrics["learned"]["realtime_factor"]
+    if learned_stack.structure is not None:
+        metrics["learned_friction"] = learned_friction(learned_stack.structure, robot, A > 0)
+        out_friction = learned_stack.structure
+    else:
+        out_friction = None
     metrics["hyper_fit_s"] = setup.fit_wall.get(c.seed)
     model0, hyper0 = setup.seed(c.seed)
     metrics["hyperparameters"] = {"source": c.hyper, "lengthscale_median": np.median(hyper0.lengthscale, 1),
                                   "noise_to_signal": hyper0.noise_var / hyper0.signal_var,
                                   "y_scale": hyper0.y_scale}
-    out = {"metrics": metrics, "recs": recs, "setup": setup}
+    out = {"metrics": metrics, "recs": recs, "setup": setup, "structure": out_friction}
     if not c.robustness:
         metrics["improvement_by_seed"] = [metrics["improvement_last_period"]]
         metrics["payload_recovery_s"] = None
         return out
-    _robustness(c, setup, trajs[c.variant], metrics, out, learned_stack, progress)
+    _robustness(c, setup, trajs[variant], metrics, out, learned_stack, progress)
     return out
 
 
@@ -460,10 +530,13 @@ def _robustness(c, setup, traj, metrics, out, learned_stack, progress):
                         {"share_dictionary": other, "hyper": setup.seed(c.seed, shared=other)[1]})):
         rec, st, _ = run_learning(setup, traj, kind="learned", seed=c.seed, **opt)
         choices.append({"choice": label, "learned_last_period_rms_error_norm": _last_period_norm(rec),
-                        "gp_updates": st.learner.updates})
+                        "gp_updates": getattr(st.learner, "gp_learner", st.learner).updates})
     for r in choices:
         r["improvement"] = metrics["nominal"]["last_period_rms_error_norm"] / r["learned_last_period_rms_error_norm"]
     metrics["design_choices"] = choices
+    if c.learner == "structured":
+        _structure_choices(c, setup, traj, metrics)
+        return
     # --- the learned model in the Kalman prediction (beyond the paper)
     lp = {}
     for name, opt in (("kinematic", False), ("learned_model", True)):
@@ -472,6 +545,52 @@ def _robustness(c, setup, traj, metrics, out, learned_stack, progress):
         lp[name] = {"last_period_rms_error_norm": _last_period_norm(rec),
                     "rmse_qdd_causal": rmse(rec.a_hat, rec.a, skip=k0)}
     metrics["learned_prediction"] = lp
+
+
+def _structure_choices(c, setup, traj, metrics):
+    """The structured learner's choices on the default seed: the estimate instead of the reference in the law's
+    friction features, friction features alone (no rigid-body columns), and the GP alone."""
+    nom = metrics["nominal"]["last_period_rms_error_norm"]
+    rows = [{"choice": f"structured, friction at the {c.friction_velocity} velocity (as configured)",
+             "learned_last_period_rms_error_norm": metrics["learned"]["last_period_rms_error_norm"]}]
+    other = "estimate" if c.friction_velocity == "reference" else "reference"
+    for label, opt in ((f"structured, friction at the {other} velocity", {"friction_velocity": other}),
+                       ("friction features only (no rigid-body columns)",
+                        {"structure": {**setup.structure(), "rigid_body": False}}),
+                       ("the GP alone", {"learner": "gp"})):
+        rec, st, _ = run_learning(setup, traj, kind="learned", seed=c.seed, **opt)
+        row = {"choice": label, "learned_last_period_rms_error_norm": _last_period_norm(rec)}
+        if st.structure is not None:
+            row["friction"] = learned_friction(st.structure, setup.robot, motion(setup.robot)[0] > 0)["estimate"]
+        rows.append(row)
+    for r in rows:
+        r["improvement"] = nom / r["learned_last_period_rms_error_norm"]
+    metrics["structure_choices"] = rows
+
+
+def _saturated(rec, robot) -> float:
+    """Share of steps in which some joint's commanded torque exceeded its limit."""
+    return float(np.mean(np.any(np.abs(rec.tau) > np.asarray(robot.tau_max) + 1e-9, axis=1)))
+
+
+def learned_friction(structure, robot, moving) -> dict:
+    """The learned per-joint viscous, Coulomb and static friction against the plant's (``robot.friction``), with
+    relative errors; ``moving`` marks the joints the test motion moves (only they are excited)."""
+    est = structure.basis.friction_estimates(structure.rls.theta)
+    fr = robot.friction
+    true = {"viscous": np.asarray(fr.viscous, float), "coulomb": np.asarray(fr.coulomb, float),
+            "static": np.asarray(fr.static, float)}
+    rel = {}
+    for k, v in est.items():
+        t = true[k]
+        rel[k] = [float(abs(e - ti) / ti) if ti > 0 else None for e, ti in zip(v, t)]
+    moving = np.asarray(moving, bool)
+    worst = {k: max((r for r, m in zip(rel[k], moving) if m and r is not None), default=None)
+             for k in ("viscous", "coulomb")}
+    return {"estimate": est, "true": {k: true[k].tolist() for k in est}, "relative_error": rel,
+            "moving_joints": moving.tolist(), "worst_relative_error_moving": worst,
+            "v_smooth": structure.basis.v_smooth, "v_stribeck": structure.basis.v_stribeck,
+            "rls_updates": structure.updates}
 
 
 def _far_from_data(c, setup, stack) -> dict:
@@ -484,10 +603,19 @@ def _far_from_data(c, setup, stack) -> dict:
     from gp_control.experiments.metrics import rms_norm
     from gp_control.experiments.runner import simulate
 
+    from gp_control.learning.friction_features import StructuredTorque
+
     robot = setup.robot
-    offset = np.array([1.2, 0.6, -1.0, 0.6, 1.2, -0.8, 0.0])
-    cases = {"other_posture": trajectory(robot, c.variant, 2 * PERIOD, center=np.array(robot.q_home) + offset),
-             "unseen_joint": trajectory(robot, "all" if c.variant == "six" else "six", 2 * PERIOD)}
+    A, _, center, published = motion(robot)
+    offset = FAR_OFFSET.get(robot.name)
+    if offset is None:        # the rule: 15 % of each range, alternating in sign, the last joint not moved
+        offset = RULE_RANGE_SHARE * np.asarray(robot.q_range) * np.array([(-1.0) ** i for i in range(robot.n)])
+        offset[-1] = 0.0
+    offset = np.asarray(offset, float)
+    variant = c.variant if c.variant in variants_of(robot) else "all"
+    cases = {"other_posture": trajectory(robot, variant, 2 * PERIOD, center=center + offset)}
+    if published:
+        cases["unseen_joint"] = trajectory(robot, "all" if variant == "six" else "six", 2 * PERIOD)
     model, _ = setup.seed(c.seed)
     gp = stack.gp
     prior = VarianceShrink.for_gp(gp).prior_var
@@ -496,8 +624,10 @@ def _far_from_data(c, setup, stack) -> dict:
         for name, rule, on in (("shrink", VarianceShrink.for_gp(gp), True), ("mean", MeanOnly(), True),
                                ("none", MeanOnly(), False)):
             law = LearnedComputedTorque(model, setup.kp, setup.kd, gp, rule, enabled=on)
-            rec = simulate(setup.plant(c.seed), law, traj, 2 * PERIOD,
-                           estimator=EncoderKalmanFilter(_design(c, c.counts_per_rev, 0.0)))
+            if stack.structure is not None:     # the learned structure frozen with the GP
+                law = StructuredTorque(law, stack.structure.basis, stack.structure.rls,
+                                       friction_velocity=c.friction_velocity, enabled=on)
+            rec = simulate(setup.plant(c.seed), law, traj, 2 * PERIOD, estimator=EncoderKalmanFilter(setup.design()))
             res.setdefault(case, {})[name] = {
                 "rms_error_norm": rms_norm(rec.e),
                 "eps_far_norm": rms_norm(rec.outputs["eps"]),
@@ -522,8 +652,17 @@ def report(results) -> str:
                      **{f"max {j[-1]} [deg]": math.degrees(x) for j, x in zip(names, r["max_error"])},
                      "wall [s]": r["wall_s"]})
     lines = [format_table(rows, list(rows[0]), {"RMS ||e|| [rad]": "{:.3e}", "last period [rad]": "{:.3e}"})]
-    lines.append(f"improvement (nominal / learned, last period): {m['improvement_last_period']:.1f}x; "
-                 f"realtime factor of the learned run {m['realtime_factor']:.2f}")
+    lines.append(f"{m['robot']}, learner {m['learner']}: improvement (nominal / learned, last period): "
+                 f"{m['improvement_last_period']:.1f}x; realtime factor of the learned run {m['realtime_factor']:.2f}")
+    if "learned_friction" in m:
+        lf = m["learned_friction"]
+        for k in ("viscous", "coulomb", "static"):
+            lines.append(f"  learned {k:8s} " + ", ".join(f"{e:.3f} ({t:g})" for e, t in zip(lf["estimate"][k],
+                                                                                              lf["true"][k])) +
+                         "   (learned (plant))")
+        w = lf["worst_relative_error_moving"]
+        lines.append(f"  worst relative error on the moving joints: viscous {100 * w['viscous']:.1f} %, Coulomb "
+                     f"{100 * w['coulomb']:.1f} %")
     for v, vm in m.get("variants", {}).items():
         lines.append(f"  variant {v}: nominal {vm['nominal']['last_period_rms_error_norm']:.3e}, learned "
                      f"{vm['learned']['last_period_rms_error_norm']:.3e}, oracle "
@@ -552,6 +691,12 @@ def report(results) -> str:
         lines.append(format_table(m["design_choices"], ["choice", "learned_last_period_rms_error_norm", "gp_updates",
                                                         "improvement"],
                                   {"learned_last_period_rms_error_norm": "{:.3e}", "improvement": "{:.1f}"}))
+        if "structure_choices" in m:
+            lines.append(format_table(m["structure_choices"], ["choice", "learned_last_period_rms_error_norm",
+                                                               "improvement"],
+                                      {"learned_last_period_rms_error_norm": "{:.3e}", "improvement": "{:.1f}"}))
+        if "learned_prediction" not in m:
+            return "\n".join(lines)
         lp = m["learned_prediction"]
         lines.append(f"Kalman prediction: kinematic q̈ RMSE {lp['kinematic']['rmse_qdd_causal']:.3f}, learned model "
                      f"{lp['learned_model']['rmse_qdd_causal']:.3f} rad/s²; tracking "
@@ -571,8 +716,10 @@ def _plot_per_joint(out):
 
     recs = out["recs"]
     names = out["metrics"]["joint_names"]
-    fig, axes = figure(4, 2, figsize=(12, 10), sharex=True)
-    for j, ax in enumerate(axes.ravel()[:7]):
+    n = len(names)
+    rows = (n + 1) // 2
+    fig, axes = figure(rows, 2, figsize=(12, 2.5 * rows), sharex=True, squeeze=False)
+    for j, ax in enumerate(axes.ravel()[:n]):
         for kind in RUNS:
             r = recs[kind]
             ax.plot(r.t, np.degrees(np.abs(r.e[:, j])), label=kind, **_STYLE[kind])
@@ -582,8 +729,10 @@ def _plot_per_joint(out):
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
     axes[0, 0].legend(fontsize=8)
-    axes.ravel()[7].set_visible(False)
-    fig.suptitle("iiwa7: absolute joint error, approximate FBL (nominal) vs online-learned vs oracle")
+    for ax in axes.ravel()[n:]:
+        ax.set_visible(False)
+    fig.suptitle(f"{out['metrics']['robot']}: absolute joint error, approximate FBL (nominal) vs online-learned "
+                 f"vs oracle")
     return fig
 
 
@@ -707,4 +856,32 @@ def _plot_variance_rule(out):
                       "unseen_joint": "far from the data: a joint that never moved"}[case], fontsize=10)
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3, which="both")
+    return fig
+
+
+def _plot_friction(out):
+    """Learned friction torque against velocity over the plant's, per joint (the structured learner's estimate at
+    the end of the default run); the shaded band is the velocity range of the test motion."""
+    from gp_control.experiments.plotting import figure
+    from robots.friction import friction_torque
+
+    st, robot = out["structure"], out["setup"].robot
+    rec = out["recs"]["learned"]
+    n = robot.n
+    fig, axes = figure(1, n, figsize=(3.6 * n, 3.6), squeeze=False)
+    for j, ax in enumerate(axes[0]):
+        vmax = float(np.max(np.abs(rec.v[:, j]))) or 0.1
+        v = np.linspace(-1.2 * vmax, 1.2 * vmax, 801)
+        V = np.zeros((v.size, n))
+        V[:, j] = v
+        true = -np.array([friction_torque(robot.friction, x) for x in V])[:, j]
+        ax.plot(v, true, color="k", lw=2.0, label="plant (documented)")
+        ax.plot(v, st.basis.friction_torque(st.rls.theta, v)[:, j], color="C0", lw=1.2, ls="--", label="learned")
+        ax.axvspan(-vmax, vmax, color="0.9", zorder=0)
+        ax.set_title(robot.joint_names[j], fontsize=9)
+        ax.set_xlabel("q̇ [rad/s]")
+        ax.grid(alpha=0.3)
+    axes[0, 0].set_ylabel("friction torque opposing motion [N·m]")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle("friction learned online (structured features) over the plant's")
     return fig
