@@ -122,7 +122,7 @@ class StructuredBasis:
         self._pin_data = model.model.createData()       # own working memory: the law's M̂, n̂ use model.data
         self._s = np.zeros(n)
         self._w = np.zeros(n)
-        self._views: dict = {}
+        self._views: list = []
 
     def new_matrix(self) -> np.ndarray:
         """A zeroed (n, p) feature matrix for :meth:`fill` (the views of its diagonal blocks are made here, once, so
@@ -132,7 +132,7 @@ class StructuredBasis:
         if self.rigid_body:
             views["armature"] = _diag_view(H[:, 10 * self.n:11 * self.n])
             views["Y"] = H[:, :10 * self.n]
-        self._views[id(H)] = (H, views)
+        self._views.append((H, views))
         return H
 
     def prior_std(self, tau_max, v_max, rel: float = 0.5, floor: float = 1e-3) -> np.ndarray:
@@ -147,10 +147,10 @@ class StructuredBasis:
         return std
 
     def _views_of(self, H):
-        entry = self._views.get(id(H))
-        if entry is None or entry[0] is not H:
-            raise ValueError("H must be a matrix made by this basis' new_matrix()")
-        return entry[1]
+        for M, views in self._views:                         # one or two matrices: a scan, no hashing
+            if M is H:
+                return views
+        raise ValueError("H must be a matrix made by this basis' new_matrix()")
 
     def friction_into(self, v: np.ndarray, H: np.ndarray) -> None:
         """Write Φ(v) into the diagonal friction blocks of H (allocation-free)."""

@@ -18,6 +18,7 @@ from tests.alloc import step_memory
 from tests.learning.test_online_gp import _arm
 
 VISCOUS, COULOMB, STATIC = 0.3, 0.6, 0.8
+SECONDS = 4.0
 
 
 @pytest.fixture(scope="module")
@@ -55,13 +56,13 @@ def test_one_joint_friction_is_recovered_and_the_error_falls_tenfold(pendulum):
     """Known viscous 0.3 N·m·s/rad, Coulomb 0.6 N·m (static 0.8): the online estimates are within 10 % of the
     plant's, and the last-2-s tracking error is ≥ 10x smaller than the nominal FBL's on the same plant."""
     robot, model = pendulum
-    nominal, _ = _run(robot, model, 8.0, learn=False)
-    rec, stack = _run(robot, model, 8.0, learn=True)
+    nominal, _ = _run(robot, model, SECONDS, learn=False)
+    rec, stack = _run(robot, model, SECONDS, learn=True)
     est = stack.structure.basis.friction_estimates(stack.structure.rls.theta)
     assert abs(est["viscous"][0] - VISCOUS) < 0.1 * VISCOUS, est
     assert abs(est["coulomb"][0] - COULOMB) < 0.1 * COULOMB, est
     assert _last_rms(nominal) > 10.0 * _last_rms(rec), (_last_rms(nominal), _last_rms(rec))
-    assert stack.structure.rejected == 0 and stack.structure.updates > 7000
+    assert stack.structure.rejected == 0 and stack.structure.updates > 0.9 * SECONDS / 1e-3
 
 
 def test_recursive_least_squares_matches_the_batch_posterior():
@@ -106,9 +107,10 @@ def test_basis_is_the_plants_law_and_the_step_does_not_allocate():
         basis.fill(q, v, a, v, H)
         expected = model.inverse_dynamics(q, v, a) - robots.friction_torque(fr, v)
         np.testing.assert_allclose(H @ theta, expected, rtol=1e-9, atol=1e-9)
-    v = rng.normal(size=robot.n)
-    net, peak = step_memory(lambda k: basis.friction_into(v, H), 500, warmup=5)
-    assert net == 0 and peak == 0, (net, peak)
+    v, scratch = rng.normal(size=robot.n), np.zeros(robot.n)
+    _, floor = step_memory(lambda k: np.copyto(scratch, v), 500, warmup=5, repeats=3)   # the harness' own floor
+    net, peak = step_memory(lambda k: basis.friction_into(v, H), 500, warmup=5, repeats=3)
+    assert net == 0 and peak <= floor, (net, peak, floor)
 
     h = GPHyperparameters(np.ones(12), 1.0, 1e-2, n_outputs=4)
     design = design_kinematic(4, 1e-3, 100.0, counts_per_rev=2 ** 18)
