@@ -18,6 +18,11 @@ learner's targets y = u + ε − q̈ would contain the GP's own output and the G
 * ``period_us`` — everything the loop does in one period: the above plus the learner's step (the pair of step
   k − L from the smoother, the GP update with it).
 
+The structured learner (``gpc run online-fbl --learner structured``: rigid-body and friction features by RLS beside
+the residual GP, :mod:`gp_control.learning.friction_features`) is timed the same way with the shared dictionary
+(``structured``): its law adds one Pinocchio regressor and a matrix-vector product to the latency, its learner one
+regressor, one RNEA and the RLS update to the period. ``--robot`` replays that robot's run.
+
 Medians and 99th percentiles over ``steps`` steps. The peer, measured in the same process, is the nominal loop
 (the same estimator and feedback linearization, no GP): ``latency_over_nominal``. ``realtime_factor`` is the
 whole learning experiment — MuJoCo plant, estimator, controller, GP and learner — simulated seconds per wall
@@ -42,6 +47,7 @@ class Config(ExperimentConfig):
     steps: int = param(12000, "recorded steps replayed through the controller (1 ms each)", lo=1000, hi=10 ** 6,
                        quick=2000)
     budgets: tuple[int, ...] = param((100, 300), "dictionary budgets M", lo=10, hi=5000)
+    robot: str = param("iiwa7", "robot whose online-fbl run is replayed (a shipped name or a description path)")
     seconds: float = param(16.0, "simulated time of the real-time-factor run", unit="s", lo=1.0, hi=600.0,
                            quick=4.0)
 
@@ -56,6 +62,8 @@ def _replay(stack, data, t):
 
     est, law, learner = stack.estimator, stack.controller, stack.learner
     law.enabled = False      # open-loop replay: predict every step, apply nothing (module docstring)
+    if hasattr(law, "law"):
+        law.law.enabled = False  # the structured torque's inner learned computed torque, likewise
     Z, QD, VD, AD, TAU = data
     N = Z.shape[0]
     ref = Reference(Z.shape[1])
@@ -89,21 +97,21 @@ def run(config: Config, progress: bool = False):
     from gp_control.experiments.results import Results
 
     c = config
-    fc = fbl.Config(quick=c.quick, seed=c.seed, robustness=False)
+    fc = fbl.Config(quick=c.quick, seed=c.seed, robustness=False, robot=c.robot)
     with threadpool_limits(1):
         setup = fbl._Setup(fc)
         model, hyper = setup.seed(c.seed)
         seconds = c.steps * 1e-3
-        traj = fbl.trajectory(setup.robot, fc.variant, seconds)
+        traj = fbl.trajectory(setup.robot, fbl.variants_of(setup.robot)[0], seconds)
         rec, _, _ = fbl.run_learning(setup, traj, kind="learned", seed=c.seed, seconds=seconds, progress=progress)
         data = (rec.q_meas, rec.q_d, rec.v_d, rec.a_d, rec.tau_applied)
-        design = fbl._design(fc, fc.counts_per_rev, 0.0)
+        design = setup.design()
         results, sizes = {}, {}
-        for share in (True, False):
+        for mode, share, learner in (("shared", True, "gp"), ("ard", False, "gp"), ("structured", True, "structured")):
             h = setup.seed(c.seed, shared=share)[1]   # the other mode gets its own fit on the same excitation
-            mode = "shared" if share else "ard"
             for M in c.budgets:
-                stack = setup.stack(model, h, design, budget=M, share_dictionary=share, novelty_threshold=FILL_NOVELTY)
+                stack = setup.stack(model, h, design, budget=M, share_dictionary=share, novelty_threshold=FILL_NOVELTY,
+                                    learner=learner)
                 _replay(stack, data, rec.t)                 # fill the dictionary
                 lat, per = _replay(stack, data, rec.t)
                 key = f"M{M}"
@@ -112,8 +120,10 @@ def run(config: Config, progress: bool = False):
         nominal = setup.stack(model, hyper, design, enabled=False)
         lat_n, per_n = _replay(nominal, data, rec.t)
         # the whole learning experiment (plant included), the learned run with the experiment's defaults
-        traj_rt = fbl.trajectory(setup.robot, fc.variant, c.seconds)
+        traj_rt = fbl.trajectory(setup.robot, fbl.variants_of(setup.robot)[0], c.seconds)
         _, _, wall = fbl.run_learning(setup, traj_rt, kind="learned", seed=c.seed, seconds=c.seconds)
+        _, _, wall_s = fbl.run_learning(setup, traj_rt, kind="learned", seed=c.seed, seconds=c.seconds,
+                                        learner="structured")
     used = "shared" if fc.share_dictionary else "ard"
     metrics = {
         "steps": c.steps, "budgets": list(c.budgets), "blas_threads": 1, "experiment_uses": used,
@@ -123,7 +133,12 @@ def run(config: Config, progress: bool = False):
         "nominal_loop": {"latency_us": _pct(lat_n), "period_us": _pct(per_n)},
         "latency_over_nominal": {k: v["latency_us"]["median"] / float(np.median(lat_n) * 1e6)
                                  for k, v in results[used].items()},
-        "realtime_factor": c.seconds / wall, "realtime_run_s": c.seconds,
+        "over_nominal": {mode: {k: {w: v[w]["median"] / float(np.median(ref) * 1e6)
+                                    for w, ref in (("latency_us", lat_n), ("period_us", per_n))}
+                                for k, v in d.items()} for mode, d in results.items()},
+        "robot": setup.robot.name,
+        "realtime_factor": c.seconds / wall, "realtime_factor_structured": c.seconds / wall_s,
+        "realtime_run_s": c.seconds,
         "load_average_at_end": _loadavg(),
     }
     return Results(
@@ -135,7 +150,9 @@ def run(config: Config, progress: bool = False):
               "period_us": "median / p99 / mean µs of the whole step incl. the GP update and the smoother",
               "by_mode": "the same for the shared dictionary and for ARD per joint",
               "nominal_loop": "the peer: the same loop without the GP",
-              "realtime_factor": "the whole learning experiment, simulated seconds / wall seconds"},
+              "over_nominal": "median latency and period of each mode and budget / the nominal loop's",
+              "realtime_factor": "the whole learning experiment, simulated seconds / wall seconds",
+              "realtime_factor_structured": "the same with the structured learner"},
         figures={"loop_latency.png": lambda: _plot(metrics)},
         data={"latency_s": np.asarray(lat), "period_s": np.asarray(per)},
     )
@@ -165,7 +182,8 @@ def report(results) -> str:
     f = {k: "{:.1f}" for k in rows[0] if "[us]" in k or "p99" in k}
     return "\n".join([format_table(rows, list(rows[0]), f),
                       f"the experiment uses the {m['experiment_uses']} dictionary; realtime factor of the learning "
-                      f"experiment {m['realtime_factor']:.2f} ({m['realtime_run_s']:g} s simulated); load average "
+                      f"experiment {m['realtime_factor']:.2f} (structured learner {m['realtime_factor_structured']:.2f}; "
+                      f"{m['realtime_run_s']:g} s simulated); load average "
                       f"{', '.join(f'{x:.1f}' for x in m['load_average_at_end'])}"])
 
 

@@ -267,8 +267,9 @@ class StructuredTorque:
     """The learned computed torque plus the learned structure Y(q̂, q̂̇, u)Δπ̂ + Φ(v_f)β̂ (module docstring).
 
     ``law`` is a :class:`~gp_control.control.LearnedComputedTorque` (or any law with ``outputs["u"]``);
-    ``friction_velocity`` ``"reference"`` (q̇_d) or ``"estimate"`` (q̂̇). ``enabled=False`` adds nothing.
-    Outputs: the law's, plus ``tau_struct`` (the added torque).
+    ``friction_velocity`` ``"reference"`` (q̇_d) or ``"estimate"`` (q̂̇). ``enabled=False`` evaluates and
+    records the structured torque but does not add it (as the law does with ε). Outputs: the law's, plus
+    ``tau_struct`` (the structured torque).
     """
 
     def __init__(self, law, basis: StructuredBasis, rls: RecursiveLeastSquares, *,
@@ -295,14 +296,13 @@ class StructuredTorque:
 
     def compute(self, t, state, ref, out):
         self.law.compute(t, state, ref, out)                 # τ = M̂(u + ε) + n̂
-        if not self.enabled:
-            return out
         vf = ref.v if self.friction_velocity == "reference" else state.v
         self.basis.fill(state.q, state.v, self._u, vf, self.H)
         self.rls.predict(self.H, self.tau_struct)            # Y(q̂, q̂̇, u)Δπ̂ + Φ(v_f)β̂
         if not math.isfinite(float(self.tau_struct.dot(self.tau_struct))):
             raise FloatingPointError(f"structured torque is not finite ({self.tau_struct}); refusing to send it")
-        out += self.tau_struct
+        if self.enabled:
+            out += self.tau_struct                           # τ += Y Δπ̂ + Φ β̂
         return out
 
     def __repr__(self) -> str:

@@ -70,3 +70,27 @@ def test_loop_bench_structure():
     assert m["realtime_factor"] > 0
     for name, make in res.figures.items():
         assert not unlabeled_axes(make()), name
+
+
+@pytest.mark.slow
+def test_wam_with_the_structured_learner_reports_its_friction(tmp_path):
+    """``--robot wam4 --learner structured`` (quick): the motion follows the limits rule (every joint moves), the
+    learned friction is in metrics.json against the plant's documented values, with its figure; learning beats
+    the nominal law in one 4 s period."""
+    import robots
+
+    cfg = X.Config(quick=True, robustness=False, robot="wam4", learner="structured", excitation_seconds=1.5,
+                   fit_iterations=10)
+    res = X.run(cfg)
+    write_results(tmp_path / "run", res, experiment=X.NAME, config=cfg)
+    m = read_metrics(tmp_path / "run")
+    robot = robots.load("wam4")
+    assert m["robot"] == "wam4" and m["trajectory"]["source"] == "limits rule"
+    assert m["trajectory"]["amplitude"] == pytest.approx(np.minimum(0.15 * np.asarray(robot.q_range), 0.6).tolist())
+    lf = m["learned_friction"]
+    assert lf["true"]["coulomb"] == pytest.approx(list(robot.friction.coulomb))
+    assert len(lf["estimate"]["viscous"]) == 4 and all(lf["moving_joints"])
+    assert m["learned"]["last_period_rms_error_norm"] < 0.5 * m["nominal"]["last_period_rms_error_norm"]
+    assert "learned_friction.png" in res.figures
+    for name, make in res.figures.items():
+        assert not unlabeled_axes(make()), name
