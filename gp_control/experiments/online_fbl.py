@@ -59,7 +59,7 @@ LEARNERS = ("gp", "structured")
 class Config(ExperimentConfig):
     robot: str = param("iiwa7", "robot: a shipped name (iiwa7, wam4) or a URDF/MJCF path; the test motion is the "
                                 "published one (iiwa7) or follows from the joint limits")
-    learner: str = param("gp", "what learns: the sparse GP alone, or explicit rigid-body and friction features "
+    learner: str = param("structured", "what learns: the sparse GP alone, or explicit rigid-body and friction features "
                                "(RLS) plus the residual GP", choices=LEARNERS)
     friction_velocity: str = param("reference", "velocity in the law's friction features (structured learner): "
                                                 "the reference q̇_d or the estimate", choices=("reference", "estimate"))
@@ -420,7 +420,7 @@ def _run(c: Config, progress: bool) -> dict:
             metrics["improvement_last_period"] = vm["improvement_last_period"]
     metrics["realtime_factor"] = metrics["learned"]["realtime_factor"]
     if learned_stack.structure is not None:
-        metrics["learned_friction"] = learned_friction(learned_stack.structure, robot, A > 0)
+        metrics["learned_friction"] = learned_friction(learned_stack.structure, robot, _moving(robot, variant))
         out_friction = learned_stack.structure
     else:
         out_friction = None
@@ -561,11 +561,19 @@ def _structure_choices(c, setup, traj, metrics):
         rec, st, _ = run_learning(setup, traj, kind="learned", seed=c.seed, **opt)
         row = {"choice": label, "learned_last_period_rms_error_norm": _last_period_norm(rec)}
         if st.structure is not None:
-            row["friction"] = learned_friction(st.structure, setup.robot, motion(setup.robot)[0] > 0)["estimate"]
+            row["friction"] = learned_friction(st.structure, setup.robot, _moving(setup.robot, c.variant))["estimate"]
         rows.append(row)
     for r in rows:
         r["improvement"] = nom / r["learned_last_period_rms_error_norm"]
     metrics["structure_choices"] = rows
+
+
+def _moving(robot, variant) -> np.ndarray:
+    """The joints the test motion of ``variant`` moves."""
+    A, _, _, published = motion(robot)
+    if variant == "six" and published:
+        A[-1] = 0.0
+    return A != 0
 
 
 def _saturated(rec, robot) -> float:
@@ -868,8 +876,12 @@ def _plot_friction(out):
     st, robot = out["structure"], out["setup"].robot
     rec = out["recs"]["learned"]
     n = robot.n
-    fig, axes = figure(1, n, figsize=(3.6 * n, 3.6), squeeze=False)
-    for j, ax in enumerate(axes[0]):
+    cols = min(n, 4)
+    rows = -(-n // cols)
+    fig, axes = figure(rows, cols, figsize=(3.6 * cols, 3.4 * rows), squeeze=False)
+    for ax in axes.ravel()[n:]:
+        ax.set_visible(False)
+    for j, ax in enumerate(axes.ravel()[:n]):
         vmax = float(np.max(np.abs(rec.v[:, j]))) or 0.1
         v = np.linspace(-1.2 * vmax, 1.2 * vmax, 801)
         V = np.zeros((v.size, n))
@@ -880,8 +892,8 @@ def _plot_friction(out):
         ax.axvspan(-vmax, vmax, color="0.9", zorder=0)
         ax.set_title(robot.joint_names[j], fontsize=9)
         ax.set_xlabel("q̇ [rad/s]")
+        ax.set_ylabel("friction torque opposing motion [N·m]" if j % cols == 0 else "τ_f [N·m]")
         ax.grid(alpha=0.3)
-    axes[0, 0].set_ylabel("friction torque opposing motion [N·m]")
     axes[0, 0].legend(fontsize=8)
     fig.suptitle("friction learned online (structured features) over the plant's")
     return fig
