@@ -21,7 +21,8 @@ learner's targets y = u + ε − q̈ would contain the GP's own output and the G
 The structured learner (``gpc run online-fbl --learner structured``: rigid-body and friction features by RLS beside
 the residual GP, :mod:`gp_control.learning.friction_features`) is timed the same way with the shared dictionary
 (``structured``): its law adds one Pinocchio regressor and a matrix-vector product to the latency, its learner one
-regressor, one RNEA and the RLS update to the period. ``--robot`` replays that robot's run.
+regressor, one RNEA and the RLS update to the period; ``structured, every 5`` updates the GP and the RLS with every
+5th sample (``gpc run online-fbl --every 5``). ``--robot`` replays that robot's run.
 
 Medians and 99th percentiles over ``steps`` steps. The peer, measured in the same process, is the nominal loop
 (the same estimator and feedback linearization, no GP): ``latency_over_nominal``. ``realtime_factor`` is the
@@ -39,6 +40,7 @@ from gp_control.experiments.config import ExperimentConfig, param
 
 NAME = "loop"
 FILL_NOVELTY = 1e-4
+STRUCTURED_EVERY = 5
 HELP = "benchmark: the online-learning FBL step (latency and period at M = 100, 300) and the real-time factor"
 
 
@@ -107,11 +109,13 @@ def run(config: Config, progress: bool = False):
         data = (rec.q_meas, rec.q_d, rec.v_d, rec.a_d, rec.tau_applied)
         design = setup.design()
         results, sizes = {}, {}
-        for mode, share, learner in (("shared", True, "gp"), ("ard", False, "gp"), ("structured", True, "structured")):
+        modes = (("shared", True, "gp", 1), ("ard", False, "gp", 1), ("structured", True, "structured", 1),
+                 (f"structured, every {STRUCTURED_EVERY}", True, "structured", STRUCTURED_EVERY))
+        for mode, share, learner, every in modes:
             h = setup.seed(c.seed, shared=share)[1]   # the other mode gets its own fit on the same excitation
             for M in c.budgets:
                 stack = setup.stack(model, h, design, budget=M, share_dictionary=share, novelty_threshold=FILL_NOVELTY,
-                                    learner=learner)
+                                    learner=learner, every=every)
                 _replay(stack, data, rec.t)                 # fill the dictionary
                 lat, per = _replay(stack, data, rec.t)
                 key = f"M{M}"
@@ -124,7 +128,7 @@ def run(config: Config, progress: bool = False):
         _, _, wall = fbl.run_learning(setup, traj_rt, kind="learned", seed=c.seed, seconds=c.seconds)
         _, _, wall_s = fbl.run_learning(setup, traj_rt, kind="learned", seed=c.seed, seconds=c.seconds,
                                         learner="structured")
-    used = "shared" if fc.share_dictionary else "ard"
+    used = "structured" if fc.learner == "structured" else ("shared" if fc.share_dictionary else "ard")
     metrics = {
         "steps": c.steps, "budgets": list(c.budgets), "blas_threads": 1, "experiment_uses": used,
         "latency_us": {k: v["latency_us"] for k, v in results[used].items()},
@@ -181,7 +185,7 @@ def report(results) -> str:
                  "period p99": m["nominal_loop"]["period_us"]["p99"]})
     f = {k: "{:.1f}" for k in rows[0] if "[us]" in k or "p99" in k}
     return "\n".join([format_table(rows, list(rows[0]), f),
-                      f"the experiment uses the {m['experiment_uses']} dictionary; realtime factor of the learning "
+                      f"the experiment uses the {m['experiment_uses']} mode; realtime factor of the learning "
                       f"experiment {m['realtime_factor']:.2f} (structured learner {m['realtime_factor_structured']:.2f}; "
                       f"{m['realtime_run_s']:g} s simulated); load average "
                       f"{', '.join(f'{x:.1f}' for x in m['load_average_at_end'])}"])

@@ -1,16 +1,26 @@
-r"""``gpc run online-fbl``: online-learning approximate feedback linearization on the iiwa, from encoders only.
+r"""``gpc run online-fbl``: online-learning approximate feedback linearization from encoders only (iiwa7 default).
 
 The headline experiment (the lecture's "On-line learning scheme"; Capotondi et al., CoRL 2019; setup in
 ``../shared/reference/experiments.md`` §1): the controller knows the iiwa's dynamics only to ±``model_error``
 and nothing of its friction, sees only 2^18-count encoder positions, and learns the feedback-linearization
 error while it runs (:class:`gp_control.learning.OnlineLearningFBL`).
 
-Plant: MuJoCo iiwa7 with viscous + Coulomb + Stribeck friction and armature (plant only), encoders, 1 ms control.
-Trajectory (``variant``): ``six`` — joints 1–6 on sinusoids about the home posture, joint 7 at rest (the paper's
+Robot (``robot``): ``iiwa7`` (default), ``wam4`` or any fully actuated arm's URDF/MJCF path. Plant: MuJoCo with
+the robot's documented viscous + Coulomb + Stribeck friction and armature (plant only), encoders, 1 ms control.
+
+Learner (``learner``): ``structured`` (default) — explicit rigid-body and friction features whose weights are
+learned by recursive least squares on the inverse-dynamics torque residual, beside the residual sparse GP
+(:mod:`gp_control.learning.friction_features`; the friction features at ``friction_velocity``); ``gp`` — the sparse
+GP alone (the paper's scheme). The learned friction is reported per joint against the plant's
+(``learned_friction``, ``learned_friction.png``).
+
+Trajectory on the iiwa (``variant``): ``six`` — joints 1–6 on sinusoids about the home posture, joint 7 at rest (the paper's
 task); ``all`` — every joint moving (the lecture's variant). Amplitudes (0.9, 0.7, 0.45, 0.8, 0.65, 0.8, 0.8)
 rad and frequencies (0.25, 0.25, 0.5, 0.25, 0.5, 0.5, 0.5) Hz: every joint reaches 55–84 % of its velocity
 limit, joints 1, 2, 4 swing over 30–45 % of their range, and the motion is periodic with period
-:data:`PERIOD` = 4 s ("last period" = the last 4 s of a run).
+:data:`PERIOD` = 4 s ("last period" = the last 4 s of a run). A robot without a published task (:data:`PUBLISHED`)
+gets its motion from its limits (:func:`motion`): about ``q_center``, amplitude min(15 % of the range, 0.6 rad),
+0.25 Hz on the 1st, 3rd, … joint and 0.5 Hz on the others, every joint moving (the same 4 s period).
 
 Three runs on the same plant and trajectory: ``nominal`` (approximate FBL on the wrong model, no learning,
 encoder-only Kalman state), ``learned`` (the same + the online GP), ``oracle`` (exact model, exact friction
@@ -79,7 +89,7 @@ class Config(ExperimentConfig):
     rule: str = param("shrink", "variance rule for the correction", choices=("shrink", "gate", "mean"))
     pairing: str = param("command", "training pairs: x = (q, q̇, u) ('command') or (q, q̇, q̈) ('inverse')",
                          choices=("command", "inverse"))
-    every: int = param(1, "update the GP with every m-th sample", lo=1, hi=1000)
+    every: int = param(1, "update the GP (and the structured features' RLS) with every m-th sample", lo=1, hi=1000)
     lag: int = param(20, "fixed-lag smoother lag of the learning targets", unit="steps", lo=1, hi=500)
     jerk_density: float = param(100.0, "jerk spectral density of the encoder-only Kalman filter", unit="rad²/s⁵",
                                 lo=0.0, lo_open=True, hi=1e12)
@@ -187,6 +197,9 @@ class _Setup:
 
         self.c = c
         self.robot = robots.load(c.robot)
+        if not np.all(self.robot.actuated):
+            raise ConfigError("robot", f"{self.robot.name} has passive joints (actuated {list(self.robot.actuated)}); "
+                                       f"feedback linearization needs a fully actuated arm")
         self.n = n = self.robot.n
         self.exact = robots.NominalModel(self.robot)
         self.kp, self.kd = c.omega ** 2 * np.ones(n), 2 * c.omega * np.ones(n)
@@ -231,21 +244,23 @@ class _Setup:
     def design(self, counts=None, noise=0.0):
         return _design(self.c, counts or self.c.counts_per_rev, noise, self.n)
 
-    def structure(self, learner=None, friction_velocity=None):
-        """The ``structure`` options of :meth:`OnlineLearningFBL.build` for ``learner`` (None: the GP alone)."""
+    def structure(self, learner=None, friction_velocity=None, every=None):
+        """The ``structure`` options of :meth:`OnlineLearningFBL.build` for ``learner`` (None: the GP alone); the
+        RLS is updated with every ``every``-th sample, as the GP (default: the config's ``every``)."""
         c = self.c
         if (learner or c.learner) != "structured":
             return None
         return {"tau_max": np.asarray(self.robot.tau_max), "v_max": np.asarray(self.robot.v_max),
-                "friction_velocity": friction_velocity or c.friction_velocity}
+                "friction_velocity": friction_velocity or c.friction_velocity, "every": every or c.every}
 
     def stack(self, model, hyper, design, *, enabled=True, gp=None, learner=None, friction_velocity=None, **kw):
         from gp_control.learning import OnlineLearningFBL
 
         c = self.c
+        every = kw.pop("every", c.every)
         opts = dict(lag=c.lag, budget=c.budget, share_dictionary=c.share_dictionary, novelty_threshold=c.novelty,
-                    forgetting=c.forgetting, rule=c.rule, pairing=c.pairing, every=c.every,
-                    structure=self.structure(learner, friction_velocity))
+                    forgetting=c.forgetting, rule=c.rule, pairing=c.pairing, every=every,
+                    structure=self.structure(learner, friction_velocity, every))
         opts.update(kw)
         return OnlineLearningFBL.build(model, self.kp, self.kd, hyper, design, enabled=enabled, gp=gp, **opts)
 

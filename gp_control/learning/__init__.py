@@ -4,13 +4,19 @@
   encoder positions (online-learning approximate feedback linearization);
 * :class:`OnlineLearningFBL` – that controller as one component (law + Kalman/fixed-lag estimator + GP + learner),
   and :func:`fit_correction_hyperparameters` (GPyTorch on a short excitation run);
+* :class:`StructuredTorque` / :class:`StructuredLearner` – explicit rigid-body and friction features with weights by
+  recursive least squares (:class:`RecursiveLeastSquares` on a :class:`StructuredBasis`) beside the residual GP, a
+  GP with explicit basis functions (Rasmussen & Williams §2.7); ``OnlineLearningFBL.build(..., structure=...)``;
 * :class:`AccelerationLearner` – the active and passive joints' acceleration perturbations of an arm with one
   passive joint (Pendubot swing-up by iterative learning): online during a trial, refitted on all data after each
   trial (:func:`pfl_acceleration_targets` forms its targets).
 """
 from gp_control.learning.acceleration import AccelerationLearner, pfl_acceleration_targets
+from gp_control.learning.friction_features import (RecursiveLeastSquares, StructuredBasis, StructuredLearner,
+                                                   StructuredTorque, add_structure)
 from gp_control.learning.online_fbl import LearnedForwardDynamics, OnlineLearningFBL, fit_correction_hyperparameters
 from gp_control.learning.online_gp import OnlineGPLearner, acceleration_targets
 
 __all__ = ["OnlineGPLearner", "OnlineLearningFBL", "LearnedForwardDynamics", "acceleration_targets",
-           "fit_correction_hyperparameters", "AccelerationLearner", "pfl_acceleration_targets"]
+           "fit_correction_hyperparameters", "AccelerationLearner", "pfl_acceleration_targets", "StructuredBasis",
+           "RecursiveLeastSquares", "StructuredTorque", "StructuredLearner", "add_structure"]
