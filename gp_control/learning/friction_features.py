@@ -35,7 +35,7 @@ joint 2, 0.38 for 0.5 on joint 3); with them both are recovered to ~1 %.
 
 The estimate is Bayesian linear regression, computed recursively (RLS in Kalman form, :class:`RecursiveLeastSquares`):
 prior θ ~ N(0, P₀) (the nominal model, no friction), noise variance per joint, exponential forgetting bounded by
-the prior's trace (no covariance wind-up in unexcited directions).
+the prior's trace (a bounded covariance wind-up in unexcited directions).
 
 The law
 -------
@@ -207,8 +207,9 @@ class RecursiveLeastSquares:
         s = h^\top P h + R_i,\quad k = P h / s,\quad \theta \leftarrow \theta + k\,(r_i - h^\top\theta),\quad
         P \leftarrow P - k\,(P h)^\top
 
-    then :math:`P \leftarrow P / \lambda` (forgetting factor λ) while trace(P) < trace(P₀) (bounded forgetting:
-    directions the data do not excite stop growing at the prior).
+    then :math:`P \leftarrow P / \lambda` (forgetting factor λ) while trace(P) < trace(P₀): bounded forgetting,
+    the total covariance never grows past the prior's, so directions the data stop exciting cannot wind up without
+    bound (they can still grow past their own prior variance, up to that total).
 
     Parameters
     ----------
