@@ -112,7 +112,7 @@ def run(config: Config, progress: bool = False):
         modes = (("shared", True, "gp", 1), ("ard", False, "gp", 1), ("structured", True, "structured", 1),
                  (f"structured, every {STRUCTURED_EVERY}", True, "structured", STRUCTURED_EVERY))
         for mode, share, learner, every in modes:
-            h = setup.seed(c.seed, shared=share)[1]   # the other mode gets its own fit on the same excitation
+            h = setup.seed(c.seed, shared=share, learner=learner)[1]   # each mode its own fit, same excitation
             for M in c.budgets:
                 stack = setup.stack(model, h, design, budget=M, share_dictionary=share, novelty_threshold=FILL_NOVELTY,
                                     learner=learner, every=every)

@@ -204,6 +204,7 @@ class _Setup:
         self.exact = robots.NominalModel(self.robot)
         self.kp, self.kd = c.omega ** 2 * np.ones(n), 2 * c.omega * np.ones(n)
         self._seed = {}
+        self._excitations = {}
         self.fit_wall = {}
 
     def plant(self, seed, counts=None, noise=0.0, friction="default"):
@@ -212,15 +213,15 @@ class _Setup:
         return robots.Plant(self.robot, seed=seed, counts_per_rev=counts or self.c.counts_per_rev,
                             encoder_noise=noise, friction=friction)
 
-    def seed(self, s: int, shared: bool | None = None):
+    def seed(self, s: int, shared: bool | None = None, learner: str | None = None):
         """(perturbed model, hyperparameters) of model-error seed ``s`` (cached); ``shared`` overrides the
-        config's dictionary mode for the fit (one set of lengthscales for all joints, or ARD per joint)."""
+        config's dictionary mode for the fit (one set of lengthscales for all joints, or ARD per joint), ``learner``
+        the config's learner (the structured learner's GP is fitted on what the features leave)."""
         c = self.c
         shared = c.share_dictionary if shared is None else bool(shared)
-        key = (s, shared)
+        learner = learner or c.learner
+        key = (s, shared, learner)
         if key not in self._seed:
-            from gp_control.control import ComputedTorque
-            from gp_control.experiments.runner import simulate
             from gp_control.learning import fit_correction_hyperparameters
 
             model = self.exact.perturbed(c.model_error, s) if c.model_error > 0 else self.exact.copy()
@@ -228,18 +229,27 @@ class _Setup:
             if c.hyper == "defaults":
                 hyper = default_hyperparameters(self.robot, model)
             else:
-                design = self.design()
-                from gp_control.estimation import EncoderKalmanFilter
-
-                ex = excitation_trajectory(self.robot, c.excitation_seconds)
-                rec = simulate(self.plant(s), ComputedTorque(model, self.kp, self.kd), ex, c.excitation_seconds,
-                               estimator=EncoderKalmanFilter(design))
-                hyper, _, _ = fit_correction_hyperparameters(rec, design, pairing=c.pairing, shared=shared,
-                                                             iterations=c.fit_iterations, seed=s)
-            if shared == c.share_dictionary:
+                rec = self._excitation(s, model)
+                structure = self.structure(learner) if c.pairing == "command" else None
+                hyper, _, _ = fit_correction_hyperparameters(rec, self.design(), pairing=c.pairing, shared=shared,
+                                                             iterations=c.fit_iterations, seed=s, model=model,
+                                                             structure=structure)
+            if shared == c.share_dictionary and learner == c.learner:
                 self.fit_wall[s] = time.perf_counter() - t0
             self._seed[key] = (model, hyper)
         return self._seed[key]
+
+    def _excitation(self, s: int, model):
+        """The excitation run of seed ``s`` (the nominal law on :func:`excitation_trajectory`; cached)."""
+        if s not in self._excitations:
+            from gp_control.control import ComputedTorque
+            from gp_control.estimation import EncoderKalmanFilter
+            from gp_control.experiments.runner import simulate
+
+            ex = excitation_trajectory(self.robot, self.c.excitation_seconds)
+            self._excitations[s] = simulate(self.plant(s), ComputedTorque(model, self.kp, self.kd), ex,
+                                            self.c.excitation_seconds, estimator=EncoderKalmanFilter(self.design()))
+        return self._excitations[s]
 
     def design(self, counts=None, noise=0.0):
         return _design(self.c, counts or self.c.counts_per_rev, noise, self.n)
@@ -572,7 +582,7 @@ def _structure_choices(c, setup, traj, metrics):
     for label, opt in ((f"structured, friction at the {other} velocity", {"friction_velocity": other}),
                        ("friction features only (no rigid-body columns)",
                         {"structure": {**setup.structure(), "rigid_body": False}}),
-                       ("the GP alone", {"learner": "gp"})):
+                       ("the GP alone", {"learner": "gp", "hyper": setup.seed(c.seed, learner="gp")[1]})):
         rec, st, _ = run_learning(setup, traj, kind="learned", seed=c.seed, **opt)
         row = {"choice": label, "learned_last_period_rms_error_norm": _last_period_norm(rec)}
         if st.structure is not None:

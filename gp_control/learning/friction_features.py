@@ -392,3 +392,44 @@ def add_structure(model, law, gp_learner, *, tau_max, v_max, rigid_body: bool = 
     torque = StructuredTorque(law, basis, rls, friction_velocity=friction_velocity, enabled=enabled)
     learner = StructuredLearner(gp_learner, basis, rls, tau_max=tau_max, every=every, enabled=enabled)
     return torque, learner
+
+
+def structure_residual_targets(rec, smoothed, model, X, Y, *, start: int, stride: int, tau_max, v_max,
+                               rigid_body: bool = True, v_smooth: float = 0.01, v_stribeck: float | None = 0.05,
+                               noise_rel: float = 0.005, **_):
+    r"""The residual GP's training targets on an excitation run: what the structure leaves of y = a − q̈.
+
+    The structure is first fitted in one batch as the RLS would (same features, prior and noise; the
+    inverse-dynamics residual of the RTS-smoothed ``smoothed`` states, rows ``start::stride`` of ``rec``), then its
+    acceleration at the command pairing's input, :math:`\hat M(\tilde q)^{-1} h(\tilde q, \tilde v, u; \tilde v)\,
+    \theta`, is removed from each target: :math:`y_{res} = y - \hat M^{-1} h\,\theta`. The GP with explicit basis
+    functions fits its hyperparameters on what the basis leaves (Rasmussen & Williams §2.7); fitted on the raw
+    targets instead, the GP takes the friction's size for its signal and the online residual (mostly the smoothed
+    q̈'s error) for signal too. ``X``, ``Y``: the pairs of :func:`~gp_control.learning.acceleration_targets` for the
+    same rows (``"command"`` pairing). Returns ``(Y_res, theta)``.
+    """
+    basis = StructuredBasis(model, rigid_body=rigid_body, v_smooth=v_smooth, v_stribeck=v_stribeck)
+    tau_max = as_vector("tau_max", tau_max, model.n)
+    rows = np.arange(start, rec.q.shape[0], stride)
+    Q, V, A = (np.asarray(getattr(smoothed, k))[rows] for k in ("q", "v", "a"))
+    tau = np.clip(rec.tau[rows], -tau_max, tau_max)
+    ok = np.isfinite(np.hstack([Q, V, A, tau])).all(1)
+    H = basis.new_matrix()
+    Hs, rs = [], []
+    for k in np.flatnonzero(ok):
+        basis.fill(Q[k], V[k], A[k], V[k], H)
+        Hs.append(H.copy())
+        rs.append(tau[k] - model.inverse_dynamics(Q[k], V[k], A[k]))       # r = sat(τ) − ÎD(q̃, ṽ, ã)
+    Hm, r = np.vstack(Hs), np.concatenate(rs)
+    w = np.tile(1.0 / (noise_rel * tau_max) ** 2, len(Hs))
+    prior = basis.prior_std(tau_max, v_max)
+    theta = np.linalg.solve(np.diag(1.0 / prior ** 2) + Hm.T @ (w[:, None] * Hm), Hm.T @ (w * r))   # BLR mean
+    if X.shape[0] != len(Hs):
+        raise ValueError(f"X has {X.shape[0]} rows; the excitation run gives {len(Hs)} finite rows at this stride")
+    n = model.n
+    Yres = np.array(Y, float)
+    for i, k in enumerate(np.flatnonzero(ok)):
+        u = X[i, 2 * n:]
+        basis.fill(Q[k], V[k], u, V[k], H)
+        Yres[i] -= np.linalg.solve(model.mass_matrix(Q[k]), H @ theta)      # y − M̂⁻¹ h(q̃, ṽ, u) θ
+    return Yres, theta

@@ -129,13 +129,17 @@ class LearnedForwardDynamics:
 
 def fit_correction_hyperparameters(rec, design, *, pairing: str = "command", shared: bool = False,
                                    start_s: float = 0.2, stride: int = 5, max_points: int = 600,
-                                   iterations: int = 60, lr: float = 0.1, seed: int = 0):
+                                   iterations: int = 60, lr: float = 0.1, seed: int = 0, model=None,
+                                   structure: dict | None = None):
     """GP hyperparameters from an excitation run (a :class:`Recording` of the nominal law, encoders only).
 
     The run's encoder positions are RTS-smoothed with ``design``, the training pairs are formed as online
     (:func:`~gp_control.learning.acceleration_targets`), every ``stride``-th step after ``start_s``, and
     :func:`~gp_control.gp.fit_hyperparameters` (GPyTorch, type-II ML) fits them on ``max_points`` of them.
-    Returns ``(hyper, X, Y)``.
+    With ``structure`` (the options of :meth:`OnlineLearningFBL.build`; ``model`` the nominal model) the targets
+    are first reduced to what the structured features leave
+    (:func:`~gp_control.learning.friction_features.structure_residual_targets`): the hyperparameters of the
+    *residual* GP. Returns ``(hyper, X, Y)``.
     """
     from gp_control.estimation import rts_smooth
     from gp_control.gp import fit_hyperparameters
@@ -144,5 +148,11 @@ def fit_correction_hyperparameters(rec, design, *, pairing: str = "command", sha
     smoothed = rts_smooth(design, rec.q_meas)
     k0 = int(round(start_s / rec.meta["dt"]))
     X, Y = acceleration_targets(rec, smoothed, pairing=pairing, start=k0, stride=stride)
+    if structure is not None:
+        from gp_control.learning.friction_features import structure_residual_targets
+
+        if model is None or pairing != "command":
+            raise ValueError("structure needs the nominal model and the command pairing")
+        Y, _ = structure_residual_targets(rec, smoothed, model, X, Y, start=k0, stride=stride, **structure)
     hyper = fit_hyperparameters(X, Y, shared=shared, iterations=iterations, lr=lr, max_points=max_points, seed=seed)
     return hyper, X, Y
