@@ -864,7 +864,8 @@ def _nominal_learned_bars(ax, rows, ticks, xlabel, title):
 def _plot_variance_rule(out):
     from gp_control.experiments.plotting import figure
 
-    fig, axes = figure(1, 3, figsize=(16, 4.5))
+    cases = [case for case in ("other_posture", "unseen_joint") if (case, "shrink") in out["far"]]
+    fig, axes = figure(1, 1 + len(cases), figsize=(5.4 * (1 + len(cases)), 4.5))
     ax = axes[0]
     styles = {"nominal": _STYLE["nominal"], "shrink": dict(color="C0", lw=1.0), "mean": dict(color="C2", lw=1.0)}
     for name, rec in out["first_recs"].items():
@@ -875,7 +876,7 @@ def _plot_variance_rule(out):
     ax.set_title("the first second of learning")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    for ax, case in zip(axes[1:], ("other_posture", "unseen_joint")):
+    for ax, case in zip(axes[1:], cases):
         for name in ("shrink", "mean", "none"):
             rec = out["far"][(case, name)]
             ax.plot(rec.t, np.degrees(np.linalg.norm(rec.e, axis=1)),
