@@ -14,6 +14,7 @@ from gp_control.experiments.config import ExperimentConfig, param
 
 NAME = "loop"
 FILL_NOVELTY = 1e-4
+STRUCTURED_EVERY = 5
 HELP = "benchmark: the online-learning FBL step (latency and period at M = 100, 300) and the real-time factor"
 DESCRIPTION = ("Times the online-learning controller step outside the simulator over recorded steps (latency from "
                "the encoder reading to the torque, and the whole period with the GP update and the smoother), with "
@@ -38,12 +39,15 @@ class Config(ExperimentConfig):
         Recorded steps replayed through the controller (1 ms each). Full run: ``12000``; quick run: ``2000``.
     budgets : tuple of int, optional
         Dictionary budgets M.
+    robot : str, optional
+        Robot whose online-fbl run is replayed (a shipped name or a description path).
     seconds : float, optional
         Simulated time of the real-time-factor run [s]. Full run: ``16.0``; quick run: ``4.0``.
     """
     steps: int = param(12000, "recorded steps replayed through the controller (1 ms each)", lo=1000, hi=10 ** 6,
                        quick=2000)
     budgets: tuple[int, ...] = param((100, 300), "dictionary budgets M", lo=10, hi=5000)
+    robot: str = param("iiwa7", "robot whose online-fbl run is replayed (a shipped name or a description path)")
     seconds: float = param(16.0, "simulated time of the real-time-factor run", unit="s", lo=1.0, hi=600.0,
                            quick=4.0)
 
@@ -58,6 +62,8 @@ def _replay(stack, data, t):
 
     est, law, learner = stack.estimator, stack.controller, stack.learner
     law.enabled = False      # open-loop replay: predict every step, apply nothing (module docstring)
+    if hasattr(law, "law"):
+        law.law.enabled = False  # the structured torque's inner learned computed torque, likewise
     Z, QD, VD, AD, TAU = data
     N = Z.shape[0]
     ref = Reference(Z.shape[1])
@@ -107,21 +113,23 @@ def run(config: Config, progress: bool = False):
     from gp_control.experiments.results import Results
 
     c = config
-    fc = fbl.Config(quick=c.quick, seed=c.seed, robustness=False)
+    fc = fbl.Config(quick=c.quick, seed=c.seed, robustness=False, robot=c.robot)
     with threadpool_limits(1):
         setup = fbl._Setup(fc)
         model, hyper = setup.seed(c.seed)
         seconds = c.steps * 1e-3
-        traj = fbl.trajectory(setup.robot, fc.variant, seconds)
+        traj = fbl.trajectory(setup.robot, fbl.variants_of(setup.robot)[0], seconds)
         rec, _, _ = fbl.run_learning(setup, traj, kind="learned", seed=c.seed, seconds=seconds, progress=progress)
         data = (rec.q_meas, rec.q_d, rec.v_d, rec.a_d, rec.tau_applied)
-        design = fbl._design(fc, fc.counts_per_rev, 0.0)
+        design = setup.design()
         results, sizes = {}, {}
-        for share in (True, False):
-            h = setup.seed(c.seed, shared=share)[1]   # the other mode gets its own fit on the same excitation
-            mode = "shared" if share else "ard"
+        modes = (("shared", True, "gp", 1), ("ard", False, "gp", 1), ("structured", True, "structured", 1),
+                 (f"structured, every {STRUCTURED_EVERY}", True, "structured", STRUCTURED_EVERY))
+        for mode, share, learner, every in modes:
+            h = setup.seed(c.seed, shared=share, learner=learner)[1]   # each mode its own fit, same excitation
             for M in c.budgets:
-                stack = setup.stack(model, h, design, budget=M, share_dictionary=share, novelty_threshold=FILL_NOVELTY)
+                stack = setup.stack(model, h, design, budget=M, share_dictionary=share, novelty_threshold=FILL_NOVELTY,
+                                    learner=learner, every=every)
                 _replay(stack, data, rec.t)                 # fill the dictionary
                 lat, per = _replay(stack, data, rec.t)
                 key = f"M{M}"
@@ -130,9 +138,11 @@ def run(config: Config, progress: bool = False):
         nominal = setup.stack(model, hyper, design, enabled=False)
         lat_n, per_n = _replay(nominal, data, rec.t)
         # the whole learning experiment (plant included), the learned run with the experiment's defaults
-        traj_rt = fbl.trajectory(setup.robot, fc.variant, c.seconds)
+        traj_rt = fbl.trajectory(setup.robot, fbl.variants_of(setup.robot)[0], c.seconds)
         _, _, wall = fbl.run_learning(setup, traj_rt, kind="learned", seed=c.seed, seconds=c.seconds)
-    used = "shared" if fc.share_dictionary else "ard"
+        _, _, wall_s = fbl.run_learning(setup, traj_rt, kind="learned", seed=c.seed, seconds=c.seconds,
+                                        learner="structured")
+    used = "structured" if fc.learner == "structured" else ("shared" if fc.share_dictionary else "ard")
     metrics = {
         "steps": c.steps, "budgets": list(c.budgets), "blas_threads": 1, "experiment_uses": used,
         "latency_us": {k: v["latency_us"] for k, v in results[used].items()},
@@ -141,7 +151,12 @@ def run(config: Config, progress: bool = False):
         "nominal_loop": {"latency_us": _pct(lat_n), "period_us": _pct(per_n)},
         "latency_over_nominal": {k: v["latency_us"]["median"] / float(np.median(lat_n) * 1e6)
                                  for k, v in results[used].items()},
-        "realtime_factor": c.seconds / wall, "realtime_run_s": c.seconds,
+        "over_nominal": {mode: {k: {w: v[w]["median"] / float(np.median(ref) * 1e6)
+                                    for w, ref in (("latency_us", lat_n), ("period_us", per_n))}
+                                for k, v in d.items()} for mode, d in results.items()},
+        "robot": setup.robot.name,
+        "realtime_factor": c.seconds / wall, "realtime_factor_structured": c.seconds / wall_s,
+        "realtime_run_s": c.seconds,
         "load_average_at_end": _loadavg(),
     }
     return Results(
@@ -153,7 +168,9 @@ def run(config: Config, progress: bool = False):
               "period_us": "median / p99 / mean µs of the whole step incl. the GP update and the smoother",
               "by_mode": "the same for the shared dictionary and for ARD per joint",
               "nominal_loop": "the peer: the same loop without the GP",
-              "realtime_factor": "the whole learning experiment, simulated seconds / wall seconds"},
+              "over_nominal": "median latency and period of each mode and budget / the nominal loop's",
+              "realtime_factor": "the whole learning experiment, simulated seconds / wall seconds",
+              "realtime_factor_structured": "the same with the structured learner"},
         figures={"loop_latency.png": lambda: _plot(metrics)},
         data={"latency_s": np.asarray(lat), "period_s": np.asarray(per)},
     )
@@ -194,8 +211,9 @@ def report(results) -> str:
                  "period p99": m["nominal_loop"]["period_us"]["p99"]})
     f = {k: "{:.1f}" for k in rows[0] if "[us]" in k or "p99" in k}
     return "\n".join([format_table(rows, list(rows[0]), f),
-                      f"the experiment uses the {m['experiment_uses']} dictionary; realtime factor of the learning "
-                      f"experiment {m['realtime_factor']:.2f} ({m['realtime_run_s']:g} s simulated); load average "
+                      f"the experiment uses the {m['experiment_uses']} mode; realtime factor of the learning "
+                      f"experiment {m['realtime_factor']:.2f} (structured learner {m['realtime_factor_structured']:.2f}; "
+                      f"{m['realtime_run_s']:g} s simulated); load average "
                       f"{', '.join(f'{x:.1f}' for x in m['load_average_at_end'])}"])
 
 

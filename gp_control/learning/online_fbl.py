@@ -57,12 +57,13 @@ class OnlineLearningFBL:
     estimator: object
     learner: object
     gp: object
+    structure: object = None     # the StructuredLearner when built with ``structure`` (its basis and RLS)
 
     @classmethod
     def build(cls, model, kp, kd, hyper, design, *, lag: int = 20, budget: int = 300, share_dictionary=None,
               novelty_threshold: float = 0.05, forgetting: float = 1.0, rule: str = "shrink",
               pairing: str = "command", every: int = 1, enabled: bool = True, learned_prediction: bool = False,
-              gp=None) -> "OnlineLearningFBL":
+              gp=None, structure: dict | None = None) -> "OnlineLearningFBL":
         """Assemble the stack.
 
         Parameters
@@ -100,6 +101,10 @@ class OnlineLearningFBL:
             instead of the kinematic (encoder-only) prediction.
         gp : gp_control.gp.SparseOnlineGP, optional
             Continue with an existing GP instead of a new one.
+        structure : dict or None, optional
+            ``None`` (the GP alone) or the keyword arguments of
+            :func:`~gp_control.learning.friction_features.add_structure` (``tau_max`` and ``v_max`` required):
+            explicit rigid-body and friction features learned by RLS beside the residual GP.
 
         Returns
         -------
@@ -125,7 +130,15 @@ class OnlineLearningFBL:
             kf = EncoderKalmanFilter(design)
         est = FixedLagSmoother(kf, lag)
         learner = OnlineGPLearner(gp, est, law, pairing=pairing, every=every, enabled=enabled)
-        return cls(controller=law, estimator=est, learner=learner, gp=gp)
+        if structure is None:
+            return cls(controller=law, estimator=est, learner=learner, gp=gp)
+        if learned_prediction:
+            raise ValueError("learned_prediction is not available with structure (the Kalman prediction would need "
+                             "the structured torque's acceleration too)")
+        from gp_control.learning.friction_features import add_structure
+
+        law, learner = add_structure(model, law, learner, enabled=enabled, **structure)
+        return cls(controller=law, estimator=est, learner=learner, gp=gp, structure=learner)
 
 
 class LearnedForwardDynamics:
@@ -179,12 +192,18 @@ class LearnedForwardDynamics:
 
 def fit_correction_hyperparameters(rec, design, *, pairing: str = "command", shared: bool = False,
                                    start_s: float = 0.2, stride: int = 5, max_points: int = 600,
-                                   iterations: int = 60, lr: float = 0.1, seed: int = 0):
+                                   iterations: int = 60, lr: float = 0.1, seed: int = 0, model=None,
+                                   structure: dict | None = None):
     """GP hyperparameters from an excitation run (a :class:`Recording` of the nominal law, encoders only).
 
     The run's encoder positions are RTS-smoothed with ``design``, the training pairs are formed as online
     (:func:`~gp_control.learning.acceleration_targets`), every ``stride``-th step after ``start_s``, and
     :func:`~gp_control.gp.fit_hyperparameters` (GPyTorch, type-II ML) fits them on ``max_points`` of them.
+
+    With ``structure`` (the options of :meth:`OnlineLearningFBL.build`; ``model`` the nominal model) the targets
+    are first reduced to what the structured features leave
+    (:func:`~gp_control.learning.friction_features.structure_residual_targets`): the hyperparameters of the
+    *residual* GP.
 
     Parameters
     ----------
@@ -208,6 +227,10 @@ def fit_correction_hyperparameters(rec, design, *, pairing: str = "command", sha
         Adam step size.
     seed : int, optional
         Seed of the subset draw.
+    model : robots.NominalModel, optional
+        The nominal model (needed with ``structure``).
+    structure : dict or None, optional
+        The structured learner's options (as :meth:`OnlineLearningFBL.build`'s ``structure``).
 
     Returns
     -------
@@ -225,5 +248,11 @@ def fit_correction_hyperparameters(rec, design, *, pairing: str = "command", sha
     smoothed = rts_smooth(design, rec.q_meas)
     k0 = int(round(start_s / rec.meta["dt"]))
     X, Y = acceleration_targets(rec, smoothed, pairing=pairing, start=k0, stride=stride)
+    if structure is not None:
+        from gp_control.learning.friction_features import structure_residual_targets
+
+        if model is None or pairing != "command":
+            raise ValueError("structure needs the nominal model and the command pairing")
+        Y, _ = structure_residual_targets(rec, smoothed, model, X, Y, start=k0, stride=stride, **structure)
     hyper = fit_hyperparameters(X, Y, shared=shared, iterations=iterations, lr=lr, max_points=max_points, seed=seed)
     return hyper, X, Y
