@@ -47,7 +47,24 @@ __all__ = ["ElasticParams", "ElasticPlant"]
 
 @dataclass(frozen=True)
 class ElasticParams:
-    """Per-joint stiffness K [N·m/rad], motor inertia B_m [kg·m²] and transmission damping D [N·m·s/rad]."""
+    """Per-joint stiffness K [N·m/rad], motor inertia B_m [kg·m²] and transmission damping D [N·m·s/rad].
+
+    The arrays are stored as read-only float copies.
+
+    Parameters
+    ----------
+    stiffness : array_like
+        Spring stiffness K per joint [N·m/rad], finite and > 0; its length sets the number of joints.
+    motor_inertia : array_like
+        Motor inertia B_m per joint (rotor × gear ratio², after the gear) [kg·m²], > 0.
+    damping : array_like
+        Transmission damping D per joint [N·m·s/rad], >= 0.
+
+    Raises
+    ------
+    ValueError
+        If a value is non-finite, out of range or of the wrong length.
+    """
 
     stiffness: np.ndarray
     motor_inertia: np.ndarray
@@ -70,11 +87,29 @@ class ElasticParams:
 
     @property
     def n(self) -> int:
+        """Number of joints."""
         return self.stiffness.shape[0]
 
     @staticmethod
     def create(n: int, stiffness, motor_inertia, damping=0.0) -> "ElasticParams":
-        """Broadcast scalars or vectors to ``n`` joints."""
+        """Broadcast scalars or vectors to ``n`` joints.
+
+        Parameters
+        ----------
+        n : int
+            Number of joints.
+        stiffness : float or array_like
+            Spring stiffness K [N·m/rad], a scalar or one value per joint.
+        motor_inertia : float or array_like
+            Motor inertia B_m [kg·m²], a scalar or one value per joint.
+        damping : float or array_like, optional
+            Transmission damping D [N·m·s/rad], a scalar or one value per joint (default 0).
+
+        Returns
+        -------
+        ElasticParams
+            The validated per-joint parameters.
+        """
         return ElasticParams(*(np.broadcast_to(np.asarray(x, dtype=float), (n,)).copy()
                                for x in (stiffness, motor_inertia, damping)))
 
@@ -84,6 +119,27 @@ class ElasticParams:
 
         The motor inertia defaults to the robot's armature and the damping to 0; without a sidecar stiffness,
         ``stiffness`` is required.
+
+        Parameters
+        ----------
+        robot : robots.Robot
+            The robot whose sidecar ``"elastic"`` block (``robot.extras``) and armature give the defaults.
+        stiffness : float or array_like, optional
+            Spring stiffness K [N·m/rad] overriding the sidecar's (required if the sidecar has none).
+        motor_inertia : float or array_like, optional
+            Motor inertia B_m [kg·m²] overriding the sidecar's (default: the robot's armature).
+        damping : float or array_like, optional
+            Transmission damping D [N·m·s/rad] overriding the sidecar's (default 0).
+
+        Returns
+        -------
+        ElasticParams
+            The parameters for the robot's ``n`` joints.
+
+        Raises
+        ------
+        ValueError
+            If neither the sidecar nor ``stiffness`` gives a stiffness.
         """
         side = dict(robot.extras.get("elastic", {}))
         K = side.get("stiffness") if stiffness is None else stiffness
@@ -95,6 +151,22 @@ class ElasticParams:
         return ElasticParams.create(robot.n, K, B, D)
 
     def scaled(self, stiffness: float = 1.0, motor_inertia: float = 1.0, damping: float = 1.0) -> "ElasticParams":
+        """A copy with every parameter multiplied by a factor.
+
+        Parameters
+        ----------
+        stiffness : float, optional
+            Factor on K.
+        motor_inertia : float, optional
+            Factor on B_m.
+        damping : float, optional
+            Factor on D.
+
+        Returns
+        -------
+        ElasticParams
+            The scaled parameters.
+        """
         return ElasticParams(self.stiffness * stiffness, self.motor_inertia * motor_inertia, self.damping * damping)
 
 
@@ -107,11 +179,37 @@ class ElasticPlant:
 
     Parameters
     ----------
-    robot : the robot description (its link inertias; its armature is *not* used on the link).
-    elastic : :class:`ElasticParams` (default: :meth:`ElasticParams.of` the robot's sidecar).
-    friction : ``"default"`` (the robot's, on the motor side), ``None`` or a :class:`~robots.FrictionParams`.
-    link_encoder : also provide :meth:`read_link`.
-    dt, substeps, counts_per_rev, encoder_noise, quantize, integrator, joint_limits, seed : as :class:`~robots.Plant`.
+    robot : robots.Robot
+        The robot description (its link inertias; its armature is *not* used on the link).
+    elastic : ElasticParams, optional
+        Stiffness, motor inertia and damping (default: :meth:`ElasticParams.of` the robot's sidecar).
+    dt : float, optional
+        Control period [s], in (0, 0.1].
+    substeps : int, optional
+        MuJoCo integration steps per control period, >= 1.
+    friction : {"default", None} or robots.FrictionParams, optional
+        Gear friction on the motor side: ``"default"`` the robot's, ``None`` none, or the given parameters.
+    link_encoder : bool, optional
+        Also provide the link-side encoder :meth:`read_link`.
+    counts_per_rev : int, optional
+        Encoder counts per revolution (default: the robot's), >= 2 when quantizing.
+    encoder_noise : float, optional
+        Standard deviation of the additive encoder noise [rad], >= 0.
+    quantize : bool, optional
+        Quantize the encoder readings to ``2π / counts_per_rev``.
+    integrator : str, optional
+        MuJoCo integrator name (as :class:`~robots.Plant`, e.g. ``"RK4"``).
+    joint_limits : bool, optional
+        Keep the description's joint limits on the link joints (default: removed).
+    seed : int, optional
+        Seed of the encoder-noise generator (re-seeded at every :meth:`reset`).
+
+    Raises
+    ------
+    TypeError
+        If ``robot`` is not a :class:`~robots.Robot` or ``friction`` is of the wrong kind.
+    ValueError
+        If an argument is out of range or MuJoCo builds an unexpected model.
     """
 
     def __init__(self, robot: Robot, elastic: ElasticParams | None = None, dt: float = 1e-3, substeps: int = 4, *,
@@ -200,7 +298,21 @@ class ElasticPlant:
 
     # ------------------------------------------------------------------------------------------ lifecycle
     def reset(self, q0=None, v0=None, theta0=None, dtheta0=None) -> None:
-        """Set the state. θ defaults to the static equilibrium q + K⁻¹ g(q) (the spring holds gravity), θ̇ to q̇."""
+        """Set the state. θ defaults to the static equilibrium q + K⁻¹ g(q) (the spring holds gravity), θ̇ to q̇.
+
+        Also clears the held torque and re-seeds the encoder noise.
+
+        Parameters
+        ----------
+        q0 : array_like, optional
+            Link angles [rad] (default: the robot's home posture).
+        v0 : array_like, optional
+            Link velocities [rad/s] (default: zero).
+        theta0 : array_like, optional
+            Motor angles [rad] (default: the static equilibrium q0 + K⁻¹ g(q0)).
+        dtheta0 : array_like, optional
+            Motor velocities [rad/s] (default: ``v0``).
+        """
         n = self.n
         q0 = np.array(self.robot.q_home, float) if q0 is None else as_vector("q0", q0, n)
         v0 = np.zeros(n) if v0 is None else as_vector("v0", v0, n)
@@ -237,17 +349,50 @@ class ElasticPlant:
         return out
 
     def read(self, out: np.ndarray | None = None) -> np.ndarray:
-        """Motor encoder θ (quantized + noise): what the controller reads."""
+        """Motor encoder θ (quantized + noise): what the controller reads.
+
+        Parameters
+        ----------
+        out : numpy.ndarray, optional
+            Output buffer of shape ``(n,)`` (default: a new array).
+
+        Returns
+        -------
+        numpy.ndarray
+            The motor-angle reading [rad] (``out`` if given).
+        """
         return self._encode(self.data.qpos[self.n:], out)
 
     def read_link(self, out: np.ndarray | None = None) -> np.ndarray:
-        """Link-side encoder q (only with ``link_encoder=True``)."""
+        """Link-side encoder q (only with ``link_encoder=True``).
+
+        Parameters
+        ----------
+        out : numpy.ndarray, optional
+            Output buffer of shape ``(n,)`` (default: a new array).
+
+        Returns
+        -------
+        numpy.ndarray
+            The link-angle reading [rad], quantized and noisy as :meth:`read` (``out`` if given).
+
+        Raises
+        ------
+        RuntimeError
+            If the plant was built without ``link_encoder=True``.
+        """
         if not self.link_encoder:
             raise RuntimeError("this ElasticPlant has no link-side encoder; build it with link_encoder=True")
         return self._encode(self.data.qpos[:self.n], out)
 
     def write(self, tau: np.ndarray) -> None:
-        """Hold the motor torque ``tau`` for the next period, saturated at ±tau_max (NaN/Inf raise)."""
+        """Hold the motor torque ``tau`` for the next period, saturated at ±tau_max (NaN/Inf raise).
+
+        Parameters
+        ----------
+        tau : numpy.ndarray
+            Motor torque command, shape ``(n,)`` [N·m].
+        """
         check_vector("tau", tau, self.n)
         np.minimum(tau, self._tau_hi, out=self._tau_cmd)
         np.maximum(self._tau_cmd, self._tau_lo, out=self._tau_cmd)
@@ -277,14 +422,17 @@ class ElasticPlant:
     # ------------------------------------------------------------------------------------------ truth
     @property
     def q_true(self) -> np.ndarray:
+        """True link angles q [rad] (a copy)."""
         return self.data.qpos[:self.n].copy()
 
     @property
     def v_true(self) -> np.ndarray:
+        """True link velocities q̇ [rad/s] (a copy)."""
         return self.data.qvel[:self.n].copy()
 
     @property
     def theta_true(self) -> np.ndarray:
+        """True motor angles θ [rad] (a copy)."""
         return self.data.qpos[self.n:].copy()
 
     @property
@@ -294,17 +442,42 @@ class ElasticPlant:
 
     @property
     def tau_applied(self) -> np.ndarray:
+        """The held motor torque after saturation [N·m] (a copy)."""
         return self._tau_cmd.copy()
 
     def truth_into(self, q=None, v=None, a=None, tau=None) -> None:
-        """Link-side truth into caller buffers (as :meth:`robots.Plant.truth_into`)."""
+        """Link-side truth into caller buffers (as :meth:`robots.Plant.truth_into`).
+
+        Parameters
+        ----------
+        q : numpy.ndarray, optional
+            Buffer for the link angles [rad].
+        v : numpy.ndarray, optional
+            Buffer for the link velocities [rad/s].
+        a : numpy.ndarray, optional
+            Buffer for the link accelerations at the start of the last period [rad/s²].
+        tau : numpy.ndarray, optional
+            Buffer for the held motor torque [N·m].
+        """
         n, d = self.n, self.data
         for dst, src in ((q, d.qpos[:n]), (v, d.qvel[:n]), (a, self._a), (tau, self._tau_cmd)):
             if dst is not None:
                 np.copyto(dst, src)
 
     def state_into(self, q, theta, v, dtheta) -> None:
-        """The full state (q, θ, q̇, θ̇) into caller buffers."""
+        """The full state (q, θ, q̇, θ̇) into caller buffers.
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Buffer for the link angles [rad].
+        theta : numpy.ndarray
+            Buffer for the motor angles [rad].
+        v : numpy.ndarray
+            Buffer for the link velocities [rad/s].
+        dtheta : numpy.ndarray
+            Buffer for the motor velocities [rad/s].
+        """
         n, d = self.n, self.data
         np.copyto(q, d.qpos[:n])
         np.copyto(theta, d.qpos[n:])
@@ -312,16 +485,51 @@ class ElasticPlant:
         np.copyto(dtheta, d.qvel[n:])
 
     def deflection(self) -> np.ndarray:
-        """θ − q [rad]."""
+        """The spring deflection θ − q.
+
+        Returns
+        -------
+        numpy.ndarray
+            Motor minus link angle per joint [rad].
+        """
         return self.data.qpos[self.n:] - self.data.qpos[:self.n]
 
     def energy(self) -> tuple[float, float]:
-        """(kinetic, potential) [J]: links and motors; gravity and the springs' ½ K (q − θ)²."""
+        """(kinetic, potential) [J]: links and motors; gravity and the springs' ½ K (q − θ)².
+
+        Returns
+        -------
+        kinetic : float
+            Kinetic energy of links and motors [J].
+        potential : float
+            Gravity plus spring potential energy [J].
+        """
         mujoco.mj_forward(self.model, self.data)
         return float(self.data.energy[1]), float(self.data.energy[0])
 
     def accelerations(self, q, theta, v, dtheta, tau) -> tuple[np.ndarray, np.ndarray]:
-        """MuJoCo's (q̈, θ̈) at a state under motor torque ``tau`` without friction (tests); the state is kept."""
+        """MuJoCo's (q̈, θ̈) at a state under motor torque ``tau`` without friction (tests); the state is kept.
+
+        Parameters
+        ----------
+        q : array_like
+            Link angles [rad].
+        theta : array_like
+            Motor angles [rad].
+        v : array_like
+            Link velocities [rad/s].
+        dtheta : array_like
+            Motor velocities [rad/s].
+        tau : array_like
+            Motor torque [N·m].
+
+        Returns
+        -------
+        qdd : numpy.ndarray
+            Link accelerations [rad/s²].
+        thetadd : numpy.ndarray
+            Motor accelerations [rad/s²].
+        """
         n = self.n
         d = mujoco.MjData(self.model)
         d.qpos[:n], d.qpos[n:] = as_vector("q", q, n), as_vector("theta", theta, n)

@@ -15,7 +15,7 @@ Write :math:`\rho(q, \dot q, \ddot q) = M(q)\ddot q + n(q, \dot q)` (RNEA). Alon
 with :math:`\rho_q, \rho_{\dot q}` Pinocchio's RNEA derivatives and :math:`r = \frac{d}{dt}\big(\rho_q\dot q +
 \rho_{\dot q}\ddot q + M q^{(3)}\big)\big|_{q^{(4)} = 0}` (a central difference of step ``h`` = 10 µs along the
 exact Taylor curve of the state, truncation O(h²); ``tests/control/test_elastic_fbl.py`` checks the resulting snap
-against MuJoCo's to 1e-3 of |a|, the resolution of that test's own polynomial fit). The link jerk and snap
+against MuJoCo's to 1e-3 of abs(a), the resolution of that test's own polynomial fit). The link jerk and snap
 are thus functions of the state, and the law
 
 .. math::
@@ -60,7 +60,13 @@ __all__ = ["ElasticModel", "ElasticState", "ElasticJointFBL", "SingularPerturbat
 
 
 class ElasticState(JointState):
-    """Link q, q̇, q̈ (``a``, if known) plus the motor angle ``theta`` and velocity ``dtheta`` (after the gears)."""
+    """Link q, q̇, q̈ (``a``, if known) plus the motor angle ``theta`` and velocity ``dtheta`` (after the gears).
+
+    Parameters
+    ----------
+    n : int
+        Number of joints; every array starts at zero with shape ``(n,)``.
+    """
 
     __slots__ = ("theta", "dtheta")
 
@@ -75,8 +81,17 @@ class ElasticModel:
 
     Parameters
     ----------
-    link : :class:`robots.NominalModel` of the links *without* armature (the rotor inertia is ``motor_inertia``).
-    stiffness, motor_inertia : per-joint K [N·m/rad] and B_m [kg·m²], > 0.
+    link : robots.NominalModel
+        Model of the links *without* armature (the rotor inertia is ``motor_inertia``).
+    stiffness : float or array_like
+        Spring stiffness K per joint [N·m/rad], > 0.
+    motor_inertia : float or array_like
+        Motor inertia B_m per joint [kg·m²], > 0.
+
+    Raises
+    ------
+    ValueError
+        If a stiffness or motor inertia is not positive or the link model has armature.
     """
 
     def __init__(self, link, stiffness, motor_inertia):
@@ -93,14 +108,40 @@ class ElasticModel:
 
     @staticmethod
     def of(robot, elastic) -> "ElasticModel":
-        """The exact model of ``robots.ElasticPlant(robot, elastic)``."""
+        """The exact model of ``robots.ElasticPlant(robot, elastic)``.
+
+        Parameters
+        ----------
+        robot : robots.Robot
+            The robot description (its links, with the armature set to zero).
+        elastic : robots.elastic.ElasticParams
+            The plant's stiffness and motor inertia.
+
+        Returns
+        -------
+        ElasticModel
+            The model the plant simulates (its damping is not modelled).
+        """
         from robots import NominalModel
 
         return ElasticModel(NominalModel(robot, armature=np.zeros(robot.n)), elastic.stiffness,
                             elastic.motor_inertia)
 
     def perturbed(self, scale: float = 0.2, seed: int = 0) -> "ElasticModel":
-        """Links by :meth:`robots.NominalModel.perturbed` and K, B_m by independent factors U(1 − s, 1 + s)."""
+        """Links by :meth:`robots.NominalModel.perturbed` and K, B_m by independent factors U(1 − s, 1 + s).
+
+        Parameters
+        ----------
+        scale : float, optional
+            Relative error s of the links' parameters, of K and of B_m.
+        seed : int, optional
+            Seed of the random factors (the same seed gives the same model).
+
+        Returns
+        -------
+        ElasticModel
+            The perturbed (wrong) model.
+        """
         rng = np.random.default_rng([int(seed), 25])
         fk = 1.0 + rng.uniform(-scale, scale, self.n)
         fb = 1.0 + rng.uniform(-scale, scale, self.n)
@@ -110,8 +151,23 @@ class ElasticModel:
 def fourth_order_gains(poles, n: int | None = None):
     """Coefficients (k0, k1, k2, k3) of :math:`\\prod_i (s - p_i) = s^4 + k_3 s^3 + k_2 s^2 + k_1 s + k_0`.
 
-    ``poles``: a bandwidth λ > 0 (four poles at −λ) or four poles with negative real parts (complex ones in
-    conjugate pairs). Returns four per-joint vectors if ``n`` is given, else four floats.
+    Parameters
+    ----------
+    poles : float or array_like
+        A bandwidth λ > 0 [rad/s] (four poles at −λ) or four poles with negative real parts (complex ones in
+        conjugate pairs).
+    n : int, optional
+        Number of joints; if given, each gain is broadcast to a per-joint vector.
+
+    Returns
+    -------
+    tuple
+        (k0, k1, k2, k3): four per-joint vectors of shape ``(n,)`` if ``n`` is given, else four floats.
+
+    Raises
+    ------
+    ValueError
+        If the bandwidth or the poles are invalid, or complex poles are not in conjugate pairs.
     """
     if np.ndim(poles) == 0:
         lam = float(poles)
@@ -131,7 +187,25 @@ def fourth_order_gains(poles, n: int | None = None):
 
 
 def require_derivatives(trajectory, orders=(3, 4)):
-    """Refuse a reference that cannot give q_d's higher derivatives, naming the first one missing."""
+    """Refuse a reference that cannot give q_d's higher derivatives, naming the first one missing.
+
+    Parameters
+    ----------
+    trajectory : object
+        The reference; it must have ``n`` and ``sample_derivative(t, order, out)``.
+    orders : tuple of int, optional
+        The derivative orders tried at t = 0.
+
+    Returns
+    -------
+    callable
+        The trajectory's ``sample_derivative``.
+
+    Raises
+    ------
+    ValueError
+        If the trajectory has no ``sample_derivative`` or cannot give one of ``orders``.
+    """
     names = {3: "third (jerk)", 4: "fourth (snap)"}
     f = getattr(trajectory, "sample_derivative", None)
     if not callable(f):
@@ -161,26 +235,51 @@ class ElasticJointFBL:
 
     Parameters
     ----------
-    model : :class:`ElasticModel`.
-    gains : (k0, k1, k2, k3), scalars or per joint (:func:`fourth_order_gains`).
-    reference : the trajectory (its ``sample_derivative`` gives q_d⁽³⁾, q_d⁽⁴⁾ at the step's t).
-    gp, rule : optional learned correction: a regressor with ``predict(x, mean, var)`` on x = (q, θ, q̇, θ̇, a)
-        (5n inputs) and a variance rule ``rule(mean, var, out)`` (:class:`~gp_control.control.VarianceShrink` …).
-    enabled : apply the correction (``False``: the nominal law with the same outputs).
-    h : step of the central difference for r [s].
-    period : the control period [s] of a sampled-data implementation (``None``: the continuous law, exact only
+    model : ElasticModel
+        The controller's (possibly wrong) elastic-joint model.
+    gains : sequence of 4
+        (k0, k1, k2, k3), scalars or per joint (:func:`fourth_order_gains`).
+    reference : object
+        The trajectory (its ``sample_derivative`` gives q_d⁽³⁾, q_d⁽⁴⁾ at the step's t).
+    gp : object, optional
+        Learned snap correction: a regressor with ``predict(x, mean, var)`` on x = (q, θ, q̇, θ̇, a) (5n inputs,
+        n outputs).
+    rule : callable, optional
+        Variance rule ``rule(mean, var, out)`` for ``gp`` (:class:`~gp_control.control.VarianceShrink` …);
+        required with ``gp``.
+    enabled : bool, optional
+        Apply the learned corrections (``False``: the nominal law with the same outputs).
+    h : float, optional
+        Step of the central difference for r [s], in (0, 0.01).
+    period : float, optional
+        The control period [s] of a sampled-data implementation (``None``: the continuous law, exact only
         in the limit of a vanishing hold). With a period T the torque held over [t, t + T] is corrected by
         ``iterations`` Newton steps so that the model's link jerk at t + T is q⁽³⁾(t) + T a (the *mean* snap over
         the period equals a): the model is integrated over T by RK4 (``substeps``), and the step uses
         ∂q⁽³⁾(t+T)/∂τ ≈ M⁻¹ K B_m⁻¹ diag(sin(ω_i T)/ω_i), ω_i² = K_i(1/B_i + (M⁻¹)_ii) (a two-mass joint's
         response to a torque step). Without it the hold's error, ≈ ω² q⁽³⁾ T / 2 in the snap (ω the
         spring's frequency), destabilizes a stiff joint at 1 kHz.
+    iterations : int, optional
+        Newton steps of the hold correction, >= 0 (0: none; only used with ``period``).
+    substeps : int, optional
+        RK4 steps over one period in the hold correction, >= 1.
+    coordinate_gp : object, optional
+        Learned correction of the model's linearizing coordinates: a regressor on (q, θ, q̇, θ̇) (4n inputs) for
+        (Δq̈, Δq⁽³⁾) (2n outputs), added to the model's q̈, q⁽³⁾ in the outer loop
+        (:mod:`gp_control.learning.elastic_gp`: with a wrong model the feedback of ë and e⁽³⁾ is biased, which
+        no snap correction removes).
+    coordinate_rule : callable, optional
+        Variance rule ``rule(mean, var, out)`` for ``coordinate_gp``; required with it.
 
-    coordinate_gp, coordinate_rule : optional learned correction of the model's linearizing coordinates: a
-        regressor on (q, θ, q̇, θ̇) (4n inputs) for (Δq̈, Δq⁽³⁾) (2n outputs), added to the model's q̈, q⁽³⁾ in the
-        outer loop (:mod:`gp_control.learning.elastic_gp`: with a wrong model the feedback of ë and e⁽³⁾ is
-        biased, which no snap correction removes).
+    Raises
+    ------
+    TypeError
+        If ``model`` is not an :class:`ElasticModel`.
+    ValueError
+        If the gains, the reference, ``h``, ``period``, ``iterations``, ``substeps`` or a regressor do not fit.
 
+    Notes
+    -----
     Outputs: ``u`` (a, the outer-loop snap command), ``eps``, ``eps_var``, ``qdd_model``, ``jerk`` (the model's
     q̈, q⁽³⁾), ``qdd_hat``, ``jerk_hat`` (those the outer loop used), ``deflection`` (θ − q), ``theta``,
     ``dtheta`` (the motor state the law used).
@@ -229,6 +328,7 @@ class ElasticJointFBL:
                                             "ac", "mean", "tmp")}
 
     def reset(self) -> None:
+        """Zero the recorded outputs; the model, the gains and any learned regressor are kept."""
         for v in self.outputs.values():
             v.fill(0.0)
 
@@ -241,7 +341,30 @@ class ElasticJointFBL:
         return out
 
     def link_derivatives(self, q, theta, v, dtheta):
-        """(q̈, q⁽³⁾, r, M) from the state through the model (module docstring)."""
+        """(q̈, q⁽³⁾, r, M) from the state through the model (module docstring).
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Link angles [rad].
+        theta : numpy.ndarray
+            Motor angles [rad].
+        v : numpy.ndarray
+            Link velocities [rad/s].
+        dtheta : numpy.ndarray
+            Motor velocities [rad/s].
+
+        Returns
+        -------
+        qdd : numpy.ndarray
+            The model's link acceleration q̈ [rad/s²] (a work buffer).
+        jerk : numpy.ndarray
+            The model's link jerk q⁽³⁾ [rad/s³] (``outputs["jerk"]``).
+        r : numpy.ndarray
+            The snap-free term r of M q⁽⁴⁾ + r = K(θ̈ − q̈) [N·m/s²] (a work buffer).
+        M : numpy.ndarray
+            The link mass matrix M(q), shape ``(n, n)``.
+        """
         w, K, lm = self._w, self.model.stiffness, self.model.link
         qdd, jerk = w["qdd"], self.outputs["jerk"]
         M = np.array(pin.crba(lm.model, lm.data, q))
@@ -271,6 +394,31 @@ class ElasticJointFBL:
         return qdd, jerk, w["r"], M
 
     def compute(self, t: float, state, ref, out: np.ndarray) -> np.ndarray:
+        """Write the torque command for time ``t`` into ``out`` and return it (:class:`~gp_control.types.Controller`).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        state : ElasticState
+            The full state (q, θ, q̇, θ̇).
+        ref : Reference
+            Desired q_d, q̇_d, q̈_d at ``t``.
+        out : numpy.ndarray
+            Output buffer of shape ``(n,)``, written in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``, the motor torque command [N·m].
+
+        Raises
+        ------
+        TypeError
+            If ``state`` lacks the motor state.
+        FloatingPointError
+            If the torque is not finite.
+        """
         n, w, o = self.n, self._w, self.outputs
         _check_state(n, state)
         q, v, th, dth = state.q, state.v, state.theta, state.dtheta
@@ -383,6 +531,7 @@ class _RigidLaw:
         self._h = np.zeros(self.n)
 
     def reset(self) -> None:
+        """Zero the recorded outputs; the model, the gains and any learned regressor are kept."""
         for v in self.outputs.values():
             v.fill(0.0)
 
@@ -401,9 +550,44 @@ class _RigidLaw:
 
 
 class RigidCT(_RigidLaw):
-    """Rigid computed torque on the motor encoder: τ = (M(θ) + B_m)u + n(θ, θ̇), u from e = q_d − θ."""
+    """Rigid computed torque on the motor encoder: τ = (M(θ) + B_m)u + n(θ, θ̇), u from e = q_d − θ.
+
+    Outputs: ``u`` (the outer-loop acceleration) and ``deflection`` (θ − q).
+
+    Parameters
+    ----------
+    model : ElasticModel
+        The controller's model (its links and B_m; K is not used).
+    kp : float or array_like
+        Outer-loop stiffness K_P per joint [1/s²], > 0.
+    kd : float or array_like
+        Outer-loop damping K_D per joint [1/s], > 0.
+    """
 
     def compute(self, t: float, state, ref, out: np.ndarray) -> np.ndarray:
+        """Write the torque command for time ``t`` into ``out`` and return it (:class:`~gp_control.types.Controller`).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        state : ElasticState
+            The full state (q, θ, q̇, θ̇).
+        ref : Reference
+            Desired q_d, q̇_d, q̈_d at ``t``.
+        out : numpy.ndarray
+            Output buffer of shape ``(n,)``, written in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``, the motor torque command [N·m].
+
+        Raises
+        ------
+        TypeError
+            If ``state`` lacks the motor state.
+        """
         _check_state(self.n, state)
         self._rigid(state.theta, state.dtheta, ref, out)
         out += self.model.motor_inertia * self.outputs["u"]       # + B_m u
@@ -415,7 +599,26 @@ class SingularPerturbationCT(_RigidLaw):
     """Composite control: rigid CT on the link state + a fast PD on the deflection (module docstring).
 
     ``stiffness_gain`` k_δ = ``stiffness_gain`` × K̂ (default 1: doubles the fast stiffness); d_δ gives the
-    fast subsystem damping ratio ``zeta``.
+    fast subsystem damping ratio ``zeta``. Outputs: ``u`` (the outer-loop acceleration) and ``deflection``
+    (θ − q).
+
+    Parameters
+    ----------
+    model : ElasticModel
+        The controller's model (links, K and B_m).
+    kp : float or array_like
+        Outer-loop stiffness K_P per joint [1/s²], > 0.
+    kd : float or array_like
+        Outer-loop damping K_D per joint [1/s], > 0.
+    stiffness_gain : float, optional
+        Deflection feedback gain k_δ as a multiple of the model's K, >= 0.
+    zeta : float, optional
+        Damping ratio of the fast deflection subsystem, > 0.
+
+    Raises
+    ------
+    ValueError
+        If ``stiffness_gain`` or ``zeta`` is out of range.
     """
 
     def __init__(self, model: ElasticModel, kp, kd, *, stiffness_gain: float = 1.0, zeta: float = 0.7):
@@ -430,6 +633,29 @@ class SingularPerturbationCT(_RigidLaw):
         self._dd = np.zeros(self.n)
 
     def compute(self, t: float, state, ref, out: np.ndarray) -> np.ndarray:
+        """Write the torque command for time ``t`` into ``out`` and return it (:class:`~gp_control.types.Controller`).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        state : ElasticState
+            The full state (q, θ, q̇, θ̇).
+        ref : Reference
+            Desired q_d, q̇_d, q̈_d at ``t``.
+        out : numpy.ndarray
+            Output buffer of shape ``(n,)``, written in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``, the motor torque command [N·m].
+
+        Raises
+        ------
+        TypeError
+            If ``state`` lacks the motor state.
+        """
         _check_state(self.n, state)
         q, v = state.q, state.v
         self._rigid(q, v, ref, out)

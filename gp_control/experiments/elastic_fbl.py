@@ -43,6 +43,50 @@ EXACT_RUNS = ("rigid", "singular_perturbation", "fbl")
 
 @dataclass(frozen=True)
 class Config(ExperimentConfig):
+    """Options of ``gpc run elastic-fbl``: one ``--flag`` per field, validated at construction.
+
+    Each field's description is its ``--help`` text (:func:`~gp_control.experiments.config.param`).
+
+    Parameters
+    ----------
+    quick : bool, optional
+        A CI smoke run: every field not given takes its quick default, and the outputs say so.
+    seed : int, optional
+        Seed of the model perturbation, encoder noise and random choices.
+    robot : str, optional
+        Robot with an 'elastic' block (joint stiffness) in its sidecar.
+    stiffness : {"iiwa", "soft", "both"}, optional
+        Stiffness setting: the sidecar's ('iiwa'), divided by 1/soft_factor ('soft'), or both. Full run: ``'both'``;
+        quick run: ``'iiwa'``.
+    soft_factor : float, optional
+        K of the soft setting relative to the sidecar's.
+    seconds : float, optional
+        Simulated time of each run (period 4 s) [s]. Full run: ``12.0``; quick run: ``4.0``.
+    bandwidth : float, optional
+        Closed-loop poles at -λ (FBL: four; rigid laws: K_P = λ², K_D = 2λ) [rad/s].
+    model_error : float, optional
+        Relative error of M, n, K and B_m in the nominal model.
+    seeds : int, optional
+        Seeds of the model error (0: only the exact-model runs). Full run: ``5``; quick run: ``1``.
+    budget : int, optional
+        GP dictionary budget (each of the two GPs). Full run: ``100``; quick run: ``50``.
+    novelty : float, optional
+        Novelty (ALD) threshold of the GP.
+    every : int, optional
+        Update the GPs with every m-th sample.
+    fit_iterations : int, optional
+        Adam iterations of the hyperparameter fit. Full run: ``30``; quick run: ``15``.
+    fit_points : int, optional
+        Samples of the nominal run in the hyperparameter fit. Full run: ``300``; quick run: ``150``.
+    spring_ratio : float, optional
+        Per-joint FBL poles at -max(λ, ρ ω̂_i), ω̂_i the model's joint resonance (0: all at -λ); ρ ≳ 0.2 keeps a ±20 %
+        model's uncancelled spring terms (≈ 0.4 ω² in the ë gain) below the designed 6λ².
+    hold_iterations : int, optional
+        Newton steps of the FBL's sampled-data hold correction (0: continuous law).
+    friction : bool, optional
+        Unmodelled gear friction on the motor side (the robot's friction parameters; it enters the snap amplified by
+        K/(B_m M λ⁴)).
+    """
     robot: str = param("iiwa7", "robot with an 'elastic' block (joint stiffness) in its sidecar")
     stiffness: str = param("both", "stiffness setting: the sidecar's ('iiwa'), divided by 1/soft_factor "
                                    "('soft'), or both", choices=("iiwa", "soft", "both"), quick="iiwa")
@@ -70,7 +114,14 @@ class Config(ExperimentConfig):
 
 
 class ElasticTruthState:
-    """Full-state source (q, θ, q̇, θ̇) read from an :class:`~robots.elastic.ElasticPlant` (an Estimator)."""
+    """Full-state source (q, θ, q̇, θ̇) read from an :class:`~robots.elastic.ElasticPlant` (an Estimator).
+
+    Parameters
+    ----------
+    plant : robots.elastic.ElasticPlant
+        The plant whose true state :meth:`update` copies into ``state`` (an
+        :class:`~gp_control.control.elastic_fbl.ElasticState`).
+    """
 
     def __init__(self, plant):
         from gp_control.control.elastic_fbl import ElasticState
@@ -79,9 +130,32 @@ class ElasticTruthState:
         self.state = ElasticState(plant.n)
 
     def reset(self, q0, v0=None) -> None:
+        """Read the plant's current state (the plant is reset separately; the arguments are not used).
+
+        Parameters
+        ----------
+        q0 : array_like
+            Initial joint positions [rad] (accepted for the Estimator protocol, ignored).
+        v0 : array_like, optional
+            Initial joint velocities [rad/s] (accepted for the protocol, ignored).
+        """
         self.update(q0)
 
     def update(self, q_meas, tau=None):
+        """Copy the plant's true (q, θ, q̇, θ̇) into ``state``.
+
+        Parameters
+        ----------
+        q_meas : array_like or None
+            Encoder reading of this step (accepted for the Estimator protocol, ignored).
+        tau : array_like, optional
+            Torque applied over the last interval [N·m] (ignored).
+
+        Returns
+        -------
+        ElasticState
+            ``state``, the plant's true full state (q̈ is not filled).
+        """
         s = self.state
         self.plant.state_into(s.q, s.theta, s.v, s.dtheta)
         return s
@@ -101,13 +175,41 @@ def _plant(robot, elastic, c):
 
 
 def joint_resonance(model, q) -> np.ndarray:
-    """ω̂_i = sqrt(K_i (1/B_i + (M⁻¹)_ii)) at q: joint i's motor-link resonance with the other joints locked."""
+    """Joint i's motor-link resonance ω̂_i = sqrt(K_i (1/B_i + (M⁻¹)_ii)) at q, the other joints locked.
+
+    Parameters
+    ----------
+    model : gp_control.control.elastic_fbl.ElasticModel
+        The model giving M(q), K and B_m.
+    q : array_like
+        Link angles [rad].
+
+    Returns
+    -------
+    numpy.ndarray
+        The resonance ω̂_i per joint [rad/s].
+    """
     Minv = np.linalg.inv(model.link.mass_matrix(np.asarray(q, dtype=float)))
     return np.sqrt(model.stiffness * (1.0 / model.motor_inertia + np.diag(Minv)))
 
 
 def fbl_poles(model, c, q) -> np.ndarray:
-    """λ_i = max(λ, ρ ω̂_i) (Config.spring_ratio), from the controller's own model."""
+    """Per-joint FBL bandwidths λ_i = max(λ, ρ ω̂_i) (Config.spring_ratio), from the controller's own model.
+
+    Parameters
+    ----------
+    model : gp_control.control.elastic_fbl.ElasticModel
+        The controller's model (its resonances :func:`joint_resonance`).
+    c : Config
+        The options: ``bandwidth`` λ and ``spring_ratio`` ρ.
+    q : array_like
+        Link angles [rad] at which the resonances are evaluated.
+
+    Returns
+    -------
+    numpy.ndarray
+        The bandwidth λ_i per joint [rad/s] (four poles at −λ_i each).
+    """
     return np.maximum(c.bandwidth, c.spring_ratio * joint_resonance(model, q))
 
 
@@ -129,7 +231,20 @@ def _simulate(plant, law, traj, c, learner=None):
 
 
 def run_metrics(rec) -> dict:
-    """Last-period RMS ‖e‖, per-joint last-period RMS, max |θ − q|, max |τ|, wall time."""
+    """Last-period RMS ‖e‖, per-joint last-period RMS, max abs(θ − q), max abs(τ), wall time.
+
+    Parameters
+    ----------
+    rec : gp_control.experiments.Recording
+        A finished run (with ``meta["wall_s"]``; ``outputs["deflection"]`` if the law records it).
+
+    Returns
+    -------
+    dict
+        ``last_period_rms_error_norm`` [rad], ``last_period_rms_error`` [rad per joint], ``max_deflection``
+        [rad per joint, or None], ``max_torque`` [N·m per joint], ``wall_s`` [s] and ``finite`` (bool: q stayed
+        finite).
+    """
     k = int(round(PERIOD / rec.meta["dt"]))
     E = rec.e[-k:]
     d = rec.outputs.get("deflection")
@@ -173,7 +288,27 @@ def _learned(plant, model, traj, c, hyper):
 
 
 def study_setting(robot, c: Config, setting: str, traj) -> dict:
-    """The runs of one stiffness setting: exact-model comparison, then nominal vs learned per seed."""
+    """The runs of one stiffness setting: exact-model comparison, then nominal vs learned per seed.
+
+    A run that diverges (``FloatingPointError``) is recorded as ``{"diverged": message}``.
+
+    Parameters
+    ----------
+    robot : robots.Robot
+        The robot (with an ``"elastic"`` block in its sidecar).
+    c : Config
+        The options.
+    setting : {"iiwa", "soft"}
+        The stiffness setting: the sidecar's K, or K scaled by ``c.soft_factor``.
+    traj : object
+        The reference trajectory (with ``sample_derivative``).
+
+    Returns
+    -------
+    dict
+        ``metrics`` (per-run metrics of :func:`run_metrics`, the per-seed rows, the improvements) and ``recs``
+        (the exact-model recordings and seed 0's nominal and learned ones).
+    """
     from gp_control.control.elastic_fbl import ElasticModel, RigidCT, SingularPerturbationCT
 
     elastic = _elastic(robot, c, setting)
@@ -225,6 +360,22 @@ def study_setting(robot, c: Config, setting: str, traj) -> dict:
 
 
 def run(config: Config, progress: bool = False):
+    """The exact-model runs and the nominal vs learned FBL over the seeds, per stiffness setting.
+
+    Pure: no printing, no files written.
+
+    Parameters
+    ----------
+    config : Config
+        The validated options.
+    progress : bool, optional
+        Show progress bars (accepted for the CLI; this experiment shows none).
+
+    Returns
+    -------
+    gp_control.experiments.Results
+        Metrics, figures and data; the CLI writes them to ``--out``.
+    """
     import robots
     from threadpoolctl import threadpool_limits
 
@@ -298,6 +449,18 @@ def _num(m: dict):
 
 
 def report(results) -> str:
+    """The terminal report of a run: the last-period errors per setting and run, improvements, real-time factor.
+
+    Parameters
+    ----------
+    results : gp_control.experiments.Results
+        What :func:`run` returned.
+
+    Returns
+    -------
+    str
+        The text ``gpc`` prints.
+    """
     from gp_control.experiments.report import format_table
 
     m = results.metrics

@@ -63,12 +63,30 @@ class SnapLearner:
 
     Parameters
     ----------
-    gp : regressor with ``update(x, y)``, ``n_inputs = 5n``, ``n_outputs = n``.
-    law : an :class:`~gp_control.control.ElasticJointFBL` (outputs ``u``, ``eps``).
-    acceleration : callable ``acceleration(out)`` writing the link q̈ at the start of the last period.
-    dt : control period [s].
-    every : update with every ``every``-th sample; skip : ignore the first ``skip`` steps of a trial.
-    enabled : ``False`` observes but never updates.
+    gp : object
+        Snap regressor with ``update(x, y)``, ``n_inputs = 5n``, ``n_outputs = n``.
+    law : gp_control.control.ElasticJointFBL
+        The law whose outputs (``u``, ``eps``, ``qdd_model``, ``jerk``) the learner reads.
+    acceleration : callable
+        ``acceleration(out)`` writing the link q̈ at the start of the last period into ``out`` [rad/s²].
+    dt : float
+        Control period [s], > 0.
+    coordinate_gp : object, optional
+        Coordinate regressor with ``update(x, y)`` on (q, θ, q̇, θ̇) (4n inputs) for (Δq̈, Δq⁽³⁾) (2n outputs),
+        updated with the snap GP.
+    every : int, optional
+        Update with every ``every``-th sample, >= 1.
+    skip : int, optional
+        Ignore the first ``skip`` steps of a trial, >= 0.
+    enabled : bool, optional
+        ``False`` observes but never updates.
+
+    Raises
+    ------
+    ValueError
+        If a regressor's sizes, ``dt``, ``every`` or ``skip`` do not fit.
+    TypeError
+        If ``acceleration`` is not callable.
     """
 
     LAG = 2
@@ -103,11 +121,33 @@ class SnapLearner:
         self.history: list[dict] = []
 
     def begin_trial(self, trial: int) -> None:
+        """Start a trial: clear the lag buffers and the per-trial counters.
+
+        Parameters
+        ----------
+        trial : int
+            The learner's run counter, from 0.
+        """
         self.trial, self.updates, self.rejected = int(trial), 0, 0
         for arr in (self._x, self._a, self._qdd, self._model):
             arr.fill(0.0)
 
     def observe(self, k: int, state, ref, u, tau) -> None:
+        """Store step ``k`` and update the GPs with the sample of step ``k − LAG``, now complete.
+
+        Parameters
+        ----------
+        k : int
+            Step index within the trial.
+        state : gp_control.control.elastic_fbl.ElasticState
+            The full state (q, θ, q̇, θ̇) the law used at step ``k``.
+        ref : Reference
+            The reference at step ``k`` (not used).
+        u : numpy.ndarray or None
+            The law's outer-loop command (not used: the learner reads ``law.outputs``).
+        tau : numpy.ndarray
+            The torque command sent to the plant at step ``k`` [N·m] (not used).
+        """
         n, L = self.n, self.LAG + 2
         law = self.law
         s = k % L
@@ -144,6 +184,13 @@ class SnapLearner:
                 self.coordinate_gp.update(xj[:4 * n], yc)
 
     def end_trial(self, recording) -> None:
+        """Append the trial's update and rejection counts and the GP's dictionary size to ``history``.
+
+        Parameters
+        ----------
+        recording : gp_control.experiments.Recording
+            The finished run's record (not used).
+        """
         self.history.append({"trial": self.trial, "updates": self.updates, "rejected": self.rejected,
                              "dictionary_size": list(getattr(self.gp, "size", []))})
 
@@ -151,8 +198,26 @@ class SnapLearner:
 def snap_targets(rec, state_columns, *, start: int = 2, stride: int = 1):
     """Batch pairs (X, Y) of a recorded run, the same as :class:`SnapLearner` forms online.
 
-    ``state_columns``: (N, 4n) array of (q, θ, q̇, θ̇) per step; the recording's ``a`` (link q̈ at the period
-    starts), ``outputs["u"]`` and ``outputs["eps"]`` give the rest. For the hyperparameter fit.
+    For the hyperparameter fit. Steps whose inputs or targets are not finite are dropped.
+
+    Parameters
+    ----------
+    rec : gp_control.experiments.Recording
+        A recorded run: its ``a`` (link q̈ at the period starts), ``outputs["u"]``, ``outputs["eps"]`` (zero if
+        absent) and ``meta["dt"]`` give the targets.
+    state_columns : array_like
+        (N, 4n) array of (q, θ, q̇, θ̇) per step.
+    start : int, optional
+        First step used (at least 1: the second difference needs the step before).
+    stride : int, optional
+        Use every ``stride``-th step.
+
+    Returns
+    -------
+    X : numpy.ndarray
+        Inputs (q, θ, q̇, θ̇, u), shape (m, 5n).
+    Y : numpy.ndarray
+        Targets a − q⁽⁴⁾ (applied minus measured snap) [rad/s⁴], shape (m, n).
     """
     A, u = rec.a, rec.outputs["u"]
     eps = rec.outputs.get("eps", np.zeros_like(u))
@@ -168,8 +233,30 @@ def snap_targets(rec, state_columns, *, start: int = 2, stride: int = 1):
 
 
 def coordinate_targets(rec, state_columns, *, start: int = 2, stride: int = 1):
-    """Batch pairs of the coordinate GP: x = (q, θ, q̇, θ̇), y = (q̈ − q̈̂, (q̈_{k+1} − q̈_{k−1})/2T − q̂⁽³⁾) with the
-    model's q̈̂, q̂⁽³⁾ from ``outputs["qdd_model"]``, ``outputs["jerk"]`` (as :class:`SnapLearner` online)."""
+    """Batch pairs of the coordinate GP, as :class:`SnapLearner` forms them online.
+
+    x = (q, θ, q̇, θ̇), y = (q̈ − q̈̂, (q̈_{k+1} − q̈_{k−1})/2T − q̂⁽³⁾) with the model's q̈̂, q̂⁽³⁾ from
+    ``outputs["qdd_model"]``, ``outputs["jerk"]``. Steps whose inputs or targets are not finite are dropped.
+
+    Parameters
+    ----------
+    rec : gp_control.experiments.Recording
+        A recorded run: its ``a`` (link q̈ at the period starts), ``outputs["qdd_model"]``, ``outputs["jerk"]``
+        and ``meta["dt"]`` give the targets.
+    state_columns : array_like
+        (N, 4n) array of (q, θ, q̇, θ̇) per step.
+    start : int, optional
+        First step used (at least 1: the central difference needs the step before).
+    stride : int, optional
+        Use every ``stride``-th step.
+
+    Returns
+    -------
+    X : numpy.ndarray
+        Inputs (q, θ, q̇, θ̇), shape (m, 4n).
+    Y : numpy.ndarray
+        Targets (Δq̈ [rad/s²], Δq⁽³⁾ [rad/s³]), shape (m, 2n).
+    """
     A, o, T = rec.a, rec.outputs, rec.meta["dt"]
     jerk = np.full_like(A, np.nan)
     jerk[1:-1] = (A[2:] - A[:-2]) / (2.0 * T)

@@ -96,7 +96,27 @@ class JointSinusoid:
         return out
 
     def sample_derivative(self, t: float, order: int, out: np.ndarray) -> np.ndarray:
-        """The ``order``-th time derivative of q_d at ``t`` into ``out`` (order 0 is q_d itself; any order)."""
+        """The ``order``-th time derivative of q_d at ``t`` into ``out`` (order 0 is q_d itself; any order).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        order : int
+            Derivative order, >= 0.
+        out : numpy.ndarray
+            Output buffer of shape ``(n,)``, written in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``, the derivative [rad/s^order].
+
+        Raises
+        ------
+        ValueError
+            If ``order`` is not an integer >= 0.
+        """
         if not (isinstance(order, (int, np.integer)) and order >= 0):
             raise ValueError(f"order must be an integer >= 0; got {order!r}")
         np.multiply(self.omega, t, out=self._arg)
