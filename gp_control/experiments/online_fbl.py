@@ -147,11 +147,27 @@ class Config(ExperimentConfig):
 
 # ------------------------------------------------------------------------------------------------ setup
 def motion(robot):
-    """(amplitudes (n,), frequencies (n,), center (n,), published) of the robot's test motion.
+    """Amplitudes, frequencies, centre and provenance of the robot's test motion.
 
     A published task (:data:`PUBLISHED`, about ``q_home``) where there is one; otherwise the rule: about
     ``q_center``, amplitude min(15 % of the joint range, 0.6 rad), 0.25 Hz on the 1st, 3rd, … joint and 0.5 Hz
     on the others (period :data:`PERIOD`; on the WAM this is the multi-sine of issue 21).
+
+    Parameters
+    ----------
+    robot : robots.Robot
+        The robot.
+
+    Returns
+    -------
+    amplitudes : numpy.ndarray
+        Amplitude per joint, shape ``(n,)`` [rad].
+    frequencies : numpy.ndarray
+        Frequency per joint, shape ``(n,)`` [Hz].
+    center : numpy.ndarray
+        Centre posture, shape ``(n,)`` [rad].
+    published : bool
+        ``True`` for a published task, ``False`` for the rule.
     """
     if robot.name in PUBLISHED:
         A, f = PUBLISHED[robot.name]
@@ -163,8 +179,20 @@ def motion(robot):
 
 
 def variants_of(robot) -> tuple:
-    """The trajectory variants that differ on this robot: ``six`` (the last joint at rest) only for a published
-    task; a rule-made motion moves every joint (``all``)."""
+    """The trajectory variants that differ on this robot.
+
+    ``six`` (the last joint at rest) only for a published task; a rule-made motion moves every joint (``all``).
+
+    Parameters
+    ----------
+    robot : robots.Robot
+        The robot.
+
+    Returns
+    -------
+    tuple of str
+        ``("six", "all")`` for a published task, ``("all",)`` otherwise.
+    """
     return ("six", "all") if motion(robot)[3] else ("all",)
 
 
@@ -797,8 +825,24 @@ def _saturated(rec, robot) -> float:
 
 
 def learned_friction(structure, robot, moving) -> dict:
-    """The learned per-joint viscous, Coulomb and static friction against the plant's (``robot.friction``), with
-    relative errors; ``moving`` marks the joints the test motion moves (only they are excited)."""
+    """The learned per-joint viscous, Coulomb and static friction against the plant's, with relative errors.
+
+    Parameters
+    ----------
+    structure : gp_control.learning.friction_features.StructuredLearner
+        The structured learner (its basis and RLS estimate).
+    robot : robots.Robot
+        The robot whose ``friction`` is the plant's true law.
+    moving : array_like of bool
+        Per joint, whether the test motion moves it (only those joints are excited).
+
+    Returns
+    -------
+    dict
+        ``estimate``, ``true`` and ``relative_error`` per coefficient and joint (relative error ``None`` where the
+        true value is 0), ``moving_joints``, ``worst_relative_error_moving`` (viscous and Coulomb over the moving
+        joints), ``v_smooth``, ``v_stribeck`` and ``rls_updates``.
+    """
     est = structure.basis.friction_estimates(structure.rls.theta)
     fr = robot.friction
     true = {"viscous": np.asarray(fr.viscous, float), "coulomb": np.asarray(fr.coulomb, float),

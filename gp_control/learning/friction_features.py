@@ -91,15 +91,25 @@ def _diag_view(block: np.ndarray) -> np.ndarray:
 class StructuredBasis:
     r"""The features h(q, q̇, q̈; v) = [Y(q, q̇, q̈), Φ(v)] (module docstring), written into a preallocated (n, p).
 
+    The columns are the rigid-body regressor Y (10 n), the armature diagonal (n) (both only with ``rigid_body``),
+    then the viscous (n), Coulomb (n) and Stribeck (n) features, each friction block diagonal (joint i's friction
+    depends on q̇_i only). :attr:`friction_slices` locates the friction blocks in θ.
+
     Parameters
     ----------
-    model : the nominal :class:`robots.NominalModel` (its kinematics give Y; its parameters π̂ the prior scale).
-    rigid_body : include the rigid-body regressor (11 n columns: 10 per link + armature); ``False`` = friction only.
-    v_smooth : v_ε of the smooth sign tanh(v / v_ε) [rad/s] (> 0).
-    v_stribeck : v_s of the Stribeck term [rad/s] (> 0); ``None`` drops the Stribeck column.
+    model : robots.NominalModel
+        The nominal model (its kinematics give Y; its parameters π̂ the prior scale).
+    rigid_body : bool, optional
+        Include the rigid-body regressor (11 n columns: 10 per link + armature); ``False`` = friction only.
+    v_smooth : float, optional
+        Smoothing velocity v_ε of the smooth sign tanh(v / v_ε) [rad/s], > 0.
+    v_stribeck : float or None, optional
+        Stribeck velocity v_s [rad/s], > 0; ``None`` drops the Stribeck column.
 
-    Columns: ``[Y (10 n) | armature diag (n) |]`` then ``viscous (n) | coulomb (n) | stribeck (n)``, each friction
-    block diagonal (joint i's friction depends on q̇_i only). :attr:`friction_slices` locates them in θ.
+    Raises
+    ------
+    ValueError
+        If ``v_smooth`` or ``v_stribeck`` is not a finite velocity > 0.
     """
 
     def __init__(self, model, *, rigid_body: bool = True, v_smooth: float = 0.01, v_stribeck: float | None = 0.05):
@@ -125,8 +135,16 @@ class StructuredBasis:
         self._views: list = []
 
     def new_matrix(self) -> np.ndarray:
-        """A zeroed (n, p) feature matrix for :meth:`fill` (the views of its diagonal blocks are made here, once, so
-        that filling it allocates nothing); its off-diagonal friction entries stay zero."""
+        """A zeroed (n, p) feature matrix for :meth:`fill`.
+
+        The views of its diagonal blocks are made here, once, so that filling it allocates nothing; its
+        off-diagonal friction entries stay zero.
+
+        Returns
+        -------
+        numpy.ndarray
+            The zeroed feature matrix H, shape ``(n, p)``, registered with this basis.
+        """
         H = np.zeros((self.n, self.p))
         views = {name: _diag_view(H[:, sl]) for name, sl in self.friction_slices.items()}
         if self.rigid_body:
@@ -136,8 +154,28 @@ class StructuredBasis:
         return H
 
     def prior_std(self, tau_max, v_max, rel: float = 0.5, floor: float = 1e-3) -> np.ndarray:
-        """Prior standard deviation of θ: rel·|π̂| + floor for the rigid-body error (the nominal parameters known to
-        ±50 %), 0.1 τ_max / v_max for viscous and 0.1 τ_max for Coulomb and Stribeck (vague: the data decide)."""
+        """Prior standard deviation of θ.
+
+        rel·abs(π̂) + floor for the rigid-body error (the nominal parameters known to ±50 % at the default
+        ``rel``), 0.1 τ_max / v_max for viscous and 0.1 τ_max for Coulomb and Stribeck (vague: the data decide).
+
+        Parameters
+        ----------
+        tau_max : float or array_like
+            Actuator torque limit per joint [N·m].
+        v_max : float or array_like
+            Velocity limit per joint [rad/s].
+        rel : float, optional
+            Relative prior standard deviation of the nominal rigid-body parameters.
+        floor : float, optional
+            Added to the rigid-body prior standard deviations (a parameter that is nominally zero can still be
+            learned).
+
+        Returns
+        -------
+        numpy.ndarray
+            The prior standard deviations, shape ``(p,)``.
+        """
         tau_max, v_max = as_vector("tau_max", tau_max, self.n), as_vector("v_max", v_max, self.n)
         std = np.empty(self.p)
         if self.rigid_body:
@@ -153,7 +191,20 @@ class StructuredBasis:
         raise ValueError("H must be a matrix made by this basis' new_matrix()")
 
     def friction_into(self, v: np.ndarray, H: np.ndarray) -> None:
-        """Write Φ(v) into the diagonal friction blocks of H (allocation-free)."""
+        """Write Φ(v) into the diagonal friction blocks of H (allocation-free).
+
+        Parameters
+        ----------
+        v : numpy.ndarray
+            Joint velocities the friction features are evaluated at, shape ``(n,)`` [rad/s].
+        H : numpy.ndarray
+            A feature matrix made by :meth:`new_matrix`, written in place.
+
+        Raises
+        ------
+        ValueError
+            If ``H`` was not made by this basis' :meth:`new_matrix`.
+        """
         views = self._views_of(H)
         s, w = self._s, self._w
         np.divide(v, self.v_smooth, out=s)
@@ -169,8 +220,29 @@ class StructuredBasis:
             np.copyto(views["stribeck"], w)                  # (f_s − f_c) e^{−(v/v_s)²} σ(q̇)
 
     def fill(self, q, v, a, v_friction, H: np.ndarray) -> np.ndarray:
-        """H = [Y(q, v, a) | diag(a) | Φ(v_friction)] (Y from Pinocchio, which returns it as a new array, like every
-        Pinocchio call on the step path; the rest in place)."""
+        """Write the features h = [Y(q, v, a), diag(a), Φ(v_friction)] into H.
+
+        Y comes from Pinocchio, which returns it as a new array, like every Pinocchio call on the step path; the
+        rest is written in place. Without ``rigid_body`` only Φ is written.
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Joint positions, shape ``(n,)`` [rad].
+        v : numpy.ndarray
+            Joint velocities of the regressor, shape ``(n,)`` [rad/s].
+        a : numpy.ndarray
+            Joint accelerations of the regressor and the armature columns, shape ``(n,)`` [rad/s²].
+        v_friction : numpy.ndarray
+            Joint velocities the friction features are evaluated at, shape ``(n,)`` [rad/s].
+        H : numpy.ndarray
+            A feature matrix made by :meth:`new_matrix`, written in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``H``.
+        """
         if self.rigid_body:
             views = self._views_of(H)
             np.copyto(views["Y"], pin.computeJointTorqueRegressor(self._pin_model, self._pin_data, q, v, a))
@@ -179,8 +251,22 @@ class StructuredBasis:
         return H
 
     def friction_torque(self, theta, v) -> np.ndarray:
-        """Friction torque Φ(v) β of the coefficients in θ for velocities v of shape (N,) per joint → (N, n)
-        (allocating; for reports and figures): column i uses joint i's coefficients."""
+        """Friction torque Φ(v) β of the coefficients in θ at each velocity of v, for every joint.
+
+        Allocating; for reports and figures.
+
+        Parameters
+        ----------
+        theta : array_like
+            The weights θ, shape ``(p,)`` (the friction coefficients are read at :attr:`friction_slices`).
+        v : array_like
+            Velocities, shape ``(N,)`` [rad/s].
+
+        Returns
+        -------
+        numpy.ndarray
+            Friction torques, shape ``(N, n)`` [N·m]: column i uses joint i's coefficients.
+        """
         theta = np.asarray(theta, float)
         v = np.asarray(v, float)
         s = np.tanh(v / self.v_smooth)
@@ -190,7 +276,19 @@ class StructuredBasis:
         return out
 
     def friction_estimates(self, theta) -> dict:
-        """Per-joint viscous, Coulomb and static (f_c + Stribeck excess) coefficients from θ."""
+        """Per-joint viscous, Coulomb and static (f_c + Stribeck excess) coefficients from θ.
+
+        Parameters
+        ----------
+        theta : array_like
+            The weights θ, shape ``(p,)``.
+
+        Returns
+        -------
+        dict
+            ``"viscous"`` and ``"coulomb"`` lists of n floats, and ``"static"`` (f_c + Stribeck excess) when the
+            basis has the Stribeck column.
+        """
         theta = np.asarray(theta, float)
         out = {name: theta[sl].tolist() for name, sl in self.friction_slices.items() if name != "stribeck"}
         if "stribeck" in self.friction_slices:
@@ -213,9 +311,17 @@ class RecursiveLeastSquares:
 
     Parameters
     ----------
-    prior_std : (p,) prior standard deviations (θ₀ = 0).
-    noise_std : (n,) standard deviation of the target per row (> 0).
-    forgetting : λ ∈ (0, 1]; 1 = none.
+    prior_std : array_like
+        Prior standard deviations of θ, shape ``(p,)``, > 0 (the prior mean θ₀ is 0).
+    noise_std : array_like
+        Standard deviation of the target per row, shape ``(n,)``, > 0.
+    forgetting : float, optional
+        Forgetting factor λ in (0, 1]; 1 = none.
+
+    Raises
+    ------
+    ValueError
+        If a standard deviation is not > 0 or ``forgetting`` is not in (0, 1].
     """
 
     def __init__(self, prior_std, noise_std, forgetting: float = 1.0):
@@ -246,9 +352,32 @@ class RecursiveLeastSquares:
         self.updates = 0
 
     def predict(self, H: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Write the prediction r̂ = H θ of the current estimate into ``out``.
+
+        Parameters
+        ----------
+        H : numpy.ndarray
+            Features of one observation, shape ``(n, p)``.
+        out : numpy.ndarray
+            Output buffer of shape ``(n,)``, written in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``, the predicted target.
+        """
         return np.dot(H, self.theta, out=out)               # r̂ = H θ
 
     def update(self, H: np.ndarray, r: np.ndarray) -> None:
+        """Absorb one observation r = H θ + e (n sequential scalar updates, then the bounded forgetting).
+
+        Parameters
+        ----------
+        H : numpy.ndarray
+            Features of the observation, shape ``(n, p)``.
+        r : numpy.ndarray
+            Target of the observation, shape ``(n,)``.
+        """
         P, Ph, k, dk, outer, theta = self.P, self._Ph, self._k, self._dk, self._outer, self.theta
         for i in range(self.n):
             h = H[i]
@@ -267,10 +396,25 @@ class RecursiveLeastSquares:
 class StructuredTorque:
     """The learned computed torque plus the learned structure Y(q̂, q̂̇, u)Δπ̂ + Φ(v_f)β̂ (module docstring).
 
-    ``law`` is a :class:`~gp_control.control.LearnedComputedTorque` (or any law with ``outputs["u"]``);
-    ``friction_velocity`` ``"reference"`` (q̇_d) or ``"estimate"`` (q̂̇). ``enabled=False`` evaluates and
-    records the structured torque but does not add it (as the law does with ε). Outputs: the law's, plus
-    ``tau_struct`` (the structured torque).
+    Outputs: the law's, plus ``tau_struct`` (the structured torque).
+
+    Parameters
+    ----------
+    law : gp_control.control.LearnedComputedTorque
+        The learned law (or any law with ``outputs["u"]``, the outer-loop acceleration u).
+    basis : StructuredBasis
+        The features h.
+    rls : RecursiveLeastSquares
+        The estimator whose weights θ the torque uses (shared with the :class:`StructuredLearner`).
+    friction_velocity : {"reference", "estimate"}, optional
+        Velocity v_f of the friction features: the reference q̇_d or the estimate q̂̇.
+    enabled : bool, optional
+        ``False`` evaluates and records the structured torque but does not add it (as the law does with ε).
+
+    Raises
+    ------
+    ValueError
+        If ``friction_velocity`` is unknown or the joint and feature counts of law, basis and rls disagree.
     """
 
     def __init__(self, law, basis: StructuredBasis, rls: RecursiveLeastSquares, *,
@@ -289,13 +433,38 @@ class StructuredTorque:
 
     @property
     def model(self):
+        """The law's nominal model (:class:`robots.NominalModel`)."""
         return self.law.model
 
     def reset(self) -> None:
+        """Clear the law's per-run working memory and the structured torque; the learned θ survives."""
         self.law.reset()
         self.tau_struct.fill(0.0)
 
     def compute(self, t, state, ref, out):
+        """Write the law's torque plus the structured torque for time ``t`` into ``out`` and return it.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        state : JointState
+            Estimated joint state (q̂, q̂̇).
+        ref : Reference
+            Desired q_d, q̇_d, q̈_d at ``t``.
+        out : numpy.ndarray
+            Output buffer of shape ``(n,)``, written in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``out``, the torque command [N·m].
+
+        Raises
+        ------
+        FloatingPointError
+            If the structured torque is not finite.
+        """
         self.law.compute(t, state, ref, out)                 # τ = M̂(u + ε) + n̂
         vf = ref.v if self.friction_velocity == "reference" else state.v
         self.basis.fill(state.q, state.v, self._u, vf, self.H)
@@ -311,16 +480,29 @@ class StructuredTorque:
 
 
 class StructuredLearner:
-    """The GP learner plus the RLS on the inverse-dynamics torque residual (module docstring), a
-    :class:`~gp_control.types.Learner`.
+    """The GP learner plus the RLS on the inverse-dynamics torque residual (module docstring).
+
+    A :class:`~gp_control.types.Learner`; the first ``skip`` steps are skipped as by the GP learner.
 
     Parameters
     ----------
-    gp_learner : the :class:`~gp_control.learning.OnlineGPLearner` of the residual GP (its smoother is shared).
-    basis, rls : the structure and its estimator.
-    tau_max : (n,) actuator limit the plant saturates at [N·m] (the targets use sat(τ)); ``None`` = no clipping.
-    every : update the RLS with every ``every``-th sample. ``skip`` as the GP learner's.
-    enabled : ``False`` observes but never updates.
+    gp_learner : gp_control.learning.OnlineGPLearner
+        The learner of the residual GP (its smoother is shared).
+    basis : StructuredBasis
+        The features h.
+    rls : RecursiveLeastSquares
+        The estimator of θ (shared with the :class:`StructuredTorque`).
+    tau_max : float or array_like or None, optional
+        Actuator limit per joint the plant saturates at [N·m] (the targets use sat(τ)); ``None`` = no clipping.
+    every : int, optional
+        Update the RLS with every ``every``-th sample, >= 1.
+    enabled : bool, optional
+        ``False`` observes but never updates the RLS.
+
+    Raises
+    ------
+    ValueError
+        If ``every`` is not an integer >= 1.
     """
 
     def __init__(self, gp_learner, basis: StructuredBasis, rls: RecursiveLeastSquares, *, tau_max=None,
@@ -342,14 +524,39 @@ class StructuredLearner:
 
     @property
     def gp(self):
+        """The residual GP of ``gp_learner``."""
         return self.gp_learner.gp
 
     def begin_trial(self, trial: int) -> None:
+        """Start a trial: the GP learner's, then clear the torque lag buffer and the per-trial RLS counters.
+
+        Parameters
+        ----------
+        trial : int
+            The learner's run counter, from 0.
+        """
         self.gp_learner.begin_trial(trial)
         self._tau_ring.fill(0.0)
         self.updates = self.rejected = 0
 
     def observe(self, k: int, state, ref, u, tau) -> None:
+        """Feed the GP learner, buffer sat(τ_k) and update the RLS with the smoothed residual of step k − L.
+
+        A non-finite residual or feature matrix is rejected (counted, not used).
+
+        Parameters
+        ----------
+        k : int
+            Step index within the trial.
+        state : JointState
+            The estimate the controller used at step ``k``.
+        ref : Reference
+            The reference at step ``k``.
+        u : numpy.ndarray or None
+            The law's outer-loop acceleration ``outputs["u"]`` (passed on to the GP learner).
+        tau : numpy.ndarray
+            The torque command sent to the plant at step ``k`` [N·m].
+        """
         self.gp_learner.observe(k, state, ref, u, tau)
         row = self._tau_rows[k % (self.lag + 1)]
         np.copyto(row, tau)
@@ -369,6 +576,13 @@ class StructuredLearner:
         self.updates += 1
 
     def end_trial(self, recording) -> None:
+        """End the GP learner's trial and append the RLS counts and friction estimates to ``history``.
+
+        Parameters
+        ----------
+        recording : gp_control.experiments.Recording
+            The finished run's record.
+        """
         self.gp_learner.end_trial(recording)
         self.history.append({"trial": self.gp_learner.trial, "rls_updates": self.updates,
                              "rls_rejected": self.rejected, **self.basis.friction_estimates(self.rls.theta)})
@@ -382,9 +596,41 @@ def add_structure(model, law, gp_learner, *, tau_max, v_max, rigid_body: bool = 
                   noise_rel: float = 0.005, every: int = 1, enabled: bool = True):
     """Wrap a learned computed torque and its GP learner with the structured features.
 
-    ``tau_max``, ``v_max``: the robot's limits (the target's saturation and the prior scale); the RLS noise standard
-    deviation is ``noise_rel`` τ_max per joint and its forgetting ``forgetting`` (0.9999 = 10 s memory at 1 kHz,
-    the GP's default). Returns ``(StructuredTorque, StructuredLearner)``.
+    Parameters
+    ----------
+    model : robots.NominalModel
+        The nominal model of the basis.
+    law : gp_control.control.LearnedComputedTorque
+        The learned law to wrap.
+    gp_learner : gp_control.learning.OnlineGPLearner
+        Its GP learner.
+    tau_max : float or array_like
+        The robot's torque limit per joint [N·m] (the target's saturation and the prior scale).
+    v_max : float or array_like
+        The robot's velocity limit per joint [rad/s] (the viscous prior scale).
+    rigid_body : bool, optional
+        Include the rigid-body regressor (see :class:`StructuredBasis`).
+    v_smooth : float, optional
+        Smoothing velocity v_ε of the smooth sign [rad/s].
+    v_stribeck : float or None, optional
+        Stribeck velocity v_s [rad/s]; ``None`` drops the Stribeck column.
+    friction_velocity : {"reference", "estimate"}, optional
+        Velocity of the friction features in the law (see :class:`StructuredTorque`).
+    forgetting : float, optional
+        RLS forgetting factor λ (0.9999 = 10 s memory at 1 kHz, the GP's default).
+    noise_rel : float, optional
+        RLS noise standard deviation per joint, as a fraction of τ_max.
+    every : int, optional
+        Update the RLS with every ``every``-th sample.
+    enabled : bool, optional
+        ``False`` = the structured torque is recorded but not added and the RLS never updated.
+
+    Returns
+    -------
+    torque : StructuredTorque
+        The wrapped law.
+    learner : StructuredLearner
+        The wrapped learner (its ``rls`` shared with ``torque``).
     """
     basis = StructuredBasis(model, rigid_body=rigid_body, v_smooth=v_smooth, v_stribeck=v_stribeck)
     tau_max = as_vector("tau_max", tau_max, model.n)

@@ -51,6 +51,9 @@ class OnlineLearningFBL:
     gp : gp_control.gp.SparseOnlineGP
         The regressor (its memory survives ``controller.reset()`` and is kept across
         :func:`~gp_control.experiments.simulate` calls, e.g. for a second run that continues learning).
+    structure : gp_control.learning.friction_features.StructuredLearner or None, optional
+        The structured learner (its basis and RLS) when built with ``structure``; then it is also ``learner``.
+        ``None`` for the GP alone.
     """
 
     controller: object
