@@ -96,7 +96,7 @@ def command_description(module) -> str:
     """
     parts = [module.HELP.strip()]
     if getattr(module, "DESCRIPTION", ""):
-        parts.append(textwrap.fill(" ".join(module.DESCRIPTION.split()), width=DESCRIPTION_WIDTH))
+        parts.append(textwrap.fill(" ".join(module.DESCRIPTION.split()), width=DESCRIPTION_WIDTH, break_on_hyphens=False))
     if getattr(module, "DOCS", ""):
         parts.append(f"Documentation: docs/{module.DOCS}.md (the site: make docs, then "
                      f"docs/_build/html/{module.DOCS}.html).")

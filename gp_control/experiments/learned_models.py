@@ -276,13 +276,12 @@ def _fit_rigid(s, eq, fraction: float = 1.0):
         except np.linalg.LinAlgError:
             out[name] = None
     sigma = out["wls"].sigma if out["wls"] else None
-    for solver in ("CLARABEL", "SCS"):           # short task-space runs can leave the LMI program ill-posed
-        try:
-            cons = ident.consistent(s.obs, s.base, Wb, y, s.prior, sigma=sigma, solver=solver)
-            out["solver"] = solver
-            return ident.IdentifiedModel.from_theta(s.obs, cons.theta), out
-        except Exception as exc:                 # cvxpy.SolverError, or an inconsistent result refused
-            out.setdefault("failures", []).append(f"{solver}: {type(exc).__name__}")
+    try:                                         # the library's solver chain (Clarabel, then SCS), each answer checked
+        cons = ident.consistent(s.obs, s.base, Wb, y, s.prior, sigma=sigma)
+        out["solver"] = cons.info["stage1_solver"]
+        return ident.IdentifiedModel.from_theta(s.obs, cons.theta), out
+    except ident.SolverFailed as exc:            # short task-space runs can leave the LMI program ill-posed
+        out["failures"] = [f"{a['solver']}: {a['status']}" for a in exc.attempts]
     out["solver"] = None                         # no estimate: the CAD model stands in, reported as such
     return ident.IdentifiedModel(s.cad, robots.FrictionParams.zero(n)), out
 

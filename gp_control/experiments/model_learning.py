@@ -470,7 +470,7 @@ def _run_robot(spec: str, c: Config, progress: bool) -> dict:
     robot = _load_robot(spec)
     ic = _ident_config(c)
     s0 = _Setup(robot, c.model_error, c.seed, c)
-    opt, _ = IE._design(s0, ic)
+    opt, _ = IE._design(s0, ic, [])          # no one-harmonic series is asked for: nothing can be recorded
     trajs, _ = IE._trajectories(s0, ic, opt, None)
     bar = tqdm(total=c.seeds * ((1 + len(LEARNED)) * len(TRAJECTORIES) + 2), desc=spec,
                disable=not progress, mininterval=0.5)

@@ -110,7 +110,10 @@ def test_basis_is_the_plants_law_and_the_step_does_not_allocate():
     v, scratch = rng.normal(size=robot.n), np.zeros(robot.n)
     _, floor = step_memory(lambda k: np.copyto(scratch, v), 500, warmup=5, repeats=3)   # the harness' own floor
     net, peak = step_memory(lambda k: basis.friction_into(v, H), 500, warmup=5, repeats=3)
-    assert net == 0 and peak <= floor, (net, peak, floor)
+    # the harness' own floor moves by 32 B between windows (160 or 192 B measured, also in CI, where the features
+    # read 192 against a floor of 160); a per-step (n,) temporary adds ~90-120 B (measured: 280 B against 192):
+    # 64 B of slack tolerates the first and still catches the second
+    assert net == 0 and peak <= floor + 64, (net, peak, floor)
 
     h = GPHyperparameters(np.ones(12), 1.0, 1e-2, n_outputs=4)
     design = design_kinematic(4, 1e-3, 100.0, counts_per_rev=2 ** 18)
