@@ -38,8 +38,12 @@ from gp_control.types import JointState, Reference
 __all__ = ["simulate", "Recording", "TruthState", "PhysicalBounds", "SimulationDiverged"]
 
 
-class SimulationDiverged(RuntimeError):
+class SimulationDiverged(FloatingPointError):
     """The closed loop left physical bounds at time ``t`` [s]; the message is one line naming joint and bound.
+
+    A ``FloatingPointError``, as the plant's own non-finite-state error was before the bounds existed: the
+    experiments that treat a diverged run as a result (an unstable law, a poor identified model: ``except
+    FloatingPointError``) keep doing so; uncaught, the CLI ends with one line and exit status 1.
 
     Parameters
     ----------
