@@ -5,7 +5,7 @@ A sparse online GP on your own data, checked against GPyTorch
 :class:`~gp_control.gp.SparseOnlineGP` is the GP of the control step: one sample at a time, O(M²) per update on
 preallocated memory, a dictionary of at most ``budget`` points admitted by novelty. Here it learns a noisy 2-D
 function from a stream of samples, with hyperparameters from GPyTorch's type-II maximum likelihood. Two checks
-against GPyTorch's exact GP (:func:`~gp_control.gp.reference.gpytorch_posterior`): with a budget that holds every
+against GPyTorch's exact GP (:func:`~gp_control.gp.gpytorch_reference.gpytorch_posterior`): with a budget that holds every
 point the posteriors agree to rounding; with a small budget the sparse GP is compared on held-out points.
 """
 import matplotlib.pyplot as plt
@@ -14,7 +14,7 @@ import torch
 from threadpoolctl import threadpool_limits
 
 from gp_control.gp import SparseOnlineGP, fit_hyperparameters
-from gp_control.gp.reference import gpytorch_posterior
+from gp_control.gp.gpytorch_reference import gpytorch_posterior
 
 torch.set_num_threads(1)      # small matrices: threads only cost, most of all on shared cores
 threadpool_limits(1)          # the same for numpy's BLAS

@@ -15,9 +15,9 @@ Modules: :mod:`.regressor` (observation model), :mod:`.base` (base parameters), 
 physically consistent), :mod:`.excitation` (Fourier-series design), :mod:`.data` (recording -> equations),
 :mod:`.model` (identified model). ``gpc run identification`` is the study.
 """
-from identification.base import BaseParameters, preference_order
+from identification.base_parameters import BaseParameters, preference_order
 from identification.data import Equations, Processing, equations, smoothed_states
-from identification.estimation import SOLVERS, Estimate, SolverFailed, consistent, lmi_margins, ols, pseudo_inertia, wls
+from identification.estimators import SOLVERS, Estimate, SolverFailed, consistent, lmi_margins, ols, pseudo_inertia, wls
 from identification.excitation import (
     ExcitationFailed,
     ExcitationLimits,

@@ -98,7 +98,7 @@ def test_enumeration_finds_the_public_api():
         "gp_control.gp.online.SparseOnlineGP.predict", "gp_control.control.computed_torque.ComputedTorque.compute",
         "gp_control.estimation.kalman.EncoderKalmanFilter.update", "gp_control.ilc.frequency.ILCDesign.check",
         "gp_control.types.Controller.compute", "gp_control.validation.as_vector",
-        "identification.regressor.ObservationModel.matrix", "identification.estimation.consistent",
+        "identification.regressor.ObservationModel.matrix", "identification.estimators.consistent",
     }
     assert expected <= names, sorted(expected - names)
     assert len(names) > 600, len(names)

@@ -11,7 +11,7 @@ Elastic joints: the fourth-order exact feedback linearization and the rigid / si
 (:mod:`.elastic_fbl`).
 """
 from gp_control.control.computed_torque import ComputedTorque, critically_damped_gains
-from gp_control.control.elastic_fbl import (
+from gp_control.control.elastic_joint import (
     ElasticJointFBL,
     ElasticModel,
     ElasticState,
@@ -27,7 +27,7 @@ from gp_control.control.feedforward import (
     precompute_feedforward,
 )
 from gp_control.control.learned import LearnedComputedTorque, MeanOnly, VarianceGate, VarianceShrink
-from gp_control.control.friction import FrictionCompensation
+from gp_control.control.friction_compensation import FrictionCompensation
 from gp_control.control.fl_pid import ComputedTorquePID, routh_pid_margin
 from gp_control.control.passivity import PassivityBased, lyapunov_passivity
 from gp_control.control.regulation import PDGravity

@@ -14,7 +14,7 @@ Usage::
 
 Modules: :mod:`~gp_control.estimation.kalman` (models, design, filters), :mod:`~gp_control.estimation.smoothing`
 (fixed-lag, RTS), :mod:`~gp_control.estimation.baselines` (finite differences, Butterworth, Savitzky–Golay,
-metrics), :mod:`~gp_control.estimation.reference` (filterpy peer implementation, for tests and benchmarks).
+metrics), :mod:`~gp_control.estimation.filterpy_reference` (filterpy peer implementation, for tests and benchmarks).
 ``gpc run estimator`` benchmarks them all.
 """
 from gp_control.estimation.kalman import (
@@ -39,7 +39,7 @@ from gp_control.estimation.baselines import (
     savitzky_golay,
     xcorr_delay,
 )
-from gp_control.estimation.reference import FilterpyKalmanFilter
+from gp_control.estimation.filterpy_reference import FilterpyKalmanFilter
 from gp_control.estimation.smoothing import (
     FixedLagSmoother,
     SmoothedTrial,

@@ -120,11 +120,11 @@ class ElasticTruthState:
     ----------
     plant : robots.elastic.ElasticPlant
         The plant whose true state :meth:`update` copies into ``state`` (an
-        :class:`~gp_control.control.elastic_fbl.ElasticState`).
+        :class:`~gp_control.control.elastic_joint.ElasticState`).
     """
 
     def __init__(self, plant):
-        from gp_control.control.elastic_fbl import ElasticState
+        from gp_control.control.elastic_joint import ElasticState
 
         self.plant, self.n = plant, plant.n
         self.state = ElasticState(plant.n)
@@ -179,7 +179,7 @@ def joint_resonance(model, q) -> np.ndarray:
 
     Parameters
     ----------
-    model : gp_control.control.elastic_fbl.ElasticModel
+    model : gp_control.control.elastic_joint.ElasticModel
         The model giving M(q), K and B_m.
     q : array_like
         Link angles [rad].
@@ -198,7 +198,7 @@ def fbl_poles(model, c, q) -> np.ndarray:
 
     Parameters
     ----------
-    model : gp_control.control.elastic_fbl.ElasticModel
+    model : gp_control.control.elastic_joint.ElasticModel
         The controller's model (its resonances :func:`joint_resonance`).
     c : Config
         The options: ``bandwidth`` λ and ``spring_ratio`` ρ.
@@ -214,7 +214,7 @@ def fbl_poles(model, c, q) -> np.ndarray:
 
 
 def _fbl(model, c, traj, **kw):
-    from gp_control.control.elastic_fbl import ElasticJointFBL, fourth_order_gains
+    from gp_control.control.elastic_joint import ElasticJointFBL, fourth_order_gains
 
     lam = fbl_poles(model, c, model.link.robot.q_home)
     gains = tuple(np.array(k) for k in zip(*(fourth_order_gains(float(x)) for x in lam)))
@@ -309,7 +309,7 @@ def study_setting(robot, c: Config, setting: str, traj) -> dict:
         ``metrics`` (per-run metrics of :func:`run_metrics`, the per-seed rows, the improvements) and ``recs``
         (the exact-model recordings and seed 0's nominal and learned ones).
     """
-    from gp_control.control.elastic_fbl import ElasticModel, RigidCT, SingularPerturbationCT
+    from gp_control.control.elastic_joint import ElasticModel, RigidCT, SingularPerturbationCT
 
     elastic = _elastic(robot, c, setting)
     exact = ElasticModel.of(robot, elastic)

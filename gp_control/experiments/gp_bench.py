@@ -251,7 +251,7 @@ def gpytorch_exact(hyper, X, Y, Xt):
     numpy.ndarray
         Posterior means at ``Xt``, shape ``(Nt, p)``, output units.
     """
-    from gp_control.gp.reference import gpytorch_posterior
+    from gp_control.gp.gpytorch_reference import gpytorch_posterior
 
     return gpytorch_posterior(hyper, X, Y, Xt, variance=False, noise_lower_bound=1e-8)[0]
 
@@ -330,7 +330,7 @@ def gpytorch_sgpr(hyper, X, Y, Xt, m_inducing, iterations, seed, progress=True):
     import torch
     from tqdm import tqdm
 
-    from gp_control.gp.reference import exact_gp, load_hyperparameters
+    from gp_control.gp.gpytorch_reference import exact_gp, load_hyperparameters
 
     rng = np.random.default_rng(seed)
     Xn = torch.as_tensor((X - hyper.x_offset) / hyper.x_scale)
@@ -389,7 +389,7 @@ def gpytorch_latency(hyper, X, Y, n_points=500, reps=15):
     import gpytorch
     import torch
 
-    from gp_control.gp.reference import exact_gp, load_hyperparameters
+    from gp_control.gp.gpytorch_reference import exact_gp, load_hyperparameters
 
     p, d = Y.shape[1], X.shape[1]
     Xn = (X[:n_points] - hyper.x_offset) / hyper.x_scale

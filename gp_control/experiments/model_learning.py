@@ -5,7 +5,7 @@ from, on the WAM, the iiwa and a 6-DoF vendor arm (the WAM thesis' closing quest
 
 Protocol, per robot and seed (seed s: CAD model error, exploration plant and network initialization)
 -------------------------------------------------------------------------------------------------------
-1. Data (:mod:`gp_control.experiments.identification`'s exploration, reused): sliding mode on the ±``model_error``
+1. Data (:mod:`gp_control.experiments.dynamic_identification`'s exploration, reused): sliding mode on the ±``model_error``
    CAD model inside joint-limit avoidance and torque saturation, encoder-only Kalman state, along each of the
    thesis' four exploration trajectories (task-space circle and figure-8, cosine class 0, the optimized Fourier
    series; the series is designed once per robot with the seed-0 CAD model) for ``excitation_seconds``. Encoder
@@ -226,7 +226,7 @@ class _Setup:
     def __init__(self, robot, model_error: float, seed: int, c: Config):
         import identification as ident
         import robots
-        from gp_control.experiments import identification as IE
+        from gp_control.experiments import dynamic_identification as IE
 
         self.robot = robot
         self.preset = dict(IE.PRESETS.get(robot.name, {**IE.PRESETS["iiwa7"], "task_start": None}))
@@ -242,7 +242,7 @@ class _Setup:
 
 
 def _ident_config(c: Config):
-    from gp_control.experiments import identification as IE
+    from gp_control.experiments import dynamic_identification as IE
 
     return IE.Config(excitation_seconds=c.excitation_seconds, test_seconds=c.test_seconds,
                      heldout_seconds=max(2.0, c.test_seconds), maxiter=c.maxiter, model_error=c.model_error,
@@ -315,7 +315,7 @@ def _track(s: _Setup, model, law: str, traj, c: Config, seed: int) -> float:
     """Joint-mean MSE of q_d − q (truth) after 0.5 s; NaN when the run blows up."""
     import robots
     from gp_control import control as C
-    from gp_control.experiments import identification as IE
+    from gp_control.experiments import dynamic_identification as IE
     from gp_control.experiments.runner import simulate
     from gp_control.types import Reference
 
@@ -375,7 +375,7 @@ def _timing(s: _Setup, models: dict, net, reps: int = 400) -> dict:
 # ------------------------------------------------------------------------------------------------- one robot
 def _seed_run(robot, trajs, c: Config, k: int, bar) -> dict:
     """Everything measured with seed c.seed + k: held-out nMSE, training time, tracking, learning curve."""
-    from gp_control.experiments import identification as IE
+    from gp_control.experiments import dynamic_identification as IE
 
     sd = c.seed + k
     s = _Setup(robot, c.model_error, sd, c)
@@ -465,7 +465,7 @@ def _aggregate(runs: list, c: Config, robot) -> dict:
 def _run_robot(spec: str, c: Config, progress: bool) -> dict:
     from tqdm import tqdm
 
-    from gp_control.experiments import identification as IE
+    from gp_control.experiments import dynamic_identification as IE
 
     robot = _load_robot(spec)
     ic = _ident_config(c)

@@ -6,7 +6,7 @@
 * :func:`fit_hyperparameters` – type-II maximum likelihood with GPyTorch on a batch (outside the control step).
 * :class:`SparseOnlineGP` – the working memory and the O(M²) numpy step path: ``predict(x, mean_out, var_out)``,
   ``update(x, y)``, ``reset()``, ``refactorize()``, ``save``/``load``.
-* :mod:`~gp_control.gp.reference` – the GPyTorch peers (exact GP, batch, SGPR) and a numpy DTC posterior, the
+* :mod:`~gp_control.gp.gpytorch_reference` – the GPyTorch peers (exact GP, batch, SGPR) and a numpy DTC posterior, the
   references of the tests and the benchmark (torch imported on use).
 
 Sources: Csató & Opper, "Sparse on-line Gaussian processes", Neural Computation 14(3), 2002; Nguyen-Tuong & Peters,

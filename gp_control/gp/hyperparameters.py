@@ -16,7 +16,7 @@ structure (the Pinocchio ``Model`` of the GP); the mutable working memory is :cl
 
 :func:`fit_hyperparameters` maximizes the exact log marginal likelihood
 ``log p(ỹ_j | X̃) = -½ ỹᵀ(K_j + σ_n² I)⁻¹ỹ - ½ log|K_j + σ_n² I| - N/2 log 2π`` summed over outputs, with GPyTorch
-(a batch of independent exact GPs, :func:`gp_control.gp.reference.exact_gp`; Adam on the raw parameters). torch
+(a batch of independent exact GPs, :func:`gp_control.gp.gpytorch_reference.exact_gp`; Adam on the raw parameters). torch
 and GPyTorch are imported inside the function so that importing :mod:`gp_control.gp` stays light; nothing here is
 on the control step path. The kernel itself is :mod:`gp_control.gp.kernels`
 (:attr:`GPHyperparameters.stationary_kernel`).
@@ -255,7 +255,7 @@ def fit_hyperparameters(X, Y, *, shared: bool = False, iterations: int = 150, lr
     import gpytorch
     import torch
 
-    from gp_control.gp.reference import exact_gp
+    from gp_control.gp.gpytorch_reference import exact_gp
 
     X = as_matrix("X", X)
     Y = as_matrix("Y", Y)

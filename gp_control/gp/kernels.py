@@ -29,7 +29,7 @@ Adding a kernel
 ---------------
 A kernel is a frozen :class:`StationaryKernel`: a name, the profile φ (applied in place as
 ``profile(t, out=t)``, no allocation) and the builder of its GPyTorch base kernel (for
-:mod:`gp_control.gp.reference`). Every consumer takes the kernel from
+:mod:`gp_control.gp.gpytorch_reference`). Every consumer takes the kernel from
 :attr:`GPHyperparameters.stationary_kernel <gp_control.gp.GPHyperparameters.stationary_kernel>` once, at
 construction (never a name compared per step): the online GP's step path and batch helpers,
 :meth:`~gp_control.gp.GPHyperparameters.kernel`, :func:`~gp_control.gp.fit_hyperparameters`, the GPyTorch

@@ -18,7 +18,7 @@ from gp_control.learning.acceleration import AccelerationLearner, pfl_accelerati
 from gp_control.learning.elastic_gp import SnapLearner, coordinate_targets, snap_targets
 from gp_control.learning.friction_features import (RecursiveLeastSquares, StructuredBasis, StructuredLearner,
                                                    StructuredTorque, add_structure)
-from gp_control.learning.online_fbl import LearnedForwardDynamics, OnlineLearningFBL, fit_correction_hyperparameters
+from gp_control.learning.learning_fbl import LearnedForwardDynamics, OnlineLearningFBL, fit_correction_hyperparameters
 from gp_control.learning.online_gp import OnlineGPLearner, acceleration_targets
 
 __all__ = ["OnlineGPLearner", "OnlineLearningFBL", "LearnedForwardDynamics", "acceleration_targets",

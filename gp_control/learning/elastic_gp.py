@@ -139,7 +139,7 @@ class SnapLearner:
         ----------
         k : int
             Step index within the trial.
-        state : gp_control.control.elastic_fbl.ElasticState
+        state : gp_control.control.elastic_joint.ElasticState
             The full state (q, θ, q̇, θ̇) the law used at step ``k``.
         ref : Reference
             The reference at step ``k`` (not used).

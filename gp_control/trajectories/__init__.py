@@ -1,5 +1,5 @@
 """Reference trajectories with analytic derivatives and limit validation."""
-from gp_control.trajectories.base import Limits, sample_grid, validate_trajectory
+from gp_control.trajectories.limits import Limits, sample_grid, validate_trajectory
 from gp_control.trajectories.cosine import COSINE_CLASSES, CosineExcitation
 from gp_control.trajectories.fourier import SWEVERS_WAM, FourierSeries
 from gp_control.trajectories.quintic import Quintic

@@ -24,7 +24,7 @@ import math
 import numpy as np
 
 from gp_control.validation import as_vector
-from gp_control.trajectories.base import Limits, validate_trajectory
+from gp_control.trajectories.limits import Limits, validate_trajectory
 from gp_control.types import Reference
 
 __all__ = ["CosineExcitation", "COSINE_CLASSES", "WAM_COSINE_AMPLITUDE", "WAM_COSINE_CENTER"]

@@ -21,7 +21,7 @@ import math
 import numpy as np
 
 from gp_control.validation import as_matrix, as_vector
-from gp_control.trajectories.base import validate_trajectory
+from gp_control.trajectories.limits import validate_trajectory
 from gp_control.types import Reference
 
 __all__ = ["FourierSeries", "SWEVERS_WAM"]

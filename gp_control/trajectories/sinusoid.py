@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from gp_control.validation import as_vector, check_finite
-from gp_control.trajectories.base import validate_trajectory
+from gp_control.trajectories.limits import validate_trajectory
 from gp_control.types import Reference
 
 __all__ = ["JointSinusoid"]

@@ -31,7 +31,7 @@ import math
 import numpy as np
 
 from gp_control.validation import as_vector
-from gp_control.trajectories.base import validate_trajectory
+from gp_control.trajectories.limits import validate_trajectory
 from gp_control.types import Reference
 
 __all__ = ["CartesianCircle", "CartesianFigureEight", "TaskSpaceTrajectory"]

@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from gp_control.trajectories.base import validate_trajectory
+from gp_control.trajectories.limits import validate_trajectory
 from gp_control.types import Reference
 from gp_control.validation import as_matrix, as_vector, check_positive
 

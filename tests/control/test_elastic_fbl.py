@@ -7,7 +7,7 @@ import pytest
 from scipy.linalg import expm
 
 import robots
-from gp_control.control.elastic_fbl import (ElasticJointFBL, ElasticModel, ElasticState, RigidCT,
+from gp_control.control.elastic_joint import (ElasticJointFBL, ElasticModel, ElasticState, RigidCT,
                                             SingularPerturbationCT, fourth_order_gains)
 from gp_control.experiments import simulate
 from gp_control.experiments.elastic_fbl import ElasticTruthState

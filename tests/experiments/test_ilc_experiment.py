@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gp_control.experiments import ilc as X
+from gp_control.experiments import frequency_ilc as X
 from gp_control.experiments.config import ConfigError
 from gp_control.experiments.results import read_metrics, write_results
 
@@ -69,7 +69,7 @@ def test_figures_label_every_axis_with_a_unit(result):
 def test_config_is_validated_and_the_command_is_registered():
     from gp_control.cli import COMMANDS
 
-    assert COMMANDS[("run", "ilc")] == "gp_control.experiments.ilc"
+    assert COMMANDS[("run", "ilc")] == "gp_control.experiments.frequency_ilc"
     with pytest.raises(ConfigError, match="beta_robust"):
         X.Config(beta_robust=1.0)
     with pytest.raises(ConfigError, match="cases"):

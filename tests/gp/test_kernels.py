@@ -183,7 +183,7 @@ def test_profile_contract(kernel):
 
 
 def test_importing_gp_does_not_import_torch():
-    code = "import sys, gp_control.gp, gp_control.gp.reference; assert 'torch' not in sys.modules, 'torch'"
+    code = "import sys, gp_control.gp, gp_control.gp.gpytorch_reference; assert 'torch' not in sys.modules, 'torch'"
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
@@ -210,7 +210,7 @@ def test_a_second_kernel_reaches_every_consumer(monkeypatch):
     test_references, and GPHyperparameters.kernel equals GPyTorch's MaternKernel (rtol as above, ×4: √ and log1p)."""
     import gpytorch
 
-    from gp_control.gp.reference import gpytorch_posterior
+    from gp_control.gp.gpytorch_reference import gpytorch_posterior
 
     monkeypatch.setattr(GPHyperparameters, "stationary_kernel", MATERN32)
     h = _hyper(seed=12, p=2, d=3)

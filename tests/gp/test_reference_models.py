@@ -1,10 +1,10 @@
-"""The GPyTorch peer models of gp_control.gp.reference: hyperparameters load exactly in float64, the batch model
+"""The GPyTorch peer models of gp_control.gp.gpytorch_reference: hyperparameters load exactly in float64, the batch model
 equals one model per output, SGPR wraps the same scaled kernel, and the noise constraint is the one asked for."""
 import numpy as np
 import pytest
 
 from gp_control.gp import GPHyperparameters
-from gp_control.gp.reference import exact_gp, gpytorch_posterior, load_hyperparameters
+from gp_control.gp.gpytorch_reference import exact_gp, gpytorch_posterior, load_hyperparameters
 
 torch = pytest.importorskip("torch")
 gpytorch = pytest.importorskip("gpytorch")

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from gp_control.gp import GPHyperparameters, SparseOnlineGP
-from gp_control.gp.reference import gpytorch_posterior, numpy_dtc
+from gp_control.gp.gpytorch_reference import gpytorch_posterior, numpy_dtc
 
 RTOL = 1e-6
 

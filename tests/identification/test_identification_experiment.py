@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gp_control.experiments import identification as X
+from gp_control.experiments import dynamic_identification as X
 from gp_control.experiments.config import ConfigError
 from gp_control.experiments.results import read_metrics, write_results
 

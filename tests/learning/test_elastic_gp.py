@@ -6,7 +6,7 @@ import pytest
 
 import robots
 from gp_control.control import VarianceShrink
-from gp_control.control.elastic_fbl import ElasticJointFBL, ElasticModel, fourth_order_gains
+from gp_control.control.elastic_joint import ElasticJointFBL, ElasticModel, fourth_order_gains
 from gp_control.experiments import simulate
 from gp_control.experiments.elastic_fbl import ElasticTruthState
 from gp_control.gp import GPHyperparameters, SparseOnlineGP

@@ -8,7 +8,7 @@ import pytest
 
 import robots
 from gp_control.trajectories import JointSinusoid
-from gp_control.trajectories.base import sample_grid
+from gp_control.trajectories.limits import sample_grid
 from tests.conftest import random_state
 
 _LINK = """<link name="{name}"><inertial><origin xyz="{com} 0 0"/><mass value="{m}"/>

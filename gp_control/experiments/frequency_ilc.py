@@ -303,7 +303,7 @@ def run(config: Config, progress: bool = False):
                "peak_torque": "N·m (per joint)", "smoother_jerk_density": "rad²/s⁵", "beta": "1",
                "model_error": "1"},
         keys={"cases": "case -> per-iteration error RMS, monotone, final_over_first, max_contraction_factor and "
-                       "the theory's prediction (see the module docstring of gp_control.experiments.ilc)",
+                       "the theory's prediction (see the module docstring of gp_control.experiments.frequency_ilc)",
               "error_rms_per_iteration": "RMS over time of ||q_d - q|| over the scored joints (true state), "
                                          "k = 1 ... iterations",
               "monotone": "error RMS strictly decreased at every iteration",

@@ -28,7 +28,7 @@ pivoted |R_ii| (how clear the rank decision was).
 
 Back from base to standard parameters: every θ with K θ = β reproduces the same torques. :meth:`to_standard`
 picks the one nearest to a prior θ₀ (θ₀ + K⁺(β − K θ₀)); the physically consistent estimate
-(:func:`identification.estimation.consistent`) picks the nearest one that also satisfies the LMIs.
+(:func:`identification.estimators.consistent`) picks the nearest one that also satisfies the LMIs.
 
 References: M. Gautier, "Numerical calculation of the base inertial parameters of robots", ICRA 1990;
 W. Khalil, E. Dombre, *Modeling, Identification and Control of Robots*, Hermes 2002, ch. 12.
