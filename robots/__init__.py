@@ -12,11 +12,11 @@ from robots.friction import FrictionKernel, friction_torque
 from robots.inertia import consistency_violations, is_physically_consistent
 from robots.nominal import NominalModel
 from robots.plant import Plant
-from robots.robot import DESCRIPTIONS, SHIPPED, FrictionParams, Robot, from_description, load
+from robots.robot import DESCRIPTIONS, SHIPPED, SIDECAR_EXTRAS, FrictionParams, Robot, from_description, from_sidecar, load
 from robots.urdf import DescriptionNotice
 
 __all__ = [
-    "Robot", "FrictionParams", "load", "from_description", "SHIPPED", "DESCRIPTIONS", "DescriptionNotice",
+    "Robot", "FrictionParams", "load", "from_description", "from_sidecar", "SIDECAR_EXTRAS", "SHIPPED", "DESCRIPTIONS", "DescriptionNotice",
     "NominalModel", "Plant", "ElasticPlant", "ElasticParams", "FrictionKernel", "friction_torque",
     "consistency_violations", "is_physically_consistent",
 ]

@@ -24,7 +24,7 @@ from robots.urdf import clean_urdf
 DESCRIPTIONS = Path(__file__).resolve().parent / "descriptions"
 SHIPPED = ("iiwa7", "pendubot", "wam4")
 
-__all__ = ["Robot", "FrictionParams", "load", "from_description", "SHIPPED", "DESCRIPTIONS"]
+__all__ = ["Robot", "FrictionParams", "load", "from_description", "from_sidecar", "SIDECAR_EXTRAS", "SHIPPED", "DESCRIPTIONS"]
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -369,13 +369,57 @@ def _from_mjcf(path: Path, ee_frame):
     return names, {"q_min": lo, "q_max": hi, "v_max": np.full(m.njnt, np.inf), "tau_max": tau}, ee, tau > 0
 
 
+#: The sidecar keys kept in :attr:`Robot.extras` (read by the layers above; ``presets`` holds per-experiment data).
+SIDECAR_EXTRAS = ("q_center", "elastic", "presets")
+
+
+def from_sidecar(path, **kwargs) -> Robot:
+    """A robot from its actuator-level sidecar (JSON), whose ``urdf`` entry names the description beside it.
+
+    The sidecar holds what a URDF cannot: ``ee_frame``, ``armature``, ``friction``, ``counts_per_rev``,
+    ``q_home``, optionally ``a_max``, ``q_center``, ``elastic``, ``notes`` and ``presets`` (per-experiment data
+    such as start postures, test motions and gains, keyed by experiment; each experiment documents its keys and
+    derives what is missing from the robot's limits).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The sidecar file.
+    **kwargs
+        Keyword arguments of :func:`from_description`; they override the sidecar's values.
+
+    Returns
+    -------
+    Robot
+        The frozen description.
+
+    Raises
+    ------
+    ValueError
+        The sidecar is not valid JSON or lacks its ``urdf`` entry.
+    """
+    path = Path(path)
+    try:
+        side = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"robot sidecar {path}: not valid JSON ({exc})") from None
+    if not isinstance(side, dict) or "urdf" not in side:
+        raise ValueError(f"robot sidecar {path}: expected a JSON object with a 'urdf' entry naming the description")
+    extras = {k: side[k] for k in SIDECAR_EXTRAS if k in side}
+    extras["notes"] = side.get("notes", {})
+    known = {k: side[k] for k in ("ee_frame", "armature", "friction", "counts_per_rev", "q_home", "a_max", "lock")
+             if k in side}
+    return from_description(path.parent / side["urdf"], **{"name": side.get("name", path.stem), **known,
+                                                           "extras": extras, **kwargs})
+
+
 def load(spec: str | Path, **kwargs) -> Robot:
-    """A shipped robot by name (``"iiwa7"``, ``"pendubot"``, ``"wam4"``) or a ``.urdf``/``.xml`` file by path.
+    """A shipped robot by name (``"iiwa7"``, ``"pendubot"``, ``"wam4"``), a sidecar ``.json`` or a ``.urdf``/``.xml`` file by path.
 
     Parameters
     ----------
     spec : str or pathlib.Path
-        A shipped robot's name or a description file's path.
+        A shipped robot's name, a sidecar's path (see :func:`from_sidecar`) or a description file's path.
     **kwargs
         Keyword arguments of :func:`from_description`; for a shipped robot they override its sidecar's values.
 
@@ -385,15 +429,10 @@ def load(spec: str | Path, **kwargs) -> Robot:
         The frozen description.
     """
     if isinstance(spec, str) and spec in SHIPPED:
-        side = json.loads((DESCRIPTIONS / f"{spec}.json").read_text())
-        extras = {k: side[k] for k in ("q_center", "elastic") if k in side}
-        if "a_max" in side:
-            kwargs = {"a_max": side["a_max"], **kwargs}
-        extras["notes"] = side.get("notes", {})
-        return from_description(DESCRIPTIONS / side["urdf"], **{
-            "name": spec, "ee_frame": side["ee_frame"], "armature": side["armature"], "friction": side["friction"],
-            "counts_per_rev": side["counts_per_rev"], "q_home": side["q_home"], "extras": extras, **kwargs})
+        return from_sidecar(DESCRIPTIONS / f"{spec}.json", **{"name": spec, **kwargs})
     if isinstance(spec, (str, Path)) and Path(spec).is_file():
+        if Path(spec).suffix == ".json":
+            return from_sidecar(spec, **kwargs)
         return from_description(spec, **kwargs)
     raise ValueError(f"unknown robot {str(spec) if isinstance(spec, Path) else spec!r}: neither a shipped robot "
                      f"({', '.join(SHIPPED)}) nor an existing .urdf/.xml file")
