@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from gp_control.experiments import controllers as X
+from gp_control.experiments import controllers_studies as S
 from gp_control.experiments.config import ConfigError
 from gp_control.experiments.results import read_metrics, write_results
 
@@ -85,3 +86,52 @@ def test_figures_name_their_axes_with_units(result):
     for name, make in res.figures.items():
         fig = make()
         assert not unlabeled_axes(fig), (name, unlabeled_axes(fig))
+
+
+# ------------------------------------------------------------------------------------------------ any robot
+@pytest.fixture(scope="module")
+def bare_arm(tmp_path_factory):
+    """A shipped URDF copied without its sidecar: no presets, the rules of the experiment apply."""
+    import shutil
+
+    import robots
+
+    path = tmp_path_factory.mktemp("bare") / "arm7.urdf"
+    shutil.copy(robots.DESCRIPTIONS / "iiwa7.urdf", path)
+    return str(path)
+
+
+def test_a_robot_without_sidecar_tracks_both_references_with_the_rules(bare_arm):
+    s = X.make_setup(bare_arm, 1.0, seed=0)
+    assert s.robot.name == "arm7" and "presets" not in s.robot.extras
+    # the URDF's home is all zeros (stretched upright, singular): the rule moves the circle's start away from it
+    circle_q0 = s.trajectories["task_circle"].q_start
+    sv = np.linalg.svd(s.model_exact.ee_jacobian(circle_q0), compute_uv=False)
+    sv_home = np.linalg.svd(s.model_exact.ee_jacobian(np.asarray(s.robot.q_home)), compute_uv=False)
+    assert sv[-1] > 0.1 > 1e-6 > sv_home[-1]
+    assert np.all(circle_q0 >= s.robot.q_min) and np.all(circle_q0 <= s.robot.q_max)
+    for tn in X.TRAJECTORIES:
+        exact = S.run_one(s.robot, tn, s.trajectories[tn], "exact", "computed_torque", 1.0, 0, s.model_exact,
+                          s.model_perturbed)
+        mism = S.run_one(s.robot, tn, s.trajectories[tn], "mismatch", "computed_torque", 1.0, 0, s.model_exact,
+                         s.model_perturbed)
+        # the critically damped transient of computed torque from a start on the reference: ZOH error only
+        assert exact.row["rms_error_norm"] < 1e-3 < mism.row["rms_error_norm"] < 0.2, (tn, exact.row, mism.row)
+        assert exact.row["saturated_fraction"] == 0.0 and not exact.row["diverged"]
+        assert exact.series.e_norm.shape == exact.series.t.shape
+
+
+def test_robot_specs_are_checked_and_presets_read(bare_arm, tmp_path):
+    import json
+
+    import robots
+
+    assert X.Config(robots=(bare_arm, "wam4")).robots == (bare_arm, "wam4")
+    with pytest.raises(ConfigError, match="robots must be a shipped robot"):
+        X.Config(robots=(str(tmp_path / "missing.urdf"),))
+    wam = X.motion_presets(robots.load("wam4"))
+    assert wam.start["joint_sinusoid"].tolist() == [0.0, 0.0, 0.0, 1.15]
+    side = tmp_path / "arm.json"
+    side.write_text(json.dumps({"urdf": bare_arm, "presets": {"controllers": {"start": {"task_circle": [0.1]}}}}))
+    with pytest.raises(ValueError, match=r"presets.controllers.start.task_circle must be finite numbers of shape"):
+        X.motion_presets(robots.load(str(side)))
