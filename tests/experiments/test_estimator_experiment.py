@@ -135,7 +135,7 @@ def test_every_figure_is_written_and_labels_its_axes_with_units(small, name):
     (dict(counts=(16,)), "counts"),
     (dict(noise=0.0), "noise"),
     (dict(noise=-1e-5), "noise"),
-    (dict(robots=("wam4",)), "robots"),
+    (dict(robots=("no-such-robot",)), "robots"),
     (dict(tuning_grid="medium"), "tuning_grid"),
 ])
 def test_bad_config_names_the_field(kw, field):
@@ -169,3 +169,30 @@ def test_quick_cli_run(tmp_path):
     for name in (*FIGURES, "data.npz"):
         assert (out / name).stat().st_size > 1000
     assert "kf_ca" in proc.stdout and "quick run" in proc.stdout    # the table and the quick notice
+
+
+def test_a_robot_without_sidecar_gets_the_multisine_rule_and_the_filters_beat_finite_differences(tmp_path):
+    """A shipped URDF copied without its sidecar: the benchmark motion follows from its limits, and the tuned
+    Kalman filter and smoother estimate q̈ better than backward differences (the baseline of the benchmark)."""
+    import shutil
+
+    import robots
+    from gp_control.experiments import estimator_methods as M
+
+    path = tmp_path / "arm4.urdf"
+    shutil.copy(robots.DESCRIPTIONS / "wam4.urdf", path)
+    robot = robots.load(str(path))
+    sp = X.signal_preset(robot)
+    assert sp.motion == "multisine" and sp.amplitude.shape == (3, 4)
+    # the rule keeps position, velocity and acceleration inside 90 % of the limits (checked independently)
+    w = 2 * np.pi * sp.frequency
+    room = np.minimum(sp.center - robot.q_min, robot.q_max - sp.center)
+    assert np.all(sp.amplitude.sum(0) <= 0.9 * room + 1e-12)
+    assert np.all((sp.amplitude * w).sum(0) <= 0.9 * robot.v_max + 1e-12)
+    sig = X.record_signal(str(path), 2**18, 1e-5, 1.6, seed=0)
+    assert sig.label == "arm4" and np.all(np.isfinite(sig.rec.a))
+    res = M.evaluate_signal(sig.rec, sig.robot, sig.model, 2**18, 1e-5, X.tuning_grids(coarse=True))
+    by = {r["method"]: r for r in res.rows}
+    assert by["kf_ca"]["rmse_qdd"] < by["fd"]["rmse_qdd"]
+    assert by["fls_20ms"]["rmse_qdd"] < by["fd_butter"]["rmse_qdd"] < by["fd"]["rmse_qdd"]
+    assert {r["robot"] for r in res.rows} == {"arm4"} and res.traces is None
