@@ -15,12 +15,25 @@ from pathlib import Path
 from gp_control.experiments.config import ExperimentConfig, param
 
 NAME = "sweep_bench"
-HELP = "a 100-cell sweep of gpc sim cells serially and with 2 worker processes in one process: speedup"
-DESCRIPTION = ("Runs the same grid of gpc sim cells twice through the sweep machinery, serially and with worker "
-               "processes, in one process, and reports the speedup, whether every cell's metrics are identical, and "
-               "the machine's load average before, between and after.")
+HELP = "a sweep of gpc sim cells on one robot, serially and with worker processes in one process: the speedup"
+DESCRIPTION = ("Runs the same grid of gpc sim cells (seeds x controllers, on the robot of --robot) twice through "
+               "the sweep machinery, serially and with worker processes, in one process, and reports the speedup, "
+               "whether every cell's metrics are identical, and the machine's load average before, between and "
+               "after.")
 DOCS = "experiments/sweep_bench"  # its page of the documentation: docs/<DOCS>.md
 GOAL_SPEEDUP = 1.8
+
+
+def _sim_robot(spec: str) -> str | None:
+    """Why ``gpc sim`` would reject ``spec`` as its ``--robot`` (the cells' robot), or ``None``."""
+    from gp_control.experiments import sim
+    from gp_control.experiments.config import ConfigError
+
+    try:
+        sim.Config(robot=spec)
+    except ConfigError as exc:
+        return exc.message
+    return None
 
 
 @dataclass(frozen=True)
@@ -41,14 +54,15 @@ class Config(ExperimentConfig):
         Simulated time of each cell [s]. Full run: ``10.0``; quick run: ``0.3``.
     workers : int, optional
         Worker processes of the parallel run.
-    robot : {"iiwa7", "wam4", "pendubot"}, optional
-        Robot of the cells.
+    robot : str, optional
+        Robot of the cells: a shipped name or a .urdf/.xml file (as gpc sim takes it).
     """
     cells: int = param(100, "cells of the grid", lo=2, hi=100_000, quick=4)
     seconds: float = param(10.0, "simulated time of each cell", unit="s", lo=0.0, lo_open=True, hi=600.0,
                            quick=0.3)
     workers: int = param(2, "worker processes of the parallel run", lo=2, hi=1024)
-    robot: str = param("iiwa7", "robot of the cells", choices=("iiwa7", "wam4", "pendubot"))
+    robot: str = param("iiwa7", "robot of the cells: a shipped name or a .urdf/.xml file (as gpc sim takes it)",
+                       check=_sim_robot)
 
 
 def bench_grid(c: Config):
