@@ -15,7 +15,7 @@ REQUIRED = {"error_rms_per_iteration", "monotone", "final_over_first", "max_cont
 @pytest.fixture(scope="module")
 def result(tmp_path_factory):
     out = tmp_path_factory.mktemp("ilc") / "run"
-    cfg = X.Config(quick=True, iterations=2, cases=("two_joint_lecture", "iiwa7_delay_robust"))
+    cfg = X.Config(quick=True, iterations=2, cases=("two_joint_lecture", "delay_robust"))
     res = X.run(cfg)
     write_results(out, res, experiment=X.NAME, config=cfg)
     return out, res, cfg
@@ -75,3 +75,32 @@ def test_config_is_validated_and_the_command_is_registered():
     with pytest.raises(ConfigError, match="cases"):
         X.Config(cases=("nope",))
     assert X.Config(quick=True).iterations == 3 and X.Config().iterations == 15
+
+
+def test_a_robot_without_sidecar_learns_with_the_rules(tmp_path):
+    """A shipped 4-DoF URDF copied without its sidecar: the lecture's joints, the stroke and the speed follow from
+    its gravity and limits, and the error of every scored joint set falls from trial to trial."""
+    import shutil
+
+    import robots
+    from gp_control.experiments import frequency_ilc_design as D
+
+    path = tmp_path / "arm4.urdf"
+    shutil.copy(robots.DESCRIPTIONS / "wam4.urdf", path)
+    robot = robots.load(str(path))
+    pre = D.ilc_presets(robot, robots.NominalModel(robot))
+    # gravity acts on the shoulder and elbow pitch joints of the WAM (joints 2 and 4), not on the rolls
+    assert pre.lecture_joints == (1, 3)
+    qh = np.asarray(robot.q_home)
+    assert np.all(qh + pre.stroke <= robot.q_max) and np.all(qh + pre.stroke >= robot.q_min)
+    assert 0 < pre.speed <= 0.5 * robot.v_max.min()
+    res = X.run(X.Config(quick=True, robot=str(path), iterations=3, cases=("two_joint_lecture", "gravity_beta1")))
+    cases = res.metrics["cases"]
+    assert set(cases) == {"two_joint_lecture", "arm4_gravity_beta1"} and res.metrics["robot"] == "arm4"
+    for name, c in cases.items():
+        e = c["error_rms_per_iteration"]
+        assert c["monotone"] and e[-1] < 0.5 * e[0], (name, e)
+        assert c["max_contraction_factor"] < 1 and c["contraction_warnings"] == []
+    assert cases["two_joint_lecture"]["scored_joints"] == [robot.joint_names[1], robot.joint_names[3]]
+    with pytest.raises(ConfigError, match="robot must be a shipped robot"):
+        X.Config(robot=str(tmp_path / "missing.urdf"))
