@@ -12,7 +12,8 @@ Usage::
                                                       # is the estimate of step fls.smoothed_step = k − 20
     trial = rts_smooth(design, q_meas_record)         # whole recorded trial (ILC, identification)
 
-Modules: :mod:`~gp_control.estimation.kalman` (models, design, filters), :mod:`~gp_control.estimation.smoothing`
+Modules: :mod:`~gp_control.estimation.kalman` (models and filters), :mod:`~gp_control.estimation.kalman_design`
+(discretization, noise levels, steady-state gain), :mod:`~gp_control.estimation.smoothing`
 (fixed-lag, RTS), :mod:`~gp_control.estimation.baselines` (finite differences, Butterworth, Savitzky–Golay,
 metrics), :mod:`~gp_control.estimation.filterpy_reference` (filterpy peer implementation, for tests and benchmarks).
 ``gpc run estimator`` benchmarks them all.
@@ -22,6 +23,8 @@ from gp_control.estimation.kalman import (
     EncoderKalmanFilter,
     ModelBasedKalmanFilter,
     kalman_for_plant,
+)
+from gp_control.estimation.kalman_design import (
     KinematicDesign,
     design_kinematic,
     kinematic_transition,

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gp_control.estimation.kalman import KinematicDesign, _initial_covariance
+from gp_control.estimation.kalman import KinematicDesign, initial_covariance
 from gp_control.types import JointState
 from gp_control.validation import as_vector, check_vector
 
@@ -70,7 +70,7 @@ class FilterpyKalmanFilter:
                                  "(process_noise='discrete'?): use matrices='design'")
         else:
             raise ValueError(f"matrices must be 'design' or 'filterpy'; got {matrices!r}")
-        P0 = _initial_covariance(design, P0)
+        P0 = initial_covariance(design, P0)
         self.design, self.model, self.steady = design, model, bool(steady)
         self.n, self.m = n, m
         kf = KalmanFilter(dim_x=m * n, dim_z=n, dim_u=n if model is not None else 0)

@@ -43,7 +43,7 @@ from typing import NamedTuple
 import numpy as np
 
 from gp_control.validation import as_matrix
-from gp_control.estimation.kalman import EncoderKalmanFilter, KinematicDesign, _initial_covariance
+from gp_control.estimation.kalman import EncoderKalmanFilter, KinematicDesign, initial_covariance
 from gp_control.types import JointState
 
 __all__ = ["fixed_lag_gains", "FixedLagSmoother", "SmoothedTrial", "rts_smooth", "fixed_lag_batch", "steady_rts"]
@@ -294,7 +294,7 @@ def rts_smooth(design: KinematicDesign, q_meas, u=None, x0=None, P0=None) -> Smo
         x0 = np.zeros((m, n))
         x0[0] = Z[0]
     x0 = as_matrix("x0", x0, (m, n))
-    P0 = _initial_covariance(design, P0)
+    P0 = initial_covariance(design, P0)
     F, Q, R = design.F, design.Q, design.R
     Xf = np.empty((N, m, n))
     Pf = np.empty((N, n, m, m))

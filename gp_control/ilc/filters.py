@@ -33,7 +33,7 @@ import numpy as np
 from gp_control.validation import check_finite
 
 __all__ = ["LearningFilter", "Gain", "ZeroPhaseLowpass", "FrequencyResponseFilter", "apply_response",
-           "odd_extension"]
+           "odd_extension", "trial_spectrum"]
 
 
 @runtime_checkable
@@ -132,13 +132,29 @@ def apply_response(x, dt: float, response: Callable[[np.ndarray], np.ndarray], p
     numpy.ndarray
         The filtered trial, real, shape of ``x``.
     """
-    omega, filtered = _spectrum(x, dt, pad)
+    omega, filtered = trial_spectrum(x, dt, pad)
     return filtered(response(omega))
 
 
-def _spectrum(x, dt: float, pad: int | None = None):
-    """``(omega, filtered)`` of :func:`apply_response`: the FFT bins ω [rad/s] of the extended trial and
-    ``filtered(R)``, the trial with the response values ``R`` at ω applied (one FFT of ``x`` for many ``R``)."""
+def trial_spectrum(x, dt: float, pad: int | None = None):
+    """The FFT bins of an odd-extended trial and a function applying a response at them (one FFT, many responses).
+
+    Parameters
+    ----------
+    x : array_like
+        The trial, shape ``(N,)`` or ``(N, n)``.
+    dt : float
+        Sample period [s].
+    pad : int, optional
+        Odd-reflection samples at each end (default N).
+
+    Returns
+    -------
+    omega : numpy.ndarray
+        The FFT bins ω [rad/s] of the extended trial.
+    filtered : callable
+        ``filtered(R)``: the trial with the response values ``R`` at ω applied, shape of ``x``.
+    """
     x = _check_trial("x", x)
     dt = _check_dt(dt)
     N = x.shape[0]
