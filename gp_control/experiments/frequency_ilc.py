@@ -227,6 +227,38 @@ def run_case(name: str, c: Config, robot, model, progress: bool = False, pre=Non
     return CaseResult(res, shown, d, rec, rec.t[::STRIDE].copy(), scored, pred)
 
 
+UNITS = {"error_rms_per_iteration": "rad", "predicted_error_rms_per_iteration": "rad",
+         "predicted_residual_rms": "rad", "measured_residual_rms": "rad", "bandwidth_hz": "Hz",
+         "max_contraction_factor_hz": "Hz", "max_contraction_factor_with_delay_hz": "Hz",
+         "final_over_first": "1", "over_first_at_k12": "1", "max_contraction_factor": "1",
+         "max_contraction_factor_overall": "1", "max_contraction_factor_with_delay": "1",
+         "max_contraction_factor_with_delay_overall": "1", "residual_measured_over_predicted": "1",
+         "delay_ms": "ms", "kp": "N·m/rad", "kd": "N·m·s/rad", "inertia_hat": "kg·m²",
+         "trial_seconds": "s", "per_joint_error_rms_first": "rad (per joint)",
+         "per_joint_error_rms_last": "rad (per joint)", "per_joint_predicted_residual_rms": "rad (per joint)",
+         "peak_torque": "N·m (per joint)", "smoother_jerk_density": "rad²/s⁵", "beta": "1",
+         "model_error": "1"}
+
+KEYS = {"cases": "case -> per-iteration error RMS, monotone, final_over_first, max_contraction_factor and "
+                 "the theory's prediction (see the module docstring of gp_control.experiments.frequency_ilc)",
+        "error_rms_per_iteration": "RMS over time of ||q_d - q|| over the scored joints (true state), "
+                                   "k = 1 ... iterations",
+        "monotone": "error RMS strictly decreased at every iteration",
+        "final_over_first": "error RMS of the last iteration / the first",
+        "over_first_at_k12": "error RMS at k = 12 / k = 1 (null with fewer iterations)",
+        "max_contraction_factor": "max |beta - alpha W| over frequencies up to the trajectory bandwidth "
+                                  "(design model W, checked before trial 1)",
+        "max_contraction_factor_overall": "the same up to the Nyquist frequency",
+        "max_contraction_factor_with_delay": "max |beta - alpha W| in the bandwidth with the plant's delay "
+                                             "in W (the analysis the design does not know)",
+        "predicted_error_rms_per_iteration": "linear theory from trial 1: e_k = e_inf + (beta - alpha W)^(k-1)"
+                                             " (e_1 - e_inf), W with the delay in the delay cases",
+        "predicted_residual_rms": "RMS of e_inf = (1 - beta)/(1 - beta + alpha W) e_1",
+        "measured_residual_rms": "error RMS of the last iteration",
+        "contraction_warnings": "ContractionWarning messages of the check (design, and with the delay)",
+        "bandwidth_hz": "frequency holding 99.9 % of the energy of the reference velocity"}
+
+
 def run(config: Config, progress: bool = False):
     """Every ILC case of the config.
 
@@ -277,35 +309,8 @@ def run(config: Config, progress: bool = False):
         figures[f"trials_{lab}.png"] = (lambda o=o, lab=lab: F.plot_trials(o, lab, robot))
     return Results(
         metrics=metrics,
-        units={"error_rms_per_iteration": "rad", "predicted_error_rms_per_iteration": "rad",
-               "predicted_residual_rms": "rad", "measured_residual_rms": "rad", "bandwidth_hz": "Hz",
-               "max_contraction_factor_hz": "Hz", "max_contraction_factor_with_delay_hz": "Hz",
-               "final_over_first": "1", "over_first_at_k12": "1", "max_contraction_factor": "1",
-               "max_contraction_factor_overall": "1", "max_contraction_factor_with_delay": "1",
-               "max_contraction_factor_with_delay_overall": "1", "residual_measured_over_predicted": "1",
-               "delay_ms": "ms", "kp": "N·m/rad", "kd": "N·m·s/rad", "inertia_hat": "kg·m²",
-               "trial_seconds": "s", "per_joint_error_rms_first": "rad (per joint)",
-               "per_joint_error_rms_last": "rad (per joint)", "per_joint_predicted_residual_rms": "rad (per joint)",
-               "peak_torque": "N·m (per joint)", "smoother_jerk_density": "rad²/s⁵", "beta": "1",
-               "model_error": "1"},
-        keys={"cases": "case -> per-iteration error RMS, monotone, final_over_first, max_contraction_factor and "
-                       "the theory's prediction (see the module docstring of gp_control.experiments.frequency_ilc)",
-              "error_rms_per_iteration": "RMS over time of ||q_d - q|| over the scored joints (true state), "
-                                         "k = 1 ... iterations",
-              "monotone": "error RMS strictly decreased at every iteration",
-              "final_over_first": "error RMS of the last iteration / the first",
-              "over_first_at_k12": "error RMS at k = 12 / k = 1 (null with fewer iterations)",
-              "max_contraction_factor": "max |beta - alpha W| over frequencies up to the trajectory bandwidth "
-                                        "(design model W, checked before trial 1)",
-              "max_contraction_factor_overall": "the same up to the Nyquist frequency",
-              "max_contraction_factor_with_delay": "max |beta - alpha W| in the bandwidth with the plant's delay "
-                                                   "in W (the analysis the design does not know)",
-              "predicted_error_rms_per_iteration": "linear theory from trial 1: e_k = e_inf + (beta - alpha W)^(k-1)"
-                                                   " (e_1 - e_inf), W with the delay in the delay cases",
-              "predicted_residual_rms": "RMS of e_inf = (1 - beta)/(1 - beta + alpha W) e_1",
-              "measured_residual_rms": "error RMS of the last iteration",
-              "contraction_warnings": "ContractionWarning messages of the check (design, and with the delay)",
-              "bandwidth_hz": "frequency holding 99.9 % of the energy of the reference velocity"},
+        units=UNITS,
+        keys=KEYS,
         figures=figures,
         data=data,
         recordings={f"last_trial_{lab}": o.recording for lab, o in out.items()},
