@@ -121,7 +121,7 @@ class TradeoffPanel:
     lag_plus_latency_ms : numpy.ndarray
         Lag plus latency [ms].
     rmse_qdd : numpy.ndarray
-        q̈ RMSE [rad/s²].
+        The q̈ RMSE [rad/s²].
     causal : numpy.ndarray
         Whether each method is causal.
     """
@@ -182,7 +182,7 @@ def _merge_coincident(names, x, y):
 
 
 def plot_tradeoff(panels):
-    """q̈ error against lag + latency, one panel per (robot, noise), every method labelled.
+    """The q̈ error against lag + latency, one panel per (robot, noise), every method labelled.
 
     Parameters
     ----------
