@@ -104,9 +104,10 @@ class FixedLagSmoother:
     acceleration is ``u_{k−L−1} + x̂_{2, k−L|k}``. Around a model-based filter that is ``u + d_{k−L|k}``: the
     input ``u = M̂⁻¹(τ − n̂)`` is treated as exogenous, although it was evaluated at the *filtered* state and so
     carries that estimate's error (correlated with the innovations). The smoother is then exact for the
-    linear model with that input sequence (tested against RTS) but not optimal for the robot; in
-    ``gpc run estimator`` it improves the iiwa (friction-aware model) and is worse than the encoder-only
-    smoother on the fast pendubot, whose Coriolis terms make ``u`` sensitive to velocity errors.
+    linear model with that input sequence (tested against RTS) but not optimal for the robot: with a
+    friction-aware model it can beat the encoder-only smoother on a slow arm and lose to it on a fast
+    underactuated one, whose Coriolis terms make ``u`` sensitive to velocity errors (``gpc run estimator``
+    compares both).
     """
 
     def __init__(self, filter: EncoderKalmanFilter, lag: int):
