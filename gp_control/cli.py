@@ -8,8 +8,9 @@ An experiment module (``gp_control/experiments/<name>.py``, see :class:`gp_contr
 * ``run(config, progress=False) -> Results`` – pure: no printing, no argparse, no files,
 * ``report(results) -> str`` – the text printed on the terminal.
 
-Adding an experiment is one line in :data:`COMMANDS`. The adapter (:func:`run_experiment`) checks ``--out``
-before any work, runs, writes ``metrics.json``, figures and data atomically, and prints the report.
+Adding an experiment is one line in ``COMMANDS`` (:mod:`gp_control.experiments.registry`, re-exported here).
+The adapter (:func:`run_experiment`) checks ``--out`` before any work, runs, writes ``metrics.json``, figures
+and data atomically, and prints the report.
 
 Errors: a bad option value ends with one line naming the flag and the accepted range, exit status 2; any other
 error with one line, exit status 1; Ctrl-C with one line, exit status 130. ``--debug`` (or ``GPC_DEBUG=1``)
@@ -27,34 +28,16 @@ import time
 import traceback
 import warnings
 
-# (group, name) -> module. group None = top-level command.
-COMMANDS: dict[tuple[str | None, str], str] = {
-    (None, "sim"): "gp_control.experiments.sim",
-    (None, "sweep"): "gp_control.sweep.command",
-    ("run", "controllers"): "gp_control.experiments.controllers",
-    ("run", "online-fbl"): "gp_control.experiments.online_fbl",
-    ("run", "estimator"): "gp_control.experiments.estimator",
-    ("run", "ilc"): "gp_control.experiments.frequency_ilc",
-    ("run", "identification"): "gp_control.experiments.dynamic_identification",
-    ("run", "pendubot-ilc"): "gp_control.experiments.pendubot_ilc",
-    ("run", "model-learning"): "gp_control.experiments.model_learning",
-    ("run", "elastic-fbl"): "gp_control.experiments.elastic_fbl",
-    ("bench", "gp"): "gp_control.experiments.gp_bench",
-    ("bench", "loop"): "gp_control.experiments.loop_bench",
-    ("bench", "sweep"): "gp_control.sweep.bench",
-}
+from gp_control.experiments.registry import (  # noqa: F401 - re-exported: gp_control.cli.COMMANDS stays the table
+    COMMANDS,
+    EXIT_ERROR,
+    EXIT_INTERRUPTED,
+    EXIT_USAGE,
+    GROUP_HELP,
+    UsageError,
+)
 
-GROUP_HELP = {
-    "run": "run an experiment (writes metrics.json, plots and data to --out)",
-    "bench": "run a benchmark (medians and ratios against a peer measured in the same process)",
-}
-
-EXIT_USAGE, EXIT_ERROR, EXIT_INTERRUPTED = 2, 1, 130
 DESCRIPTION_WIDTH = 100  # the paragraph of ``gpc <command> --help``
-
-
-class UsageError(Exception):
-    """A user error on the command line (bad option value, unusable --out): exit status 2."""
 
 
 class _Parser(argparse.ArgumentParser):

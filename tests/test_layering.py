@@ -1,43 +1,165 @@
-"""Package dependencies go one way: gp_control.validation <- robots <- the rest of gp_control.
+"""Imports run one way, through the whole internal order (ARCHITECTURE.md, "Layout"):
 
-Read from the source (AST), so a lazy import inside a function counts as much as one at the top.
+    gp_control.validation, gp_control.types  (0)
+    -> robots                                 (1)
+    -> gp_control.trajectories, .estimation, .gp          (2)
+    -> gp_control.control, identification                  (3)
+    -> gp_control.learning, .ilc, .planning               (4)
+    -> gp_control.experiments                              (5)
+    -> gp_control.sweep                                    (6)
+    -> gp_control.cli                                      (7)
+    -> gp_control.__main__ (``python -m gp_control``)       (8)
+
+A module may import its own unit (the package in the table) and any unit of a *lower* layer; units of the same
+layer do not import each other (trajectories, estimation and gp are independent of one another, and so are
+learning, ilc and planning).
+
+``identification`` (the top-level package: observation model, base parameters, estimators, excitation) sits in
+layer 3 beside ``control`` because of what it imports: ``gp_control.validation`` (0), ``robots`` (1),
+``gp_control.trajectories`` and ``gp_control.estimation`` (2, the Fourier series and the RTS smoother of its data
+pipeline), and nothing from control up; ``gp_control.experiments`` (5) is its only user.
+
+Read from the source (AST, :mod:`tests.source_scan`): a lazy import inside a function counts as much as one at the
+top. Every violation is reported with ``file:line``.
 """
 from __future__ import annotations
 
-import ast
-from pathlib import Path
+import subprocess
+import sys
 
-ROOT = Path(__file__).resolve().parents[1]
+import pytest
+
+from tests.source_scan import ROOT, imports, module_name, source_files
+
+LAYERS: dict[str, int] = {
+    "gp_control.validation": 0,
+    "gp_control.types": 0,
+    "gp_control": 0,              # the package itself: __version__ only
+    "robots": 1,
+    "gp_control.trajectories": 2,
+    "gp_control.estimation": 2,
+    "gp_control.gp": 2,
+    "gp_control.control": 3,
+    "identification": 3,
+    "gp_control.learning": 4,
+    "gp_control.ilc": 4,
+    "gp_control.planning": 4,
+    "gp_control.experiments": 5,
+    "gp_control.sweep": 6,
+    "gp_control.cli": 7,
+    "gp_control.__main__": 8,     # python -m gp_control: the entry point above the CLI
+}
+
+# TEMPORARY, for files other engineers own in issue 19: (file, imported unit) -> why it is still here.
+# The lead empties this after the merges; an entry that no longer matches a violation fails
+# test_allow_lists_hold_only_live_violations, so a fixed one cannot linger.
+TEMPORARY: dict[tuple[str, str], str] = {
+    ("gp_control/learning/corrections.py", "gp_control.planning"):
+        "learning imports planning (and CasADi with it) at module level; engineer learning moves the planner "
+        "dependency behind the correction that uses it",
+}
+
+# Heavy optional dependencies: imported where they are used, so importing a package does not load them.
+HEAVY = ("casadi", "cvxpy", "torch", "gpytorch", "ray")
+# Packages whose import may load a heavy dependency because it is what they are: the planners are CasADi programs.
+HEAVY_BY_DESIGN = {"gp_control.planning": "the trajectory optimizers are CasADi programs"}
+TEMPORARY_HEAVY = {"gp_control.learning": "corrections.py imports planning at module level (engineer learning)"}
 
 
-def _imports(path: Path) -> set[str]:
-    tree = ast.parse(path.read_text(), filename=str(path))
-    mods = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            mods |= {a.name for a in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            mods.add(node.module)
-    return mods
+def unit_of(module: str) -> str | None:
+    """The longest entry of :data:`LAYERS` that is ``module`` or a package above it."""
+    best = None
+    for unit in LAYERS:
+        if (module == unit or module.startswith(unit + ".")) and (best is None or len(unit) > len(best)):
+            best = unit
+    return best
+
+
+def violations() -> list[tuple[str, str, str, str]]:
+    """``(file:line, importer unit, imported module, file)`` for every import against the order."""
+    out = []
+    for path in source_files():
+        me = unit_of(module_name(path))
+        for imp in imports(path):
+            them = unit_of(imp.module)
+            if them is None or them == me:
+                continue
+            if LAYERS[them] >= LAYERS[me]:
+                out.append((imp.where, me, imp.module, imp.file))
+    return out
+
+
+def test_every_module_has_a_layer():
+    unplaced = [str(p.relative_to(ROOT)) for p in source_files() if unit_of(module_name(p)) is None]
+    assert not unplaced, f"modules outside the layer table (add their package to LAYERS): {unplaced}"
+
+
+def test_imports_follow_the_layer_order():
+    bad = [f"{where}: {me} (layer {LAYERS[me]}) imports {mod} (layer {LAYERS[unit_of(mod)]})"
+           for where, me, mod, file in violations() if (file, unit_of(mod)) not in TEMPORARY]
+    assert not bad, "imports against the order " + " -> ".join(LAYERS) + ":\n" + "\n".join(bad)
+
+
+def test_the_order_check_catches_a_lazy_upward_import(tmp_path, monkeypatch):
+    """The check is not vacuous: an import of the CLI inside a function of a control module is found."""
+    import tests.source_scan as scan
+
+    pkg = tmp_path / "gp_control" / "control"
+    pkg.mkdir(parents=True)
+    (pkg / "probe.py").write_text("def f():\n    from gp_control.cli import COMMANDS\n    return COMMANDS\n")
+    monkeypatch.setattr(scan, "ROOT", tmp_path)
+    found = [(imp.where, imp.module) for imp in imports(pkg / "probe.py")]
+    assert found == [("gp_control/control/probe.py:2", "gp_control.cli")]
+    assert LAYERS[unit_of("gp_control.cli")] > LAYERS[unit_of(module_name(pkg / "probe.py"))]
+
+
+def test_sweep_does_not_import_the_cli():
+    bad = [imp.where for p in source_files(("gp_control/sweep",)) for imp in imports(p)
+           if unit_of(imp.module) == "gp_control.cli"]
+    assert not bad, bad
+
+
+def test_cli_commands_table_is_importable_from_the_cli_and_below_it():
+    from gp_control.cli import COMMANDS, EXIT_INTERRUPTED, UsageError
+    from gp_control.experiments import registry
+
+    assert COMMANDS is registry.COMMANDS and UsageError is registry.UsageError
+    assert EXIT_INTERRUPTED == registry.EXIT_INTERRUPTED == 130
+
+
+@pytest.mark.parametrize("package", [u for u in LAYERS if u not in ("gp_control.__main__",)])
+def test_importing_a_package_loads_no_heavy_optional_dependency(package):
+    if package in HEAVY_BY_DESIGN or package in TEMPORARY_HEAVY:
+        pytest.skip(HEAVY_BY_DESIGN.get(package) or "TEMPORARY: " + TEMPORARY_HEAVY[package])
+    code = (f"import sys, {package}\n"
+            f"print(' '.join(sorted({{m.split('.')[0] for m in sys.modules}} & set({HEAVY!r}))))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
+    assert out.stdout.strip() == "", f"import {package} loads {out.stdout.strip()}"
+
+
+def test_allow_lists_hold_only_live_violations():
+    live = {(file, unit_of(mod)) for _, _, mod, file in violations()}
+    stale = sorted(set(TEMPORARY) - live)
+    assert not stale, f"fixed: remove from TEMPORARY in tests/test_layering.py: {stale}"
+    for package in TEMPORARY_HEAVY:
+        code = f"import sys, {package}\nprint(any(m.split('.')[0] in {HEAVY!r} for m in sys.modules))"
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
+        assert out.stdout.strip() == "True", f"fixed: remove {package} from TEMPORARY_HEAVY"
 
 
 def test_robots_imports_only_the_public_validation_module_of_gp_control():
-    bad = {}
-    for f in (ROOT / "robots").rglob("*.py"):
-        gp = {m for m in _imports(f) if m == "gp_control" or m.startswith("gp_control.")}
-        extra = gp - {"gp_control.validation"}
-        if extra:
-            bad[str(f.relative_to(ROOT))] = sorted(extra)
+    bad = [f"{imp.where}: {imp.module}" for p in source_files(("robots",)) for imp in imports(p)
+           if unit_of(imp.module) and imp.module.split(".")[0] == "gp_control" and imp.module != "gp_control.validation"]
     assert not bad, f"robots/ must not depend on gp_control beyond gp_control.validation: {bad}"
 
 
 def test_validation_is_the_bottom_layer():
-    mods = _imports(ROOT / "gp_control" / "validation.py")
+    mods = {imp.module for imp in imports(ROOT / "gp_control" / "validation.py")}
     assert not {m for m in mods if m.split(".")[0] in ("gp_control", "robots", "identification")}, mods
 
 
 def test_no_private_validate_module_left():
     assert not (ROOT / "gp_control" / "_validate.py").exists()
-    users = [str(f.relative_to(ROOT)) for f in ROOT.rglob("*.py")
-             if ".venv" not in f.parts and "gp_control._validate" in _imports(f)]
+    users = [imp.where for p in source_files(("gp_control", "robots", "identification", "scripts", "tests"))
+             for imp in imports(p) if imp.module == "gp_control._validate"]
     assert not users, users

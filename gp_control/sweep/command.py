@@ -94,7 +94,7 @@ def main(args) -> int:
     int
         The exit status.
     """
-    from gp_control.cli import EXIT_INTERRUPTED, UsageError
+    from gp_control.experiments.registry import EXIT_INTERRUPTED, UsageError
     from gp_control.sweep.backends import BackendError, make_backend
     from gp_control.sweep.engine import resolve_experiment, run_sweep
     from gp_control.sweep.grid import GridError, load_grid

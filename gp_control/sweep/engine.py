@@ -37,7 +37,7 @@ def resolve_experiment(name):
     module : module
         Its module.
     """
-    from gp_control.cli import COMMANDS
+    from gp_control.experiments.registry import COMMANDS
 
     if not isinstance(name, str):
         module = name
