@@ -163,3 +163,97 @@ def test_no_private_validate_module_left():
     users = [imp.where for p in source_files(("gp_control", "robots", "identification", "scripts", "tests"))
              for imp in imports(p) if imp.module == "gp_control._validate"]
     assert not users, users
+
+
+# --- Knowledge of one robot is data, not code --------------------------------------------------------------------
+# Below the experiments no code may know a robot by name: no string literal and no identifier (variable, attribute,
+# function, class, argument, imported name) contains a shipped robot's name or a vendor arm the goals are measured
+# on. Docstrings and comments may cite one as an example (a doctest on ``robots.load("iiwa7")``, the thesis' WAM as
+# a source of a rule): they change no behaviour, and an example on a real arm documents better than a made-up one.
+# Tuning that depends on the robot is read from its sidecar's "presets" or derived from its URDF.
+NAME_FREE = ("control", "trajectories", "estimation", "gp", "learning", "ilc")
+VENDOR_ARMS = ("ur5", "panda")
+
+# TEMPORARY, for files other engineers own in issue 19: file -> why a robot name is still in its code.
+TEMPORARY_NAMES: dict[str, str] = {
+    "gp_control/control/__init__.py": "re-exports WAM_JOINT_LIMIT_PRESET and WAM_SMC_GAIN (engineer control: "
+                                      "the values move to the WAM sidecar's safety / sliding_mode presets)",
+    "gp_control/control/safety.py": "robot.name == 'wam4' picks the joint-limit band (engineer control)",
+    "gp_control/control/sliding_mode.py": "WAM_SMC_GAIN constant (engineer control)",
+    "gp_control/control/pfl.py": "an error message calls the 2-DoF arm 'Pendubot' (engineer control)",
+    "gp_control/trajectories/cosine.py": "robot.name == 'wam4' picks WAM_COSINE_* (engineer trajectories)",
+    "gp_control/trajectories/fourier.py": "SWEVERS_WAM coefficients / FourierSeries.swevers_wam: the WAM's published "
+                                          "excitation, data for the WAM sidecar's identification preset",
+    "gp_control/trajectories/__init__.py": "re-exports SWEVERS_WAM (see fourier.py)",
+}
+
+
+def _robot_name_pattern():
+    import re
+
+    import robots
+
+    stems = {p.stem for p in robots.DESCRIPTIONS.glob("*.json")} | set(robots.SHIPPED) | set(VENDOR_ARMS)
+    families = {re.match(r"[a-z]+", s).group() for s in stems}      # iiwa7 -> iiwa, pendubot_c1 -> pendubot
+    words = sorted(stems | families, key=len, reverse=True)
+    return re.compile(r"(?<![a-z])(" + "|".join(map(re.escape, words)) + r")(?![a-z])", re.IGNORECASE)
+
+
+def robot_names_in_code(path, pattern) -> list[str]:
+    """``file:line: text`` for every literal or identifier of ``path`` that names a robot (docstrings excepted)."""
+    import ast
+
+    from tests.source_scan import docstring_nodes, tree
+
+    module = tree(path)
+    docs = docstring_nodes(module)
+    out = []
+    for node in ast.walk(module):
+        if isinstance(node, ast.Constant) and isinstance(node.value, str) and id(node) not in docs:
+            text = node.value
+        elif isinstance(node, ast.Name):
+            text = node.id
+        elif isinstance(node, ast.Attribute):
+            text = node.attr
+        elif isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            text = node.name
+        elif isinstance(node, ast.arg):
+            text = node.arg
+        elif isinstance(node, ast.alias):
+            text = f"{node.name} {node.asname or ''}"
+        else:
+            continue
+        if pattern.search(text):
+            out.append(f"{path.relative_to(ROOT)}:{node.lineno}: {text[:70]!r}")
+    return out
+
+
+def test_no_robot_name_in_code_below_the_experiments():
+    pattern = _robot_name_pattern()
+    bad = [hit for p in source_files(tuple(f"gp_control/{d}" for d in NAME_FREE))
+           if str(p.relative_to(ROOT)) not in TEMPORARY_NAMES for hit in robot_names_in_code(p, pattern)]
+    assert not bad, "robot names in code (make them sidecar presets or URDF-derived rules):\n" + "\n".join(bad)
+
+
+def test_robot_name_check_finds_literals_and_identifiers_not_docstrings(tmp_path):
+    probe = tmp_path / "probe.py"
+    probe.write_text('"""Tuned on the iiwa7, for example."""\nWAM_GAIN = 1.0\n\n\ndef f(robot):\n'
+                     '    """The UR5 too."""\n    return robot.name == "panda"  # the wam4 in a comment\n')
+    import tests.source_scan as scan
+
+    old, scan.ROOT = scan.ROOT, tmp_path
+    try:
+        import tests.test_layering as me
+
+        me_root, me.ROOT = me.ROOT, tmp_path
+        hits = robot_names_in_code(probe, _robot_name_pattern())
+    finally:
+        scan.ROOT, me.ROOT = old, me_root
+    assert [h.split(":")[1] for h in hits] == ["2", "7"], hits
+    assert not _robot_name_pattern().search("swamp_iiwasa pandas")
+
+
+def test_robot_name_allow_list_holds_only_live_entries():
+    pattern = _robot_name_pattern()
+    stale = [f for f in TEMPORARY_NAMES if not robot_names_in_code(ROOT / f, pattern)]
+    assert not stale, f"fixed: remove from TEMPORARY_NAMES in tests/test_layering.py: {stale}"
