@@ -40,13 +40,15 @@ from robots.friction import FrictionKernel
 from robots.implicit_friction import STIFFNESS_BOUND, ImplicitFriction, friction_stiffness
 from robots.robot import FrictionParams, Robot
 
-__all__ = ["Plant"]
+__all__ = ["Plant", "INTEGRATORS"]
 
 _BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
 _POSTURES = 64   # sampled postures of the friction-stiffness check (besides home)
 
-_INTEGRATORS = {"RK4": mujoco.mjtIntegrator.mjINT_RK4, "Euler": mujoco.mjtIntegrator.mjINT_EULER,
-                "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
+#: MuJoCo integrators by the names ``Plant(integrator=...)`` accepts (shared by every plant of this package).
+INTEGRATORS = {"RK4": mujoco.mjtIntegrator.mjINT_RK4, "Euler": mujoco.mjtIntegrator.mjINT_EULER,
+               "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
+_INTEGRATORS = INTEGRATORS  # TEMPORARY: robots/elastic.py still imports the private name (its owner switches)
 
 
 class Plant:
@@ -93,8 +95,8 @@ class Plant:
             raise ValueError(f"dt must be a control period in (0, 0.1] s; got {dt!r}")
         if not (isinstance(substeps, (int, np.integer)) and substeps >= 1):
             raise ValueError(f"substeps must be an integer >= 1; got {substeps!r}")
-        if integrator not in _INTEGRATORS:
-            raise ValueError(f"integrator must be one of {sorted(_INTEGRATORS)}; got {integrator!r}")
+        if integrator not in INTEGRATORS:
+            raise ValueError(f"integrator must be one of {sorted(INTEGRATORS)}; got {integrator!r}")
         if friction_integration not in ("auto", "explicit", "implicit"):
             raise ValueError("friction_integration must be 'auto', 'explicit' or 'implicit'; "
                              f"got {friction_integration!r}")
@@ -126,7 +128,7 @@ class Plant:
         self.seed = int(seed)
 
         self.model, self._payload_body = self._build(robot, self.armature, self.dt / self.substeps,
-                                                     _INTEGRATORS[integrator], joint_limits)
+                                                     INTEGRATORS[integrator], joint_limits)
         self.data = mujoco.MjData(self.model)
         self._friction = FrictionKernel(friction)
         self._has_friction = not friction.is_zero

@@ -27,7 +27,7 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["Results", "prepare_output", "write_results", "read_metrics", "jsonable", "units_of", "failure"]
+__all__ = ["Results", "prepare_output", "write_results", "read_metrics", "jsonable", "units_of", "failure", "render_figure"]
 
 
 @dataclass
@@ -194,7 +194,7 @@ def write_results(out, results: Results, *, experiment: str, config=None, comman
     (tmp / "INCOMPLETE").write_text("this folder is a results folder being written; it is not complete\n")
     files = []
     for name, make in results.figures.items():
-        _render(make, tmp / name)
+        render_figure(make, tmp / name)
         files.append(name)
     if results.data is not None:
         _save_data(results.data, tmp / "data.npz")
@@ -274,7 +274,16 @@ def _swap(tmp: Path, out: Path) -> None:
         os.rename(tmp, out)
 
 
-def _render(make, path: Path) -> None:
+def render_figure(make, path: Path) -> None:
+    """Draw one figure off-screen (Agg) and save it, closing it whatever happens.
+
+    Parameters
+    ----------
+    make : callable
+        ``make() -> matplotlib.figure.Figure``.
+    path : pathlib.Path
+        The image file.
+    """
     import matplotlib
 
     matplotlib.use("Agg", force=True)

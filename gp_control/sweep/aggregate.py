@@ -145,9 +145,9 @@ def label_of(overrides: dict, keys) -> str:
     str
         The label.
     """
-    from gp_control.sweep.grid import _fmt
+    from gp_control.sweep.grid import format_value
 
-    return "/".join(_fmt(overrides.get(k)) for k in keys) if keys else "all"
+    return "/".join(format_value(overrides.get(k)) for k in keys) if keys else "all"
 
 
 def group_points(grid) -> list[dict]:

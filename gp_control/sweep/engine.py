@@ -179,7 +179,7 @@ def run_sweep(experiment, grid, out, *, backend: str = "process", workers: int |
 
 def _run_locked(name, module, grid, store, be, backend, retry_failed, progress, command) -> SweepOutcome:
     from gp_control import __version__
-    from gp_control.experiments.results import _render
+    from gp_control.experiments.results import render_figure
     from gp_control.sweep.store import write_json_atomic
 
     todo = store.pending(grid.cells, retry_failed=retry_failed)
@@ -214,6 +214,6 @@ def _run_locked(name, module, grid, store, be, backend, retry_failed, progress, 
     write_json_atomic(store.out / "summary.json", summary)
     for fname, make in figures.items():
         tmp = store.out / f".tmp-{fname}"          # same suffix: matplotlib picks the format from it
-        _render(make, tmp)
+        render_figure(make, tmp)
         tmp.replace(store.out / fname)
     return SweepOutcome(summary=summary, ran=ran, skipped=len(grid.cells) - len(todo), out=store.out)

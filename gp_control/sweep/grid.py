@@ -45,7 +45,7 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["Grid", "Cell", "GridError", "load_grid", "canonical_json", "cell_hash", "cell_slug", "SEED"]
+__all__ = ["Grid", "Cell", "GridError", "load_grid", "canonical_json", "cell_hash", "cell_slug", "format_value", "SEED"]
 
 #: The setting that aggregation averages over (every experiment config has it).
 SEED = "seed"
@@ -160,13 +160,25 @@ def cell_hash(overrides: dict) -> str:
     return hashlib.sha256(canonical_json(overrides).encode()).hexdigest()[:HASH_LEN]
 
 
-def _fmt(v) -> str:
+def format_value(v) -> str:
+    """An override value as it appears in a cell's name and a label: ``true``, ``0.5``, ``1+2`` for a list.
+
+    Parameters
+    ----------
+    v : object
+        The value.
+
+    Returns
+    -------
+    str
+        Its text.
+    """
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, float):
         return f"{v:g}"
     if isinstance(v, (list, tuple)):
-        return "+".join(_fmt(x) for x in v)
+        return "+".join(format_value(x) for x in v)
     return str(v)
 
 
@@ -183,7 +195,7 @@ def cell_slug(overrides: dict) -> str:
     str
         The slug (``"base"`` for no overrides).
     """
-    text = ",".join(f"{k}={_fmt(v)}" for k, v in sorted(overrides.items())) or "base"
+    text = ",".join(f"{k}={format_value(v)}" for k, v in sorted(overrides.items())) or "base"
     text = re.sub(r"[^A-Za-z0-9._=+,-]", "_", text)
     return text[:SLUG_MAX].rstrip(",")
 
@@ -316,7 +328,7 @@ def _canonical(config_cls, raw_cell: dict, where: str) -> dict:
     try:
         resolved = config_cls.from_dict(raw_cell).to_dict()
     except ConfigError as exc:
-        shown = ",".join(f"{k}={_fmt(v)}" for k, v in sorted(raw_cell.items()))
+        shown = ",".join(f"{k}={format_value(v)}" for k, v in sorted(raw_cell.items()))
         raise GridError(f"grid {where!r}: {exc.field} {exc.message} (cell {shown})") from None
     return {k: resolved[k] for k in sorted(raw_cell)}
 

@@ -134,7 +134,7 @@ def summary_text(summary: dict) -> str:
 def make_figures(grid, summary: dict, point_configs: list, nominal: dict, setting_units: dict) -> dict:
     """The sweep's figures: file name -> ``make() -> Figure``.
 
-    Rendered by :func:`gp_control.experiments.results._render`.
+    Rendered by :func:`gp_control.experiments.results.render_figure`.
 
     Parameters
     ----------
