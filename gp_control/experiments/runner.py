@@ -25,17 +25,17 @@ it and exits 1 before any results are written, so a diverged run never reports `
 """
 from __future__ import annotations
 
-import json
 import math
-from dataclasses import dataclass, field
-from pathlib import Path
+import time
+from dataclasses import dataclass
 from typing import Callable, Iterable
 
 import numpy as np
 
+from gp_control.experiments.recording import Recording
 from gp_control.types import JointState, Reference
 
-__all__ = ["simulate", "Recording", "TruthState", "PhysicalBounds", "SimulationDiverged"]
+__all__ = ["simulate", "replay", "Recording", "TruthState", "PhysicalBounds", "SimulationDiverged"]
 
 
 class SimulationDiverged(FloatingPointError):
@@ -176,131 +176,6 @@ class TruthState:
         return self.state
 
 
-@dataclass
-class Recording:
-    """Arrays of one closed-loop run, shape (steps, n) unless noted. Truth columns are for metrics only.
-
-    Parameters
-    ----------
-    t : numpy.ndarray
-        Times, shape ``(steps,)`` [s].
-    q, v, a : numpy.ndarray
-        True positions, velocities and accelerations (at the start of each period).
-    q_meas : numpy.ndarray
-        Encoder readings [rad].
-    q_hat, v_hat, a_hat : numpy.ndarray
-        What the controller saw.
-    q_d, v_d, a_d : numpy.ndarray
-        The reference.
-    tau : numpy.ndarray
-        Commanded torques [N·m].
-    tau_applied : numpy.ndarray
-        Torques after saturation [N·m].
-    outputs : dict, optional
-        The controller's named outputs, name -> ``(steps, n)``.
-    meta : dict, optional
-        Run metadata (``dt``, ``trial``, robot, …).
-    """
-
-    t: np.ndarray
-    q: np.ndarray            # true positions
-    v: np.ndarray            # true velocities
-    a: np.ndarray            # true accelerations at the start of each period
-    q_meas: np.ndarray       # encoder readings
-    q_hat: np.ndarray        # what the controller saw
-    v_hat: np.ndarray
-    a_hat: np.ndarray
-    q_d: np.ndarray
-    v_d: np.ndarray
-    a_d: np.ndarray
-    tau: np.ndarray          # commanded
-    tau_applied: np.ndarray  # after saturation
-    outputs: dict = field(default_factory=dict)  # the controller's named outputs, name -> (steps, n)
-    meta: dict = field(default_factory=dict)
-
-    ARRAYS = ("t", "q", "v", "a", "q_meas", "q_hat", "v_hat", "a_hat", "q_d", "v_d", "a_d", "tau",
-              "tau_applied")
-
-    @property
-    def e(self) -> np.ndarray:
-        """Tracking error e = q_d − q (true)."""
-        return self.q_d - self.q
-
-    @property
-    def u(self) -> np.ndarray:
-        """Outer-loop acceleration ``outputs["u"]`` (zeros if the controller had none)."""
-        u = self.outputs.get("u")
-        return np.zeros_like(self.q) if u is None else u
-
-    @property
-    def steps(self) -> int:
-        """Number of recorded steps."""
-        return self.t.shape[0]
-
-    def save(self, path) -> Path:
-        """Write to ``path`` (``.npz``, compressed); :meth:`load` restores it exactly.
-
-        Parameters
-        ----------
-        path : str or pathlib.Path
-            Destination file.
-
-        Returns
-        -------
-        pathlib.Path
-            The file written.
-        """
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(path, meta=json.dumps(self.meta, default=_jsonable),
-                            **{k: getattr(self, k) for k in self.ARRAYS},
-                            **{f"{_OUT}{k}": v for k, v in self.outputs.items()})
-        return path
-
-    @staticmethod
-    def load(path) -> "Recording":
-        """Read a recording written by :meth:`save`.
-
-        Parameters
-        ----------
-        path : str or pathlib.Path
-            The ``.npz`` file.
-
-        Returns
-        -------
-        Recording
-            The recording.
-        """
-        with np.load(path, allow_pickle=False) as z:
-            outputs = {k[len(_OUT):]: z[k] for k in z.files if k.startswith(_OUT)}
-            if "u" in z.files and "u" not in outputs:  # files written before named outputs existed
-                outputs["u"] = z["u"]
-            return Recording(**{k: z[k] for k in Recording.ARRAYS}, outputs=outputs,
-                             meta=json.loads(str(z["meta"])))
-
-    def slice(self, start: int = 0, stop: int | None = None) -> "Recording":
-        """Rows ``start:stop`` (views, no copy) with the same meta.
-
-        Parameters
-        ----------
-        start : int, optional
-            First row.
-        stop : int, optional
-            End row (exclusive; default: the last).
-
-        Returns
-        -------
-        Recording
-            The slice.
-        """
-        sl = slice(start, stop)
-        return Recording(**{k: getattr(self, k)[sl] for k in self.ARRAYS},
-                         outputs={k: v[sl] for k, v in self.outputs.items()}, meta=dict(self.meta))
-
-
-_OUT = "out__"
-
-
 def _make_estimator(estimator, plant):
     if estimator is None or estimator == "encoder":
         from gp_control.estimation import FiniteDifference
@@ -381,42 +256,18 @@ def simulate(plant, controller, trajectory, seconds: float, *, estimator=None, l
     SimulationDiverged
         When the plant's state becomes non-finite or leaves ``bounds``.
     """
-    if not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and seconds > 0):
-        raise ValueError(f"seconds must be a duration > 0; got {seconds!r}")
-    n, dt = plant.n, plant.dt
-    for obj, what in ((controller, "controller"), (trajectory, "trajectory")):
-        if obj.n != n:
-            raise ValueError(f"{what} is for {obj.n} joints; the plant has {n}")
-    outputs = getattr(controller, "outputs", None)
-    if outputs is None:
-        raise TypeError(f"controller {type(controller).__name__} has no 'outputs' mapping "
-                        "(gp_control.types.Controller); use {} for a law without named outputs")
-    if learner is not None:
-        _check_learner(learner)
-    if bounds is not None and not isinstance(bounds, PhysicalBounds):
-        raise TypeError(f"bounds must be a PhysicalBounds or None; got {type(bounds).__name__}")
+    _check_run(plant, controller, trajectory, seconds, learner, bounds)
     guard = None if bounds is None else _Guard(bounds, plant)
     est = _make_estimator(estimator, plant)
-    steps = int(round(seconds / dt))
+    n, steps = plant.n, int(round(seconds / plant.dt))
     ref = Reference(n)
     trajectory.sample(0.0, ref)
     plant.reset(ref.q.copy() if q0 is None else q0, ref.v.copy() if v0 is None and q0 is None else v0)
-    est_name = "truth" if isinstance(est, TruthState) else type(est).__name__
     qm = np.zeros(n)
     plant.read(qm)
     est.reset(qm.copy(), v0=ref.v.copy())
     controller.reset()
-
-    rec = Recording(t=np.arange(steps) * dt, **{k: np.zeros((steps, n)) for k in Recording.ARRAYS if k != "t"},
-                    outputs={name: np.zeros((steps,) + np.shape(arr)) for name, arr in outputs.items()},
-                    meta={"robot": plant.robot.name, "dt": dt, "seconds": steps * dt, "estimator": est_name,
-                          "controller": type(controller).__name__, "trial": int(trial),
-                          "outputs": sorted(outputs)})
-    out_pairs = [(arr, rec.outputs[name]) for name, arr in outputs.items()]
-    u_out = outputs.get("u")
-    pending = sorted(events, key=lambda e: e[0])
-    tau = np.zeros(n)
-    tau_prev = np.zeros(n)
+    rec = _allocate(plant, controller, est, steps, trial)
     if learner is not None:
         learner.begin_trial(int(trial))
     it = range(steps)
@@ -425,7 +276,48 @@ def simulate(plant, controller, trajectory, seconds: float, *, estimator=None, l
 
         it = tqdm(it, desc=progress if isinstance(progress, str) else "simulate", unit="step",
                   mininterval=0.5, leave=False)
-    for k in it:
+    _closed_loop(it, plant, controller, trajectory, est, learner, guard, sorted(events, key=lambda e: e[0]),
+                 ref, qm, rec)
+    if learner is not None:
+        learner.end_trial(rec)
+    return rec
+
+
+def _check_run(plant, controller, trajectory, seconds, learner, bounds) -> None:
+    """The arguments of :func:`simulate` that its loop relies on, each with a one-line error."""
+    if not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and seconds > 0):
+        raise ValueError(f"seconds must be a duration > 0; got {seconds!r}")
+    for obj, what in ((controller, "controller"), (trajectory, "trajectory")):
+        if obj.n != plant.n:
+            raise ValueError(f"{what} is for {obj.n} joints; the plant has {plant.n}")
+    if getattr(controller, "outputs", None) is None:
+        raise TypeError(f"controller {type(controller).__name__} has no 'outputs' mapping "
+                        "(gp_control.types.Controller); use {} for a law without named outputs")
+    if learner is not None:
+        _check_learner(learner)
+    if bounds is not None and not isinstance(bounds, PhysicalBounds):
+        raise TypeError(f"bounds must be a PhysicalBounds or None; got {type(bounds).__name__}")
+
+
+def _allocate(plant, controller, est, steps: int, trial: int) -> Recording:
+    """The preallocated recording of one run: every array zero, the metadata filled in."""
+    n, dt, outputs = plant.n, plant.dt, controller.outputs
+    est_name = "truth" if isinstance(est, TruthState) else type(est).__name__
+    return Recording(t=np.arange(steps) * dt, **{k: np.zeros((steps, n)) for k in Recording.ARRAYS if k != "t"},
+                     outputs={name: np.zeros((steps,) + np.shape(arr)) for name, arr in outputs.items()},
+                     meta={"robot": plant.robot.name, "dt": dt, "seconds": steps * dt, "estimator": est_name,
+                           "controller": type(controller).__name__, "trial": int(trial),
+                           "outputs": sorted(outputs)})
+
+
+def _closed_loop(steps, plant, controller, trajectory, est, learner, guard, pending, ref, qm, rec) -> None:
+    """The step loop of :func:`simulate` (module docstring), writing row k of ``rec`` in place each step."""
+    dt, n = plant.dt, plant.n
+    out_pairs = [(arr, rec.outputs[name]) for name, arr in controller.outputs.items()]
+    u_out = controller.outputs.get("u")
+    tau = np.zeros(n)
+    tau_prev = np.zeros(n)
+    for k in steps:
         t = k * dt
         while pending and t >= pending[0][0] - 1e-12:
             pending.pop(0)[1](plant)
@@ -451,14 +343,68 @@ def simulate(plant, controller, trajectory, seconds: float, *, estimator=None, l
             raise SimulationDiverged(t + dt, "the plant's state is no longer finite") from None
         plant.truth_into(a=rec.a[k])
         np.copyto(tau_prev, rec.tau_applied[k])
+
+
+def replay(recording: Recording, controller, estimator, *, learner=None, tau_out: np.ndarray | None = None,
+           timings: np.ndarray | None = None) -> np.ndarray:
+    """Run ``estimator``, ``controller`` and ``learner`` open loop over a recording: the one replay loop.
+
+    Step k feeds the recorded encoder reading ``q_meas[k]`` and the torque applied over the last period
+    (``tau_applied[k-1]``, zero at k = 0, as :func:`simulate` does) to the estimator, the recorded reference
+    (``q_d, v_d, a_d``) and the time ``t[k]`` to the controller, and the result to ``learner.observe``; no plant
+    is stepped, so the computed torque is not applied. Time and the step counter come from the recording: a
+    benchmark that times the loop's parts passes ``timings`` instead of writing a loop of its own.
+
+    Parameters
+    ----------
+    recording : Recording
+        The run to replay (from :func:`simulate` or :meth:`Recording.load`).
+    controller : gp_control.types.Controller
+        The law; ``reset()`` is called first.
+    estimator : gp_control.types.Estimator
+        The state estimator; ``reset(q_meas[0], v0=v_d[0])`` is called first.
+    learner : gp_control.types.Learner, optional
+        ``begin_trial(recording.meta.get("trial", 0))``, ``observe(k, state, ref, u, tau)`` every step; its
+        ``end_trial`` is not called (the recording is not one of this loop's runs).
+    tau_out : numpy.ndarray, optional
+        Receives the computed torques, shape ``(steps, n)`` (default: allocated).
+    timings : numpy.ndarray, optional
+        Shape ``(steps, 2)``: seconds (``time.perf_counter``) from the estimator update to the end of
+        ``compute`` (column 0) and to the end of ``learner.observe`` (column 1) of every step.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``tau_out``: the torque the controller computed at each step [N·m].
+    """
+    steps, n = recording.q_meas.shape
+    if tau_out is None:
+        tau_out = np.zeros((steps, n))
+    for arr, what, shape in ((tau_out, "tau_out", (steps, n)), (timings, "timings", (steps, 2))):
+        if arr is not None and arr.shape != shape:
+            raise ValueError(f"{what} must have shape {shape} (the recording's steps); got {arr.shape}")
+    if getattr(controller, "n", n) != n:
+        raise ValueError(f"controller is for {controller.n} joints; the recording has {n}")
+    ref, tau_prev = Reference(n), np.zeros(n)
+    estimator.reset(recording.q_meas[0].copy(), v0=recording.v_d[0].copy())
+    controller.reset()
     if learner is not None:
-        learner.end_trial(rec)
-    return rec
-
-
-def _jsonable(x):
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    if isinstance(x, (np.floating, np.integer)):
-        return x.item()
-    raise TypeError(f"not JSON serializable: {type(x).__name__}")
+        _check_learner(learner)
+        learner.begin_trial(int(recording.meta.get("trial", 0)))
+    u_out = getattr(controller, "outputs", {}).get("u")
+    clock = time.perf_counter
+    for k in range(steps):
+        t0 = clock()
+        state = estimator.update(recording.q_meas[k], tau_prev)
+        np.copyto(ref.q, recording.q_d[k])
+        np.copyto(ref.v, recording.v_d[k])
+        np.copyto(ref.a, recording.a_d[k])
+        controller.compute(recording.t[k], state, ref, tau_out[k])
+        t1 = clock()
+        if learner is not None:
+            learner.observe(k, state, ref, u_out, tau_out[k])
+        if timings is not None:
+            timings[k, 0] = t1 - t0
+            timings[k, 1] = clock() - t0
+        np.copyto(tau_prev, recording.tau_applied[k])
+    return tau_out
