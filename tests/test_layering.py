@@ -1,6 +1,6 @@
 """Imports run one way, through the whole internal order (ARCHITECTURE.md, "Layout"):
 
-    gp_control.validation, gp_control.types  (0)
+    gp_control.validation, gp_control.types, gp_control.norms  (0)
     -> robots                                 (1)
     -> gp_control.trajectories, .estimation, .gp          (2)
     -> gp_control.control, identification                  (3)
@@ -34,6 +34,7 @@ from tests.source_scan import ROOT, imports, module_name, source_files
 LAYERS: dict[str, int] = {
     "gp_control.validation": 0,
     "gp_control.types": 0,
+    "gp_control.norms": 0,        # rms / rms_norm, usable by every layer
     "gp_control": 0,              # the package itself: __version__ only
     "robots": 1,
     "gp_control.trajectories": 2,

@@ -16,6 +16,8 @@ import math
 
 import numpy as np
 
+from gp_control.norms import rms, rms_norm  # the one implementation, re-exported here
+
 __all__ = ["UNITS", "tracking_metrics", "rms", "rms_norm", "nmse", "cartesian_rms_error", "recovery_time",
            "period_slice", "rmse", "xcorr_delay"]
 
@@ -44,42 +46,6 @@ UNITS = {
     "wall_time_s": "s",
     "realtime_factor": "1 (simulated s / wall s)",
 }
-
-
-def rms(x, axis=None) -> np.ndarray | float:
-    """Root mean square along ``axis``.
-
-    Parameters
-    ----------
-    x : array_like
-        The values.
-    axis : int, optional
-        Axis (default: all entries).
-
-    Returns
-    -------
-    numpy.ndarray or float
-        The RMS sqrt(mean(x²)).
-    """
-    x = np.asarray(x, dtype=float)
-    return np.sqrt(np.mean(x * x, axis=axis))
-
-
-def rms_norm(e) -> float:
-    """RMS norm sqrt(mean_t ‖e_t‖²) of an array (steps, n).
-
-    Parameters
-    ----------
-    e : array_like
-        Errors, shape ``(steps, n)``.
-
-    Returns
-    -------
-    float
-        The RMS of the row norms.
-    """
-    e = np.asarray(e, dtype=float)
-    return float(np.sqrt(np.mean(np.sum(e * e, axis=1)))) if e.size else math.nan
 
 
 def tracking_metrics(rec, skip: float = 0.0, stop: float | None = None) -> dict:
