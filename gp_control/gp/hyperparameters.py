@@ -252,11 +252,6 @@ def fit_hyperparameters(X, Y, *, shared: bool = False, iterations: int = 150, lr
     GPHyperparameters
         The fitted lengthscales, variances and normalization.
     """
-    import gpytorch
-    import torch
-
-    from gp_control.gp.gpytorch_reference import exact_gp
-
     X = as_matrix("X", X)
     Y = as_matrix("Y", Y)
     if X.shape[0] != Y.shape[0]:
@@ -271,14 +266,29 @@ def fit_hyperparameters(X, Y, *, shared: bool = False, iterations: int = 150, lr
     idx = np.arange(N) if (max_points is None or N <= max_points) else np.sort(rng.choice(N, max_points, False))
     Xn = (X[idx] - xo) / xs  # x̃ = (x - x_o)/x_s
     Yn = (Y[idx] - yo) / ys  # ỹ = (y - y_o)/y_s
+    ell0 = float(np.sqrt(d)) if init_lengthscale is None else float(init_lengthscale)
+    ell, sf2, sn2 = _maximize_evidence(Xn, Yn, shared, iterations, lr, ell0, min_noise_var, seed, verbose)
+    if shared:
+        ell = np.tile(ell[0], (p, 1))
+        sf2 = np.full(p, float(sf2[0]))
+        sn2 = np.full(p, float(sn2[0]))
+    return GPHyperparameters(ell, sf2, sn2, xo, xs, yo, ys)
 
+
+def _maximize_evidence(Xn, Yn, shared, iterations, lr, ell0, min_noise_var, seed, verbose):
+    """Adam on GPyTorch's exact marginal likelihood of normalized data; ``(ℓ (p or 1, d), σ_f², σ_n²)``."""
+    import gpytorch
+    import torch
+
+    from gp_control.gp.gpytorch_reference import exact_gp
+
+    d, p = Xn.shape[1], Yn.shape[1]
     torch.manual_seed(seed)
     tx = torch.as_tensor(Xn, dtype=torch.float64).unsqueeze(0).expand(p, -1, -1)
     ty = torch.as_tensor(Yn.T.copy(), dtype=torch.float64)
     kb = torch.Size([]) if shared else torch.Size([p])
 
     model, lik = exact_gp(tx, ty, batch_shape=(p,), kernel_batch_shape=kb, noise_lower_bound=min_noise_var)
-    ell0 = float(np.sqrt(d)) if init_lengthscale is None else float(init_lengthscale)
     model.covar_module.base_kernel.lengthscale = torch.full_like(model.covar_module.base_kernel.lengthscale, ell0)
     model.covar_module.outputscale = torch.full_like(model.covar_module.outputscale, 1.0)
     lik.noise = torch.full_like(lik.noise, max(0.1, 10 * min_noise_var))
@@ -298,8 +308,5 @@ def fit_hyperparameters(X, Y, *, shared: bool = False, iterations: int = 150, lr
         ell = model.covar_module.base_kernel.lengthscale.detach().numpy().reshape(-1, d)
         sf2 = model.covar_module.outputscale.detach().numpy().reshape(-1)
         sn2 = lik.noise.detach().numpy().reshape(-1)
-    if shared:
-        ell = np.tile(ell[0], (p, 1))
-        sf2 = np.full(p, float(sf2[0]))
-        sn2 = np.full(p, float(sn2[0]))
-    return GPHyperparameters(ell, sf2, sn2, xo, xs, yo, ys)
+    return ell, sf2, sn2
+

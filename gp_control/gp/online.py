@@ -105,6 +105,26 @@ def _physical_memory() -> float:
         return math.inf
 
 
+def _check_options(budget, novelty_threshold, forgetting, jitter, min_novelty, refactor_every,
+                   min_noise_ratio) -> None:
+    """Range checks of :class:`SparseOnlineGP`'s options, each a one-line ``ValueError`` naming the value."""
+    if not (isinstance(budget, (int, float, np.integer, np.floating)) and math.isfinite(budget)
+            and int(budget) == budget and budget >= 1):
+        raise ValueError(f"budget must be a positive integer; got {budget!r}")
+    if not (0.0 <= novelty_threshold < 1.0):
+        raise ValueError(f"novelty_threshold must be in [0, 1); got {novelty_threshold!r}")
+    if not (0.0 < forgetting <= 1.0):
+        raise ValueError(f"forgetting must be in (0, 1]; got {forgetting!r}")
+    if not (0.0 <= jitter < 1e-2):
+        raise ValueError(f"jitter must be in [0, 1e-2); got {jitter!r}")
+    if not (0.0 <= min_novelty < 1.0):
+        raise ValueError(f"min_novelty must be in [0, 1); got {min_novelty!r}")
+    if int(refactor_every) != refactor_every or refactor_every < 0:
+        raise ValueError(f"refactor_every must be a non-negative integer; got {refactor_every!r}")
+    if not (0.0 <= min_noise_ratio < 1.0):
+        raise ValueError(f"min_noise_ratio must be in [0, 1); got {min_noise_ratio!r}")
+
+
 class SparseOnlineGP:
     """Independent sparse online GPs (one per output) with budget, novelty, replacement and forgetting.
 
@@ -143,21 +163,7 @@ class SparseOnlineGP:
                  basis=None):
         if not isinstance(hyper, GPHyperparameters):
             raise TypeError(f"hyper must be a GPHyperparameters; got {type(hyper).__name__}")
-        if not (isinstance(budget, (int, float, np.integer, np.floating)) and math.isfinite(budget)
-                and int(budget) == budget and budget >= 1):
-            raise ValueError(f"budget must be a positive integer; got {budget!r}")
-        if not (0.0 <= novelty_threshold < 1.0):
-            raise ValueError(f"novelty_threshold must be in [0, 1); got {novelty_threshold!r}")
-        if not (0.0 < forgetting <= 1.0):
-            raise ValueError(f"forgetting must be in (0, 1]; got {forgetting!r}")
-        if not (0.0 <= jitter < 1e-2):
-            raise ValueError(f"jitter must be in [0, 1e-2); got {jitter!r}")
-        if not (0.0 <= min_novelty < 1.0):
-            raise ValueError(f"min_novelty must be in [0, 1); got {min_novelty!r}")
-        if int(refactor_every) != refactor_every or refactor_every < 0:
-            raise ValueError(f"refactor_every must be a non-negative integer; got {refactor_every!r}")
-        if not (0.0 <= min_noise_ratio < 1.0):
-            raise ValueError(f"min_noise_ratio must be in [0, 1); got {min_noise_ratio!r}")
+        _check_options(budget, novelty_threshold, forgetting, jitter, min_novelty, refactor_every, min_noise_ratio)
         if share_dictionary is None:
             share_dictionary = hyper.shareable and hyper.n_outputs > 1
         if share_dictionary and not hyper.shareable:
@@ -173,6 +179,7 @@ class SparseOnlineGP:
         self.jitter = float(jitter)
         self.min_novelty = float(min_novelty)
         self.refactor_every = int(refactor_every)
+        self.min_noise_ratio = float(min_noise_ratio)
         G = 1 if self.share_dictionary else p
         R = p // G
         need = (2 * G + 1) * (self.budget + 1) ** 2 * 8          # Q, C̃ per group + scratch, float64 (below)
@@ -183,13 +190,32 @@ class SparseOnlineGP:
                              f"{_physical_memory() / 2 ** 30:.3g} GiB")
         self.n_groups, self._R = G, R
         rows = [0] if self.share_dictionary else list(range(p))
-        # frozen per-group constants
+        self._freeze_constants(hyper, rows)
+        self._allocate_memory(G, R, d)
+        self._allocate_step_buffers(G, R, d, p)
+        self._cache_version = -1
+        self._version = 0
+        self.n_updates = 0
+        self.n_inserted = 0
+        self.n_deleted = 0
+        self._since_refactor = 0
+        self.fixed_basis = False
+        self._basis = None
+        if basis is not None:
+            self._basis = as_matrix("basis", basis)
+            if self._basis.shape[1] != d:
+                raise ValueError(f"basis must have {d} columns (n_inputs); got shape {self._basis.shape}")
+            if self._basis.shape[0] > self.budget:
+                raise ValueError(f"basis has {self._basis.shape[0]} points, more than budget={self.budget}")
+        self.reset()
+
+    def _freeze_constants(self, hyper: GPHyperparameters, rows: list) -> None:
+        """Per-group constants of the step path, derived once from the hyperparameters."""
         self._kern = hyper.stationary_kernel  # resolved once (kernels module docstring)
         self._kern_eval = self._kern.evaluate  # bound once: the step path calls it directly
         self._x_offset = np.array(hyper.x_offset)
         self._inv_ell = hyper.input_gain[rows]  # x̃/ℓ = (x - x_o)/(x_s ℓ)
-        self.min_noise_ratio = float(min_noise_ratio)
-        self._rho = np.maximum(hyper.noise_var / hyper.signal_var, min_noise_ratio)[rows].tolist()  # ρ = σ_n²/σ_f²
+        self._rho = np.maximum(hyper.noise_var / hyper.signal_var, self.min_noise_ratio)[rows].tolist()  # ρ = σ_n²/σ_f²
         self._y_offset = np.array(hyper.y_offset)
         self._y_gain = hyper.y_scale * np.sqrt(hyper.signal_var)  # y = y_o + y_s σ_f ỹ
         self._y_gain_inv = 1.0 / self._y_gain
@@ -198,7 +224,9 @@ class SparseOnlineGP:
         self._sqrt_lam = math.sqrt(self.forgetting)
         self._thr = max(self.novelty_threshold, self.min_novelty)
         self._kdiag_q = 1.0 + self.jitter  # diagonal of K_ZZ + εI
-        # working memory (allocated once; reset() zeroes it)
+
+    def _allocate_memory(self, G: int, R: int, d: int) -> None:
+        """The dictionary and its factors, sized for the budget (capacity M + 1)."""
         Mc = self.budget + 1
         self._Mc = Mc
         # scaled basis in the kernels' basis layout [z/ℓ, -1, -½‖z/ℓ‖²]: one matmul with the query layout
@@ -221,7 +249,10 @@ class SparseOnlineGP:
         self._Q, self._C, self._QT, self._CT = [None] * G, [None] * G, [None] * G, [None] * G
         self._Qdiag, self._Cdiag = [None] * G, [None] * G
         self._kv, self._Ckv, self._Qkv, self._sv = [None] * G, [None] * G, [None] * G, [None] * G
-        # step buffers
+
+    def _allocate_step_buffers(self, G: int, R: int, d: int, p: int) -> None:
+        """Scratch arrays of one predict / update, so the step path allocates nothing."""
+        Mc = self._Mc
         self._dx = np.zeros(d)
         self._xs_aug = kernels.query_rows(np.zeros((G, d)), np.zeros(G))  # query layout of the step's x
         self._xs = self._xs_aug[:, :d]  # x̃/ℓ (view)
@@ -255,21 +286,6 @@ class SparseOnlineGP:
         self._a2 = np.zeros((Mc, R))
         self._last_x = np.zeros(d)
         self._xdiff = np.zeros(d)
-        self._cache_version = -1
-        self._version = 0
-        self.n_updates = 0
-        self.n_inserted = 0
-        self.n_deleted = 0
-        self._since_refactor = 0
-        self.fixed_basis = False
-        self._basis = None
-        if basis is not None:
-            self._basis = as_matrix("basis", basis)
-            if self._basis.shape[1] != d:
-                raise ValueError(f"basis must have {d} columns (n_inputs); got shape {self._basis.shape}")
-            if self._basis.shape[0] > self.budget:
-                raise ValueError(f"basis has {self._basis.shape[0]} points, more than budget={self.budget}")
-        self.reset()
 
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
