@@ -220,6 +220,37 @@ def load_grid(source, config_cls, *, experiment: str | None = None) -> Grid:
     Grid
         The expanded grid.
     """
+    raw, where = _read_grid(source)
+    exp = raw.get("experiment")
+    if exp is not None and experiment is not None and str(exp) != experiment:
+        raise GridError(f"grid {where!r} is for experiment {exp!r}, not {experiment!r}")
+    base = _mapping(raw, "base", where)
+    product = _mapping(raw, "product", where)
+    blocks = raw.get("cells", [{}]) or [{}]
+    if not isinstance(blocks, list) or not all(isinstance(b, dict) for b in blocks):
+        raise GridError(f"grid {where!r}: 'cells' must be a list of mappings (blocks); got {blocks!r}")
+    settings = set(_field_names(config_cls))
+    _check_axes(base, product, blocks, settings, where)
+    base_c = _canonical(config_cls, base, where) if base else {}
+    cells = _expand(config_cls, base, base_c, product, blocks, where)
+    method = raw.get("method") or ()
+    method = (method,) if isinstance(method, str) else tuple(method)
+    faults = _mapping(raw, "faults", where)
+    faults = {a: ((keys,) if isinstance(keys, str) else tuple(keys or ())) for a, keys in faults.items()}
+    _check_method_and_faults(method, faults, settings, where)
+    success = _success(raw.get("success"), where)
+    metrics = raw.get("metrics") or ([success["metric"]] if success else [])
+    metrics = (metrics,) if isinstance(metrics, str) else tuple(metrics)
+    if not all(isinstance(m, str) for m in metrics):
+        raise GridError(f"grid {where!r}: 'metrics' must be a list of metric names; got {raw.get('metrics')!r}")
+    desc = raw.get("description") or ""
+    return Grid(source=where, experiment=str(exp) if exp is not None else experiment, description=str(desc),
+                base=base_c, cells=tuple(cells), method=method,
+                faults=faults, success=success, metrics=metrics)
+
+
+def _read_grid(source) -> tuple[dict, str]:
+    """The grid's top-level mapping (from YAML or as given) and how errors name it."""
     if isinstance(source, dict):
         raw, where = source, "<grid>"
     else:
@@ -239,24 +270,21 @@ def load_grid(source, config_cls, *, experiment: str | None = None) -> Grid:
     unknown = sorted(set(raw) - set(TOP_KEYS))
     if unknown:
         raise GridError(f"grid {where!r}: unknown entry {unknown[0]!r} (expected: {', '.join(TOP_KEYS)})")
-    exp = raw.get("experiment")
-    if exp is not None and experiment is not None and str(exp) != experiment:
-        raise GridError(f"grid {where!r} is for experiment {exp!r}, not {experiment!r}")
+    return raw, where
 
-    def mapping(name, default):
-        v = raw.get(name, default)
-        if v is None:
-            v = default
-        if not isinstance(v, dict) or not all(isinstance(k, str) for k in v):
-            raise GridError(f"grid {where!r}: {name!r} must be a mapping of setting -> value(s); got {v!r}")
-        return v
 
-    base = mapping("base", {})
-    product = mapping("product", {})
-    blocks = raw.get("cells", [{}]) or [{}]
-    if not isinstance(blocks, list) or not all(isinstance(b, dict) for b in blocks):
-        raise GridError(f"grid {where!r}: 'cells' must be a list of mappings (blocks); got {blocks!r}")
-    settings = set(_field_names(config_cls))
+def _mapping(raw: dict, name: str, where: str) -> dict:
+    """Entry ``name`` of the grid as a mapping setting -> value(s) (absent or null: empty)."""
+    v = raw.get(name)
+    if v is None:
+        v = {}
+    if not isinstance(v, dict) or not all(isinstance(k, str) for k in v):
+        raise GridError(f"grid {where!r}: {name!r} must be a mapping of setting -> value(s); got {v!r}")
+    return v
+
+
+def _check_axes(base, product, blocks, settings, where) -> None:
+    """Every axis names a setting, is set in one place only and has at least one value."""
     for sec, d in [("base", base), ("product", product)] + [(f"cells[{i}]", b) for i, b in enumerate(blocks)]:
         bad = sorted(set(d) - settings)
         if bad:
@@ -270,7 +298,9 @@ def load_grid(source, config_cls, *, experiment: str | None = None) -> Grid:
             if isinstance(v, list) and not v:
                 raise GridError(f"grid {where!r}: {sec}.{k} is an empty list (an axis needs at least one value)")
 
-    base_c = _canonical(config_cls, base, where) if base else {}
+
+def _expand(config_cls, base, base_c, product, blocks, where) -> list:
+    """The cells: each block's combinations times the product's, over the base; duplicates (same hash) once."""
     cells, seen = [], set()
     prod = _combinations(product)
     for block in blocks:
@@ -284,11 +314,11 @@ def load_grid(source, config_cls, *, experiment: str | None = None) -> Grid:
                 seen.add(h)
                 shown = {k: v for k, v in overrides.items() if k not in base_c or base_c[k] != v}
                 cells.append(Cell(overrides, f"{cell_slug(shown)}-{h}"))
+    return cells
 
-    method = raw.get("method") or ()
-    method = (method,) if isinstance(method, str) else tuple(method)
-    faults = mapping("faults", {})
-    faults = {a: ((keys,) if isinstance(keys, str) else tuple(keys or ())) for a, keys in faults.items()}
+
+def _check_method_and_faults(method, faults, settings, where) -> None:
+    """``method`` and each fault name settings of the experiment, never the seed."""
     for name, keys in [("method", method)] + [(f"faults.{a}", k) for a, k in faults.items()]:
         if not keys and name != "method":
             raise GridError(f"grid {where!r}: {name} names no setting")
@@ -298,15 +328,6 @@ def load_grid(source, config_cls, *, experiment: str | None = None) -> Grid:
             if k == SEED:
                 raise GridError(f"grid {where!r}: {name}: {SEED!r} is what results are aggregated over; it cannot "
                                 "be a method or a fault")
-    success = _success(raw.get("success"), where)
-    metrics = raw.get("metrics") or ([success["metric"]] if success else [])
-    metrics = (metrics,) if isinstance(metrics, str) else tuple(metrics)
-    if not all(isinstance(m, str) for m in metrics):
-        raise GridError(f"grid {where!r}: 'metrics' must be a list of metric names; got {raw.get('metrics')!r}")
-    desc = raw.get("description") or ""
-    return Grid(source=where, experiment=str(exp) if exp is not None else experiment, description=str(desc),
-                base=base_c, cells=tuple(cells), method=method,
-                faults=faults, success=success, metrics=metrics)
 
 
 def _field_names(config_cls):
