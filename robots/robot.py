@@ -293,31 +293,11 @@ def from_description(path, *, name: str | None = None, ee_frame: str | None = No
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"robot description {str(path)!r} does not exist")
-    urdf, locked = None, {}
-    if path.suffix.lower() == ".urdf":
-        clean = clean_urdf(path, ee_frame=ee_frame, lock=lock, name=name)
-        urdf, locked, lim, ee = clean.xml, clean.locked, clean.limits, clean.ee_frame
-        joint_names = tuple(j.get("name") for j in clean.joints)
-        actuated = lim["tau_max"] > 0
-        from_file = {"viscous": clean.damping, "coulomb": clean.friction}
-    elif path.suffix.lower() == ".xml":
-        if lock:
-            raise ValueError(f"lock= is supported for URDF descriptions only; {path} is MJCF")
-        joint_names, lim, ee, actuated = _from_mjcf(path, ee_frame)
-        from_file = {}
-    else:
-        raise ValueError(f"robot description {str(path)!r}: expected a .urdf or MJCF .xml file")
+    joint_names, lim, ee, actuated, urdf, locked, from_file = _read_description(path, ee_frame, lock, name)
     n = len(joint_names)
     if n == 0:
         raise ValueError(f"{path}: no moving joints" + (f" left after locking {', '.join(locked)}" if locked else ""))
-    if isinstance(friction, FrictionParams):
-        fr = friction
-    elif friction is None or isinstance(friction, dict):
-        fr = FrictionParams.create(n, **{**from_file, **(friction or {})})
-    else:
-        raise TypeError(f"friction must be None, a dict or a FrictionParams; got {type(friction).__name__}")
-    if fr.n != n:
-        raise ValueError(f"friction has {fr.n} joints; {path} has {n} moving joints on the main chain")
+    fr = _friction(friction, from_file, n, path)
     arm = as_vector("armature", armature, n)
     check_positive("armature", arm, strict=False)
     if int(counts_per_rev) < 2:
@@ -337,6 +317,34 @@ def from_description(path, *, name: str | None = None, ee_frame: str | None = No
     if np.any(robot.q_home < robot.q_min) or np.any(robot.q_home > robot.q_max):
         raise ValueError(f"{robot.name}: q_home {robot.q_home} lies outside the joint limits")
     return robot
+
+
+def _read_description(path: Path, ee_frame, lock, name):
+    """Joint names, limits, end effector, actuated mask, cleaned URDF text, locked joints and the file's friction."""
+    if path.suffix.lower() == ".urdf":
+        clean = clean_urdf(path, ee_frame=ee_frame, lock=lock, name=name)
+        lim = clean.limits
+        return (tuple(j.get("name") for j in clean.joints), lim, clean.ee_frame, lim["tau_max"] > 0, clean.xml,
+                clean.locked, {"viscous": clean.damping, "coulomb": clean.friction})
+    if path.suffix.lower() == ".xml":
+        if lock:
+            raise ValueError(f"lock= is supported for URDF descriptions only; {path} is MJCF")
+        joint_names, lim, ee, actuated = _from_mjcf(path, ee_frame)
+        return joint_names, lim, ee, actuated, None, {}, {}
+    raise ValueError(f"robot description {str(path)!r}: expected a .urdf or MJCF .xml file")
+
+
+def _friction(friction, from_file: dict, n: int, path: Path) -> FrictionParams:
+    """The plant's friction: a FrictionParams as given, else the file's values with the dict's entries over them."""
+    if isinstance(friction, FrictionParams):
+        fr = friction
+    elif friction is None or isinstance(friction, dict):
+        fr = FrictionParams.create(n, **{**from_file, **(friction or {})})
+    else:
+        raise TypeError(f"friction must be None, a dict or a FrictionParams; got {type(friction).__name__}")
+    if fr.n != n:
+        raise ValueError(f"friction has {fr.n} joints; {path} has {n} moving joints on the main chain")
+    return fr
 
 
 def _default_home(q_min: np.ndarray, q_max: np.ndarray) -> np.ndarray:

@@ -48,7 +48,8 @@ from pathlib import Path
 
 import numpy as np
 
-from robots.inertia import consistency_violations, skew
+from robots.inertia import consistency_violations
+from robots.rotations import axis_angle, matrix_rpy, rpy_matrix
 
 __all__ = ["DescriptionNotice", "CleanURDF", "clean_urdf"]
 
@@ -111,25 +112,6 @@ def _attr(el: ET.Element | None, key: str, default: float, what: str) -> float:
     if el is None or el.get(key) is None:
         return default
     return float(_floats(el.get(key), 1, default, f"{what} {key}")[0])
-
-
-def _rot(axis: np.ndarray, angle: float) -> np.ndarray:
-    """Rodrigues: R = I + sin θ [a]× + (1 − cos θ) [a]×²."""
-    k = skew(axis)
-    return np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
-
-
-def _rpy_matrix(rpy: np.ndarray) -> np.ndarray:
-    """URDF convention R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    ex, ey, ez = np.eye(3)
-    return _rot(ez, rpy[2]) @ _rot(ey, rpy[1]) @ _rot(ex, rpy[0])
-
-
-def _matrix_rpy(R: np.ndarray) -> np.ndarray:
-    pitch = math.atan2(-R[2, 0], math.hypot(R[0, 0], R[1, 0]))
-    if math.hypot(R[0, 0], R[1, 0]) < 1e-12:   # gimbal lock: only yaw - roll (or yaw + roll) is defined
-        return np.array([0.0, pitch, math.atan2(-R[0, 1], R[1, 1])])
-    return np.array([math.atan2(R[2, 1], R[2, 2]), pitch, math.atan2(R[1, 0], R[0, 0])])
 
 
 def _fmt(v: np.ndarray) -> str:
@@ -324,12 +306,12 @@ def _fix(joint: ET.Element, q: float, what: str) -> None:
     if norm == 0:
         raise ValueError(f"{what}: <axis xyz> must be non-zero")
     axis = axis / norm
-    R = _rpy_matrix(rpy)
+    R = rpy_matrix(rpy)
     if joint.get("type") == "prismatic":
         xyz = xyz + R @ (q * axis)           # p = p_o + R_o a q
     else:
-        R = R @ _rot(axis, q)                # R = R_o Rot(a, q)
-        rpy = _matrix_rpy(R)
+        R = R @ axis_angle(axis, q)                # R = R_o Rot(a, q)
+        rpy = matrix_rpy(R)
     for el in list(joint):
         if el.tag not in ("parent", "child"):
             joint.remove(el)
@@ -343,6 +325,63 @@ def _end_grippers(main: list[ET.Element]) -> list[ET.Element]:
     while k > 0 and _GRIPPER.search(main[k - 1].get("name") or ""):
         k -= 1
     return main[k:] if k > 0 else []
+
+
+_STACK = 5   # _notify -> clean_urdf -> _read_description -> from_description -> its caller
+
+
+def _check_lock(lock, moving: dict, path: Path) -> dict:
+    """``lock=`` checked against the moving joints of the file: ``{joint: float value}``."""
+    lock = {} if lock is None else lock
+    if not isinstance(lock, dict):
+        raise TypeError(f"lock must be a dict {{joint name: value}}; got {type(lock).__name__}")
+    for jn, q in lock.items():
+        if jn not in moving:
+            raise ValueError(f"lock names joint {jn!r}, which is not a moving joint of {path}; moving joints are "
+                             f"{', '.join(moving) or 'none'}")
+        if not isinstance(q, (int, float, np.integer, np.floating)) or not math.isfinite(q):
+            raise ValueError(f"lock[{jn!r}] must be a finite number [rad or m]; got {q!r}")
+    return {jn: float(q) for jn, q in lock.items()}
+
+
+def _dynamics(path: Path, main: list) -> tuple[np.ndarray, np.ndarray]:
+    """``<dynamics damping friction>`` of the main chain (0 where absent); a continuous joint becomes an unbounded
+    revolute one (Pinocchio would give it nq = 2, cos and sin; both engines: a hinge)."""
+    damping, friction = np.zeros(len(main)), np.zeros(len(main))
+    for i, j in enumerate(main):
+        what = f"{path}: joint {j.get('name')!r} <dynamics>"
+        dyn = j.find("dynamics")
+        damping[i] = _attr(dyn, "damping", 0.0, what)
+        friction[i] = _attr(dyn, "friction", 0.0, what)
+        if damping[i] < 0 or friction[i] < 0:
+            raise ValueError(f"{what}: damping and friction must be >= 0; got damping={damping[i]}, "
+                             f"friction={friction[i]}")
+        if j.get("type") == "continuous":   # Pinocchio would give it nq = 2 (cos, sin); both engines: a hinge
+            j.set("type", "revolute")
+            lim = j.find("limit")
+            lim = ET.SubElement(j, "limit") if lim is None else lim
+            lim.set("lower", repr(-_UNBOUNDED))
+            lim.set("upper", repr(_UNBOUNDED))
+    return damping, friction
+
+
+def _notify(who: str, geometries: int, meshes: int, blocks: dict, grippers: list, locked: dict, ee: str) -> None:
+    """One :class:`DescriptionNotice` per kind of change, attributed to the caller of ``robots.from_description``
+    (``stacklevel`` counts this function, clean_urdf, from_description's reader and from_description)."""
+    dropped = ([f"{geometries} visual/collision geometries ({meshes} meshes)"] if geometries else []) + [
+        f"<{tag}> x{k}" for tag, k in blocks.items()]
+    if dropped:
+        warnings.warn(f"{who}: dropped what rigid-body dynamics does not need: {', '.join(dropped)}",
+                      DescriptionNotice, stacklevel=_STACK)
+    if grippers:
+        names = ", ".join(f"{j.get('name')}={locked[j.get('name')]:.6g}" for j in grippers)
+        warnings.warn(f"{who}: {names}: end-of-chain gripper joint(s), locked (they open the hand, they do not "
+                      f"move the arm); pass ee_frame={grippers[-1].find('child').get('link')!r} to keep them "
+                      "moving, lock= to choose the value", DescriptionNotice, stacklevel=_STACK)
+    branches = {jn: q for jn, q in locked.items() if all(jn != g.get("name") for g in grippers)}
+    if branches:
+        warnings.warn(f"{who}: locked {len(branches)} joints (off the main chain to {ee!r}, or named in lock=): "
+                      + ", ".join(f"{jn}={q:.6g}" for jn, q in branches.items()), DescriptionNotice, stacklevel=_STACK)
 
 
 def clean_urdf(path: Path, *, ee_frame: str | None = None, lock=None, name: str | None = None) -> CleanURDF:
@@ -374,16 +413,7 @@ def clean_urdf(path: Path, *, ee_frame: str | None = None, lock=None, name: str 
     tree = _Tree(path, root)
     moving = {j.get("name"): j for j in tree.joints if j.get("type") in MOVING}
 
-    lock = {} if lock is None else lock
-    if not isinstance(lock, dict):
-        raise TypeError(f"lock must be a dict {{joint name: value}}; got {type(lock).__name__}")
-    for jn, q in lock.items():
-        if jn not in moving:
-            raise ValueError(f"lock names joint {jn!r}, which is not a moving joint of {path}; moving joints are "
-                             f"{', '.join(moving) or 'none'}")
-        if not isinstance(q, (int, float, np.integer, np.floating)) or not math.isfinite(q):
-            raise ValueError(f"lock[{jn!r}] must be a finite number [rad or m]; got {q!r}")
-    lock = {jn: float(q) for jn, q in lock.items()}
+    lock = _check_lock(lock, moving, path)
 
     if ee_frame is None:
         ee = tree.default_ee()
@@ -399,21 +429,7 @@ def clean_urdf(path: Path, *, ee_frame: str | None = None, lock=None, name: str 
     locked = _lock_values(tree, to_lock, lock)
 
     limits = _limits(path, main)
-    damping, friction = np.zeros(len(main)), np.zeros(len(main))
-    for i, j in enumerate(main):
-        what = f"{path}: joint {j.get('name')!r} <dynamics>"
-        dyn = j.find("dynamics")
-        damping[i] = _attr(dyn, "damping", 0.0, what)
-        friction[i] = _attr(dyn, "friction", 0.0, what)
-        if damping[i] < 0 or friction[i] < 0:
-            raise ValueError(f"{what}: damping and friction must be >= 0; got damping={damping[i]}, "
-                             f"friction={friction[i]}")
-        if j.get("type") == "continuous":   # Pinocchio would give it nq = 2 (cos, sin); both engines: a hinge
-            j.set("type", "revolute")
-            lim = j.find("limit")
-            lim = ET.SubElement(j, "limit") if lim is None else lim
-            lim.set("lower", repr(-_UNBOUNDED))
-            lim.set("upper", repr(_UNBOUNDED))
+    damping, friction = _dynamics(path, main)
     for j in tree.joints:
         for el in list(j):
             if el.tag not in _JOINT_KEEP:
@@ -422,20 +438,6 @@ def clean_urdf(path: Path, *, ee_frame: str | None = None, lock=None, name: str 
         _fix(j, locked[j.get("name")], f"{path}: joint {j.get('name')!r}")
     _check_consistency(tree, main)
 
-    who = f"robot {name or path.stem!r} ({path.name})"
-    dropped = ([f"{geometries} visual/collision geometries ({meshes} meshes)"] if geometries else []) + [
-        f"<{tag}> x{k}" for tag, k in blocks.items()]
-    if dropped:
-        warnings.warn(f"{who}: dropped what rigid-body dynamics does not need: {', '.join(dropped)}",
-                      DescriptionNotice, stacklevel=3)
-    if grippers:
-        names = ", ".join(f"{j.get('name')}={locked[j.get('name')]:.6g}" for j in grippers)
-        warnings.warn(f"{who}: {names}: end-of-chain gripper joint(s), locked (they open the hand, they do not "
-                      f"move the arm); pass ee_frame={grippers[-1].find('child').get('link')!r} to keep them "
-                      "moving, lock= to choose the value", DescriptionNotice, stacklevel=3)
-    branches = {jn: q for jn, q in locked.items() if all(jn != g.get("name") for g in grippers)}
-    if branches:
-        warnings.warn(f"{who}: locked {len(branches)} joints (off the main chain to {ee!r}, or named in lock=): "
-                      + ", ".join(f"{jn}={q:.6g}" for jn, q in branches.items()), DescriptionNotice, stacklevel=3)
+    _notify(f"robot {name or path.stem!r} ({path.name})", geometries, meshes, blocks, grippers, locked, ee)
     return CleanURDF(xml=ET.tostring(root, encoding="unicode"), joints=tuple(main), limits=limits, ee_frame=ee,
                      locked=locked, damping=damping, friction=friction)
