@@ -23,6 +23,7 @@ import pinocchio as pin
 
 from gp_control.validation import check_vector
 from robots.inertia import consistency_violations
+from robots.perturbation import perturb_inertias
 from robots.robot import Robot
 
 __all__ = ["NominalModel"]
@@ -398,10 +399,8 @@ class NominalModel:
     def perturbed(self, scale: float = 0.2, seed: int = 0) -> "NominalModel":
         """A reproducible, physically consistent perturbation of every body by up to ±``scale``.
 
-        Per body, with independent draws u ~ U(−scale, scale):
-        mass m' = m (1 + u_m); COM c'_k = c_k (1 + u_{c,k}) in the joint frame; principal moments of the
-        rotational inertia about the COM λ'_k = λ_k (1 + u_{λ,k}) on the unchanged principal axes, redrawn until
-        the triangle inequalities hold; armature a' = a (1 + u_a). The factors are kept in ``.perturbation``.
+        Mass, COM, principal moments and armature each scaled by 1 + u, u ~ U(−scale, scale), the moments redrawn
+        until consistent (:mod:`robots.perturbation`). The factors are kept in ``.perturbation``.
 
         Parameters
         ----------
@@ -427,29 +426,7 @@ class NominalModel:
             return NominalModel(self.robot, _pin_model=model, perturbation={
                 "mass": ones, "com": np.ones((self.n, 3)), "principal": np.ones((self.n, 3)), "armature": ones,
                 "scale": 0.0, "seed": int(seed)})
-        factors = {"mass": [], "com": [], "principal": [], "armature": None}
-        for j in range(1, model.njoints):
-            I = model.inertias[j]
-            m, c, Ic = float(I.mass), np.array(I.lever), np.array(I.inertia)
-            fm = 1.0 + rng.uniform(-scale, scale)
-            fc = 1.0 + rng.uniform(-scale, scale, 3)
-            lam, R = np.linalg.eigh(Ic)
-            for _ in range(1000):
-                fl = 1.0 + rng.uniform(-scale, scale, 3)
-                Ic_new = (R * (lam * fl)) @ R.T
-                Ic_new = 0.5 * (Ic_new + Ic_new.T)
-                if not consistency_violations(m * fm, Ic_new):
-                    break
-            else:  # pragma: no cover - needs an inertia on the triangle boundary and scale ~ 1
-                raise RuntimeError(f"could not draw a consistent inertia for body {j}")
-            model.inertias[j] = pin.Inertia(m * fm, c * fc, Ic_new)
-            factors["mass"].append(fm)
-            factors["com"].append(fc)
-            factors["principal"].append(fl)
-        fa = 1.0 + rng.uniform(-scale, scale, self.n)
-        model.armature[:] = np.array(model.armature) * fa
-        factors = {"mass": np.array(factors["mass"]), "com": np.array(factors["com"]),
-                   "principal": np.array(factors["principal"]), "armature": fa, "scale": scale, "seed": int(seed)}
+        factors = {**perturb_inertias(model, scale, rng), "scale": scale, "seed": int(seed)}
         return NominalModel(self.robot, _pin_model=model, perturbation=factors)
 
     def copy(self) -> "NominalModel":

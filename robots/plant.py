@@ -38,6 +38,7 @@ import numpy as np
 from gp_control.validation import as_vector, check_vector
 from robots.friction import FrictionKernel
 from robots.implicit_friction import STIFFNESS_BOUND, ImplicitFriction, friction_stiffness
+from robots.mujoco_model import INTEGRATORS, compile_model
 from robots.robot import FrictionParams, Robot
 
 __all__ = ["Plant", "INTEGRATORS"]
@@ -45,9 +46,6 @@ __all__ = ["Plant", "INTEGRATORS"]
 _BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
 _POSTURES = 64   # sampled postures of the friction-stiffness check (besides home)
 
-#: MuJoCo integrators by the names ``Plant(integrator=...)`` accepts (shared by every plant of this package).
-INTEGRATORS = {"RK4": mujoco.mjtIntegrator.mjINT_RK4, "Euler": mujoco.mjtIntegrator.mjINT_EULER,
-               "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
 _INTEGRATORS = INTEGRATORS  # TEMPORARY: robots/elastic.py still imports the private name (its owner switches)
 
 
@@ -127,7 +125,7 @@ class Plant:
         self.encoder_noise = float(encoder_noise)
         self.seed = int(seed)
 
-        self.model, self._payload_body = self._build(robot, self.armature, self.dt / self.substeps,
+        self.model, self._payload_body = compile_model(robot, self.armature, self.dt / self.substeps,
                                                      INTEGRATORS[integrator], joint_limits)
         self.data = mujoco.MjData(self.model)
         self._friction = FrictionKernel(friction)
@@ -175,44 +173,6 @@ class Plant:
         self._tau_fe = np.zeros(self.n)                # explicit part (other joints + Stribeck remainder)
         self._tau_fr = np.zeros(self.n)
         self._tau_fi = np.zeros(self.n)                # implicit part
-
-    @staticmethod
-    def _build(robot, armature, timestep, integrator, joint_limits):
-        path = str(robot.description_path)
-        spec = mujoco.MjSpec.from_string(robot.urdf) if robot.urdf is not None else mujoco.MjSpec.from_file(path)
-        spec.compiler.fusestatic = False
-        spec.compiler.discardvisual = True
-        spec.option.timestep = timestep
-        spec.option.integrator = integrator
-        spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
-        spec.option.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
-        joints = [spec.joint(name) for name in robot.joint_names]
-        for jnt, arm in zip(joints, armature):
-            if jnt is None:
-                raise ValueError(f"{path}: MuJoCo did not create all joints {robot.joint_names}")
-            jnt.armature = float(arm)
-            if not joint_limits:
-                jnt.limited = mujoco.mjtLimited.mjLIMITED_FALSE
-        ee = spec.body(robot.ee_frame)
-        if ee is None:  # the end-effector frame is a site or was fused: attach to the last moving body
-            ee = spec.body(spec.bodies[-1].name)
-        payload = ee.add_body(name="__payload__", pos=[0, 0, 0])
-        payload.mass = 0.0
-        payload.inertia = [0.0, 0.0, 0.0]
-        payload.explicitinertial = True
-        model = spec.compile()
-        b = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "__payload__")
-        # the compiler marks a body whose inertial frame is its own as "same frame" and kinematics then ignores
-        # body_ipos; the payload's offset is changed at run time, so the flag must be off.
-        model.body_sameframe[b] = 0
-        # friction and damping are ours (known generalized forces), never MuJoCo's passive/constraint terms
-        if np.any(model.dof_damping) or np.any(model.dof_frictionloss):
-            raise ValueError(f"{path}: the MJCF sets joint damping/frictionloss; the plant's friction law is "
-                             "configured through FrictionParams instead (remove them from the MJCF; a URDF's "
-                             "<dynamics> tags are read into Robot.friction)")
-        if model.nq != robot.n or model.nv != robot.n:
-            raise ValueError(f"{path}: MuJoCo model has nq={model.nq}, nv={model.nv}; expected {robot.n}")
-        return model, b
 
     # ------------------------------------------------------------------------------------------ lifecycle
     def reset(self, q0=None, v0=None) -> None:
