@@ -296,7 +296,7 @@ def add_arguments(parser: argparse.ArgumentParser, cls) -> None:
             extras.append(rng)
         if "quick" in m:
             extras.append(f"default {_fmt(m['full'])}, with --quick {_fmt(m['quick'])}")
-        elif not (tp is bool):
+        elif not (tp is bool) and m["full"] is not None:   # None: the help text says what stands in
             extras.append(f"default {_fmt(m['full'])}")
         if m["choices"] is not None and is_tuple:
             extras.append("comma-separated subset of " + ",".join(map(str, m["choices"])))

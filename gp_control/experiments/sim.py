@@ -68,18 +68,17 @@ class Config(ExperimentConfig):
     robot : str, optional
         Shipped robot name or path to a URDF/MJCF file.
     lock : tuple of str or None, optional
-        Joints of a URDF to lock, JOINT=VALUE each (end-of-chain gripper joints are locked at 0 without it).
+        URDF joints to lock, JOINT=VALUE each (end-of-chain grippers: at 0 without it).
     ee_frame : str or None, optional
         End-effector link of a URDF (default: the end of its longest chain).
     seconds : float, optional
         Simulated time [s].
     model_error : float, optional
-        Relative perturbation of every inertial parameter of the nominal model (0.2 = ±20 %; 0 = exact).
+        Nominal model's inertial error (0.2 = ±20 %).
     omega : float, optional
         Closed-loop bandwidth: K_P = ω², K_D = 2ω [rad/s].
     state : {"kalman", "encoder", "truth"}, optional
-        What the controller sees: encoder positions through the Kalman filter, encoder positions + backward
-        differences, or the exact state.
+        The controller's state: Kalman filter or backward differences of the encoder, or the truth.
     friction : bool, optional
         Plant friction (--no-friction: frictionless plant).
     dt : float, optional
@@ -88,56 +87,52 @@ class Config(ExperimentConfig):
         Control law (the laws and gains of gpc run controllers). One of ``feedforward_pd``,
         ``feedforward_variable_pd``, ``computed_torque``, ``fl_pid``, ``passivity``, ``pd_gravity``, ``sliding_mode``.
     friction_feedforward : bool, optional
-        Add the description's friction law at the reference velocity, −τ_f(q̇_d) (data-sheet feedforward with the
-        values the plant uses too: an exact friction model).
+        Add −τ_f(q̇_d), the description's friction law (an exact friction model).
     safety : bool, optional
-        Wrap the law in the safety stack of gpc run controllers (joint-limit avoidance, then torque saturation).
+        Wrap the law in joint-limit avoidance and torque saturation (as gpc run controllers).
     counts_per_rev : int or None, optional
         Encoder resolution (default: the robot's) [counts/rev].
     encoder_noise : float, optional
         Standard deviation of additive Gaussian encoder noise [rad].
     torque_noise : float, optional
-        Standard deviation of additive Gaussian noise on every joint's torque command, before saturation (seeded)
-        [N·m].
+        Std of Gaussian torque-command noise, before saturation [N·m].
     delay : int, optional
-        Control delay: the torque computed at step k is applied at step k + delay [steps].
+        The torque of step k is applied at step k + delay [steps].
     payload : float, optional
-        Point mass attached at the end effector at --payload-time [kg].
+        Point mass on the end effector from --payload-time on [kg].
     payload_time : float, optional
         When the payload is attached [s].
     """
     robot: str = param("iiwa7", "shipped robot name or path to a URDF/MJCF file", check=_robot_spec)
-    lock: tuple[str, ...] | None = param(None, "joints of a URDF to lock, JOINT=VALUE each (end-of-chain "
-                                               "gripper joints are locked at 0 without it)", check=_lock_spec,
+    lock: tuple[str, ...] | None = param(None, "URDF joints to lock, JOINT=VALUE each (end-of-chain grippers: at 0 "
+                                               "without it)", check=_lock_spec,
                                          nullable=True)
     ee_frame: str | None = param(None, "end-effector link of a URDF (default: the end of its longest chain)",
                                  nullable=True)
     seconds: float = param(5.0, "simulated time", unit="s", lo=0.0, lo_open=True, hi=3600.0)
-    model_error: float = param(0.2, "relative perturbation of every inertial parameter of the nominal model "
-                                    "(0.2 = ±20 %; 0 = exact)", unit="1", lo=0.0, hi=1.0, hi_open=True)
+    model_error: float = param(0.2, "nominal model's inertial error (0.2 = ±20 %)", unit="1", lo=0.0, hi=1.0,
+                               hi_open=True)
     omega: float = param(10.0, "closed-loop bandwidth: K_P = ω², K_D = 2ω", unit="rad/s", lo=0.0, lo_open=True,
                          hi=1000.0)
-    state: str = param("kalman", "what the controller sees: encoder positions through the Kalman filter, "
-                                 "encoder positions + backward differences, or the exact state",
+    state: str = param("kalman", "the controller's state: Kalman filter or backward differences of the "
+                                 "encoder, or the truth",
                        choices=("kalman", "encoder", "truth"))
     friction: bool = param(True, "plant friction (--no-friction: frictionless plant)")
     dt: float = param(1e-3, "control period", unit="s", lo=0.0, lo_open=True, hi=0.1)
     controller: str = param("computed_torque", "control law (the laws and gains of gpc run controllers)",
                             choices=CONTROLLERS)
-    friction_feedforward: bool = param(False, "add the description's friction law at the reference velocity, "
-                                              "−τ_f(q̇_d) (data-sheet feedforward with the values the plant "
-                                              "uses too: an exact friction model)")
-    safety: bool = param(False, "wrap the law in the safety stack of gpc run controllers (joint-limit avoidance, "
-                                "then torque saturation)")
+    friction_feedforward: bool = param(False, "add −τ_f(q̇_d), the description's friction law (an exact "
+                                              "friction model)")
+    safety: bool = param(False, "wrap the law in joint-limit avoidance and torque saturation (as gpc run "
+                                "controllers)")
     counts_per_rev: int | None = param(None, "encoder resolution (default: the robot's)", unit="counts/rev", lo=2,
                                        nullable=True)
     encoder_noise: float = param(0.0, "standard deviation of additive Gaussian encoder noise", unit="rad", lo=0.0,
                                  hi=1.0)
-    torque_noise: float = param(0.0, "standard deviation of additive Gaussian noise on every joint's torque "
-                                     "command, before saturation (seeded)", unit="N·m", lo=0.0, hi=1e4)
-    delay: int = param(0, "control delay: the torque computed at step k is applied at step k + delay",
+    torque_noise: float = param(0.0, "std of Gaussian torque-command noise, before saturation", unit="N·m", lo=0.0, hi=1e4)
+    delay: int = param(0, "the torque of step k is applied at step k + delay",
                        unit="steps", lo=0, hi=10_000)
-    payload: float = param(0.0, "point mass attached at the end effector at --payload-time", unit="kg", lo=0.0,
+    payload: float = param(0.0, "point mass on the end effector from --payload-time on", unit="kg", lo=0.0,
                            hi=1000.0)
     payload_time: float = param(0.0, "when the payload is attached", unit="s", lo=0.0)
 
