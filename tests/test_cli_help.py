@@ -1,0 +1,54 @@
+"""``gpc <command> --help`` is a screen a person reads (issue 19): at most 40 lines at the formatter's width
+(120 columns), no reST markup anywhere in it (the options' texts included).
+
+Measured through the real parser of every command in ``gp_control.cli.COMMANDS``.
+"""
+from __future__ import annotations
+
+import contextlib
+import io
+
+import pytest
+
+from gp_control.cli import COMMANDS, build_parser
+
+MAX_LINES = 40
+MARKUP = ("``", ":class:", ":func:", ":mod:", ":math:", ":data:", ":meth:", ".. ")
+
+# TEMPORARY, for commands whose options other engineers are reworking in issue 19: command -> who.
+# The lead empties it after the merges; a stale entry fails test_help_allow_list_holds_only_live_entries.
+TEMPORARY = {
+    "run online-fbl": "engineer fbl (57 lines)",
+    "run identification": "engineer identification (45 lines)",
+    "run pendubot-ilc": "owner of pendubot_ilc: nested Config (84 lines)",
+    "run model-learning": "owner of model_learning (50 lines)",
+    "run elastic-fbl": "owner of elastic_fbl (42 lines)",
+}
+
+
+def _help(argv, monkeypatch) -> str:
+    monkeypatch.setenv("COLUMNS", "120")     # the formatter's cap: what a terminal of 120 columns or more shows
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf), pytest.raises(SystemExit):
+        build_parser().parse_args([*argv, "--help"])
+    return buf.getvalue()
+
+
+def _name(group, name) -> str:
+    return f"{group} {name}" if group else name
+
+
+@pytest.mark.parametrize("command", sorted(_name(g, n) for g, n in COMMANDS))
+def test_help_is_one_screen_without_markup(command, monkeypatch):
+    text = _help(command.split(), monkeypatch)
+    for markup in MARKUP:
+        assert markup not in text, f"gpc {command} --help prints {markup!r}"
+    lines = len(text.rstrip("\n").splitlines())
+    if command in TEMPORARY:
+        pytest.skip(f"TEMPORARY: {TEMPORARY[command]}")
+    assert lines <= MAX_LINES, f"gpc {command} --help is {lines} lines (max {MAX_LINES}):\n{text}"
+
+
+def test_help_allow_list_holds_only_live_entries(monkeypatch):
+    fits = [c for c in TEMPORARY if len(_help(c.split(), monkeypatch).rstrip("\n").splitlines()) <= MAX_LINES]
+    assert not fits, f"fits now: remove from TEMPORARY in tests/test_cli_help.py: {fits}"
