@@ -148,7 +148,7 @@ class Config(ExperimentConfig):
 
 
 def make_plant(robot, c: Config):
-    """The MuJoCo plant with the config's encoder, wrapped in the actuator faults it asks for (none by default).
+    """The MuJoCo plant with the config's encoder and actuator faults (:func:`gp_control.experiments.plants.make_plant`).
 
     Parameters
     ----------
@@ -162,16 +162,10 @@ def make_plant(robot, c: Config):
     robots.Plant or robots.faults.PlantWrapper
         The plant, inside ``TorqueNoise`` and ``ControlDelay`` when asked.
     """
-    import robots
-    from robots.faults import ControlDelay, TorqueNoise
+    from gp_control.experiments import plants
 
-    plant = robots.Plant(robot, dt=c.dt, friction="default" if c.friction else None, seed=c.seed,
-                         counts_per_rev=c.counts_per_rev, encoder_noise=c.encoder_noise)
-    if c.torque_noise > 0:
-        plant = TorqueNoise(plant, c.torque_noise, seed=(c.seed, 1))   # a stream apart from the encoder's
-    if c.delay > 0:
-        plant = ControlDelay(plant, c.delay)                             # delayed, then noisy when applied
-    return plant
+    return plants.make_plant(robot, dt=c.dt, friction=c.friction, seed=c.seed, counts_per_rev=c.counts_per_rev,
+                             encoder_noise=c.encoder_noise, torque_noise=c.torque_noise, delay=c.delay)
 
 
 def load_robot(c: Config):
