@@ -62,7 +62,16 @@ def imports(path: Path) -> list[Import]:
             else:
                 module = node.module
             out.append(Import(rel, node.lineno, module, tuple(a.name for a in node.names)))
+            # ``from gp_control import cli`` imports the module gp_control.cli, not just the package
+            out += [Import(rel, node.lineno, f"{module}.{a.name}", ()) for a in node.names
+                    if is_module(f"{module}.{a.name}")]
     return out
+
+
+def is_module(dotted: str) -> bool:
+    """Whether ``dotted`` names a module or package file under :data:`ROOT`."""
+    path = ROOT.joinpath(*dotted.split("."))
+    return path.with_suffix(".py").exists() or (path / "__init__.py").exists()
 
 
 def is_private(name: str) -> bool:

@@ -112,6 +112,9 @@ def test_the_order_check_catches_a_lazy_upward_import(tmp_path, monkeypatch):
     found = [(imp.where, imp.module) for imp in imports(pkg / "probe.py")]
     assert found == [("gp_control/control/probe.py:2", "gp_control.cli")]
     assert LAYERS[unit_of("gp_control.cli")] > LAYERS[unit_of(module_name(pkg / "probe.py"))]
+    (tmp_path / "gp_control" / "cli.py").write_text("")
+    (pkg / "probe2.py").write_text("from gp_control import cli\n")          # a submodule through its package
+    assert "gp_control.cli" in [imp.module for imp in imports(pkg / "probe2.py")]
 
 
 def test_sweep_does_not_import_the_cli():
