@@ -22,9 +22,6 @@ from tests.source_scan import ROOT, PACKAGES, imports, is_private, module_name, 
 # the merges; a stale entry fails test_private_import_allow_list_holds_only_live_entries.
 TEMPORARY: dict[tuple[str, str], str] = {
     ("gp_control/control/friction_compensation.py", "gp_control.control.safety._Wrapper"): "engineer control",
-    ("gp_control/estimation/filterpy_reference.py", "gp_control.estimation.kalman._initial_covariance"):
-        "engineer estimation",
-    ("gp_control/estimation/smoothing.py", "gp_control.estimation.kalman._initial_covariance"): "engineer estimation",
     ("gp_control/experiments/learned_models.py", "gp_control.control._common"):
         "an experiment imports control's private helpers (owner of learned_models.py)",
     ("gp_control/experiments/loop_bench.py", "gp_control.experiments.online_fbl._Setup"): "engineer fbl",
@@ -39,7 +36,6 @@ TEMPORARY: dict[tuple[str, str], str] = {
     ("gp_control/experiments/model_learning.py", "gp_control.experiments.dynamic_identification._evaluate"):
         "as above",
     ("gp_control/ilc/controller.py", "gp_control.control._common"): "ilc imports control's private helpers",
-    ("gp_control/ilc/frequency.py", "gp_control.ilc.filters._spectrum"): "engineer ilc",
     ("robots/elastic.py", "robots.plant._INTEGRATORS"):
         "robots.plant.INTEGRATORS is public now; elastic.py switches to it (robots/plant.py keeps the alias until then)",
 }
