@@ -27,17 +27,16 @@ output 1 the passive perturbation :math:`\mu_p`.
 
 Every correction offers ``predict_batch(X) -> (N, 2)`` and ``casadi_means(xi, Mbar) -> (μ_a, μ_p)`` (CasADi
 expressions; the planner differentiates through them), and the active part as a 5 → 1 regressor for the PFL
-controller (:meth:`active_regressor`), whose residual GP is updated online.
+controller (:meth:`active_regressor`), whose residual GP is updated online. CasADi is imported by the CasADi
+paths only (``lib=casadi``, :meth:`casadi_means`), so that ``import gp_control.learning`` does not load it.
 """
 from __future__ import annotations
 
 import math
 
-import casadi as ca
 import numpy as np
 
 from gp_control.control.pfl import pfl_terms
-from gp_control.planning.dynamics import gp_mean_expression
 
 __all__ = ["GPCorrection", "BasisGPCorrection", "passive_basis", "active_basis", "ActiveRegressor"]
 
@@ -74,7 +73,7 @@ def passive_basis(xi, v_eps: float, lib=np):
     """
     q1, q2, v1, v2, w, c2, s2, s12 = _terms(xi, lib)
     cols = [w, c2 * w, s2 * w, s2 * v1 ** 2, c2 * v1 ** 2, s12, v2, lib.tanh(v2 / v_eps)]
-    return np.column_stack(cols) if lib is np else ca.vertcat(*cols)
+    return np.column_stack(cols) if lib is np else lib.vertcat(*cols)
 
 
 def active_basis(xi, v_eps: float, lib=np):
@@ -101,7 +100,7 @@ def active_basis(xi, v_eps: float, lib=np):
             s2 * V, c2 * V, v1 ** 2, c2 * c2 * v1 ** 2, c2 * s2 * v1 ** 2,  # velocity products of n̄
             lib.sin(q1), s12, c2 * s12,                                     # gravity (COMs on the link axes)
             v1, t1, v2, t2, c2 * v2, s2 * v2, c2 * t2, s2 * t2]            # f_a − (M_ap/M_pp) f_p
-    return np.column_stack(cols) if lib is np else ca.vertcat(*cols)
+    return np.column_stack(cols) if lib is np else lib.vertcat(*cols)
 
 
 class GPCorrection:
@@ -151,6 +150,8 @@ class GPCorrection:
         mu_a, mu_p : casadi.SX
             The active and passive corrections.
         """
+        from gp_control.planning.dynamics import gp_mean_expression
+
         return gp_mean_expression(self.gp, 0, xi), gp_mean_expression(self.gp, 1, xi)
 
     def active_regressor(self, model):
@@ -288,6 +289,10 @@ class BasisGPCorrection:
         mu_a, mu_p : casadi.SX
             The active and passive corrections.
         """
+        import casadi as ca
+
+        from gp_control.planning.dynamics import gp_mean_expression
+
         ha = active_basis(xi, self.v_eps, ca)
         hp = passive_basis(xi, self.v_eps, ca)
         mu_a = ca.dot(ca.DM(self.beta_a), ha) / Mbar + gp_mean_expression(self.gp, 0, xi)
