@@ -38,6 +38,7 @@ import casadi as ca
 import numpy as np
 
 from gp_control.planning.dynamics import AccelerationModel, PlanarTwoLink
+from gp_control.trajectories.limits import Limits
 from gp_control.types import Reference
 
 __all__ = ["MANEUVERS", "SwingUpPlanner", "Plan", "PlanningFailed", "PlanningInfeasible", "wrap_angle", "goal_state"]
@@ -219,14 +220,6 @@ class Plan:
                 f"{self.status}, {self.iterations} it, {self.solve_time:.2f} s)")
 
 
-@dataclass(frozen=True)
-class _Limits:
-    tau_max: float
-    v_max: float
-    q_min: tuple[float, float]
-    q_max: tuple[float, float]
-
-
 class SwingUpPlanner:
     """Multiple-shooting swing-up planner (see the module docstring).
 
@@ -240,10 +233,11 @@ class SwingUpPlanner:
         T [s].
     tau_max : float
         Torque limit of the plan on the active joint [N·m] (leave room for feedback below the motor's).
-    v_max : float, optional
-        Velocity limit of both joints [rad/s].
+    v_max : float or array_like, optional
+        Velocity limit of both joints, or one per joint [rad/s].
     q_min, q_max : tuple of float, optional
-        Position limits [rad].
+        Position limits [rad] (kept with ``v_max`` as :attr:`limits`, a
+        :class:`gp_control.trajectories.Limits`; the torque limit is :attr:`tau_max`).
     intervals : int, optional
         Shooting intervals N.
     substeps : int, optional
@@ -262,9 +256,12 @@ class SwingUpPlanner:
         if not isinstance(params, PlanarTwoLink):
             raise TypeError(f"params must be a PlanarTwoLink; got {type(params).__name__}")
         self.goal = goal_state(maneuver)
-        for name, v in (("horizon", horizon), ("tau_max", tau_max), ("v_max", v_max)):
+        for name, v in (("horizon", horizon), ("tau_max", tau_max)):
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be a finite number > 0; got {v!r}")
+        v = np.asarray(v_max, float) if np.ndim(v_max) <= 1 else None
+        if v is None or v.size not in (1, 2) or not (np.isfinite(v).all() and (v > 0).all()):
+            raise ValueError(f"v_max must be a finite number > 0 or two of them (one per joint); got {v_max!r}")
         if not (isinstance(intervals, int) and intervals >= 4):
             raise ValueError(f"intervals must be an integer >= 4; got {intervals!r}")
         if not (isinstance(substeps, int) and substeps >= 1):
@@ -274,7 +271,8 @@ class SwingUpPlanner:
         self.horizon = float(horizon)
         self.N = intervals
         self.substeps = substeps
-        self.limits = _Limits(float(tau_max), float(v_max), tuple(map(float, q_min)), tuple(map(float, q_max)))
+        self.tau_max = float(tau_max)
+        self.limits = Limits(tuple(map(float, q_min)), tuple(map(float, q_max)), v_max)
         for j in range(2):
             if not (self.limits.q_min[j] <= self.goal[j] <= self.limits.q_max[j]):
                 raise ValueError(f"goal q{j + 1} = {self.goal[j]:.4g} rad lies outside [q_min, q_max]")
@@ -325,8 +323,40 @@ class SwingUpPlanner:
         import time
 
         t0 = time.perf_counter()
-        model = AccelerationModel(self.params, correction)
-        N, h, L = self.N, self.horizon / self.N, self.limits
+        N, h = self.N, self.horizon / self.N
+        X, W, g, J = self._transcription(AccelerationModel(self.params, correction))
+        if anchor is not None and anchor_weight > 0:
+            anchor = np.asarray(anchor, float)
+            if anchor.shape != (N + 1, 5) or not np.isfinite(anchor).all():
+                raise ValueError(f"anchor must be a finite array of shape ({N + 1}, 5) (x, w); got {anchor.shape}")
+            S = ca.DM(np.diag([1.0, 1.0, 0.1, 0.1, 0.01]))
+            J = J + float(anchor_weight) * h * ca.sumsqr(S @ (ca.vertcat(X, W) - ca.DM(anchor.T)))  # trust region
+        if warm is not None:
+            if warm.x.shape != (N + 1, 4):
+                raise ValueError(f"warm start has {warm.x.shape[0] - 1} intervals; this planner has {N}")
+            X0, W0 = warm.x, warm.w
+        else:
+            X0, W0 = self.initial_guess()
+        solver = ca.nlpsol("swingup", "ipopt", {"x": ca.vertcat(ca.vec(X), ca.vec(W)), "f": J, "g": g},
+                           {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+                            "ipopt.max_iter": self.max_iter, "ipopt.tol": self.tol,
+                            "ipopt.constr_viol_tol": 1e-8, "ipopt.acceptable_tol": 1e-6})
+        try:
+            sol = solver(x0=np.concatenate([X0.ravel(), W0]), **self._bounds())
+        except RuntimeError as exc:                           # CasADi raises on a failed evaluation
+            raise PlanningFailed(f"IPOPT failed on the {self.maneuver} swing-up: {str(exc).splitlines()[0]}") \
+                from exc
+        stats = solver.stats()
+        zs = np.array(sol["x"]).ravel()
+        gs = np.array(sol["g"]).ravel()
+        status = self._check_solution(gs, stats.get("return_status", "?"))
+        return Plan(np.linspace(0.0, self.horizon, N + 1), zs[:4 * (N + 1)].reshape(N + 1, 4), zs[4 * (N + 1):],
+                    gs[4 * N:], maneuver=self.maneuver, actuated=self.params.actuated, cost=float(sol["f"]),
+                    iterations=int(stats.get("iter_count", -1)), solve_time=time.perf_counter() - t0, status=status)
+
+    def _transcription(self, model):
+        """Knot variables X (4, N+1), W (1, N+1), constraints g (RK4 defects, knot torques) and the cost J."""
+        N, h = self.N, self.horizon / self.N
         x, x1, w, w1 = ca.SX.sym("x", 4), ca.SX.sym("x1", 4), ca.SX.sym("w"), ca.SX.sym("w1")
         hs = h / self.substeps
         _, mu0 = model.mu(x, w)
@@ -347,51 +377,33 @@ class SwingUpPlanner:
         X = ca.MX.sym("X", 4, N + 1)
         W = ca.MX.sym("W", 1, N + 1)
         Xn, Tau = step(X[:, :N], X[:, 1:], W[:, :N], W[:, 1:])
-        defects = ca.vec(X[:, 1:] - Xn)
-        g = ca.vertcat(defects, Tau.T)
+        g = ca.vertcat(ca.vec(X[:, 1:] - Xn), Tau.T)
         J = h * (ca.sumsqr(Tau) + self.effort_weight * ca.sumsqr(W))
-        if anchor is not None and anchor_weight > 0:
-            anchor = np.asarray(anchor, float)
-            if anchor.shape != (N + 1, 5) or not np.isfinite(anchor).all():
-                raise ValueError(f"anchor must be a finite array of shape ({N + 1}, 5) (x, w); got {anchor.shape}")
-            S = ca.DM(np.diag([1.0, 1.0, 0.1, 0.1, 0.01]))
-            J = J + float(anchor_weight) * h * ca.sumsqr(S @ (ca.vertcat(X, W) - ca.DM(anchor.T)))  # trust region
-        z = ca.vertcat(ca.vec(X), ca.vec(W))
-        lbx = np.concatenate([np.tile([*L.q_min, -L.v_max, -L.v_max], N + 1), np.full(N + 1, -np.inf)])
-        ubx = np.concatenate([np.tile([*L.q_max, L.v_max, L.v_max], N + 1), np.full(N + 1, np.inf)])
+        return X, W, g, J
+
+    def _bounds(self) -> dict:
+        """IPOPT's bounds: limits of every knot, start and goal fixed, w(T) = 0, |τ_k| <= τ_max, zero defects."""
+        N, L = self.N, self.limits
+        knot_lo = np.concatenate([L.q_min, -L.v_max])
+        knot_hi = np.concatenate([L.q_max, L.v_max])
+        lbx = np.concatenate([np.tile(knot_lo, N + 1), np.full(N + 1, -np.inf)])
+        ubx = np.concatenate([np.tile(knot_hi, N + 1), np.full(N + 1, np.inf)])
         lbx[-1] = ubx[-1] = 0.0                               # w(T) = 0: the reference comes to rest at the goal
         lbx[:4] = ubx[:4] = self.start
         lbx[4 * N:4 * N + 4] = ubx[4 * N:4 * N + 4] = self.goal
-        lbg = np.concatenate([np.zeros(4 * N), np.full(N, -L.tau_max)])
-        ubg = np.concatenate([np.zeros(4 * N), np.full(N, L.tau_max)])
-        if warm is not None:
-            if warm.x.shape != (N + 1, 4):
-                raise ValueError(f"warm start has {warm.x.shape[0] - 1} intervals; this planner has {N}")
-            X0, W0 = warm.x, warm.w
-        else:
-            X0, W0 = self.initial_guess()
-        z0 = np.concatenate([X0.ravel(), W0])
-        solver = ca.nlpsol("swingup", "ipopt", {"x": z, "f": J, "g": g},
-                           {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-                            "ipopt.max_iter": self.max_iter, "ipopt.tol": self.tol,
-                            "ipopt.constr_viol_tol": 1e-8, "ipopt.acceptable_tol": 1e-6})
-        try:
-            sol = solver(x0=z0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-        except RuntimeError as exc:                           # CasADi raises on a failed evaluation
-            raise PlanningFailed(f"IPOPT failed on the {self.maneuver} swing-up: {str(exc).splitlines()[0]}") \
-                from exc
-        stats = solver.stats()
-        zs = np.array(sol["x"]).ravel()
-        gs = np.array(sol["g"]).ravel()
-        viol = max(float(np.max(np.abs(gs[:4 * N]))), float(np.max(np.abs(gs[4 * N:]) - L.tau_max, initial=0.0)))
-        status = stats.get("return_status", "?")
+        lbg = np.concatenate([np.zeros(4 * N), np.full(N, -self.tau_max)])
+        ubg = np.concatenate([np.zeros(4 * N), np.full(N, self.tau_max)])
+        return {"lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
+
+    def _check_solution(self, gs, status: str) -> str:
+        """``status`` if IPOPT solved within the torque limit; :class:`PlanningInfeasible` otherwise."""
+        N = self.N
+        viol = max(float(np.max(np.abs(gs[:4 * N]))), float(np.max(np.abs(gs[4 * N:]) - self.tau_max, initial=0.0)))
         if status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level") or viol > 1e-6:
+            v = self.limits.v_max
+            v_text = f"{v[0]:g}" if np.all(v == v[0]) else ", ".join(f"{x:g}" for x in v)
             raise PlanningInfeasible(
-                f"no {self.maneuver} swing-up within the torque limit |τ| <= {L.tau_max:g} N·m (horizon T = "
-                f"{self.horizon:g} s, velocity limit {L.v_max:g} rad/s): IPOPT returned {status} with constraint "
+                f"no {self.maneuver} swing-up within the torque limit |τ| <= {self.tau_max:g} N·m (horizon T = "
+                f"{self.horizon:g} s, velocity limit {v_text} rad/s): IPOPT returned {status} with constraint "
                 f"violation {viol:.3g}; raise the torque limit or the horizon")
-        Xs = zs[:4 * (N + 1)].reshape(N + 1, 4)
-        Ws = zs[4 * (N + 1):]
-        return Plan(np.linspace(0.0, self.horizon, N + 1), Xs, Ws, gs[4 * N:], maneuver=self.maneuver,
-                    actuated=self.params.actuated, cost=float(sol["f"]), iterations=int(stats.get("iter_count", -1)),
-                    solve_time=time.perf_counter() - t0, status=status)
+        return status

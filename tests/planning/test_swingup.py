@@ -35,6 +35,24 @@ def test_bad_arguments_are_rejected(exact):
         SwingUpPlanner(params, "up-up", 2.5, tau_max=float("nan"))
 
 
+def test_planner_limits_are_the_trajectories_limits(exact):
+    """One limits concept: the planner keeps q and q̇ limits as a trajectories.Limits (per joint) and the torque
+    limit apart; a per-joint v_max is honoured by the plan's knots, a bad one is rejected naming v_max."""
+    from gp_control.trajectories import Limits
+
+    _, _, params = exact
+    p = SwingUpPlanner(params, "down-up", 2.5, tau_max=4.8, v_max=(15.0, 9.0), intervals=30, substeps=2)
+    assert isinstance(p.limits, Limits) and p.tau_max == 4.8
+    assert np.array_equal(p.limits.v_max, [15.0, 9.0]) and np.array_equal(p.limits.q_max, [2 * math.pi] * 2)
+    plan = p.plan()
+    relax = 1e-8 * 10.0 + 1e-8                     # IPOPT's bound_relax_factor (1e-8, relative) on each knot
+    assert np.abs(plan.x[:, 2]).max() <= 15.0 * (1 + relax) and np.abs(plan.x[:, 3]).max() <= 9.0 * (1 + relax)
+    assert np.abs(plan.x[:, 3]).max() > 8.9        # the passive limit binds (unconstrained, the swing is faster)
+    for bad in (0.0, (1.0, -1.0), (1.0, 2.0, 3.0), float("inf")):
+        with pytest.raises(ValueError, match="v_max"):
+            SwingUpPlanner(params, "up-up", 2.5, tau_max=5.0, v_max=bad)
+
+
 @pytest.mark.parametrize("maneuver", ["up-up", "down-up"])
 def test_plan_is_feasible_and_sampled_consistently(exact, maneuver):
     """Boundary states, the torque limit at the knots, and sample() reproducing the knots with continuous q̇."""
