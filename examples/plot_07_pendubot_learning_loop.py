@@ -27,22 +27,22 @@ robot = from_params(c.robot_params)                # benchmark set C.1
 model = robots.NominalModel(robot).perturbed(0.2, seed=0)
 tau_max = float(robot.tau_max[0])
 plant = make_plant(robot, c, seed=0)
-planner = SwingUpPlanner(PlanarTwoLink.from_model(model), maneuver, c.horizon, tau_max=c.tau_margin * tau_max,
+planner = SwingUpPlanner(PlanarTwoLink.from_model(model), maneuver, c.planner.horizon, tau_max=c.planner.tau_margin * tau_max,
                          v_max=0.8 * float(np.min(robot.v_max)), q_min=robot.q_min, q_max=robot.q_max,
-                         intervals=c.intervals, substeps=c.substeps)
-design = design_kinematic(2, c.dt, c.smoother_density, counts_per_rev=plant.counts_per_rev)
-learner = AccelerationLearner(model, design, tau_max, window=c.horizon + c.catch_window + 0.5, budget=c.budget,
-                              basis=c.basis, online_stride=c.online_stride, seed=0)
-seconds, goal, plan = c.horizon + c.catch_window + 1.0, goal_state(maneuver), None
+                         intervals=c.planner.intervals, substeps=c.planner.substeps)
+design = design_kinematic(2, c.dt, c.estimation.smoother_density, counts_per_rev=plant.counts_per_rev)
+learner = AccelerationLearner(model, design, tau_max, window=c.planner.horizon + c.catch.window + 0.5, budget=c.gp.budget,
+                              basis=c.gp.basis, online_stride=c.gp.online_stride, seed=0)
+seconds, goal, plan = c.planner.horizon + c.catch.window + 1.0, goal_state(maneuver), None
 fig, ax = plt.subplots(figsize=(7, 3.4))
 torch.set_num_threads(1)                           # the GP fits between trials: small matrices, one thread
 with threadpool_limits(1):                         # small matrices: threads only cost on shared cores
     for it in range(3):
         anchor = None if plan is None else learner.executed(plan.t)
-        plan = planner.plan(learner.correction, warm=plan, anchor=anchor, anchor_weight=c.trust_weight)
+        plan = planner.plan(learner.correction, warm=plan, anchor=anchor, anchor_weight=c.planner.trust_weight)
         ctrl, _ = build_controller(model, PlanarTwoLink.from_model(model), learner.correction, learner.online,
                                    maneuver, c, tau_max, plan)
-        rec = simulate(plant, ctrl, plan, seconds, estimator=kalman_for_plant(plant, c.filter_density),
+        rec = simulate(plant, ctrl, plan, seconds, estimator=kalman_for_plant(plant, c.estimation.filter_density),
                        learner=learner, trial=it, q0=np.zeros(2), v0=np.zeros(2))   # end_trial refits the GPs
         miss = np.abs(wrap_angle(rec.q[-1] - goal[:2])).max()
         print(f"iteration {it}: switched to balance at {ctrl.switched_at} s, final |angle error| {miss:.3f} rad")

@@ -10,8 +10,8 @@ from gp_control.experiments import pendubot_ilc as E
 @pytest.mark.slow
 def test_cli_writes_the_issue_schema(tmp_path):
     out = tmp_path / "r"
-    assert main(["run", "pendubot-ilc", "--quick", "--maneuvers", "down-up", "--hold", "0.5", "--intervals", "20",
-                 "--substeps", "3", "--out", str(out), "--no-progress"]) == 0
+    assert main(["run", "pendubot-ilc", "--quick", "--maneuvers", "down-up", "--hold", "0.5", "--planner",
+                 "intervals=20,substeps=3", "--out", str(out), "--no-progress"]) == 0
     m = json.loads((out / "metrics.json").read_text())
     assert m["quick"] is True and m["sizes"]["iterations"] == 2 and m["sizes"]["seeds"] == 1
     man = m["maneuvers"]["down-up"]
@@ -39,7 +39,7 @@ def test_up_up_balances_with_the_dithered_lqr_designed_from_the_learned_friction
         assert it["balance_law"] == "DitheredBalance"
         fc = it["passive_coulomb_learned"]
         assert (fc == 0.0) if i == 0 else (0.0 < fc < 0.2), (i, fc)
-        assert math.isclose(it["dither_damping"], 2 * fc / (math.pi * c.dither_velocity_up_up))
+        assert math.isclose(it["dither_damping"], 2 * fc / (math.pi * c.up_up.dither_velocity))
         assert it["dither_amplitude"] > 0
 
 
@@ -85,8 +85,8 @@ def test_run_completes_and_records_the_failure_when_ipopt_raises(tmp_path, monke
 
     monkeypatch.setattr(casadi, "nlpsol", nlpsol)
     out = tmp_path / "r"
-    assert main(["run", "pendubot-ilc", "--quick", "--maneuvers", "down-up", "--hold", "0.5", "--intervals", "20",
-                 "--substeps", "3", "--out", str(out), "--no-progress"]) == 0
+    assert main(["run", "pendubot-ilc", "--quick", "--maneuvers", "down-up", "--hold", "0.5", "--planner",
+                 "intervals=20,substeps=3", "--out", str(out), "--no-progress"]) == 0
     m = json.loads((out / "metrics.json").read_text())
     assert m["complete"] is True
     its = m["maneuvers"]["down-up"]["iterations"]
@@ -94,3 +94,37 @@ def test_run_completes_and_records_the_failure_when_ipopt_raises(tmp_path, monke
     assert [f["what"] for f in m["failures"]] == ["down-up seed 0 iteration 0: plan and trial",
                                                   "down-up seed 0 iteration 1: plan and trial"]
     assert "gpc: warning: 2 sub-problem(s) failed" in capsys.readouterr().err
+
+
+def test_per_maneuver_settings_are_nested_and_reach_the_controller_design():
+    """Per-maneuver settings are a ManeuverSettings per maneuver: given as KEY=VALUE (the CLI), a mapping (a
+    sweep) or an instance; unset keys keep that maneuver's defaults; to_dict/from_dict round-trips (the sweep's
+    canonical cell); and the controller design reads the maneuver's own value."""
+    c = E.Config(up_up="dither_velocity=2,lqr_damping=0.01", planner={"horizon": 3.0})
+    assert c.up_up == E.ManeuverSettings(dither_velocity=2.0, lqr_damping=0.01)
+    assert c.down_up == E.ManeuverSettings(dither_velocity=0.3, lqr_damping=0.0)      # the down-up defaults
+    assert c.maneuver("down-up") is c.down_up and c.planner.horizon == 3.0 and c.planner.intervals == 60
+    d = c.to_dict()
+    assert d["up_up"] == {"dither_velocity": 2.0, "lqr_damping": 0.01} and d["planner"]["horizon"] == 3.0
+    assert E.Config.from_dict(d) == c
+    assert E.Config.from_dict({"down_up": {"dither_velocity": 0.5}}).down_up.dither_velocity == 0.5
+
+
+@pytest.mark.parametrize("value, text", [
+    ("dither_velocity=0", "key dither_velocity must be in (0, 20] rad/s; got 0.0"),
+    ("damping=1", "has no key 'damping' (keys: dither_velocity, lqr_damping)"),
+    ("dither_velocity", "must be KEY=VALUE pairs"),
+    ("lqr_damping=x", "key lqr_damping must be a number; got 'x'"),
+])
+def test_bad_group_values_name_the_flag_and_the_key(value, text, tmp_path, capsys):
+    with pytest.raises(ValueError, match="up_up") as e:
+        E.Config(up_up=value)
+    assert text in str(e.value)
+    assert main(["run", "pendubot-ilc", "--up-up", value, "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--up-up" in err[0] and text in err[0], err
+
+
+def test_slip_must_exceed_stick():
+    with pytest.raises(ValueError, match="slip_velocity must exceed stick_velocity = 0.05"):
+        E.Config(stick_slip="slip_velocity=0.01")

@@ -79,12 +79,12 @@ def test_nominal_plan_on_exact_plant_is_caught(exact, maneuver, tracking):
     robot, model, params = exact
     c = Config(tracking=tracking, balance="lqr")             # frictionless: nothing sticks
     plant = robots.Plant(robot, friction=None, joint_limits=False)
-    plan = SwingUpPlanner(params, maneuver, c.horizon, tau_max=4.8, intervals=c.intervals,
-                          substeps=c.substeps).plan()
+    plan = SwingUpPlanner(params, maneuver, c.planner.horizon, tau_max=4.8, intervals=c.planner.intervals,
+                          substeps=c.planner.substeps).plan()
     ctrl, _ = build_controller(model, params, None, None, maneuver, c, 6.0, plan)
-    rec = simulate(plant, ctrl, plan, c.horizon + 3.0, estimator=kalman_for_plant(plant, c.filter_density),
+    rec = simulate(plant, ctrl, plan, c.planner.horizon + 3.0, estimator=kalman_for_plant(plant, c.estimation.filter_density),
                    q0=np.zeros(2), v0=np.zeros(2))
-    assert ctrl.switched_at is not None and ctrl.switched_at <= c.horizon + c.catch_window
+    assert ctrl.switched_at is not None and ctrl.switched_at <= c.planner.horizon + c.catch.window
     k = int(round(ctrl.switched_at / plant.dt))
     dev = np.abs(wrap_angle(rec.q[k:] - goal_state(maneuver)[:2]))
     assert dev.max() <= 0.4

@@ -1,0 +1,417 @@
+"""The options of ``gpc run pendubot-ilc``: flat run-level fields and nested groups (one frozen dataclass each).
+
+A group (the planner, the catch test, the LQR weights, the dither, the stick-slip law, the estimators, the GPs,
+and the settings of each maneuver) is one field of :class:`Config`. On the command line it is one option of
+comma-separated ``KEY=VALUE`` pairs, e.g. ``--up-up dither_velocity=2,lqr_damping=0.01`` or
+``--planner horizon=3``; keys not given keep their defaults. A sweep or the Python API gives a mapping
+(``Config.from_dict({"down_up": {"dither_velocity": 0.5}})``) or an instance of the group's class.
+``Config.to_dict()`` writes each group as a mapping of all its keys.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+from gp_control.experiments.config import ConfigError, ExperimentConfig, param
+
+__all__ = ["Config", "PlannerSettings", "CatchSettings", "LQRWeights", "DitherSettings", "StickSlipSettings",
+           "EstimationSettings", "GPSettings", "ManeuverSettings", "NAME", "MANEUVERS"]
+
+NAME = "pendubot-ilc"
+MANEUVERS = ("up-up", "down-up")
+
+
+def _key(default, unit=None, lo=None, hi=None, lo_open=False):
+    """A key of a settings group: default, unit and range (checked by :func:`_coerce_group`)."""
+    return dataclasses.field(default=default, metadata={"unit": unit, "lo": lo, "hi": hi, "lo_open": lo_open})
+
+
+class _Group:
+    """Shared text form of the settings groups: ``str()`` is the ``KEY=VALUE,...`` form the CLI accepts."""
+
+    def __str__(self) -> str:
+        return ",".join(f"{f.name}={getattr(self, f.name):g}" if not isinstance(getattr(self, f.name), bool)
+                        else f"{f.name}={str(getattr(self, f.name)).lower()}" for f in fields(self))
+
+
+@dataclass(frozen=True)
+class PlannerSettings(_Group):
+    """The swing-up planner (CasADi + IPOPT, multiple shooting).
+
+    Parameters
+    ----------
+    horizon : float, optional
+        Planning horizon T [s], in [0.5, 10].
+    intervals : int, optional
+        Shooting intervals of the plan, in [8, 400].
+    substeps : int, optional
+        RK4 steps per shooting interval, in [1, 20].
+    tau_margin : float, optional
+        Share of the motor torque limit the plan may use, in [0.1, 1].
+    trust_weight : float, optional
+        Weight of the plan's distance to the last executed motion (soft trust region of the learned model)
+        [1/s], >= 0.
+    """
+
+    horizon: float = _key(2.5, "s", 0.5, 10.0)
+    intervals: int = _key(60, None, 8, 400)
+    substeps: int = _key(6, None, 1, 20)
+    tau_margin: float = _key(0.8, "1", 0.1, 1.0)
+    trust_weight: float = _key(30.0, "1/s", 0.0)
+
+
+@dataclass(frozen=True)
+class CatchSettings(_Group):
+    """When a trial counts as caught, and when the balancing law takes over.
+
+    Parameters
+    ----------
+    window : float, optional
+        Latest catch after T [s], in [0, 10].
+    tolerance : float, optional
+        Max ``|wrapped angle error|`` of both joints while held [rad], in (0, 3].
+    switch_fraction : float, optional
+        Switching level: LQR command within this share of τ_max / M̄(goal), in (0, 1].
+    """
+
+    window: float = _key(0.5, "s", 0.0, 10.0)
+    tolerance: float = _key(0.3, "rad", 0.0, 3.0, lo_open=True)
+    switch_fraction: float = _key(1.0, "1", 0.0, 1.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class LQRWeights(_Group):
+    """Weights of the balancing LQR and of the time-varying LQR along the plan.
+
+    Parameters
+    ----------
+    q_angle : float, optional
+        State weight of both angles [1/rad²], > 0.
+    q_rate : float, optional
+        State weight of both velocities [s²/rad²], > 0.
+    r : float, optional
+        Weight of the active acceleration [s⁴/rad²], > 0.
+    """
+
+    q_angle: float = _key(10.0, "1/rad²", 0.0, lo_open=True)
+    q_rate: float = _key(1.0, "s²/rad²", 0.0, lo_open=True)
+    r: float = _key(1e-3, "s⁴/rad²", 0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class DitherSettings(_Group):
+    """The dithered balancing law (``--balance dither``).
+
+    Parameters
+    ----------
+    frequency : float, optional
+        Frequency of the dither [Hz], in (0, 100].
+    ramp : float, optional
+        Periods over which the dither's amplitude rises after the catch, in (0, 1000].
+    r : float, optional
+        Weight of the active acceleration in the balancing LQR with dither [s⁴/rad²], > 0.
+    """
+
+    frequency: float = _key(10.0, "Hz", 0.0, 100.0, lo_open=True)
+    ramp: float = _key(1.0, "1", 0.0, 1000.0, lo_open=True)
+    r: float = _key(3e-3, "s⁴/rad²", 0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class StickSlipSettings(_Group):
+    """The stick-slip balancing law (``--balance stick-slip``).
+
+    Parameters
+    ----------
+    omega : float, optional
+        Bandwidth of the locked-body law while the passive joint sticks [rad/s], in (0, 100].
+    stick_velocity : float, optional
+        ``|passive velocity|`` below which the passive joint counts as stuck [rad/s], in (0, 10].
+    slip_velocity : float, optional
+        ``|passive velocity|`` above which it counts as slipping again [rad/s], in (0, 10], > stick_velocity.
+    """
+
+    omega: float = _key(5.0, "rad/s", 0.0, 100.0, lo_open=True)
+    stick_velocity: float = _key(0.05, "rad/s", 0.0, 10.0, lo_open=True)
+    slip_velocity: float = _key(0.2, "rad/s", 0.0, 10.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class EstimationSettings(_Group):
+    """The online Kalman filter and the offline RTS smoother of the encoder positions.
+
+    Parameters
+    ----------
+    filter_density : float, optional
+        Jerk spectral density of the online Kalman filter [rad²/s⁵], > 0.
+    smoother_density : float, optional
+        Jerk spectral density of the offline RTS smoother [rad²/s⁵], > 0.
+    """
+
+    filter_density: float = _key(1e5, "rad²/s⁵", 0.0, lo_open=True)
+    smoother_density: float = _key(1e5, "rad²/s⁵", 0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class GPSettings(_Group):
+    """The learned corrections.
+
+    Parameters
+    ----------
+    basis : bool, optional
+        GP with explicit basis functions of the rigid-body + friction error (false: plain SE-ARD GPs).
+    online_gp : bool, optional
+        Online GP correction of the active joint during the trial.
+    online_stride : int, optional
+        Control steps between online updates of the active GP (0: prediction only), in [0, 1000].
+    budget : int, optional
+        Basis points of the batch GPs (cost of the planner's GP expressions), in [10, 2000].
+    """
+
+    basis: bool = _key(True)
+    online_gp: bool = _key(True)
+    online_stride: int = _key(5, None, 0, 1000)
+    budget: int = _key(150, None, 10, 2000)
+
+
+@dataclass(frozen=True)
+class ManeuverSettings(_Group):
+    """The settings of one maneuver (``Config.up_up``, ``Config.down_up``; :meth:`Config.maneuver`).
+
+    Parameters
+    ----------
+    dither_velocity : float
+        Passive-joint velocity amplitude the dither asks for (frictionless, open loop) [rad/s], in (0, 20].
+    lqr_damping : float, optional
+        Virtual passive-joint damping in the maneuver's LQR design (passive Coulomb friction) [N·m·s/rad], >= 0.
+    """
+
+    dither_velocity: float = _key(1.5, "rad/s", 0.0, 20.0, lo_open=True)
+    lqr_damping: float = _key(0.0, "N·m·s/rad", 0.0)
+
+
+def _coerce_value(name: str, key: str, kind, v):
+    where, key = name, f"key {key} "
+    if kind is bool:
+        if isinstance(v, bool):
+            return v
+        if isinstance(v, str) and v.lower() in ("true", "false", "1", "0", "yes", "no"):
+            return v.lower() in ("true", "1", "yes")
+        raise ConfigError(where, f"{key}must be true or false; got {v!r}")
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        raise ConfigError(where, f"{key}must be a number; got {v!r}") from None
+    if isinstance(v, bool) or x != x or x in (float("inf"), float("-inf")):
+        raise ConfigError(where, f"{key}must be a finite number; got {v!r}")
+    if kind is int:
+        if x != int(x):
+            raise ConfigError(where, f"{key}must be an integer; got {v!r}")
+        return int(x)
+    return x
+
+
+def _check_range(name: str, key: str, x, m) -> None:
+    lo, hi, unit = m.get("lo"), m.get("hi"), m.get("unit")
+    if isinstance(x, bool) or (lo is None and hi is None):
+        return
+    low_bad = lo is not None and (x <= lo if m.get("lo_open") else x < lo)
+    if low_bad or (hi is not None and x > hi):
+        rng = (f"in {'(' if m.get('lo_open') else '['}{lo:g}, {hi:g}]" if hi is not None
+               else f"{'>' if m.get('lo_open') else '>='} {lo:g}")
+        u = f" {unit}" if unit and unit != "1" else ""
+        raise ConfigError(name, f"key {key} must be {rng}{u}; got {x!r}")
+
+
+def _pairs(name: str, value) -> dict:
+    """``"k=v,k=v"`` (or a sequence of ``"k=v"``) as a dict."""
+    items = value.split(",") if isinstance(value, str) else list(value)
+    out = {}
+    for item in items:
+        if not isinstance(item, str) or "=" not in item:
+            raise ConfigError(name, f"must be KEY=VALUE pairs separated by commas; got {item!r}")
+        k, v = item.split("=", 1)
+        out[k.strip().replace("-", "_")] = v.strip()
+    return out
+
+
+def _coerce_group(name: str, cls, value, base=None):
+    """A settings group from an instance, a mapping, ``"k=v,..."`` or ``None`` (every key its default).
+
+    Keys not given keep the values of ``base`` (default: the class's defaults); errors name the field and the key.
+    """
+    if isinstance(value, cls):
+        given = {f.name: getattr(value, f.name) for f in fields(cls)}
+    elif value is None:
+        given = {}
+    elif isinstance(value, dict):
+        given = dict(value)
+    elif isinstance(value, (str, list, tuple)):
+        given = _pairs(name, value)
+    else:
+        raise ConfigError(name, f"must be KEY=VALUE pairs or a mapping; got {value!r}")
+    keys = {f.name: f for f in fields(cls)}
+    unknown = sorted(set(given) - set(keys))
+    if unknown:
+        raise ConfigError(name, f"has no key {unknown[0]!r} (keys: {', '.join(keys)})")
+    hints = {"float": float, "int": int, "bool": bool}
+    values = {}
+    for k, f in keys.items():
+        if k not in given:
+            continue
+        x = _coerce_value(name, k, hints[f.type], given[k])
+        _check_range(name, k, x, f.metadata)
+        values[k] = x
+    return dataclasses.replace(base if base is not None else cls(), **values)
+
+
+#: field -> (settings class, default instance) of the nested groups of :class:`Config`
+GROUPS = {"planner": (PlannerSettings, PlannerSettings()), "catch": (CatchSettings, CatchSettings()),
+          "lqr": (LQRWeights, LQRWeights()), "dither": (DitherSettings, DitherSettings()),
+          "stick_slip": (StickSlipSettings, StickSlipSettings()),
+          "estimation": (EstimationSettings, EstimationSettings()), "gp": (GPSettings, GPSettings()),
+          "up_up": (ManeuverSettings, ManeuverSettings(dither_velocity=1.5)),
+          "down_up": (ManeuverSettings, ManeuverSettings(dither_velocity=0.3))}
+
+
+def _params_file(v: str) -> str | None:
+    return None if Path(v).is_file() else f"must be an existing Pendubot parameter file (JSON); got {v!r}"
+
+
+def _group(name: str, help: str):
+    """A nested field: one ``--flag KEY=VALUE,...`` option (module docstring)."""
+    return param(GROUPS[name][1], help, nullable=True)
+
+
+_DEFAULT_PARAMS = str(Path(__file__).resolve().parents[3] / "robots" / "descriptions" / "pendubot_c1.json")
+
+
+@dataclass(frozen=True)
+class Config(ExperimentConfig):
+    """Options of the ``pendubot-ilc`` experiment: one ``--flag`` per field, validated at construction.
+
+    Each field's description is its ``--help`` text (:func:`~gp_control.experiments.config.param`).
+
+    Parameters
+    ----------
+    quick : bool, optional
+        A CI smoke run: every field not given takes its quick default, and the outputs say so.
+    seed : int, optional
+        Seed of the model perturbation, encoder noise and random choices.
+    robot_params : str, optional
+        Pendubot parameter file (JSON, see robots/pendubot.py).
+    seeds : int, optional
+        Model-error seeds: seed, seed+1, . Full run: ``5``; quick run: ``1``.
+    iterations : int, optional
+        Learning iterations after iteration 0. Full run: ``3``; quick run: ``1``.
+    maneuvers : tuple of str, optional
+        Maneuvers from down-down.
+    model_error : float, optional
+        Relative error of the nominal inertial parameters.
+    encoder_noise : float, optional
+        Encoder noise on top of the quantization [rad].
+    hold : float, optional
+        Time the goal is held after the catch [s]. Full run: ``5.0``; quick run: ``2.0``.
+    tracking : {"tvlqr", "pd"}, optional
+        Swing law: PFL + time-varying LQR, or PFL + PD.
+    omega : float, optional
+        PD bandwidth of --tracking pd [rad/s].
+    balance : {"dither", "stick-slip", "lqr"}, optional
+        Balancing law at the goal.
+    residual_gp : bool, optional
+        The planner's model includes the residual GP (default: the basis part).
+    dt : float, optional
+        Control period [s].
+    planner : PlannerSettings, optional
+        Planner.
+    catch : CatchSettings, optional
+        Catch test.
+    lqr : LQRWeights, optional
+        LQR weights.
+    dither : DitherSettings, optional
+        Dither.
+    stick_slip : StickSlipSettings, optional
+        Stick-slip law.
+    estimation : EstimationSettings, optional
+        Kalman filter and RTS smoother.
+    gp : GPSettings, optional
+        GPs.
+    up_up : ManeuverSettings, optional
+        Settings of up-up.
+    down_up : ManeuverSettings, optional
+        Settings of down-up.
+    """
+
+    robot_params: str = param(_DEFAULT_PARAMS, "Pendubot parameter file (JSON, see robots/pendubot.py)",
+                              check=_params_file)
+    seeds: int = param(5, "model-error seeds: seed, seed+1, ...", lo=1, hi=100, quick=1)
+    iterations: int = param(3, "learning iterations after iteration 0", lo=0, hi=20, quick=1)
+    maneuvers: tuple[str, ...] = param(MANEUVERS, "maneuvers from down-down", choices=MANEUVERS)
+    model_error: float = param(0.2, "relative error of the nominal inertial parameters",
+                               unit="1", lo=0.0, hi=1.0, hi_open=True)
+    encoder_noise: float = param(0.0, "encoder noise on top of the quantization", unit="rad", lo=0.0)
+    hold: float = param(5.0, "time the goal is held after the catch", unit="s", lo=0.0, lo_open=True,
+                        hi=60.0, quick=2.0)
+    tracking: str = param("tvlqr", "swing law: PFL + time-varying LQR, or PFL + PD", choices=("tvlqr", "pd"))
+    omega: float = param(40.0, "PD bandwidth of --tracking pd", unit="rad/s", lo=0.0, lo_open=True, hi=200.0)
+    balance: str = param("dither", "balancing law at the goal", choices=("dither", "stick-slip", "lqr"))
+    residual_gp: bool = param(False, "the planner's model includes the residual GP (default: the basis part)")
+    dt: float = param(1e-3, "control period", unit="s", lo=0.0, lo_open=True, hi=0.01)
+    planner: PlannerSettings = _group("planner", "planner")
+    catch: CatchSettings = _group("catch", "catch test")
+    lqr: LQRWeights = _group("lqr", "LQR weights")
+    dither: DitherSettings = _group("dither", "dither")
+    stick_slip: StickSlipSettings = _group("stick_slip", "stick-slip law")
+    estimation: EstimationSettings = _group("estimation", "Kalman filter and RTS smoother")
+    gp: GPSettings = _group("gp", "GPs")
+    up_up: ManeuverSettings = _group("up_up", "settings of up-up")
+    down_up: ManeuverSettings = _group("down_up", "settings of down-up")
+
+    def __post_init__(self):
+        groups = {name: _coerce_group(name, cls, getattr(self, name), default)
+                  for name, (cls, default) in GROUPS.items()}
+        for name in groups:                  # the flat fields are checked by ExperimentConfig
+            object.__setattr__(self, name, None)
+        super().__post_init__()
+        for name, value in groups.items():
+            object.__setattr__(self, name, value)
+        s = self.stick_slip
+        if s.slip_velocity <= s.stick_velocity:
+            raise ConfigError("stick_slip", f"key slip_velocity must exceed stick_velocity = {s.stick_velocity:g} "
+                                                 f"rad/s; got {s.slip_velocity:g}")
+
+    def validate(self) -> None:
+        """Cross-field checks of the options (raise :class:`~gp_control.experiments.config.ConfigError`)."""
+        if len(set(self.maneuvers)) != len(self.maneuvers):
+            raise ConfigError("maneuvers", f"must not repeat a maneuver; got {','.join(self.maneuvers)}")
+
+    def maneuver(self, name: str) -> ManeuverSettings:
+        """The settings of one maneuver.
+
+        Parameters
+        ----------
+        name : {"up-up", "down-up"}
+            The maneuver.
+
+        Returns
+        -------
+        ManeuverSettings
+            ``up_up`` or ``down_up``.
+        """
+        if name not in MANEUVERS:
+            raise ValueError(f"maneuver must be one of {', '.join(MANEUVERS)}; got {name!r}")
+        return getattr(self, name.replace("-", "_"))
+
+    def to_dict(self) -> dict:
+        """The config as a JSON-ready dict: tuples as lists, each group as a mapping of all its keys.
+
+        Returns
+        -------
+        dict
+            Field name -> value.
+        """
+        d = super().to_dict()
+        for name in GROUPS:
+            d[name] = dataclasses.asdict(getattr(self, name))
+        return d
