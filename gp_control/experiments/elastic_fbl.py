@@ -29,11 +29,11 @@ from gp_control.experiments.config import ExperimentConfig, param
 from gp_control.experiments.online_fbl import PERIOD, trajectory
 
 NAME = "elastic-fbl"
-HELP = "elastic-joint iiwa: rigid CT, singular perturbation, exact 4th-order FBL, and FBL + online GP"
+HELP = "elastic-joint arm: rigid CT, singular perturbation, exact 4th-order FBL, and FBL + online GP"
 DESCRIPTION = ("Gives the robot elastic joints (a motor per joint behind a spring of stiffness K, motor inertia "
                "B_m) on the MuJoCo plant and tracks the online-fbl test motion with four laws: rigid computed torque "
                "on the motor encoders, the singular-perturbation law, the exact fourth-order feedback linearization "
-               "of the lecture, and that linearization with the online GP correction on a ±20 % model. Writes the "
+               "of the lecture, and that linearization with the online GP correction on a perturbed model. Writes the "
                "last-period error of each run, the deflection and torque figures and the real-time factor.")
 DOCS = "experiments/elastic_fbl"  # its page of the documentation: docs/<DOCS>.md
 
@@ -56,18 +56,18 @@ class Config(ExperimentConfig):
     robot : str, optional
         Robot with an 'elastic' block (joint stiffness) in its sidecar.
     stiffness : {"iiwa", "soft", "both"}, optional
-        Stiffness setting: the sidecar's ('iiwa'), divided by 1/soft_factor ('soft'), or both. Full run: ``'both'``;
-        quick run: ``'iiwa'``.
+        Stiffness: the sidecar's ('iiwa'), times soft_factor ('soft'), or both. Full run: ``'both'``; quick run:
+        ``'iiwa'``.
     soft_factor : float, optional
         K of the soft setting relative to the sidecar's.
     seconds : float, optional
         Simulated time of each run (period 4 s) [s]. Full run: ``12.0``; quick run: ``4.0``.
     bandwidth : float, optional
-        Closed-loop poles at -λ (FBL: four; rigid laws: K_P = λ², K_D = 2λ) [rad/s].
+        Closed-loop poles at -λ (rigid laws: K_P = λ², K_D = 2λ) [rad/s].
     model_error : float, optional
         Relative error of M, n, K and B_m in the nominal model.
     seeds : int, optional
-        Seeds of the model error (0: only the exact-model runs). Full run: ``5``; quick run: ``1``.
+        Model-error seeds (0: the exact model only). Full run: ``5``; quick run: ``1``.
     budget : int, optional
         GP dictionary budget (each of the two GPs). Full run: ``100``; quick run: ``50``.
     novelty : float, optional
@@ -77,40 +77,34 @@ class Config(ExperimentConfig):
     fit_iterations : int, optional
         Adam iterations of the hyperparameter fit. Full run: ``30``; quick run: ``15``.
     fit_points : int, optional
-        Samples of the nominal run in the hyperparameter fit. Full run: ``300``; quick run: ``150``.
+        Nominal-run samples in the hyperparameter fit. Full run: ``300``; quick run: ``150``.
     spring_ratio : float, optional
-        Per-joint FBL poles at -max(λ, ρ ω̂_i), ω̂_i the model's joint resonance (0: all at -λ); ρ ≳ 0.2 keeps a ±20 %
-        model's uncancelled spring terms (≈ 0.4 ω² in the ë gain) below the designed 6λ².
+        FBL poles at -max(λ, ρ ω̂_i), ω̂_i joint i's resonance (0: all at -λ).
     hold_iterations : int, optional
-        Newton steps of the FBL's sampled-data hold correction (0: continuous law).
+        Newton steps of the FBL's sampled-data hold correction (0: none).
     friction : bool, optional
-        Unmodelled gear friction on the motor side (the robot's friction parameters; it enters the snap amplified by
-        K/(B_m M λ⁴)).
+        Unmodelled gear friction on the motor side (the robot's friction parameters).
     """
     robot: str = param("iiwa7", "robot with an 'elastic' block (joint stiffness) in its sidecar")
-    stiffness: str = param("both", "stiffness setting: the sidecar's ('iiwa'), divided by 1/soft_factor "
-                                   "('soft'), or both", choices=("iiwa", "soft", "both"), quick="iiwa")
+    stiffness: str = param("both", "stiffness: the sidecar's ('iiwa'), times soft_factor ('soft'), or both", choices=("iiwa", "soft", "both"), quick="iiwa")
     soft_factor: float = param(0.1, "K of the soft setting relative to the sidecar's", unit="1", lo=1e-3, hi=1.0)
     seconds: float = param(12.0, "simulated time of each run (period 4 s)", unit="s", lo=4.0, hi=600.0,
                            quick=4.0)
-    bandwidth: float = param(20.0, "closed-loop poles at -λ (FBL: four; rigid laws: K_P = λ², K_D = 2λ)",
+    bandwidth: float = param(20.0, "closed-loop poles at -λ (rigid laws: K_P = λ², K_D = 2λ)",
                              unit="rad/s", lo=0.1, hi=200.0)
     model_error: float = param(0.2, "relative error of M, n, K and B_m in the nominal model", unit="1", lo=0.0,
                                hi=0.5)
-    seeds: int = param(5, "seeds of the model error (0: only the exact-model runs)", lo=0, hi=50, quick=1)
+    seeds: int = param(5, "model-error seeds (0: the exact model only)", lo=0, hi=50, quick=1)
     budget: int = param(100, "GP dictionary budget (each of the two GPs)", lo=10, hi=5000, quick=50)
     novelty: float = param(0.002, "novelty (ALD) threshold of the GP", unit="1", lo=0.0, hi=1.0, hi_open=True)
     every: int = param(2, "update the GPs with every m-th sample", lo=1, hi=1000)
     fit_iterations: int = param(30, "Adam iterations of the hyperparameter fit", lo=1, hi=5000, quick=15)
-    fit_points: int = param(300, "samples of the nominal run in the hyperparameter fit", lo=20, hi=5000,
+    fit_points: int = param(300, "nominal-run samples in the hyperparameter fit", lo=20, hi=5000,
                             quick=150)
-    spring_ratio: float = param(0.0, "per-joint FBL poles at -max(λ, ρ ω̂_i), ω̂_i the model's joint resonance "
-                                     "(0: all at -λ); ρ ≳ 0.2 keeps a ±20 % model's uncancelled spring terms "
-                                     "(≈ 0.4 ω² in the ë gain) below the designed 6λ²", unit="1", lo=0.0, hi=2.0)
-    hold_iterations: int = param(3, "Newton steps of the FBL's sampled-data hold correction (0: continuous law)",
+    spring_ratio: float = param(0.0, "FBL poles at -max(λ, ρ ω̂_i), ω̂_i joint i's resonance (0: all at -λ)", unit="1", lo=0.0, hi=2.0)
+    hold_iterations: int = param(3, "Newton steps of the FBL's sampled-data hold correction (0: none)",
                                  lo=0, hi=10)
-    friction: bool = param(False, "unmodelled gear friction on the motor side (the robot's friction parameters; "
-                                  "it enters the snap amplified by K/(B_m M λ⁴))")
+    friction: bool = param(False, "unmodelled gear friction on the motor side (the robot's friction parameters)")
 
 
 class ElasticTruthState:

@@ -40,19 +40,17 @@ class Config(ExperimentConfig):
     seed : int, optional
         Seed of the model perturbation, encoder noise and random choices.
     n_train : int, optional
-        Training points (the stream fed to the online GPs; the held-out blocks of a small set may take a few of them:
-        metrics.json records the real sizes) [samples]. Full run: ``12000``; quick run: ``1500``.
+        Training points, the stream fed to the online GPs (metrics.json records the real sizes) [samples]. Full run:
+        ``12000``; quick run: ``1500``.
     n_test : int, optional
         Test points (blocks held out in time) [samples]. Full run: ``3000``; quick run: ``500``.
     budgets : tuple of int, optional
-        Dictionary budgets M of the online GP: small, reference, large (the reference one also runs with a shared
-        dictionary, a delayed update and 2 threads) [basis points]. Full run: ``(100, 300, 1000)``; quick run: ``(50,
-        100, 200)``.
+        Dictionary budgets M of the online GP: small, reference, large [basis points]. Full run: ``(100, 300, 1000)``;
+        quick run: ``(50, 100, 200)``.
     novelty : float, optional
         Novelty threshold ν of the online GP.
     novelty_large : float, optional
-        Ν for the largest budget: with the default ν the dictionary stays below 300 points on this data, so M = 1000
-        would repeat M = 300.
+        Ν for the largest budget (a smaller ν lets its dictionary fill).
     fit_points : int, optional
         Random training subset for the GPyTorch hyperparameter fit [samples]. Full run: ``400``; quick run: ``200``.
     fit_iterations : int, optional
@@ -68,18 +66,16 @@ class Config(ExperimentConfig):
     threads : int, optional
         BLAS threads of the timed online loop.
     """
-    n_train: int = param(12000, "training points (the stream fed to the online GPs; the held-out blocks of a small "
-                                "set may take a few of them: metrics.json records the real sizes)", unit="samples",
+    n_train: int = param(12000, "training points, the stream fed to the online GPs (metrics.json records the real "
+                                "sizes)", unit="samples",
                          lo=100,
                          hi=20000, quick=1500)
     n_test: int = param(3000, "test points (blocks held out in time)", unit="samples", lo=10, hi=20000, quick=500)
     budgets: tuple[int, ...] = param((100, 300, 1000), "dictionary budgets M of the online GP: small, reference, "
-                                     "large (the reference one also runs with a shared dictionary, a delayed "
-                                     "update and 2 threads)", unit="basis points", lo=1, hi=5000,
+                                     "large", unit="basis points", lo=1, hi=5000,
                                      quick=(50, 100, 200))
     novelty: float = param(0.05, "novelty threshold ν of the online GP", unit="1", lo=0.0, hi=1.0, hi_open=True)
-    novelty_large: float = param(0.01, "ν for the largest budget: with the default ν the dictionary stays below "
-                                       "300 points on this data, so M = 1000 would repeat M = 300", unit="1",
+    novelty_large: float = param(0.01, "ν for the largest budget (a smaller ν lets its dictionary fill)", unit="1",
                                  lo=0.0, hi=1.0, hi_open=True)
     fit_points: int = param(400, "random training subset for the GPyTorch hyperparameter fit", unit="samples",
                             lo=10, hi=5000, quick=200)
