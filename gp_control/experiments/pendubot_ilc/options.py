@@ -403,6 +403,20 @@ class Config(ExperimentConfig):
             raise ValueError(f"maneuver must be one of {', '.join(MANEUVERS)}; got {name!r}")
         return getattr(self, name.replace("-", "_"))
 
+    @classmethod
+    def units(cls) -> dict:
+        """Units of the fields and of the groups' keys that declare one (``"planner.horizon": "s"``).
+
+        Returns
+        -------
+        dict
+            Field name or ``group.key`` -> unit.
+        """
+        out = super().units()
+        for name, (kind, _) in GROUPS.items():
+            out.update({f"{name}.{f.name}": f.metadata["unit"] for f in fields(kind) if f.metadata.get("unit")})
+        return out
+
     def to_dict(self) -> dict:
         """The config as a JSON-ready dict: tuples as lists, each group as a mapping of all its keys.
 
