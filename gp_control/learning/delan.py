@@ -522,6 +522,25 @@ def train(net: DeLaN, q, v, a, tau, *, epochs: int = 200, batch: int = 256, lr: 
     TypeError
         If ``net`` is not a :class:`DeLaN`.
     """
+    Q, V, A, T = _training_data(net, q, v, a, tau, prior_tau, optimizer, epochs, batch, forward_loss)
+    w_tau = 1.0 / T.var(0).clamp_min(1e-12)
+    w_a = 1.0 / A.var(0).clamp_min(1e-12)
+    hist, t0 = [], time.perf_counter()
+    net.train()
+    with one_thread():
+        if optimizer == "lbfgs":
+            _lbfgs(net, (Q, V, A, T), (w_tau, w_a), epochs, forward_loss, weight_decay, hist)
+        else:
+            opt = torch.optim.Adam(net.parameters(), lr=lr, weight_decay=weight_decay)
+            sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, epochs, eta_min=0.05 * lr)
+            gen = torch.Generator().manual_seed(int(seed))
+            _epochs(net, opt, sched, gen, (Q, V, A, T), (w_tau, w_a), epochs, batch, forward_loss, hist)
+    net.eval()
+    return TrainResult(hist, time.perf_counter() - t0, epochs)
+
+
+def _training_data(net, q, v, a, tau, prior_tau, optimizer, epochs, batch, forward_loss):
+    """The checked arguments of :func:`train` as tensors (Q, V, A, T), T the residual target when a prior is given."""
     if optimizer not in ("lbfgs", "adam"):
         raise ValueError(f"optimizer must be 'lbfgs' or 'adam'; got {optimizer!r}")
     if not isinstance(net, DeLaN):
@@ -541,20 +560,7 @@ def train(net: DeLaN, q, v, a, tau, *, epochs: int = 200, batch: int = 256, lr: 
         T = T - P                                                    # residual target τ − τ_prior
     if forward_loss > 0 and net.residual:
         raise ValueError("the forward-dynamics loss needs a non-residual network")
-    w_tau = 1.0 / T.var(0).clamp_min(1e-12)
-    w_a = 1.0 / A.var(0).clamp_min(1e-12)
-    hist, t0 = [], time.perf_counter()
-    net.train()
-    with one_thread():
-        if optimizer == "lbfgs":
-            _lbfgs(net, (Q, V, A, T), (w_tau, w_a), epochs, forward_loss, weight_decay, hist)
-        else:
-            opt = torch.optim.Adam(net.parameters(), lr=lr, weight_decay=weight_decay)
-            sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, epochs, eta_min=0.05 * lr)
-            gen = torch.Generator().manual_seed(int(seed))
-            _epochs(net, opt, sched, gen, (Q, V, A, T), (w_tau, w_a), epochs, batch, forward_loss, hist)
-    net.eval()
-    return TrainResult(hist, time.perf_counter() - t0, epochs)
+    return Q, V, A, T
 
 
 def _loss(net, q_, v_, a_, t_, w_tau, w_a, forward_loss):

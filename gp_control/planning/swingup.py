@@ -32,7 +32,6 @@ Source: J. T. Betts, *Practical Methods for Optimal Control and Estimation Using
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np

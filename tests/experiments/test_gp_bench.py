@@ -101,7 +101,7 @@ def test_cross_check_on_all_points_is_one_bar():
     lat = {"online_M8_predict": 10.0, "online_M8_update": 20.0, "online_M8_step_p90": 40.0,
            "gpytorch_exact_predict": 900.0, "gpytorch_exact_predict_exact_variance": 1500.0,
            "gpytorch_exact_predict_love": 900.0, "gpytorch_fantasy_update": 5000.0}
-    fig = X._plot(results, lat, same_posterior=True)
+    fig = X.plot_bench(results, lat, same_posterior=True)
     try:
         labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
         assert len(fig.axes[0].patches) == 7 * 3 and not any(s.startswith("exact_gpytorch") for s in labels)
