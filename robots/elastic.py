@@ -39,10 +39,13 @@ import numpy as np
 
 from gp_control.validation import as_vector, check_vector
 from robots.friction import FrictionKernel
-from robots.plant import _INTEGRATORS
 from robots.robot import FrictionParams, Robot
 
 __all__ = ["ElasticParams", "ElasticPlant"]
+
+#: MuJoCo integrators by the names :class:`robots.Plant` accepts (looked up in ``mujoco.mjtIntegrator``)
+_INTEGRATORS = {name: getattr(mujoco.mjtIntegrator, f"mjINT_{name.upper()}") for name in ("RK4", "Euler",
+                                                                                          "implicitfast")}
 
 
 @dataclass(frozen=True)

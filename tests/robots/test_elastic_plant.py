@@ -130,3 +130,12 @@ def test_encoders_reset_and_bad_input(iiwa):
     with pytest.raises(ValueError, match="no 'elastic' block"):
         ElasticParams.of(pend)
     assert ElasticParams.of(pend, stiffness=20.0, motor_inertia=0.05).n == 1
+
+
+def test_elastic_plant_accepts_the_integrators_of_the_rigid_plant():
+    """The elastic plant names its MuJoCo integrators itself (no private import from robots.plant); they must stay
+    the rigid plant's, enum for enum."""
+    import robots.elastic
+    import robots.plant
+
+    assert robots.elastic._INTEGRATORS == robots.plant._INTEGRATORS
