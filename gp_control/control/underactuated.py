@@ -260,7 +260,8 @@ def switching_level(K, P, w_limit: float) -> float:
     return float(w_limit ** 2 / (K @ np.linalg.solve(P, K.T))[0, 0])
 
 
-def wrapped_state_error(q: np.ndarray, q_ref: np.ndarray, v: np.ndarray, v_ref: np.ndarray, out: np.ndarray) -> np.ndarray:
+def wrapped_state_error(q: np.ndarray, q_ref: np.ndarray, v: np.ndarray, v_ref: np.ndarray,
+                        out: np.ndarray) -> np.ndarray:
     """The state error of a 2-DoF arm with continuous joints: ``out = (wrap(q − q_ref), v − v_ref)``.
 
     Angles are wrapped to [−π, π).

@@ -1,18 +1,15 @@
-r"""``gpc run elastic-fbl``: tracking on an elastic-joint iiwa — rigid CT, singular perturbation, the exact
+r"""``gpc run elastic-fbl``: tracking on an elastic-joint arm — rigid CT, singular perturbation, the exact
 fourth-order feedback linearization, and that linearization with an online-GP correction.
 
-Plant: :class:`robots.elastic.ElasticPlant` — the iiwa's links on springs K (sidecar: 1.5e4, 1.5e4, 1e4, 1e4,
-5e3, 5e3, 5e3 N·m/rad, the order reported for the DLR/KUKA lightweight robots' harmonic drive + torque sensor,
-Albu-Schäffer, Ott & Hirzinger, IJRR 26(1), 2007) driven through motors of inertia B_m (the sidecar's
-armature), gear friction on the motor side, 1 ms control. ``--stiffness soft`` divides K by 1/``soft_factor``
-(default 10: 3–7 times lower joint resonances). Full-state feedback (q, θ, q̇, θ̇) from the plant, as the
-lecture's design assumes (on the iiwa: motor encoders + joint-torque sensors); the learning targets use the
-link acceleration (:mod:`gp_control.learning.elastic_gp`).
+Plant: :class:`robots.elastic.ElasticPlant` — the robot's links on springs K driven through motors of inertia B_m
+(both from the ``"elastic"`` block of its sidecar; their values and sources are on the docs page
+docs/experiments/elastic_fbl.md), gear friction on the motor side, 1 ms control; ``--stiffness soft`` scales K by
+``soft_factor``. Full-state feedback (q, θ, q̇, θ̇) from the plant, as the lecture's design assumes; the learning
+targets use the link acceleration (:mod:`gp_control.learning.elastic_gp`). Motion: the online-fbl test motion
+(:func:`gp_control.experiments.online_fbl.trajectory`, period 4 s).
 
-Motion: the online-fbl test motion (:func:`gp_control.experiments.online_fbl.trajectory`, period 4 s).
-
-Runs, per stiffness setting, on the exact model: ``rigid`` (computed torque with M + B_m on the motor encoder,
-the elasticity ignored), ``singular_perturbation`` (rigid CT on the link + fast PD on θ − q), ``fbl``
+Runs, per stiffness setting, on the exact model: ``rigid`` (computed torque with M + B_m on the motor encoder),
+``singular_perturbation`` (rigid CT on the link + fast PD on θ − q), ``fbl``
 (:class:`~gp_control.control.ElasticJointFBL`, sampled-data hold correction). On the ±``model_error`` model
 (M, n, K and B_m, ``seeds`` seeds): ``nominal`` (the FBL, no learning) and ``learned`` (+ the online GP,
 hyperparameters by GPyTorch type-II ML on the nominal run's first period). Gains: the FBL's four poles at
@@ -26,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gp_control.experiments.config import ExperimentConfig, param
+from gp_control.experiments.elastic_fbl_report import EXACT_RUNS, plot_series, report  # noqa: F401 (the CLI's)
 from gp_control.experiments.online_fbl import PERIOD, trajectory
 
 NAME = "elastic-fbl"
@@ -38,7 +36,6 @@ DESCRIPTION = ("Gives the robot elastic joints (a motor per joint behind a sprin
 DOCS = "experiments/elastic_fbl"  # its page of the documentation: docs/<DOCS>.md
 
 SETTINGS = ("iiwa", "soft")
-EXACT_RUNS = ("rigid", "singular_perturbation", "fbl")
 
 
 @dataclass(frozen=True)
@@ -86,7 +83,8 @@ class Config(ExperimentConfig):
         Unmodelled gear friction on the motor side (the robot's friction parameters).
     """
     robot: str = param("iiwa7", "robot with an 'elastic' block (joint stiffness) in its sidecar")
-    stiffness: str = param("both", "stiffness: the sidecar's ('iiwa'), times soft_factor ('soft'), or both", choices=("iiwa", "soft", "both"), quick="iiwa")
+    stiffness: str = param("both", "stiffness: the sidecar's ('iiwa'), times soft_factor ('soft'), or both",
+                           choices=("iiwa", "soft", "both"), quick="iiwa")
     soft_factor: float = param(0.1, "K of the soft setting relative to the sidecar's", unit="1", lo=1e-3, hi=1.0)
     seconds: float = param(12.0, "simulated time of each run (period 4 s)", unit="s", lo=4.0, hi=600.0,
                            quick=4.0)
@@ -101,7 +99,8 @@ class Config(ExperimentConfig):
     fit_iterations: int = param(30, "Adam iterations of the hyperparameter fit", lo=1, hi=5000, quick=15)
     fit_points: int = param(300, "nominal-run samples in the hyperparameter fit", lo=20, hi=5000,
                             quick=150)
-    spring_ratio: float = param(0.0, "FBL poles at -max(λ, ρ ω̂_i), ω̂_i joint i's resonance (0: all at -λ)", unit="1", lo=0.0, hi=2.0)
+    spring_ratio: float = param(0.0, "FBL poles at -max(λ, ρ ω̂_i), ω̂_i joint i's resonance (0: all at -λ)",
+                                unit="1", lo=0.0, hi=2.0)
     hold_iterations: int = param(3, "Newton steps of the FBL's sampled-data hold correction (0: none)",
                                  lo=0, hi=10)
     friction: bool = param(False, "unmodelled gear friction on the motor side (the robot's friction parameters)")
@@ -239,11 +238,12 @@ def run_metrics(rec) -> dict:
         [rad per joint, or None], ``max_torque`` [N·m per joint], ``wall_s`` [s] and ``finite`` (bool: q stayed
         finite).
     """
+    from gp_control.experiments.metrics import rms, rms_norm
+
     k = int(round(PERIOD / rec.meta["dt"]))
     E = rec.e[-k:]
     d = rec.outputs.get("deflection")
-    return {"last_period_rms_error_norm": float(np.sqrt(np.mean(np.sum(E * E, axis=1)))),
-            "last_period_rms_error": np.sqrt(np.mean(E * E, axis=0)).tolist(),
+    return {"last_period_rms_error_norm": rms_norm(E), "last_period_rms_error": rms(E, axis=0).tolist(),
             "max_deflection": None if d is None else np.abs(d).max(axis=0).tolist(),
             "max_torque": np.abs(rec.tau_applied).max(axis=0).tolist(), "wall_s": rec.meta["wall_s"],
             "finite": bool(np.all(np.isfinite(rec.q)))}
@@ -281,7 +281,25 @@ def _learned(plant, model, traj, c, hyper):
     return law, learner
 
 
-def study_setting(robot, c: Config, setting: str, traj) -> dict:
+@dataclass(frozen=True)
+class SettingStudy:
+    """The runs of one stiffness setting (:func:`study_setting`).
+
+    Parameters
+    ----------
+    metrics : dict
+        Per-run metrics of :func:`run_metrics` for the exact-model laws, the per-seed rows (nominal vs learned),
+        the improvements, and the setting's stiffness and motor inertia.
+    recordings : dict
+        Run name -> :class:`~gp_control.experiments.runner.Recording`: the exact-model runs and seed 0's nominal
+        and learned ones (what the figures show).
+    """
+
+    metrics: dict
+    recordings: dict
+
+
+def study_setting(robot, c: Config, setting: str, traj) -> SettingStudy:
     """The runs of one stiffness setting: exact-model comparison, then nominal vs learned per seed.
 
     A run that diverges (``FloatingPointError``) is recorded as ``{"diverged": message}``.
@@ -299,14 +317,33 @@ def study_setting(robot, c: Config, setting: str, traj) -> dict:
 
     Returns
     -------
-    dict
-        ``metrics`` (per-run metrics of :func:`run_metrics`, the per-seed rows, the improvements) and ``recs``
-        (the exact-model recordings and seed 0's nominal and learned ones).
+    SettingStudy
+        The metrics and the recordings the figures show.
     """
-    from gp_control.control.elastic_joint import ElasticModel, RigidCT, SingularPerturbationCT
+    from gp_control.control.elastic_joint import ElasticModel
 
     elastic = _elastic(robot, c, setting)
     exact = ElasticModel.of(robot, elastic)
+    recs, metrics = _exact_runs(robot, c, elastic, exact, traj)
+    seeds = []
+    for s in range(c.seeds):
+        row, nom, lrn = _seed_run(robot, c, elastic, exact.perturbed(c.model_error, s), traj, s)
+        seeds.append(row)
+        if s == 0 and nom is not None:
+            recs["nominal"] = nom
+            if lrn is not None:
+                recs["learned"] = lrn
+    imp = [x["improvement"] for x in seeds]
+    out = {"stiffness": elastic.stiffness.tolist(), "motor_inertia": elastic.motor_inertia.tolist(),
+           **metrics, "seeds": seeds, "improvement_by_seed": imp,
+           "min_improvement": None if (None in imp or not imp) else min(imp)}
+    return SettingStudy(out, recs)
+
+
+def _exact_runs(robot, c: Config, elastic, exact, traj):
+    """Rigid CT, singular perturbation and the exact FBL on the exact model: recordings and metrics."""
+    from gp_control.control.elastic_joint import RigidCT, SingularPerturbationCT
+
     lam = c.bandwidth
     laws = {"rigid": lambda: RigidCT(exact, lam * lam, 2 * lam),
             "singular_perturbation": lambda: SingularPerturbationCT(exact, lam * lam, 2 * lam),
@@ -318,39 +355,44 @@ def study_setting(robot, c: Config, setting: str, traj) -> dict:
             metrics[name] = run_metrics(recs[name])
         except FloatingPointError as exc:      # a law that destabilizes the plant is a result, not a crash
             metrics[name] = {"diverged": str(exc)[:200], "last_period_rms_error_norm": None}
-    seeds = []
-    for s in range(c.seeds):
-        model = exact.perturbed(c.model_error, s)
-        row = {"seed": s}
-        try:
-            nom = _simulate(_plant(robot, elastic, c), _fbl(model, c, traj), traj, c)
-            row["nominal"] = run_metrics(nom)
-        except FloatingPointError as exc:
-            seeds.append({**row, "nominal": {"diverged": str(exc)[:200]}, "improvement": None})
-            continue
-        t0 = time.perf_counter()
-        hyper = _hyper(nom, c)
-        row["hyper_fit_s"] = time.perf_counter() - t0
-        plant = _plant(robot, elastic, c)
-        law, learner = _learned(plant, model, traj, c, hyper)
-        try:
-            lrn = _simulate(plant, law, traj, c, learner)
-            row["learned"] = run_metrics(lrn)
-        except FloatingPointError as exc:
-            lrn, row["learned"] = None, {"diverged": str(exc)[:200], "last_period_rms_error_norm": None}
-        row["gp_updates"] = learner.updates
-        ml = row["learned"]["last_period_rms_error_norm"]
-        row["improvement"] = None if ml is None else row["nominal"]["last_period_rms_error_norm"] / max(ml, 1e-300)
-        seeds.append(row)
-        if s == 0:
-            recs["nominal"] = nom
-            if lrn is not None:
-                recs["learned"] = lrn
-    imp = [x["improvement"] for x in seeds]
-    out = {"stiffness": elastic.stiffness.tolist(), "motor_inertia": elastic.motor_inertia.tolist(),
-           **metrics, "seeds": seeds, "improvement_by_seed": imp,
-           "min_improvement": None if (None in imp or not imp) else min(imp)}
-    return {"metrics": out, "recs": recs}
+    return recs, metrics
+
+
+def _seed_run(robot, c: Config, elastic, model, traj, s: int):
+    """Nominal FBL on seed ``s``'s model, then the learned FBL: (row, nominal recording, learned recording)."""
+    row = {"seed": s}
+    try:
+        nom = _simulate(_plant(robot, elastic, c), _fbl(model, c, traj), traj, c)
+        row["nominal"] = run_metrics(nom)
+    except FloatingPointError as exc:
+        return {**row, "nominal": {"diverged": str(exc)[:200]}, "improvement": None}, None, None
+    t0 = time.perf_counter()
+    hyper = _hyper(nom, c)
+    row["hyper_fit_s"] = time.perf_counter() - t0
+    plant = _plant(robot, elastic, c)
+    law, learner = _learned(plant, model, traj, c, hyper)
+    try:
+        lrn = _simulate(plant, law, traj, c, learner)
+        row["learned"] = run_metrics(lrn)
+    except FloatingPointError as exc:
+        lrn, row["learned"] = None, {"diverged": str(exc)[:200], "last_period_rms_error_norm": None}
+    row["gp_updates"] = learner.updates
+    ml = row["learned"]["last_period_rms_error_norm"]
+    row["improvement"] = None if ml is None else row["nominal"]["last_period_rms_error_norm"] / max(ml, 1e-300)
+    return row, nom, lrn
+
+
+#: units of the metrics
+UNITS = {"last_period_rms_error_norm": "rad", "last_period_rms_error": "rad (per joint)",
+         "max_deflection": "rad (per joint)", "max_torque": "N·m (per joint)", "stiffness": "N·m/rad",
+         "motor_inertia": "kg·m²", "improvement": "1 (nominal / learned last-period RMS)",
+         "realtime_factor": "1 (simulated s / wall s, every run and hyperparameter fit included)",
+         "wall_s": "s", "simulated_s": "s", "period_s": "s", "hyper_fit_s": "s"}
+#: what the metrics mean
+KEYS = {"settings": "per stiffness setting: rigid, singular_perturbation, fbl (exact model), and per seed "
+                    "nominal vs learned elastic FBL on the ±model_error model",
+        "realtime_factor": "simulated seconds of all runs / wall seconds of the whole experiment",
+        "quick_run": "true: a CI smoke run (one period, one seed), not the goal numbers"}
 
 
 def run(config: Config, progress: bool = False):
@@ -383,96 +425,15 @@ def run(config: Config, progress: bool = False):
     with threadpool_limits(1):
         studies = {s: study_setting(robot, c, s, traj) for s in settings}
     wall = time.perf_counter() - t0
-    sim_s = sum(len(st["metrics"]["seeds"]) * 2 + len(EXACT_RUNS) for st in studies.values()) * c.seconds
+    sim_s = sum(len(st.metrics["seeds"]) * 2 + len(EXACT_RUNS) for st in studies.values()) * c.seconds
     m = {"quick_run": bool(c.quick), "robot": robot.name, "joint_names": list(robot.joint_names), "period_s": PERIOD,
-         "settings": {s: st["metrics"] for s, st in studies.items()},
+         "settings": {s: st.metrics for s, st in studies.items()},
          "simulated_s": sim_s, "wall_s": wall, "realtime_factor": sim_s / wall}
-    units = {"last_period_rms_error_norm": "rad", "last_period_rms_error": "rad (per joint)",
-             "max_deflection": "rad (per joint)", "max_torque": "N·m (per joint)", "stiffness": "N·m/rad",
-             "motor_inertia": "kg·m²", "improvement": "1 (nominal / learned last-period RMS)",
-             "realtime_factor": "1 (simulated s / wall s, every run and hyperparameter fit included)",
-             "wall_s": "s", "simulated_s": "s", "period_s": "s", "hyper_fit_s": "s"}
-    keys = {"settings": "per stiffness setting: rigid, singular_perturbation, fbl (exact model), and per seed "
-                        "nominal vs learned elastic FBL on the ±model_error model",
-            "realtime_factor": "simulated seconds of all runs / wall seconds of the whole experiment",
-            "quick_run": "true: a CI smoke run (one period, one seed), not the goal numbers"}
     figures = {}
     for s, st in studies.items():
-        figures[f"{s}_link_error.png"] = (lambda st=st, s=s: _plot_series(st["recs"], robot, s, "e"))
-        figures[f"{s}_deflection.png"] = (lambda st=st, s=s: _plot_series(st["recs"], robot, s, "deflection"))
-        figures[f"{s}_torque.png"] = (lambda st=st, s=s: _plot_series(st["recs"], robot, s, "tau_applied"))
-    first = studies[settings[0]]["recs"]
+        figures[f"{s}_link_error.png"] = (lambda st=st, s=s: plot_series(st.recordings, robot, s, "e"))
+        figures[f"{s}_deflection.png"] = (lambda st=st, s=s: plot_series(st.recordings, robot, s, "deflection"))
+        figures[f"{s}_torque.png"] = (lambda st=st, s=s: plot_series(st.recordings, robot, s, "tau_applied"))
+    first = studies[settings[0]].recordings
     data = {f"{k}/{a}": getattr(r, a) for k, r in first.items() for a in ("t", "q", "q_d", "tau_applied")}
-    return Results(metrics=m, units=units, keys=keys, figures=figures, data=data)
-
-
-_STYLE = {"rigid": dict(color="tab:red", lw=0.8), "singular_perturbation": dict(color="tab:orange", lw=0.8),
-          "fbl": dict(color="tab:green", lw=1.0), "nominal": dict(color="tab:gray", lw=0.8),
-          "learned": dict(color="tab:blue", lw=1.0)}
-_WHAT = {"e": ("link error |q_d − q|", "deg"), "deflection": ("deflection θ − q", "deg"),
-         "tau_applied": ("motor torque τ", "N·m")}
-
-
-def _plot_series(recs, robot, setting, what):
-    from gp_control.experiments.plotting import figure
-
-    title, unit = _WHAT[what]
-    fig, axes = figure(4, 2, figsize=(12, 10), sharex=True)
-    for j, ax in enumerate(axes.ravel()[:robot.n]):
-        for name, r in recs.items():
-            y = r.e[:, j] if what == "e" else (r.outputs[what][:, j] if what == "deflection" else r.tau_applied[:, j])
-            y = np.degrees(np.abs(y)) if what == "e" else (np.degrees(y) if unit == "deg" else y)
-            ax.plot(r.t, y, label=name, **_STYLE[name])
-        if what == "e":
-            ax.set_yscale("log")
-        ax.set_title(robot.joint_names[j], fontsize=9)
-        ax.set_ylabel(f"[{unit}]")
-        ax.grid(alpha=0.3)
-    for ax in axes[-1]:
-        ax.set_xlabel("t [s]")
-    axes[0, 0].legend(fontsize=7)
-    for ax in axes.ravel()[robot.n:]:
-        ax.set_visible(False)
-    fig.suptitle(f"{robot.name}, {setting} stiffness: {title} (seed 0 for nominal / learned)")
-    return fig
-
-
-def _num(m: dict):
-    """The last-period RMS, or None ("-" in the table) for a run that diverged."""
-    return m.get("last_period_rms_error_norm")
-
-
-def report(results) -> str:
-    """The terminal report of a run: the last-period errors per setting and run, improvements, real-time factor.
-
-    Parameters
-    ----------
-    results : gp_control.experiments.Results
-        What :func:`run` returned.
-
-    Returns
-    -------
-    str
-        The text ``gpc`` prints.
-    """
-    from gp_control.experiments.report import format_table
-
-    m = results.metrics
-    rows = []
-    for s, st in m["settings"].items():
-        for name in EXACT_RUNS:
-            rows.append({"setting": s, "run": f"{name} (exact model)",
-                         "last period RMS ||e|| [rad]": _num(st[name])})
-        for x in st["seeds"]:
-            for kind in ("nominal", "learned"):
-                rows.append({"setting": s, "run": f"{kind} FBL, seed {x['seed']}",
-                             "last period RMS ||e|| [rad]": _num(x.get(kind, {}))})
-    lines = [format_table(rows, list(rows[0]), {"last period RMS ||e|| [rad]": "{:.3e}"})]
-    for s, st in m["settings"].items():
-        lines.append(f"{s}: improvement of the learned FBL by seed: "
-                     + ", ".join("diverged" if x is None else f"{x:.1f}x" for x in st["improvement_by_seed"]))
-    lines.append(f"real-time factor of the whole experiment: {m['realtime_factor']:.2f} "
-                 f"({m['simulated_s']:.0f} s simulated in {m['wall_s']:.0f} s)"
-                 + (" [quick run: a smoke test, not the goal numbers]" if m["quick_run"] else ""))
-    return "\n".join(lines)
-
+    return Results(metrics=m, units=UNITS, keys=KEYS, figures=figures, data=data)

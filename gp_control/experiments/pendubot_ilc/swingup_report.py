@@ -95,7 +95,8 @@ def _run(config: Config, progress: bool = False):
     metrics = {
         "robot": robot.name, "robot_params": str(Path(c.robot_params).resolve()),
         "seeds_run": seeds, "iterations_run": c.iterations + 1, "hold_s": c.hold,
-        "sizes": {"seeds": len(seeds), "iterations": c.iterations + 1, "hold_s": c.hold, "intervals": c.planner.intervals,
+        "sizes": {"seeds": len(seeds), "iterations": c.iterations + 1, "hold_s": c.hold,
+                  "intervals": c.planner.intervals,
                   "quick": c.quick},
         "maneuvers": per_seed[str(seeds[0])], "seeds": per_seed, "summary": summary,
     }
