@@ -28,7 +28,7 @@ def _positive_number(label: str, v) -> None:
 
 
 class StickSlipBalance:
-    r"""Balancing at the goal when the passive joint sticks (static/Coulomb friction); Pendubot (joint 1 active).
+    r"""Balancing at the goal when the passive joint sticks (static/Coulomb friction); joint 1 active, 2 passive.
 
     * slip (the passive joint moves): the LQR, :math:`w = -K\tilde x` (:class:`LQRBalance`);
     * stuck (:math:`|\hat{\dot q}_2|` fell below ``v_stick``, until it exceeds ``v_slip``): the two links move as one
@@ -40,8 +40,8 @@ class StickSlipBalance:
       the PFL command :math:`w = (\tau - \bar n)/\bar M` (the PFL law then sends :math:`\tau`).
 
     Why: with the passive joint stuck the arm is a single inverted pendulum on joint 1, and an LQR gain designed for
-    the moving passive joint destabilizes it (for the C.1 Pendubot at up-up the stuck closed loop has a pole at
-    +88 1/s); a virtual passive damping in the design stabilizes the stuck mode but makes the slip mode unstable
+    the moving passive joint destabilizes it (for the benchmark parameter set C.1 at up-up the stuck closed loop
+    has a pole at +88 1/s); a virtual passive damping in the design stabilizes the stuck mode but makes the slip mode unstable
     (+8 1/s at 2 N·m·s/rad), and a search over static gains found none that makes both stable at up-up. Each mode
     here has its own law, stable in that mode.
 
@@ -67,7 +67,7 @@ class StickSlipBalance:
         act = np.flatnonzero(np.asarray(model.robot.actuated, bool))
         if model.n != 2 or act.tolist() != [0]:
             raise ValueError("StickSlipBalance is for a 2-DoF arm with joint 1 actuated and joint 2 passive "
-                             f"(Pendubot); actuated = {np.asarray(model.robot.actuated).tolist()}")
+                             f"; actuated = {np.asarray(model.robot.actuated).tolist()}")
         for name, v in (("omega", omega), ("v_stick", v_stick), ("v_slip", v_slip)):
             _positive_number(name, v)
         if v_slip <= v_stick:
@@ -127,7 +127,7 @@ class StickSlipBalance:
 class DitheredBalance:
     r"""The balancing LQR plus a dither: :math:`w = -K\tilde x + A\sin(2\pi f (t - t_0))`, :math:`t_0` the first step.
 
-    Why: with dry friction on the passive joint no fixed linear law holds the Pendubot's up-up goal
+    Why: with dry friction on the passive joint no fixed linear law holds the up-up goal of a two-link arm
     (:func:`critical_passive_damping`): the LQR of the frictionless model falls as the joint's friction stiffens
     at small velocities, and a stuck joint needs a gain of the opposite sign. The dither keeps the passive joint
     slipping at a relative velocity of amplitude :math:`v_d`, which turns its Coulomb friction into the small

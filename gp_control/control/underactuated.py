@@ -153,7 +153,8 @@ def critical_passive_damping(A, B, M, actuated: int = 0, k_max: float = 10.0) ->
     r"""The smallest passive damping :math:`k^\*` in (0, ``k_max``] at which controllability is lost, or ``None``.
 
     The linearization :func:`with_passive_damping` (A, B) loses controllability there (its controllability
-    matrix is singular). At the Pendubot's up-up goal it exists (C.1: 0.14 N·m·s/rad): a gain designed below
+    matrix is singular). At the up-up goal of a two-link arm with a passive second joint it exists (0.14 N·m·s/rad for the
+    benchmark parameter set C.1): a gain designed below
     :math:`k^\*` changes sign above it, so no one linear law holds for every damping in a range that contains
     it — and dry friction sweeps its describing-function damping :math:`4F_c/(\pi a)` through every value as
     the amplitude :math:`a` of the passive joint's velocity shrinks, up to :math:`\infty` (stuck).
