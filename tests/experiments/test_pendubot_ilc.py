@@ -128,3 +128,17 @@ def test_bad_group_values_name_the_flag_and_the_key(value, text, tmp_path, capsy
 def test_slip_must_exceed_stick():
     with pytest.raises(ValueError, match="slip_velocity must exceed stick_velocity = 0.05"):
         E.Config(stick_slip="slip_velocity=0.01")
+
+
+def test_a_sweep_grid_overrides_a_maneuver_setting(tmp_path):
+    """A grid axis over a nested group (a mapping or the KEY=VALUE text): each cell's config has that maneuver's
+    value and keeps the other maneuver's defaults."""
+    from gp_control.sweep.grid import load_grid
+
+    grid = tmp_path / "g.yaml"
+    grid.write_text("experiment: pendubot-ilc\nbase: {seeds: 1}\nproduct:\n"
+                    "  up_up: [{dither_velocity: 1.0}, 'dither_velocity=2,lqr_damping=0.01']\n")
+    cells = load_grid(str(grid), E.Config).cells
+    got = [E.Config.from_dict(c.overrides) for c in cells]
+    assert [c.up_up for c in got] == [E.ManeuverSettings(1.0, 0.0), E.ManeuverSettings(2.0, 0.01)]
+    assert all(c.down_up == E.ManeuverSettings(0.3, 0.0) and c.seeds == 1 for c in got)
