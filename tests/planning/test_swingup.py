@@ -35,6 +35,24 @@ def test_bad_arguments_are_rejected(exact):
         SwingUpPlanner(params, "up-up", 2.5, tau_max=float("nan"))
 
 
+def test_planner_limits_are_the_trajectories_limits(exact):
+    """One limits concept: the planner keeps q and q̇ limits as a trajectories.Limits (per joint) and the torque
+    limit apart; a per-joint v_max is honoured by the plan's knots, a bad one is rejected naming v_max."""
+    from gp_control.trajectories import Limits
+
+    _, _, params = exact
+    p = SwingUpPlanner(params, "down-up", 2.5, tau_max=4.8, v_max=(15.0, 9.0), intervals=30, substeps=2)
+    assert isinstance(p.limits, Limits) and p.tau_max == 4.8
+    assert np.array_equal(p.limits.v_max, [15.0, 9.0]) and np.array_equal(p.limits.q_max, [2 * math.pi] * 2)
+    plan = p.plan()
+    relax = 1e-8 * 10.0 + 1e-8                     # IPOPT's bound_relax_factor (1e-8, relative) on each knot
+    assert np.abs(plan.x[:, 2]).max() <= 15.0 * (1 + relax) and np.abs(plan.x[:, 3]).max() <= 9.0 * (1 + relax)
+    assert np.abs(plan.x[:, 3]).max() > 8.9        # the passive limit binds (unconstrained, the swing is faster)
+    for bad in (0.0, (1.0, -1.0), (1.0, 2.0, 3.0), float("inf")):
+        with pytest.raises(ValueError, match="v_max"):
+            SwingUpPlanner(params, "up-up", 2.5, tau_max=5.0, v_max=bad)
+
+
 @pytest.mark.parametrize("maneuver", ["up-up", "down-up"])
 def test_plan_is_feasible_and_sampled_consistently(exact, maneuver):
     """Boundary states, the torque limit at the knots, and sample() reproducing the knots with continuous q̇."""
@@ -61,12 +79,12 @@ def test_nominal_plan_on_exact_plant_is_caught(exact, maneuver, tracking):
     robot, model, params = exact
     c = Config(tracking=tracking, balance="lqr")             # frictionless: nothing sticks
     plant = robots.Plant(robot, friction=None, joint_limits=False)
-    plan = SwingUpPlanner(params, maneuver, c.horizon, tau_max=4.8, intervals=c.intervals,
-                          substeps=c.substeps).plan()
+    plan = SwingUpPlanner(params, maneuver, c.planner.horizon, tau_max=4.8, intervals=c.planner.intervals,
+                          substeps=c.planner.substeps).plan()
     ctrl, _ = build_controller(model, params, None, None, maneuver, c, 6.0, plan)
-    rec = simulate(plant, ctrl, plan, c.horizon + 3.0, estimator=kalman_for_plant(plant, c.filter_density),
+    rec = simulate(plant, ctrl, plan, c.planner.horizon + 3.0, estimator=kalman_for_plant(plant, c.estimation.filter_density),
                    q0=np.zeros(2), v0=np.zeros(2))
-    assert ctrl.switched_at is not None and ctrl.switched_at <= c.horizon + c.catch_window
+    assert ctrl.switched_at is not None and ctrl.switched_at <= c.planner.horizon + c.catch.window
     k = int(round(ctrl.switched_at / plant.dt))
     dev = np.abs(wrap_angle(rec.q[k:] - goal_state(maneuver)[:2]))
     assert dev.max() <= 0.4
