@@ -13,16 +13,14 @@ import pytest
 from gp_control.cli import COMMANDS, build_parser
 
 MAX_LINES = 40
-MARKUP = ("``", ":class:", ":func:", ":mod:", ":math:", ":data:", ":meth:", ".. ")
+MARKUP = ("``", ":class:", ":func:", ":mod:", ":math:", ":data:", ":meth:", "\n.. ", "\n   .. ")   # a directive opens a line
 
 # TEMPORARY, for commands whose options other engineers are reworking in issue 19: command -> who.
 # The lead empties it after the merges; a stale entry fails test_help_allow_list_holds_only_live_entries.
 TEMPORARY = {
     "run online-fbl": "engineer fbl (57 lines)",
     "run identification": "engineer identification (45 lines)",
-    "run pendubot-ilc": "owner of pendubot_ilc: nested Config (84 lines)",
     "run model-learning": "owner of model_learning (50 lines)",
-    "run elastic-fbl": "owner of elastic_fbl (42 lines)",
 }
 
 

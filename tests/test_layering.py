@@ -54,17 +54,22 @@ LAYERS: dict[str, int] = {
 # TEMPORARY, for files other engineers own in issue 19: (file, imported unit) -> why it is still here.
 # The lead empties this after the merges; an entry that no longer matches a violation fails
 # test_allow_lists_hold_only_live_violations, so a fixed one cannot linger.
-TEMPORARY: dict[tuple[str, str], str] = {
-    ("gp_control/learning/corrections.py", "gp_control.planning"):
-        "learning imports planning (and CasADi with it) at module level; engineer learning moves the planner "
-        "dependency behind the correction that uses it",
+TEMPORARY: dict[tuple[str, str], str] = {}
+
+# Units of one layer that may import each other, one way only, with the reason (the issue groups them in one
+# layer; the direction is still fixed: planning never imports learning, which the order check enforces).
+SAME_LAYER: dict[tuple[str, str], str] = {
+    ("gp_control.learning", "gp_control.planning"):
+        "the swing-up corrections are learned for the planner: their CasADi form (gp_mean_expression) comes from "
+        "planning.dynamics, imported only on the paths where a planner uses it, so importing learning loads no "
+        "CasADi (test_importing_a_package_loads_no_heavy_dependency)",
 }
 
 # Heavy optional dependencies: imported where they are used, so importing a package does not load them.
 HEAVY = ("casadi", "cvxpy", "torch", "gpytorch", "ray")
 # Packages whose import may load a heavy dependency because it is what they are: the planners are CasADi programs.
 HEAVY_BY_DESIGN = {"gp_control.planning": "the trajectory optimizers are CasADi programs"}
-TEMPORARY_HEAVY = {"gp_control.learning": "corrections.py imports planning at module level (engineer learning)"}
+TEMPORARY_HEAVY: dict[str, str] = {}
 
 
 def unit_of(module: str) -> str | None:
@@ -85,7 +90,7 @@ def violations() -> list[tuple[str, str, str, str]]:
             them = unit_of(imp.module)
             if them is None or them == me:
                 continue
-            if LAYERS[them] >= LAYERS[me]:
+            if LAYERS[them] > LAYERS[me] or (LAYERS[them] == LAYERS[me] and (me, them) not in SAME_LAYER):
                 out.append((imp.where, me, imp.module, imp.file))
     return out
 
@@ -184,7 +189,6 @@ TEMPORARY_NAMES: dict[str, str] = {
                                       "the values move to the WAM sidecar's safety / sliding_mode presets)",
     "gp_control/control/safety.py": "robot.name == 'wam4' picks the joint-limit band (engineer control)",
     "gp_control/control/sliding_mode.py": "WAM_SMC_GAIN constant (engineer control)",
-    "gp_control/control/pfl.py": "an error message calls the 2-DoF arm 'Pendubot' (engineer control)",
     "gp_control/trajectories/cosine.py": "robot.name == 'wam4' picks WAM_COSINE_* (engineer trajectories)",
     "gp_control/trajectories/fourier.py": "SWEVERS_WAM coefficients / FourierSeries.swevers_wam: the WAM's published "
                                           "excitation, data for the WAM sidecar's identification preset",

@@ -36,8 +36,6 @@ TEMPORARY: dict[tuple[str, str], str] = {
     ("gp_control/experiments/model_learning.py", "gp_control.experiments.dynamic_identification._evaluate"):
         "as above",
     ("gp_control/ilc/controller.py", "gp_control.control._common"): "ilc imports control's private helpers",
-    ("robots/elastic.py", "robots.plant._INTEGRATORS"):
-        "robots.plant.INTEGRATORS is public now; elastic.py switches to it (robots/plant.py keeps the alias until then)",
 }
 
 

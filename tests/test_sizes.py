@@ -28,29 +28,18 @@ KERNELS: dict[str, str] = {
 
 # TEMPORARY, for files other engineers own and split in issue 19: same keys as KERNELS -> who.
 TEMPORARY: dict[str, str] = {
-    "gp_control/control/elastic_joint.py": "engineer control",
-    "gp_control/control/pfl.py": "engineer control",
     "gp_control/experiments/dynamic_identification.py": "engineer identification",
     "gp_control/experiments/dynamic_identification.py::_run_robot": "engineer identification",
     "gp_control/experiments/dynamic_identification.py::run": "engineer identification",
-    "gp_control/experiments/elastic_fbl.py": "owner of elastic_fbl",
-    "gp_control/experiments/gp_bench.py": "owner of gp_bench",
-    "gp_control/experiments/gp_bench.py::_run": "owner of gp_bench",
     "gp_control/experiments/loop_bench.py::run": "engineer fbl",
     "gp_control/experiments/model_learning.py": "owner of model_learning",
     "gp_control/experiments/online_fbl.py": "engineer fbl",
     "gp_control/experiments/online_fbl.py::_robustness": "engineer fbl",
-    "gp_control/experiments/pendubot_ilc.py": "owner of pendubot_ilc",
-    "gp_control/experiments/pendubot_ilc.py::build_controller": "owner of pendubot_ilc",
-    "gp_control/learning/delan.py": "engineer learning",
-    "gp_control/learning/delan.py::train": "engineer learning",
     "gp_control/learning/friction_features.py": "engineer learning",
-    "gp_control/planning/swingup.py::SwingUpPlanner.plan": "engineer planning",
     "identification/estimators.py": "engineer identification",
     "identification/estimators.py::consistent": "engineer identification",
     "identification/excitation.py": "engineer identification",
     "identification/excitation.py::optimize_fourier": "engineer identification",
-    "robots/elastic.py": "robots/elastic.py is outside this engineer's files",
 }
 
 
