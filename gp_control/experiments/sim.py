@@ -75,8 +75,8 @@ class Config(ExperimentConfig):
         Simulated time [s].
     model_error : float, optional
         Nominal model's inertial error (0.2 = ±20 %).
-    omega : float, optional
-        Closed-loop bandwidth: K_P = ω², K_D = 2ω [rad/s].
+    omega : float or None, optional
+        Bandwidth: K_P = ω², K_D = 2ω (default: default_bandwidth) [rad/s].
     state : {"kalman", "encoder", "truth"}, optional
         The controller's state: Kalman filter or backward differences of the encoder, or the truth.
     friction : bool, optional
@@ -86,8 +86,8 @@ class Config(ExperimentConfig):
     controller : str, optional
         Control law (the laws and gains of gpc run controllers). One of ``feedforward_pd``,
         ``feedforward_variable_pd``, ``computed_torque``, ``fl_pid``, ``passivity``, ``pd_gravity``, ``sliding_mode``.
-    friction_feedforward : bool, optional
-        Add −τ_f(q̇_d), the description's friction law (an exact friction model).
+    friction_feedforward : bool or None, optional
+        Add −τ_f(q̇_d), the description's friction law (default: if it would hold a joint).
     safety : bool, optional
         Wrap the law in joint-limit avoidance and torque saturation (as gpc run controllers).
     counts_per_rev : int or None, optional
@@ -112,8 +112,8 @@ class Config(ExperimentConfig):
     seconds: float = param(5.0, "simulated time", unit="s", lo=0.0, lo_open=True, hi=3600.0)
     model_error: float = param(0.2, "nominal model's inertial error (0.2 = ±20 %)", unit="1", lo=0.0, hi=1.0,
                                hi_open=True)
-    omega: float = param(10.0, "closed-loop bandwidth: K_P = ω², K_D = 2ω", unit="rad/s", lo=0.0, lo_open=True,
-                         hi=1000.0)
+    omega: float | None = param(None, "bandwidth: K_P = ω², K_D = 2ω (default: default_bandwidth)", unit="rad/s", lo=0.0, lo_open=True,
+                                hi=1000.0, nullable=True)
     state: str = param("kalman", "the controller's state: Kalman filter or backward differences of the "
                                  "encoder, or the truth",
                        choices=("kalman", "encoder", "truth"))
@@ -121,8 +121,8 @@ class Config(ExperimentConfig):
     dt: float = param(1e-3, "control period", unit="s", lo=0.0, lo_open=True, hi=0.1)
     controller: str = param("computed_torque", "control law (the laws and gains of gpc run controllers)",
                             choices=CONTROLLERS)
-    friction_feedforward: bool = param(False, "add −τ_f(q̇_d), the description's friction law (an exact "
-                                              "friction model)")
+    friction_feedforward: bool | None = param(None, "add −τ_f(q̇_d), the description's friction law (default: if it "
+                                                    "would hold a joint)", nullable=True)
     safety: bool = param(False, "wrap the law in joint-limit avoidance and torque saturation (as gpc run "
                                 "controllers)")
     counts_per_rev: int | None = param(None, "encoder resolution (default: the robot's)", unit="counts/rev", lo=2,
@@ -189,6 +189,63 @@ def load_robot(c: Config):
     if c.ee_frame is not None:
         kwargs["ee_frame"] = c.ee_frame
     return robots.load(c.robot, **kwargs)
+
+
+#: the default bandwidth rule's floor (the former fixed default) [rad/s], tolerance [rad] and ω·dt cap
+OMEGA_FLOOR, BANDWIDTH_TOL, OMEGA_DT_MAX = 10.0, 0.05, 0.05
+
+
+def default_bandwidth(model, traj, model_error: float, dt: float, samples: int = 64) -> float:
+    r"""The default bandwidth ω: high enough that the model error's acceleration leaves ≤ 0.05 rad per joint.
+
+    A relative model error ε makes the inverse dynamics wrong by up to ε τ̂; computed torque turns that into an
+    acceleration disturbance of up to :math:`d_i = \varepsilon\,\max_t |\hat M^{-1}\hat\tau(q_d, \dot q_d,
+    \ddot q_d)|_i` and, with the double pole at −ω, a quasi-static error :math:`d_i/\omega^2`. The rule is
+
+    .. math:: \omega = \min\big(\max(10,\ \max_i \sqrt{d_i / e_{tol}}),\ 0.05/\Delta t\big),
+              \qquad e_{tol} = 0.05\ \text{rad}
+
+    over one period of the slowest joint of the reference (``samples`` points). A light link carrying a heavy
+    load (a vendor's wrist: M̂_ii ~ 1e-3 kg·m² against 0.1 N·m of gravity) needs a stiffer loop than a heavy arm;
+    the floor 10 rad/s is the former fixed default, and the cap keeps ω·Δt ≤ 0.05 (the zero-order hold's lag
+    ω Δt / 2 under 1.5°). With an exact model (ε = 0) the rule is the floor.
+
+    Parameters
+    ----------
+    model : robots.NominalModel
+        The controller's (perturbed) model.
+    traj : gp_control.trajectories.JointSinusoid
+        The reference; its ``frequency`` (when it has one) sets the sampled period.
+    model_error : float
+        Relative model error ε (0.2 = ±20 %).
+    dt : float
+        Control period [s], > 0.
+    samples : int, optional
+        Points of the reference where the inverse dynamics is evaluated.
+
+    Returns
+    -------
+    float
+        The bandwidth ω [rad/s].
+    """
+    from gp_control.types import Reference
+
+    if not (dt > 0 and math.isfinite(dt)):
+        raise ValueError(f"dt must be a finite control period > 0 s; got {dt!r}")
+    if not (model_error >= 0 and math.isfinite(model_error)):
+        raise ValueError(f"model_error must be a finite relative error >= 0; got {model_error!r}")
+    n = model.n
+    f = np.asarray(getattr(traj, "frequency", np.array([1.0])), dtype=float)
+    f = f[f > 0]
+    period = 1.0 / f.min() if f.size else 1.0
+    ref = Reference(n)
+    d = np.zeros(n)
+    for t in np.linspace(0.0, period, samples):
+        traj.sample(float(t), ref)
+        tau = model.inverse_dynamics(ref.q, ref.v, ref.a)
+        np.maximum(d, np.abs(np.linalg.solve(model.mass_matrix(ref.q), tau)), out=d)
+    need = math.sqrt(model_error * float(d.max()) / BANDWIDTH_TOL)
+    return float(min(max(OMEGA_FLOOR, need), OMEGA_DT_MAX / dt))
 
 
 def stuck_joints(robot, model, traj, omega: float) -> list[str]:
@@ -259,29 +316,33 @@ def run(config: Config, progress: bool = False):
     model = robots.NominalModel(robot)
     if c.model_error > 0:
         model = model.perturbed(c.model_error, c.seed)
-    kp, kd = critically_damped_gains(c.omega, robot.n)
     traj = JointSinusoid.default_for(robot, duration=c.seconds)
     traj.validate(robot, horizon=c.seconds)
+    omega = default_bandwidth(model, traj, c.model_error, c.dt) if c.omega is None else c.omega
+    kp, kd = critically_damped_gains(omega, robot.n)
     ref0 = Reference(robot.n)
     traj.sample(0.0, ref0)
-    ctrl = make_controller(c.controller, model, robot, ref0.q, c.omega, safety=c.safety)
-    if c.friction_feedforward:
+    ctrl = make_controller(c.controller, model, robot, ref0.q, omega, safety=c.safety)
+    held = stuck_joints(robot, model, traj, omega) if c.friction else []
+    feedforward = bool(held) if c.friction_feedforward is None else c.friction_feedforward
+    if feedforward:
         from gp_control.control import FrictionCompensation
 
         ctrl = FrictionCompensation(ctrl, robots.FrictionKernel(robot.friction), velocity="reference")
     events = [(c.payload_time, lambda p: p.set_payload(c.payload))] if c.payload > 0 else []
-    stuck = [] if c.friction_feedforward or not c.friction else stuck_joints(robot, model, traj, c.omega)
+    stuck = [] if feedforward else held
     rec = simulate(plant, ctrl, traj, c.seconds, estimator=c.state, events=events, bounds=BOUNDS,
                    progress=f"{robot.name} sim" if progress else False)
     m = tracking_metrics(rec)
     rec.meta.update({"model_error": c.model_error, "seed": c.seed})
     metrics = {
         "robot": robot.name, "n_joints": robot.n, "joint_names": list(robot.joint_names),
-        "controller": c.controller + (" + friction feedforward" if c.friction_feedforward else ""),
+        "controller": c.controller + (" + friction feedforward" if feedforward else ""),
         "trajectory": "joint_sinusoid", "estimator": rec.meta["estimator"],
-        "kp": kp, "kd": kd, **m,
+        "omega": omega, "kp": kp, "kd": kd, **m,
         "passive_joints": [robot.joint_names[i] for i in np.flatnonzero(~robot.actuated)],
         "friction_stuck_joints": stuck,
+        "friction_feedforward_for": held if feedforward and c.friction_feedforward is None else [],
     }
     faults = [f"{k} {v:g}{u}" for k, v, u in (("torque noise", c.torque_noise, " N m"), ("delay", c.delay, " steps"),
                                              ("payload", c.payload, " kg")) if v]
@@ -290,7 +351,7 @@ def run(config: Config, progress: bool = False):
              + (", " + ", ".join(faults) if faults else ""))
     return Results(
         metrics=metrics,
-        units={"kp": "1/s²", "kd": "1/s"},
+        units={"omega": "rad/s", "kp": "1/s²", "kd": "1/s"},
         keys={"rms_error": "RMS over time of q_d − q per joint (true state)",
               "rms_error_norm": "RMS over time of ‖q_d − q‖",
               "max_error": "max over time of |q_d − q| per joint",
@@ -299,7 +360,10 @@ def run(config: Config, progress: bool = False):
               "chattering": "mean |τ_k − τ_{k−1}| per joint",
               "passive_joints": "joints without an actuator (their torque is 0)",
               "friction_stuck_joints": "joints whose breakaway friction f_s exceeds m_ii ω² A_i, what the law "
-                                       "asks of the joint at an error as large as its swing A_i (see stuck_joints)"},
+                                       "asks of the joint at an error as large as its swing A_i (see stuck_joints)",
+              "friction_feedforward_for": "the joints friction would hold, for which the description's friction "
+                                          "law was fed forward by default",
+              "omega": "closed-loop bandwidth ω of the law (--omega, or default_bandwidth)"},
         figures={"tracking_error.png": lambda: _plot(rec, robot, title)},
         data=rec,
     )
@@ -328,6 +392,9 @@ def report(results) -> str:
     lines += [f"note: {name}'s friction holds it: its breakaway torque exceeds what the law asks at an error as "
               "large as its swing; --friction-feedforward compensates the description's friction"
               for name in m.get("friction_stuck_joints", [])]
+    if m.get("friction_feedforward_for"):
+        lines.append(f"note: friction feedforward on (the description's friction law at q_d dot): its friction "
+                     f"would hold {', '.join(m['friction_feedforward_for'])}; --no-friction-feedforward to leave it off")
     lines += [f"note: {name} is passive; {m['controller'].replace('_', ' ')} cannot act on it (its torque is saturated "
               "to 0)"
               for name in m["passive_joints"]]

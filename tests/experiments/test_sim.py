@@ -117,14 +117,22 @@ def test_runner_state_sources_kalman_beats_backward_differences():
 
 def test_sim_defaults_are_the_bare_computed_torque_loop_bit_for_bit():
     """`gpc sim` with its defaults (controller computed_torque, no safety stack, no fault) is exactly the loop it
-    ran before it took --controller and faults: a bare ComputedTorque on the plain plant (built here by hand)."""
+    ran before it took --controller and faults: a bare ComputedTorque on the plain plant (built here by hand), at
+    ω = 10 (the bandwidth rule's floor for both arms); on wam4, whose joint_4 its friction would hold, with the
+    description's friction fed forward at q̇_d (the default since the friction-feedforward rule)."""
+    from gp_control.control import FrictionCompensation
     from gp_control.experiments import sim
 
     for name in ("iiwa7", "wam4"):
         robot = robots.load(name)
-        rec = sim.run(sim.Config(robot=name, seconds=0.5, seed=4)).data
+        res = sim.run(sim.Config(robot=name, seconds=0.5, seed=4))
+        rec = res.data
+        assert res.metrics["omega"] == 10.0
+        assert res.metrics["friction_feedforward_for"] == ([] if name == "iiwa7" else ["joint_4"])
         plant = robots.Plant(robot, seed=4)
         ctrl = ComputedTorque(robots.NominalModel(robot).perturbed(0.2, 4), *critically_damped_gains(10.0, robot.n))
+        if name == "wam4":
+            ctrl = FrictionCompensation(ctrl, robots.FrictionKernel(robot.friction), velocity="reference")
         ref = simulate(plant, ctrl, JointSinusoid.default_for(robot, duration=0.5), 0.5, estimator="kalman")
         for k in rec.ARRAYS:
             assert np.array_equal(getattr(rec, k), getattr(ref, k)), (name, k)
@@ -133,7 +141,7 @@ def test_sim_defaults_are_the_bare_computed_torque_loop_bit_for_bit():
 def test_sim_controller_option_runs_the_law_of_the_controllers_comparison():
     from gp_control.experiments import sim
 
-    base = dict(robot="wam4", seconds=0.3, safety=True)
+    base = dict(robot="wam4", seconds=0.3, safety=True, friction_feedforward=False)  # the law alone
     ct = sim.run(sim.Config(controller="computed_torque", **base))
     smc = sim.run(sim.Config(controller="sliding_mode", **base))
     assert smc.metrics["controller"] == "sliding_mode" and ct.metrics["controller"] == "computed_torque"
