@@ -202,13 +202,13 @@ def default_bandwidth(model, traj, model_error: float, dt: float, samples: int =
     acceleration disturbance of up to :math:`d_i = \varepsilon\,\max_t |\hat M^{-1}\hat\tau(q_d, \dot q_d,
     \ddot q_d)|_i` and, with the double pole at −ω, a quasi-static error :math:`d_i/\omega^2`. The rule is
 
-    .. math:: \omega = \min\big(\max(10,\ \max_i \sqrt{d_i / e_{tol}}),\ 0.05/\Delta t\big),
+    .. math:: \omega = \max\big(10,\ \min(\max_i \sqrt{d_i / e_{tol}},\ 0.05/\Delta t)\big),
               \qquad e_{tol} = 0.05\ \text{rad}
 
     over one period of the slowest joint of the reference (``samples`` points). A light link carrying a heavy
     load (a vendor's wrist: M̂_ii ~ 1e-3 kg·m² against 0.1 N·m of gravity) needs a stiffer loop than a heavy arm;
     the floor 10 rad/s is the former fixed default, and the cap keeps ω·Δt ≤ 0.05 (the zero-order hold's lag
-    ω Δt / 2 under 1.5°). With an exact model (ε = 0) the rule is the floor.
+    ω Δt / 2 under 1.5°) but never below the floor. With an exact model (ε = 0) the rule is the floor.
 
     Parameters
     ----------
@@ -228,12 +228,38 @@ def default_bandwidth(model, traj, model_error: float, dt: float, samples: int =
     float
         The bandwidth ω [rad/s].
     """
-    from gp_control.types import Reference
-
     if not (dt > 0 and math.isfinite(dt)):
         raise ValueError(f"dt must be a finite control period > 0 s; got {dt!r}")
     if not (model_error >= 0 and math.isfinite(model_error)):
         raise ValueError(f"model_error must be a finite relative error >= 0; got {model_error!r}")
+    d = inverse_dynamics_acceleration(model, traj, samples)
+    need = math.sqrt(model_error * float(d.max()) / BANDWIDTH_TOL)
+    return float(max(OMEGA_FLOOR, min(need, OMEGA_DT_MAX / dt)))
+
+
+def inverse_dynamics_acceleration(model, traj, samples: int = 64) -> np.ndarray:
+    r"""Per joint :math:`\max_t |\hat M^{-1}(q_d)\,\hat\tau(q_d, \dot q_d, \ddot q_d)|` over one period of ``traj``.
+
+    A relative model error ε times this is the acceleration disturbance :func:`default_bandwidth` sizes ω for.
+
+    Parameters
+    ----------
+    model : robots.NominalModel
+        The controller's model.
+    traj : gp_control.trajectories.JointSinusoid
+        The reference; its ``frequency`` (when it has one) sets the period (slowest joint), else 1 s.
+    samples : int, optional
+        Points of the reference where the inverse dynamics is evaluated, >= 2.
+
+    Returns
+    -------
+    numpy.ndarray
+        The maximum per joint, shape ``(n,)`` [rad/s²].
+    """
+    from gp_control.types import Reference
+
+    if not (isinstance(samples, int) and samples >= 2):
+        raise ValueError(f"samples must be an integer >= 2; got {samples!r}")
     n = model.n
     f = np.asarray(getattr(traj, "frequency", np.array([1.0])), dtype=float)
     f = f[f > 0]
@@ -244,8 +270,7 @@ def default_bandwidth(model, traj, model_error: float, dt: float, samples: int =
         traj.sample(float(t), ref)
         tau = model.inverse_dynamics(ref.q, ref.v, ref.a)
         np.maximum(d, np.abs(np.linalg.solve(model.mass_matrix(ref.q), tau)), out=d)
-    need = math.sqrt(model_error * float(d.max()) / BANDWIDTH_TOL)
-    return float(min(max(OMEGA_FLOOR, need), OMEGA_DT_MAX / dt))
+    return d
 
 
 def stuck_joints(robot, model, traj, omega: float) -> list[str]:
