@@ -68,10 +68,15 @@ def run_one(name: str, urdf: Path, seconds: float, out: Path, extra: list[str]) 
     notices = [line for line in proc.stderr.splitlines() if "gripper joint" in line]
     if proc.returncode == 0:
         m = json.loads((out / name / "metrics.json").read_text())
-        row.update(n=m["n_joints"], rms=m["rms_error_norm"], complete=m.get("complete"))
+        row.update(n=m["n_joints"], rms=m["rms_error_norm"], complete=m.get("complete"), omega=m.get("omega"),
+                   friction_feedforward_for=m.get("friction_feedforward_for", []))
         row["verdict"] = "tracks" if m["rms_error_norm"] <= GOAL else "does NOT track"
-        if notices:
-            row["verdict"] += " (gripper locked)"
+        extras = (["gripper locked"] if notices else []) + (
+            [f"ω {row['omega']:.3g} rad/s"] if row["omega"] is not None else []) + (
+            ["friction feedforward: " + ", ".join(row["friction_feedforward_for"])]
+            if row["friction_feedforward_for"] else [])
+        if extras:
+            row["verdict"] += " (" + "; ".join(extras) + ")"
     else:
         row["verdict"] = (errors[-1] if errors else proc.stderr.strip().splitlines()[-1])[len("gpc: error: "):]
     return row
