@@ -32,6 +32,7 @@ def test_light_wrist_with_friction_tracks_under_the_defaults_within_the_gain_bou
     assert m["omega"] > sim.OMEGA_FLOOR                       # the light wrist raised the bandwidth
     assert np.allclose(m["kp"], m["omega"] ** 2)
     assert m["friction_feedforward_for"] == ["wrist"]         # its friction would hold it at that bandwidth
+    assert "friction feedforward on" in sim.report(res) and "would hold wrist" in sim.report(res)
     bound = 0.2 * d / np.asarray(m["kp"])
     assert np.all(np.asarray(m["rms_error"]) <= bound), (m["rms_error"], bound)
     assert m["rms_error_norm"] <= np.sqrt(robot.n) * sim.BANDWIDTH_TOL
