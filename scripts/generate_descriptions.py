@@ -5,6 +5,10 @@ Run ``python scripts/generate_descriptions.py`` to regenerate. The URDF files ar
 reflected rotor inertia (armature), the plant's friction law, encoder resolution, home posture and the
 end-effector frame. Source of every number: ../shared/reference/robots.md; values marked "chosen" are
 plausible choices where the data sheet is silent.
+
+The sidecars' ``presets`` block (per-experiment start postures, motions and gains, read by the experiments; see
+the "Your own robot" sections of the experiment pages) is experiment data, not a description: it is edited in the
+sidecar itself, and regenerating a sidecar keeps the shipped file's block as it is (:func:`write_sidecar`).
 """
 from __future__ import annotations
 
@@ -15,6 +19,18 @@ from pathlib import Path
 import numpy as np
 
 OUT = Path(__file__).resolve().parents[1] / "robots" / "descriptions"
+#: Where the shipped sidecars are read for their ``presets`` block (fixed: ``OUT`` may point elsewhere).
+SHIPPED = Path(__file__).resolve().parents[1] / "robots" / "descriptions"
+
+
+def write_sidecar(name: str, side: dict) -> None:
+    """Write ``OUT/<name>.json``, keeping the ``presets`` block of the shipped sidecar of that name (if any)."""
+    shipped = SHIPPED / f"{name}.json"
+    if shipped.is_file():
+        presets = json.loads(shipped.read_text()).get("presets")
+        if presets is not None:
+            side = {**side, "presets": presets}
+    (OUT / f"{name}.json").write_text(json.dumps(side, indent=2) + "\n")
 
 
 def _fmt(v) -> str:
@@ -144,7 +160,7 @@ def iiwa7():
                        "per-joint values; the motor inertia is the armature above",
         },
     }
-    (OUT / "iiwa7.json").write_text(json.dumps(side, indent=2) + "\n")
+    write_sidecar("iiwa7", side)
 
 
 def pendubot():
@@ -189,7 +205,7 @@ def pendubot():
             "counts_per_rev": "chosen: 14-bit optical encoders",
         },
     }
-    (OUT / "pendubot.json").write_text(json.dumps(side, indent=2) + "\n")
+    write_sidecar("pendubot", side)
 
 
 def wam4():
@@ -256,7 +272,7 @@ def wam4():
             "q_center": "centre of the thesis' exploration trajectories",
         },
     }
-    (OUT / "wam4.json").write_text(json.dumps(side, indent=2) + "\n")
+    write_sidecar("wam4", side)
 
 
 if __name__ == "__main__":

@@ -112,7 +112,8 @@ def test_description_errors(tmp_path):
 
 
 def test_descriptions_are_generated_from_the_script(tmp_path, monkeypatch):
-    """The shipped URDF/JSON files are exactly what scripts/generate_descriptions.py writes (no hand edits)."""
+    """The shipped URDF/JSON files are exactly what scripts/generate_descriptions.py writes (no hand edits; the
+    sidecars' ``presets`` block is experiment data the script carries over unchanged)."""
     import importlib.util
     from pathlib import Path
 
