@@ -40,14 +40,15 @@ class Config(ExperimentConfig):
     budgets : tuple of int, optional
         Dictionary budgets M.
     robot : str, optional
-        Robot whose online-fbl run is replayed (a shipped name or a description path).
+        Robot whose online-fbl run is replayed: a shipped name, a sidecar .json or a .urdf/.xml file.
     seconds : float, optional
         Simulated time of the real-time-factor run [s]. Full run: ``16.0``; quick run: ``4.0``.
     """
     steps: int = param(12000, "recorded steps replayed through the controller (1 ms each)", lo=1000, hi=10 ** 6,
                        quick=2000)
     budgets: tuple[int, ...] = param((100, 300), "dictionary budgets M", lo=10, hi=5000)
-    robot: str = param("iiwa7", "robot whose online-fbl run is replayed (a shipped name or a description path)")
+    robot: str = param("iiwa7", "robot whose online-fbl run is replayed: a shipped name, a sidecar .json or a "
+                                ".urdf/.xml file")
     seconds: float = param(16.0, "simulated time of the real-time-factor run", unit="s", lo=1.0, hi=600.0,
                            quick=4.0)
 
@@ -115,10 +116,10 @@ def run(config: Config, progress: bool = False):
     c = config
     fc = fbl.Config(quick=c.quick, seed=c.seed, robustness=False, robot=c.robot)
     with threadpool_limits(1):
-        setup = fbl._Setup(fc)
+        setup = fbl.Setup(fc)
         model, hyper = setup.seed(c.seed)
         seconds = c.steps * 1e-3
-        traj = fbl.trajectory(setup.robot, fbl.variants_of(setup.robot)[0], seconds)
+        traj = setup.motion(seconds=seconds)
         rec, _, _ = fbl.run_learning(setup, traj, kind="learned", seed=c.seed, seconds=seconds, progress=progress)
         data = (rec.q_meas, rec.q_d, rec.v_d, rec.a_d, rec.tau_applied)
         design = setup.design()
@@ -138,7 +139,7 @@ def run(config: Config, progress: bool = False):
         nominal = setup.stack(model, hyper, design, enabled=False)
         lat_n, per_n = _replay(nominal, data, rec.t)
         # the whole learning experiment (plant included), the learned run with the experiment's defaults
-        traj_rt = fbl.trajectory(setup.robot, fbl.variants_of(setup.robot)[0], c.seconds)
+        traj_rt = setup.motion(seconds=c.seconds)
         _, _, wall = fbl.run_learning(setup, traj_rt, kind="learned", seed=c.seed, seconds=c.seconds)
         _, _, wall_s = fbl.run_learning(setup, traj_rt, kind="learned", seed=c.seed, seconds=c.seconds,
                                         learner="structured")

@@ -6,6 +6,7 @@ from gp_control.trajectories.quintic import Quintic
 from gp_control.trajectories.sinusoid import JointSinusoid
 from gp_control.trajectories.task_space import CartesianCircle, CartesianFigureEight, TaskSpaceTrajectory
 from gp_control.trajectories.trapezoid import SmoothTrapezoid
+from gp_control.trajectories.spec import TrajectorySpec, load_spec
 
 __all__ = [
     "COSINE_CLASSES",
@@ -19,6 +20,8 @@ __all__ = [
     "SWEVERS_WAM",
     "SmoothTrapezoid",
     "TaskSpaceTrajectory",
+    "TrajectorySpec",
+    "load_spec",
     "sample_grid",
     "validate_trajectory",
 ]

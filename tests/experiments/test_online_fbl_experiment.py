@@ -60,7 +60,11 @@ def test_payload_recovery_metric_on_a_known_signal():
 
 
 def test_loop_bench_structure():
-    res = LB.run(LB.Config(quick=True, steps=1000, budgets=(20,), seconds=1.0))
+    """On a bare URDF (no sidecar: the motion follows the limits rule), as ``gpc bench loop --robot FILE``."""
+    import robots
+
+    urdf = robots.load("iiwa7").description_path
+    res = LB.run(LB.Config(quick=True, steps=1000, budgets=(20,), seconds=1.0, robot=str(urdf)))
     m = res.metrics
     for key in ("latency_us", "period_us"):
         assert set(m[key]) == {"M20"} and {"median", "p99"} <= set(m[key]["M20"])
@@ -94,3 +98,86 @@ def test_wam_with_the_structured_learner_reports_its_friction(tmp_path):
     assert "learned_friction.png" in res.figures
     for name, make in res.figures.items():
         assert not unlabeled_axes(make()), name
+
+
+# ------------------------------------------------------------------------------------------------ robot data, files
+def _bare(tmp_path, preset=None):
+    """The iiwa's sidecar copied beside its URDF, with ``preset`` as its online_fbl block (None: no block)."""
+    import json
+    import shutil
+
+    import robots
+
+    urdf = robots.load("iiwa7").description_path
+    side = json.loads((urdf.parent / "iiwa7.json").read_text())
+    side.pop("presets", None)
+    if preset is not None:
+        side["presets"] = {"online_fbl": preset}
+    shutil.copy(urdf, tmp_path / urdf.name)
+    (tmp_path / "arm.json").write_text(json.dumps(side))
+    return robots.load(str(tmp_path / "arm.json"))
+
+
+def test_the_test_motion_is_the_sidecars_preset_or_the_limits_rule(tmp_path):
+    import robots
+
+    iiwa = robots.load("iiwa7")
+    A, f, c, published = X.motion(iiwa)
+    pre = iiwa.extras["presets"]["online_fbl"]
+    assert published and A.tolist() == pre["amplitude"] and f.tolist() == pre["frequency"]
+    assert c.tolist() == list(iiwa.q_home) and X.variants_of(iiwa) == ("six", "all")
+    assert X.trajectory(iiwa, "six", 4.0).amplitude[0, 6] == 0.0          # the preset's resting joint
+    bare = _bare(tmp_path)                                                  # no preset: the documented rule
+    A, f, c, published = X.motion(bare)
+    assert not published and X.variants_of(bare) == ("all",)
+    assert np.allclose(A, np.minimum(0.15 * (bare.q_max - bare.q_min), 0.6))
+    assert f.tolist() == [0.25, 0.5] * 3 + [0.25] and np.allclose(c, 0.5 * (bare.q_min + bare.q_max))
+    own = _bare(tmp_path, {"amplitude": [0.1] * 7, "frequency": [0.2] * 7, "center": "center"})
+    assert X.motion(own)[0].tolist() == [0.1] * 7 and X.Setup(X.Config(quick=True, robot=str(tmp_path / "arm.json"),
+                                                                      robustness=False)).period == pytest.approx(5.0)
+
+
+def test_a_trajectory_file_sets_the_motion_and_the_scored_period(tmp_path):
+    p = tmp_path / "m.yaml"
+    p.write_text("kind: multisine\namplitude: [0.2, 0.1, 0, 0.2, 0, 0.1, 0]\n"
+                 "frequency: [0.2, 0.4, 0, 0.2, 0, 0.4, 0]\n")
+    setup = X.Setup(X.Config(quick=True, trajectory=str(p), robustness=False))
+    assert setup.period == pytest.approx(5.0) and setup.variants == ("file",)
+    assert setup.describe()["source"] == "file" and setup.moving().tolist() == [True, True, False, True, False,
+                                                                                 True, False]
+    tr = setup.motion(seconds=10.0)
+    assert tr.duration == 10.0
+
+
+def test_a_bad_trajectory_file_is_a_config_error_naming_the_flag_and_the_joint(tmp_path):
+    from gp_control.experiments.config import ConfigError
+
+    p = tmp_path / "m.yaml"
+    p.write_text("kind: multisine\namplitude: [0, 0, 0, 0, 0, 0, 2.5]\nfrequency: [0, 0, 0, 0, 0, 0, 1.0]\n")
+    setup = X.Setup(X.Config(quick=True, trajectory=str(p), robustness=False))
+    with pytest.raises(ConfigError) as e:
+        setup.motion()
+    assert "trajectory" in str(e.value) and setup.robot.joint_names[6] in str(e.value) and "t = " in str(e.value)
+    with pytest.raises(ConfigError, match="trajectory"):
+        X.Setup(X.Config(quick=True, trajectory=str(tmp_path / "missing.yaml")))
+    q = tmp_path / "slow.yaml"           # two periods of 10 s do not fit the 16 s of a full run with the studies
+    q.write_text("kind: multisine\namplitude: [0.1, 0, 0, 0, 0, 0, 0]\nfrequency: [0.1, 0, 0, 0, 0, 0, 0]\n")
+    with pytest.raises(ConfigError, match="seconds"):
+        X.Setup(X.Config(trajectory=str(q)))
+
+
+def test_the_report_of_an_arm_without_friction_prints():
+    """A vendor URDF has no friction: the learned friction's relative errors are undefined (None) and the
+    report says so instead of failing."""
+    from gp_control.experiments.results import Results
+
+    m = {"joint_names": ["a", "b"], "robot": "arm", "learner": "structured", "improvement_last_period": 12.0,
+         "realtime_factor": 1.0,
+         "learned_friction": {"estimate": {k: [0.0, 0.0] for k in ("viscous", "coulomb", "static")},
+                              "true": {k: [0.0, 0.0] for k in ("viscous", "coulomb", "static")},
+                              "worst_relative_error_moving": {"viscous": None, "coulomb": None}}}
+    for kind in X.RUNS:
+        m[kind] = {"rms_error_norm": 1e-3, "last_period_rms_error_norm": 1e-3, "max_error": [1e-3, 2e-3],
+                   "wall_s": 1.0}
+    text = X.report(Results(metrics=m))
+    assert "viscous -" in text and "12.0x" in text
