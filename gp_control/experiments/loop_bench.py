@@ -91,6 +91,25 @@ def _replay(stack, data, t):
     return lat, per
 
 
+def _time_modes(setup, c, model, design, data, t):
+    """Latency and period of every dictionary mode and budget over the recorded steps (the dictionary filled by a
+    first replay); the last mode's raw timings are kept for ``data.npz``."""
+    results, sizes = {}, {}
+    modes = (("shared", True, "gp", 1), ("ard", False, "gp", 1), ("structured", True, "structured", 1),
+             (f"structured, every {STRUCTURED_EVERY}", True, "structured", STRUCTURED_EVERY))
+    for mode, share, learner, every in modes:
+        h = setup.seed(c.seed, shared=share, learner=learner)[1]   # each mode its own fit, same excitation
+        for M in c.budgets:
+            stack = setup.stack(model, h, design, budget=M, share_dictionary=share, novelty_threshold=FILL_NOVELTY,
+                                learner=learner, every=every)
+            _replay(stack, data, t)                 # fill the dictionary
+            lat, per = _replay(stack, data, t)
+            key = f"M{M}"
+            results.setdefault(mode, {})[key] = {"latency_us": _pct(lat), "period_us": _pct(per)}
+            sizes.setdefault(mode, {})[key] = list(stack.gp.size)
+    return results, sizes, (lat, per)
+
+
 def run(config: Config, progress: bool = False):
     """Time the control loop's parts.
 
@@ -123,19 +142,7 @@ def run(config: Config, progress: bool = False):
         rec, _, _ = fbl.run_learning(setup, traj, kind="learned", seed=c.seed, seconds=seconds, progress=progress)
         data = (rec.q_meas, rec.q_d, rec.v_d, rec.a_d, rec.tau_applied)
         design = setup.design()
-        results, sizes = {}, {}
-        modes = (("shared", True, "gp", 1), ("ard", False, "gp", 1), ("structured", True, "structured", 1),
-                 (f"structured, every {STRUCTURED_EVERY}", True, "structured", STRUCTURED_EVERY))
-        for mode, share, learner, every in modes:
-            h = setup.seed(c.seed, shared=share, learner=learner)[1]   # each mode its own fit, same excitation
-            for M in c.budgets:
-                stack = setup.stack(model, h, design, budget=M, share_dictionary=share, novelty_threshold=FILL_NOVELTY,
-                                    learner=learner, every=every)
-                _replay(stack, data, rec.t)                 # fill the dictionary
-                lat, per = _replay(stack, data, rec.t)
-                key = f"M{M}"
-                results.setdefault(mode, {})[key] = {"latency_us": _pct(lat), "period_us": _pct(per)}
-                sizes.setdefault(mode, {})[key] = list(stack.gp.size)
+        results, sizes, (lat, per) = _time_modes(setup, c, model, design, data, rec.t)
         nominal = setup.stack(model, hyper, design, enabled=False)
         lat_n, per_n = _replay(nominal, data, rec.t)
         # the whole learning experiment (plant included), the learned run with the experiment's defaults
