@@ -30,8 +30,8 @@ targets of the GP, this target does not depend on the correction that was applie
 one fixed linear relation, so no fixed-point iteration is needed. ``sat`` clips to ±τ_max (the actuator limit the
 plant applies; without it a saturated step reads as a torque that never acted). Why the rigid-body columns: the
 rigid-body error of a ±20 % model is not orthogonal to the friction features on a real motion; without its
-columns, regressing the residual on Φ alone biases the friction (measured on the WAM: viscous 1.10 for 1.0 on
-joint 2, 0.38 for 0.5 on joint 3); with them both are recovered to ~1 %.
+columns, regressing the residual on Φ alone biases the friction (measured on the shipped 4-DoF arm in ``gpc run
+online-fbl``: viscous 1.10 for 1.0 on joint 2, 0.38 for 0.5 on joint 3); with them both are recovered to ~1 %.
 
 The estimate is Bayesian linear regression, computed recursively (RLS in Kalman form, :class:`RecursiveLeastSquares`):
 prior θ ~ N(0, P₀) (the nominal model, no friction), noise variance per joint, exponential forgetting bounded by

@@ -42,9 +42,9 @@ The learner sees :math:`a_k = u_k + \varepsilon_k` (known: the law's outputs) an
   :math:`\varepsilon^*(q_k, \dot q_k, \ddot q_k) = a_k - \ddot q_k` exactly: every sample is a sample of the one
   fixed function ε*, whatever ε was applied. But the law queries at u, the data sit at q̈, and q̈ ≠ u until
   learning has converged: the queries leave the data manifold, the posterior returns to the prior there, the
-  correction fades, the error grows and pushes the queries further away. Measured on the iiwa (``gpc run
-  online-fbl``, even with exact accelerations as targets): the error falls in the first period, then climbs
-  back to the nominal level. Kept as an option because it is the textbook inverse-dynamics pairing.
+  correction fades, the error grows and pushes the queries further away. Measured in ``gpc run
+  online-fbl`` (default robot, even with exact accelerations as targets): the error falls in the first period,
+  then climbs back to the nominal level. Kept as an option because it is the textbook inverse-dynamics pairing.
 
 Wrong targets, kept for the tests that show they fail (``target``):
 

@@ -113,7 +113,8 @@ class StructuredLearner:
     step leave θ as it is along that row). A resting joint's friction is static and set-valued (any torque up to
     breakaway), so its residual r_i = sat(τ_i) − ÎD_i is the torque the controller applied, not a property of the
     parameters: learned from, it feeds the structured torque back into its own target and integrates the
-    command (joint 7 of the iiwa, at rest in the paper's task, crept from 0.005° to 0.07° peak error).
+    command (``gpc run online-fbl``: the 7th joint of the default robot, at rest in the paper's task, went
+    from 0.005° to 0.07° peak error).
 
     Parameters
     ----------
