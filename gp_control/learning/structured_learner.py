@@ -108,14 +108,6 @@ class StructuredLearner:
 
     A :class:`~gp_control.types.Learner`; the first ``skip`` steps are skipped as by the GP learner.
 
-    The row of a joint the reference holds at rest at that step (q̇_d = q̈_d = 0, exactly: a joint the motion does
-    not move, not a reversal) is left out of the update (its row of h and of r set to 0, which makes the RLS
-    step leave θ as it is along that row). A resting joint's friction is static and set-valued (any torque up to
-    breakaway), so its residual r_i = sat(τ_i) − ÎD_i is the torque the controller applied, not a property of the
-    parameters: learned from, it feeds the structured torque back into its own target and integrates the
-    command (``gpc run online-fbl``: the 7th joint of the default robot, at rest in the paper's task, went
-    from 0.005° to 0.07° peak error).
-
     Parameters
     ----------
     gp_learner : gp_control.learning.OnlineGPLearner
@@ -148,13 +140,6 @@ class StructuredLearner:
         self.every, self.enabled, self.skip = int(every), bool(enabled), gp_learner.skip
         self._tau_ring = np.zeros((self.lag + 1, self.n))
         self._tau_rows = [self._tau_ring[i] for i in range(self.lag + 1)]
-        # 1.0 where the joint's row is used, 0.0 where the reference held it at rest (q̇_d = q̈_d = 0) at that step
-        self._keep_ring = np.ones((self.lag + 1, self.n))
-        self._keep_rows = [self._keep_ring[i] for i in range(self.lag + 1)]
-        self._keep_cols = [row[:, None] for row in self._keep_rows]
-        self._moving = np.zeros(self.n, dtype=bool)
-        self._still = np.zeros(self.n, dtype=bool)
-        self._rest_at = np.zeros(self.lag + 1, dtype=bool)   # some joint at rest at that step
         self.H = basis.new_matrix()
         self.r = np.zeros(self.n)
         self._id = np.zeros(self.n)
@@ -176,8 +161,6 @@ class StructuredLearner:
         """
         self.gp_learner.begin_trial(trial)
         self._tau_ring.fill(0.0)
-        self._keep_ring.fill(1.0)
-        self._rest_at.fill(False)
         self.updates = self.rejected = 0
 
     def observe(self, k: int, state, ref, u, tau) -> None:
@@ -199,16 +182,10 @@ class StructuredLearner:
             The torque command sent to the plant at step ``k`` [N·m].
         """
         self.gp_learner.observe(k, state, ref, u, tau)
-        i = k % (self.lag + 1)
-        row = self._tau_rows[i]
+        row = self._tau_rows[k % (self.lag + 1)]
         np.copyto(row, tau)
         if self.tau_max is not None:
             np.clip(row, -self.tau_max, self.tau_max, out=row)   # sat(τ_k)
-        np.not_equal(ref.v, 0.0, out=self._moving)
-        np.not_equal(ref.a, 0.0, out=self._still)
-        np.logical_or(self._moving, self._still, out=self._moving)      # the reference moves the joint at k
-        np.copyto(self._keep_rows[i], self._moving)
-        self._rest_at[i] = not self._moving.all()
         j = k - self.lag
         if not self.enabled or j < self.skip or not self.smoother.ready or (j - self.skip) % self.every:
             return
@@ -216,9 +193,6 @@ class StructuredLearner:
         self.model.inverse_dynamics(s.q, s.v, s.a, self._id)     # M̂ ã + n̂
         np.subtract(self._tau_rows[j % (self.lag + 1)], self._id, out=self.r)   # r = sat(τ_j) − ÎD
         self.basis.fill(s.q, s.v, s.a, s.v, self.H)
-        if self._rest_at[j % (self.lag + 1)]:     # rows of joints held at rest carry no information (docstring)
-            np.multiply(self.H, self._keep_cols[j % (self.lag + 1)], out=self.H)
-            np.multiply(self.r, self._keep_rows[j % (self.lag + 1)], out=self.r)
         if not (math.isfinite(float(self.r.dot(self.r))) and math.isfinite(float(np.add.reduce(self.H, None)))):
             self.rejected += 1
             return
