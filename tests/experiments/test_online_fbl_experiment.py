@@ -130,8 +130,11 @@ def test_the_test_motion_is_the_sidecars_preset_or_the_limits_rule(tmp_path):
     bare = _bare(tmp_path)                                                  # no preset: the documented rule
     A, f, c, published = X.motion(bare)
     assert not published and X.variants_of(bare) == ("all",)
-    assert np.allclose(A, np.minimum(0.15 * (bare.q_max - bare.q_min), 0.6))
     assert f.tolist() == [0.25, 0.5] * 3 + [0.25] and np.allclose(c, 0.5 * (bare.q_min + bare.q_max))
+    w = 2 * np.pi * f           # the documented rule: range share, cap, and 80 % of the speed limit at the peak
+    assert np.allclose(A, np.minimum.reduce([0.15 * (bare.q_max - bare.q_min), np.full(7, 0.6),
+                                             0.8 * np.asarray(bare.v_max) / w]))
+    assert np.max(A * w / np.asarray(bare.v_max)) <= 0.8 + 1e-12 and A[1] < 0.6     # joint 2: 1.71 rad/s binds
     own = _bare(tmp_path, {"amplitude": [0.1] * 7, "frequency": [0.2] * 7, "center": "center"})
     assert X.motion(own)[0].tolist() == [0.1] * 7 and X.Setup(X.Config(quick=True, robot=str(tmp_path / "arm.json"),
                                                                       robustness=False)).period == pytest.approx(5.0)

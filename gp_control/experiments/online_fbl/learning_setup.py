@@ -6,8 +6,9 @@ when there is one, else from the joint limits by the rule below (:func:`motion`)
 * ``amplitude`` [rad], ``frequency`` [Hz] per joint; ``center``: ``"home"`` (``q_home``), ``"center"``
   (``q_center``) or a posture; ``at_rest``: the joints held still in the ``six`` variant (the paper's task);
   ``far_offset`` [rad]: the posture offset of the far-from-data study; ``source``: where the values come from.
-* The rule (no preset, e.g. a vendor URDF): about ``q_center``, amplitude min(15 % of the joint range, 0.6 rad),
-  0.25 Hz on the 1st, 3rd, … joint and 0.5 Hz on the others (period 4 s); far-from-data offset 15 % of each
+* The rule (no preset, e.g. a vendor URDF): about ``q_center``, 0.25 Hz on the 1st, 3rd, … joint and 0.5 Hz on
+  the others (period 4 s), amplitude min(15 % of the joint range, 0.6 rad, 0.8 v_max/ω, 0.8 a_max/ω²) with
+  ω = 2πf (the peak speed and acceleration within 80 % of the limits); far-from-data offset 15 % of each
   range, alternating in sign, the last joint not moved; every joint moves (variant ``all`` only).
 
 A ``--trajectory`` file (:mod:`gp_control.trajectories.spec`) replaces the test motion; the scored period is the
@@ -22,6 +23,7 @@ from gp_control.trajectories.spec import common_period
 #: period of the rule's motion (0.25 and 0.5 Hz) [s]
 PERIOD = 4.0
 RULE_RANGE_SHARE, RULE_CAP, RULE_FREQUENCIES = 0.15, 0.6, (0.25, 0.5)
+RULE_LIMIT_SHARE = 0.8   # share of the speed and acceleration limits the rule's peaks may use
 
 __all__ = ["PERIOD", "at_rest", "common_period", "default_hyperparameters", "excitation_trajectory", "far_offset",
            "motion", "scaled_hyperparameters", "trajectory", "variants_of"]
@@ -72,8 +74,11 @@ def motion(robot):
             raise ValueError(f"presets.online_fbl of {robot.name}: amplitude and frequency need {n} entries; got "
                              f"{A.shape} and {f.shape}")
         return A, f, _posture(robot, p.get("center"), "home"), True
-    A = np.minimum(RULE_RANGE_SHARE * np.asarray(robot.q_range, float), RULE_CAP)
     f = np.array([RULE_FREQUENCIES[i % 2] for i in range(n)])
+    w = 2 * np.pi * f
+    A = np.minimum(RULE_RANGE_SHARE * np.asarray(robot.q_range, float), RULE_CAP)
+    A = np.minimum(A, RULE_LIMIT_SHARE * np.asarray(robot.v_max, float) / w)          # peak speed A ω
+    A = np.minimum(A, RULE_LIMIT_SHARE * np.asarray(robot.accel_max, float) / w ** 2)  # peak acceleration A ω²
     return A, f, np.array(robot.q_center, float), False
 
 
