@@ -306,6 +306,28 @@ def stuck_joints(robot, model, traj, omega: float) -> list[str]:
     return [robot.joint_names[i] for i in np.flatnonzero(held)]
 
 
+def _control_law(c: Config, robot, model, traj, omega: float):
+    """The chosen law at bandwidth ``omega``, wrapped in the description's friction feedforward when it applies.
+
+    Returns ``(controller, held, feedforward)``: the joints friction would hold (:func:`stuck_joints`) and whether
+    the feedforward is on (``--friction-feedforward``, or by default when ``held`` is not empty).
+    """
+    import robots
+    from gp_control.experiments.controllers import make_controller
+    from gp_control.types import Reference
+
+    ref0 = Reference(robot.n)
+    traj.sample(0.0, ref0)
+    ctrl = make_controller(c.controller, model, robot, ref0.q, omega, safety=c.safety)
+    held = stuck_joints(robot, model, traj, omega) if c.friction else []
+    feedforward = bool(held) if c.friction_feedforward is None else c.friction_feedforward
+    if feedforward:
+        from gp_control.control import FrictionCompensation
+
+        ctrl = FrictionCompensation(ctrl, robots.FrictionKernel(robot.friction), velocity="reference")
+    return ctrl, held, feedforward
+
+
 def run(config: Config, progress: bool = False):
     """One closed-loop run of the chosen law.
 
@@ -325,12 +347,10 @@ def run(config: Config, progress: bool = False):
     """
     import robots
     from gp_control.control import critically_damped_gains
-    from gp_control.experiments.controllers import make_controller
     from gp_control.experiments.metrics import tracking_metrics
     from gp_control.experiments.results import Results
     from gp_control.experiments.runner import simulate
     from gp_control.trajectories import JointSinusoid
-    from gp_control.types import Reference
 
     c = config
     robot = load_robot(c)
@@ -345,15 +365,7 @@ def run(config: Config, progress: bool = False):
     traj.validate(robot, horizon=c.seconds)
     omega = default_bandwidth(model, traj, c.model_error, c.dt) if c.omega is None else c.omega
     kp, kd = critically_damped_gains(omega, robot.n)
-    ref0 = Reference(robot.n)
-    traj.sample(0.0, ref0)
-    ctrl = make_controller(c.controller, model, robot, ref0.q, omega, safety=c.safety)
-    held = stuck_joints(robot, model, traj, omega) if c.friction else []
-    feedforward = bool(held) if c.friction_feedforward is None else c.friction_feedforward
-    if feedforward:
-        from gp_control.control import FrictionCompensation
-
-        ctrl = FrictionCompensation(ctrl, robots.FrictionKernel(robot.friction), velocity="reference")
+    ctrl, held, feedforward = _control_law(c, robot, model, traj, omega)
     events = [(c.payload_time, lambda p: p.set_payload(c.payload))] if c.payload > 0 else []
     stuck = [] if feedforward else held
     rec = simulate(plant, ctrl, traj, c.seconds, estimator=c.state, events=events, bounds=BOUNDS,
