@@ -7,11 +7,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from gp_control.experiments.config import ExperimentConfig, param
+from gp_control.experiments.robot_presets import robot_spec_error
 from gp_control.experiments.controllers import CONTROLLERS
 from gp_control.experiments.runner import PhysicalBounds
 
@@ -42,17 +42,6 @@ def _lock_spec(v: tuple | None) -> str | None:
     return None
 
 
-def _robot_spec(v: str) -> str | None:
-    import robots
-
-    if v in robots.SHIPPED:
-        return None
-    p = Path(v)
-    if p.suffix.lower() in (".urdf", ".xml") and p.is_file():
-        return None
-    return (f"must be a shipped robot ({', '.join(robots.SHIPPED)}) or an existing .urdf/.xml file; got {v!r}")
-
-
 @dataclass(frozen=True)
 class Config(ExperimentConfig):
     """Options of ``gpc sim``: one ``--flag`` per field, validated at construction.
@@ -66,7 +55,7 @@ class Config(ExperimentConfig):
     seed : int, optional
         Seed of the model perturbation, encoder noise and random choices.
     robot : str, optional
-        Shipped robot name or path to a URDF/MJCF file.
+        Shipped robot name or path to a sidecar .json or URDF/MJCF file.
     lock : tuple of str or None, optional
         URDF joints to lock, JOINT=VALUE each (end-of-chain grippers: at 0 without it).
     ee_frame : str or None, optional
@@ -103,7 +92,8 @@ class Config(ExperimentConfig):
     payload_time : float, optional
         When the payload is attached [s].
     """
-    robot: str = param("iiwa7", "shipped robot name or path to a URDF/MJCF file", check=_robot_spec)
+    robot: str = param("iiwa7", "shipped robot name or path to a sidecar .json or URDF/MJCF file",
+                            check=robot_spec_error)
     lock: tuple[str, ...] | None = param(None, "URDF joints to lock, JOINT=VALUE each (end-of-chain grippers: at 0 "
                                                "without it)", check=_lock_spec,
                                          nullable=True)
