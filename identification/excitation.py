@@ -53,54 +53,48 @@ __all__ = ["ExcitationLimits", "FourierDesign", "ExcitationResult", "ExcitationF
            "condition_numbers", "scaled_condition"]
 
 
-@dataclass(frozen=True)
-class ExcitationLimits:
-    """Limits an excitation must respect (per joint).
+class ExcitationLimits(Limits):
+    """Limits an excitation must respect (per joint): a :class:`gp_control.trajectories.Limits` that is feasible.
 
-    q_lo ≤ q ≤ q_hi [rad], ``|q̇| ≤ v_max`` [rad/s], ``|q̈| ≤ a_max`` [rad/s²]. Construction validates them and names
-    the first infeasible joint.
+    q_min ≤ q ≤ q_max [rad], ``|q̇| ≤ v_max`` [rad/s], ``|q̈| ≤ a_max`` [rad/s²], every bound finite. The fields and
+    the trajectory checks are those of :class:`~gp_control.trajectories.Limits`; construction adds the feasibility
+    check the design needs (a non-empty position range, positive speed and acceleration limits) and names the
+    first infeasible joint.
 
     Parameters
     ----------
-    q_lo, q_hi : numpy.ndarray
+    q_min, q_max : array_like
         Position box [rad], shape ``(n,)``.
-    v_max : numpy.ndarray
-        Speed limits [rad/s], shape ``(n,)``.
-    a_max : numpy.ndarray
-        Acceleration limits [rad/s²], shape ``(n,)``.
-    names : tuple of str, optional
+    v_max : float or array_like
+        Speed limits [rad/s].
+    a_max : float or array_like
+        Acceleration limits [rad/s²].
+    names : sequence of str, optional
         Joint names for messages.
     """
 
-    q_lo: np.ndarray
-    q_hi: np.ndarray
-    v_max: np.ndarray
-    a_max: np.ndarray
-    names: tuple = ()
-
-    def __post_init__(self):
-        n = np.asarray(self.q_lo).shape[0] if np.ndim(self.q_lo) else 1
-        vals = {}
-        for k in ("q_lo", "q_hi", "v_max", "a_max"):
-            vals[k] = as_vector(f"limits.{k}", getattr(self, k), n)
-            vals[k].setflags(write=False)
-            object.__setattr__(self, k, vals[k])
-        names = tuple(self.names) or tuple(f"joint {i + 1}" for i in range(n))
-        object.__setattr__(self, "names", names)
+    def __init__(self, q_min, q_max, v_max, a_max, names=None):
+        n = np.asarray(q_min).shape[0] if np.ndim(q_min) else 1
+        super().__init__(*(as_vector(f"limits.{k}", x, n) for k, x in (("q_min", q_min), ("q_max", q_max))),
+                         as_vector("limits.v_max", np.broadcast_to(np.asarray(v_max, float), (n,)), n),
+                         as_vector("limits.a_max", np.broadcast_to(np.asarray(a_max, float), (n,)), n),
+                         tuple(names) if names else None)
+        for k in ("q_min", "q_max", "v_max", "a_max"):
+            getattr(self, k).setflags(write=False)
         for i in range(n):
-            if not vals["q_lo"][i] < vals["q_hi"][i]:
-                raise ValueError(f"infeasible excitation limits for {names[i]} (index {i}): position range "
-                                 f"[{vals['q_lo'][i]:.4g}, {vals['q_hi'][i]:.4g}] rad is empty "
+            if not self.q_min[i] < self.q_max[i]:
+                raise ValueError(f"infeasible excitation limits for {self.names[i]} (index {i}): position range "
+                                 f"[{self.q_min[i]:.4g}, {self.q_max[i]:.4g}] rad is empty "
                                  "(lower must be < upper; a margin larger than half the joint range?)")
             for k, unit in (("v_max", "rad/s"), ("a_max", "rad/s²")):
-                if not vals[k][i] > 0:
-                    raise ValueError(f"infeasible excitation limits for {names[i]} (index {i}): {k} = "
-                                     f"{vals[k][i]:.4g} {unit}; expected > 0")
+                if not getattr(self, k)[i] > 0:
+                    raise ValueError(f"infeasible excitation limits for {self.names[i]} (index {i}): {k} = "
+                                     f"{getattr(self, k)[i]:.4g} {unit}; expected > 0")
 
     @property
     def n(self) -> int:
         """Number of joints."""
-        return self.q_lo.shape[0]
+        return self.q_min.shape[0]
 
     @classmethod
     def for_robot(cls, robot, a_max, *, band: float = 0.05, margin: float = 0.02,
@@ -133,16 +127,6 @@ class ExcitationLimits:
         inset = (band + margin) * rng
         return cls(robot.q_min + inset, robot.q_max - inset, v_fraction * np.asarray(robot.v_max),
                    np.broadcast_to(np.asarray(a_max, dtype=float), (robot.n,)).copy(), tuple(robot.joint_names))
-
-    def as_limits(self) -> Limits:
-        """The same limits as a :class:`gp_control.trajectories.Limits` (for the trajectory checks).
-
-        Returns
-        -------
-        gp_control.trajectories.Limits
-            The limits.
-        """
-        return Limits(self.q_lo, self.q_hi, self.v_max, self.a_max, self.names)
 
 
 class FourierDesign:
@@ -286,7 +270,7 @@ class FourierDesign:
         blocks, rhs = [], []
         for i in range(n):
             cols = np.r_[n + np.arange(N) * n + i, n + N * n + np.arange(N) * n + i]   # a_{l,i}, b_{l,i}
-            for B, lo, hi, q0col in ((Bq, limits.q_lo[i], limits.q_hi[i], True),
+            for B, lo, hi, q0col in ((Bq, limits.q_min[i], limits.q_max[i], True),
                                      (Bv, -limits.v_max[i], limits.v_max[i], False),
                                      (Ba, -limits.a_max[i], limits.a_max[i], False)):
                 G = np.zeros((2 * B.shape[0], self.dim))
@@ -581,7 +565,7 @@ def _start(design, limits, seed, fraction):
     a = rng.standard_normal((N, n)) / np.arange(1, N + 1)[:, None]
     b = rng.standard_normal((N, n)) / np.arange(1, N + 1)[:, None]
     a -= a.sum(axis=0) / N                                # Σ_l a_l = 0
-    q0 = 0.5 * (limits.q_lo + limits.q_hi)
+    q0 = 0.5 * (limits.q_min + limits.q_max)
     s = fraction * _amplitude_scale(design, limits, design.pack(q0, a, b))
     return design.pack(q0, s * a, s * b)
 
@@ -593,8 +577,8 @@ def _amplitude_scale(design, limits, x, samples: int = 2000):
     Q, V, A = design.sample(x, t)
     dq = Q - q0
     with np.errstate(divide="ignore", invalid="ignore"):
-        up = np.where(dq > 0, (limits.q_hi - q0) / dq, np.inf)
-        dn = np.where(dq < 0, (limits.q_lo - q0) / dq, np.inf)
+        up = np.where(dq > 0, (limits.q_max - q0) / dq, np.inf)
+        dn = np.where(dq < 0, (limits.q_min - q0) / dq, np.inf)
         sv = limits.v_max / np.abs(V)
         sa = limits.a_max / np.abs(A)
     return float(np.min([up.min(), dn.min(), sv.min(), sa.min()]))
@@ -609,6 +593,6 @@ def _fit_to_limits(design, limits, x) -> float:
     """1 if the series respects the limits on a 1 ms grid over one period, else the shrink factor that does."""
     s = _amplitude_scale(design, limits, x, _fine_samples(design.period))
     q0 = design.unpack(x)[0]
-    if np.any(q0 < limits.q_lo) or np.any(q0 > limits.q_hi):
+    if np.any(q0 < limits.q_min) or np.any(q0 > limits.q_max):
         raise RuntimeError(f"excitation optimization returned an offset q0 = {q0} outside the position limits")
     return 1.0 if s >= 1.0 else 0.999 * s

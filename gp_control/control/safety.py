@@ -12,8 +12,8 @@ q_t,lo = q_min + band (q_max − q_min), q_t,hi = q_max − band (q_max − q_mi
 where τ_c is the wrapped controller's torque. A constant push P toward the limit is stopped after a
 penetration of about P / k_p (plus the dynamic overshoot the damper limits), which must stay inside the band.
 The thesis' WAM values (thresholds (−2.34, −1.8, −2.52, −0.69) / (2.34, 1.8, 2.52, 3.0), k_p (400, 600, 200,
-200) N·m/rad, k_d (3.5, 7.5, 2.5, 1.25) N·m·s/rad) are the preset :meth:`JointLimitAvoidance.for_robot` uses
-on ``wam4``; for other robots it chooses k_p = 4 τ_max / band width (the spring alone can exceed the torque
+200) N·m/rad, k_d (3.5, 7.5, 2.5, 1.25) N·m·s/rad) are the WAM sidecar's ``presets.safety`` block, which
+:meth:`JointLimitAvoidance.for_robot` uses on any robot whose sidecar has one; without one it chooses k_p = 4 τ_max / band width (the spring alone can exceed the torque
 limit fourfold at the hard limit, as on the WAM) and k_d for a damping ratio of 0.3 on the nominal inertia
 diagonal at the centre posture.
 
@@ -55,7 +55,8 @@ from gp_control.types import JointState, Reference
 
 __all__ = ["JointLimitAvoidance", "TorqueSaturation", "WAM_JOINT_LIMIT_PRESET"]
 
-#: The thesis' joint-limit layer on the Barrett WAM 4-DoF (§3.4).
+#: The thesis' joint-limit layer on the Barrett WAM 4-DoF (§3.4): the same numbers as that robot's sidecar block
+#: ``presets.safety`` (the data :meth:`JointLimitAvoidance.for_robot` reads); kept as a published reference.
 WAM_JOINT_LIMIT_PRESET = {
     "lower": (-2.34, -1.8, -2.52, -0.69),
     "upper": (2.34, 1.8, 2.52, 3.0),
@@ -177,9 +178,12 @@ class JointLimitAvoidance(_Wrapper):
     @classmethod
     def for_robot(cls, controller, robot, model=None, band: float = 0.05, kp=None, kd=None,
                   brake: bool = True):
-        """The layer for a shipped robot: the thesis band preset on ``wam4``, the documented rule otherwise.
+        """The layer for a robot: its sidecar's ``presets.safety`` block, else the documented rule.
 
-        The approach-speed barrier is added unless ``brake=False`` (the thesis law alone).
+        The preset (``band``, ``lower``, ``upper``, ``kp``, ``kd``: thresholds [rad] and gains per joint) is used
+        when ``band`` equals its ``band`` (default 0.05) and neither ``kp`` nor ``kd`` is given; otherwise
+        thresholds ``band`` of the range inside the limits, k_p = 4 τ_max / band width and
+        k_d = 2 ζ √(k_p m̂_ii), ζ = 0.3. The approach-speed barrier is added unless ``brake=False`` (the thesis law alone).
 
         Parameters
         ----------
@@ -211,9 +215,10 @@ class JointLimitAvoidance(_Wrapper):
         m_ii = np.diag(model.mass_matrix(np.array(robot.q_center, dtype=float)))
         width = np.where(np.isfinite(robot.q_range), band * robot.q_range, 1.0)
         tau_max = np.where(np.isfinite(robot.tau_max) & (robot.tau_max > 0), robot.tau_max, 1.0)
-        if robot.name == "wam4" and band == 0.05 and kp is None and kd is None:
-            p = WAM_JOINT_LIMIT_PRESET
-            lower, upper, kp, kd = p["lower"], p["upper"], p["kp"], p["kd"]
+        p = robot.extras.get("presets", {}).get("safety", {})
+        if p and band == p.get("band", 0.05) and kp is None and kd is None:
+            lower, upper, kp, kd = (as_vector(f"presets.safety.{k}", p[k], robot.n)
+                                    for k in ("lower", "upper", "kp", "kd"))
         else:
             lower, upper = cls.thresholds(robot.q_min, robot.q_max, band)
             if kp is None:

@@ -32,7 +32,8 @@ from gp_control.types import JointState, Reference
 
 __all__ = ["SlidingMode", "WAM_SMC_GAIN"]
 
-#: Switching gain of the thesis' SMC on the Barrett WAM 4-DoF [N·m].
+#: Switching gain of the thesis' SMC on the Barrett WAM 4-DoF [N·m]: the same numbers as that robot's sidecar
+#: block ``presets.sliding_mode`` (the data :meth:`SlidingMode.switching_gain` reads); kept as a published reference.
 WAM_SMC_GAIN = (15.0, 40.0, 8.0, 15.0)
 
 
@@ -52,6 +53,27 @@ class SlidingMode:
     phi : float or array_like
         Boundary-layer half-width φ per joint (> 0) [rad/s].
     """
+
+    @staticmethod
+    def switching_gain(robot) -> np.ndarray:
+        """The switching gain K for a robot: its sidecar's ``presets.sliding_mode.k``, else K = 0.2 τ_max.
+
+        The rule (a fifth of each joint's torque limit) leaves the equivalent control most of the torque budget.
+
+        Parameters
+        ----------
+        robot : robots.Robot
+            Gives the torque limits and, in ``robot.extras``, the sidecar's presets.
+
+        Returns
+        -------
+        numpy.ndarray
+            K per joint [N·m], shape ``(n,)``.
+        """
+        k = robot.extras.get("presets", {}).get("sliding_mode", {}).get("k")
+        if k is None:
+            return 0.2 * np.asarray(robot.tau_max, dtype=float)        # K = 0.2 τ_max
+        return np.array(joint_gain("presets.sliding_mode.k", k, robot.n))
 
     def __init__(self, model, lam, k, phi):
         self.n = n = check_model(model)

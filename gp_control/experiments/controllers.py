@@ -139,7 +139,7 @@ def make_controller(name: str, model, robot, q_ref0, omega: float = OMEGA, safet
     elif name == "pd_gravity":
         law = C.PDGravity(model, kp * m_ii, kd * m_ii)
     elif name == "sliding_mode":
-        K = np.array(C.WAM_SMC_GAIN) if robot.name == "wam4" else 0.2 * np.asarray(robot.tau_max)
+        K = C.SlidingMode.switching_gain(robot)
         law = C.SlidingMode(model, omega, K, K / (20.0 * omega * m_ii))
     else:
         raise ValueError(f"unknown controller {name!r}; expected one of {CONTROLLERS}")

@@ -13,9 +13,11 @@ On the WAM the thesis uses A = (0.866, 0.66, 0.933, 0.683) (one sixth of each jo
 and the frequency multipliers c of :data:`COSINE_CLASSES`. The phase-modulation depth ψ is not given there; we
 choose ψ = 1 rad (documented default), which spreads each joint's spectrum around its carrier.
 
-Adaptation to another robot (:meth:`CosineExcitation.thesis_class`): q0 = the robot's centre posture, A = one
-sixth of each range, reduced where needed so the peak speed A (2π f0 c + ψΩ) stays within 90 % of v_max; joints
-beyond the fourth reuse the multipliers cyclically (c_i = c_{i mod 4}).
+Adaptation to a robot (:meth:`CosineExcitation.thesis_class`): q0 and A from the sidecar's
+``presets.identification.cosine`` block (``center``, ``amplitude``; the WAM's holds the thesis values) or, without
+one, q0 = the robot's centre posture and A = one sixth of each range, kept 5 % inside the nearer limit. Either way
+A is reduced where needed so the peak speed A (2π f0 c + ψΩ) stays within 90 % of v_max, passive joints do not
+move, and joints beyond the fourth reuse the multipliers cyclically (c_i = c_{i mod 4}).
 """
 from __future__ import annotations
 
@@ -27,7 +29,7 @@ from gp_control.validation import as_vector
 from gp_control.trajectories.limits import Limits, validate_trajectory
 from gp_control.types import Reference
 
-__all__ = ["CosineExcitation", "COSINE_CLASSES", "WAM_COSINE_AMPLITUDE", "WAM_COSINE_CENTER"]
+__all__ = ["CosineExcitation", "COSINE_CLASSES", "THESIS_COSINE_AMPLITUDE", "THESIS_COSINE_CENTER"]
 
 #: Frequency multipliers c per class (thesis Table 4.1), joints 1..4.
 COSINE_CLASSES = (
@@ -36,8 +38,9 @@ COSINE_CLASSES = (
     (1.1, 2.0, 7.0, 5.0),
     (1.1, 5.0, 7.0, 3.0),
 )
-WAM_COSINE_AMPLITUDE = (0.866, 0.66, 0.933, 0.683)
-WAM_COSINE_CENTER = (0.0, 0.0, 0.0, 1.15)
+#: The thesis' amplitudes A and centre q0 [rad] (its 4-DoF arm): the class without a robot.
+THESIS_COSINE_AMPLITUDE = (0.866, 0.66, 0.933, 0.683)
+THESIS_COSINE_CENTER = (0.0, 0.0, 0.0, 1.15)
 
 
 class CosineExcitation:
@@ -161,10 +164,11 @@ class CosineExcitation:
     @classmethod
     def thesis_class(cls, k: int, robot=None, psi: float = 1.0, duration: float = math.inf,
                      speed_margin: float = 0.9) -> "CosineExcitation":
-        """Class ``k`` ∈ {0, 1, 2, 3}: the thesis' WAM values when ``robot`` is None or the WAM, else adapted.
+        """Class ``k`` ∈ {0, 1, 2, 3}: the thesis' values when ``robot`` is None, else adapted to ``robot``.
 
-        Adapted: centred on ``robot.q_center`` with amplitude a sixth of each range (inside the limits), capped so
-        that the peak speed stays below ``speed_margin`` of the data-sheet limit; passive joints do not move.
+        Adapted: centre and amplitudes from the robot's ``presets.identification.cosine`` block, else centred on
+        ``robot.q_center`` with amplitude a sixth of each range (inside the limits); capped so that the peak speed
+        stays below ``speed_margin`` of the data-sheet limit; passive joints do not move.
 
         Parameters
         ----------
@@ -187,11 +191,13 @@ class CosineExcitation:
         if k not in (0, 1, 2, 3):
             raise ValueError(f"cosine class must be 0, 1, 2 or 3; got {k!r}")
         if robot is None:
-            return cls(WAM_COSINE_CENTER, WAM_COSINE_AMPLITUDE, COSINE_CLASSES[k], psi, duration=duration)
+            return cls(THESIS_COSINE_CENTER, THESIS_COSINE_AMPLITUDE, COSINE_CLASSES[k], psi, duration=duration)
         n = robot.n
         c = np.array([COSINE_CLASSES[k][i % 4] for i in range(n)])
-        if robot.name == "wam4":
-            q0, A = np.array(WAM_COSINE_CENTER), np.array(WAM_COSINE_AMPLITUDE)
+        preset = robot.extras.get("presets", {}).get("identification", {}).get("cosine")
+        if preset is not None:
+            q0 = as_vector("presets.identification.cosine.center", preset["center"], n)
+            A = as_vector("presets.identification.cosine.amplitude", preset["amplitude"], n)
         else:
             q0 = np.array(robot.q_center, dtype=float)
             rng = np.where(np.isfinite(robot.q_range), robot.q_range, 2 * math.pi)

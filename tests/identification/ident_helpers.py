@@ -28,6 +28,6 @@ def random_fourier(robot, seed, N=3, omega_f=1.0, fraction=0.5):
     rng = np.random.default_rng(seed)
     a, b = rng.standard_normal((2, N, robot.n))
     a -= a.sum(axis=0) / N
-    q0 = 0.5 * (limits.q_lo + limits.q_hi)
+    q0 = 0.5 * (limits.q_min + limits.q_max)
     s = fraction * _amplitude_scale(design, limits, design.pack(q0, a, b))
     return design.series(design.pack(q0, s * a, s * b))

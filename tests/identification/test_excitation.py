@@ -34,7 +34,7 @@ def test_optimization_lowers_cond_from_its_start(wam, designed):
 def test_optimized_series_respects_the_limits_and_starts_and_ends_at_rest(wam, designed):
     limits, tau_lim, res = designed
     s = res.series
-    s.validate(limits.as_limits(), dt=1e-3)                       # position, velocity, acceleration on 1 ms
+    s.validate(limits, dt=1e-3)                       # position, velocity, acceleration on 1 ms
     t = np.arange(0.0, s.period, 1e-3)
     Q, V, A = sample_grid(s, t)
     tau = np.array([wam.cad.inverse_dynamics(q, v, a) for q, v, a in zip(Q[::5], V[::5], A[::5])])
