@@ -321,7 +321,7 @@ def fit(s, name: str, d, c, seed: int, fraction: float = 1.0):
     Parameters
     ----------
     s : object
-        The robot's setup (``model_learning._Setup``): CAD model, observation model, base parameters, prior.
+        The robot's setup (:class:`~gp_control.experiments.dynamic_identification.identification_setup.Setup`): CAD model, observation model, base parameters, prior.
     name : str
         The model: ``"rigid_body"`` (LMI-consistent identification), ``"gp"`` (GP residual of the CAD model),
         ``"delan"`` or ``"delan_prior"`` (DeLaN residual on the CAD model).

@@ -49,19 +49,16 @@ from pathlib import Path
 import numpy as np
 
 from gp_control.experiments.config import ExperimentConfig, param
+from gp_control.experiments.dynamic_identification.identification_setup import (
+    SKIP, Setup, design, evaluate, explore, states, trajectories)
 from gp_control.experiments.learned_models import GPResidualModel, InverseDynamicsComputedTorque, fit, predict
 
 __all__ = ["Config", "run", "report", "GPResidualModel", "InverseDynamicsComputedTorque"]
 
 NAME = "model-learning"
-HELP = ("learned dynamics models side by side (rigid-body identification, sparse GP residual, DeLaN, DeLaN on "
-        "the CAD prior, CAD) on the thesis' exploration data: held-out torque, tracking, data, time")
-DESCRIPTION = ("Explores each robot with the identification experiment's sliding-mode controller along the thesis' "
-               "four trajectory classes, then learns a dynamics model from each run's encoder data: rigid-body "
-               "identification, a sparse GP on the CAD model's residual, a Deep Lagrangian Network and a DeLaN on "
-               "the CAD prior. Each model is scored on the held-out trajectories (torque nMSE), in feedforward + PD "
-               "and computed-torque tracking, by the data it needs and by its training and prediction time, over "
-               "several seeds.")
+HELP = "learned dynamics models side by side on the same exploration data: held-out torque, tracking, data, time"
+DESCRIPTION = ("Learns rigid-body, sparse GP (CAD residual), DeLaN and DeLaN-on-CAD models from sliding-mode "
+               "exploration along four trajectory classes; scores held-out torques, tracking, data and time.")
 DOCS = "experiments/model_learning"  # its page of the documentation: docs/<DOCS>.md
 
 TRAJECTORIES = ("circle", "figure8", "cosine0", "fourier_opt")
@@ -75,13 +72,11 @@ VENDOR = {"ur5": {"file": "robots/ur_description/urdf/ur5_robot.urdf",
 
 
 def _robot_spec(v) -> str | None:
-    import robots
+    from gp_control.experiments.dynamic_identification.identification_setup import robot_spec_error
 
-    if v in ("wam4", "iiwa7") or v in VENDOR:
-        return None
-    if Path(v).suffix.lower() in (".urdf", ".xml") and Path(v).is_file():
-        return None
-    return f"must be wam4, iiwa7, {', '.join(VENDOR)} (example-robot-data) or an existing .urdf/.xml file; got {v!r}"
+    if isinstance(v, (tuple, list)):
+        return next((why for why in map(_robot_spec, v) if why), None)
+    return None if v in VENDOR else robot_spec_error(v)
 
 
 @dataclass(frozen=True)
@@ -97,10 +92,9 @@ class Config(ExperimentConfig):
     seed : int, optional
         Seed of the model perturbation, encoder noise and random choices.
     robots : tuple of str, optional
-        Robots: wam4, iiwa7, ur5 (needs the example-robot-data package) or a URDF path. Full run: ``('wam4', 'iiwa7',
-        'ur5')``; quick run: ``('wam4',)``.
+        Robots: names, .json or .urdf paths. Full run: ``('wam4', 'iiwa7', 'ur5')``; quick run: ``('wam4',)``.
     seeds : int, optional
-        Seeds (CAD model error, exploration plant, network initialization). Full run: ``3``; quick run: ``1``.
+        Seeds (CAD error, plant, network initialization). Full run: ``3``; quick run: ``1``.
     excitation_seconds : float, optional
         Length of each exploration run [s]. Full run: ``15.0``; quick run: ``3.0``.
     test_seconds : float, optional
@@ -120,28 +114,27 @@ class Config(ExperimentConfig):
     delan_iterations : int, optional
         L-BFGS iterations of DeLaN training. Full run: ``200``; quick run: ``10``.
     gp_budget : int, optional
-        GP basis size (rows beyond it: every k-th row is a basis point).
+        GP basis size (beyond it: every k-th row).
     gp_fit_iterations : int, optional
         Adam steps of the GP hyperparameter fit. Full run: ``40``; quick run: ``10``.
     gp_fit_points : int, optional
-        Rows of the GP hyperparameter fit (exact GP, O(N³)). Full run: ``200``; quick run: ``50``.
+        Rows of the GP hyperparameter fit. Full run: ``200``; quick run: ``50``.
     omega : float, optional
-        Tracking bandwidth (K_P = ω² m̂_ii, K_D = 2ω m̂_ii; computed torque ω², 2ω) [rad/s].
+        Tracking bandwidth [rad/s].
     tests : tuple of str, optional
         Test trajectories of the tracking runs. Full run: ``('circle', 'figure8', 'cosine0', 'fourier_opt')``; quick
         run: ``('fourier_opt',)``.
     tracking_from : tuple of str, optional
-        Training trajectories whose models are tracked.
+        Training trajectories of the tracked models.
     curve_from : tuple of str, optional
         Training trajectories of the learning curve.
     curve_fractions : tuple of float, optional
-        Fractions of the run for the learning curve (1 is the full run). Full run: ``(0.25, 0.5)``; quick run:
-        ``(0.5,)``.
+        Learning-curve fractions of the run. Full run: ``(0.25, 0.5)``; quick run: ``(0.5,)``.
     """
 
-    robots: tuple[str, ...] = param(("wam4", "iiwa7", "ur5"), "robots: wam4, iiwa7, ur5 (needs the "
-                                    "example-robot-data package) or a URDF path", check=None, quick=("wam4",))
-    seeds: int = param(3, "seeds (CAD model error, exploration plant, network initialization)", lo=1, hi=20,
+    robots: tuple[str, ...] = param(("wam4", "iiwa7", "ur5"), "robots: names, .json or .urdf paths",
+                                    check=_robot_spec, quick=("wam4",))
+    seeds: int = param(3, "seeds (CAD error, plant, network initialization)", lo=1, hi=20,
                        quick=1)
     excitation_seconds: float = param(15.0, "length of each exploration run", unit="s", lo=3.0, hi=600.0,
                                       quick=3.0)
@@ -154,21 +147,20 @@ class Config(ExperimentConfig):
     learn_hz: float = param(25.0, "rate of the DeLaN and GP training rows", unit="Hz", lo=1.0, hi=1000.0)
     delan_hidden: tuple[int, ...] = param((64, 64), "DeLaN hidden layer widths", lo=1, hi=1024)
     delan_iterations: int = param(200, "L-BFGS iterations of DeLaN training", lo=1, hi=100000, quick=10)
-    gp_budget: int = param(600, "GP basis size (rows beyond it: every k-th row is a basis point)", lo=10,
+    gp_budget: int = param(600, "GP basis size (beyond it: every k-th row)", lo=10,
                            hi=5000)
     gp_fit_iterations: int = param(40, "Adam steps of the GP hyperparameter fit", lo=1, hi=5000, quick=10)
-    gp_fit_points: int = param(200, "rows of the GP hyperparameter fit (exact GP, O(N³))", lo=10, hi=5000,
+    gp_fit_points: int = param(200, "rows of the GP hyperparameter fit", lo=10, hi=5000,
                                quick=50)
-    omega: float = param(10.0, "tracking bandwidth (K_P = ω² m̂_ii, K_D = 2ω m̂_ii; computed torque ω², 2ω)",
+    omega: float = param(10.0, "tracking bandwidth",
                          unit="rad/s", lo=0.0, lo_open=True, hi=200.0)
     tests: tuple[str, ...] = param(TRAJECTORIES, "test trajectories of the tracking runs", choices=TRAJECTORIES,
                                    quick=("fourier_opt",))
-    tracking_from: tuple[str, ...] = param(("fourier_opt",), "training trajectories whose models are tracked",
+    tracking_from: tuple[str, ...] = param(("fourier_opt",), "training trajectories of the tracked models",
                                            choices=TRAJECTORIES)
     curve_from: tuple[str, ...] = param(("fourier_opt",), "training trajectories of the learning curve",
                                         choices=TRAJECTORIES)
-    curve_fractions: tuple[float, ...] = param((0.25, 0.5), "fractions of the run for the learning "
-                                               "curve (1 is the full run)", lo=0.01, hi=1.0, quick=(0.5,))
+    curve_fractions: tuple[float, ...] = param((0.25, 0.5), "learning-curve fractions of the run", lo=0.01, hi=1.0, quick=(0.5,))
 
     def validate(self) -> None:
         """Cross-field checks of the options (raise :class:`~gp_control.experiments.config.ConfigError`).
@@ -183,10 +175,6 @@ class Config(ExperimentConfig):
         """
         from gp_control.experiments.config import ConfigError
 
-        for r in self.robots:
-            why = _robot_spec(r)
-            if why:
-                raise ConfigError("robots", why)
         if self.learn_hz > self.rate_hz:
             raise ConfigError("learn_hz", f"must be <= rate_hz = {self.rate_hz:g}; got {self.learn_hz:g}")
 
@@ -220,31 +208,19 @@ def _load_robot(spec: str):
     return robots.load(spec)
 
 
-class _Setup:
-    """What the identification experiment's pieces read (its ``_Setup``), for any robot and seed."""
+def _setup(robot, model_error: float, seed: int, c: Config):
+    """The identification experiment's set-up (its preset, models, limits) for any robot and seed."""
+    import identification as ident
+    from gp_control.experiments.dynamic_identification.identification_setup import Setup
 
-    def __init__(self, robot, model_error: float, seed: int, c: Config):
-        import identification as ident
-        import robots
-        from gp_control.experiments import dynamic_identification as IE
-
-        self.robot = robot
-        self.preset = dict(IE.PRESETS.get(robot.name, {**IE.PRESETS["iiwa7"], "task_start": None}))
-        if self.preset["task_start"] is None:
-            self.preset["task_start"] = tuple(robot.q_home)
-        self.exact = robots.NominalModel(robot)
-        self.cad = self.exact.perturbed(model_error, seed) if model_error > 0 else self.exact
-        self.obs = ident.ObservationModel(self.exact)
-        self.base = ident.BaseParameters(self.obs)
-        self.prior = self.obs.parameters(self.cad, robots.FrictionParams.zero(robot.n))
-        self.processing = ident.Processing(jerk_density=1e4, cutoff_hz=c.cutoff_hz, rate_hz=c.rate_hz)
-        self.limits = ident.ExcitationLimits.for_robot(robot, self.preset["a_max"])
+    return Setup(robot, model_error, seed, ident.Processing(jerk_density=1e4, cutoff_hz=c.cutoff_hz,
+                                                            rate_hz=c.rate_hz))
 
 
 def _ident_config(c: Config):
-    from gp_control.experiments import dynamic_identification as IE
+    from gp_control.experiments.dynamic_identification import Config as IdentificationConfig
 
-    return IE.Config(excitation_seconds=c.excitation_seconds, test_seconds=c.test_seconds,
+    return IdentificationConfig(excitation_seconds=c.excitation_seconds, test_seconds=c.test_seconds,
                      heldout_seconds=max(2.0, c.test_seconds), maxiter=c.maxiter, model_error=c.model_error,
                      excitations=("circle", "figure8", "cosine0", "fourier_opt"), seed=c.seed)
 
@@ -268,19 +244,19 @@ class _Data:
         return self.tau_f[self.keep]
 
 
-def _data(s: _Setup, rec, states) -> _Data:
+def _data(s: Setup, rec, st) -> _Data:
     """States and F(τ) of a run, with the rows of ``ident.equations`` (same filter, trim and decimation)."""
     import identification as ident
     from scipy import signal
 
     p = s.processing
-    eq = ident.equations(s.obs, rec, p, states=states)
+    eq = ident.equations(s.obs, rec, p, states=st)
     dt = float(rec.meta["dt"])
     step, k0 = max(1, int(round(1.0 / (p.rate_hz * dt)))), int(round(p.trim_s / dt))
     keep = np.arange(k0, rec.q.shape[0] - k0, step)
     sos = signal.butter(p.order, p.cutoff_hz, fs=1.0 / dt, output="sos")
     tau_f = signal.sosfiltfilt(sos, rec.tau_applied, axis=0)                          # F(τ)
-    return _Data(eq, *(np.ascontiguousarray(x) for x in states), tau_f, sos, keep)
+    return _Data(eq, *(np.ascontiguousarray(x) for x in st), tau_f, sos, keep)
 
 
 # ------------------------------------------------------------------------------------------------- studies
@@ -301,7 +277,7 @@ def _heldout(model, data: dict, train: str) -> float:
     return float(np.mean([_nmse_mean(model, d) for k, d in data.items() if k != train]))
 
 
-def _ls_heldout(s: _Setup, est, data: dict, train: str) -> float | None:
+def _ls_heldout(s: Setup, est, data: dict, train: str) -> float | None:
     from gp_control.experiments.metrics import nmse
 
     if est is None:
@@ -311,16 +287,15 @@ def _ls_heldout(s: _Setup, est, data: dict, train: str) -> float | None:
                           for k, d in data.items() if k != train]))
 
 
-def _track(s: _Setup, model, law: str, traj, c: Config, seed: int) -> float:
+def _track(s: Setup, model, law: str, traj, c: Config, seed: int) -> float:
     """Joint-mean MSE of q_d − q (truth) after 0.5 s; NaN when the run blows up."""
     import robots
     from gp_control import control as C
-    from gp_control.experiments import dynamic_identification as IE
     from gp_control.experiments.runner import simulate
     from gp_control.types import Reference
 
     if law == "feedforward_pd":
-        return float(np.mean(IE._evaluate(s, model, traj, c.test_seconds, c.omega, seed)))
+        return float(np.mean(evaluate(s, model, traj, c.test_seconds, c.omega, seed)))
     robot = s.robot
     kp, kd = C.critically_damped_gains(c.omega, robot.n)
     ref = Reference(robot.n)
@@ -331,11 +306,11 @@ def _track(s: _Setup, model, law: str, traj, c: Config, seed: int) -> float:
         rec = simulate(robots.Plant(robot, seed=seed), law_, traj, c.test_seconds, estimator="kalman")
     except (FloatingPointError, np.linalg.LinAlgError):
         return math.nan
-    e = rec.e[int(round(IE.SKIP / rec.meta["dt"])):]
+    e = rec.e[int(round(SKIP / rec.meta["dt"])):]
     return float(np.mean(e * e)) if np.all(np.isfinite(e)) else math.nan
 
 
-def _timing(s: _Setup, models: dict, net, reps: int = 400) -> dict:
+def _timing(s: Setup, models: dict, net, reps: int = 400) -> dict:
     """Median one-sample inverse-dynamics time [µs] per model, DeLaN in torch eager and TorchScript, and RNEA."""
     import time
 
@@ -375,14 +350,13 @@ def _timing(s: _Setup, models: dict, net, reps: int = 400) -> dict:
 # ------------------------------------------------------------------------------------------------- one robot
 def _seed_run(robot, trajs, c: Config, k: int, bar) -> dict:
     """Everything measured with seed c.seed + k: held-out nMSE, training time, tracking, learning curve."""
-    from gp_control.experiments import dynamic_identification as IE
 
     sd = c.seed + k
-    s = _Setup(robot, c.model_error, sd, c)
+    s = _setup(robot, c.model_error, sd, c)
     data = {}
     for tr in TRAJECTORIES:
-        rec, _ = IE._explore(s, trajs[tr], c.excitation_seconds, sd)
-        data[tr] = _data(s, rec, IE._states(s, rec, s.processing.jerk_density))
+        rec, _ = explore(s, trajs[tr], c.excitation_seconds, sd)
+        data[tr] = _data(s, rec, states(s, rec, s.processing.jerk_density))
         bar.update()
     held = {m: {} for m in MODELS}
     ls = {"ols": {}, "wls": {}}
@@ -465,13 +439,13 @@ def _aggregate(runs: list, c: Config, robot) -> dict:
 def _run_robot(spec: str, c: Config, progress: bool) -> dict:
     from tqdm import tqdm
 
-    from gp_control.experiments import dynamic_identification as IE
 
     robot = _load_robot(spec)
     ic = _ident_config(c)
-    s0 = _Setup(robot, c.model_error, c.seed, c)
-    opt, _ = IE._design(s0, ic, [])          # no one-harmonic series is asked for: nothing can be recorded
-    trajs, _ = IE._trajectories(s0, ic, opt, None)
+    s0 = _setup(robot, c.model_error, c.seed, c)
+    opt, _ = design(s0, ic.maxiter, ic.seed, ic.torque_fraction, False, [])   # no one-harmonic series
+    trajs, _ = trajectories(s0, opt, None, set(ic.excitations) | set(ic.tests), ic.tests,
+                            max(ic.excitation_seconds, ic.test_seconds, ic.heldout_seconds))
     bar = tqdm(total=c.seeds * ((1 + len(LEARNED)) * len(TRAJECTORIES) + 2), desc=spec,
                disable=not progress, mininterval=0.5)
     runs = [_seed_run(robot, trajs, c, k, bar) for k in range(c.seeds)]

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gp_control.experiments.dynamic_identification import identification_evaluation as E
 from gp_control.experiments.dynamic_identification import identification_studies as S
 from gp_control.experiments.dynamic_identification.identification_setup import SKIP, Setup
 
@@ -49,7 +50,7 @@ class RobotResult:
     held: S.Heldout
     excitations: dict
     friction: S.FrictionResult
-    tracking: S.TrackingResult
+    tracking: E.TrackingResult
     sweep: list | None
     tests: tuple
     torque_fraction: float
@@ -187,7 +188,7 @@ def run_robot(spec: str, c, progress: bool, failures: list) -> RobotResult:
             done[exc] = r
         bar.update(1 if r is not None else 1 + len(c.tests))
     fr = S.friction_study(s, done["fourier_opt"], held, failures)
-    tr = S.tracking_study(s, c, d.trajectories, {e: r.model for e, r in done.items()}, fr.stribeck_model, bar)
+    tr = E.tracking_study(s, c, d.trajectories, {e: r.model for e, r in done.items()}, fr.stribeck_model, bar)
     bar.close()
-    sweep = S.smoother_study(s, done["fourier_opt"], held) if c.smoother_sweep else None
+    sweep = E.smoother_study(s, done["fourier_opt"], held) if c.smoother_sweep else None
     return RobotResult(robot.name, s, d, held, done, fr, tr, sweep, tuple(c.tests), c.torque_fraction)

@@ -190,7 +190,7 @@ def design(s: Setup, maxiter: int, seed: int, torque_fraction: float, with_n1: b
 
 
 def trajectories(s: Setup, opt, n1, wanted, required, horizon: float) -> tuple[dict, dict]:
-    """name -> endless trajectory; name -> why an excitation that violates the limits was dropped.
+    """Every trajectory of the experiment (name -> endless trajectory), and why any dropped one was dropped.
 
     Parameters
     ----------

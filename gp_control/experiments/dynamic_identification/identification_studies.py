@@ -1,38 +1,60 @@
 r"""The studies of ``gpc run identification`` on one robot, each a function returning a typed result.
 
 :func:`design_study` (the optimized excitation and its condition numbers), :func:`heldout_study` (the held-out
-run), :func:`excitation_study` (identify from one excitation), :func:`friction_study` (viscous + Coulomb vs a
-Stribeck column), :func:`tracking_study` (feedforward + PD per model and test) and :func:`smoother_study` (the
-smoother's jerk density). :mod:`.identification_robot` runs them in order for one robot.
+run), :func:`excitation_study` (identify from one excitation) and :func:`friction_study` (viscous + Coulomb vs a
+Stribeck column); :mod:`.identification_evaluation` has the tracking and smoother studies and
+:mod:`.identification_robot` runs them all in order for one robot.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from gp_control.experiments.dynamic_identification.identification_setup import (
-    SKIP, Setup, design, evaluate, explore, states, trajectories)
+    Setup, design, explore, states, trajectories)
 
-__all__ = ["DesignResult", "Heldout", "ExcitationResult", "FrictionResult", "TrackingResult", "SweepRow",
-           "design_study", "heldout_study", "excitation_study", "friction_study", "tracking_study",
-           "smoother_study", "SMOOTHER_SWEEP", "THESIS_COND", "param_error", "nmse_list"]
+__all__ = ["DesignResult", "Heldout", "ExcitationResult", "FrictionResult", "design_study", "heldout_study",
+           "excitation_study", "friction_study", "THESIS_COND", "param_error", "nmse_list"]
 
-SMOOTHER_SWEEP = (1e2, 1e3, 1e4, 1e5, 1e6)
 #: the full-matrix condition number the thesis reports for its WAM series
 THESIS_COND = 5.154e16
 
 
 def nmse_list(pred, y) -> list:
-    """Per-joint nMSE of ``pred`` against ``y`` (MSE / variance of ``y``), as a list."""
+    """Per-joint nMSE of ``pred`` against ``y`` (MSE / variance of ``y``), as a list.
+
+    Parameters
+    ----------
+    pred, y : numpy.ndarray
+        Prediction and measurement, shape ``(rows, n)``.
+
+    Returns
+    -------
+    list of float
+        The nMSE per joint.
+    """
     from gp_control.experiments.metrics import nmse
 
     return nmse(pred, y).tolist()
 
 
 def param_error(s: Setup, beta) -> dict:
-    """‖β̂ − β‖ / ‖β‖, overall and per block (inertial + armature, viscous, Coulomb)."""
+    """‖β̂ − β‖ / ‖β‖, overall and per block (inertial + armature, viscous, Coulomb).
+
+    Parameters
+    ----------
+    s : Setup
+        The robot's set-up (its true base parameters).
+    beta : numpy.ndarray
+        The estimate β̂.
+
+    Returns
+    -------
+    dict
+        ``relative_norm`` and ``by_block``.
+    """
     d = beta - s.beta_true
     names = s.base.names
     blocks = {}
@@ -48,7 +70,21 @@ def param_error(s: Setup, beta) -> dict:
 # ------------------------------------------------------------------------------------------------- design
 @dataclass
 class DesignResult:
-    """The excitation design: the optimized and one-harmonic results, the trajectories and condition numbers."""
+    """The excitation design: the optimized and one-harmonic results, the trajectories and condition numbers.
+
+    Parameters
+    ----------
+    opt : identification.ExcitationResult
+        The optimized series.
+    n1 : identification.ExcitationResult or None
+        The one-harmonic series.
+    trajectories : dict
+        Name -> trajectory.
+    skipped : dict
+        Name -> why it was dropped.
+    cond : dict
+        Name -> condition numbers (:func:`identification.condition_numbers`).
+    """
 
     opt: object
     n1: object
@@ -93,7 +129,19 @@ def design_study(s: Setup, c, failures: list) -> DesignResult:
 # ------------------------------------------------------------------------------------------------- held-out run
 @dataclass
 class Heldout:
-    """The held-out exploration (cosine class 1, never identified from): run, states, equations, torques."""
+    """The held-out exploration (cosine class 1, never identified from).
+
+    Parameters
+    ----------
+    rec : gp_control.experiments.runner.Recording
+        The run.
+    states : tuple of numpy.ndarray
+        Its RTS-smoothed (q, q̇, q̈).
+    eq : identification.Equations
+        Its identification equations.
+    y : numpy.ndarray
+        The filtered torques at the rows, shape ``(rows, n)``.
+    """
 
     rec: object
     states: tuple
@@ -129,7 +177,21 @@ def heldout_study(s: Setup, c, trajs: dict) -> Heldout:
 # ------------------------------------------------------------------------------------------------- one excitation
 @dataclass
 class ExcitationResult:
-    """What identifying from one excitation gave: its model, metrics row, run, states and estimates."""
+    """What identifying from one excitation gave.
+
+    Parameters
+    ----------
+    model : identification.IdentifiedModel
+        The consistent estimate as a model.
+    row : dict
+        Its metrics (exploration summary, cond, held-out nMSE, parameter errors).
+    rec : gp_control.experiments.runner.Recording
+        The exploration run.
+    states : tuple of numpy.ndarray
+        Its RTS-smoothed (q, q̇, q̈).
+    estimates : dict
+        ``ols``, ``wls``, ``consistent`` (None where they failed) and ``cond_data``.
+    """
 
     model: object
     row: dict
@@ -211,7 +273,15 @@ def excitation_study(s: Setup, c, name: str, traj, held: Heldout, failures: list
 # ------------------------------------------------------------------------------------------------- friction
 @dataclass
 class FrictionResult:
-    """Viscous + Coulomb (the main model) vs a model with the Stribeck column, on the same data."""
+    """Viscous + Coulomb (the main model) vs a model with the Stribeck column, on the same data.
+
+    Parameters
+    ----------
+    stribeck_model : identification.IdentifiedModel or None
+        The consistent model with the Stribeck column (None if its estimate failed).
+    metrics : dict
+        The identified and true friction, errors and held-out nMSE.
+    """
 
     stribeck_model: object
     metrics: dict
@@ -283,113 +353,3 @@ def friction_study(s: Setup, main: ExcitationResult, held: Heldout, failures: li
                                               if cons_s is not None else None)
     m["coulomb_bias"] = (np.array(m["viscous_coulomb_model"]["coulomb"]) - s.robot.friction.coulomb).tolist()
     return FrictionResult(stribeck_model, m)
-
-
-# ------------------------------------------------------------------------------------------------- tracking
-@dataclass
-class TrackingResult:
-    """Per-joint tracking MSE per test: of each identified model and of the comparison models."""
-
-    identified: dict = field(default_factory=dict)        # excitation -> test -> per-joint MSE
-    cad: dict = field(default_factory=dict)
-    rigid_only: dict = field(default_factory=dict)
-    cad_with_identified_friction: dict = field(default_factory=dict)
-    stribeck: dict = field(default_factory=dict)
-
-    def improvement(self, tests) -> dict:
-        """Test -> mean-over-joints MSE of the CAD model / of the ``fourier_opt`` model."""
-        return {tn: float(np.mean(self.cad[tn]) / np.mean(self.identified["fourier_opt"][tn])) for tn in tests}
-
-
-def tracking_study(s: Setup, c, trajs: dict, models: dict, stribeck_model, bar) -> TrackingResult:
-    """Feedforward + PD on every test with every identified model, the CAD model, the main model without
-    friction, CAD + the main model's friction and the model with the Stribeck column.
-
-    Parameters
-    ----------
-    s : Setup
-        The robot's set-up.
-    c : Config
-        The options.
-    trajs : dict
-        The trajectories.
-    models : dict
-        Excitation -> identified model (``fourier_opt`` included).
-    stribeck_model : identification.IdentifiedModel or None
-        The model with the Stribeck column.
-    bar : tqdm.tqdm
-        Progress bar (one step per run).
-
-    Returns
-    -------
-    TrackingResult
-        The MSEs.
-    """
-    import identification as ident
-
-    r = TrackingResult(identified={exc: {} for exc in models})
-    main = models["fourier_opt"]
-    cad_friction = ident.IdentifiedModel(s.cad, main.friction)     # CAD rigid body + identified friction
-
-    def ev(model, tn):
-        bar.update()
-        return evaluate(s, model, trajs[tn], c.test_seconds, c.omega, c.seed)
-
-    for tn in c.tests:
-        for exc, model in models.items():
-            r.identified[exc][tn] = ev(model, tn)
-        r.cad[tn] = ev(s.cad, tn)
-        r.rigid_only[tn] = ev(main.rigid, tn)
-        r.cad_with_identified_friction[tn] = ev(cad_friction, tn)
-        r.stribeck[tn] = ev(stribeck_model, tn) if stribeck_model is not None else None
-    return r
-
-
-# ------------------------------------------------------------------------------------------------- smoother
-@dataclass
-class SweepRow:
-    """One jerk density of the smoother sweep: held-out nMSE (no truth needed) and q̇, q̈ errors (truth)."""
-
-    jerk_density: float
-    torque_nmse_heldout_mean: float
-    v_rms_error: list
-    a_rms_error: list
-    param_error: float
-
-
-def smoother_study(s: Setup, main: ExcitationResult, held: Heldout) -> list:
-    """Identify (WLS) from the main run smoothed with each density of :data:`SMOOTHER_SWEEP`.
-
-    Parameters
-    ----------
-    s : Setup
-        The robot's set-up.
-    main : ExcitationResult
-        The ``fourier_opt`` identification (its states at the configured density are reused).
-    held : Heldout
-        The held-out data (likewise).
-
-    Returns
-    -------
-    list of SweepRow
-        One row per density.
-    """
-    import identification as ident
-
-    rec, rec_h = main.rec, held.rec
-    known = {s.processing.jerk_density: (main.states, held.states)}
-    rows = []
-    sl = slice(int(round(SKIP / rec.meta["dt"])), -int(round(SKIP / rec.meta["dt"])))
-    for qc in SMOOTHER_SWEEP:
-        proc = ident.Processing(jerk_density=qc, cutoff_hz=s.processing.cutoff_hz, rate_hz=s.processing.rate_hz)
-        st, st_h = known[qc] if qc in known else (states(s, rec, qc), states(s, rec_h, qc))
-        eq = ident.equations(s.obs, rec, proc, states=st)
-        eqh = ident.equations(s.obs, rec_h, proc, states=st_h)
-        est = ident.wls(s.base.columns(eq.W), eq.y, s.robot.n)
-        pred = (s.base.columns(eqh.W) @ est.beta).reshape(-1, s.robot.n)
-        q, v, a = st
-        rows.append(SweepRow(qc, float(np.mean(nmse_list(pred, eqh.y.reshape(pred.shape)))),
-                             np.sqrt(np.mean((v - rec.v)[sl] ** 2, axis=0)).tolist(),
-                             np.sqrt(np.mean((a - rec.a)[sl] ** 2, axis=0)).tolist(),
-                             param_error(s, est.beta)["relative_norm"]))
-    return rows
