@@ -11,13 +11,15 @@
 >>> est = ident.consistent(obs, base, base.columns(eq.W), eq.y, prior=cad_theta)  # LMI-consistent WLS
 >>> model = ident.IdentifiedModel.from_theta(obs, est.theta)                  # drop-in for robots.NominalModel
 
-Modules: :mod:`.regressor` (observation model), :mod:`.base` (base parameters), :mod:`.estimation` (OLS, WLS,
-physically consistent), :mod:`.excitation` (Fourier-series design), :mod:`.data` (recording -> equations),
+Modules: :mod:`.regressor` (observation model), :mod:`.base_parameters` (base parameters), :mod:`.estimators` (OLS,
+WLS, physically consistent; :mod:`.pseudo_inertia` and :mod:`.conic_solvers` beside it), :mod:`.excitation`
+(Fourier-series design; :mod:`.fourier_design` its decision vector), :mod:`.data` (recording -> equations),
 :mod:`.model` (identified model). ``gpc run identification`` is the study.
 """
 from identification.base_parameters import BaseParameters, preference_order
 from identification.data import Equations, Processing, equations, smoothed_states
-from identification.estimators import SOLVERS, Estimate, SolverFailed, consistent, lmi_margins, ols, pseudo_inertia, wls
+from identification.conic_solvers import SOLVERS, SolverFailed
+from identification.estimators import Estimate, consistent, ols, wls
 from identification.excitation import (
     ExcitationFailed,
     ExcitationLimits,
@@ -28,6 +30,7 @@ from identification.excitation import (
     scaled_condition,
 )
 from identification.model import IdentifiedModel
+from identification.pseudo_inertia import lmi_margins, pseudo_inertia
 from identification.regressor import INERTIAL_NAMES, ObservationModel
 
 __all__ = [

@@ -61,9 +61,10 @@ import numpy as np
 import scipy.linalg
 
 from gp_control.validation import as_matrix, as_vector
+from identification.conic_solvers import SOLVERS, SolverFailed, solve_chain
+from identification.pseudo_inertia import pseudo_inertia, pseudo_inertia_expr
 
-__all__ = ["Estimate", "ols", "wls", "consistent", "pseudo_inertia", "lmi_margins", "STAGE2_FREE_TOL", "SOLVERS",
-           "SolverFailed"]
+__all__ = ["Estimate", "ols", "wls", "consistent", "STAGE2_FREE_TOL"]
 
 #: Stage 2 of :func:`consistent` moves θ only along singular directions of the weighted R K below this fraction
 #: of the largest singular value (exactly zero ones: the null space of K).
@@ -231,121 +232,6 @@ def wls(W, y, n: int, sigma=None, iterations: int = 2) -> Estimate:
                     info={"weighted_residual_variance": s2, "iterations": 1 if fixed else int(iterations)})
 
 
-# ----------------------------------------------------------------------------------------------- consistency
-def pseudo_inertia(pi) -> np.ndarray:
-    """Pseudo-inertia J(π) of one body's 10 parameters (m, h, Ī about the frame origin; numeric).
-
-    Parameters
-    ----------
-    pi : array_like
-        (m, h_x, h_y, h_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz).
-
-    Returns
-    -------
-    numpy.ndarray
-        J, shape ``(4, 4)``; positive definite iff the body is physically consistent.
-    """
-    m, hx, hy, hz, ixx, ixy, iyy, ixz, iyz, izz = as_vector("pi", pi, 10)
-    Ib = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
-    J = np.zeros((4, 4))
-    J[:3, :3] = 0.5 * np.trace(Ib) * np.eye(3) - Ib         # Σ = ½ tr(Ī) 1 − Ī
-    J[:3, 3] = J[3, :3] = (hx, hy, hz)
-    J[3, 3] = m
-    return J
-
-
-def lmi_margins(observation, theta) -> dict:
-    """Smallest eigenvalue of every body's pseudo-inertia and the smallest armature/friction parameter.
-
-    Parameters
-    ----------
-    observation : identification.ObservationModel
-        Gives the layout of θ.
-    theta : array_like
-        Standard parameters, shape ``(p,)``.
-
-    Returns
-    -------
-    dict
-        ``pseudo_inertia_min_eig`` (one per body) and ``<block>_min`` per non-inertial block.
-    """
-    theta = as_vector("theta", theta, observation.p)
-    n = observation.n
-    out = {"pseudo_inertia_min_eig": [float(np.linalg.eigvalsh(pseudo_inertia(theta[10 * j:10 * j + 10]))[0])
-                                      for j in range(n)]}
-    for name, sl in observation.blocks.items():
-        if name != "inertial":
-            out[f"{name}_min"] = float(np.min(theta[sl]))
-    return out
-
-
-def _pseudo_inertia_expr(cp, t):
-    """J(π) as a cvxpy affine expression of the 10-vector ``t``."""
-    m, hx, hy, hz, ixx, ixy, iyy, ixz, iyz, izz = (t[k] for k in range(10))
-    half_tr = 0.5 * (ixx + iyy + izz)
-    return cp.bmat([[half_tr - ixx, -ixy, -ixz, hx],
-                    [-ixy, half_tr - iyy, -iyz, hy],
-                    [-ixz, -iyz, half_tr - izz, hz],
-                    [hx, hy, hz, m]])
-
-
-#: Conic solvers tried in turn by :func:`consistent` (cvxpy names): an interior-point method first, then the
-#: first-order splitting solver, which is less accurate but fails on other problems than the interior point does.
-SOLVERS = ("CLARABEL", "SCS")
-#: Settings per solver. SCS's defaults (Anderson acceleration, ε = 1e-4) return "optimal" points on these
-#: problems whose fit is ~15× worse than Clarabel's or whose LMIs fail; without acceleration and with tight
-#: tolerances its fit comes within ~20 % per joint of Clarabel's (noise-free WAM data), at ~10 s a problem.
-SOLVER_OPTIONS = {"SCS": {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iters": 200_000, "acceleration_lookback": 0}}
-
-
-class SolverFailed(RuntimeError):
-    """Every solver of the chain failed on one stage of :func:`consistent`.
-
-    Parameters
-    ----------
-    stage : int
-        The stage that failed (1: the consistent fit).
-    attempts : list of dict
-        One ``{"stage", "solver", "status"}`` entry per solver tried, with the status or the error it raised.
-    """
-
-    def __init__(self, stage: int, attempts: list[dict]):
-        self.stage, self.attempts = stage, attempts
-        tried = "; ".join(f"{a['solver']}: {a['status']}" for a in attempts)
-        super().__init__(f"consistent estimate, stage {stage}: every solver failed ({tried})")
-
-
-def _solve_chain(cp, problem, variable, solvers, stage: int, check) -> tuple[str | None, list[dict]]:
-    """Solve ``problem`` with each solver in turn until one returns a point that ``check`` accepts.
-
-    ``check(value)`` returns ``(point, None)`` for an acceptable point (possibly repaired) or ``(None, reason)``
-    (checked independently of the solver, in numpy: an "optimal" answer of a first-order solver can violate
-    the LMIs by its tolerance). The accepted point is left in ``variable.value``.
-    Returns the solver that succeeded (None if none did) and one ``{"stage", "solver", "status"}`` entry per
-    attempt: the status cvxpy reports, the error a solver raised (a ``SolverError`` on numerical trouble), or
-    why its point was rejected.
-    """
-    attempts = []
-    for name in solvers:
-        try:
-            problem.solve(solver=name, **SOLVER_OPTIONS.get(name, {}))
-            status = problem.status
-        except (cp.error.SolverError, ArithmeticError, ValueError) as exc:
-            attempts.append({"stage": stage, "solver": name, "status": f"error: {str(exc).splitlines()[0]}"})
-            continue
-        value = variable.value
-        if status not in ("optimal", "optimal_inaccurate") or value is None or not np.all(np.isfinite(value)):
-            attempts.append({"stage": stage, "solver": name, "status": status})
-            continue
-        point, why = check(np.array(value))
-        attempts.append({"stage": stage, "solver": name, "status": status if why is None else
-                         f"{status}, rejected: {why}"})
-        if why is None:
-            variable.value = point
-            return name, attempts
-    return None, attempts
-
-
 def consistent(observation, base, W, y, prior, *, sigma=None, eps: float | None = None,
                solvers=SOLVERS) -> Estimate:
     """Physically consistent estimate (two-stage LMI program, see the module docstring).
@@ -403,96 +289,10 @@ def consistent(observation, base, W, y, prior, *, sigma=None, eps: float | None 
     Qf, R = np.linalg.qr(W * g[:, None])
     c = Qf.T @ (y * g)
     K = base.K
-    p = observation.p
-    s = _prior_scale(observation, prior)                    # θ = s ⊙ z: the solver's variable z is O(1)
-    tr_prior = [max(float(np.trace(pseudo_inertia(prior[10 * j:10 * j + 10]))), 1e-9) for j in range(n)]
-    eps_body = [eps if eps is not None else max(1e-6 * tr_prior[j], 1e-9) for j in range(n)]
-
-    def constraints(th, margin):
-        # J(π_j)/tr J(π_j,prior) ≽ margin ε_j/tr J(π_j,prior) 1: the same LMI with O(1) entries
-        cons = [_pseudo_inertia_expr(cp, th[10 * j:10 * j + 10]) / tr_prior[j]
-                >> (margin * eps_body[j] / tr_prior[j]) * np.eye(4) for j in range(n)]
-        cons += [th[sl] >= 0 for name, sl in observation.blocks.items() if name != "inertial"]
-        return cons
-
-    def lmi_slack(th):
-        """min over bodies of (λ_min J(π_j) − ε_j/2) / tr J(π_j,prior): ≥ 0 where stage 2's LMIs hold."""
-        return min((float(np.linalg.eigvalsh(pseudo_inertia(th[10 * j:10 * j + 10]))[0]) - 0.5 * eps_body[j])
-                   / tr_prior[j] for j in range(n))
-
-    def bounds_ok(th):
-        low = [float(np.min(th[sl] / s[sl])) for name, sl in observation.blocks.items() if name != "inertial"]
-        return not low or min(low) >= -1e-6
-
-    repaired = {"lambda": 0.0}
-
-    def stage1_point(zv):
-        """Accept z (θ = s z) if consistent; a point that misses the LMIs by a solver's tolerance is pulled
-        toward the (consistent) prior, θ ← (1 − λ)θ + λθ₀, with the least λ ≤ 10 % that restores them."""
-        th = s * zv
-        if not bounds_ok(th):
-            return None, "a bounded parameter below 0 by more than 1e-6 of its scale"
-        if lmi_slack(th) >= 0.0:
-            return zv, None
-        if lmi_slack(prior) <= 0.0 or lmi_slack(0.9 * th + 0.1 * prior) < 0.0:
-            return None, f"pseudo-inertia not positive semidefinite (min slack / tr J_prior = {lmi_slack(th):.2e})"
-        lo, hi = 0.0, 0.1
-        for _ in range(50):                                   # bisection on the concave slack along the segment
-            mid = 0.5 * (lo + hi)
-            lo, hi = (lo, mid) if lmi_slack((1 - mid) * th + mid * prior) >= 0.0 else (mid, hi)
-        repaired["lambda"] = hi
-        return ((1 - hi) * th + hi * prior) / s, None
-
-    def stage2_point(uv):
-        th = theta_ls + Vf @ uv
-        if lmi_slack(th) < -1e-12 or not bounds_ok(th):
-            return None, f"pseudo-inertia not positive semidefinite (min slack / tr J_prior = {lmi_slack(th):.2e})"
-        return uv, None
-
-    # stage 1: the best consistent fit (residual scaled by ‖c‖ so the solver sees O(1) numbers)
-    z = cp.Variable(p)
-    c_norm = max(float(np.linalg.norm(c)), 1e-300)
-    A1 = (R @ K) * s / c_norm                                # R K diag(s) / ‖c‖, and c / ‖c‖ (unit norm)
-    p1 = cp.Problem(cp.Minimize(cp.norm(A1 @ z - c / c_norm, 2)), constraints(cp.multiply(s, z), 1.0))
-    solver1, attempts = _solve_chain(cp, p1, z, solvers, 1, stage1_point)
-    if solver1 is None:
-        raise SolverFailed(1, attempts)
-    theta1 = s * np.array(z.value)
-    status1 = attempts[-1]["status"]
-    # stage 2: nearest consistent θ to the prior among those with the same fit: θ = θ₁ + V_f w, V_f spanning the
-    # directions the weighted data do not see (singular values of R K below STAGE2_FREE_TOL of the largest: the
-    # null space of K, and for a poor excitation also its unexcited base directions). Half the LMI margin
-    # keeps w = 0 strictly feasible despite the solver's tolerance.
-    _, S, Vt = np.linalg.svd(R @ K, full_matrices=True)
-    free = np.r_[np.flatnonzero(S <= STAGE2_FREE_TOL * S[0]), np.arange(len(S), p)]
-    th = theta1
-    status2, solver2 = "skipped (no free direction)", None
-    if free.size:
-        Vf = Vt[free].T
-        Vf = Vf / np.linalg.norm(Vf / s[:, None], axis=0)    # columns of unit norm in the prior's scale
-        B = Vf / s[:, None]
-        # θ = θ_ls + V_f u with θ_ls the point of the data's affine set nearest the prior (unconstrained):
-        # ‖(θ − θ₀)/s‖² = const + ‖B u‖², so the solver sees no large constant; u = −w_ls is θ₁ (feasible)
-        w_ls = np.linalg.lstsq(B, (prior - theta1) / s, rcond=None)[0]
-        theta_ls = theta1 + Vf @ w_ls
-        u = cp.Variable(free.size)
-        th_u = theta_ls + Vf @ u
-        # divided by its value at the feasible u = −w_ls, so the optimum lies in [0, 1]
-        f0 = max(float(np.sum((B @ w_ls) ** 2)), 1e-300)
-        p2 = cp.Problem(cp.Minimize(cp.sum_squares(B @ u) / f0), constraints(th_u, 0.5))
-        solver2, attempts2 = _solve_chain(cp, p2, u, solvers, 2, stage2_point)
-        attempts += attempts2
-        status2 = attempts2[-1]["status"] if solver2 is not None else "failed (stage-1 θ kept)"
-        if solver2 is not None:
-            th = theta_ls + Vf @ np.array(u.value)
-    # the bounds θ ≥ 0 (armature, friction) hold to the solver's tolerance in the scaled variable, i.e. to
-    # ~1e-8 s: a parameter at its bound may come back at −1e-7. Project onto the box (exactly feasible; the
-    # pseudo-inertia LMIs do not involve these parameters) and record how far that moved θ.
-    bounded = np.zeros(p, dtype=bool)
-    for name, sl in observation.blocks.items():
-        bounded[sl] = name != "inertial"
-    clip = float(np.max(-th[bounded], initial=0.0))
-    th = np.where(bounded, np.maximum(th, 0.0), th)
+    F = _Consistency(observation, prior, eps)
+    theta1, solver1, status1, attempts = _stage1(cp, F, R @ K, c, solvers)
+    th, solver2, status2, attempts2, free = _stage2(cp, F, R @ K, theta1, solvers)
+    th, clip = _project_bounds(observation, th)
     beta = K @ th
     res = y - W @ beta
     s2 = _weighted_variance(res, g, r)
@@ -505,9 +305,124 @@ def consistent(observation, base, W, y, prior, *, sigma=None, eps: float | None 
         beta=beta, cov=s2 * Rp @ Rp.T, sigma=sigma,
         residual_rms=_residual_rms(res, n), method="consistent", theta=th,
         info={"stage1_solver": solver1, "stage1_status": status1, "stage2_solver": solver2,
-              "stage2_status": status2, "attempts": attempts,
-              "bound_projection": clip, "stage1_pulled_to_prior": repaired["lambda"], "rank_data": rank_data, "free_directions": int(free.size),
+              "stage2_status": status2, "attempts": attempts + attempts2,
+              "bound_projection": clip, "stage1_pulled_to_prior": F.pulled, "rank_data": rank_data,
+              "free_directions": free,
               "distance_to_wls": float(np.linalg.norm(beta - beta_ls) / max(np.linalg.norm(beta_ls), 1e-300))})
+
+
+class _Consistency:
+    """The consistency constraints on θ, as cvxpy constraints and as numpy checks, in the prior's scale.
+
+    θ = s ⊙ z with s the prior's per-parameter scale; each body's LMI J(π_j) ≽ ε_j 1 is divided by tr J(π_j,prior).
+    """
+
+    def __init__(self, observation, prior, eps):
+        n = observation.n
+        self.observation, self.prior, self.n = observation, prior, n
+        self.s = _prior_scale(observation, prior)                   # θ = s ⊙ z: the solver's variable z is O(1)
+        self.tr_prior = [max(float(np.trace(pseudo_inertia(prior[10 * j:10 * j + 10]))), 1e-9) for j in range(n)]
+        self.eps_body = [eps if eps is not None else max(1e-6 * self.tr_prior[j], 1e-9) for j in range(n)]
+        self.pulled = 0.0                                             # λ of stage 1's pull toward the prior
+
+    def constraints(self, cp, th, margin):
+        # J(π_j)/tr J(π_j,prior) ≽ margin ε_j/tr J(π_j,prior) 1: the same LMI with O(1) entries
+        cons = [pseudo_inertia_expr(cp, th[10 * j:10 * j + 10]) / self.tr_prior[j]
+                >> (margin * self.eps_body[j] / self.tr_prior[j]) * np.eye(4) for j in range(self.n)]
+        cons += [th[sl] >= 0 for name, sl in self.observation.blocks.items() if name != "inertial"]
+        return cons
+
+    def lmi_slack(self, th):
+        """min over bodies of (λ_min J(π_j) − ε_j/2) / tr J(π_j,prior): ≥ 0 where stage 2's LMIs hold."""
+        return min((float(np.linalg.eigvalsh(pseudo_inertia(th[10 * j:10 * j + 10]))[0]) - 0.5 * self.eps_body[j])
+                   / self.tr_prior[j] for j in range(self.n))
+
+    def bounds_ok(self, th):
+        low = [float(np.min(th[sl] / self.s[sl])) for name, sl in self.observation.blocks.items()
+               if name != "inertial"]
+        return not low or min(low) >= -1e-6
+
+    def stage1_point(self, zv):
+        """Accept z (θ = s z) if consistent; a point that misses the LMIs by a solver's tolerance is pulled
+        toward the (consistent) prior, θ ← (1 − λ)θ + λθ₀, with the least λ ≤ 10 % that restores them."""
+        s, prior, slack = self.s, self.prior, self.lmi_slack
+        th = s * zv
+        if not self.bounds_ok(th):
+            return None, "a bounded parameter below 0 by more than 1e-6 of its scale"
+        if slack(th) >= 0.0:
+            return zv, None
+        if slack(prior) <= 0.0 or slack(0.9 * th + 0.1 * prior) < 0.0:
+            return None, f"pseudo-inertia not positive semidefinite (min slack / tr J_prior = {slack(th):.2e})"
+        lo, hi = 0.0, 0.1
+        for _ in range(50):                                   # bisection on the concave slack along the segment
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if slack((1 - mid) * th + mid * prior) >= 0.0 else (mid, hi)
+        self.pulled = hi
+        return ((1 - hi) * th + hi * prior) / s, None
+
+
+def _stage1(cp, F: _Consistency, RK, c, solvers):
+    """The best consistent fit min ‖R K θ − c‖ (residual scaled by ‖c‖ so the solver sees O(1) numbers)."""
+    s = F.s
+    z = cp.Variable(s.shape[0])
+    c_norm = max(float(np.linalg.norm(c)), 1e-300)
+    A1 = RK * s / c_norm                                     # R K diag(s) / ‖c‖, and c / ‖c‖ (unit norm)
+    p1 = cp.Problem(cp.Minimize(cp.norm(A1 @ z - c / c_norm, 2)), F.constraints(cp, cp.multiply(s, z), 1.0))
+    solver1, attempts = solve_chain(cp, p1, z, solvers, 1, F.stage1_point)
+    if solver1 is None:
+        raise SolverFailed(1, attempts)
+    return s * np.array(z.value), solver1, attempts[-1]["status"], attempts
+
+
+def _stage2(cp, F: _Consistency, RK, theta1, solvers):
+    """Nearest consistent θ to the prior among those with stage 1's fit: θ = θ₁ + V_f w.
+
+    V_f spans the directions the weighted data do not see (singular values of R K below STAGE2_FREE_TOL of the
+    largest: the null space of K, and for a poor excitation also its unexcited base directions). Half the LMI
+    margin keeps w = 0 strictly feasible despite the solver's tolerance. Returns θ, the solver, its status, the
+    attempts and the number of free directions.
+    """
+    s, prior, p = F.s, F.prior, F.s.shape[0]
+    _, S, Vt = np.linalg.svd(RK, full_matrices=True)
+    free = np.r_[np.flatnonzero(S <= STAGE2_FREE_TOL * S[0]), np.arange(len(S), p)]
+    if not free.size:
+        return theta1, None, "skipped (no free direction)", [], 0
+    Vf = Vt[free].T
+    Vf = Vf / np.linalg.norm(Vf / s[:, None], axis=0)    # columns of unit norm in the prior's scale
+    B = Vf / s[:, None]
+    # θ = θ_ls + V_f u with θ_ls the point of the data's affine set nearest the prior (unconstrained):
+    # ‖(θ − θ₀)/s‖² = const + ‖B u‖², so the solver sees no large constant; u = −w_ls is θ₁ (feasible)
+    w_ls = np.linalg.lstsq(B, (prior - theta1) / s, rcond=None)[0]
+    theta_ls = theta1 + Vf @ w_ls
+    u = cp.Variable(free.size)
+    # divided by its value at the feasible u = −w_ls, so the optimum lies in [0, 1]
+    f0 = max(float(np.sum((B @ w_ls) ** 2)), 1e-300)
+    p2 = cp.Problem(cp.Minimize(cp.sum_squares(B @ u) / f0), F.constraints(cp, theta_ls + Vf @ u, 0.5))
+
+    def stage2_point(uv):
+        th = theta_ls + Vf @ uv
+        if F.lmi_slack(th) < -1e-12 or not F.bounds_ok(th):
+            return None, f"pseudo-inertia not positive semidefinite (min slack / tr J_prior = {F.lmi_slack(th):.2e})"
+        return uv, None
+
+    solver2, attempts2 = solve_chain(cp, p2, u, solvers, 2, stage2_point)
+    if solver2 is None:
+        return theta1, None, "failed (stage-1 θ kept)", attempts2, int(free.size)
+    return theta_ls + Vf @ np.array(u.value), solver2, attempts2[-1]["status"], attempts2, int(free.size)
+
+
+def _project_bounds(observation, th):
+    """Project onto θ ≥ 0 for armature and friction; how far that moved θ.
+
+    The bounds hold to the solver's tolerance in the scaled variable, i.e. to ~1e-8 s: a parameter at its bound
+    may come back at −1e-7. The projection is exactly feasible (the pseudo-inertia LMIs do not involve these
+    parameters).
+    """
+    bounded = np.zeros(observation.p, dtype=bool)
+    for name, sl in observation.blocks.items():
+        bounded[sl] = name != "inertial"
+    clip = float(np.max(-th[bounded], initial=0.0))
+    return np.where(bounded, np.maximum(th, 0.0), th), clip
 
 
 def _prior_scale(observation, prior) -> np.ndarray:

@@ -47,6 +47,7 @@ import scipy.optimize
 from threadpoolctl import threadpool_limits
 
 from gp_control.trajectories import FourierSeries, Limits
+from identification.fourier_design import FourierDesign
 from gp_control.validation import as_vector
 
 __all__ = ["ExcitationLimits", "FourierDesign", "ExcitationResult", "ExcitationFailed", "optimize_fourier",
@@ -127,164 +128,6 @@ class ExcitationLimits(Limits):
         inset = (band + margin) * rng
         return cls(robot.q_min + inset, robot.q_max - inset, v_fraction * np.asarray(robot.v_max),
                    np.broadcast_to(np.asarray(a_max, dtype=float), (robot.n,)).copy(), tuple(robot.joint_names))
-
-
-class FourierDesign:
-    """Layout of the decision vector x = [q0 (n), a (N n), b (N n)] and the linear maps to q, q̇, q̈.
-
-    Parameters
-    ----------
-    n : int
-        Number of joints.
-    N : int
-        Harmonics per joint.
-    omega_f : float
-        Fundamental frequency [rad/s].
-    """
-
-    def __init__(self, n: int, N: int, omega_f: float):
-        if not isinstance(N, (int, np.integer)) or N < 1:
-            raise ValueError(f"N (harmonics) must be an integer >= 1; got {N!r}")
-        if not (math.isfinite(omega_f) and omega_f > 0):
-            raise ValueError(f"omega_f must be > 0 rad/s; got {omega_f!r}")
-        self.n, self.N, self.omega_f = int(n), int(N), float(omega_f)
-        self.period = 2.0 * math.pi / self.omega_f
-        self.dim = self.n * (1 + 2 * self.N)
-
-    def unpack(self, x):
-        """Split a decision vector.
-
-        Parameters
-        ----------
-        x : numpy.ndarray
-            Decision vector, shape ``(n + 2 N n,)``.
-
-        Returns
-        -------
-        q0 : numpy.ndarray
-            Offsets, shape ``(n,)``.
-        a : numpy.ndarray
-            Coefficients a_l of the sine terms of q, shape ``(N, n)``.
-        b : numpy.ndarray
-            Coefficients b_l of the (negative) cosine terms of q, shape ``(N, n)``.
-        """
-        n, N = self.n, self.N
-        return x[:n], x[n:n + N * n].reshape(N, n), x[n + N * n:].reshape(N, n)
-
-    def pack(self, q0, a, b) -> np.ndarray:
-        """Join offsets and coefficients into a decision vector (inverse of :meth:`unpack`).
-
-        Parameters
-        ----------
-        q0 : array_like
-            Offsets, shape ``(n,)``.
-        a : array_like
-            Coefficients a_l of the sine terms of q, shape ``(N, n)``.
-        b : array_like
-            Coefficients b_l of the (negative) cosine terms of q, shape ``(N, n)``.
-
-        Returns
-        -------
-        numpy.ndarray
-            The decision vector x, shape ``(n + 2 N n,)``.
-        """
-        return np.concatenate([np.asarray(q0, float).ravel(), np.asarray(a, float).ravel(),
-                               np.asarray(b, float).ravel()])
-
-    def series(self, x, duration: float = math.inf) -> FourierSeries:
-        """The trajectory of a decision vector.
-
-        Parameters
-        ----------
-        x : array_like
-            Decision vector.
-        duration : float, optional
-            Duration of the trajectory [s] (default endless).
-
-        Returns
-        -------
-        gp_control.trajectories.FourierSeries
-            The series.
-        """
-        q0, a, b = self.unpack(np.asarray(x, float))
-        return FourierSeries(q0, a, b, self.omega_f, duration)
-
-    def basis(self, t):
-        """Per time: rows mapping [a_1..a_N, b_1..b_N] of one joint to q − q0, q̇, q̈.
-
-        Parameters
-        ----------
-        t : array_like
-            Times [s].
-
-        Returns
-        -------
-        Bq, Bv, Ba : numpy.ndarray
-            Shape ``(len(t), 2N)`` each.
-        """
-        t = np.asarray(t, float)[:, None]
-        wl = self.omega_f * np.arange(1, self.N + 1)[None, :]
-        s, c = np.sin(wl * t), np.cos(wl * t)
-        Bq = np.hstack([s / wl, -c / wl])                   # q − q0 = Σ a/(ωl) sin − b/(ωl) cos
-        Bv = np.hstack([c, s])                              # q̇ = Σ a cos + b sin
-        Ba = np.hstack([-wl * s, wl * c])                   # q̈ = Σ ωl (b cos − a sin)
-        return Bq, Bv, Ba
-
-    def sample(self, x, t):
-        """Positions, velocities and accelerations of the series x.
-
-        Parameters
-        ----------
-        x : array_like
-            Decision vector.
-        t : array_like
-            Times [s].
-
-        Returns
-        -------
-        Q, V, A : numpy.ndarray
-            Shape ``(len(t), n)`` each.
-        """
-        q0, a, b = self.unpack(np.asarray(x, float))
-        Bq, Bv, Ba = self.basis(t)
-        ab = np.vstack([a, b])                              # (2N, n)
-        return q0 + Bq @ ab, Bv @ ab, Ba @ ab
-
-    def linear_limits(self, limits: ExcitationLimits, t):
-        """Linear constraints of the limits on a time grid.
-
-        Parameters
-        ----------
-        limits : ExcitationLimits
-            The limits.
-        t : array_like
-            Times [s] where they are imposed.
-
-        Returns
-        -------
-        G, h, E : numpy.ndarray
-            G x ≤ h encodes the limits on the grid t, E x = 0 the rest condition q̇(0) = 0.
-        """
-        n, N = self.n, self.N
-        Bq, Bv, Ba = self.basis(t)
-        blocks, rhs = [], []
-        for i in range(n):
-            cols = np.r_[n + np.arange(N) * n + i, n + N * n + np.arange(N) * n + i]   # a_{l,i}, b_{l,i}
-            for B, lo, hi, q0col in ((Bq, limits.q_min[i], limits.q_max[i], True),
-                                     (Bv, -limits.v_max[i], limits.v_max[i], False),
-                                     (Ba, -limits.a_max[i], limits.a_max[i], False)):
-                G = np.zeros((2 * B.shape[0], self.dim))
-                G[: B.shape[0], cols] = B
-                G[B.shape[0]:, cols] = -B
-                if q0col:
-                    G[: B.shape[0], i] = 1.0
-                    G[B.shape[0]:, i] = -1.0
-                blocks.append(G)
-                rhs.append(np.r_[np.full(B.shape[0], hi), np.full(B.shape[0], -lo)])
-        E = np.zeros((n, self.dim))
-        for i in range(n):
-            E[i, n + np.arange(N) * n + i] = 1.0            # Σ_l a_{l,i} = q̇_i(0) = 0
-        return np.vstack(blocks), np.concatenate(rhs), E
 
 
 def scaled_condition(W) -> float:
@@ -455,22 +298,51 @@ def optimize_fourier(observation, base, limits: ExcitationLimits, N: int, omega_
     t_obj = np.arange(M) * T / M
     t_chk = np.arange(Mc) * T / Mc
     G, h, E = design.linear_limits(limits, t_chk)
-    torque = None
-    if torque_model is not None or tau_max is not None:
-        if torque_model is None or tau_max is None:
-            raise ValueError("a torque limit needs both torque_model and tau_max")
-        tmax = as_vector("tau_max", tau_max, n)
-        if np.any(tmax <= 0):
-            raise ValueError(f"infeasible excitation limits: tau_max must be > 0 N·m per joint; got {tmax}")
-        torque = (torque_model, tmax)
-    x_start = _start(design, limits, seed, start_fraction) if x0 is None else as_vector("x0", x0, design.dim)
+    torque = _torque_limit(torque_model, tau_max, n)
+    x_start = _feasible_start(design, limits, (G, h, E), x0, seed, start_fraction, torque, t_obj)
+    crit = _criterion(observation, base, design, t_obj, criterion)
+    cons = [{"type": "ineq", "fun": lambda x: h - G @ x, "jac": lambda x: -G},
+            {"type": "eq", "fun": lambda x: E @ x, "jac": lambda x: E}]
+    if torque is not None:
+        cons.append({"type": "ineq", "fun": lambda x: _torque_margin(design, x, torque, t_obj)})
+    res, history = _slsqp(crit, x_start, cons, maxiter)
+    x, shrink = _finish(design, limits, res, torque)
+    series = design.series(x, duration=T)
+    cond0 = scaled_condition(_base_matrix(observation, base, design, x_start, t_obj))
+    cond1 = scaled_condition(_base_matrix(observation, base, design, x, t_obj))
+    return ExcitationResult(series=series, design=design, x=x, x0=x_start, cond_initial=cond0,
+                            cond_optimized=cond1, success=bool(res.success), message=str(res.message),
+                            iterations=int(res.get("nit", 0)), evaluations=int(res.get("nfev", 0)),
+                            shrink=float(shrink), history=history)
+
+
+def _torque_limit(torque_model, tau_max, n: int):
+    """(model, τ_lim per joint) of the optional torque limit, or None; both or neither must be given."""
+    if torque_model is None and tau_max is None:
+        return None
+    if torque_model is None or tau_max is None:
+        raise ValueError("a torque limit needs both torque_model and tau_max")
+    tmax = as_vector("tau_max", tau_max, n)
+    if np.any(tmax <= 0):
+        raise ValueError(f"infeasible excitation limits: tau_max must be > 0 N·m per joint; got {tmax}")
+    return (torque_model, tmax)
+
+
+def _feasible_start(design, limits, linear, x0, seed, start_fraction, torque, t_obj) -> np.ndarray:
+    """The given start (checked against every limit) or the seeded one, shrunk to the torque limit."""
+    G, h, E = linear
+    x_start = design.start(limits, seed, start_fraction) if x0 is None else as_vector("x0", x0, design.dim)
     if np.any(G @ x_start > h + 1e-9) or np.any(np.abs(E @ x_start) > 1e-9):
         raise ValueError("x0 violates the excitation limits or q̇(0) = 0; give a feasible start or none")
     if torque is not None and x0 is None:
         x_start = _shrink_to_torque(design, x_start, torque, t_obj)
     elif torque is not None and _torque_excess(design, x_start, torque, t_obj) > 0:
         raise ValueError("x0 violates the torque limit; give a feasible start or none")
+    return x_start
 
+
+def _criterion(observation, base, design, t_obj, criterion: str):
+    """The function SLSQP minimizes: log κ(W_b D⁻¹) or −log det(D⁻¹WᵀWD⁻¹ / m) of the series x."""
     def crit(x):
         Wb = _base_matrix(observation, base, design, x, t_obj)
         d = np.linalg.norm(Wb, axis=0)
@@ -483,11 +355,12 @@ def optimize_fourier(observation, base, limits: ExcitationLimits, N: int, omega_
         sign, logdet = np.linalg.slogdet(Ws.T @ Ws / Ws.shape[0])
         return float(-logdet) if sign > 0 else 1e3                     # −log det(D⁻¹WᵀWD⁻¹ / m)
 
+    return crit
+
+
+def _slsqp(crit, x_start, cons, maxiter: int):
+    """SLSQP from ``x_start``; its result and the criterion after each iteration."""
     history = []
-    cons = [{"type": "ineq", "fun": lambda x: h - G @ x, "jac": lambda x: -G},
-            {"type": "eq", "fun": lambda x: E @ x, "jac": lambda x: E}]
-    if torque is not None:
-        cons.append({"type": "ineq", "fun": lambda x: _torque_margin(design, x, torque, t_obj)})
     with threadpool_limits(1):   # small SVDs: a multi-threaded BLAS is ~100x slower on a shared machine
         try:
             res = scipy.optimize.minimize(crit, x_start, method="SLSQP", constraints=cons,
@@ -496,28 +369,28 @@ def optimize_fourier(observation, base, limits: ExcitationLimits, N: int, omega_
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
             raise ExcitationFailed(f"excitation optimization failed: SLSQP raised {type(exc).__name__}: {exc}") \
                 from exc
+    return res, history
+
+
+def _finish(design, limits, res, torque):
+    """The optimizer's x made exact (Σ_l a_l = 0) and feasible on the 1 ms grid; the amplitude shrink applied."""
     x = np.array(res.x)
     if not np.all(np.isfinite(x)):
         raise ExcitationFailed(f"excitation optimization failed: SLSQP returned non-finite coefficients "
                                f"({res.message})")
+    N, T = design.N, design.period
     q0, a, b = design.unpack(x)
     x = design.pack(q0, a - a.sum(axis=0) / N, b)                      # Σ_l a_l = 0 exactly (SLSQP: to ~1e-10)
-    shrink = _fit_to_limits(design, limits, x)
+    shrink = design.fit_to_limits(limits, x)
     q0, a, b = design.unpack(x)
     x = design.pack(q0, a * shrink, b * shrink)
     if torque is not None:
-        M_fine = _fine_samples(T)
+        M_fine = design.fine_samples
         fine = np.arange(M_fine) * T / M_fine
         x2 = _shrink_to_torque(design, x, torque, fine, factor=0.995)
         shrink *= _amplitude_ratio(design, x2, x)
         x = x2
-    series = design.series(x, duration=T)
-    cond0 = scaled_condition(_base_matrix(observation, base, design, x_start, t_obj))
-    cond1 = scaled_condition(_base_matrix(observation, base, design, x, t_obj))
-    return ExcitationResult(series=series, design=design, x=x, x0=x_start, cond_initial=cond0,
-                            cond_optimized=cond1, success=bool(res.success), message=str(res.message),
-                            iterations=int(res.get("nit", 0)), evaluations=int(res.get("nfev", 0)),
-                            shrink=float(shrink), history=history)
+    return x, shrink
 
 
 def _torque_margin(design, x, torque, t) -> np.ndarray:
@@ -556,43 +429,3 @@ def _amplitude_ratio(design, x_new, x_old) -> float:
 def _base_matrix(observation, base, design, x, t):
     Q, V, A = design.sample(x, t)
     return base.columns(observation.matrix(Q, V, A))
-
-
-def _start(design, limits, seed, fraction):
-    """Seeded random coefficients (1/l spectrum), q̇(0) = 0, scaled to ``fraction`` of the feasible amplitude."""
-    rng = np.random.default_rng(seed)
-    n, N = design.n, design.N
-    a = rng.standard_normal((N, n)) / np.arange(1, N + 1)[:, None]
-    b = rng.standard_normal((N, n)) / np.arange(1, N + 1)[:, None]
-    a -= a.sum(axis=0) / N                                # Σ_l a_l = 0
-    q0 = 0.5 * (limits.q_min + limits.q_max)
-    s = fraction * _amplitude_scale(design, limits, design.pack(q0, a, b))
-    return design.pack(q0, s * a, s * b)
-
-
-def _amplitude_scale(design, limits, x, samples: int = 2000):
-    """Largest common factor s such that q0 + s (q − q0), s q̇, s q̈ respect the limits on a fine grid."""
-    t = np.arange(samples) * design.period / samples
-    q0 = design.unpack(x)[0]
-    Q, V, A = design.sample(x, t)
-    dq = Q - q0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        up = np.where(dq > 0, (limits.q_max - q0) / dq, np.inf)
-        dn = np.where(dq < 0, (limits.q_min - q0) / dq, np.inf)
-        sv = limits.v_max / np.abs(V)
-        sa = limits.a_max / np.abs(A)
-    return float(np.min([up.min(), dn.min(), sv.min(), sa.min()]))
-
-
-def _fine_samples(period: float) -> int:
-    """Points of the final checks' grid over one period: 1 ms spacing, at least 2000."""
-    return max(2000, int(math.ceil(period / 1e-3)))
-
-
-def _fit_to_limits(design, limits, x) -> float:
-    """1 if the series respects the limits on a 1 ms grid over one period, else the shrink factor that does."""
-    s = _amplitude_scale(design, limits, x, _fine_samples(design.period))
-    q0 = design.unpack(x)[0]
-    if np.any(q0 < limits.q_min) or np.any(q0 > limits.q_max):
-        raise RuntimeError(f"excitation optimization returned an offset q0 = {q0} outside the position limits")
-    return 1.0 if s >= 1.0 else 0.999 * s

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-__all__ = ["GPResidualModel", "InverseDynamicsComputedTorque", "fit", "predict", "rows"]
+__all__ = ["GPResidualModel", "InverseDynamicsComputedTorque", "fit", "predict", "rows", "prediction_times"]
 
 
 class GPResidualModel:
@@ -357,3 +357,57 @@ def fit(s, name: str, d, c, seed: int, fraction: float = 1.0):
         model, extra["net"], res = _fit_delan(s, rows(d, stride, fraction), c, seed, name == "delan_prior")
         extra["loss"] = [res.loss[0], res.loss[-1]]
     return model, time.perf_counter() - t0, extra
+
+
+def prediction_times(s, models: dict, net, reps: int = 400) -> dict:
+    """Median one-sample inverse-dynamics time [µs] per model, DeLaN in torch eager and TorchScript, and RNEA.
+
+    Parameters
+    ----------
+    s : gp_control.experiments.dynamic_identification.identification_setup.Setup
+        The robot's set-up (its exact nominal model gives the RNEA reference).
+    models : dict
+        Name -> model with ``inverse_dynamics(q, v, a, out)`` (``delan`` among them).
+    net : torch.nn.Module
+        The DeLaN network (eager and traced timings).
+    reps : int, optional
+        Repetitions per median.
+
+    Returns
+    -------
+    dict
+        Name -> median time [µs]; ``delan_hz`` and ``delan_over_rnea`` derived from them.
+    """
+    import time
+
+    import pinocchio as pin
+    import torch
+
+    from gp_control.learning.delan import one_thread
+
+    rng = np.random.default_rng(0)
+    n = s.robot.n
+    q, v, a = s.robot.q_home + 0.1 * rng.normal(size=n), rng.normal(size=n), rng.normal(size=n)
+    out = np.zeros(n)
+
+    def med(fn):
+        fn()
+        ts = []
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            fn()
+            ts.append(time.perf_counter() - t0)
+        return float(np.median(ts) * 1e6)
+
+    res = {"rnea_pinocchio": med(lambda: pin.rnea(s.exact.model, s.exact.data, q, v, a)),
+           "nominal_model_inverse_dynamics": med(lambda: s.exact.inverse_dynamics(q, v, a, out))}
+    for k, m in models.items():
+        res[k] = med(lambda m=m: m.inverse_dynamics(q, v, a, out))
+    tq, tv, ta = (torch.as_tensor(x[None]) for x in (q, v, a))
+    with torch.no_grad(), one_thread():
+        res["delan_torch_eager"] = med(lambda: net.inverse_dynamics(tq, tv, ta))
+        traced = torch.jit.trace(net, (tq, tv, ta), check_trace=False)
+        res["delan_torchscript"] = med(lambda: traced(tq, tv, ta))
+    res["delan_hz"] = 1e6 / res["delan"]
+    res["delan_over_rnea"] = res["delan"] / res["rnea_pinocchio"]
+    return res

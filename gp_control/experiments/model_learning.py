@@ -51,7 +51,8 @@ import numpy as np
 from gp_control.experiments.config import ExperimentConfig, param
 from gp_control.experiments.dynamic_identification.identification_setup import (
     SKIP, Setup, design, evaluate, explore, states, trajectories)
-from gp_control.experiments.learned_models import GPResidualModel, InverseDynamicsComputedTorque, fit, predict
+from gp_control.experiments.learned_models import (
+    GPResidualModel, InverseDynamicsComputedTorque, fit, predict, prediction_times)
 
 __all__ = ["Config", "run", "report", "GPResidualModel", "InverseDynamicsComputedTorque"]
 
@@ -310,47 +311,9 @@ def _track(s: Setup, model, law: str, traj, c: Config, seed: int) -> float:
     return float(np.mean(e * e)) if np.all(np.isfinite(e)) else math.nan
 
 
-def _timing(s: Setup, models: dict, net, reps: int = 400) -> dict:
-    """Median one-sample inverse-dynamics time [µs] per model, DeLaN in torch eager and TorchScript, and RNEA."""
-    import time
-
-    import pinocchio as pin
-    import torch
-
-    from gp_control.learning.delan import one_thread
-
-    rng = np.random.default_rng(0)
-    n = s.robot.n
-    q, v, a = s.robot.q_home + 0.1 * rng.normal(size=n), rng.normal(size=n), rng.normal(size=n)
-    out = np.zeros(n)
-
-    def med(fn):
-        fn()
-        ts = []
-        for _ in range(reps):
-            t0 = time.perf_counter()
-            fn()
-            ts.append(time.perf_counter() - t0)
-        return float(np.median(ts) * 1e6)
-
-    res = {"rnea_pinocchio": med(lambda: pin.rnea(s.exact.model, s.exact.data, q, v, a)),
-           "nominal_model_inverse_dynamics": med(lambda: s.exact.inverse_dynamics(q, v, a, out))}
-    for k, m in models.items():
-        res[k] = med(lambda m=m: m.inverse_dynamics(q, v, a, out))
-    tq, tv, ta = (torch.as_tensor(x[None]) for x in (q, v, a))
-    with torch.no_grad(), one_thread():
-        res["delan_torch_eager"] = med(lambda: net.inverse_dynamics(tq, tv, ta))
-        traced = torch.jit.trace(net, (tq, tv, ta), check_trace=False)
-        res["delan_torchscript"] = med(lambda: traced(tq, tv, ta))
-    res["delan_hz"] = 1e6 / res["delan"]
-    res["delan_over_rnea"] = res["delan"] / res["rnea_pinocchio"]
-    return res
-
-
 # ------------------------------------------------------------------------------------------------- one robot
 def _seed_run(robot, trajs, c: Config, k: int, bar) -> dict:
     """Everything measured with seed c.seed + k: held-out nMSE, training time, tracking, learning curve."""
-
     sd = c.seed + k
     s = _setup(robot, c.model_error, sd, c)
     data = {}
@@ -385,59 +348,16 @@ def _seed_run(robot, trajs, c: Config, k: int, bar) -> dict:
                   for name in LEARNED} for tr in c.curve_from}
     bar.update()
     t0 = c.tracking_from[0]
-    timing = _timing(s, {m: keep[(m, t0)] for m in LEARNED} | {"cad": s.cad}, nets[("delan", t0)]) if k == 0 else None
+    timing = prediction_times(s, {m: keep[(m, t0)] for m in LEARNED} | {"cad": s.cad}, nets[("delan", t0)]) if k == 0 else None
     return {"heldout": held, "ls_heldout": ls, "train_seconds": ttime, "tracking": tracking, "curve": curve,
             "timing": timing, "delan_loss": losses, "lmi_solver": solvers,
             "rows": {tr: int(d.keep.size) for tr, d in data.items()}}
 
 
-def _stats(values) -> dict:
-    x = np.array([np.nan if v is None else v for v in values], float)
-    return {"mean": float(np.nanmean(x)) if np.any(np.isfinite(x)) else None,
-            "std": float(np.nanstd(x)) if np.any(np.isfinite(x)) else None, "per_seed": x.tolist()}
-
-
-def _aggregate(runs: list, c: Config, robot) -> dict:
-    def agg(get):
-        return _stats([get(r) for r in runs])
-
-    held = {m: {tr: agg(lambda r: r["heldout"][m][tr]) for tr in TRAJECTORIES} for m in MODELS}
-    ls = {e: {tr: agg(lambda r: r["ls_heldout"][e][tr]) for tr in TRAJECTORIES} for e in ("ols", "wls")}
-    ttime = {m: {tr: agg(lambda r: r["train_seconds"][m][tr]) for tr in TRAJECTORIES} for m in LEARNED}
-    track = {tr: {law: {m: {tn: agg(lambda r: r["tracking"][tr][law][m][tn]) for tn in c.tests} for m in MODELS}
-                  for law in LAWS} for tr in c.tracking_from}
-    curve = {tr: {m: {str(f): agg(lambda r: r["curve"][tr][m][f]) for f in c.curve_fractions} for m in LEARNED}
-             for tr in c.curve_from}
-    ranking = {m: sorted(TRAJECTORIES, key=lambda tr: held[m][tr]["mean"] if held[m][tr]["mean"] is not None
-                         else math.inf) for m in MODELS}
-    seconds = c.excitation_seconds - 2 * 0.5                                # trimmed run length
-    data_needed = {}
-    for tr in c.curve_from:
-        best = min(held[m][tr]["mean"] for m in LEARNED if held[m][tr]["mean"] is not None)
-        data_needed[tr] = {"best_model": min(LEARNED, key=lambda m: held[m][tr]["mean"] or math.inf),
-                           "target_nmse": 2 * best}
-        for m in LEARNED:
-            pts = sorted([(f, curve[tr][m][str(f)]["mean"]) for f in c.curve_fractions] + [(1.0, held[m][tr]["mean"])])
-            hit = [f for f, v in pts if v is not None and v <= 2 * best]
-            data_needed[tr][m] = hit[0] * seconds if hit else None
-    improvement = {}
-    for tr in c.tracking_from:
-        ff = track[tr]["feedforward_pd"]
-        means = {m: np.nanmean([ff[m][tn]["mean"] for tn in c.tests]) for m in LEARNED}
-        best = min(means, key=lambda m: means[m] if np.isfinite(means[m]) else math.inf)
-        ratios = {tn: ff["cad"][tn]["mean"] / ff[best][tn]["mean"] for tn in c.tests}
-        improvement[tr] = {"best_model": best, "per_test": ratios, "min": float(min(ratios.values()))}
-    return {"n": robot.n, "joint_names": list(robot.joint_names), "heldout_nmse": held, "ls_heldout_nmse": ls,
-            "train_seconds": ttime, "tracking_mse": track, "learning_curve": curve, "ranking": ranking,
-            "fourier_opt_best": {m: ranking[m][0] == "fourier_opt" for m in MODELS},
-            "data_to_2x_best_s": data_needed, "ffpd_improvement_over_cad": improvement,
-            "prediction_us": runs[0]["timing"], "rows": runs[0]["rows"],
-            "delan_loss_first_last": [r["delan_loss"] for r in runs],
-            "lmi_solver": [r["lmi_solver"] for r in runs]}
-
-
 def _run_robot(spec: str, c: Config, progress: bool) -> dict:
     from tqdm import tqdm
+
+    from gp_control.experiments.model_learning_report import aggregate
 
 
     robot = _load_robot(spec)
@@ -450,7 +370,7 @@ def _run_robot(spec: str, c: Config, progress: bool) -> dict:
                disable=not progress, mininterval=0.5)
     runs = [_seed_run(robot, trajs, c, k, bar) for k in range(c.seeds)]
     bar.close()
-    out = _aggregate(runs, c, robot)
+    out = aggregate(runs, c, robot)
     out["design"] = {"cond_initial": opt.cond_initial, "cond_optimized": opt.cond_optimized,
                      "iterations": opt.iterations, "N": opt.design.N, "omega_f": opt.design.omega_f}
     return out

@@ -12,6 +12,68 @@ import numpy as np
 from gp_control.experiments.model_learning import LAWS, LEARNED, MODELS, TRAJECTORIES
 
 
+def _stats(values) -> dict:
+    x = np.array([np.nan if v is None else v for v in values], float)
+    return {"mean": float(np.nanmean(x)) if np.any(np.isfinite(x)) else None,
+            "std": float(np.nanstd(x)) if np.any(np.isfinite(x)) else None, "per_seed": x.tolist()}
+
+
+def aggregate(runs: list, c, robot) -> dict:
+    """One robot's metrics: each seed's measurements as mean, std and per-seed values, and what follows from them.
+
+    Parameters
+    ----------
+    runs : list of dict
+        Per seed, what the seed's run measured (held-out nMSE, training time, tracking, learning curve, timing).
+    c : Config
+        The run's options.
+    robot : robots.Robot
+        The robot.
+
+    Returns
+    -------
+    dict
+        The robot's entry of the metrics: statistics, trajectory ranking per model, the data needed to reach 2x the
+        best model's held-out nMSE, the feedforward + PD improvement over CAD, prediction times.
+    """
+    def agg(get):
+        return _stats([get(r) for r in runs])
+
+    held = {m: {tr: agg(lambda r: r["heldout"][m][tr]) for tr in TRAJECTORIES} for m in MODELS}
+    ls = {e: {tr: agg(lambda r: r["ls_heldout"][e][tr]) for tr in TRAJECTORIES} for e in ("ols", "wls")}
+    ttime = {m: {tr: agg(lambda r: r["train_seconds"][m][tr]) for tr in TRAJECTORIES} for m in LEARNED}
+    track = {tr: {law: {m: {tn: agg(lambda r: r["tracking"][tr][law][m][tn]) for tn in c.tests} for m in MODELS}
+                  for law in LAWS} for tr in c.tracking_from}
+    curve = {tr: {m: {str(f): agg(lambda r: r["curve"][tr][m][f]) for f in c.curve_fractions} for m in LEARNED}
+             for tr in c.curve_from}
+    ranking = {m: sorted(TRAJECTORIES, key=lambda tr: held[m][tr]["mean"] if held[m][tr]["mean"] is not None
+                         else math.inf) for m in MODELS}
+    seconds = c.excitation_seconds - 2 * 0.5                                # trimmed run length
+    data_needed = {}
+    for tr in c.curve_from:
+        best = min(held[m][tr]["mean"] for m in LEARNED if held[m][tr]["mean"] is not None)
+        data_needed[tr] = {"best_model": min(LEARNED, key=lambda m: held[m][tr]["mean"] or math.inf),
+                           "target_nmse": 2 * best}
+        for m in LEARNED:
+            pts = sorted([(f, curve[tr][m][str(f)]["mean"]) for f in c.curve_fractions] + [(1.0, held[m][tr]["mean"])])
+            hit = [f for f, v in pts if v is not None and v <= 2 * best]
+            data_needed[tr][m] = hit[0] * seconds if hit else None
+    improvement = {}
+    for tr in c.tracking_from:
+        ff = track[tr]["feedforward_pd"]
+        means = {m: np.nanmean([ff[m][tn]["mean"] for tn in c.tests]) for m in LEARNED}
+        best = min(means, key=lambda m: means[m] if np.isfinite(means[m]) else math.inf)
+        ratios = {tn: ff["cad"][tn]["mean"] / ff[best][tn]["mean"] for tn in c.tests}
+        improvement[tr] = {"best_model": best, "per_test": ratios, "min": float(min(ratios.values()))}
+    return {"n": robot.n, "joint_names": list(robot.joint_names), "heldout_nmse": held, "ls_heldout_nmse": ls,
+            "train_seconds": ttime, "tracking_mse": track, "learning_curve": curve, "ranking": ranking,
+            "fourier_opt_best": {m: ranking[m][0] == "fourier_opt" for m in MODELS},
+            "data_to_2x_best_s": data_needed, "ffpd_improvement_over_cad": improvement,
+            "prediction_us": runs[0]["timing"], "rows": runs[0]["rows"],
+            "delan_loss_first_last": [r["delan_loss"] for r in runs],
+            "lmi_solver": [r["lmi_solver"] for r in runs]}
+
+
 def goals(out: dict, c) -> dict:
     """The issue's goals per robot, each measured on the aggregated metrics.
 

@@ -21,13 +21,11 @@ def explore(robot, cad, traj, seconds, seed=0):
 
 def random_fourier(robot, seed, N=3, omega_f=1.0, fraction=0.5):
     """A seeded rest-to-rest Fourier series inside the robot's excitation limits (scaled to ``fraction``)."""
-    from identification.excitation import _amplitude_scale
-
     limits = ident.ExcitationLimits.for_robot(robot, 5.0)
     design = ident.FourierDesign(robot.n, N, omega_f)
     rng = np.random.default_rng(seed)
     a, b = rng.standard_normal((2, N, robot.n))
     a -= a.sum(axis=0) / N
     q0 = 0.5 * (limits.q_min + limits.q_max)
-    s = fraction * _amplitude_scale(design, limits, design.pack(q0, a, b))
+    s = fraction * design.amplitude_scale(limits, design.pack(q0, a, b))
     return design.series(design.pack(q0, s * a, s * b))

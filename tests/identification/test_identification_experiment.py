@@ -67,7 +67,7 @@ def test_config_validation():
     assert X.Config(quick=True).excitation_seconds == 4.0 and X.Config().excitation_seconds == 30.0
     with pytest.raises(ConfigError, match="excitations must include fourier_opt"):
         X.Config(excitations=("circle",))
-    with pytest.raises(ConfigError, match="robots must be one of"):
+    with pytest.raises(ConfigError, match="robots must be a shipped robot"):
         X.Config(robots=("ur5",))
     with pytest.raises(ConfigError, match="cutoff_hz"):
         X.Config(cutoff_hz=0.0)

@@ -144,6 +144,7 @@ def smoother_study(s: Setup, main: ExcitationResult, held: Heldout) -> list:
         One row per density.
     """
     import identification as ident
+    from gp_control.experiments.metrics import rms
 
     rec, rec_h = main.rec, held.rec
     known = {s.processing.jerk_density: (main.states, held.states)}
@@ -158,7 +159,7 @@ def smoother_study(s: Setup, main: ExcitationResult, held: Heldout) -> list:
         pred = (s.base.columns(eqh.W) @ est.beta).reshape(-1, s.robot.n)
         q, v, a = st
         rows.append(SweepRow(qc, float(np.mean(nmse_list(pred, eqh.y.reshape(pred.shape)))),
-                             np.sqrt(np.mean((v - rec.v)[sl] ** 2, axis=0)).tolist(),
-                             np.sqrt(np.mean((a - rec.a)[sl] ** 2, axis=0)).tolist(),
+                             rms((v - rec.v)[sl], axis=0).tolist(),
+                             rms((a - rec.a)[sl], axis=0).tolist(),
                              param_error(s, est.beta)["relative_norm"]))
     return rows

@@ -263,6 +263,7 @@ def explore(s: Setup, traj, seconds: float, seed: int):
     """
     import robots
     from gp_control.experiments.controllers import make_controller
+    from gp_control.experiments.metrics import rms
     from gp_control.experiments.runner import simulate
     from gp_control.types import Reference
 
@@ -271,7 +272,7 @@ def explore(s: Setup, traj, seconds: float, seed: int):
     stack = make_controller("sliding_mode", s.cad, s.robot, ref.q)
     rec = simulate(robots.Plant(s.robot, seed=seed), stack, traj, seconds, estimator="kalman")
     e = rec.e[int(round(SKIP / rec.meta["dt"])):]
-    summary = {"rms_error": np.sqrt(np.mean(e * e, axis=0)).tolist(),
+    summary = {"rms_error": rms(e, axis=0).tolist(),
                "peak_torque": np.max(np.abs(rec.tau_applied), axis=0).tolist(),
                "saturated_fraction": float(np.mean(np.any(np.abs(rec.tau_applied) >= s.robot.tau_max - 1e-9,
                                                           axis=1))),
