@@ -48,7 +48,7 @@ def solve_chain(cp, problem, variable, solvers, stage: int, check) -> tuple[str 
     variable : cvxpy.Variable
         Its variable.
     solvers : sequence of str
-        cvxpy solver names, tried in turn.
+        The cvxpy solver names, tried in turn.
     stage : int
         Recorded in each attempt.
     check : callable
