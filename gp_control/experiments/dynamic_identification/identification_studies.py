@@ -53,7 +53,7 @@ def param_error(s: Setup, beta) -> dict:
     Returns
     -------
     dict
-        ``relative_norm`` and ``by_block``.
+        ``relative_norm`` and ``by_block`` (NaN for a block that is zero in the plant).
     """
     d = beta - s.beta_true
     names = s.base.names
@@ -63,7 +63,9 @@ def param_error(s: Setup, beta) -> dict:
             idx = [i for i, nm in enumerate(names) if not nm.startswith(("viscous", "coulomb"))]
         else:
             idx = [i for i, nm in enumerate(names) if nm.startswith(blk)]
-        blocks[blk] = float(np.linalg.norm(d[idx]) / np.linalg.norm(s.beta_true[idx]))
+        ref = np.linalg.norm(s.beta_true[idx])
+        # a block that is zero in the plant (a bare URDF has no friction): its relative error is undefined
+        blocks[blk] = float(np.linalg.norm(d[idx]) / ref) if ref > 0 else math.nan
     return {"relative_norm": float(np.linalg.norm(d) / np.linalg.norm(s.beta_true)), "by_block": blocks}
 
 
