@@ -3,38 +3,12 @@ identification, a sparse GP on the CAD model's inverse-dynamics residual, a Deep
 CAD model as prior, and the CAD model itself — and which of the thesis' exploration trajectories each learns best
 from, on the WAM, the iiwa and a 6-DoF vendor arm (the WAM thesis' closing question).
 
-Protocol, per robot and seed (seed s: CAD model error, exploration plant and network initialization)
--------------------------------------------------------------------------------------------------------
-1. Data (:mod:`gp_control.experiments.dynamic_identification`'s exploration, reused): sliding mode on the ±``model_error``
-   CAD model inside joint-limit avoidance and torque saturation, encoder-only Kalman state, along each of the
-   thesis' four exploration trajectories (task-space circle and figure-8, cosine class 0, the optimized Fourier
-   series; the series is designed once per robot with the seed-0 CAD model) for ``excitation_seconds``. Encoder
-   positions → RTS smoother → (q, q̇, q̈) at 1 kHz; the commanded torque is low-passed (zero-phase Butterworth,
-   ``cutoff_hz``: the sliding mode's chatter) to F(τ); rows at ``rate_hz`` after a 0.5 s trim — the rows of the
-   identification equations.
-2. Models, trained per trajectory: ``rigid_body`` — the LMI-consistent estimate from the parallel-filtered
-   equations F(τ) = F(W)θ (OLS and WLS reported beside it); ``gp`` — a sparse GP (every row as basis up to
-   ``gp_budget``, DTC beyond) on x = (q, q̇, q̈), y = F(τ) − ID_CAD(x), hyperparameters by GPyTorch marginal
-   likelihood on ``gp_fit_points`` rows; ``delan`` — DeLaN with friction head, (sin q, cos q) inputs, full-batch
-   L-BFGS; ``delan_prior`` — residual DeLaN on the CAD model; ``cad``. DeLaN and the GP learn from the RTS states
-   and F(τ) at ``learn_hz``.
-3. Held-out torque nMSE, the same for every model: the model's prediction on the RTS states at 1 kHz is filtered
-   with the same F (parallel filtering; for the linear-in-θ rigid body this is F(W)θ exactly, and it keeps the
-   filter from turning the friction's tanh(q̇/v_ε) switching into a model error), compared with F(τ) at the rows
-   of each of the *other* three trajectories: nMSE per joint (MSE / variance), joint mean, mean over the three.
-4. Tracking (models trained on ``tracking_from``): feedforward + PD (the identification experiment's law and
-   gains: K_P = ω² m̂_ii, K_D = 2ω m̂_ii of the CAD model) and computed torque in inverse-dynamics form,
-   τ = ÎD(q, q̇, q̈_d + ω² e + 2ω ė) (= M̂u + n̂ for a Lagrangian model; the GP's residual enters in full), both in
-   the safety layers with the Kalman state, on the identification experiment's four test trajectories for
-   ``test_seconds``; joint-mean MSE of q_d − q (truth) after 0.5 s.
-5. Learning curve (``curve_from``): each learned model trained on the first fraction (``curve_fractions``) of the
-   run; the data needed to reach 2× the best model's full-data held-out nMSE.
-6. Cost: training wall time per model; one-sample inverse-dynamics time (median, one thread) of each model,
-   DeLaN also in torch eager and TorchScript (traced), beside Pinocchio's RNEA in the same process (seed 0).
+The protocol (data, models, held-out nMSE with parallel filtering, tracking, learning curve, cost) and the measured
+numbers are on the documentation page ``docs/experiments/model_learning.md``.
 
 The vendor arm ``ur5`` is example-robot-data's UR5 URDF (``pip install example-robot-data==6.0.0``; tests do not
 need it) with plant-side values the URDF cannot carry, chosen and stated in :data:`VENDOR`. Any other URDF path
-runs with the values its file gives.
+runs with the values its file gives (a sidecar ``.json`` with its presets).
 
 References: M. Lutter, C. Ritter, J. Peters, "Deep Lagrangian Networks", ICLR 2019; A. Giacomuzzo et al.,
 "Embedding the physical structure of robot dynamics in GP regression", IFAC 2023 (DeLaN vs GP with the number of
@@ -312,7 +286,44 @@ def _track(s: Setup, model, law: str, traj, c: Config, seed: int) -> float:
 
 
 # ------------------------------------------------------------------------------------------------- one robot
-def _seed_run(robot, trajs, c: Config, k: int, bar) -> dict:
+@dataclass
+class SeedResult:
+    """What one seed measured on one robot (``aggregate`` turns the seeds' results into the robot's metrics).
+
+    Parameters
+    ----------
+    heldout : dict
+        Model -> training trajectory -> mean held-out nMSE on the other trajectories.
+    ls_heldout : dict
+        ``ols`` / ``wls`` -> training trajectory -> the same for the least-squares estimates (None: rank deficient).
+    train_seconds : dict
+        Learned model -> training trajectory -> wall time [s].
+    tracking : dict
+        Training trajectory -> law -> model -> test -> joint-mean MSE [rad²].
+    curve : dict
+        Training trajectory -> learned model -> data fraction -> held-out nMSE.
+    timing : dict or None
+        One-sample prediction times [µs] (seed 0 only).
+    delan_loss : dict
+        Network model -> training trajectory -> first and last training loss.
+    lmi_solver : dict
+        Training trajectory -> the solver of the rigid-body estimate.
+    rows : dict
+        Training trajectory -> number of evaluation rows.
+    """
+
+    heldout: dict
+    ls_heldout: dict
+    train_seconds: dict
+    tracking: dict
+    curve: dict
+    timing: dict | None
+    delan_loss: dict
+    lmi_solver: dict
+    rows: dict
+
+
+def _seed_run(robot, trajs, c: Config, k: int, bar) -> SeedResult:
     """Everything measured with seed c.seed + k: held-out nMSE, training time, tracking, learning curve."""
     sd = c.seed + k
     s = _setup(robot, c.model_error, sd, c)
@@ -349,9 +360,8 @@ def _seed_run(robot, trajs, c: Config, k: int, bar) -> dict:
     bar.update()
     t0 = c.tracking_from[0]
     timing = prediction_times(s, {m: keep[(m, t0)] for m in LEARNED} | {"cad": s.cad}, nets[("delan", t0)]) if k == 0 else None
-    return {"heldout": held, "ls_heldout": ls, "train_seconds": ttime, "tracking": tracking, "curve": curve,
-            "timing": timing, "delan_loss": losses, "lmi_solver": solvers,
-            "rows": {tr: int(d.keep.size) for tr, d in data.items()}}
+    return SeedResult(held, ls, ttime, tracking, curve, timing, losses, solvers,
+                      {tr: int(d.keep.size) for tr, d in data.items()})
 
 
 def _run_robot(spec: str, c: Config, progress: bool) -> dict:

@@ -23,7 +23,7 @@ def aggregate(runs: list, c, robot) -> dict:
 
     Parameters
     ----------
-    runs : list of dict
+    runs : list of SeedResult
         Per seed, what the seed's run measured (held-out nMSE, training time, tracking, learning curve, timing).
     c : Config
         The run's options.
@@ -39,12 +39,12 @@ def aggregate(runs: list, c, robot) -> dict:
     def agg(get):
         return _stats([get(r) for r in runs])
 
-    held = {m: {tr: agg(lambda r: r["heldout"][m][tr]) for tr in TRAJECTORIES} for m in MODELS}
-    ls = {e: {tr: agg(lambda r: r["ls_heldout"][e][tr]) for tr in TRAJECTORIES} for e in ("ols", "wls")}
-    ttime = {m: {tr: agg(lambda r: r["train_seconds"][m][tr]) for tr in TRAJECTORIES} for m in LEARNED}
-    track = {tr: {law: {m: {tn: agg(lambda r: r["tracking"][tr][law][m][tn]) for tn in c.tests} for m in MODELS}
+    held = {m: {tr: agg(lambda r: r.heldout[m][tr]) for tr in TRAJECTORIES} for m in MODELS}
+    ls = {e: {tr: agg(lambda r: r.ls_heldout[e][tr]) for tr in TRAJECTORIES} for e in ("ols", "wls")}
+    ttime = {m: {tr: agg(lambda r: r.train_seconds[m][tr]) for tr in TRAJECTORIES} for m in LEARNED}
+    track = {tr: {law: {m: {tn: agg(lambda r: r.tracking[tr][law][m][tn]) for tn in c.tests} for m in MODELS}
                   for law in LAWS} for tr in c.tracking_from}
-    curve = {tr: {m: {str(f): agg(lambda r: r["curve"][tr][m][f]) for f in c.curve_fractions} for m in LEARNED}
+    curve = {tr: {m: {str(f): agg(lambda r: r.curve[tr][m][f]) for f in c.curve_fractions} for m in LEARNED}
              for tr in c.curve_from}
     ranking = {m: sorted(TRAJECTORIES, key=lambda tr: held[m][tr]["mean"] if held[m][tr]["mean"] is not None
                          else math.inf) for m in MODELS}
@@ -69,9 +69,9 @@ def aggregate(runs: list, c, robot) -> dict:
             "train_seconds": ttime, "tracking_mse": track, "learning_curve": curve, "ranking": ranking,
             "fourier_opt_best": {m: ranking[m][0] == "fourier_opt" for m in MODELS},
             "data_to_2x_best_s": data_needed, "ffpd_improvement_over_cad": improvement,
-            "prediction_us": runs[0]["timing"], "rows": runs[0]["rows"],
-            "delan_loss_first_last": [r["delan_loss"] for r in runs],
-            "lmi_solver": [r["lmi_solver"] for r in runs]}
+            "prediction_us": runs[0].timing, "rows": runs[0].rows,
+            "delan_loss_first_last": [r.delan_loss for r in runs],
+            "lmi_solver": [r.lmi_solver for r in runs]}
 
 
 def goals(out: dict, c) -> dict:
