@@ -21,7 +21,8 @@ from gp_control.types import Reference
 
 robot = robots.load("wam4")
 cad = robots.NominalModel(robot).perturbed(0.2, seed=0)            # what we know before identification
-traj = FourierSeries.swevers_wam(duration=12.0)
+traj = FourierSeries.from_coefficients(                          # Swevers' published excitation
+    robot.extras["presets"]["identification"]["published_series"], duration=12.0)
 ref = Reference(robot.n)
 traj.sample(0.0, ref)
 ctrl = make_controller("sliding_mode", cad, robot, ref.q)          # + joint-limit avoidance, saturation

@@ -18,8 +18,6 @@ MARKUP = ("``", ":class:", ":func:", ":mod:", ":math:", ":data:", ":meth:", "\n.
 # TEMPORARY, for commands whose options other engineers are reworking in issue 19: command -> who.
 # The lead empties it after the merges; a stale entry fails test_help_allow_list_holds_only_live_entries.
 TEMPORARY = {
-    "run identification": "engineer identification (45 lines)",
-    "run model-learning": "owner of model_learning (50 lines)",
 }
 
 

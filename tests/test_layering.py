@@ -184,16 +184,7 @@ NAME_FREE = ("control", "trajectories", "estimation", "gp", "learning", "ilc")
 VENDOR_ARMS = ("ur5", "panda")
 
 # TEMPORARY, for files other engineers own in issue 19: file -> why a robot name is still in its code.
-TEMPORARY_NAMES: dict[str, str] = {
-    "gp_control/control/__init__.py": "re-exports WAM_JOINT_LIMIT_PRESET and WAM_SMC_GAIN (engineer control: "
-                                      "the values move to the WAM sidecar's safety / sliding_mode presets)",
-    "gp_control/control/safety.py": "robot.name == 'wam4' picks the joint-limit band (engineer control)",
-    "gp_control/control/sliding_mode.py": "WAM_SMC_GAIN constant (engineer control)",
-    "gp_control/trajectories/cosine.py": "robot.name == 'wam4' picks WAM_COSINE_* (engineer trajectories)",
-    "gp_control/trajectories/fourier.py": "SWEVERS_WAM coefficients / FourierSeries.swevers_wam: the WAM's published "
-                                          "excitation, data for the WAM sidecar's identification preset",
-    "gp_control/trajectories/__init__.py": "re-exports SWEVERS_WAM (see fourier.py)",
-}
+TEMPORARY_NAMES: dict[str, str] = {}
 
 
 def _robot_name_pattern():

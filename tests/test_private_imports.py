@@ -24,16 +24,6 @@ TEMPORARY: dict[tuple[str, str], str] = {
     ("gp_control/control/friction_compensation.py", "gp_control.control.safety._Wrapper"): "engineer control",
     ("gp_control/experiments/learned_models.py", "gp_control.control._common"):
         "an experiment imports control's private helpers (owner of learned_models.py)",
-    ("gp_control/experiments/model_learning.py", "gp_control.experiments.dynamic_identification._design"):
-        "model-learning reuses identification's private study steps (their owners make them public)",
-    ("gp_control/experiments/model_learning.py", "gp_control.experiments.dynamic_identification._trajectories"):
-        "as above",
-    ("gp_control/experiments/model_learning.py", "gp_control.experiments.dynamic_identification._explore"):
-        "as above",
-    ("gp_control/experiments/model_learning.py", "gp_control.experiments.dynamic_identification._states"):
-        "as above",
-    ("gp_control/experiments/model_learning.py", "gp_control.experiments.dynamic_identification._evaluate"):
-        "as above",
     ("gp_control/ilc/controller.py", "gp_control.control._common"): "ilc imports control's private helpers",
 }
 

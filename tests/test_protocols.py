@@ -15,6 +15,7 @@ from gp_control import control as C
 from gp_control import types as T
 from gp_control.trajectories import (CartesianCircle, CosineExcitation, FourierSeries, JointSinusoid, Quintic,
                                      TaskSpaceTrajectory)
+from tests.published import swevers_wam
 
 
 def _params(fn) -> list[inspect.Parameter]:
@@ -32,7 +33,7 @@ def _trajectories(robot, model):
         "JointSinusoid": JointSinusoid.default_for(robot, duration=1.0),
         "Quintic": Quintic(robot.q_home, robot.q_center, 1.0),
         "CosineExcitation": CosineExcitation.thesis_class(0, robot),
-        "FourierSeries": FourierSeries.swevers_wam(),
+        "FourierSeries": swevers_wam(),
         "TaskSpaceTrajectory": TaskSpaceTrajectory.figure(model, "circle", q_start=(0.0, 0.6, 0.0, 1.6),
                                                           duration=1.0),
     }

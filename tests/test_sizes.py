@@ -28,14 +28,6 @@ KERNELS: dict[str, str] = {
 
 # TEMPORARY, for files other engineers own and split in issue 19: same keys as KERNELS -> who.
 TEMPORARY: dict[str, str] = {
-    "gp_control/experiments/dynamic_identification.py": "engineer identification",
-    "gp_control/experiments/dynamic_identification.py::_run_robot": "engineer identification",
-    "gp_control/experiments/dynamic_identification.py::run": "engineer identification",
-    "gp_control/experiments/model_learning.py": "owner of model_learning",
-    "identification/estimators.py": "engineer identification",
-    "identification/estimators.py::consistent": "engineer identification",
-    "identification/excitation.py": "engineer identification",
-    "identification/excitation.py::optimize_fourier": "engineer identification",
 }
 
 

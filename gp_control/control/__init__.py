@@ -31,8 +31,8 @@ from gp_control.control.friction_compensation import FrictionCompensation
 from gp_control.control.fl_pid import ComputedTorquePID, routh_pid_margin
 from gp_control.control.passivity import PassivityBased, lyapunov_passivity
 from gp_control.control.regulation import PDGravity
-from gp_control.control.safety import WAM_JOINT_LIMIT_PRESET, JointLimitAvoidance, TorqueSaturation
-from gp_control.control.sliding_mode import WAM_SMC_GAIN, SlidingMode
+from gp_control.control.safety import JointLimitAvoidance, TorqueSaturation
+from gp_control.control.sliding_mode import SlidingMode
 
 __all__ = [
     "ComputedTorque",
@@ -56,8 +56,6 @@ __all__ = [
     "TorqueSaturation",
     "VarianceGate",
     "VarianceShrink",
-    "WAM_JOINT_LIMIT_PRESET",
-    "WAM_SMC_GAIN",
     "critically_damped_gains",
     "fourth_order_gains",
     "lyapunov_passivity",

@@ -53,17 +53,7 @@ from gp_control.validation import as_vector, check_vector
 from gp_control.control._common import joint_gain
 from gp_control.types import JointState, Reference
 
-__all__ = ["JointLimitAvoidance", "TorqueSaturation", "WAM_JOINT_LIMIT_PRESET"]
-
-#: The thesis' joint-limit layer on the Barrett WAM 4-DoF (§3.4): the same numbers as that robot's sidecar block
-#: ``presets.safety`` (the data :meth:`JointLimitAvoidance.for_robot` reads); kept as a published reference.
-WAM_JOINT_LIMIT_PRESET = {
-    "lower": (-2.34, -1.8, -2.52, -0.69),
-    "upper": (2.34, 1.8, 2.52, 3.0),
-    "kp": (400.0, 600.0, 200.0, 200.0),
-    "kd": (3.5, 7.5, 2.5, 1.25),
-}
-
+__all__ = ["JointLimitAvoidance", "TorqueSaturation"]
 
 class _Wrapper:
     """A layer around any controller (composition): ``inner`` is the wrapped law; ``outputs`` are the inner law's

@@ -30,12 +30,7 @@ import numpy as np
 from gp_control.control._common import check_model, check_state_ref, joint_gain
 from gp_control.types import JointState, Reference
 
-__all__ = ["SlidingMode", "WAM_SMC_GAIN"]
-
-#: Switching gain of the thesis' SMC on the Barrett WAM 4-DoF [N·m]: the same numbers as that robot's sidecar
-#: block ``presets.sliding_mode`` (the data :meth:`SlidingMode.switching_gain` reads); kept as a published reference.
-WAM_SMC_GAIN = (15.0, 40.0, 8.0, 15.0)
-
+__all__ = ["SlidingMode"]
 
 class SlidingMode:
     """Sliding-mode control τ = Ĥ q̈_r + Ĉ q̇_r + ĝ − K sat(s/φ) with s = (q̇ − q̇_d) + Λ(q − q_d).

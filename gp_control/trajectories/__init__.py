@@ -1,7 +1,7 @@
 """Reference trajectories with analytic derivatives and limit validation."""
 from gp_control.trajectories.limits import Limits, sample_grid, validate_trajectory
 from gp_control.trajectories.cosine import COSINE_CLASSES, CosineExcitation
-from gp_control.trajectories.fourier import SWEVERS_WAM, FourierSeries
+from gp_control.trajectories.fourier import FourierSeries
 from gp_control.trajectories.quintic import Quintic
 from gp_control.trajectories.sinusoid import JointSinusoid
 from gp_control.trajectories.task_space import CartesianCircle, CartesianFigureEight, TaskSpaceTrajectory
@@ -17,7 +17,6 @@ __all__ = [
     "JointSinusoid",
     "Limits",
     "Quintic",
-    "SWEVERS_WAM",
     "SmoothTrapezoid",
     "TaskSpaceTrajectory",
     "TrajectorySpec",

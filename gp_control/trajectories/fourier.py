@@ -9,7 +9,8 @@ r"""Finite Fourier series excitation trajectories (Swevers et al.; the WAM thesi
     \ddot q_i = \sum_l \omega_f l\,\big(b_{l,i}\cos(\omega_f l t) - a_{l,i}\sin(\omega_f l t)\big)
 
 Periodic with period 2π/ω_f, so data can be averaged over periods and the trajectory starts and ends in the
-same state. :meth:`FourierSeries.swevers_wam` gives the published WAM coefficients (N = 3, ω_f = 2 rad/s).
+same state. :meth:`FourierSeries.from_coefficients` builds a series from a mapping, e.g. a robot sidecar's
+published series.
 
 Source: J. Swevers, C. Ganseman, D. B. Tükel, J. de Schutter, H. Van Brussel, "Optimal robot excitation and
 identification", IEEE Trans. Robot. Autom. 13(5), 1997; the WAM robust-exploration thesis, eq. 2.1.
@@ -24,20 +25,7 @@ from gp_control.validation import as_matrix, as_vector
 from gp_control.trajectories.limits import validate_trajectory
 from gp_control.types import Reference
 
-__all__ = ["FourierSeries", "SWEVERS_WAM"]
-
-#: The thesis' optimized coefficients for the WAM 4-DoF (rows l = 1..3, columns joints 1..4).
-SWEVERS_WAM = {
-    "omega_f": 2.0,
-    "a": ((0.163, -0.087, 0.597, -0.244),
-          (0.608, 0.120, -0.257, -0.583),
-          (-0.004, -0.330, 0.299, 0.014)),
-    "b": ((-0.510, -0.112, -0.371, -0.215),
-          (0.006, -0.247, -0.531, -0.415),
-          (-0.193, 0.181, 0.241, -0.036)),
-    "q0": (-0.362, -0.196, -0.663, 0.319),
-}
-
+__all__ = ["FourierSeries"]
 
 class FourierSeries:
     """Finite Fourier series q = q0 + Σ_l a_l/(ω_f l) sin(ω_f l t) − b_l/(ω_f l) cos(ω_f l t).
@@ -131,11 +119,13 @@ class FourierSeries:
         validate_trajectory(self, limits, dt, a_max, min(T, self.period))
 
     @classmethod
-    def swevers_wam(cls, duration: float = math.inf) -> "FourierSeries":
-        """The published WAM excitation of Swevers et al. (the shipped coefficients ``SWEVERS_WAM``).
+    def from_coefficients(cls, coefficients, duration: float = math.inf) -> "FourierSeries":
+        """A series from a mapping of its coefficients (a robot sidecar's ``published_series``, a YAML file).
 
         Parameters
         ----------
+        coefficients : mapping
+            ``q0`` (n,), ``a`` and ``b`` (N, n) and ``omega_f`` [rad/s], as in the constructor.
         duration : float, optional
             Duration [s] (default endless).
 
@@ -143,7 +133,15 @@ class FourierSeries:
         -------
         FourierSeries
             The series.
+
+        Raises
+        ------
+        ValueError
+            A coefficient is missing (named), or the constructor refuses a value.
         """
-        p = SWEVERS_WAM
+        missing = [k for k in ("q0", "a", "b", "omega_f") if k not in coefficients]
+        if missing:
+            raise ValueError(f"Fourier coefficients: missing {', '.join(missing)} (expected q0, a, b, omega_f)")
+        p = coefficients
         return cls(p["q0"], p["a"], p["b"], p["omega_f"], duration)
 

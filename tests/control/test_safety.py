@@ -6,7 +6,6 @@ import pytest
 
 import robots
 from gp_control.control import (
-    WAM_JOINT_LIMIT_PRESET,
     ComputedTorque,
     JointLimitAvoidance,
     TorqueSaturation,
@@ -15,6 +14,7 @@ from gp_control.experiments.runner import simulate
 from gp_control.types import JointState, Reference
 
 from .helpers import Constant
+from tests.published import WAM_JOINT_LIMIT_PRESET
 
 
 class _Zero:

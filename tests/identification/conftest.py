@@ -8,6 +8,7 @@ from threadpoolctl import threadpool_limits
 import identification as ident
 import robots
 from ident_helpers import explore
+from tests.published import swevers_wam
 
 
 @pytest.fixture(autouse=True)
@@ -43,6 +44,6 @@ def wam_run(wam):
     """6 s along the thesis' Fourier series (identification data) and 4 s on cosine class 1 (held out)."""
     from gp_control.trajectories import CosineExcitation, FourierSeries
 
-    rec = explore(wam.robot, wam.cad, FourierSeries.swevers_wam(), 6.0)
+    rec = explore(wam.robot, wam.cad, swevers_wam(), 6.0)
     held = explore(wam.robot, wam.cad, CosineExcitation.thesis_class(1, wam.robot), 4.0, seed=1)
     return rec, held

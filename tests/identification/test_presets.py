@@ -14,13 +14,14 @@ import numpy as np
 import pytest
 
 import robots
-from gp_control.control import WAM_JOINT_LIMIT_PRESET, WAM_SMC_GAIN, JointLimitAvoidance, SlidingMode
+from gp_control.control import JointLimitAvoidance, SlidingMode
 from gp_control.experiments import dynamic_identification as X
 from gp_control.experiments.config import ConfigError
 from gp_control.experiments.dynamic_identification.identification_setup import IdentificationPreset
-from gp_control.trajectories import SWEVERS_WAM, CosineExcitation, FourierSeries
+from gp_control.trajectories import CosineExcitation, FourierSeries
 from gp_control.trajectories.limits import sample_grid
 from gp_control.trajectories.cosine import THESIS_COSINE_AMPLITUDE, THESIS_COSINE_CENTER
+from tests.published import swevers_wam, SWEVERS_WAM, WAM_JOINT_LIMIT_PRESET, WAM_SMC_GAIN
 
 
 class _Zero:
@@ -62,7 +63,7 @@ def test_wam_sidecar_holds_the_thesis_values():
     assert (p.harmonics, p.omega_f, p.a_max) == (3, 2.0, 10.0)
     assert np.array_equal(p.task_start, [0.0, 0.6, 0.0, 1.6])
     ps = p.published_series
-    published = FourierSeries.swevers_wam()
+    published = swevers_wam()
     series = FourierSeries(ps["q0"], ps["a"], ps["b"], ps["omega_f"])
     t = np.array([0.0, 0.37, 2.9])
     for a, b in zip(sample_grid(series, t), sample_grid(published, t)):

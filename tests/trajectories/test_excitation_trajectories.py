@@ -9,13 +9,13 @@ import pytest
 import robots
 from gp_control.trajectories import (
     COSINE_CLASSES,
-    SWEVERS_WAM,
     CosineExcitation,
     FourierSeries,
     TaskSpaceTrajectory,
 )
 from gp_control.types import Reference
 from tests.alloc import step_memory
+from tests.published import swevers_wam, SWEVERS_WAM
 
 H = 1e-5   # central-difference step: truncation O(H²)·|q⁽³⁾| ~ 1e-9, round-off ~ 1e-16/H ~ 1e-11
 
@@ -67,7 +67,7 @@ def test_cosine_validation_names_the_violation():
 
 
 def test_swevers_wam_preset_is_periodic_with_analytic_derivatives():
-    f = FourierSeries.swevers_wam(duration=3 * math.pi)
+    f = swevers_wam(duration=3 * math.pi)
     assert f.period == pytest.approx(math.pi)           # ω_f = 2 rad/s
     a, b = Reference(4), Reference(4)
     f.sample(0.3, a)
@@ -154,7 +154,7 @@ def test_task_space_rejects_bad_use():
 
 @pytest.mark.parametrize("make", [
     lambda: CosineExcitation.thesis_class(2),
-    lambda: FourierSeries.swevers_wam(),
+    lambda: swevers_wam(),
     lambda: TaskSpaceTrajectory.figure(robots.NominalModel(robots.load("wam4")), "figure8",
                                        q_start=(0.0, 0.6, 0.0, 1.6), duration=2.5),
 ], ids=["cosine", "fourier", "task_space"])
