@@ -21,7 +21,6 @@ from tests.source_scan import ROOT, PACKAGES, imports, is_private, module_name, 
 # TEMPORARY, for files other engineers own in issue 19: (file, "module.name") -> why. The lead empties this after
 # the merges; a stale entry fails test_private_import_allow_list_holds_only_live_entries.
 TEMPORARY: dict[tuple[str, str], str] = {
-    ("gp_control/control/friction_compensation.py", "gp_control.control.safety._Wrapper"): "engineer control",
     ("gp_control/experiments/learned_models.py", "gp_control.control._common"):
         "an experiment imports control's private helpers (owner of learned_models.py)",
     ("gp_control/ilc/controller.py", "gp_control.control._common"): "ilc imports control's private helpers",

@@ -12,14 +12,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from gp_control.control.safety import _Wrapper
+from gp_control.control.layer import ControllerLayer
 from gp_control.types import JointState, Reference
 from gp_control.validation import check_vector
 
 __all__ = ["FrictionCompensation"]
 
 
-class FrictionCompensation(_Wrapper):
+class FrictionCompensation(ControllerLayer):
     """Friction compensation τ = τ_c − τ̂_f(q̂̇) around ``controller``.
 
     ``velocity="reference"`` evaluates it at the reference velocity instead, τ = τ_c − τ̂_f(q̇_d): the

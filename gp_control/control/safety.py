@@ -51,39 +51,12 @@ import numpy as np
 
 from gp_control.validation import as_vector, check_vector
 from gp_control.control._common import joint_gain
+from gp_control.control.layer import ControllerLayer
 from gp_control.types import JointState, Reference
 
 __all__ = ["JointLimitAvoidance", "TorqueSaturation"]
 
-class _Wrapper:
-    """A layer around any controller (composition): ``inner`` is the wrapped law; ``outputs`` are the inner law's
-    named outputs plus the layer's own (explicit, no attribute delegation)."""
-
-    def __init__(self, controller):
-        n = getattr(controller, "n", None)
-        if not callable(getattr(controller, "compute", None)) or not callable(getattr(controller, "reset", None)):
-            raise TypeError(f"controller must implement reset() and compute(); got {type(controller).__name__}")
-        if not isinstance(n, (int, np.integer)) or n < 1:
-            raise TypeError(f"controller.n must be a positive int; got {n!r}")
-        self.inner = controller
-        self.n = int(n)
-        inner_outputs = getattr(controller, "outputs", None)
-        if inner_outputs is None:
-            raise TypeError(f"controller {type(controller).__name__} has no 'outputs' mapping (see "
-                            "gp_control.types.Controller)")
-        self.outputs = dict(inner_outputs)
-
-    def _add_output(self, name: str, array: np.ndarray) -> np.ndarray:
-        if name in self.outputs:
-            raise ValueError(f"output {name!r} of {type(self).__name__} clashes with the inner controller's")
-        self.outputs[name] = array
-        return array
-
-    def reset(self) -> None:
-        self.inner.reset()
-
-
-class JointLimitAvoidance(_Wrapper):
+class JointLimitAvoidance(ControllerLayer):
     """Joint-limit avoidance τ = τ_c + spring-damper beyond the thresholds (see module docstring).
 
     Attributes ``active`` / ``braking`` (bool per joint) tell where the band spring-damper / the barrier acted
@@ -281,7 +254,7 @@ class JointLimitAvoidance(_Wrapper):
         return out
 
 
-class TorqueSaturation(_Wrapper):
+class TorqueSaturation(ControllerLayer):
     """Torque saturation τ = clip(τ_c, −τ_max, τ_max); raises ``FloatingPointError`` on a non-finite command.
 
     ``saturated`` (bool per joint) tells which entries were clipped in the last compute.
