@@ -60,6 +60,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
+from gp_control.norms import rms
 from gp_control.validation import as_matrix, as_vector
 from identification.conic_solvers import SOLVERS, SolverFailed, solve_chain
 from identification.pseudo_inertia import pseudo_inertia, pseudo_inertia_expr
@@ -144,7 +145,7 @@ def _joint_sigma(res, n, r):
 
 
 def _residual_rms(res, n):
-    return np.sqrt(np.mean(res.reshape(-1, n) ** 2, axis=0))
+    return rms(res.reshape(-1, n), axis=0)
 
 
 def _weights(sigma, n, m, hint=""):

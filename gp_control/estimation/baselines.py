@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from gp_control.norms import rms
 from gp_control.validation import as_vector, check_positive, check_vector
 from gp_control.types import JointState
 
@@ -394,7 +395,7 @@ def rmse(est: np.ndarray, truth: np.ndarray, skip: int = 0) -> float:
         The RMSE sqrt(mean((est − truth)²)) in the unit of the signals.
     """
     e = np.asarray(est)[skip:] - np.asarray(truth)[skip:]
-    return float(np.sqrt(np.mean(e * e)))
+    return float(rms(e))
 
 
 def xcorr_delay(est: np.ndarray, truth: np.ndarray, dt: float, max_delay: float = 0.1, skip: int = 0) -> float:

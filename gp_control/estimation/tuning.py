@@ -37,6 +37,7 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
+from gp_control.norms import rms
 from gp_control.validation import as_matrix
 
 __all__ = ["GridChoice", "PairChoice", "KalmanGrid", "rmse_per_joint", "tune_per_joint", "tune_pair_per_joint",
@@ -66,7 +67,7 @@ def rmse_per_joint(estimate, truth, scored: slice = slice(None)) -> np.ndarray:
     e = x[scored] - y[scored]
     if e.shape[0] == 0:
         raise ValueError(f"no samples to score: {scored} of {x.shape[0]} samples")
-    return np.sqrt(np.mean(e * e, axis=0))
+    return rms(e, axis=0)
 
 
 @dataclass(frozen=True)
