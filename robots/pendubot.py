@@ -11,9 +11,20 @@ nominal model are built from it as for any robot. The in-plane moments about the
 ``I − m r²``; the two out-of-plane moments are chosen as for the shipped file (a slender rod along the link: the
 moment about the link axis 1e-4 kg·m²) and do not enter planar motion.
 
+Rotors: a file may give the motors' rotor inertia ``Ir`` [kg·m²] and gear ratio ``gr`` (both or neither; one
+value for both motors, as the benchmark's files do). The benchmark's plant (the double_pendulum repository,
+``src/python/double_pendulum/model/plant.py``, ``mass_matrix``) adds to the link mass matrix
+M₁₁ += gr²·Ir + Ir, M₂₂ += gr²·Ir, M₁₂ = M₂₁ −= gr·Ir (motor 1's rotor through its gear on joint 1; motor 2's
+rotor, carried by link 1, turning at −gr·q̇₂ relative to it). A diagonal armature reproduces that exactly when
+link 2's inertia about its joint is lowered by gr·Ir: the URDF's link 2 has I₂ − gr·Ir, and the armature is
+(Ir·(gr² + gr + 1), Ir·(gr² + gr)) — the reflected gr²·Ir on each joint plus the coupling terms. Without
+``Ir``/``gr`` the armature is 0 (as before).
+
 Shipped parameter files (``robots/descriptions``): ``pendubot_c1.json`` (the benchmark design C.1 of the shipped
-``pendubot``) and ``pendubot_heavy_light.json`` (a made-up variant, documented in the file: heavier link 1,
-lighter link 2, more friction).
+``pendubot``); the measured goal sets ``pendubot_a0.json`` (design A.0, model 2.0, as published) and
+``pendubot_c0.json`` (design C.0, model 3.0, as the dynamically equivalent consistent body: the published I₂ is
+below m₂r₂²; the mapping is in the file's ``source``); ``pendubot_heavy_light.json`` (a made-up STRESS CASE,
+not a goal set, documented in the file: heavier link 1, lighter link 2, more friction).
 """
 from __future__ import annotations
 
@@ -26,9 +37,10 @@ from pathlib import Path
 
 from robots.robot import DESCRIPTIONS, Robot, from_description
 
-__all__ = ["from_params", "load_params", "pendubot_urdf", "PARAM_FILES"]
+__all__ = ["from_params", "load_params", "pendubot_urdf", "rotor_armature", "PARAM_FILES"]
 
-PARAM_FILES = {"c1": DESCRIPTIONS / "pendubot_c1.json", "heavy-light": DESCRIPTIONS / "pendubot_heavy_light.json"}
+PARAM_FILES = {"c1": DESCRIPTIONS / "pendubot_c1.json", "a0": DESCRIPTIONS / "pendubot_a0.json",
+               "c0": DESCRIPTIONS / "pendubot_c0.json", "heavy-light": DESCRIPTIONS / "pendubot_heavy_light.json"}
 
 _PAIRS = ("m", "l", "r", "I")
 _AXIAL = 1e-4  # moment about the link's own axis [kg m²] (does not enter planar motion)
@@ -61,13 +73,24 @@ def load_params(path) -> dict:
         if not (isinstance(v, list) and len(v) == 2 and all(isinstance(x, (int, float)) and math.isfinite(x) and x > 0
                                                             for x in v)):
             raise ValueError(f"{path}: {key!r} must be a pair of positive numbers (links 1, 2); got {v!r}")
+    if ("Ir" in p) != ("gr" in p):
+        raise ValueError(f"{path}: give the rotor inertia 'Ir' and the gear ratio 'gr' together; got only "
+                         f"{'Ir' if 'Ir' in p else 'gr'}")
+    if "Ir" in p:
+        ir, gr = p["Ir"], p["gr"]
+        if not (isinstance(ir, (int, float)) and math.isfinite(ir) and ir >= 0):
+            raise ValueError(f"{path}: 'Ir' must be a number >= 0 [kg·m²]; got {ir!r}")
+        if not (isinstance(gr, (int, float)) and math.isfinite(gr) and gr > 0):
+            raise ValueError(f"{path}: 'gr' must be a positive number; got {gr!r}")
+    shift = _link2_shift(p)
     for i in range(2):
         if p["r"][i] > p["l"][i] * 1.5:
             raise ValueError(f"{path}: r[{i}] = {p['r'][i]} m is implausibly far beyond the link length l[{i}]")
-        Ic = p["I"][i] - p["m"][i] * p["r"][i] ** 2
+        Ic = p["I"][i] - (shift if i == 1 else 0.0) - p["m"][i] * p["r"][i] ** 2
         if Ic <= 0:
-            raise ValueError(f"{path}: I[{i}] = {p['I'][i]} kg·m² is below m r² = {p['m'][i] * p['r'][i] ** 2:.6g}: "
-                             "the inertia about the joint must include the COM term")
+            extra = f" + gr·Ir = {shift:.6g} (the rotor coupling, see robots.pendubot)" if i == 1 and shift else ""
+            raise ValueError(f"{path}: I[{i}] = {p['I'][i]} kg·m² is below m r² = {p['m'][i] * p['r'][i] ** 2:.6g}"
+                             f"{extra}: the inertia about the joint must include the COM term")
     for key in ("tau_max", "v_max"):
         v = p.get(key)
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
@@ -77,6 +100,31 @@ def load_params(path) -> dict:
     p.setdefault("name", path.stem)
     p.setdefault("counts_per_rev", 16384)
     return p
+
+
+def _link2_shift(p: dict) -> float:
+    """gr·Ir: how much of the published I₂ is the rotor coupling (0 without rotor data)."""
+    return float(p["gr"]) * float(p["Ir"]) if "Ir" in p else 0.0
+
+
+def rotor_armature(p: dict) -> tuple[float, float]:
+    """The diagonal armature [kg·m²] that reproduces the benchmark's rotor terms (module docstring).
+
+    Parameters
+    ----------
+    p : dict
+        Validated parameters (:func:`load_params`); without ``Ir``/``gr`` the armature is zero.
+
+    Returns
+    -------
+    tuple of float
+        ``(Ir·(gr² + gr + 1), Ir·(gr² + gr))`` for joints 1, 2; with link 2's inertia about its joint lowered by
+        ``gr·Ir`` in the URDF (:func:`pendubot_urdf`) the mass matrix equals the benchmark's.
+    """
+    if "Ir" not in p:
+        return (0.0, 0.0)
+    ir, gr = float(p["Ir"]), float(p["gr"])
+    return (ir * (gr * gr + gr + 1.0), ir * (gr * gr + gr))
 
 
 def pendubot_urdf(p: dict) -> str:
@@ -94,7 +142,7 @@ def pendubot_urdf(p: dict) -> str:
     """
     links = []
     for i in range(2):
-        m, r, I = p["m"][i], p["r"][i], p["I"][i]
+        m, r, I = p["m"][i], p["r"][i], p["I"][i] - (_link2_shift(p) if i == 1 else 0.0)
         Ic = I - m * r * r                                    # in-plane moment about the COM: I − m r²
         links.append(f"""  <link name="link_{i + 1}">
     <inertial>
@@ -155,6 +203,7 @@ def from_params(path) -> Robot:
         tmp.replace(urdf)                                     # atomic: parallel runs never see a partial file
     fr = p.get("friction", {})
     friction = {k: fr[k] for k in ("viscous", "coulomb", "static", "v_stribeck", "v_smooth") if k in fr}
-    return from_description(urdf, name=p["name"], ee_frame="ee_link", armature=0.0, friction=friction,
+    return from_description(urdf, name=p["name"], ee_frame="ee_link", armature=list(rotor_armature(p)),
+                            friction=friction,
                             counts_per_rev=int(p["counts_per_rev"]), q_home=[0.0, 0.0],
                             extras={"params": p, "param_file": str(Path(path).resolve())})
