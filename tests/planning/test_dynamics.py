@@ -12,7 +12,7 @@ from robots.pendubot import PARAM_FILES, from_params
 
 
 @pytest.mark.parametrize("scale,seed", [(0.0, 0), (0.2, 0), (0.2, 3), (0.2, 7)])
-@pytest.mark.parametrize("params", ["pendubot", "heavy-light"])
+@pytest.mark.parametrize("params", ["pendubot", "heavy-light", "a0", "c0"])
 def test_mass_matrix_and_bias_match_pinocchio(params, scale, seed):
     """M(q), n(q, q̇) of the symbolic Euler–Lagrange model equal CRBA and nonLinearEffects to 1e-10."""
     robot = robots.load("pendubot") if params == "pendubot" else from_params(PARAM_FILES[params])
