@@ -1,6 +1,7 @@
 """`gpc run pendubot-ilc` end to end at smoke-test size: the metrics schema of the issue, the figures, a bad option."""
 import json
 
+import numpy as np
 import pytest
 
 from gp_control.cli import main
@@ -142,3 +143,18 @@ def test_a_sweep_grid_overrides_a_maneuver_setting(tmp_path):
     got = [E.Config.from_dict(c.overrides) for c in cells]
     assert [c.up_up for c in got] == [E.ManeuverSettings(1.0, 0.0), E.ManeuverSettings(2.0, 0.01)]
     assert all(c.down_up == E.ManeuverSettings(0.3, 0.0) and c.seeds == 1 for c in got)
+
+
+def test_torque_ripple_is_the_rms_about_the_trailing_one_second_mean():
+    """A 10 Hz sine of amplitude A on a constant gives A/√2; a random record equals a brute-force loop."""
+    from gp_control.experiments.pendubot_ilc.swingup_trials import torque_ripple
+
+    dt = 1e-3
+    t = np.arange(8000) * dt
+    assert abs(torque_ripple(1.7 + 2.0 * np.sin(2 * np.pi * 10 * t), dt) - 2.0 / np.sqrt(2)) <= 1e-9
+    assert torque_ripple(np.full(8000, 3.0), dt) <= 1e-12
+    x = np.random.default_rng(0).normal(size=700)
+    ref = np.sqrt(np.mean([(x[i] - x[i - 99:i + 1].mean()) ** 2 for i in range(700 - 300, 700)]))
+    assert abs(torque_ripple(x, 0.01, last=3.0, window=1.0) - ref) <= 1e-12
+    with pytest.raises(ValueError, match="too short"):
+        torque_ripple(x[:350], 0.01, last=3.0, window=1.0)

@@ -15,7 +15,7 @@ import numpy as np
 from gp_control.experiments.pendubot_ilc.options import Config
 
 __all__ = ["BalanceDesign", "ManeuverRun", "build_controller", "balance_law", "passive_coulomb", "make_plant",
-           "run_maneuver"]
+           "run_maneuver", "torque_ripple"]
 
 
 @dataclass(frozen=True)
@@ -213,6 +213,43 @@ def passive_coulomb(correction, m_pp: float) -> float:
     return max(0.0, -float(beta[PASSIVE_COULOMB[0]]) * float(m_pp))
 
 
+def torque_ripple(tau, dt: float, last: float = 5.0, window: float = 1.0) -> float:
+    """RMS of τ minus its trailing moving mean over the last ``last`` seconds (issue 23's gearbox measure).
+
+    The moving mean at each sample is the mean of τ over the preceding ``window`` seconds (the sample included);
+    a dither at f Hz with ``window`` a whole number of periods has a mean of ≈ 0 and leaves its own RMS, A/√2.
+
+    Parameters
+    ----------
+    tau : array_like
+        The applied torque of one joint, shape ``(N,)`` [N·m], sampled every ``dt``.
+    dt : float
+        Sample period [s].
+    last : float, optional
+        Length of the evaluated tail [s].
+    window : float, optional
+        Length of the moving mean [s].
+
+    Returns
+    -------
+    float
+        The ripple [N·m RMS].
+    """
+    tau = np.asarray(tau, dtype=float)
+    if tau.ndim != 1:
+        raise ValueError(f"tau must be one joint's torque, shape (N,); got shape {tau.shape}")
+    if not (math.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be a finite number > 0 [s]; got {dt!r}")
+    w, k = int(round(window / dt)), int(round(last / dt))
+    if w < 1 or k < 1 or tau.size < k + w - 1:
+        raise ValueError(f"a torque record of {tau.size} samples is too short for a {last} s tail with a {window} s "
+                         f"moving mean at dt = {dt} s (needs {k + w - 1})")
+    c = np.concatenate([[0.0], np.cumsum(tau)])
+    end = np.arange(tau.size - k, tau.size) + 1                # samples of the tail, each mean over (end − w, end]
+    mean = (c[end] - c[end - w]) / w
+    return float(np.sqrt(np.mean((tau[tau.size - k:] - mean) ** 2)))
+
+
 def _score(rec, plan, ctrl, maneuver, c):
     from gp_control.experiments.metrics import rms
     from gp_control.planning import goal_state, wrap_angle
@@ -232,6 +269,7 @@ def _score(rec, plan, ctrl, maneuver, c):
     return {"final_state_error": float(np.linalg.norm(xT)), "final_state": xT.tolist(),
             "tracking_rms": rms(e, axis=0).tolist(),
             "peak_torque": float(np.max(np.abs(rec.tau_applied[:, plan.actuated]))),
+            "torque_ripple": torque_ripple(rec.tau_applied[:, plan.actuated], dt, last=min(5.0, c.hold)),
             "caught": caught, "switch_time": ts}
 
 
