@@ -158,3 +158,23 @@ def test_torque_ripple_is_the_rms_about_the_trailing_one_second_mean():
     assert abs(torque_ripple(x, 0.01, last=3.0, window=1.0) - ref) <= 1e-12
     with pytest.raises(ValueError, match="too short"):
         torque_ripple(x[:350], 0.01, last=3.0, window=1.0)
+
+
+@pytest.mark.slow
+def test_a_diverged_trial_is_a_failed_iteration_not_a_failed_run(tmp_path, monkeypatch, capsys):
+    """The guard stopping a trial (a fallen arm spun up by the saturated law) costs that iteration, not the run."""
+    from gp_control.experiments import runner
+
+    def diverging(*args, **kw):
+        raise runner.SimulationDiverged(7.781, "joint 'joint_2' moves at |q̇| = 302 rad/s, forced by the test")
+
+    monkeypatch.setattr(runner, "simulate", diverging)
+    out = tmp_path / "r"
+    assert main(["run", "pendubot-ilc", "--quick", "--maneuvers", "down-up", "--hold", "0.5", "--planner",
+                 "intervals=20,substeps=3", "--out", str(out), "--no-progress"]) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    its = m["maneuvers"]["down-up"]["iterations"]
+    assert m["complete"] is True and len(its) == 2
+    assert all(not it["caught"] and "302 rad/s" in it["diverged"] for it in its)
+    assert [f["what"] for f in m["failures"]] == ["down-up seed 0 iteration 0: trial", "down-up seed 0 iteration 1: trial"]
+    assert "gpc: warning: 2 sub-problem(s) failed" in capsys.readouterr().err

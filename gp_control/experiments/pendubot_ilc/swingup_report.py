@@ -88,6 +88,8 @@ def _run(config: Config, progress: bool = False):
             per_seed[str(s)][man] = {"iterations": r.iterations, "first_success_iteration": r.first_success_iteration}
             failures += [{"what": f"{man} seed {s} iteration {i}: plan and trial", "reason": row["plan_error"]}
                          for i, row in enumerate(r.iterations) if row.get("plan_error")]
+            failures += [{"what": f"{man} seed {s} iteration {i}: trial", "reason": row["diverged"]}
+                         for i, row in enumerate(r.iterations) if row.get("diverged")]
             if s == seeds[0]:
                 keep[man] = r
     wall = time.perf_counter() - t_start

@@ -250,6 +250,11 @@ def torque_ripple(tau, dt: float, last: float = 5.0, window: float = 1.0) -> flo
     return float(np.sqrt(np.mean((tau[tau.size - k:] - mean) ** 2)))
 
 
+def _ripple(tau, dt: float, last: float):
+    """:func:`torque_ripple` of a trial, None when the trial is shorter than the tail plus the 1 s mean."""
+    return torque_ripple(tau, dt, last) if tau.size >= int(round(last / dt)) + int(round(1.0 / dt)) - 1 else None
+
+
 def _score(rec, plan, ctrl, maneuver, c):
     from gp_control.experiments.metrics import rms
     from gp_control.planning import goal_state, wrap_angle
@@ -269,7 +274,7 @@ def _score(rec, plan, ctrl, maneuver, c):
     return {"final_state_error": float(np.linalg.norm(xT)), "final_state": xT.tolist(),
             "tracking_rms": rms(e, axis=0).tolist(),
             "peak_torque": float(np.max(np.abs(rec.tau_applied[:, plan.actuated]))),
-            "torque_ripple": torque_ripple(rec.tau_applied[:, plan.actuated], dt, last=min(5.0, c.hold)),
+            "torque_ripple": _ripple(rec.tau_applied[:, plan.actuated], dt, min(5.0, c.hold)),
             "caught": caught, "switch_time": ts}
 
 
@@ -318,10 +323,13 @@ def run_maneuver(robot, model, maneuver: str, c: Config, seed: int, progress=Fal
     Returns
     -------
     ManeuverRun
-        The iterations' records, the first success, the recordings and the plans.
+        The iterations' records, the first success, the recordings and the plans. An iteration whose plan fails
+        (``plan_error``) or whose trial diverges (``diverged``: the guard of :func:`~gp_control.experiments.simulate`
+        stopped it, e.g. a fallen arm spun up by the saturated balancing law) is a failed iteration without a
+        recording; the learner gets no data from it and the next iteration replans.
     """
     from gp_control.estimation import design_kinematic, kalman_for_plant
-    from gp_control.experiments.runner import simulate
+    from gp_control.experiments.runner import SimulationDiverged, simulate
     from gp_control.learning import AccelerationLearner
     from gp_control.planning import PlanarTwoLink, PlanningFailed, SwingUpPlanner
 
@@ -351,8 +359,13 @@ def run_maneuver(robot, model, maneuver: str, c: Config, seed: int, progress=Fal
         t1 = time.perf_counter()
         ctrl, lq = build_controller(model, params, learner.correction, learner.online, maneuver, c, tau_max, plan)
         est = kalman_for_plant(plant, c.estimation.filter_density)
-        rec = simulate(plant, ctrl, plan, seconds, estimator=est, learner=learner, trial=it, q0=np.zeros(2),
-                       v0=np.zeros(2), progress=f"{maneuver} seed {seed} it {it}" if progress else False)
+        try:
+            rec = simulate(plant, ctrl, plan, seconds, estimator=est, learner=learner, trial=it, q0=np.zeros(2),
+                           v0=np.zeros(2), progress=f"{maneuver} seed {seed} it {it}" if progress else False)
+        except SimulationDiverged as exc:     # a lost balance pumped by the saturated law: a failed trial, no data
+            out.append({"final_state_error": None, "tracking_rms": None, "peak_torque": None, "caught": False,
+                        "switch_time": None, "diverged": str(exc)})
+            continue
         t2 = time.perf_counter()
         row = _score(rec, plan, ctrl, maneuver, c)
         row.update({"plan_cost": plan.cost, "plan_iterations": plan.iterations, "plan_peak_torque":
