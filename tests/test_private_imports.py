@@ -5,9 +5,8 @@ Read from the source (AST) of ``gp_control``, ``identification`` and ``robots``.
 * ``from a.b import _x`` where ``a.b`` is another module than the importer;
 * ``m._x`` where ``m`` is bound by an import to another module of the three packages
   (``from gp_control.experiments import online_fbl`` ... ``online_fbl._Setup``);
-* an import of a private module (``gp_control.control._common``) from outside its package. Inside its own package
-  a private module is the package's shared internals (``control/_common.py`` holds helpers every control law of
-  the package uses) and may be imported there: the privacy boundary of a private module is its package.
+* an import of a private module (e.g. ``gp_control.control._kernels``) from outside its package. Inside its own
+  package a private module is the package's shared internals (helpers every module of the package uses) and may be imported there: the privacy boundary of a private module is its package.
 
 A name that a module needs from another is made public there (named in ``__all__``, documented).
 """
@@ -21,9 +20,6 @@ from tests.source_scan import ROOT, PACKAGES, imports, is_private, module_name, 
 # TEMPORARY, for files other engineers own in issue 19: (file, "module.name") -> why. The lead empties this after
 # the merges; a stale entry fails test_private_import_allow_list_holds_only_live_entries.
 TEMPORARY: dict[tuple[str, str], str] = {
-    ("gp_control/experiments/learned_models.py", "gp_control.control._common"):
-        "an experiment imports control's private helpers (owner of learned_models.py)",
-    ("gp_control/ilc/controller.py", "gp_control.control._common"): "ilc imports control's private helpers",
 }
 
 

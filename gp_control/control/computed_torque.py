@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from gp_control.validation import check_gain
-from gp_control.control._common import check_model, check_state_ref, feedback_linearize, joint_gain, pd_feedback
+from gp_control.control.law_parts import check_model, check_state_ref, feedback_linearize, joint_gain, pd_feedback
 from gp_control.types import JointState, Reference
 
 __all__ = ["ComputedTorque", "critically_damped_gains"]

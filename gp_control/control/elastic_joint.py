@@ -54,7 +54,7 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from gp_control.control._common import joint_gain
+from gp_control.control.law_parts import joint_gain
 from gp_control.control.elastic_model import (ElasticModel, ElasticState, check_elastic_state, fourth_order_gains,
                                               require_derivatives)
 from gp_control.control.singular_perturbation import RigidCT, SingularPerturbationCT

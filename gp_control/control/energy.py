@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from gp_control.control._common import check_model
+from gp_control.control.law_parts import check_model
 from gp_control.types import JointState, Reference
 from gp_control.validation import check_positive, check_vector
 

@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from gp_control.control._common import check_model, check_state_ref, feedback_linearize, joint_gain, pd_feedback
+from gp_control.control.law_parts import check_model, check_state_ref, feedback_linearize, joint_gain, pd_feedback
 from gp_control.types import JointState, Reference
 from gp_control.validation import as_vector, check_positive
 

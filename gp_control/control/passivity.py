@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gp_control.control._common import check_model, check_state_ref, joint_gain, pd_feedback
+from gp_control.control.law_parts import check_model, check_state_ref, joint_gain, pd_feedback
 from gp_control.types import JointState, Reference
 
 __all__ = ["PassivityBased", "lyapunov_passivity"]

@@ -52,7 +52,7 @@ import math
 
 import numpy as np
 
-from gp_control.control._common import check_model, check_state_ref
+from gp_control.control.law_parts import check_model, check_state_ref
 from gp_control.control.balance_laws import DitheredBalance, LQRBalance, StickSlipBalance
 from gp_control.control.learned import MeanOnly
 from gp_control.control.underactuated import (critical_passive_damping, dither_design, lqr, pfl_terms,

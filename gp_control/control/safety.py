@@ -50,7 +50,7 @@ import math
 import numpy as np
 
 from gp_control.validation import as_vector, check_vector
-from gp_control.control._common import joint_gain
+from gp_control.control.law_parts import joint_gain
 from gp_control.control.layer import ControllerLayer
 from gp_control.types import JointState, Reference
 

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from gp_control.control._common import joint_gain
+from gp_control.control.law_parts import joint_gain
 from gp_control.control.elastic_model import ElasticModel, check_elastic_state
 
 __all__ = ["RigidCT", "SingularPerturbationCT"]

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gp_control.control._common import check_model, check_state_ref, joint_gain
+from gp_control.control.law_parts import check_model, check_state_ref, joint_gain
 from gp_control.types import JointState, Reference
 
 __all__ = ["SlidingMode"]

@@ -175,7 +175,7 @@ class InverseDynamicsComputedTorque:
     """
 
     def __init__(self, model, kp, kd):
-        from gp_control.control._common import check_model, joint_gain
+        from gp_control.control.law_parts import check_model, joint_gain
 
         self.n = n = check_model(model)
         self.model, self.kp, self.kd = model, joint_gain("kp", kp, n), joint_gain("kd", kd, n)
@@ -206,7 +206,7 @@ class InverseDynamicsComputedTorque:
         numpy.ndarray
             ``out``, the torque command ÎD(q, q̇, u) [N·m].
         """
-        from gp_control.control._common import check_state_ref, pd_feedback
+        from gp_control.control.law_parts import check_state_ref, pd_feedback
 
         check_state_ref(self.n, state, ref)
         pd_feedback(self.kp, self.kd, state, ref, self.u, self._e, self._w)   # u = K_P e + K_D ė
