@@ -41,7 +41,7 @@ def plot_convergence(out):
 def plot_contraction(out):
     """Nyquist-style: the locus β − αW(jω) of every joint must stay inside the unit circle.
 
-    Bold: inside the trajectory bandwidth; right: |β − αW| over frequency.
+    Bold: inside the trajectory bandwidth; right: the magnitude of β − αW over frequency.
 
     Parameters
     ----------
